@@ -1,0 +1,174 @@
+//! Step 5, boundaries (DESIGN.md §3.5, §4): ghost cells filled per domain face, and fixed-velocity
+//! regions inside the domain.
+//!
+//! Ghost values mirror the interior with a parity per field and face (our choice, the paper is
+//! silent; it is the standard image construction for a cell-centred scheme):
+//!
+//! | face           | v normal | v tangential | σ_nn | σ_nt | σ_tt | ρ, c |
+//! |----------------|----------|--------------|------|------|------|------|
+//! | no_slip        | −        | −            | +    | +    | +    | +    |
+//! | slip           | −        | +            | +    | −    | +    | +    |
+//! | traction_free  | +        | +            | −    | −    | +    | +    |
+//! | outflow        | +        | +            | +    | +    | +    | +    |
+//!
+//! (− odd: the face value is zero; + even: zero normal gradient.) Periodic faces copy from the
+//! other side; prescribed faces evaluate the exact solution at the ghost centre.
+
+use crate::mesh::{Mesh, Tensor, Vector, GHOST};
+use crate::scene::{Face, StateFn, ValidShape};
+
+/// One ghost cell: where it is, which cell it copies, and which face it belongs to.
+#[derive(Clone, Copy, Debug)]
+struct GhostEntry {
+    dst: usize,
+    src: usize,
+    axis: usize,
+    side: usize,
+}
+
+/// Precomputed ghost-cell map, ordered axis by axis so that corner ghosts compose correctly.
+#[derive(Clone, Debug)]
+pub struct GhostMap {
+    entries: Vec<GhostEntry>,
+}
+
+impl GhostMap {
+    /// Builds the map for a mesh and its faces.
+    pub fn new<const D: usize>(mesh: &Mesh<D>, faces: &[[Face<D>; 2]; D]) -> Self {
+        let mut entries = Vec::new();
+        for a in 0..D {
+            for p in 0..mesh.len_pad {
+                let idx = mesh.unravel(p);
+                let interior_later =
+                    (a + 1..D).all(|b| idx[b] >= GHOST && idx[b] < mesh.n[b] + GHOST);
+                if !interior_later {
+                    continue;
+                }
+                let n = mesh.n[a];
+                let i = idx[a];
+                let (side, src_i) = if i < GHOST {
+                    let j = GHOST - 1 - i;
+                    (
+                        0,
+                        if matches!(faces[a][0], Face::Periodic) {
+                            i + n
+                        } else {
+                            GHOST + j
+                        },
+                    )
+                } else if i >= n + GHOST {
+                    let j = i - n - GHOST;
+                    (
+                        1,
+                        if matches!(faces[a][1], Face::Periodic) {
+                            i - n
+                        } else {
+                            n + GHOST - 1 - j
+                        },
+                    )
+                } else {
+                    continue;
+                };
+                let mut src = idx;
+                src[a] = src_i;
+                entries.push(GhostEntry {
+                    dst: p,
+                    src: mesh.ravel(src),
+                    axis: a,
+                    side,
+                });
+            }
+        }
+        Self { entries }
+    }
+
+    /// Fills the ghosts of a padded field. `mirror(face, axis, value)` gives the image of an
+    /// interior value; `exact(f, x)` the value of a prescribed face's solution at ghost centre x.
+    pub fn fill<const D: usize, T: Copy>(
+        &self,
+        mesh: &Mesh<D>,
+        faces: &[[Face<D>; 2]; D],
+        data: &mut [T],
+        mirror: impl Fn(&Face<D>, usize, T) -> T,
+        exact: impl Fn(&StateFn<D>, &Vector<D>) -> T,
+    ) {
+        for e in &self.entries {
+            let face = &faces[e.axis][e.side];
+            data[e.dst] = match face {
+                Face::Periodic => data[e.src],
+                Face::Prescribed(f) => exact(f, &mesh.centre_of(e.dst)),
+                _ => mirror(face, e.axis, data[e.src]),
+            };
+        }
+    }
+}
+
+/// Image of a scalar (density, wave speed): even at every wall.
+#[inline]
+pub fn mirror_scalar<const D: usize>(_: &Face<D>, _: usize, s: f64) -> f64 {
+    s
+}
+
+/// Image of a velocity (see the module table).
+#[inline]
+pub fn mirror_velocity<const D: usize>(face: &Face<D>, axis: usize, mut v: Vector<D>) -> Vector<D> {
+    match face {
+        Face::NoSlip => -v,
+        Face::Slip => {
+            v[axis] = -v[axis];
+            v
+        }
+        _ => v,
+    }
+}
+
+/// Image of a stress (see the module table).
+#[inline]
+pub fn mirror_stress<const D: usize>(face: &Face<D>, axis: usize, mut s: Tensor<D>) -> Tensor<D> {
+    match face {
+        Face::Slip => {
+            for j in 0..D {
+                if j != axis {
+                    s[(axis, j)] = -s[(axis, j)];
+                    s[(j, axis)] = -s[(j, axis)];
+                }
+            }
+            s
+        }
+        Face::TractionFree => {
+            for j in 0..D {
+                s[(axis, j)] = -s[(axis, j)];
+                if j != axis {
+                    s[(j, axis)] = -s[(j, axis)];
+                }
+            }
+            s
+        }
+        _ => s,
+    }
+}
+
+/// Cells (padded indices) and velocities of the fixed-velocity regions, precomputed.
+#[derive(Clone, Debug, Default)]
+pub struct RegionCells<const D: usize> {
+    /// (padded cell, imposed velocity).
+    pub cells: Vec<(usize, Vector<D>)>,
+}
+
+impl<const D: usize> RegionCells<D> {
+    /// Every interior cell whose centre lies in a region (the first region wins).
+    pub fn new(mesh: &Mesh<D>, regions: &[(ValidShape<D>, Vector<D>)]) -> Self {
+        let cells = mesh
+            .interior
+            .iter()
+            .filter_map(|&p| {
+                let x = mesh.centre_of(p);
+                regions
+                    .iter()
+                    .find(|(s, _)| s.contains(&x))
+                    .map(|(_, v)| (p, *v))
+            })
+            .collect();
+        Self { cells }
+    }
+}

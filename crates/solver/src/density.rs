@@ -1,0 +1,45 @@
+//! Step 4, density handling (DESIGN.md §3.4): how the new velocity is recovered from the
+//! updated conserved variables, and what the mesh density is at the start of the next step.
+
+use crate::mesh::Vector;
+use crate::scene::DensityHandling;
+use crate::transfer::CellSample;
+
+/// The mesh density ρ^n used at the start of a step.
+///
+/// - `compressible`, `nonconservative`: `φ ρ̄` from the markers (ρ = ρ0/J).
+/// - `incompressible`: `φ ρ̄0`, the reference density.
+/// - `mesh_density`: the density carried on the mesh from the previous step (`carried`); the
+///   markers set it only at t = 0.
+#[inline]
+pub fn start_density<const D: usize>(
+    handling: DensityHandling,
+    s: &CellSample<D>,
+    carried: f64,
+) -> f64 {
+    match handling {
+        DensityHandling::Compressible | DensityHandling::Nonconservative => s.phi * s.rho_bar,
+        DensityHandling::Incompressible => s.phi * s.rho0_bar,
+        DensityHandling::MeshDensity => carried,
+    }
+}
+
+/// The new velocity from the updated momentum `m* = (ρv)^{n+1}` and the updated mesh density
+/// `ρ* = ρ^{n+1}` (mesh mass equation), given the start density `ρ^n`:
+///
+/// - `compressible`: `v = m*/ρ*` (the mesh density only recovers v; paper §3(1));
+/// - `nonconservative`: `v = m*/ρ^n` (density change within the step neglected, ref. [5]);
+/// - `incompressible`: `v = m*/ρ^n` with `ρ^n = φ ρ0`;
+/// - `mesh_density`: `v = m*/ρ*`.
+#[inline]
+pub fn new_velocity<const D: usize>(
+    handling: DensityHandling,
+    rho_n: f64,
+    rho_star: f64,
+    m_star: &Vector<D>,
+) -> Vector<D> {
+    match handling {
+        DensityHandling::Compressible | DensityHandling::MeshDensity => m_star / rho_star,
+        DensityHandling::Nonconservative | DensityHandling::Incompressible => m_star / rho_n,
+    }
+}

@@ -1,0 +1,70 @@
+//! Diagnostics reported every output step (DESIGN.md §3): mass on markers and mesh, momentum,
+//! kinetic and strain energy, J range, max |v|, Δt, and wall time per phase.
+
+use serde::Serialize;
+
+/// Global quantities at one output time. Extensive quantities are per unit out-of-plane extent
+/// in 1D and 2D (kg/m² or kg/m, J/m² or J/m).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Diagnostics {
+    /// Steps taken.
+    pub step: u64,
+    /// Simulated time (s).
+    pub time: f64,
+    /// Last time step (s).
+    pub dt: f64,
+    /// Number of markers.
+    pub markers: usize,
+    /// Σ ρ0 V0 over markers (exactly conserved unless markers enter or leave).
+    pub marker_mass: f64,
+    /// Σ ρ_c V_c over cells (not conserved exactly: the markers carry mass).
+    pub mesh_mass: f64,
+    /// Σ ρ_c v_c V_c over cells.
+    pub momentum: Vec<f64>,
+    /// ½ Σ ρ_c |v_c|² V_c over cells.
+    pub kinetic_energy: f64,
+    /// Σ V0 W(F) over markers.
+    pub strain_energy: f64,
+    /// Smallest J = det F over markers.
+    pub min_j: f64,
+    /// Largest J over markers.
+    pub max_j: f64,
+    /// Largest |v| over cells (m/s).
+    pub max_speed: f64,
+    /// Mass of markers seeded through prescribed faces so far.
+    pub inflow_mass: f64,
+    /// Mass of markers removed through outflow or prescribed faces so far.
+    pub outflow_mass: f64,
+}
+
+/// Accumulated wall time per phase of the step (s).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct PhaseTimes {
+    /// Marker sort by cell.
+    pub sort: f64,
+    /// Markers → mesh transfer.
+    pub transfer: f64,
+    /// Ghost filling, band classification, regions, extension.
+    pub boundaries: f64,
+    /// Advection + stress divergence residual.
+    pub residual: f64,
+    /// AB2 + body force + density handling.
+    pub update: f64,
+    /// Velocity gradient and marker update, crossing, seeding.
+    pub markers: f64,
+    /// Diagnostics.
+    pub diagnostics: f64,
+}
+
+impl PhaseTimes {
+    /// Total of all phases.
+    pub fn total(&self) -> f64 {
+        self.sort
+            + self.transfer
+            + self.boundaries
+            + self.residual
+            + self.update
+            + self.markers
+            + self.diagnostics
+    }
+}

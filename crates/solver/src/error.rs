@@ -1,0 +1,109 @@
+//! Typed runtime failures (DESIGN.md §7): what happened, where (cell or marker, position) and
+//! when (step, time).
+
+/// Why a run stopped.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum SolverError {
+    /// A mesh field became NaN or infinite.
+    #[error(
+        "step {step}, t = {time:.6e} s: non-finite {field} in cell {cell:?} at x = {position:?}"
+    )]
+    NonFiniteCell {
+        /// Step number (1-based: the step that produced the value).
+        step: u64,
+        /// Simulated time at the start of the step (s).
+        time: f64,
+        /// Which field.
+        field: &'static str,
+        /// Interior cell multi-index.
+        cell: Vec<usize>,
+        /// Cell centre (m).
+        position: Vec<f64>,
+    },
+    /// A marker state became NaN or infinite.
+    #[error(
+        "step {step}, t = {time:.6e} s: non-finite {field} on marker {marker} at x = {position:?}"
+    )]
+    NonFiniteMarker {
+        /// Step number.
+        step: u64,
+        /// Time (s).
+        time: f64,
+        /// Which quantity.
+        field: &'static str,
+        /// Marker index (in the current ordering).
+        marker: usize,
+        /// Marker position before the failing update (m).
+        position: Vec<f64>,
+    },
+    /// det F ≤ 0 on a marker: the material was inverted.
+    #[error(
+        "step {step}, t = {time:.6e} s: J = {j:.6e} <= 0 on marker {marker} at x = {position:?}"
+    )]
+    NonPositiveJacobian {
+        /// Step number.
+        step: u64,
+        /// Time (s).
+        time: f64,
+        /// Marker index.
+        marker: usize,
+        /// Position (m).
+        position: Vec<f64>,
+        /// The offending det F.
+        j: f64,
+    },
+    /// Saint Venant–Kirchhoff compressed past stretch 1/√3, where it stops being hyperbolic.
+    #[error("step {step}, t = {time:.6e} s: Saint Venant-Kirchhoff lost hyperbolicity on marker {marker} at x = {position:?} (smallest eigenvalue of C = {c_min:.4} < 1/3)")]
+    LossOfHyperbolicity {
+        /// Step number.
+        step: u64,
+        /// Time (s).
+        time: f64,
+        /// Marker index.
+        marker: usize,
+        /// Position (m).
+        position: Vec<f64>,
+        /// Smallest eigenvalue of C = FᵀF.
+        c_min: f64,
+    },
+    /// A marker crossed a wall face (no_slip, slip, traction_free): the domain is too small or the
+    /// run is unstable.
+    #[error("step {step}, t = {time:.6e} s: marker {marker} left the domain through wall {face} at x = {position:?}")]
+    MarkerLeftDomain {
+        /// Step number.
+        step: u64,
+        /// Time (s).
+        time: f64,
+        /// Marker index.
+        marker: usize,
+        /// Position after the update (m).
+        position: Vec<f64>,
+        /// Face name (`x_min`, ...).
+        face: &'static str,
+    },
+    /// The time step collapsed (non-finite or below 1e-14 of the end time).
+    #[error("step {step}, t = {time:.6e} s: time step {dt:.3e} s collapsed (max signal speed {speed:.3e} m/s)")]
+    TimeStepCollapsed {
+        /// Step number.
+        step: u64,
+        /// Time (s).
+        time: f64,
+        /// The step (s).
+        dt: f64,
+        /// Max |v| + c_p (m/s).
+        speed: f64,
+    },
+}
+
+impl SolverError {
+    /// Short kind name for reports (`non_finite`, `non_positive_jacobian`, ...).
+    pub fn kind(&self) -> &'static str {
+        match self {
+            SolverError::NonFiniteCell { .. } | SolverError::NonFiniteMarker { .. } => "non_finite",
+            SolverError::NonPositiveJacobian { .. } => "non_positive_jacobian",
+            SolverError::LossOfHyperbolicity { .. } => "loss_of_hyperbolicity",
+            SolverError::MarkerLeftDomain { .. } => "marker_left_domain",
+            SolverError::TimeStepCollapsed { .. } => "time_step_collapsed",
+        }
+    }
+}

@@ -1,0 +1,151 @@
+//! # mpfv-solver
+//!
+//! The Eulerian finite-volume method with Lagrangian marker particles for compressible solids
+//! (Shimada, Nishiguchi, Okazawa, Tsubokura; the seed paper, `shared/seed-paper.txt`).
+//!
+//! Mass and momentum in conservative form on a fixed Cartesian mesh, eq. (4) of the paper:
+//! `∂U/∂t + Σ_i ∂F_i/∂x_i = Σ_i ∂D_i/∂x_i + S`, `U = (ρ, ρv)`, `F_i = (ρv_i, ρv_i v)`,
+//! `D_i = (0, σ_i·)`, `S = (0, ρb)`; deformation, stress and density (`ρJ = ρ0`) live on the
+//! markers. One const-generic implementation serves D = 1 (uniaxial strain), 2 (plane strain) and
+//! 3, dispatched once when a scene is loaded ([`AnySimulation`]).
+//!
+//! The step pipeline is [`Simulation::step`]; one module per step of the scheme:
+//! [`transfer`] (markers → mesh), [`flux`] (Rusanov advection), [`stress_divergence`],
+//! [`time_integration`] (AB2), [`density`] (density handling), [`boundary`] and [`extension`]
+//! (faces, regions, void band), [`marker_update`] and [`inflow`] (markers).
+//!
+//! This crate knows nothing of exact solutions, cases or plots: named fields in a scene are
+//! resolved by the caller through [`scene::Resolver`].
+
+pub mod boundary;
+pub mod density;
+pub mod diagnostics;
+pub mod error;
+pub mod extension;
+pub mod flux;
+pub mod inflow;
+pub mod marker_update;
+pub mod markers;
+pub mod material;
+pub mod mesh;
+pub mod par;
+pub mod scene;
+pub mod simulation;
+pub mod stress_divergence;
+pub mod time_integration;
+pub mod transfer;
+
+pub use diagnostics::{Diagnostics, PhaseTimes};
+pub use error::SolverError;
+pub use material::{Material, MaterialModel};
+pub use scene::{DensityHandling, Resolver, Scene, SceneError, ValidScene};
+pub use simulation::{CellFields, Progress, Simulation};
+
+/// A simulation of any dimension: the one place where the dimension is dispatched.
+pub enum AnySimulation {
+    /// 1D, uniaxial strain.
+    D1(Simulation<1>),
+    /// 2D, plane strain.
+    D2(Simulation<2>),
+    /// 3D.
+    D3(Simulation<3>),
+}
+
+/// Applies an expression to the inner simulation whatever its dimension.
+#[macro_export]
+macro_rules! with_sim {
+    ($any:expr, $s:ident => $body:expr) => {
+        match $any {
+            $crate::AnySimulation::D1($s) => $body,
+            $crate::AnySimulation::D2($s) => $body,
+            $crate::AnySimulation::D3($s) => $body,
+        }
+    };
+}
+
+impl AnySimulation {
+    /// Validates `scene` for its dimension with `resolver` and builds the simulation.
+    pub fn new<R>(scene: &Scene, resolver: &R) -> Result<Self, SceneError>
+    where
+        R: Resolver<1> + Resolver<2> + Resolver<3>,
+    {
+        Ok(match scene.dimension {
+            1 => AnySimulation::D1(Simulation::new(scene.validate::<1>(resolver)?)),
+            2 => AnySimulation::D2(Simulation::new(scene.validate::<2>(resolver)?)),
+            3 => AnySimulation::D3(Simulation::new(scene.validate::<3>(resolver)?)),
+            d => {
+                return Err(SceneError::new(
+                    "dimension",
+                    format!("{d} is not one of 1, 2, 3"),
+                ))
+            }
+        })
+    }
+
+    /// The dimension.
+    pub fn dimension(&self) -> usize {
+        match self {
+            AnySimulation::D1(_) => 1,
+            AnySimulation::D2(_) => 2,
+            AnySimulation::D3(_) => 3,
+        }
+    }
+
+    /// Runs to the scene's end time.
+    pub fn run(&mut self, progress: &mut dyn FnMut(&Progress)) -> Result<(), SolverError> {
+        with_sim!(self, s => s.run(progress))
+    }
+
+    /// Advances to time `t` (s).
+    pub fn advance_to(
+        &mut self,
+        t: f64,
+        progress: &mut dyn FnMut(&Progress),
+    ) -> Result<(), SolverError> {
+        with_sim!(self, s => s.advance_to(t, progress))
+    }
+
+    /// Diagnostics recorded so far.
+    pub fn history(&self) -> &[Diagnostics] {
+        with_sim!(self, s => s.history())
+    }
+
+    /// Wall time per phase.
+    pub fn timings(&self) -> PhaseTimes {
+        with_sim!(self, s => s.timings())
+    }
+
+    /// Simulated time (s).
+    pub fn time(&self) -> f64 {
+        with_sim!(self, s => s.time())
+    }
+
+    /// Steps taken.
+    pub fn steps(&self) -> u64 {
+        with_sim!(self, s => s.steps())
+    }
+
+    /// Number of cells and markers.
+    pub fn sizes(&self) -> (usize, usize) {
+        with_sim!(self, s => (s.mesh().num_cells(), s.markers().len()))
+    }
+}
+
+/// A resolver that knows no named fields: scenes that name one get an error saying so.
+pub struct NoFields;
+
+impl<const D: usize> Resolver<D> for NoFields {
+    fn body_force(&self, f: &scene::NamedField, _: &Scene) -> Result<scene::VectorFn<D>, String> {
+        Err(format!("named field '{}' needs a resolver (run the scene through mpfv-verify / cargo xtask run)", f.name))
+    }
+    fn exact_state(&self, f: &scene::NamedField, _: &Scene) -> Result<scene::StateFn<D>, String> {
+        Err(format!("named solution '{}' needs a resolver (run the scene through mpfv-verify / cargo xtask run)", f.name))
+    }
+    fn initial_condition(
+        &self,
+        f: &scene::NamedField,
+        _: &Scene,
+    ) -> Result<std::sync::Arc<dyn scene::InitialCondition<D>>, String> {
+        Err(format!("named initial condition '{}' needs a resolver (run the scene through mpfv-verify / cargo xtask run)", f.name))
+    }
+}

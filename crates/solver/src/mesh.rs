@@ -1,0 +1,146 @@
+//! The fixed Cartesian mesh: cell-centred (collocated) storage padded by [`GHOST`] layers of
+//! ghost cells on every side, so that every stencil of the scheme reads plain neighbours and the
+//! boundary conditions live in one place (`boundary`).
+
+use nalgebra::SVector;
+
+/// Ghost layers per side. Two: the central velocity gradient is needed one layer into the ghosts
+/// (for marker interpolation next to a face), and piecewise-linear reconstruction needs two.
+pub const GHOST: usize = 2;
+
+/// A uniform Cartesian mesh in D dimensions with ghost padding.
+#[derive(Clone, Debug)]
+pub struct Mesh<const D: usize> {
+    /// Interior cells per axis.
+    pub n: [usize; D],
+    /// Lower corner of the domain (m).
+    pub origin: SVector<f64, D>,
+    /// Cell size per axis (m).
+    pub h: SVector<f64, D>,
+    /// Padded cells per axis, `n + 2 GHOST`.
+    pub n_pad: [usize; D],
+    /// Strides of the padded storage (axis 0 fastest).
+    pub stride: [usize; D],
+    /// Total padded cells.
+    pub len_pad: usize,
+    /// Padded index of every interior cell, in storage order (the compact ordering).
+    pub interior: Vec<usize>,
+}
+
+impl<const D: usize> Mesh<D> {
+    /// A mesh of `n` cells per axis over `[origin, origin + n h]`.
+    pub fn new(n: [usize; D], origin: SVector<f64, D>, h: SVector<f64, D>) -> Self {
+        let mut n_pad = [0; D];
+        let mut stride = [0; D];
+        let mut s = 1;
+        for d in 0..D {
+            n_pad[d] = n[d] + 2 * GHOST;
+            stride[d] = s;
+            s *= n_pad[d];
+        }
+        let len_pad = s;
+        let total: usize = n.iter().product();
+        let mut interior = Vec::with_capacity(total);
+        for k in 0..total {
+            let mut rem = k;
+            let mut p = 0;
+            for d in 0..D {
+                let i = rem % n[d];
+                rem /= n[d];
+                p += (i + GHOST) * stride[d];
+            }
+            interior.push(p);
+        }
+        Self {
+            n,
+            origin,
+            h,
+            n_pad,
+            stride,
+            len_pad,
+            interior,
+        }
+    }
+
+    /// Number of interior cells.
+    pub fn num_cells(&self) -> usize {
+        self.interior.len()
+    }
+
+    /// Cell volume (m^D).
+    pub fn cell_volume(&self) -> f64 {
+        self.h.iter().product()
+    }
+
+    /// Smallest cell size (m).
+    pub fn h_min(&self) -> f64 {
+        self.h.min()
+    }
+
+    /// Largest cell size (m).
+    pub fn h_max(&self) -> f64 {
+        self.h.max()
+    }
+
+    /// Padded multi-index of a padded linear index.
+    #[inline]
+    pub fn unravel(&self, p: usize) -> [usize; D] {
+        let mut out = [0; D];
+        let mut rem = p;
+        for d in 0..D {
+            out[d] = rem % self.n_pad[d];
+            rem /= self.n_pad[d];
+        }
+        out
+    }
+
+    /// Padded linear index of a padded multi-index.
+    #[inline]
+    pub fn ravel(&self, idx: [usize; D]) -> usize {
+        (0..D).map(|d| idx[d] * self.stride[d]).sum()
+    }
+
+    /// Centre of the cell with padded multi-index `idx` (ghosts included) (m).
+    #[inline]
+    pub fn centre(&self, idx: [usize; D]) -> SVector<f64, D> {
+        let mut x = self.origin;
+        for d in 0..D {
+            x[d] += (idx[d] as f64 - GHOST as f64 + 0.5) * self.h[d];
+        }
+        x
+    }
+
+    /// Centre of the cell with padded linear index `p` (m).
+    #[inline]
+    pub fn centre_of(&self, p: usize) -> SVector<f64, D> {
+        self.centre(self.unravel(p))
+    }
+
+    /// Interior multi-index (0-based, no padding) of the cell containing x, clamped to the mesh.
+    #[inline]
+    pub fn cell_of(&self, x: &SVector<f64, D>) -> [usize; D] {
+        let mut out = [0; D];
+        for d in 0..D {
+            let f = ((x[d] - self.origin[d]) / self.h[d]).floor();
+            out[d] = f.clamp(0.0, (self.n[d] - 1) as f64) as usize;
+        }
+        out
+    }
+
+    /// Compact (interior) linear index of an interior multi-index.
+    #[inline]
+    pub fn compact(&self, idx: [usize; D]) -> usize {
+        let mut k = 0;
+        let mut s = 1;
+        for d in 0..D {
+            k += idx[d] * s;
+            s *= self.n[d];
+        }
+        k
+    }
+}
+
+/// Dimension aliases, in one place.
+pub type Vector<const D: usize> = SVector<f64, D>;
+/// D×D matrix alias.
+pub type Tensor<const D: usize> = nalgebra::SMatrix<f64, D, D>;

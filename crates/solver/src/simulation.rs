@@ -1,0 +1,650 @@
+//! The step pipeline (DESIGN.md §3): [`Simulation::step`] calls the scheme's kernels in the
+//! paper's order, top to bottom.
+//!
+//! State carried between steps: the markers (x, X, F, V0, material; ρ, σ, c derived), the mesh
+//! velocity v^n, the previous residual R^{n−1} for AB2 and, for `mesh_density`, the mesh density.
+//! Our reading of the paper §3(1): the mesh density at the start of a step comes from the markers,
+//! so `U^n = (ρ^n, ρ^n v^n)` is rebuilt every step from ρ^n (markers) and v^n (mesh).
+
+use std::time::Instant;
+
+use nalgebra::Matrix3;
+use rayon::prelude::*;
+
+use crate::boundary::{mirror_scalar, mirror_stress, mirror_velocity, GhostMap, RegionCells};
+use crate::density::{new_velocity, start_density};
+use crate::diagnostics::{Diagnostics, PhaseTimes};
+use crate::error::SolverError;
+use crate::extension::{classify_band, extend_velocity, SOLID, VOID};
+use crate::flux::advection_residual;
+use crate::inflow::InflowFace;
+use crate::marker_update::{update_markers, velocity_gradient, MarkerUpdateInput};
+use crate::markers::{block, unravel_compact, Markers};
+use crate::material::Material;
+use crate::mesh::{Mesh, Tensor, Vector};
+use crate::par;
+use crate::scene::{BodyForce, DensityHandling, Face, ValidScene, ValidShape, FACE_NAMES};
+use crate::stress_divergence::stress_divergence;
+use crate::time_integration::Ab2;
+use crate::transfer::{markers_to_mesh, CellSample, TransferContext};
+
+/// Progress of a running simulation, handed to the caller's callback after every step.
+#[derive(Clone, Copy, Debug)]
+pub struct Progress {
+    /// Steps taken.
+    pub step: u64,
+    /// Simulated time (s).
+    pub time: f64,
+    /// Target time of the current advance (s).
+    pub target: f64,
+    /// Last step (s).
+    pub dt: f64,
+}
+
+/// Cell-centred fields at the current time (compact ordering).
+#[derive(Clone, Debug)]
+pub struct CellFields<const D: usize> {
+    /// Cell centres (m).
+    pub x: Vec<Vector<D>>,
+    /// Volume fraction.
+    pub phi: Vec<f64>,
+    /// Mesh density (kg/m³).
+    pub rho: Vec<f64>,
+    /// Velocity (m/s).
+    pub v: Vec<Vector<D>>,
+    /// Stress (Pa), D×D.
+    pub sigma: Vec<Tensor<D>>,
+    /// Whether the cell counts as solid (φ ≥ void fraction).
+    pub solid: Vec<bool>,
+}
+
+/// A running simulation in D dimensions.
+pub struct Simulation<const D: usize> {
+    scene: ValidScene<D>,
+    mesh: Mesh<D>,
+    ghosts: GhostMap,
+    materials: Vec<Material>,
+    face_material: Material,
+    regions: Vec<(ValidShape<D>, Vector<D>)>,
+    region_cells: RegionCells<D>,
+    markers: Markers<D>,
+    inflow: Vec<InflowFace<D>>,
+    // Padded mesh fields.
+    rho: Vec<f64>,
+    v: Vec<Vector<D>>,
+    sigma: Vec<Tensor<D>>,
+    c: Vec<f64>,
+    status: Vec<u8>,
+    grad_v: Vec<Tensor<D>>,
+    // Compact scratch and history.
+    samples: Vec<CellSample<D>>,
+    residual: Vec<(f64, Vector<D>)>,
+    residual_prev: Vec<(f64, Vector<D>)>,
+    v_new: Vec<Vector<D>>,
+    rho_carried: Vec<f64>,
+    status_scratch: Vec<u8>,
+    remove: Vec<bool>,
+    // Time.
+    time: f64,
+    step: u64,
+    dt_prev: Option<f64>,
+    signal_speed: f64,
+    inflow_mass: f64,
+    outflow_mass: f64,
+    timings: PhaseTimes,
+    history: Vec<Diagnostics>,
+}
+
+impl<const D: usize> Simulation<D> {
+    /// Builds the mesh, seeds the markers and sets the initial velocity.
+    pub fn new(scene: ValidScene<D>) -> Self {
+        let h = scene.cell_size();
+        let mesh = Mesh::new(scene.cells, scene.domain_min, h);
+        let ghosts = GhostMap::new(&mesh, &scene.faces);
+        let materials: Vec<Material> = scene.bodies.iter().map(|b| b.material).collect();
+        let face_material = materials[0];
+        let regions: Vec<(ValidShape<D>, Vector<D>)> = scene
+            .regions
+            .iter()
+            .map(|r| (r.shape, r.velocity))
+            .collect();
+        let region_cells = RegionCells::new(&mesh, &regions);
+        let mut markers = Markers::seed(&scene, &mesh, &materials);
+        let mut inflow = Vec::new();
+        for a in 0..D {
+            for side in 0..2 {
+                if let Face::Prescribed(f) = &scene.faces[a][side] {
+                    inflow.push(InflowFace::new(
+                        &mesh,
+                        a,
+                        side,
+                        scene.markers_per_cell,
+                        &markers,
+                        f.clone(),
+                    ));
+                }
+            }
+        }
+        markers.sort_by_cell(&mesh);
+        let n = mesh.num_cells();
+        let len = mesh.len_pad;
+        let mut sim = Self {
+            mesh,
+            ghosts,
+            materials,
+            face_material,
+            regions,
+            region_cells,
+            markers,
+            inflow,
+            rho: vec![0.0; len],
+            v: vec![Vector::<D>::zeros(); len],
+            sigma: vec![Tensor::<D>::zeros(); len],
+            c: vec![0.0; len],
+            status: vec![VOID; len],
+            grad_v: vec![Tensor::<D>::zeros(); len],
+            samples: vec![CellSample::default(); n],
+            residual: vec![(0.0, Vector::<D>::zeros()); n],
+            residual_prev: vec![(0.0, Vector::<D>::zeros()); n],
+            v_new: vec![Vector::<D>::zeros(); n],
+            rho_carried: vec![0.0; n],
+            status_scratch: Vec::new(),
+            remove: Vec::new(),
+            time: 0.0,
+            step: 0,
+            dt_prev: None,
+            signal_speed: 0.0,
+            inflow_mass: 0.0,
+            outflow_mass: 0.0,
+            timings: PhaseTimes::default(),
+            history: Vec::new(),
+            scene,
+        };
+        sim.initialise_mesh();
+        sim
+    }
+
+    /// Initial mesh state: transfer, solid status, velocity from the initial condition (or the
+    /// body of the nearest marker), mesh density for `mesh_density`.
+    fn initialise_mesh(&mut self) {
+        self.transfer_and_classify();
+        let handling = self.scene.scheme.density;
+        for k in 0..self.mesh.num_cells() {
+            let s = &self.samples[k];
+            self.rho_carried[k] = match handling {
+                DensityHandling::Incompressible => s.phi * s.rho0_bar,
+                _ => s.phi * s.rho_bar,
+            };
+        }
+        let mesh = &self.mesh;
+        for &p in &mesh.interior {
+            if self.status[p] != SOLID {
+                continue;
+            }
+            let x = mesh.centre_of(p);
+            self.v[p] = match &self.scene.initial {
+                Some(ic) => ic.velocity(&x),
+                None => {
+                    // Uniform body velocity of the body owning the nearest marker.
+                    let nearest = (0..self.markers.len())
+                        .min_by(|&a, &b| {
+                            let da = (self.markers.x[a] - x).norm_squared();
+                            let db = (self.markers.x[b] - x).norm_squared();
+                            da.total_cmp(&db).then(a.cmp(&b))
+                        })
+                        .map(|i| self.markers.material[i] as usize);
+                    nearest
+                        .map(|b| self.scene.bodies[b].velocity)
+                        .unwrap_or_else(Vector::<D>::zeros)
+                }
+            };
+        }
+        for (p, v) in &self.region_cells.cells {
+            self.v[*p] = *v;
+        }
+        extend_velocity(&self.mesh, &self.status, &mut self.v);
+        self.fill_velocity_ghosts(0.0);
+        let max_v = par::max(self.mesh.num_cells(), |k| {
+            self.v[self.mesh.interior[k]].norm()
+        });
+        let max_c = par::max(self.markers.len(), |i| self.markers.c[i]);
+        self.signal_speed = max_v.max(0.0) + max_c.max(0.0);
+        self.history.push(self.diagnostics_now(0.0));
+    }
+
+    /// Sorts the markers, transfers them to the mesh, and classifies solid, band and void cells.
+    fn transfer_and_classify(&mut self) {
+        let t0 = Instant::now();
+        self.markers.sort_by_cell(&self.mesh);
+        let t1 = Instant::now();
+        let periodic: [bool; D] =
+            std::array::from_fn(|a| matches!(self.scene.faces[a][0], Face::Periodic));
+        let ctx = TransferContext {
+            mesh: &self.mesh,
+            periodic,
+            options: self.scene.scheme.transfer,
+            volume_fraction: self.scene.scheme.volume_fraction,
+            markers_per_cell: self.scene.markers_per_cell,
+        };
+        markers_to_mesh(&ctx, &self.markers, &self.materials, &mut self.samples);
+        let t2 = Instant::now();
+        let void_fraction = self.scene.scheme.void_fraction;
+        for (k, &p) in self.mesh.interior.iter().enumerate() {
+            let s = &self.samples[k];
+            self.status[p] = if s.phi >= void_fraction { SOLID } else { VOID };
+        }
+        // Ghost status: copied across periodic faces, void elsewhere.
+        self.ghosts.fill(
+            &self.mesh,
+            &self.scene.faces,
+            &mut self.status,
+            |_, _, _| VOID,
+            |_, _| VOID,
+        );
+        classify_band(&self.mesh, &mut self.status, &mut self.status_scratch);
+        self.timings.sort += (t1 - t0).as_secs_f64();
+        self.timings.transfer += (t2 - t1).as_secs_f64();
+        self.timings.boundaries += t2.elapsed().as_secs_f64();
+    }
+
+    fn fill_velocity_ghosts(&mut self, t: f64) {
+        self.ghosts.fill(
+            &self.mesh,
+            &self.scene.faces,
+            &mut self.v,
+            mirror_velocity,
+            |f, x| f(x, t).v,
+        );
+    }
+
+    /// One step of size `dt` (s): DESIGN.md §3 steps 1–6 in order.
+    #[allow(non_snake_case)]
+    pub fn step(&mut self, dt: f64) -> Result<(), SolverError> {
+        let t = self.time;
+        let handling = self.scene.scheme.density;
+
+        // 1. Markers → mesh: σ_c = φ σ̄, ρ_c = φ ρ̄ (or the handling's density), status.
+        self.transfer_and_classify();
+        let tb = Instant::now();
+        for (k, &p) in self.mesh.interior.iter().enumerate() {
+            let s = &self.samples[k];
+            self.rho[p] = start_density(handling, s, self.rho_carried[k]);
+            self.sigma[p] = s.sigma_bar * s.phi;
+            self.c[p] = s.c_bar;
+        }
+        let mat = self.face_material;
+        let (mesh, faces) = (&self.mesh, &self.scene.faces);
+        self.ghosts
+            .fill(mesh, faces, &mut self.rho, mirror_scalar, |f, x| {
+                mat.rho0 / f(x, t).F.determinant()
+            });
+        self.ghosts
+            .fill(mesh, faces, &mut self.sigma, mirror_stress, |f, x| {
+                block::<D>(&mat.cauchy_stress(&f(x, t).F))
+            });
+        self.ghosts
+            .fill(mesh, faces, &mut self.c, mirror_scalar, |f, x| {
+                mat.wave_speed_bound(&f(x, t).F)
+            });
+        self.fill_velocity_ghosts(t);
+        self.timings.boundaries += tb.elapsed().as_secs_f64();
+
+        // 2. Mesh residual R = −∇·F (Rusanov, piecewise constant) + ∇·D (central), where
+        //    there is solid or band; cells far from every marker are skipped.
+        let tr = Instant::now();
+        {
+            let (mesh, rho, v, c, sigma, status, samples) = (
+                &self.mesh,
+                &self.rho,
+                &self.v,
+                &self.c,
+                &self.sigma,
+                &self.status,
+                &self.samples,
+            );
+            let speed = self.scene.scheme.rusanov_speed;
+            self.residual.par_iter_mut().enumerate().for_each(|(k, r)| {
+                let p = mesh.interior[k];
+                if status[p] == VOID && !samples[k].near {
+                    *r = (0.0, Vector::<D>::zeros());
+                    return;
+                }
+                let (r_mass, r_adv) = advection_residual(mesh, p, speed, rho, v, c);
+                *r = (r_mass, r_adv + stress_divergence(mesh, p, sigma));
+            });
+        }
+        self.timings.residual += tr.elapsed().as_secs_f64();
+
+        // 3.–4. AB2 on the residual, Euler on ρb; the density handling recovers v^{n+1}.
+        let tu = Instant::now();
+        {
+            let ab = Ab2::new(dt, self.dt_prev);
+            let (mesh, rho, v, status) = (&self.mesh, &self.rho, &self.v, &self.status);
+            let (res, res_prev) = (&self.residual, &self.residual_prev);
+            let body_force = &self.scene.body_force;
+            self.v_new
+                .par_iter_mut()
+                .zip(self.rho_carried.par_iter_mut())
+                .enumerate()
+                .for_each(|(k, (v_out, rho_out))| {
+                    let p = mesh.interior[k];
+                    let (r, rp) = (&res[k], &res_prev[k]);
+                    let rho_n = rho[p];
+                    let rho_star = rho_n + dt * (ab.now * r.0 + ab.prev * rp.0);
+                    let mut m_star = v[p] * rho_n + (r.1 * ab.now + rp.1 * ab.prev) * dt;
+                    match body_force {
+                        BodyForce::None => {}
+                        BodyForce::Uniform(b) => m_star += b * (rho_n * dt),
+                        BodyForce::Field(f) => m_star += f(&mesh.centre_of(p), t) * (rho_n * dt),
+                    }
+                    *rho_out = match handling {
+                        DensityHandling::MeshDensity => rho_star,
+                        _ => *rho_out,
+                    };
+                    let divisor_ok = rho_n > 0.0 && rho_star > 0.0;
+                    *v_out = if status[p] == SOLID && divisor_ok {
+                        new_velocity(handling, rho_n, rho_star, &m_star)
+                    } else {
+                        v[p]
+                    };
+                });
+            std::mem::swap(&mut self.residual, &mut self.residual_prev);
+            for (k, &p) in self.mesh.interior.iter().enumerate() {
+                self.v[p] = self.v_new[k];
+            }
+        }
+        self.timings.update += tu.elapsed().as_secs_f64();
+
+        // 5. Boundaries on the new velocity: fixed regions, extension into the void band, ghosts.
+        let tb = Instant::now();
+        for (p, v) in &self.region_cells.cells {
+            self.v[*p] = *v;
+        }
+        extend_velocity(&self.mesh, &self.status, &mut self.v);
+        self.fill_velocity_ghosts(t + dt);
+        if let Some(k) = (0..self.mesh.num_cells())
+            .find(|&k| !self.v[self.mesh.interior[k]].iter().all(|x| x.is_finite()))
+        {
+            let p = self.mesh.interior[k];
+            return Err(SolverError::NonFiniteCell {
+                step: self.step + 1,
+                time: t,
+                field: "velocity",
+                cell: unravel_compact(&self.mesh, k).to_vec(),
+                position: self.mesh.centre_of(p).iter().copied().collect(),
+            });
+        }
+        self.timings.boundaries += tb.elapsed().as_secs_f64();
+
+        // 6. Markers: interpolate v^{n+1} and ∇v^{n+1}, update F and x, then J, ρ, σ.
+        let tm = Instant::now();
+        velocity_gradient(&self.mesh, &self.v, &mut self.grad_v);
+        let input = MarkerUpdateInput {
+            mesh: &self.mesh,
+            v: &self.v,
+            grad_v: &self.grad_v,
+            materials: &self.materials,
+            regions: &self.regions,
+            dt,
+            f_update: self.scene.scheme.f_update,
+            advection: self.scene.scheme.advection,
+            density: handling,
+            step: self.step + 1,
+            time: t,
+        };
+        let speed = update_markers(&input, &mut self.markers)?;
+        self.cross_faces(t)?;
+        for face in &mut self.inflow {
+            self.inflow_mass += face.seed(t, dt, &mut self.markers, &self.materials, handling);
+        }
+        self.timings.markers += tm.elapsed().as_secs_f64();
+
+        // 7. Bookkeeping; the next step's CFL bound uses the new signal speed.
+        let max_v = par::max(self.mesh.num_cells(), |k| {
+            self.v[self.mesh.interior[k]].norm()
+        });
+        self.signal_speed = speed.max(max_v);
+        self.time = t + dt;
+        self.step += 1;
+        self.dt_prev = Some(dt);
+        Ok(())
+    }
+
+    /// Markers past a face: wrapped (periodic), removed (outflow, prescribed) or an error (walls).
+    fn cross_faces(&mut self, t: f64) -> Result<(), SolverError> {
+        let (lo, hi) = (self.scene.domain_min, self.scene.domain_max);
+        let n = self.markers.len();
+        self.remove.clear();
+        self.remove.resize(n, false);
+        let mut any_removed = false;
+        for i in 0..n {
+            for a in 0..D {
+                let x = self.markers.x[i][a];
+                let side = if x < lo[a] {
+                    0
+                } else if x >= hi[a] {
+                    1
+                } else {
+                    continue;
+                };
+                match &self.scene.faces[a][side] {
+                    Face::Periodic => {
+                        let l = hi[a] - lo[a];
+                        let mut w = x - l * ((x - lo[a]) / l).floor();
+                        if w >= hi[a] {
+                            w = lo[a];
+                        }
+                        self.markers.x[i][a] = w;
+                    }
+                    Face::Outflow | Face::Prescribed(_) => {
+                        self.remove[i] = true;
+                        any_removed = true;
+                    }
+                    _ => {
+                        return Err(SolverError::MarkerLeftDomain {
+                            step: self.step + 1,
+                            time: t,
+                            marker: i,
+                            position: self.markers.x[i].iter().copied().collect(),
+                            face: FACE_NAMES[a][side],
+                        })
+                    }
+                }
+            }
+        }
+        if any_removed {
+            for i in 0..n {
+                if self.remove[i] {
+                    self.outflow_mass += self.markers.mass(i, &self.materials);
+                }
+            }
+            self.markers.remove_flagged(&self.remove);
+        }
+        Ok(())
+    }
+
+    /// The next time step: `Δt = C h_min / max(|v| + c_p)`, never above the scene's fixed Δt.
+    pub fn stable_dt(&self) -> f64 {
+        let cfl = self.scene.scheme.cfl * self.mesh.h_min() / self.signal_speed;
+        match self.scene.scheme.dt {
+            Some(fixed) => cfl.min(fixed),
+            None => cfl,
+        }
+    }
+
+    /// Advances to `target` (s), calling `progress` after every step and recording diagnostics at
+    /// every output interval. The last two steps share what remains so AB2 never sees a sliver.
+    pub fn advance_to(
+        &mut self,
+        target: f64,
+        progress: &mut dyn FnMut(&Progress),
+    ) -> Result<(), SolverError> {
+        let interval = self.scene.output_interval;
+        let mut next_output = (self.history.last().map(|d| d.time).unwrap_or(0.0) + interval)
+            .min(self.scene.end_time);
+        while target - self.time > 1e-12 * target.abs().max(1e-300) {
+            let mut dt = self.stable_dt();
+            if !(dt.is_finite() && dt > 1e-14 * self.scene.end_time) {
+                return Err(SolverError::TimeStepCollapsed {
+                    step: self.step,
+                    time: self.time,
+                    dt,
+                    speed: self.signal_speed,
+                });
+            }
+            let remaining = target - self.time;
+            if remaining <= dt * (1.0 + 1e-9) {
+                dt = remaining;
+            } else if remaining < 2.0 * dt {
+                dt = 0.5 * remaining;
+            }
+            self.step(dt)?;
+            if self.time >= next_output - 1e-12 * next_output
+                || target - self.time <= 1e-12 * target
+            {
+                let td = Instant::now();
+                let d = self.diagnostics_now(dt);
+                self.history.push(d);
+                self.timings.diagnostics += td.elapsed().as_secs_f64();
+                while next_output <= self.time + 1e-12 * self.time {
+                    next_output += interval;
+                }
+            }
+            progress(&Progress {
+                step: self.step,
+                time: self.time,
+                target,
+                dt,
+            });
+        }
+        Ok(())
+    }
+
+    /// Runs to the scene's end time.
+    pub fn run(&mut self, progress: &mut dyn FnMut(&Progress)) -> Result<(), SolverError> {
+        let end = self.scene.end_time;
+        self.advance_to(end, progress)
+    }
+
+    /// Diagnostics at the current state (mesh quantities from the last transfer).
+    pub fn diagnostics_now(&self, dt: f64) -> Diagnostics {
+        let mesh = &self.mesh;
+        let vc = mesh.cell_volume();
+        let m = &self.markers;
+        let handling = self.scene.scheme.density;
+        let rho_cell = |k: usize| start_density(handling, &self.samples[k], self.rho_carried[k]);
+        let nc = mesh.num_cells();
+        let momentum: Vec<f64> = (0..D)
+            .map(|d| par::sum(nc, |k| rho_cell(k) * self.v[mesh.interior[k]][d]) * vc)
+            .collect();
+        Diagnostics {
+            step: self.step,
+            time: self.time,
+            dt,
+            markers: m.len(),
+            marker_mass: par::sum(m.len(), |i| m.mass(i, &self.materials)),
+            mesh_mass: par::sum(nc, rho_cell) * vc,
+            momentum,
+            kinetic_energy: 0.5
+                * vc
+                * par::sum(nc, |k| {
+                    rho_cell(k) * self.v[mesh.interior[k]].norm_squared()
+                }),
+            strain_energy: par::sum(m.len(), |i| {
+                m.V0[i] * self.materials[m.material[i] as usize].strain_energy_density(&m.F[i])
+            }),
+            min_j: par::min(m.len(), |i| m.F[i].determinant()),
+            max_j: par::max(m.len(), |i| m.F[i].determinant()),
+            max_speed: par::max(nc, |k| self.v[mesh.interior[k]].norm()),
+            inflow_mass: self.inflow_mass,
+            outflow_mass: self.outflow_mass,
+        }
+    }
+
+    /// Cell fields at the current time: a fresh transfer of the current markers (so density and
+    /// stress belong to the same time as the velocity).
+    pub fn cell_fields(&self) -> CellFields<D> {
+        let mesh = &self.mesh;
+        let mut markers = self.markers.clone();
+        markers.sort_by_cell(mesh);
+        let periodic: [bool; D] =
+            std::array::from_fn(|a| matches!(self.scene.faces[a][0], Face::Periodic));
+        let ctx = TransferContext {
+            mesh,
+            periodic,
+            options: self.scene.scheme.transfer,
+            volume_fraction: self.scene.scheme.volume_fraction,
+            markers_per_cell: self.scene.markers_per_cell,
+        };
+        let mut samples = vec![CellSample::default(); mesh.num_cells()];
+        markers_to_mesh(&ctx, &markers, &self.materials, &mut samples);
+        let handling = self.scene.scheme.density;
+        let vf = self.scene.scheme.void_fraction;
+        CellFields {
+            x: mesh.interior.iter().map(|&p| mesh.centre_of(p)).collect(),
+            phi: samples.iter().map(|s| s.phi).collect(),
+            rho: samples
+                .iter()
+                .enumerate()
+                .map(|(k, s)| start_density(handling, s, self.rho_carried[k]))
+                .collect(),
+            v: mesh.interior.iter().map(|&p| self.v[p]).collect(),
+            sigma: samples.iter().map(|s| s.sigma_bar * s.phi).collect(),
+            solid: samples.iter().map(|s| s.phi >= vf).collect(),
+        }
+    }
+
+    /// The markers (positions, reference positions, F, ρ, σ, ...).
+    pub fn markers(&self) -> &Markers<D> {
+        &self.markers
+    }
+
+    /// Marker velocities interpolated from the mesh velocity (m/s).
+    pub fn marker_velocities(&self) -> Vec<Vector<D>> {
+        self.markers
+            .x
+            .iter()
+            .map(|x| crate::marker_update::interpolate(&self.mesh, &self.v, x))
+            .collect()
+    }
+
+    /// The mesh.
+    pub fn mesh(&self) -> &Mesh<D> {
+        &self.mesh
+    }
+
+    /// The validated scene.
+    pub fn scene(&self) -> &ValidScene<D> {
+        &self.scene
+    }
+
+    /// Simulated time (s).
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// Steps taken.
+    pub fn steps(&self) -> u64 {
+        self.step
+    }
+
+    /// Diagnostics recorded so far (t = 0 first).
+    pub fn history(&self) -> &[Diagnostics] {
+        &self.history
+    }
+
+    /// Wall time per phase so far.
+    pub fn timings(&self) -> PhaseTimes {
+        self.timings
+    }
+
+    /// Materials by index.
+    pub fn materials(&self) -> &[Material] {
+        &self.materials
+    }
+
+    /// Embedded deformation gradient of marker i.
+    pub fn marker_f(&self, i: usize) -> Matrix3<f64> {
+        self.markers.F[i]
+    }
+}

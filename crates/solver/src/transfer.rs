@@ -1,0 +1,205 @@
+//! Step 1, markers → mesh (DESIGN.md §3.1; paper §3(2)).
+//!
+//! Cell stress and density by inverse-distance weighting (IDW) of the markers within radius R of
+//! the cell centre, `σ̄_c = Σ w_p σ_p / Σ w_p`, with Franke's modified Shepard weight
+//! `w = ((R − d)₊ / (R d))^p` (default) or Shepard's `w = d^(−p)`; a marker at the centre gives its
+//! value directly. Solid volume fraction `φ_c = min(1, Σ_p V_p N_c(x_p) / V_c)` with the
+//! multilinear hat `N_c` and `V_p = J_p V0_p` (or the marker count option). Mixture values:
+//! `ρ_c = φ_c ρ̄_c`, `σ_c = φ_c σ̄_c`.
+//!
+//! Every cell gathers from the cell-sorted marker index; nothing is scattered, so the result does
+//! not depend on the thread count.
+
+use rayon::prelude::*;
+
+use crate::markers::{unravel_compact, Markers};
+use crate::material::Material;
+use crate::mesh::{Mesh, Tensor};
+use crate::scene::{IdwWeight, TransferOptions, VolumeFraction};
+
+/// Per-cell results of the transfer (compact ordering).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CellSample<const D: usize> {
+    /// Solid volume fraction φ.
+    pub phi: f64,
+    /// IDW density ρ̄ (kg/m³); 0 where no marker is within R.
+    pub rho_bar: f64,
+    /// IDW reference density ρ̄0 (kg/m³) (for incompressible handling).
+    pub rho0_bar: f64,
+    /// IDW stress σ̄ (Pa).
+    pub sigma_bar: Tensor<D>,
+    /// IDW P-wave speed (m/s).
+    pub c_bar: f64,
+    /// Whether any marker lies within the transfer radius or the hat support.
+    pub near: bool,
+}
+
+impl<const D: usize> Default for CellSample<D> {
+    fn default() -> Self {
+        Self {
+            phi: 0.0,
+            rho_bar: 0.0,
+            rho0_bar: 0.0,
+            sigma_bar: Tensor::<D>::zeros(),
+            c_bar: 0.0,
+            near: false,
+        }
+    }
+}
+
+/// The IDW weight of a marker at distance `d` from a cell centre, radius `r`, exponent `p`;
+/// `None` outside the radius.
+#[inline]
+pub fn idw_weight(weight: IdwWeight, d: f64, r: f64, p: f64) -> Option<f64> {
+    if d >= r {
+        return None;
+    }
+    Some(match weight {
+        IdwWeight::Franke => ((r - d) / (r * d)).powf(p),
+        IdwWeight::Shepard => d.powf(-p),
+    })
+}
+
+/// Geometry the transfer needs: which axes wrap around.
+#[derive(Clone, Copy, Debug)]
+pub struct TransferContext<'a, const D: usize> {
+    /// The mesh.
+    pub mesh: &'a Mesh<D>,
+    /// Periodic axes.
+    pub periodic: [bool; D],
+    /// Options.
+    pub options: TransferOptions,
+    /// Volume fraction measure.
+    pub volume_fraction: VolumeFraction,
+    /// Markers per cell per axis (for the count measure).
+    pub markers_per_cell: usize,
+}
+
+/// Gathers the transfer for every cell into `out` (compact ordering, length = cells).
+pub fn markers_to_mesh<const D: usize>(
+    ctx: &TransferContext<'_, D>,
+    markers: &Markers<D>,
+    materials: &[Material],
+    out: &mut [CellSample<D>],
+) {
+    let mesh = ctx.mesh;
+    let r = ctx.options.radius * mesh.h_max();
+    let reach: [usize; D] = std::array::from_fn(|d| (r / mesh.h[d]).ceil().max(1.0) as usize);
+    let per_cell = (ctx.markers_per_cell as f64).powi(D as i32);
+    let vc = mesh.cell_volume();
+    let extent = mesh
+        .h
+        .component_mul(&nalgebra::SVector::<f64, D>::from_fn(|d, _| {
+            mesh.n[d] as f64
+        }));
+    let eps = 1e-12 * mesh.h_min();
+    out.par_iter_mut().enumerate().for_each(|(k, out)| {
+        let idx = unravel_compact(mesh, k);
+        let xc = {
+            let mut x = mesh.origin;
+            for d in 0..D {
+                x[d] += (idx[d] as f64 + 0.5) * mesh.h[d];
+            }
+            x
+        };
+        let mut wsum = 0.0;
+        let mut rho = 0.0;
+        let mut rho0 = 0.0;
+        let mut sigma = Tensor::<D>::zeros();
+        let mut c = 0.0;
+        let mut exact: Option<usize> = None;
+        let mut vol = 0.0;
+        let mut near = false;
+        // Iterate the (2 reach + 1)^D block of neighbour cells.
+        let span: [usize; D] = std::array::from_fn(|d| 2 * reach[d] + 1);
+        let total: usize = span.iter().product();
+        'blocks: for b in 0..total {
+            let mut rem = b;
+            let mut nb = [0usize; D];
+            let mut shift = nalgebra::SVector::<f64, D>::zeros();
+            let mut hat_block = true;
+            for d in 0..D {
+                let o = (rem % span[d]) as isize - reach[d] as isize;
+                rem /= span[d];
+                hat_block &= o.abs() <= 1;
+                let mut j = idx[d] as isize + o;
+                let n = mesh.n[d] as isize;
+                if j < 0 || j >= n {
+                    if !ctx.periodic[d] {
+                        continue 'blocks;
+                    }
+                    // A marker in the wrapped cell sits one period away from this centre.
+                    let wraps = j.div_euclid(n);
+                    j = j.rem_euclid(n);
+                    shift[d] = wraps as f64 * extent[d];
+                }
+                nb[d] = j as usize;
+            }
+            let kc = mesh.compact(nb);
+            let (s, e) = (
+                markers.cell_start[kc] as usize,
+                markers.cell_start[kc + 1] as usize,
+            );
+            for p in s..e {
+                let xp = markers.x[p] + shift;
+                let dx = xp - xc;
+                if hat_block {
+                    let mut hat = 1.0;
+                    for d in 0..D {
+                        hat *= (1.0 - dx[d].abs() / mesh.h[d]).max(0.0);
+                    }
+                    if hat > 0.0 {
+                        near = true;
+                        vol += markers.F[p].determinant() * markers.V0[p] * hat;
+                    }
+                }
+                let dist = dx.norm();
+                if dist < eps {
+                    exact.get_or_insert(p);
+                    continue;
+                }
+                if let Some(w) = idw_weight(ctx.options.weight, dist, r, ctx.options.exponent) {
+                    near = true;
+                    wsum += w;
+                    rho += w * markers.rho[p];
+                    rho0 += w * materials[markers.material[p] as usize].rho0;
+                    sigma += markers.sigma[p] * w;
+                    c += w * markers.c[p];
+                }
+            }
+        }
+        let phi = match ctx.volume_fraction {
+            VolumeFraction::Volume => (vol / vc).min(1.0),
+            VolumeFraction::Count => {
+                let s = markers.cell_start[k] as usize;
+                let e = markers.cell_start[k + 1] as usize;
+                ((e - s) as f64 / per_cell).min(1.0)
+            }
+        };
+        *out = if let Some(p) = exact {
+            CellSample {
+                phi,
+                rho_bar: markers.rho[p],
+                rho0_bar: materials[markers.material[p] as usize].rho0,
+                sigma_bar: markers.sigma[p],
+                c_bar: markers.c[p],
+                near: true,
+            }
+        } else if wsum > 0.0 {
+            CellSample {
+                phi,
+                rho_bar: rho / wsum,
+                rho0_bar: rho0 / wsum,
+                sigma_bar: sigma / wsum,
+                c_bar: c / wsum,
+                near,
+            }
+        } else {
+            CellSample {
+                phi,
+                near,
+                ..Default::default()
+            }
+        };
+    });
+}
