@@ -1,0 +1,141 @@
+//! Uniaxial compression: homogeneous compression at a constant stretch rate, a 1D block hitting
+//! a rigid wall (Rankine–Hugoniot), and static uniaxial-strain / uniaxial-stress states.
+
+use crate::dual::{derivatives2, Dual, Real};
+
+use crate::material::Elastic;
+use crate::tensor::M3;
+use crate::{ExactSolution, PointState};
+
+/// Homogeneous uniaxial-strain compression along x at constant stretch rate `rate` (1/s):
+/// `λ1(t) = 1 + rate t`, `x = x0 + λ1 (X − x0)`, `v = rate (X − x0)`, `F = diag(λ1, 1, 1)`,
+/// `ρ = ρ0/λ1`, `σ = σ(F)`. Exact for every material (σ is uniform and Dv/Dt = 0, so mass and
+/// momentum hold identically); valid while λ1 > 0, i.e. `t < −1/rate` for compression.
+#[derive(Clone, Copy, Debug)]
+pub struct HomogeneousCompression {
+    /// Stretch rate dλ1/dt (1/s), negative to compress.
+    pub rate: f64,
+    /// The fixed point x0 (m), for example a wall.
+    pub fixed_point: f64,
+    /// Material.
+    pub material: Elastic,
+}
+
+impl HomogeneousCompression {
+    /// Stretch λ1(t).
+    pub fn stretch(&self, t: f64) -> f64 {
+        1.0 + self.rate * t
+    }
+}
+
+impl<const D: usize> ExactSolution<D> for HomogeneousCompression {
+    fn state(&self, x: &[f64; D], t: f64) -> PointState<D> {
+        let l = self.stretch(t);
+        let xr0 = self.fixed_point + (x[0] - self.fixed_point) / l;
+        let mut reference = *x;
+        reference[0] = xr0;
+        let mut v = [0.0; D];
+        v[0] = self.rate * (xr0 - self.fixed_point);
+        PointState::uniaxial_nd(&self.material, *x, reference, v, l)
+    }
+    fn material(&self) -> Elastic {
+        self.material
+    }
+}
+
+/// A 1D block on `[0, L]` moving at speed V towards a rigid wall at x = 0, in contact at t = 0.
+/// A compression shock runs from the wall at Lagrangian speed U solving the Rankine–Hugoniot
+/// conditions `F1 = 1 − V/U`, `P11(F1) = −ρ0 U V` (for Hookean U = c exactly). Behind it
+/// (x < (U − V) t) the material rests at F1; ahead it moves at −V undeformed. Valid until the shock
+/// reaches the free end, t < L/U (then a release wave starts).
+#[derive(Clone, Copy, Debug)]
+pub struct WallImpact {
+    /// Impact speed V > 0 (m/s).
+    pub speed: f64,
+    /// Block length L (m).
+    pub length: f64,
+    /// Material.
+    pub material: Elastic,
+}
+
+impl WallImpact {
+    /// Lagrangian shock speed U (m/s): root of `P11(1 − V/U) + ρ0 U V = 0` for U > V, by
+    /// bisection then Newton.
+    pub fn shock_speed(&self) -> f64 {
+        let (v, rho0) = (self.speed, self.material.rho0);
+        let g = |u: f64| self.material.uniaxial_p11(1.0 - v / u) + rho0 * u * v;
+        let (mut lo, mut hi) = (v * (1.0 + 1e-9), 100.0 * self.material.p_wave_speed() + v);
+        // g(lo) < 0 (huge compression), g(hi) > 0.
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if g(mid) > 0.0 {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+            if hi - lo < 1e-14 * hi {
+                break;
+            }
+        }
+        0.5 * (lo + hi)
+    }
+    /// Compressed stretch F1 = 1 − V/U behind the shock.
+    pub fn compressed_stretch(&self) -> f64 {
+        1.0 - self.speed / self.shock_speed()
+    }
+    /// Time at which the shock reaches the free end (s).
+    pub fn valid_until(&self) -> f64 {
+        self.length / self.shock_speed()
+    }
+}
+
+impl ExactSolution<1> for WallImpact {
+    fn state(&self, x: &[f64; 1], t: f64) -> PointState<1> {
+        let u = self.shock_speed();
+        let f1 = 1.0 - self.speed / u;
+        let xs = (u - self.speed) * t;
+        if x[0] < xs {
+            PointState::uniaxial(&self.material, x[0], x[0] / f1, 0.0, f1)
+        } else {
+            PointState::uniaxial(
+                &self.material,
+                x[0],
+                x[0] + self.speed * t,
+                -self.speed,
+                1.0,
+            )
+        }
+    }
+    fn material(&self) -> Elastic {
+        self.material
+    }
+}
+
+/// Stress in homogeneous uniaxial strain, F = diag(a, 1, 1) (Pa, 3×3).
+pub fn uniaxial_strain_stress(material: &Elastic, a: f64) -> [[f64; 3]; 3] {
+    let f = M3([[a, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]);
+    material.cauchy(&f).values()
+}
+
+/// Homogeneous uniaxial stress: axial stretch `a`, lateral stretch b solving σ22(diag(a, b, b)) = 0
+/// by Newton with an exact derivative. Returns (b, σ11).
+pub fn uniaxial_stress_state(material: &Elastic, a: f64) -> (f64, f64) {
+    let s22 = |b: Dual<Dual<f64>>| {
+        let (aa, z) = (Dual::cst(a), Dual::cst(0.0));
+        material
+            .cauchy(&M3([[aa, z, z], [z, b, z], [z, z, b]]))
+            .at(1, 1)
+    };
+    // Small-strain start: b = 1 − ν (a − 1).
+    let mut b = 1.0 - material.poisson_ratio() * (a - 1.0);
+    for _ in 0..60 {
+        let (r, dr, _) = derivatives2(s22, b);
+        let step = r / dr;
+        b -= step;
+        if step.abs() < 1e-15 {
+            break;
+        }
+    }
+    let f = M3([[a, 0.0, 0.0], [0.0, b, 0.0], [0.0, 0.0, b]]);
+    (b, material.cauchy(&f).values()[0][0])
+}

@@ -1,0 +1,304 @@
+//! Finite-element reference for the 2D cantilever: linear elasticity (plane strain or plane
+//! stress) on biquadratic 9-node quadrilaterals (Q9, 3×3 Gauss), clamped at x = 0, assembled
+//! sparse and solved with faer's sparse Cholesky; the first natural frequency by inverse
+//! iteration on `K φ = ω² M φ` with the consistent mass matrix.
+//!
+//! Our choice of element: Q9 does not shear-lock in bending, so the tip deflection converges at
+//! a usable rate on a few elements through the height (bilinear Q4 would need far more).
+//! Loads: a tip load P (per unit width) as a uniform shear traction P/H on the end x = L, and/or
+//! self-weight ρ g per unit volume. The clamp fixes both displacement components on x = 0, which
+//! makes the corners singular; the observed order is measured, not assumed.
+
+use faer::prelude::*;
+use faer::sparse::{SparseColMat, Triplet};
+use faer::Side;
+
+use crate::cantilever::{Cantilever, Section};
+
+/// A Q9 mesh of the beam `[0, L] × [−H/2, H/2]` with `nx × ny` elements.
+#[derive(Clone, Copy, Debug)]
+pub struct BeamMesh {
+    /// Elements along the length.
+    pub nx: usize,
+    /// Elements through the height.
+    pub ny: usize,
+}
+
+/// Results of one FE solve.
+#[derive(Clone, Copy, Debug)]
+pub struct FeResult {
+    /// Mesh.
+    pub mesh: BeamMesh,
+    /// Degrees of freedom.
+    pub dofs: usize,
+    /// Downward displacement of the tip mid-node (x = L, y = 0) (m).
+    pub tip_deflection: f64,
+    /// First natural frequency (Hz), when requested.
+    pub first_frequency: Option<f64>,
+}
+
+/// Why the FE reference failed.
+#[derive(Clone, Debug, thiserror::Error)]
+pub enum FeError {
+    /// The stiffness matrix could not be factorised.
+    #[error("sparse Cholesky failed: {0}")]
+    Factorisation(String),
+    /// The mesh or section is not supported.
+    #[error("{0}")]
+    Unsupported(&'static str),
+}
+
+/// 1D quadratic Lagrange shape functions on [−1, 1] at nodes −1, 0, 1, and their derivatives.
+fn quad1d(s: f64) -> ([f64; 3], [f64; 3]) {
+    (
+        [0.5 * s * (s - 1.0), 1.0 - s * s, 0.5 * s * (s + 1.0)],
+        [s - 0.5, -2.0 * s, s + 0.5],
+    )
+}
+
+const GAUSS3: [(f64, f64); 3] = [
+    (-0.774_596_669_241_483_4, 5.0 / 9.0),
+    (0.0, 8.0 / 9.0),
+    (0.774_596_669_241_483_4, 5.0 / 9.0),
+];
+
+/// Linear FE solve of the cantilever under tip load `p` (N per unit width, down) and gravity `g`
+/// (m/s², down), optionally with the first natural frequency.
+pub fn solve_cantilever(
+    beam: &Cantilever,
+    mesh: BeamMesh,
+    p: f64,
+    g: f64,
+    frequency: bool,
+) -> Result<FeResult, FeError> {
+    let (e, nu) = (beam.youngs_modulus, beam.poisson_ratio);
+    let dmat: [[f64; 3]; 3] = match beam.section {
+        Section::PlaneStrain => {
+            let (l, m) = (
+                e * nu / ((1.0 + nu) * (1.0 - 2.0 * nu)),
+                e / (2.0 * (1.0 + nu)),
+            );
+            [[l + 2.0 * m, l, 0.0], [l, l + 2.0 * m, 0.0], [0.0, 0.0, m]]
+        }
+        Section::PlaneStress => {
+            let c = e / (1.0 - nu * nu);
+            [
+                [c, c * nu, 0.0],
+                [c * nu, c, 0.0],
+                [0.0, 0.0, c * (1.0 - nu) / 2.0],
+            ]
+        }
+        Section::ThreeD => {
+            return Err(FeError::Unsupported(
+                "the FE reference is 2D (plane strain or plane stress)",
+            ))
+        }
+    };
+    let (nx, ny) = (mesh.nx, mesh.ny);
+    let (px, py) = (2 * nx + 1, 2 * ny + 1);
+    let (hx, hy) = (beam.length / nx as f64, beam.height / ny as f64);
+    let node = |i: usize, j: usize| j * px + i;
+    // Free-dof numbering: nodes at x = 0 (i = 0) are clamped.
+    let mut dof = vec![usize::MAX; 2 * px * py];
+    let mut nfree = 0;
+    for j in 0..py {
+        for i in 1..px {
+            for c in 0..2 {
+                dof[2 * node(i, j) + c] = nfree;
+                nfree += 1;
+            }
+        }
+    }
+    let jac = hx * hy / 4.0;
+    let mut k_trip: Vec<Triplet<usize, usize, f64>> = Vec::with_capacity(nx * ny * 18 * 18);
+    let mut m_trip: Vec<Triplet<usize, usize, f64>> = Vec::new();
+    let mut f = vec![0.0; nfree];
+    for ey in 0..ny {
+        for ex in 0..nx {
+            let nodes: Vec<usize> = (0..9)
+                .map(|a| node(2 * ex + a % 3, 2 * ey + a / 3))
+                .collect();
+            let mut ke = [[0.0; 18]; 18];
+            let mut me = [[0.0; 9]; 9];
+            let mut fe_ = [0.0; 9];
+            for &(s, ws) in &GAUSS3 {
+                for &(t, wt) in &GAUSS3 {
+                    let (ns, dns) = quad1d(s);
+                    let (nt, dnt) = quad1d(t);
+                    let w = ws * wt * jac;
+                    let mut n = [0.0; 9];
+                    let mut dx = [0.0; 9];
+                    let mut dy = [0.0; 9];
+                    for a in 0..9 {
+                        let (ia, ja) = (a % 3, a / 3);
+                        n[a] = ns[ia] * nt[ja];
+                        dx[a] = dns[ia] * nt[ja] * 2.0 / hx;
+                        dy[a] = ns[ia] * dnt[ja] * 2.0 / hy;
+                    }
+                    for a in 0..9 {
+                        let ba = [[dx[a], 0.0], [0.0, dy[a]], [dy[a], dx[a]]];
+                        for b in 0..9 {
+                            let bb = [[dx[b], 0.0], [0.0, dy[b]], [dy[b], dx[b]]];
+                            for ca in 0..2 {
+                                for cb in 0..2 {
+                                    let mut v = 0.0;
+                                    for r in 0..3 {
+                                        for s2 in 0..3 {
+                                            v += ba[r][ca] * dmat[r][s2] * bb[s2][cb];
+                                        }
+                                    }
+                                    ke[2 * a + ca][2 * b + cb] += v * w;
+                                }
+                            }
+                            me[a][b] += beam.rho0 * n[a] * n[b] * w;
+                        }
+                        fe_[a] += -beam.rho0 * g * n[a] * w;
+                    }
+                }
+            }
+            for a in 0..9 {
+                let fa = dof[2 * nodes[a] + 1];
+                if fa != usize::MAX {
+                    f[fa] += fe_[a];
+                }
+                for b in 0..9 {
+                    for ca in 0..2 {
+                        let ra = dof[2 * nodes[a] + ca];
+                        if ra == usize::MAX {
+                            continue;
+                        }
+                        for cb in 0..2 {
+                            let rb = dof[2 * nodes[b] + cb];
+                            if rb == usize::MAX {
+                                continue;
+                            }
+                            k_trip.push(Triplet::new(ra, rb, ke[2 * a + ca][2 * b + cb]));
+                            if ca == cb {
+                                m_trip.push(Triplet::new(ra, rb, me[a][b]));
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+    // Tip load: uniform traction −P/H on x = L, consistent weights (1, 4, 1) h/6 per edge.
+    for ey in 0..ny {
+        for (k, w) in [(0, 1.0), (1, 4.0), (2, 1.0)] {
+            let d = dof[2 * node(px - 1, 2 * ey + k) + 1];
+            f[d] += -p / beam.height * hy * w / 6.0;
+        }
+    }
+    let kmat = SparseColMat::<usize, f64>::try_new_from_triplets(nfree, nfree, &k_trip)
+        .map_err(|e| FeError::Factorisation(format!("{e:?}")))?;
+    let llt = kmat
+        .sp_cholesky(Side::Lower)
+        .map_err(|e| FeError::Factorisation(format!("{e:?}")))?;
+    let rhs = Col::<f64>::from_fn(nfree, |i| f[i]);
+    let u = llt.solve(&rhs);
+    let tip = dof[2 * node(px - 1, ny) + 1];
+    let tip_deflection = -u[tip];
+    let first_frequency = if frequency {
+        let mmat = SparseColMat::<usize, f64>::try_new_from_triplets(nfree, nfree, &m_trip)
+            .map_err(|e| FeError::Factorisation(format!("{e:?}")))?;
+        // Inverse iteration from the static self-weight shape (close to mode 1).
+        let mut x = Col::<f64>::from_fn(nfree, |i| if i % 2 == 1 { 1.0 } else { 0.0 });
+        let mut lambda = 0.0;
+        for _ in 0..200 {
+            let mx = &mmat * &x;
+            let y = llt.solve(&mx);
+            let ky = &kmat * &y;
+            let my = &mmat * &y;
+            let (num, den) = (dot(&y, &ky), dot(&y, &my));
+            let new = num / den;
+            let norm = den.sqrt();
+            x = Col::<f64>::from_fn(nfree, |i| y[i] / norm);
+            if (new - lambda).abs() < 1e-14 * new {
+                lambda = new;
+                break;
+            }
+            lambda = new;
+        }
+        Some(lambda.sqrt() / (2.0 * std::f64::consts::PI))
+    } else {
+        None
+    };
+    Ok(FeResult {
+        mesh,
+        dofs: nfree,
+        tip_deflection,
+        first_frequency,
+    })
+}
+
+fn dot(a: &Col<f64>, b: &Col<f64>) -> f64 {
+    (0..a.nrows()).map(|i| a[i] * b[i]).sum()
+}
+
+/// A mesh-convergence study on `ny = n0, 2 n0, 4 n0` elements through the height (aspect ratio
+/// one): the three results, the observed order `p = log2((q1 − q2)/(q2 − q3))` of the tip
+/// deflection, and its Richardson extrapolation `q3 + (q3 − q2)/(2^p − 1)`.
+#[derive(Clone, Debug)]
+pub struct FeStudy {
+    /// The three solves, coarse to fine.
+    pub levels: Vec<FeResult>,
+    /// Observed order of the tip deflection.
+    pub order: f64,
+    /// Richardson-extrapolated tip deflection (m).
+    pub extrapolated_tip: f64,
+    /// Richardson-extrapolated first frequency (Hz), when computed (with the same order formula
+    /// applied to the frequencies).
+    pub extrapolated_frequency: Option<f64>,
+}
+
+/// Runs the three-level study; `n0` elements through the height on the coarsest.
+pub fn convergence_study(
+    beam: &Cantilever,
+    n0: usize,
+    p: f64,
+    g: f64,
+    frequency: bool,
+) -> Result<FeStudy, FeError> {
+    let aspect = (beam.length / beam.height).round().max(1.0) as usize;
+    let levels: Vec<FeResult> = [1, 2, 4]
+        .iter()
+        .map(|&k| {
+            solve_cantilever(
+                beam,
+                BeamMesh {
+                    nx: aspect * n0 * k,
+                    ny: n0 * k,
+                },
+                p,
+                g,
+                frequency,
+            )
+        })
+        .collect::<Result<_, _>>()?;
+    let rich = |q: [f64; 3]| {
+        let order = ((q[0] - q[1]) / (q[1] - q[2])).abs().log2();
+        (order, q[2] + (q[2] - q[1]) / (2f64.powf(order) - 1.0))
+    };
+    let (order, extrapolated_tip) = rich([
+        levels[0].tip_deflection,
+        levels[1].tip_deflection,
+        levels[2].tip_deflection,
+    ]);
+    let extrapolated_frequency = if frequency {
+        let q = [
+            levels[0].first_frequency,
+            levels[1].first_frequency,
+            levels[2].first_frequency,
+        ]
+        .map(|f| f.unwrap_or(f64::NAN));
+        Some(rich(q).1)
+    } else {
+        None
+    };
+    Ok(FeStudy {
+        levels,
+        order,
+        extrapolated_tip,
+        extrapolated_frequency,
+    })
+}
