@@ -1,1 +1,138 @@
-fn main() {}
+//! `cargo xtask`: a thin CLI over mpfv-verify. It parses arguments and calls the harness.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(name = "cargo xtask", about = "mpfv: verify, run")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run the verification suite (case files in verification/) and write reports/.
+    Verify {
+        /// The CI-sized suite (fewer levels and cases).
+        #[arg(long)]
+        quick: bool,
+        /// Exit non-zero if any gate fails, with a table of what failed.
+        #[arg(long)]
+        gate: bool,
+        /// Run only the case with this name.
+        #[arg(long)]
+        case: Option<String>,
+        /// Output folder.
+        #[arg(long, default_value = "reports")]
+        out: PathBuf,
+        /// Folder with the case files.
+        #[arg(long, default_value = "verification")]
+        cases: PathBuf,
+        /// Solver threads (0: all cores).
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Run one scene: progress, the diagnostics table, results as JSON.
+    Run {
+        /// Scene file (JSON).
+        scene: PathBuf,
+        /// Results file (default: reports/runs/<scene name>.json).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// No progress output.
+        #[arg(long)]
+        quiet: bool,
+        /// Solver threads (0: all cores).
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
+    },
+}
+
+fn threads(n: usize) -> Result<()> {
+    if n > 0 {
+        rayon_init(n)?;
+    }
+    Ok(())
+}
+
+fn rayon_init(n: usize) -> Result<()> {
+    mpfv_verify::set_global_threads(n)
+        .map_err(anyhow::Error::msg)
+        .context("--threads")
+}
+
+fn main() -> ExitCode {
+    match real_main() {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn real_main() -> Result<ExitCode> {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Verify {
+            quick,
+            gate,
+            case,
+            out,
+            cases,
+            threads: n,
+            quiet,
+        } => {
+            let opts = mpfv_verify::SuiteOptions {
+                cases_dir: cases,
+                out_dir: out.clone(),
+                quick,
+                case,
+                threads: n,
+                progress: !quiet,
+            };
+            let summary = mpfv_verify::run_suite(&opts).map_err(anyhow::Error::msg)?;
+            println!("{}", mpfv_verify::report::index_table_text(&summary));
+            println!(
+                "reports written to {}/index.md and {}/index.html",
+                out.display(),
+                out.display()
+            );
+            let failed = mpfv_verify::report::failed_gates(&summary);
+            if gate && !failed.is_empty() {
+                eprintln!("\n{} gate(s) failed:", failed.len());
+                for f in &failed {
+                    eprintln!("  {f}");
+                }
+                return Ok(ExitCode::FAILURE);
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Run {
+            scene,
+            out,
+            quiet,
+            threads: n,
+        } => {
+            threads(n)?;
+            let out = out.unwrap_or_else(|| {
+                let stem = scene
+                    .file_stem()
+                    .map(|s| s.to_string_lossy().to_string())
+                    .unwrap_or_else(|| "run".into());
+                PathBuf::from("reports")
+                    .join("runs")
+                    .join(format!("{stem}.json"))
+            });
+            mpfv_verify::run::run_scene(&scene, &out, quiet).map_err(anyhow::Error::msg)?;
+            Ok(ExitCode::SUCCESS)
+        }
+    }
+}

@@ -38,6 +38,12 @@ impl<const D: usize> ExactSolution<D> for HomogeneousCompression {
         v[0] = self.rate * (xr0 - self.fixed_point);
         PointState::uniaxial_nd(&self.material, *x, reference, v, l)
     }
+    #[allow(non_snake_case)]
+    fn state_at_reference(&self, X: &[f64; D], t: f64) -> PointState<D> {
+        let mut x = *X;
+        x[0] = self.fixed_point + self.stretch(t) * (X[0] - self.fixed_point);
+        self.state(&x, t)
+    }
     fn material(&self) -> Elastic {
         self.material
     }
@@ -105,6 +111,16 @@ impl ExactSolution<1> for WallImpact {
                 1.0,
             )
         }
+    }
+    #[allow(non_snake_case)]
+    fn state_at_reference(&self, X: &[f64; 1], t: f64) -> PointState<1> {
+        let u = self.shock_speed();
+        let x = if X[0] < u * t {
+            (1.0 - self.speed / u) * X[0]
+        } else {
+            X[0] - self.speed * t
+        };
+        self.state(&[x], t)
     }
     fn material(&self) -> Elastic {
         self.material

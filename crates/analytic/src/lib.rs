@@ -82,6 +82,9 @@ impl PointState<1> {
 pub trait ExactSolution<const D: usize>: Send + Sync {
     /// The state at spatial point x and time t.
     fn state(&self, x: &[f64; D], t: f64) -> PointState<D>;
+    /// The state of the material point X at time t (Lagrangian evaluation).
+    #[allow(non_snake_case)]
+    fn state_at_reference(&self, X: &[f64; D], t: f64) -> PointState<D>;
     /// Body force per unit mass b(x, t) (m/s²) the solution needs; zero unless manufactured.
     fn body_force(&self, _x: &[f64; D], _t: f64) -> [f64; D] {
         [0.0; D]

@@ -158,6 +158,10 @@ impl<M: MotionMap<D>, const D: usize> ExactSolution<D> for Manufactured<M, D> {
     fn state(&self, x: &[f64; D], t: f64) -> PointState<D> {
         self.at(x, t).state
     }
+    #[allow(non_snake_case)]
+    fn state_at_reference(&self, X: &[f64; D], t: f64) -> PointState<D> {
+        self.at_reference(X, t).state
+    }
     fn body_force(&self, x: &[f64; D], t: f64) -> [f64; D] {
         self.at(x, t).b
     }

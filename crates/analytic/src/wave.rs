@@ -107,6 +107,10 @@ impl ExactSolution<1> for ElasticWave1d {
     fn state(&self, x: &[f64; 1], t: f64) -> PointState<1> {
         self.state_at_reference(self.reference_of(x[0], t), t)
     }
+    #[allow(non_snake_case)]
+    fn state_at_reference(&self, X: &[f64; 1], t: f64) -> PointState<1> {
+        ElasticWave1d::state_at_reference(self, X[0], t)
+    }
     fn material(&self) -> Elastic {
         self.material
     }

@@ -1,80 +1,105 @@
 //! Void handling (DESIGN.md §3): velocity extended from the solid into a band of two cells, so
 //! that markers near a free surface see the solid's velocity; cells beyond the band get zero.
 //!
-//! Our choice of extension (the paper is silent): each band cell takes the mean velocity of its
-//! face neighbours in the previous layer (solid for the first layer, first layer for the second),
-//! a Jacobi sweep that does not depend on the order cells are visited in.
+//! Cells are `SOLID` (φ ≥ void fraction: velocity from the momentum update), `EXTEND` (thin
+//! cells with 0 < φ < void fraction, and every cell within two face layers of a cell with φ > 0),
+//! or `VOID`. The two band layers are counted from the cells that hold any solid (φ > 0), not
+//! from the `SOLID` ones: a marker always lies in a cell with φ > 0, and the central velocity
+//! gradient its interpolation stencil reads must not see the zero velocity beyond the band (it
+//! did, and a translating body in void picked up spurious strain at its leading edge).
+//!
+//! Extension (our choice, the paper is silent): layer by layer outward from the `SOLID` cells,
+//! each `EXTEND` cell takes the mean velocity of its face neighbours set in earlier layers: a
+//! Jacobi sweep that does not depend on the order cells are visited in.
 
 use rayon::prelude::*;
 
 use crate::mesh::{Mesh, Vector};
 
-/// Cell status, padded storage.
+/// A cell with φ below the threshold beyond the band.
 pub const VOID: u8 = 0;
 /// A cell with φ ≥ the void fraction.
 pub const SOLID: u8 = 1;
-/// First band layer.
-pub const BAND1: u8 = 2;
-/// Second band layer.
-pub const BAND2: u8 = 3;
+/// A thin or band cell whose velocity is extended from the solid.
+pub const EXTEND: u8 = 2;
+/// Marks cells with φ > 0 during classification (internal).
+pub const OCCUPIED: u8 = 3;
 
-/// Classifies void cells into the two band layers around `SOLID` cells (in place on the padded
-/// status array; ghosts stay as they are).
+/// Band depth in face layers beyond the cells that hold solid.
+pub const BAND_LAYERS: usize = 2;
+
+/// Turns a status array of `SOLID` / `OCCUPIED` (0 < φ < threshold) / `VOID` into `SOLID` /
+/// `EXTEND` / `VOID` (in place on the padded array; ghosts are read as they are).
 pub fn classify_band<const D: usize>(mesh: &Mesh<D>, status: &mut [u8], scratch: &mut Vec<u8>) {
-    for (layer, from) in [(BAND1, SOLID), (BAND2, BAND1)] {
+    for &p in &mesh.interior {
+        if status[p] == OCCUPIED {
+            status[p] = EXTEND;
+        }
+    }
+    // `holds solid` = SOLID or EXTEND at this point; grow the band from those.
+    for _ in 0..BAND_LAYERS {
         scratch.clear();
         scratch.extend_from_slice(status);
         let snapshot = &*scratch;
-        let updates: Vec<(usize, u8)> = mesh
+        let updates: Vec<usize> = mesh
             .interior
             .par_iter()
-            .filter_map(|&p| {
-                if snapshot[p] != VOID {
-                    return None;
-                }
-                let touches = (0..D).any(|a| {
-                    let s = mesh.stride[a];
-                    snapshot[p - s] == from || snapshot[p + s] == from
-                });
-                touches.then_some((p, layer))
+            .filter(|&&p| {
+                snapshot[p] == VOID
+                    && (0..D).any(|a| {
+                        let s = mesh.stride[a];
+                        snapshot[p - s] != VOID || snapshot[p + s] != VOID
+                    })
             })
+            .copied()
             .collect();
-        for (p, l) in updates {
-            status[p] = l;
+        for p in updates {
+            status[p] = EXTEND;
         }
     }
 }
 
-/// Extends the velocity into the band cells: layer by layer, the mean of the face neighbours of
-/// the layer before. Cells still `VOID` get zero velocity.
-pub fn extend_velocity<const D: usize>(mesh: &Mesh<D>, status: &[u8], v: &mut [Vector<D>]) {
-    for (layer, from) in [(BAND1, SOLID), (BAND2, BAND1)] {
-        let snapshot: &[Vector<D>] = v;
+/// Extends the velocity into the `EXTEND` cells layer by layer from the `SOLID` ones; `EXTEND`
+/// cells no layer reaches, and `VOID` cells, get zero velocity.
+pub fn extend_velocity<const D: usize>(
+    mesh: &Mesh<D>,
+    status: &[u8],
+    v: &mut [Vector<D>],
+    set: &mut Vec<bool>,
+) {
+    set.clear();
+    set.extend(status.iter().map(|&s| s == SOLID));
+    loop {
+        let (vs, ss): (&[Vector<D>], &[bool]) = (v, set);
         let values: Vec<(usize, Vector<D>)> = mesh
             .interior
             .par_iter()
-            .filter(|&&p| status[p] == layer)
-            .map(|&p| {
+            .filter(|&&p| status[p] == EXTEND && !ss[p])
+            .filter_map(|&p| {
                 let mut sum = Vector::<D>::zeros();
                 let mut count = 0.0;
                 for a in 0..D {
                     let s = mesh.stride[a];
                     for q in [p - s, p + s] {
-                        if status[q] == from {
-                            sum += snapshot[q];
+                        if ss[q] {
+                            sum += vs[q];
                             count += 1.0;
                         }
                     }
                 }
-                (p, sum / count)
+                (count > 0.0).then(|| (p, sum / count))
             })
             .collect();
+        if values.is_empty() {
+            break;
+        }
         for (p, val) in values {
             v[p] = val;
+            set[p] = true;
         }
     }
     for &p in &mesh.interior {
-        if status[p] == VOID {
+        if !set[p] {
             v[p] = Vector::<D>::zeros();
         }
     }

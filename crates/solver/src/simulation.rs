@@ -15,7 +15,7 @@ use crate::boundary::{mirror_scalar, mirror_stress, mirror_velocity, GhostMap, R
 use crate::density::{new_velocity, start_density};
 use crate::diagnostics::{Diagnostics, PhaseTimes};
 use crate::error::SolverError;
-use crate::extension::{classify_band, extend_velocity, SOLID, VOID};
+use crate::extension::{classify_band, extend_velocity, OCCUPIED, SOLID, VOID};
 use crate::flux::advection_residual;
 use crate::inflow::InflowFace;
 use crate::marker_update::{update_markers, velocity_gradient, MarkerUpdateInput};
@@ -83,6 +83,7 @@ pub struct Simulation<const D: usize> {
     v_new: Vec<Vector<D>>,
     rho_carried: Vec<f64>,
     status_scratch: Vec<u8>,
+    extension_scratch: Vec<bool>,
     remove: Vec<bool>,
     // Time.
     time: f64,
@@ -149,6 +150,7 @@ impl<const D: usize> Simulation<D> {
             v_new: vec![Vector::<D>::zeros(); n],
             rho_carried: vec![0.0; n],
             status_scratch: Vec::new(),
+            extension_scratch: Vec::new(),
             remove: Vec::new(),
             time: 0.0,
             step: 0,
@@ -202,7 +204,12 @@ impl<const D: usize> Simulation<D> {
         for (p, v) in &self.region_cells.cells {
             self.v[*p] = *v;
         }
-        extend_velocity(&self.mesh, &self.status, &mut self.v);
+        extend_velocity(
+            &self.mesh,
+            &self.status,
+            &mut self.v,
+            &mut self.extension_scratch,
+        );
         self.fill_velocity_ghosts(0.0);
         let max_v = par::max(self.mesh.num_cells(), |k| {
             self.v[self.mesh.interior[k]].norm()
@@ -231,7 +238,13 @@ impl<const D: usize> Simulation<D> {
         let void_fraction = self.scene.scheme.void_fraction;
         for (k, &p) in self.mesh.interior.iter().enumerate() {
             let s = &self.samples[k];
-            self.status[p] = if s.phi >= void_fraction { SOLID } else { VOID };
+            self.status[p] = if s.phi >= void_fraction {
+                SOLID
+            } else if s.phi > 0.0 {
+                OCCUPIED
+            } else {
+                VOID
+            };
         }
         // Ghost status: copied across periodic faces, void elsewhere.
         self.ghosts.fill(
@@ -360,7 +373,12 @@ impl<const D: usize> Simulation<D> {
         for (p, v) in &self.region_cells.cells {
             self.v[*p] = *v;
         }
-        extend_velocity(&self.mesh, &self.status, &mut self.v);
+        extend_velocity(
+            &self.mesh,
+            &self.status,
+            &mut self.v,
+            &mut self.extension_scratch,
+        );
         self.fill_velocity_ghosts(t + dt);
         if let Some(k) = (0..self.mesh.num_cells())
             .find(|&k| !self.v[self.mesh.interior[k]].iter().all(|x| x.is_finite()))

@@ -1,1 +1,172 @@
-//! placeholder
+//! # mpfv-verify
+//!
+//! The verification harness (DESIGN.md §5): the [`solver::Solver`] trait with the Eulerian
+//! marker scheme and an independent 1D Lagrangian reference as implementations, case files,
+//! refinement studies, error norms, observed orders, Richardson/GCI, gates, and reports with
+//! plots. It joins mpfv-solver and mpfv-analytic; neither knows the other.
+
+pub mod analysis;
+pub mod case;
+pub mod fields;
+pub mod plot;
+pub mod references;
+pub mod report;
+pub mod run;
+pub mod solver;
+pub mod study;
+
+use std::path::{Path, PathBuf};
+use std::time::{SystemTime, UNIX_EPOCH};
+
+use case::{Case, CaseError};
+use report::{Provenance, Summary};
+
+/// Options of a suite run.
+#[derive(Clone, Debug)]
+pub struct SuiteOptions {
+    /// Folder of case files.
+    pub cases_dir: PathBuf,
+    /// Output folder.
+    pub out_dir: PathBuf,
+    /// CI-sized suite.
+    pub quick: bool,
+    /// Only this case.
+    pub case: Option<String>,
+    /// Solver threads (0: rayon's default).
+    pub threads: usize,
+    /// Show a progress bar.
+    pub progress: bool,
+}
+
+/// Loads and validates every `*.json` case in `dir` (sorted by file name).
+pub fn load_cases(dir: &Path) -> Result<Vec<Case>, CaseError> {
+    let err = |m: String| CaseError {
+        file: dir.display().to_string(),
+        path: "(dir)".into(),
+        message: m,
+    };
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map_err(|e| err(format!("cannot read the case folder: {e}")))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e == "json") && p.is_file())
+        .collect();
+    files.sort();
+    files
+        .iter()
+        .map(|f| {
+            let text = std::fs::read_to_string(f).map_err(|e| CaseError {
+                file: f.display().to_string(),
+                path: "(file)".into(),
+                message: e.to_string(),
+            })?;
+            Case::from_json(&f.display().to_string(), &text)
+        })
+        .collect()
+}
+
+fn commit() -> Option<String> {
+    let out = std::process::Command::new("git")
+        .args(["rev-parse", "--short=12", "HEAD"])
+        .output()
+        .ok()?;
+    out.status
+        .success()
+        .then(|| String::from_utf8_lossy(&out.stdout).trim().to_string())
+}
+
+/// Runs the suite and writes the reports; returns the summary.
+pub fn run_suite(opts: &SuiteOptions) -> Result<Summary, String> {
+    let cases = load_cases(&opts.cases_dir).map_err(|e| e.to_string())?;
+    let names: Vec<String> = cases.iter().map(|c| c.name.clone()).collect();
+    let selected: Vec<&Case> = cases
+        .iter()
+        .filter(|c| match &opts.case {
+            Some(n) => &c.name == n,
+            None => !opts.quick || c.quick,
+        })
+        .collect();
+    if let Some(n) = &opts.case {
+        if selected.is_empty() {
+            return Err(format!(
+                "--case {n}: no such case; known: {}",
+                names.join(", ")
+            ));
+        }
+    }
+    let threads = if opts.threads == 0 {
+        rayon::current_num_threads()
+    } else {
+        opts.threads
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| e.to_string())?;
+    let mut summary = Summary {
+        provenance: Provenance {
+            commit: commit(),
+            cores: std::thread::available_parallelism()
+                .map(|n| n.get())
+                .unwrap_or(1),
+            threads,
+            quick: opts.quick,
+            started: SystemTime::now()
+                .duration_since(UNIX_EPOCH)
+                .map(|d| d.as_secs())
+                .unwrap_or(0),
+        },
+        cases: Vec::new(),
+        missing: selected.iter().map(|c| c.name.clone()).collect(),
+    };
+    let bar = if opts.progress {
+        indicatif::ProgressBar::new(1000)
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:30}] {percent:>3}% case {prefix} {msg}",
+        )
+        .map_err(|e| e.to_string())?
+        .progress_chars("=> "),
+    );
+    let out = &opts.out_dir;
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let n = selected.len();
+    for (i, case) in selected.iter().enumerate() {
+        bar.set_prefix(format!("{}/{n}", i + 1));
+        let result = pool.install(|| {
+            study::run_case(
+                case,
+                opts.quick,
+                &mut |label, frac| {
+                    bar.set_message(label.to_string());
+                    bar.set_position(
+                        (1000.0 * (i as f64 + frac.clamp(0.0, 1.0)) / n as f64) as u64,
+                    );
+                },
+                &mut |partial| {
+                    // Level by level: nothing finished is lost if the run is interrupted.
+                    let _ = report::write_atomic(
+                        &out.join(&partial.name).join("results.json"),
+                        report::to_json(partial).as_bytes(),
+                    );
+                },
+            )
+        });
+        report::write_case(out, &result).map_err(|e| format!("writing {}: {e}", case.name))?;
+        summary.missing.retain(|m| m != &case.name);
+        summary.cases.push(result);
+        report::write_summary(out, &summary).map_err(|e| format!("writing the summary: {e}"))?;
+    }
+    bar.finish_and_clear();
+    Ok(summary)
+}
+
+/// Sets the global rayon pool to `n` threads (once per process).
+pub fn set_global_threads(n: usize) -> Result<(), String> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(n)
+        .build_global()
+        .map_err(|e| e.to_string())
+}

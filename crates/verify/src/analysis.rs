@@ -1,0 +1,187 @@
+//! Observed orders, Richardson extrapolation, the Grid Convergence Index, and gate verdicts.
+
+use serde::Serialize;
+
+/// Pairwise observed orders `p_i = ln(e_i / e_{i+1}) / ln(h_i / h_{i+1})`.
+pub fn pairwise_orders(h: &[f64], e: &[f64]) -> Vec<f64> {
+    h.windows(2)
+        .zip(e.windows(2))
+        .map(|(h, e)| (e[0] / e[1]).ln() / (h[0] / h[1]).ln())
+        .collect()
+}
+
+/// Least-squares slope of ln e against ln h over the last (finest) `k` levels.
+pub fn fitted_order(h: &[f64], e: &[f64], k: usize) -> f64 {
+    let n = h.len();
+    let k = k.min(n);
+    let (xs, ys): (Vec<f64>, Vec<f64>) = (n - k..n).map(|i| (h[i].ln(), e[i].ln())).unzip();
+    let mx = xs.iter().sum::<f64>() / k as f64;
+    let my = ys.iter().sum::<f64>() / k as f64;
+    let sxy: f64 = xs.iter().zip(&ys).map(|(x, y)| (x - mx) * (y - my)).sum();
+    let sxx: f64 = xs.iter().map(|x| (x - mx).powi(2)).sum();
+    sxy / sxx
+}
+
+/// Richardson extrapolation and GCI (Roache 1998) from the three finest levels of a functional.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct Gci {
+    /// Observed order `p = ln|(f3 − f2)/(f2 − f1)| / ln r` (f1 finest).
+    pub order: f64,
+    /// Extrapolated value `f1 + (f1 − f2)/(r^p − 1)`.
+    pub extrapolated: f64,
+    /// Fine-grid GCI `F_s |(f1 − f2)/f1| / (r^p − 1)`, F_s = 1.25.
+    pub gci_fine: f64,
+    /// Coarse-grid GCI (same with f2, f3).
+    pub gci_coarse: f64,
+    /// Asymptotic-range ratio `GCI_coarse / (r^p GCI_fine)`; near 1 in the asymptotic range.
+    pub asymptotic_ratio: f64,
+}
+
+/// GCI from values on three levels ordered coarse → fine with constant ratio r.
+pub fn gci(values: &[f64], r: f64) -> Option<Gci> {
+    if values.len() < 3 {
+        return None;
+    }
+    let n = values.len();
+    let (f3, f2, f1) = (values[n - 3], values[n - 2], values[n - 1]);
+    let (e21, e32) = (f2 - f1, f3 - f2);
+    if e21 == 0.0 || e32 == 0.0 {
+        return None;
+    }
+    let order = (e32 / e21).abs().ln() / r.ln();
+    let rp = r.powf(order);
+    let fs = 1.25;
+    let gci_fine = fs * (e21 / f1).abs() / (rp - 1.0);
+    let gci_coarse = fs * (e32 / f2).abs() / (rp - 1.0);
+    Some(Gci {
+        order,
+        extrapolated: f1 + (f1 - f2) / (rp - 1.0),
+        gci_fine,
+        gci_coarse,
+        asymptotic_ratio: gci_coarse / (rp * gci_fine),
+    })
+}
+
+/// A gate's outcome.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Verdict {
+    /// Met.
+    Pass,
+    /// Not met.
+    Fail,
+    /// Cannot be decided: not in the asymptotic range, errors at round-off, or too few levels.
+    Inconclusive,
+}
+
+/// Decides an order gate: the fitted order over the finest levels against `min_order − tol`.
+///
+/// - errors at round-off (relative error below 1e-12 on the finest level): inconclusive;
+/// - fewer than two levels: inconclusive;
+/// - fitted order ≥ min − tol: pass;
+/// - below, but the last pairwise order ≥ min − tol and rising (the study has not reached the
+///   asymptotic range): inconclusive;
+/// - otherwise: fail.
+pub fn order_verdict(
+    h: &[f64],
+    e: &[f64],
+    k: usize,
+    min_order: f64,
+    tol: f64,
+) -> (Verdict, f64, String) {
+    if e.len() < 2 {
+        return (
+            Verdict::Inconclusive,
+            f64::NAN,
+            "fewer than two levels".into(),
+        );
+    }
+    if e.iter().any(|x| !x.is_finite()) {
+        return (
+            Verdict::Fail,
+            f64::NAN,
+            "a level has a non-finite error".into(),
+        );
+    }
+    if *e.last().unwrap() < 1e-12 {
+        return (
+            Verdict::Inconclusive,
+            f64::NAN,
+            "errors at round-off".into(),
+        );
+    }
+    let p = fitted_order(h, e, k);
+    let pw = pairwise_orders(h, e);
+    let last = *pw.last().unwrap();
+    let rising = pw.len() >= 2 && last > pw[pw.len() - 2];
+    if p >= min_order - tol {
+        (
+            Verdict::Pass,
+            p,
+            format!("fitted order {p:.2} >= {min_order:.2} - {tol:.2}"),
+        )
+    } else if last >= min_order - tol && rising {
+        (Verdict::Inconclusive, p, format!("fitted order {p:.2} below {min_order:.2}, finest pair {last:.2} and rising: not yet asymptotic"))
+    } else {
+        (
+            Verdict::Fail,
+            p,
+            format!("fitted order {p:.2} < {min_order:.2} - {tol:.2} (pairwise {pw:.2?})"),
+        )
+    }
+}
+
+/// One sentence on how a sequence of errors behaves under refinement, for the report.
+pub fn describe_convergence(h: &[f64], e: &[f64]) -> String {
+    if e.len() < 2 || e.iter().any(|x| !x.is_finite()) {
+        return "not enough finite levels to judge".into();
+    }
+    let p = fitted_order(h, e, e.len().min(3));
+    let pw = pairwise_orders(h, e);
+    let last = *pw.last().unwrap();
+    if last < 0.3 {
+        format!(
+            "does not converge: the error levels off near {:.2e} (finest pairwise order {last:.2}), a non-zero limit",
+            e.last().unwrap()
+        )
+    } else {
+        format!("converges at observed order {p:.2} (finest pair {last:.2})")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn orders_of_a_known_power_law() {
+        let h = [0.1, 0.05, 0.025, 0.0125];
+        let e: Vec<f64> = h.iter().map(|h: &f64| 3.0 * h.powi(2)).collect();
+        for p in pairwise_orders(&h, &e) {
+            assert!((p - 2.0).abs() < 1e-12);
+        }
+        assert!((fitted_order(&h, &e, 3) - 2.0).abs() < 1e-12);
+        assert_eq!(order_verdict(&h, &e, 3, 2.0, 0.1).0, Verdict::Pass);
+        assert_eq!(order_verdict(&h, &e, 3, 3.0, 0.1).0, Verdict::Fail);
+    }
+
+    /// GCI of f = f* + C h^p recovers p and f* exactly, with asymptotic ratio 1.
+    #[test]
+    fn gci_recovers_the_exact_limit() {
+        let f: Vec<f64> = [0.4, 0.2, 0.1]
+            .iter()
+            .map(|h: &f64| 2.0 + 0.7 * h.powf(1.5))
+            .collect();
+        let g = gci(&f, 2.0).unwrap();
+        assert!((g.order - 1.5).abs() < 1e-10);
+        assert!((g.extrapolated - 2.0).abs() < 1e-12);
+        assert!((g.asymptotic_ratio - 1.0).abs() < 1e-10);
+    }
+
+    #[test]
+    fn plateau_is_described_as_not_converging() {
+        let h = [0.1, 0.05, 0.025];
+        let e = [0.2, 0.15, 0.14];
+        assert!(describe_convergence(&h, &e).starts_with("does not converge"));
+    }
+}

@@ -1,0 +1,350 @@
+//! Case files (`verification/*.json`): a scene template, a reference, a refinement study, the
+//! variants to compare, what to measure, and gates. See `verification/README.md`.
+
+use mpfv_solver::scene::{NamedField, Scene};
+use serde::{Deserialize, Serialize};
+
+use crate::solver::SolverKind;
+
+/// A verification case.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Case {
+    /// Unique name (also the report folder).
+    pub name: String,
+    /// What the case shows, in a sentence or two.
+    pub description: String,
+    /// Scene template; the study overrides `domain.cells` (and `scheme.dt` for time studies).
+    pub scene: Scene,
+    /// The exact or reference solution the errors are measured against.
+    pub reference: NamedField,
+    /// Refinement study.
+    pub study: Study,
+    /// Variants compared (density handling first); default: the four density handlings.
+    #[serde(default)]
+    pub variants: Vec<Variant>,
+    /// Field error measures, e.g. `velocity_l2`, `stress_linf`, `density_l1`, `displacement_l2`,
+    /// with an optional `_time` suffix for the time-integrated norm.
+    #[serde(default)]
+    pub measures: Vec<String>,
+    /// Scalar functionals.
+    #[serde(default)]
+    pub functionals: Vec<FunctionalSpec>,
+    /// Gates.
+    #[serde(default)]
+    pub gates: Vec<Gate>,
+    /// Part of the CI-sized suite (`--quick`).
+    #[serde(default)]
+    pub quick: bool,
+    /// Output samples over the run for time-integrated norms (default 8).
+    #[serde(default = "default_samples")]
+    pub time_samples: usize,
+}
+
+fn default_samples() -> usize {
+    8
+}
+
+/// Kind of refinement.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StudyKind {
+    /// Cells × r at fixed CFL.
+    Space,
+    /// Fixed (finest) mesh, Δt / r.
+    Time,
+    /// Cells × r and Δt / r together.
+    Both,
+}
+
+/// A refinement study.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Study {
+    /// Kind.
+    pub kind: StudyKind,
+    /// Refinement factors relative to the template (ascending), e.g. `[1, 2, 4, 8]`.
+    pub refinements: Vec<u32>,
+    /// How many of the coarsest levels the quick suite runs (default all).
+    #[serde(default)]
+    pub quick_levels: Option<usize>,
+    /// Base time step for `time` and `both` studies (s).
+    #[serde(default)]
+    pub dt: Option<f64>,
+}
+
+/// One variant: a name, a solver, and scheme overrides merged into the scene's `scheme`.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Variant {
+    /// Name in reports.
+    pub name: String,
+    /// Solver (default the Eulerian marker scheme).
+    #[serde(default)]
+    pub solver: SolverKind,
+    /// Scheme overrides, e.g. `{"density": "nonconservative"}`.
+    #[serde(default)]
+    pub scheme: serde_json::Map<String, serde_json::Value>,
+    /// Run in the quick suite (default true).
+    #[serde(default = "yes")]
+    pub quick: bool,
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// A scalar functional measured from a probe's displacement history.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FunctionalSpec {
+    /// Name in reports.
+    pub name: String,
+    /// What to compute.
+    pub kind: FunctionalKind,
+    /// Reference position of the probe (m).
+    pub probe: Vec<f64>,
+    /// Displacement component (0 = x).
+    pub component: usize,
+}
+
+/// Functional kinds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FunctionalKind {
+    /// Time average of the probe displacement over the whole run (the static deflection of an
+    /// undamped oscillation about it, when the run covers whole periods).
+    MeanDisplacement,
+    /// Period from the mean spacing of up-crossings of the mean.
+    Period,
+}
+
+/// A gate on the study's results.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Gate {
+    /// A measure name or functional name.
+    pub measure: String,
+    /// Variant the gate applies to.
+    pub variant: String,
+    /// Observed order required (least squares over the finest `fit_levels`), minus `tolerance`.
+    #[serde(default)]
+    pub min_order: Option<f64>,
+    /// Order expected from analysis, reported beside the observed one.
+    pub expected_order: f64,
+    /// Why that order is expected.
+    pub reason: String,
+    /// Levels in the fit (default 3; the quick suite uses what it has).
+    #[serde(default = "three")]
+    pub fit_levels: usize,
+    /// Tolerance on the order (default 0.1).
+    #[serde(default = "tenth")]
+    pub tolerance: f64,
+    /// Largest allowed relative error (or relative functional error) on the finest level.
+    #[serde(default)]
+    pub max_error: Option<f64>,
+}
+
+fn three() -> usize {
+    3
+}
+fn tenth() -> f64 {
+    0.1
+}
+
+/// A case file that failed to parse or validate.
+#[derive(Clone, Debug, thiserror::Error)]
+#[error("{file}: {path}: {message}")]
+pub struct CaseError {
+    /// File.
+    pub file: String,
+    /// JSON path.
+    pub path: String,
+    /// What is wrong and what is allowed.
+    pub message: String,
+}
+
+/// A parsed measure name.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub struct Measure {
+    /// velocity, stress, density, displacement.
+    pub field: Field,
+    /// l1, l2, linf.
+    pub norm: Norm,
+    /// Time-integrated over the run (else at the end time).
+    pub time_integrated: bool,
+}
+
+/// Measured field.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Field {
+    /// Velocity at cells.
+    Velocity,
+    /// Stress at cells.
+    Stress,
+    /// Density at cells.
+    Density,
+    /// Displacement at markers.
+    Displacement,
+}
+
+/// Norm.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Norm {
+    /// Σ w |e| / Σ w.
+    L1,
+    /// sqrt(Σ w e² / Σ w).
+    L2,
+    /// max |e|.
+    Linf,
+}
+
+impl Measure {
+    /// Parses `velocity_l2`, `stress_linf_time`, ...
+    pub fn parse(s: &str) -> Result<Measure, String> {
+        let (base, time_integrated) = match s.strip_suffix("_time") {
+            Some(b) => (b, true),
+            None => (s, false),
+        };
+        let (field, norm) = base
+            .rsplit_once('_')
+            .ok_or_else(|| format!("'{s}' is not FIELD_NORM[_time]"))?;
+        let field = match field {
+            "velocity" => Field::Velocity,
+            "stress" => Field::Stress,
+            "density" => Field::Density,
+            "displacement" => Field::Displacement,
+            f => {
+                return Err(format!(
+                    "field '{f}' is not one of velocity, stress, density, displacement"
+                ))
+            }
+        };
+        let norm = match norm {
+            "l1" => Norm::L1,
+            "l2" => Norm::L2,
+            "linf" => Norm::Linf,
+            n => return Err(format!("norm '{n}' is not one of l1, l2, linf")),
+        };
+        Ok(Measure {
+            field,
+            norm,
+            time_integrated,
+        })
+    }
+}
+
+impl Case {
+    /// Parses and validates a case file's text.
+    pub fn from_json(file: &str, text: &str) -> Result<Case, CaseError> {
+        let err = |path: &str, message: String| CaseError {
+            file: file.into(),
+            path: path.into(),
+            message,
+        };
+        if text.trim().is_empty() {
+            return Err(err("(file)", "empty; a case is a JSON object".into()));
+        }
+        let de = &mut serde_json::Deserializer::from_str(text);
+        let mut case: Case = serde_path_to_error::deserialize(de)
+            .map_err(|e| err(&e.path().to_string(), e.into_inner().to_string()))?;
+        if case.variants.is_empty() {
+            case.variants = mpfv_solver::DensityHandling::ALL
+                .iter()
+                .map(|d| Variant {
+                    name: d.name().into(),
+                    solver: SolverKind::EulerianMarker,
+                    scheme: [("density".to_string(), serde_json::Value::from(d.name()))]
+                        .into_iter()
+                        .collect(),
+                    quick: true,
+                })
+                .collect();
+        }
+        if case.name.is_empty()
+            || !case
+                .name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+        {
+            return Err(err(
+                "name",
+                format!(
+                    "'{}' must be non-empty ASCII letters, digits, _ or -",
+                    case.name
+                ),
+            ));
+        }
+        let r = &case.study.refinements;
+        if r.len() < 2 || r.windows(2).any(|w| w[1] <= w[0]) || r[0] == 0 {
+            return Err(err(
+                "study.refinements",
+                format!("{r:?} must be at least two ascending positive factors"),
+            ));
+        }
+        if matches!(case.study.kind, StudyKind::Time | StudyKind::Both)
+            && case.study.dt.is_none_or(|d| d.is_nan() || d <= 0.0)
+        {
+            return Err(err(
+                "study.dt",
+                "a time or both study needs a positive base dt".into(),
+            ));
+        }
+        for (i, m) in case.measures.iter().enumerate() {
+            Measure::parse(m).map_err(|e| err(&format!("measures[{i}]"), e))?;
+        }
+        for (i, f) in case.functionals.iter().enumerate() {
+            if f.probe.len() != case.scene.dimension {
+                return Err(err(
+                    &format!("functionals[{i}].probe"),
+                    format!(
+                        "has {} entries; the scene is {}D",
+                        f.probe.len(),
+                        case.scene.dimension
+                    ),
+                ));
+            }
+            if f.component >= case.scene.dimension {
+                return Err(err(
+                    &format!("functionals[{i}].component"),
+                    format!(
+                        "{} is not below the dimension {}",
+                        f.component, case.scene.dimension
+                    ),
+                ));
+            }
+        }
+        for (i, g) in case.gates.iter().enumerate() {
+            let known = case.measures.contains(&g.measure)
+                || case.functionals.iter().any(|f| f.name == g.measure);
+            if !known {
+                return Err(err(
+                    &format!("gates[{i}].measure"),
+                    format!(
+                        "'{}' is not one of the case's measures or functionals",
+                        g.measure
+                    ),
+                ));
+            }
+            if !case.variants.iter().any(|v| v.name == g.variant) {
+                return Err(err(
+                    &format!("gates[{i}].variant"),
+                    format!("'{}' is not one of the case's variants", g.variant),
+                ));
+            }
+            if g.min_order.is_none() && g.max_error.is_none() {
+                return Err(err(
+                    &format!("gates[{i}]"),
+                    "needs min_order or max_error".into(),
+                ));
+            }
+        }
+        // The scene template itself must validate (with the analytic names resolved).
+        crate::solver::build(SolverKind::EulerianMarker, &case.scene)
+            .map(|_| ())
+            .map_err(|e| err("scene", e.message))?;
+        Ok(case)
+    }
+}

@@ -1,0 +1,257 @@
+//! Resolves the names a scene uses for exact solutions (DESIGN.md §4) into mpfv-analytic objects,
+//! and hands the solver plain functions of (x, t). The material of a named solution is the
+//! scene's first body's.
+//!
+//! | name                   | params                                               | D     |
+//! |------------------------|------------------------------------------------------|-------|
+//! | `elastic_wave_1d`      | `kind` (standing, travelling, free_free, fixed_free), `amplitude` (m), `mode` | 1 |
+//! | `uniaxial_compression` | `rate` (1/s, negative compresses), `fixed_point` (m)  | 1–3   |
+//! | `wall_impact`          | `speed` (m/s, towards the x_min wall)                | 1     |
+//! | `mms_axis_aligned`     | `amplitude` (m), optional `c` (m/s, default sqrt(E/ρ0)) | 1–3 |
+//! | `generalized_vortex`   | `amplitude` (rad), `half_period` (s), `centre` (m)   | 2     |
+//!
+//! Each yields an initial condition (placement and velocity at t = 0), an exact state for
+//! `prescribed` faces, and, for the manufactured ones, the body force.
+
+use std::sync::Arc;
+
+use mpfv_analytic::compression::{HomogeneousCompression, WallImpact};
+use mpfv_analytic::mms::{AxisAligned, GeneralizedVortex, Manufactured};
+use mpfv_analytic::wave::{ElasticWave1d, WaveKind};
+use mpfv_analytic::{Elastic, ExactSolution, Model};
+use mpfv_solver::scene::{
+    ExactState, InitialCondition, NamedField, Resolver, Scene, Shape, StateFn, VectorFn,
+};
+use nalgebra::{Matrix3, SVector};
+use serde_json::Value;
+
+/// An exact solution usable in D dimensions.
+pub type Exact<const D: usize> = Arc<dyn ExactSolution<D>>;
+
+/// The analytic material of the scene's first body.
+pub fn scene_material(scene: &Scene) -> Result<Elastic, String> {
+    let b = scene.bodies.first().ok_or("the scene has no body")?;
+    let name = serde_json::to_value(b.material.model).map_err(|e| e.to_string())?;
+    let model = Model::from_name(name.as_str().unwrap_or("")).ok_or("unknown material model")?;
+    Ok(Elastic::from_e_nu(
+        model,
+        b.material.youngs_modulus,
+        b.material.nu,
+        b.material.rho0,
+    ))
+}
+
+fn num(params: &Value, key: &str, default: Option<f64>) -> Result<f64, String> {
+    match params.get(key) {
+        Some(v) => v
+            .as_f64()
+            .filter(|x| x.is_finite())
+            .ok_or_else(|| format!("params.{key}: {v} is not a finite number")),
+        None => default.ok_or_else(|| format!("params.{key}: missing")),
+    }
+}
+
+fn body_extent_x(scene: &Scene) -> Result<(f64, f64), String> {
+    match &scene.bodies[0].shape {
+        Shape::Box { min, max } if !min.is_empty() && !max.is_empty() => {
+            Ok((min[0], max[0] - min[0]))
+        }
+        _ => Err("needs the first body to be a box".into()),
+    }
+}
+
+/// The named exact solution for dimension D.
+pub fn solution<const D: usize>(field: &NamedField, scene: &Scene) -> Result<Exact<D>, String> {
+    let material = scene_material(scene)?;
+    let p = &field.params;
+    let known =
+        "elastic_wave_1d, uniaxial_compression, wall_impact, mms_axis_aligned, generalized_vortex";
+    let wrong_dim = |allowed: &str| {
+        Err(format!(
+            "'{}' is defined in {allowed}, not in {D}D",
+            field.name
+        ))
+    };
+    let out: Exact<D> = match field.name.as_str() {
+        "elastic_wave_1d" => {
+            if D != 1 {
+                return wrong_dim("1D");
+            }
+            let kind = match p
+                .get("kind")
+                .and_then(Value::as_str)
+                .unwrap_or("travelling")
+            {
+                "standing" => WaveKind::Standing,
+                "travelling" => WaveKind::Travelling,
+                "free_free" => WaveKind::FreeFree,
+                "fixed_free" => WaveKind::FixedFree,
+                k => return Err(format!(
+                    "params.kind: '{k}' is not one of standing, travelling, free_free, fixed_free"
+                )),
+            };
+            let mode = num(p, "mode", Some(1.0))?;
+            if mode < 1.0 || mode.fract() != 0.0 {
+                return Err(format!("params.mode: {mode} is not a whole number >= 1"));
+            }
+            let (x0, length) = body_extent_x(scene)?;
+            let w = ElasticWave1d {
+                kind,
+                amplitude: num(p, "amplitude", None)?,
+                mode: mode as u32,
+                x0,
+                length,
+                material,
+            };
+            cast::<1, D>(Arc::new(w))
+        }
+        "uniaxial_compression" => Arc::new(HomogeneousCompression {
+            rate: num(p, "rate", None)?,
+            fixed_point: num(p, "fixed_point", Some(0.0))?,
+            material,
+        }),
+        "wall_impact" => {
+            if D != 1 {
+                return wrong_dim("1D");
+            }
+            let (_, length) = body_extent_x(scene)?;
+            let speed = num(p, "speed", None)?;
+            if speed <= 0.0 {
+                return Err(format!("params.speed: {speed} is not in (0, inf)"));
+            }
+            cast::<1, D>(Arc::new(WallImpact {
+                speed,
+                length,
+                material,
+            }))
+        }
+        "mms_axis_aligned" => {
+            let c = num(
+                p,
+                "c",
+                Some((material.youngs_modulus() / material.rho0).sqrt()),
+            )?;
+            Arc::new(Manufactured::<_, D> {
+                map: AxisAligned {
+                    amplitude: num(p, "amplitude", None)?,
+                    c,
+                },
+                material,
+            })
+        }
+        "generalized_vortex" => {
+            if D != 2 {
+                return wrong_dim("2D");
+            }
+            let centre = p
+                .get("centre")
+                .and_then(Value::as_array)
+                .map(|a| a.iter().filter_map(Value::as_f64).collect::<Vec<_>>())
+                .unwrap_or(vec![0.0, 0.0]);
+            if centre.len() != 2 {
+                return Err("params.centre: needs two numbers".into());
+            }
+            let v = GeneralizedVortex {
+                amplitude: num(p, "amplitude", None)?,
+                half_period: num(p, "half_period", Some(1.0))?,
+                centre: [centre[0], centre[1]],
+            };
+            cast::<2, D>(Arc::new(Manufactured::<_, 2> { map: v, material }))
+        }
+        other => return Err(format!("unknown solution '{other}'; known: {known}")),
+    };
+    Ok(out)
+}
+
+/// Re-types an `Exact<A>` as `Exact<B>` when A == B (checked by the caller's dimension match).
+fn cast<const A: usize, const B: usize>(s: Arc<dyn ExactSolution<A>>) -> Exact<B> {
+    assert_eq!(A, B, "dimension checked before the cast");
+    Arc::new(Recast::<A, B>(s))
+}
+
+struct Recast<const A: usize, const B: usize>(Arc<dyn ExactSolution<A>>);
+
+fn re<const A: usize, const B: usize>(x: &[f64; A]) -> [f64; B] {
+    std::array::from_fn(|i| x[i])
+}
+
+impl<const A: usize, const B: usize> ExactSolution<B> for Recast<A, B> {
+    fn state(&self, x: &[f64; B], t: f64) -> mpfv_analytic::PointState<B> {
+        let s = self.0.state(&re::<B, A>(x), t);
+        mpfv_analytic::PointState {
+            x: re(&s.x),
+            X: re(&s.X),
+            rho: s.rho,
+            v: re(&s.v),
+            F: s.F,
+            sigma: s.sigma,
+        }
+    }
+    #[allow(non_snake_case)]
+    fn state_at_reference(&self, X: &[f64; B], t: f64) -> mpfv_analytic::PointState<B> {
+        let s = self.0.state_at_reference(&re::<B, A>(X), t);
+        mpfv_analytic::PointState {
+            x: re(&s.x),
+            X: re(&s.X),
+            rho: s.rho,
+            v: re(&s.v),
+            F: s.F,
+            sigma: s.sigma,
+        }
+    }
+    fn body_force(&self, x: &[f64; B], t: f64) -> [f64; B] {
+        re(&self.0.body_force(&re::<B, A>(x), t))
+    }
+    fn material(&self) -> Elastic {
+        self.0.material()
+    }
+}
+
+/// The verification resolver: every solution of mpfv-analytic by name.
+pub struct AnalyticFields;
+
+struct Initial<const D: usize>(Exact<D>);
+
+fn arr<const D: usize>(x: &SVector<f64, D>) -> [f64; D] {
+    std::array::from_fn(|i| x[i])
+}
+
+impl<const D: usize> InitialCondition<D> for Initial<D> {
+    #[allow(non_snake_case)]
+    fn placement(&self, X: &SVector<f64, D>) -> (SVector<f64, D>, Matrix3<f64>) {
+        let s = self.0.state_at_reference(&arr(X), 0.0);
+        (
+            SVector::from_iterator(s.x),
+            Matrix3::from_fn(|i, j| s.F[i][j]),
+        )
+    }
+    fn velocity(&self, x: &SVector<f64, D>) -> SVector<f64, D> {
+        SVector::from_iterator(self.0.state(&arr(x), 0.0).v)
+    }
+}
+
+impl<const D: usize> Resolver<D> for AnalyticFields {
+    fn body_force(&self, field: &NamedField, scene: &Scene) -> Result<VectorFn<D>, String> {
+        let s = solution::<D>(field, scene)?;
+        Ok(Arc::new(move |x: &SVector<f64, D>, t: f64| {
+            SVector::from_iterator(s.body_force(&arr(x), t))
+        }))
+    }
+    fn exact_state(&self, field: &NamedField, scene: &Scene) -> Result<StateFn<D>, String> {
+        let s = solution::<D>(field, scene)?;
+        Ok(Arc::new(move |x: &SVector<f64, D>, t: f64| {
+            let p = s.state(&arr(x), t);
+            ExactState {
+                v: SVector::from_iterator(p.v),
+                F: Matrix3::from_fn(|i, j| p.F[i][j]),
+            }
+        }))
+    }
+    fn initial_condition(
+        &self,
+        field: &NamedField,
+        scene: &Scene,
+    ) -> Result<Arc<dyn InitialCondition<D>>, String> {
+        Ok(Arc::new(Initial(solution::<D>(field, scene)?)))
+    }
+}

@@ -1,0 +1,316 @@
+//! Plots (plotters, SVG and PNG). Text is rendered from DejaVu Sans embedded through the `dejavu`
+//! crate and registered with plotters' ab_glyph backend: no system font packages are needed.
+
+use std::error::Error;
+use std::path::Path;
+use std::sync::Once;
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use plotters::style::FontStyle;
+
+use crate::report::measure_series;
+use crate::study::CaseResult;
+
+static FONT: Once = Once::new();
+
+/// Registers the embedded font as "sans-serif" (idempotent).
+pub fn register_font() {
+    FONT.call_once(|| {
+        // The bytes are a valid TTF shipped by the dejavu crate; failure would be a packaging bug.
+        let _ = plotters::style::register_font(
+            "sans-serif",
+            FontStyle::Normal,
+            dejavu::sans::regular(),
+        );
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Bold, dejavu::sans::bold());
+    });
+}
+
+const COLOURS: [RGBColor; 6] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+    RGBColor(255, 127, 14),
+    RGBColor(23, 190, 207),
+];
+
+/// A line on a log-log plot.
+struct Series {
+    label: String,
+    points: Vec<(f64, f64)>,
+}
+
+fn loglog<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[Series],
+    slopes: bool,
+) -> Result<(), Box<dyn Error>>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE)?;
+    let all: Vec<(f64, f64)> = series
+        .iter()
+        .flat_map(|s| s.points.iter().copied())
+        .filter(|p| p.0 > 0.0 && p.1 > 0.0 && p.0.is_finite() && p.1.is_finite())
+        .collect();
+    if all.is_empty() {
+        root.draw(&Text::new(
+            format!("{title}: no data"),
+            (20, 20),
+            ("sans-serif", 20).into_font(),
+        ))?;
+        return Ok(());
+    }
+    let (xmin, xmax) = all
+        .iter()
+        .fold((f64::MAX, f64::MIN), |a, p| (a.0.min(p.0), a.1.max(p.0)));
+    let (ymin, ymax) = all
+        .iter()
+        .fold((f64::MAX, f64::MIN), |a, p| (a.0.min(p.1), a.1.max(p.1)));
+    let (xmin, xmax) = (xmin / 1.5, xmax * 1.5);
+    let (ymin, ymax) = (ymin / 3.0, ymax * 3.0);
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 22).into_font())
+        .margin(12)
+        .x_label_area_size(45)
+        .y_label_area_size(70)
+        .build_cartesian_2d((xmin..xmax).log_scale(), (ymin..ymax).log_scale())?;
+    chart
+        .configure_mesh()
+        .x_desc(x_label)
+        .y_desc(y_label)
+        .label_style(("sans-serif", 14))
+        .axis_desc_style(("sans-serif", 16))
+        .x_label_formatter(&|v| format!("{v:.1e}"))
+        .y_label_formatter(&|v| format!("{v:.0e}"))
+        .draw()?;
+    for (i, s) in series.iter().enumerate() {
+        let c = COLOURS[i % COLOURS.len()];
+        let pts: Vec<(f64, f64)> = s
+            .points
+            .iter()
+            .copied()
+            .filter(|p| p.0 > 0.0 && p.1 > 0.0 && p.1.is_finite())
+            .collect();
+        chart
+            .draw_series(LineSeries::new(pts.clone(), c.stroke_width(2)))?
+            .label(s.label.clone())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+        chart.draw_series(pts.iter().map(|p| Circle::new(*p, 4, c.filled())))?;
+    }
+    if slopes {
+        // Reference slopes through the finest point of the first series.
+        if let Some(&(x0, y0)) = series.first().and_then(|s| {
+            s.points
+                .iter()
+                .filter(|p| p.1 > 0.0)
+                .min_by(|a, b| a.0.total_cmp(&b.0))
+        }) {
+            for (p, style) in [
+                (1.0, BLACK.stroke_width(1)),
+                (2.0, RGBColor(120, 120, 120).stroke_width(1)),
+            ] {
+                let line = vec![
+                    (x0, y0 / 1.5),
+                    (xmax / 1.2, y0 / 1.5 * (xmax / 1.2 / x0).powf(p)),
+                ];
+                chart
+                    .draw_series(DashedLineSeries::new(line, 6, 4, style))?
+                    .label(format!("slope {p}"))
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
+            }
+        }
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .position(SeriesLabelPosition::LowerRight)
+        .draw()?;
+    root.present()?;
+    Ok(())
+}
+
+fn profile<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    title: &str,
+    y_label: &str,
+    data: &[(String, Vec<[f64; 3]>)],
+) -> Result<(), Box<dyn Error>>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE)?;
+    let all: Vec<[f64; 3]> = data.iter().flat_map(|d| d.1.iter().copied()).collect();
+    if all.is_empty() {
+        return Ok(());
+    }
+    let (xmin, xmax) = all
+        .iter()
+        .fold((f64::MAX, f64::MIN), |a, p| (a.0.min(p[0]), a.1.max(p[0])));
+    let (ymin, ymax) = all.iter().fold((f64::MAX, f64::MIN), |a, p| {
+        (a.0.min(p[1]).min(p[2]), a.1.max(p[1]).max(p[2]))
+    });
+    let pad = 0.08 * (ymax - ymin).max(1e-30);
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 22).into_font())
+        .margin(12)
+        .x_label_area_size(45)
+        .y_label_area_size(80)
+        .build_cartesian_2d(xmin..xmax, (ymin - pad)..(ymax + pad))?;
+    chart
+        .configure_mesh()
+        .x_desc("x (m)")
+        .y_desc(y_label)
+        .label_style(("sans-serif", 14))
+        .axis_desc_style(("sans-serif", 16))
+        .y_label_formatter(&|v| format!("{v:.2e}"))
+        .draw()?;
+    let exact: Vec<(f64, f64)> = data[0].1.iter().map(|p| (p[0], p[2])).collect();
+    chart
+        .draw_series(LineSeries::new(exact, BLACK.stroke_width(2)))?
+        .label("exact")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(2)));
+    for (i, (name, pts)) in data.iter().enumerate() {
+        let c = COLOURS[i % COLOURS.len()];
+        chart
+            .draw_series(pts.iter().map(|p| Circle::new((p[0], p[1]), 2, c.filled())))?
+            .label(name.clone())
+            .legend(move |(x, y)| Circle::new((x + 10, y), 3, c.filled()));
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .draw()?;
+    root.present()?;
+    Ok(())
+}
+
+/// Writes `convergence`, `error_vs_time` and (1D) `profile` plots as SVG and PNG into `dir`.
+pub fn case_plots(dir: &Path, c: &CaseResult) -> Result<(), Box<dyn Error>> {
+    register_font();
+    std::fs::create_dir_all(dir)?;
+    let measure = c
+        .variants
+        .first()
+        .and_then(|v| v.analyses.first())
+        .map(|a| a.measure.clone());
+    let Some(measure) = measure else {
+        return Ok(());
+    };
+    let reference = c.functional_references.get(&measure).map(|r| r.0);
+    let rel = |v: f64| match reference {
+        Some(r) => ((v - r) / r).abs(),
+        None => v,
+    };
+    let conv: Vec<Series> = (0..c.variants.len())
+        .map(|i| {
+            let (h, e) = measure_series(c, i, &measure);
+            Series {
+                label: c.variants[i].name.clone(),
+                points: h.into_iter().zip(e).map(|(h, e)| (h, rel(e))).collect(),
+            }
+        })
+        .collect();
+    let work: Vec<Series> = c
+        .variants
+        .iter()
+        .enumerate()
+        .map(|(i, v)| {
+            let (_, e) = measure_series(c, i, &measure);
+            let t: Vec<f64> = v
+                .levels
+                .iter()
+                .filter(|l| {
+                    l.error.is_none()
+                        && (l.errors.contains_key(&measure) || l.functionals.contains_key(&measure))
+                })
+                .map(|l| l.run_time)
+                .collect();
+            Series {
+                label: v.name.clone(),
+                points: t.into_iter().zip(e).map(|(t, e)| (t, rel(e))).collect(),
+            }
+        })
+        .collect();
+    let ylab = if reference.is_some() {
+        format!("relative error of {measure}")
+    } else {
+        format!("relative {measure} error")
+    };
+    let title = format!("{}: {measure}", c.name);
+    loglog(
+        SVGBackend::new(&dir.join("convergence.svg"), (800, 560)).into_drawing_area(),
+        &title,
+        "cell size h (m)",
+        &ylab,
+        &conv,
+        true,
+    )?;
+    loglog(
+        BitMapBackend::new(&dir.join("convergence.png"), (800, 560)).into_drawing_area(),
+        &title,
+        "cell size h (m)",
+        &ylab,
+        &conv,
+        true,
+    )?;
+    let wtitle = format!("{}: error against run time", c.name);
+    loglog(
+        SVGBackend::new(&dir.join("error_vs_time.svg"), (800, 560)).into_drawing_area(),
+        &wtitle,
+        "wall time (s)",
+        &ylab,
+        &work,
+        false,
+    )?;
+    loglog(
+        BitMapBackend::new(&dir.join("error_vs_time.png"), (800, 560)).into_drawing_area(),
+        &wtitle,
+        "wall time (s)",
+        &ylab,
+        &work,
+        false,
+    )?;
+    if !c.profiles.is_empty() {
+        let data: Vec<(String, Vec<[f64; 3]>)> = c
+            .profiles
+            .iter()
+            .map(|(k, v)| (k.clone(), v.clone()))
+            .collect();
+        let first_field = c
+            .variants
+            .first()
+            .and_then(|v| v.analyses.first())
+            .map(|a| a.measure.split('_').next().unwrap_or("").to_string())
+            .unwrap_or_default();
+        let unit = match first_field.as_str() {
+            "velocity" => "velocity v (m/s)",
+            "stress" => "stress σ11 (Pa)",
+            _ => "density ρ (kg/m³)",
+        };
+        let ptitle = format!("{}: finest level at the end time", c.name);
+        profile(
+            SVGBackend::new(&dir.join("profile.svg"), (800, 560)).into_drawing_area(),
+            &ptitle,
+            unit,
+            &data,
+        )?;
+        profile(
+            BitMapBackend::new(&dir.join("profile.png"), (800, 560)).into_drawing_area(),
+            &ptitle,
+            unit,
+            &data,
+        )?;
+    }
+    Ok(())
+}

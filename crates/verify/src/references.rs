@@ -1,0 +1,71 @@
+//! Reference values of functionals, computed for the exact geometry a case's scene uses (never
+//! typed in): the cantilever's static tip deflection and first period from the FE reference of
+//! mpfv-analytic, with Euler–Bernoulli and Timoshenko beside them.
+
+use std::collections::BTreeMap;
+
+use mpfv_analytic::cantilever::{Cantilever, Section};
+use mpfv_analytic::fe::convergence_study;
+use mpfv_solver::scene::{BodyForceSpec, Shape};
+
+use crate::case::{Case, FunctionalKind};
+
+/// Reference value and a sentence on its source, by functional name.
+pub fn functional_reference(case: &Case) -> BTreeMap<String, (f64, String)> {
+    let mut out = BTreeMap::new();
+    if case.reference.name != "cantilever_self_weight" || case.functionals.is_empty() {
+        return out;
+    }
+    let scene = &case.scene;
+    let clamp_x = case
+        .reference
+        .params
+        .get("clamp_x")
+        .and_then(|v| v.as_f64())
+        .unwrap_or(0.0);
+    let (length, height) = match &scene.bodies[0].shape {
+        Shape::Box { min, max } if min.len() >= 2 => (max[0] - clamp_x, max[1] - min[1]),
+        _ => return out,
+    };
+    let g = match &scene.body_force {
+        Some(BodyForceSpec::Gravity(g)) if g.len() >= 2 => -g[1],
+        _ => return out,
+    };
+    let m = &scene.bodies[0].material;
+    let beam = Cantilever {
+        length,
+        height,
+        width: 1.0,
+        youngs_modulus: m.youngs_modulus,
+        poisson_ratio: m.nu,
+        rho0: m.rho0,
+        section: if scene.dimension == 2 {
+            Section::PlaneStrain
+        } else {
+            Section::ThreeD
+        },
+    };
+    let eb = beam.self_weight_tip_deflection(g);
+    let timo = beam.timoshenko_self_weight(g);
+    let f_eb = beam.natural_frequency(1);
+    let fe = convergence_study(&beam, 2, 0.0, g, true).ok();
+    for f in &case.functionals {
+        let value = match (f.kind, &fe) {
+            (FunctionalKind::MeanDisplacement, Some(s)) => (
+                -s.extrapolated_tip,
+                format!(
+                    "FE (Q9 plane strain, Richardson over 3 meshes, order {:.2}) tip deflection {:.5e} m; Euler-Bernoulli {:.5e} m, Timoshenko {:.5e} m",
+                    s.order, s.extrapolated_tip, eb, timo
+                ),
+            ),
+            (FunctionalKind::Period, Some(s)) => {
+                let f_fe = s.extrapolated_frequency.unwrap_or(f64::NAN);
+                (1.0 / f_fe, format!("FE first period {:.5e} s; Euler-Bernoulli {:.5e} s", 1.0 / f_fe, 1.0 / f_eb))
+            }
+            (FunctionalKind::MeanDisplacement, None) => (-timo, "Timoshenko (FE failed)".into()),
+            (FunctionalKind::Period, None) => (1.0 / f_eb, "Euler-Bernoulli (FE failed)".into()),
+        };
+        out.insert(f.name.clone(), value);
+    }
+    out
+}

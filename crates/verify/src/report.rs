@@ -1,0 +1,264 @@
+//! Reports (DESIGN.md §5): `summary.json`, `index.md`, `index.html`, and per case
+//! `results.json` and plots. Every file is written atomically (write, then rename).
+
+use std::path::Path;
+
+use serde::Serialize;
+
+use crate::analysis::Verdict;
+use crate::study::{series, CaseResult};
+
+/// Where and how the suite ran.
+#[derive(Clone, Debug, Serialize)]
+pub struct Provenance {
+    /// `git rev-parse HEAD`, if available.
+    pub commit: Option<String>,
+    /// Cores the machine reports.
+    pub cores: usize,
+    /// Threads the solver used.
+    pub threads: usize,
+    /// `--quick`.
+    pub quick: bool,
+    /// UNIX time of the start (s).
+    pub started: u64,
+}
+
+/// The whole suite.
+#[derive(Clone, Debug, Serialize)]
+pub struct Summary {
+    /// Provenance.
+    pub provenance: Provenance,
+    /// Cases, in suite order.
+    pub cases: Vec<CaseResult>,
+    /// Cases that were requested but have not finished (interrupted runs).
+    pub missing: Vec<String>,
+}
+
+/// Writes `bytes` to `path` atomically.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir)?;
+    }
+    let tmp = path.with_extension(format!(
+        "{}.tmp",
+        path.extension().and_then(|e| e.to_str()).unwrap_or("")
+    ));
+    std::fs::write(&tmp, bytes)?;
+    std::fs::rename(&tmp, path)
+}
+
+/// serde_json writes NaN as null; replace non-finite numbers by null explicitly and say so.
+pub fn to_json<T: Serialize>(v: &T) -> String {
+    serde_json::to_string_pretty(v).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
+}
+
+fn verdict_word(v: Verdict) -> &'static str {
+    match v {
+        Verdict::Pass => "pass",
+        Verdict::Fail => "FAIL",
+        Verdict::Inconclusive => "inconclusive",
+    }
+}
+
+fn fmt(x: f64) -> String {
+    if x.is_finite() {
+        format!("{x:.2}")
+    } else {
+        "–".into()
+    }
+}
+
+/// Rows of the index table: case, variant, measure, observed order, expected, verdict, run time.
+pub fn table_rows(s: &Summary) -> Vec<[String; 7]> {
+    let mut rows = Vec::new();
+    for c in &s.cases {
+        for v in &c.variants {
+            let time: f64 = v.levels.iter().map(|l| l.run_time).sum();
+            let failed = v.levels.iter().find(|l| l.error.is_some());
+            for a in &v.analyses {
+                let gate = c
+                    .gates
+                    .iter()
+                    .find(|g| g.variant == v.name && g.measure == a.measure);
+                rows.push([
+                    c.name.clone(),
+                    v.name.clone(),
+                    a.measure.clone(),
+                    fmt(a.fitted),
+                    gate.map(|g| fmt(g.expected_order))
+                        .unwrap_or_else(|| "–".into()),
+                    gate.map(|g| verdict_word(g.verdict).to_string())
+                        .unwrap_or_else(|| "(no gate)".into()),
+                    format!("{time:.1} s"),
+                ]);
+            }
+            if let Some(l) = failed {
+                rows.push([
+                    c.name.clone(),
+                    v.name.clone(),
+                    format!("level x{}", l.refinement),
+                    "–".into(),
+                    "–".into(),
+                    format!("error: {}", l.error.clone().unwrap_or_default()),
+                    format!("{time:.1} s"),
+                ]);
+            }
+        }
+    }
+    rows
+}
+
+/// `index.md`.
+pub fn index_md(s: &Summary) -> String {
+    let mut out = String::new();
+    out.push_str("# mpfv verification report\n\n");
+    out.push_str(&format!(
+        "Commit `{}`, {} cores, {} threads, {} suite. Orders are least-squares slopes of the relative error against h over the finest three levels.\n\n",
+        s.provenance.commit.clone().unwrap_or_else(|| "unknown".into()),
+        s.provenance.cores,
+        s.provenance.threads,
+        if s.provenance.quick { "quick" } else { "full" }
+    ));
+    out.push_str("| case | variant | measure | observed order | expected | verdict | run time |\n|---|---|---|---|---|---|---|\n");
+    for r in table_rows(s) {
+        out.push_str(&format!("| {} |\n", r.join(" | ")));
+    }
+    if !s.missing.is_empty() {
+        out.push_str(&format!(
+            "\n**Not finished (interrupted):** {}\n",
+            s.missing.join(", ")
+        ));
+    }
+    for c in &s.cases {
+        out.push_str(&format!("\n## {}\n\n{}\n\n", c.name, c.description));
+        out.push_str(&format!(
+            "![convergence]({0}/convergence.svg) ![work-precision]({0}/error_vs_time.svg)\n\n",
+            c.name
+        ));
+        if !c.profiles.is_empty() {
+            out.push_str(&format!("![profile]({}/profile.svg)\n\n", c.name));
+        }
+        for (name, (value, source)) in &c.functional_references {
+            out.push_str(&format!("- Reference `{name}` = {value:.5e}: {source}\n"));
+        }
+        for v in &c.variants {
+            for a in &v.analyses {
+                out.push_str(&format!(
+                    "- **{}**, {}: {}\n",
+                    v.name, a.measure, a.description
+                ));
+            }
+        }
+        for g in &c.gates {
+            out.push_str(&format!(
+                "- Gate {} / {}: **{}** — {} (expected order {:.1}: {})\n",
+                g.variant,
+                g.measure,
+                verdict_word(g.verdict),
+                g.detail,
+                g.expected_order,
+                g.reason
+            ));
+        }
+    }
+    out
+}
+
+/// `index.html`: the same table, with links to each case's plots.
+pub fn index_html(s: &Summary) -> String {
+    let esc = |t: &str| {
+        t.replace('&', "&amp;")
+            .replace('<', "&lt;")
+            .replace('>', "&gt;")
+    };
+    let mut out = String::from("<!doctype html><html><head><meta charset=\"utf-8\"><title>mpfv verification</title><style>body{font-family:sans-serif;margin:2em}table{border-collapse:collapse}td,th{border:1px solid #999;padding:4px 8px}td.FAIL{background:#f99}td.pass{background:#9f9}td.inconclusive{background:#ff9}img{max-width:45%}</style></head><body><h1>mpfv verification report</h1>");
+    out.push_str(&format!(
+        "<p>Commit <code>{}</code>, {} cores, {} threads, {} suite.</p>",
+        esc(&s.provenance.commit.clone().unwrap_or_default()),
+        s.provenance.cores,
+        s.provenance.threads,
+        if s.provenance.quick { "quick" } else { "full" }
+    ));
+    out.push_str("<table><tr><th>case</th><th>variant</th><th>measure</th><th>observed order</th><th>expected</th><th>verdict</th><th>run time</th></tr>");
+    for r in table_rows(s) {
+        out.push_str(&format!(
+            "<tr><td><a href=\"#{0}\">{0}</a></td><td>{1}</td><td>{2}</td><td>{3}</td><td>{4}</td><td class=\"{5}\">{5}</td><td>{6}</td></tr>",
+            esc(&r[0]), esc(&r[1]), esc(&r[2]), esc(&r[3]), esc(&r[4]), esc(&r[5]), esc(&r[6])
+        ));
+    }
+    out.push_str("</table>");
+    for c in &s.cases {
+        out.push_str(&format!("<h2 id=\"{0}\">{0}</h2><p>{1}</p><img src=\"{0}/convergence.svg\"><img src=\"{0}/error_vs_time.svg\">", esc(&c.name), esc(&c.description)));
+        if !c.profiles.is_empty() {
+            out.push_str(&format!("<img src=\"{}/profile.svg\">", esc(&c.name)));
+        }
+        out.push_str("<ul>");
+        for v in &c.variants {
+            for a in &v.analyses {
+                out.push_str(&format!(
+                    "<li><b>{}</b>, {}: {}</li>",
+                    esc(&v.name),
+                    esc(&a.measure),
+                    esc(&a.description)
+                ));
+            }
+        }
+        out.push_str("</ul>");
+    }
+    out.push_str("</body></html>");
+    out
+}
+
+/// Writes one case's results and plots into `dir/<case>/`.
+pub fn write_case(dir: &Path, c: &CaseResult) -> std::io::Result<()> {
+    let d = dir.join(&c.name);
+    write_atomic(&d.join("results.json"), to_json(c).as_bytes())?;
+    crate::plot::case_plots(&d, c).map_err(|e| std::io::Error::other(e.to_string()))
+}
+
+/// Writes the summary files into `dir`.
+pub fn write_summary(dir: &Path, s: &Summary) -> std::io::Result<()> {
+    write_atomic(&dir.join("summary.json"), to_json(s).as_bytes())?;
+    write_atomic(&dir.join("index.md"), index_md(s).as_bytes())?;
+    write_atomic(&dir.join("index.html"), index_html(s).as_bytes())
+}
+
+/// The failing gates as a table for the terminal (empty when none failed).
+pub fn failed_gates(s: &Summary) -> Vec<String> {
+    let mut out = Vec::new();
+    for c in &s.cases {
+        for g in &c.gates {
+            if g.verdict == Verdict::Fail {
+                out.push(format!(
+                    "{:<28} {:<16} {:<22} {}",
+                    c.name, g.variant, g.measure, g.detail
+                ));
+            }
+        }
+    }
+    out
+}
+
+/// Series helper re-exported for the plots.
+pub(crate) fn measure_series(
+    c: &CaseResult,
+    variant: usize,
+    measure: &str,
+) -> (Vec<f64>, Vec<f64>) {
+    series(&c.variants[variant], measure)
+}
+
+/// The index table as fixed-width text for the terminal.
+pub fn index_table_text(s: &Summary) -> String {
+    let mut out = format!(
+        "{:<28} {:<16} {:<22} {:>8} {:>8} {:<14} {:>9}\n",
+        "case", "variant", "measure", "order", "expected", "verdict", "time"
+    );
+    for r in table_rows(s) {
+        out.push_str(&format!(
+            "{:<28} {:<16} {:<22} {:>8} {:>8} {:<14} {:>9}\n",
+            r[0], r[1], r[2], r[3], r[4], r[5], r[6]
+        ));
+    }
+    out
+}

@@ -1,0 +1,123 @@
+//! `cargo xtask run SCENE.json`: one scene, with progress, the diagnostics table and the results
+//! as JSON. Named fields in the scene are resolved from mpfv-analytic.
+
+use std::io::Write;
+use std::path::Path;
+use std::time::Instant;
+
+use mpfv_solver::{AnySimulation, Diagnostics, Scene};
+use serde::Serialize;
+
+use crate::fields::AnalyticFields;
+use crate::report::{to_json, write_atomic};
+
+/// What a run wrote.
+#[derive(Debug, Serialize)]
+pub struct RunResult {
+    /// Scene file.
+    pub scene: String,
+    /// Cells and markers.
+    pub cells: usize,
+    /// Markers at the end.
+    pub markers: usize,
+    /// Steps.
+    pub steps: u64,
+    /// Wall time (s).
+    pub wall_time: f64,
+    /// Per-phase wall time (s).
+    pub phases: mpfv_solver::PhaseTimes,
+    /// Diagnostics at every output time.
+    pub diagnostics: Vec<Diagnostics>,
+    /// The failure, if the run stopped early (what was computed up to it is kept).
+    pub error: Option<String>,
+}
+
+/// Loads a scene file with errors that name the file and the JSON path.
+pub fn load_scene(path: &Path) -> Result<Scene, String> {
+    if path.is_dir() {
+        return Err(format!(
+            "{}: is a directory; expected a scene JSON file",
+            path.display()
+        ));
+    }
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    Scene::from_json(&text).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// One row of the diagnostics table.
+pub fn diagnostics_row(d: &Diagnostics) -> String {
+    format!(
+        "{:>8} {:>12.5e} {:>10.3e} {:>13.6e} {:>13.6e} {:>12.5e} {:>12.5e} {:>9.6} {:>9.6} {:>10.3e}",
+        d.step, d.time, d.dt, d.marker_mass, d.mesh_mass, d.kinetic_energy, d.strain_energy, d.min_j, d.max_j, d.max_speed
+    )
+}
+
+/// Header of the diagnostics table.
+pub const DIAGNOSTICS_HEADER: &str = "    step     time (s)     dt (s)   marker mass     mesh mass   kinetic (J)    strain (J)     min J     max J  max|v| m/s";
+
+/// Runs a scene to its end time, printing progress (unless `quiet`) and the diagnostics table,
+/// and writes `out` (JSON). A failing run still writes what it had, with the error.
+pub fn run_scene(path: &Path, out: &Path, quiet: bool) -> Result<RunResult, String> {
+    let scene = load_scene(path)?;
+    let mut sim = AnySimulation::new(&scene, &AnalyticFields)
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+    let (cells, markers) = sim.sizes();
+    if !quiet {
+        println!(
+            "{}: {}D, {cells} cells, {markers} markers, end time {} s",
+            path.display(),
+            sim.dimension(),
+            scene.end_time
+        );
+    }
+    let start = Instant::now();
+    let end = scene.end_time;
+    let mut last_print = Instant::now();
+    let mut err = None;
+    let res = sim.run(&mut |p| {
+        if !quiet && last_print.elapsed().as_secs_f64() > 0.5 {
+            last_print = Instant::now();
+            let el = start.elapsed().as_secs_f64();
+            let eta = if p.time > 0.0 { el * (end - p.time) / p.time } else { 0.0 };
+            eprint!("\r  t = {:.4e} / {end:.4e} s  ({:5.1}%)  step {}  {:.0} steps/s  ~{eta:.0} s left   ", p.time, 100.0 * p.time / end, p.step, p.step as f64 / el);
+            let _ = std::io::stderr().flush();
+        }
+    });
+    if !quiet {
+        eprintln!();
+    }
+    if let Err(e) = res {
+        err = Some(e.to_string());
+    }
+    let result = RunResult {
+        scene: path.display().to_string(),
+        cells,
+        markers: sim.sizes().1,
+        steps: sim.steps(),
+        wall_time: start.elapsed().as_secs_f64(),
+        phases: sim.timings(),
+        diagnostics: sim.history().to_vec(),
+        error: err.clone(),
+    };
+    if !quiet {
+        println!("{DIAGNOSTICS_HEADER}");
+        for d in &result.diagnostics {
+            println!("{}", diagnostics_row(d));
+        }
+        println!(
+            "{} steps in {:.2} s; results in {}",
+            result.steps,
+            result.wall_time,
+            out.display()
+        );
+    }
+    write_atomic(out, to_json(&result).as_bytes())
+        .map_err(|e| format!("{}: {e}", out.display()))?;
+    match err {
+        Some(e) => Err(format!(
+            "the run stopped: {e} (diagnostics up to then are in {})",
+            out.display()
+        )),
+        None => Ok(result),
+    }
+}

@@ -1,0 +1,690 @@
+//! Runs a case: every variant on every level, errors against the reference, functionals, then
+//! orders, GCI and gate verdicts. A level that diverges or errors is recorded with its error and
+//! the study goes on.
+
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+use mpfv_analytic::ExactSolution;
+use mpfv_solver::scene::Scene;
+use serde::Serialize;
+
+use crate::analysis::{
+    describe_convergence, fitted_order, gci, order_verdict, pairwise_orders, Gci, Verdict,
+};
+use crate::case::{Case, Field, FunctionalKind, Measure, Norm, StudyKind};
+use crate::fields::solution;
+use crate::references::functional_reference;
+use crate::solver::{build, PointSample, Sample, Solver};
+
+/// Interface cells (φ below this) are left out of field norms: their mixture values ρ = φρ̄,
+/// σ = φσ̄ are not the solid's, so they measure the smeared surface, not the scheme's accuracy.
+pub const MIN_FRACTION: f64 = 0.99;
+
+/// One run of one variant on one level.
+#[derive(Clone, Debug, Serialize)]
+pub struct LevelResult {
+    /// Refinement factor.
+    pub refinement: u32,
+    /// Cell size along x (m).
+    pub h: f64,
+    /// Mean time step (s).
+    pub dt: f64,
+    /// Steps.
+    pub steps: u64,
+    /// Relative errors by measure name.
+    pub errors: BTreeMap<String, f64>,
+    /// Functionals by name.
+    pub functionals: BTreeMap<String, f64>,
+    /// Wall time (s).
+    pub run_time: f64,
+    /// Peak resident memory of the process during the run (bytes), where Linux reports it.
+    pub peak_memory: Option<u64>,
+    /// Cells and markers (or elements and nodes).
+    pub size: (usize, usize),
+    /// The failure, if the run stopped.
+    pub error: Option<String>,
+}
+
+/// Analysis of one measure for one variant.
+#[derive(Clone, Debug, Serialize)]
+pub struct MeasureAnalysis {
+    /// Measure or functional name.
+    pub measure: String,
+    /// Pairwise observed orders.
+    pub pairwise: Vec<f64>,
+    /// Least-squares order over the finest three (or fewer) levels.
+    pub fitted: f64,
+    /// Words for the report.
+    pub description: String,
+    /// GCI, for functionals.
+    pub gci: Option<Gci>,
+}
+
+/// Results of one variant.
+#[derive(Clone, Debug, Serialize)]
+pub struct VariantResult {
+    /// Variant name.
+    pub name: String,
+    /// Solver name.
+    pub solver: String,
+    /// Levels, coarse to fine.
+    pub levels: Vec<LevelResult>,
+    /// Analyses.
+    pub analyses: Vec<MeasureAnalysis>,
+}
+
+/// A gate's outcome.
+#[derive(Clone, Debug, Serialize)]
+pub struct GateResult {
+    /// Measure.
+    pub measure: String,
+    /// Variant.
+    pub variant: String,
+    /// Expected order and why.
+    pub expected_order: f64,
+    /// Reason for the expectation.
+    pub reason: String,
+    /// Required minimum order.
+    pub min_order: Option<f64>,
+    /// Observed (fitted) order.
+    pub observed_order: f64,
+    /// Verdict.
+    pub verdict: Verdict,
+    /// Why.
+    pub detail: String,
+}
+
+/// Everything a case produced.
+#[derive(Clone, Debug, Serialize)]
+pub struct CaseResult {
+    /// Case name.
+    pub name: String,
+    /// Description.
+    pub description: String,
+    /// Study kind.
+    pub study: StudyKind,
+    /// Variants.
+    pub variants: Vec<VariantResult>,
+    /// Gates.
+    pub gates: Vec<GateResult>,
+    /// Reference values of the functionals, with their source.
+    pub functional_references: BTreeMap<String, (f64, String)>,
+    /// Profiles at the end time on the finest level of each variant (x, numeric, exact) for the
+    /// first measured field, in 1D.
+    pub profiles: BTreeMap<String, Vec<[f64; 3]>>,
+    /// Wall time of the whole case (s).
+    pub run_time: f64,
+}
+
+/// The scene of one level of one variant.
+pub fn level_scene(
+    case: &Case,
+    variant: &crate::case::Variant,
+    refinement: u32,
+) -> Result<Scene, String> {
+    let mut v = serde_json::to_value(&case.scene).map_err(|e| e.to_string())?;
+    let finest = *case.study.refinements.last().unwrap_or(&1);
+    let (cell_factor, dt) = match case.study.kind {
+        StudyKind::Space => (refinement, None),
+        StudyKind::Time => (finest, case.study.dt.map(|d| d / refinement as f64)),
+        StudyKind::Both => (refinement, case.study.dt.map(|d| d / refinement as f64)),
+    };
+    if let Some(cells) = v
+        .pointer_mut("/domain/cells")
+        .and_then(|c| c.as_array_mut())
+    {
+        for c in cells.iter_mut() {
+            *c = serde_json::Value::from(c.as_u64().unwrap_or(1) * cell_factor as u64);
+        }
+    }
+    let scheme = v
+        .as_object_mut()
+        .ok_or("scene is not an object")?
+        .entry("scheme")
+        .or_insert(serde_json::json!({}));
+    let obj = scheme
+        .as_object_mut()
+        .ok_or("scene.scheme is not an object")?;
+    for (k, val) in &variant.scheme {
+        obj.insert(k.clone(), val.clone());
+    }
+    if let Some(dt) = dt {
+        obj.insert("dt".into(), serde_json::Value::from(dt));
+        // A time study fixes Δt: the CFL bound must not cut in below it.
+        obj.insert("cfl".into(), serde_json::Value::from(1.0));
+    }
+    Scene::from_json(&v.to_string()).map_err(|e| format!("variant {}: {e}", variant.name))
+}
+
+/// Relative errors by (field, norm).
+type FieldErrors = BTreeMap<(Field, Norm), f64>;
+
+/// Relative field errors of a solver's samples against a reference at time t.
+fn field_errors<const D: usize>(
+    exact: &dyn ExactSolution<D>,
+    samples: &[Sample],
+    points: &[PointSample],
+    periods: &[Option<f64>; 3],
+    t: f64,
+    measures: &[Measure],
+) -> FieldErrors {
+    let mut out = BTreeMap::new();
+    let rho0 = exact.material().rho0;
+    let cells: Vec<&Sample> = samples.iter().filter(|s| s.phi >= MIN_FRACTION).collect();
+    let x_of = |x: &[f64; 3]| -> [f64; D] { std::array::from_fn(|i| x[i]) };
+    let fields: Vec<Field> = {
+        let mut f: Vec<Field> = measures.iter().map(|m| m.field).collect();
+        f.dedup();
+        f
+    };
+    for field in fields {
+        // (error, magnitude of the exact deviation, weight) per sample.
+        let rows: Vec<(f64, f64, f64)> = match field {
+            Field::Displacement => points
+                .iter()
+                .map(|p| {
+                    let e = exact.state_at_reference(&x_of(&p.X), t);
+                    let mut err2 = 0.0;
+                    let mut mag2 = 0.0;
+                    for d in 0..D {
+                        let mut diff = p.x[d] - e.x[d];
+                        if let Some(l) = periods[d] {
+                            diff -= l * (diff / l).round();
+                        }
+                        err2 += diff * diff;
+                        mag2 += (e.x[d] - e.X[d]).powi(2);
+                    }
+                    (err2.sqrt(), mag2.sqrt(), p.weight)
+                })
+                .collect(),
+            _ => cells
+                .iter()
+                .map(|s| {
+                    let e = exact.state(&x_of(&s.x), t);
+                    let (err, mag) = match field {
+                        Field::Velocity => {
+                            let err2: f64 = (0..D).map(|d| (s.v[d] - e.v[d]).powi(2)).sum();
+                            let mag2: f64 = (0..D).map(|d| e.v[d].powi(2)).sum();
+                            (err2.sqrt(), mag2.sqrt())
+                        }
+                        Field::Stress => {
+                            let mut err2 = 0.0;
+                            let mut mag2 = 0.0;
+                            for i in 0..D {
+                                for j in 0..D {
+                                    err2 += (s.sigma[i][j] - e.sigma[i][j]).powi(2);
+                                    mag2 += e.sigma[i][j].powi(2);
+                                }
+                            }
+                            (err2.sqrt(), mag2.sqrt())
+                        }
+                        Field::Density => ((s.rho - e.rho).abs(), (e.rho - rho0).abs()),
+                        Field::Displacement => unreachable!("handled above"),
+                    };
+                    (err, mag, s.weight)
+                })
+                .collect(),
+        };
+        // Normalise by the largest exact deviation (density: from ρ0; ρ0 itself if uniform).
+        let mut scale = rows.iter().map(|r| r.1).fold(0.0, f64::max);
+        if field == Field::Density && scale < 1e-9 * rho0 {
+            scale = rho0;
+        }
+        if scale == 0.0 {
+            scale = 1.0;
+        }
+        let wsum: f64 = rows.iter().map(|r| r.2).sum();
+        let l1 = rows.iter().map(|r| r.0 * r.2).sum::<f64>() / wsum / scale;
+        let l2 = (rows.iter().map(|r| r.0 * r.0 * r.2).sum::<f64>() / wsum).sqrt() / scale;
+        let linf = rows.iter().map(|r| r.0).fold(0.0, f64::max) / scale;
+        let nan = rows.is_empty();
+        for (norm, v) in [(Norm::L1, l1), (Norm::L2, l2), (Norm::Linf, linf)] {
+            out.insert((field, norm), if nan { f64::NAN } else { v });
+        }
+    }
+    out
+}
+
+fn peak_memory() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
+    line.split_whitespace()
+        .nth(1)?
+        .parse::<u64>()
+        .ok()
+        .map(|kb| kb * 1024)
+}
+
+fn reset_peak_memory() {
+    // Linux ≥ 4.0: writing 5 resets the peak resident set size of the process.
+    let _ = std::fs::write("/proc/self/clear_refs", "5");
+}
+
+/// Runs one level; never panics on a failing run, the error is recorded.
+#[allow(clippy::too_many_arguments)]
+fn run_level<const D: usize>(
+    case: &Case,
+    solver: &mut dyn Solver,
+    exact: Option<&dyn ExactSolution<D>>,
+    scene: &Scene,
+    refinement: u32,
+    progress: &mut dyn FnMut(f64),
+) -> (LevelResult, Vec<[f64; 3]>) {
+    let measures: Vec<(String, Measure)> = case
+        .measures
+        .iter()
+        .map(|m| (m.clone(), Measure::parse(m).expect("validated")))
+        .collect();
+    let parsed: Vec<Measure> = measures.iter().map(|m| m.1).collect();
+    let periods: [Option<f64>; 3] = std::array::from_fn(|d| {
+        let periodic = match d {
+            0 => matches!(
+                scene.boundaries.x_min,
+                Some(mpfv_solver::scene::BoundarySpec::Periodic)
+            ),
+            1 => matches!(
+                scene.boundaries.y_min,
+                Some(mpfv_solver::scene::BoundarySpec::Periodic)
+            ),
+            _ => matches!(
+                scene.boundaries.z_min,
+                Some(mpfv_solver::scene::BoundarySpec::Periodic)
+            ),
+        };
+        (periodic && d < D).then(|| scene.domain.max[d] - scene.domain.min[d])
+    });
+    let t_end = scene.end_time;
+    let h = (scene.domain.max[0] - scene.domain.min[0]) / scene.domain.cells[0] as f64;
+    let n_out = case.time_samples.max(1);
+    let n_probe = if case.functionals.is_empty() { 0 } else { 400 };
+    let mut targets: Vec<f64> = (1..=n_out)
+        .map(|k| t_end * k as f64 / n_out as f64)
+        .collect();
+    targets.extend((1..=n_probe).map(|k| t_end * k as f64 / n_probe as f64));
+    targets.sort_by(f64::total_cmp);
+    targets.dedup_by(|a, b| (*a - *b).abs() < 1e-12 * t_end);
+    let mut time_errors: Vec<(f64, FieldErrors)> = Vec::new();
+    let mut probes: Vec<Vec<(f64, f64)>> = vec![Vec::new(); case.functionals.len()];
+    let record_probes = |solver: &dyn Solver, probes: &mut Vec<Vec<(f64, f64)>>| {
+        for (k, f) in case.functionals.iter().enumerate() {
+            let r: [f64; 3] = std::array::from_fn(|d| f.probe.get(d).copied().unwrap_or(0.0));
+            probes[k].push((solver.time(), solver.probe_displacement(&r)[f.component]));
+        }
+    };
+    record_probes(&*solver, &mut probes);
+    reset_peak_memory();
+    let start = Instant::now();
+    let mut error = None;
+    let out_every = t_end / n_out as f64;
+    for &t in &targets {
+        if let Err(e) = solver.advance_to(t, progress) {
+            error = Some(e.to_string());
+            break;
+        }
+        if n_probe > 0 {
+            record_probes(&*solver, &mut probes);
+        }
+        let k = (t / out_every).round();
+        if let (Some(exact), true) = (
+            exact,
+            (t - k * out_every).abs() < 1e-9 * t_end && !parsed.is_empty(),
+        ) {
+            time_errors.push((
+                t,
+                field_errors::<D>(
+                    exact,
+                    &solver.field_samples(),
+                    &solver.point_samples(),
+                    &periods,
+                    t,
+                    &parsed,
+                ),
+            ));
+        }
+    }
+    let run_time = start.elapsed().as_secs_f64();
+    let mut errors = BTreeMap::new();
+    if error.is_none() {
+        for (name, m) in &measures {
+            let value = if m.time_integrated {
+                // RMS over the output times (trapezoid with the t = 0 error taken as zero).
+                let mut acc = 0.0;
+                let mut prev = (0.0, 0.0);
+                for (t, e) in &time_errors {
+                    let v = e.get(&(m.field, m.norm)).copied().unwrap_or(f64::NAN);
+                    acc += 0.5 * (prev.1 * prev.1 + v * v) * (t - prev.0);
+                    prev = (*t, v);
+                }
+                (acc / t_end).sqrt()
+            } else {
+                time_errors
+                    .last()
+                    .and_then(|(_, e)| e.get(&(m.field, m.norm)).copied())
+                    .unwrap_or(f64::NAN)
+            };
+            errors.insert(name.clone(), value);
+        }
+    }
+    let mut functionals = BTreeMap::new();
+    if error.is_none() {
+        for (k, f) in case.functionals.iter().enumerate() {
+            functionals.insert(f.name.clone(), functional_value(f.kind, &probes[k]));
+        }
+    }
+    // Profile (1D): first field measure at the end time.
+    let mut profile = Vec::new();
+    if let (true, true, Some(exact)) = (D == 1, error.is_none(), exact) {
+        if let Some(m) = parsed.iter().find(|m| m.field != Field::Displacement) {
+            for s in solver.field_samples() {
+                let e = exact.state(&std::array::from_fn(|i| s.x[i]), solver.time());
+                let (num, ex) = match m.field {
+                    Field::Velocity => (s.v[0], e.v[0]),
+                    Field::Stress => (s.sigma[0][0], e.sigma[0][0]),
+                    _ => (s.rho, e.rho),
+                };
+                profile.push([s.x[0], num, ex]);
+            }
+        }
+    }
+    let steps = solver.steps();
+    let level = LevelResult {
+        refinement,
+        h,
+        dt: if steps > 0 {
+            solver.time() / steps as f64
+        } else {
+            f64::NAN
+        },
+        steps,
+        errors,
+        functionals,
+        run_time,
+        peak_memory: peak_memory(),
+        size: (solver.field_samples().len(), solver.point_samples().len()),
+        error,
+    };
+    (level, profile)
+}
+
+/// The exact solution for the field measures; none when the case measures only functionals
+/// against a computed reference (the cantilever).
+fn exact_for<const D: usize>(
+    case: &Case,
+    scene: &Scene,
+) -> Result<Option<crate::fields::Exact<D>>, String> {
+    if case.measures.is_empty() {
+        Ok(None)
+    } else {
+        solution::<D>(&case.reference, scene).map(Some)
+    }
+}
+
+/// Mean of the probe history (trapezoid), or the period from crossings of the mean.
+fn functional_value(kind: FunctionalKind, history: &[(f64, f64)]) -> f64 {
+    if history.len() < 2 {
+        return f64::NAN;
+    }
+    let t_total = history.last().unwrap().0 - history[0].0;
+    let mean = history
+        .windows(2)
+        .map(|w| 0.5 * (w[0].1 + w[1].1) * (w[1].0 - w[0].0))
+        .sum::<f64>()
+        / t_total;
+    match kind {
+        FunctionalKind::MeanDisplacement => mean,
+        FunctionalKind::Period => {
+            let crossings: Vec<f64> = history
+                .windows(2)
+                .filter(|w| (w[0].1 - mean) * (w[1].1 - mean) < 0.0)
+                .map(|w| w[0].0 + (mean - w[0].1) / (w[1].1 - w[0].1) * (w[1].0 - w[0].0))
+                .collect();
+            if crossings.len() < 2 {
+                return f64::NAN;
+            }
+            2.0 * (crossings.last().unwrap() - crossings[0]) / (crossings.len() - 1) as f64
+        }
+    }
+}
+
+/// Runs a case. `quick` runs the quick levels and variants; `progress(message, fraction)` is
+/// called as it goes; `on_level` after every finished level (to write results incrementally).
+pub fn run_case(
+    case: &Case,
+    quick: bool,
+    progress: &mut dyn FnMut(&str, f64),
+    on_level: &mut dyn FnMut(&CaseResult),
+) -> CaseResult {
+    match case.scene.dimension {
+        1 => run_case_d::<1>(case, quick, progress, on_level),
+        2 => run_case_d::<2>(case, quick, progress, on_level),
+        _ => run_case_d::<3>(case, quick, progress, on_level),
+    }
+}
+
+fn run_case_d<const D: usize>(
+    case: &Case,
+    quick: bool,
+    progress: &mut dyn FnMut(&str, f64),
+    on_level: &mut dyn FnMut(&CaseResult),
+) -> CaseResult {
+    let start = Instant::now();
+    let n_levels = if quick {
+        case.study
+            .quick_levels
+            .unwrap_or(case.study.refinements.len())
+    } else {
+        case.study.refinements.len()
+    };
+    let refinements: Vec<u32> = case
+        .study
+        .refinements
+        .iter()
+        .copied()
+        .take(n_levels.max(2))
+        .collect();
+    let variants: Vec<&crate::case::Variant> =
+        case.variants.iter().filter(|v| !quick || v.quick).collect();
+    let functional_references = functional_reference(case);
+    let mut result = CaseResult {
+        name: case.name.clone(),
+        description: case.description.clone(),
+        study: case.study.kind,
+        variants: Vec::new(),
+        gates: Vec::new(),
+        functional_references,
+        profiles: BTreeMap::new(),
+        run_time: 0.0,
+    };
+    let total = (variants.len() * refinements.len()) as f64;
+    let mut done = 0.0;
+    for variant in &variants {
+        let mut vr = VariantResult {
+            name: variant.name.clone(),
+            solver: format!("{:?}", variant.solver),
+            levels: Vec::new(),
+            analyses: Vec::new(),
+        };
+        for &r in &refinements {
+            let label = format!("{} / {} / x{r}", case.name, variant.name);
+            let fail = |msg: String| LevelResult {
+                refinement: r,
+                h: f64::NAN,
+                dt: f64::NAN,
+                steps: 0,
+                errors: BTreeMap::new(),
+                functionals: BTreeMap::new(),
+                run_time: 0.0,
+                peak_memory: None,
+                size: (0, 0),
+                error: Some(msg),
+            };
+            let level = match level_scene(case, variant, r) {
+                Err(e) => fail(e),
+                Ok(scene) => match (build(variant.solver, &scene), exact_for::<D>(case, &scene)) {
+                    (Err(e), _) => fail(e.to_string()),
+                    (_, Err(e)) => fail(format!("reference: {e}")),
+                    (Ok(mut solver), Ok(exact)) => {
+                        let t_end = scene.end_time;
+                        let mut cb = |t: f64| progress(&label, (done + t / t_end) / total);
+                        let (level, profile) = run_level::<D>(
+                            case,
+                            solver.as_mut(),
+                            exact.as_deref(),
+                            &scene,
+                            r,
+                            &mut cb,
+                        );
+                        if !profile.is_empty() {
+                            result.profiles.insert(variant.name.clone(), profile);
+                        }
+                        level
+                    }
+                },
+            };
+            vr.levels.push(level);
+            done += 1.0;
+            progress(&label, done / total);
+            let mut snapshot = result.clone();
+            snapshot.variants.push(vr.clone());
+            on_level(&snapshot);
+        }
+        vr.analyses = analyse(case, &vr);
+        result.variants.push(vr);
+    }
+    result.gates = gates(case, &result);
+    result.run_time = start.elapsed().as_secs_f64();
+    result
+}
+
+/// Series (h, value) of a measure or functional over the levels that succeeded.
+pub fn series(v: &VariantResult, measure: &str) -> (Vec<f64>, Vec<f64>) {
+    v.levels
+        .iter()
+        .filter(|l| l.error.is_none())
+        .filter_map(|l| {
+            l.errors
+                .get(measure)
+                .or(l.functionals.get(measure))
+                .map(|e| (l.h, *e))
+        })
+        .filter(|(_, e)| e.is_finite())
+        .unzip()
+}
+
+fn functional_error(case: &CaseResult, name: &str, values: &[f64]) -> Option<Vec<f64>> {
+    let (reference, _) = case.functional_references.get(name)?;
+    Some(
+        values
+            .iter()
+            .map(|v| ((v - reference) / reference).abs())
+            .collect(),
+    )
+}
+
+fn analyse(case: &Case, v: &VariantResult) -> Vec<MeasureAnalysis> {
+    let mut out = Vec::new();
+    for m in &case.measures {
+        let (h, e) = series(v, m);
+        if e.len() < 2 {
+            continue;
+        }
+        out.push(MeasureAnalysis {
+            measure: m.clone(),
+            pairwise: pairwise_orders(&h, &e),
+            fitted: fitted_order(&h, &e, 3),
+            description: describe_convergence(&h, &e),
+            gci: None,
+        });
+    }
+    for f in &case.functionals {
+        let (h, vals) = series(v, &f.name);
+        if vals.len() < 2 {
+            continue;
+        }
+        let r = if h.len() >= 2 {
+            h[h.len() - 2] / h[h.len() - 1]
+        } else {
+            2.0
+        };
+        let g = gci(&vals, r);
+        let (pairwise, fitted, description) = match g {
+            Some(g) => (
+                Vec::new(),
+                g.order,
+                format!("GCI order {:.2}, extrapolated {:.5e}, GCI_fine {:.2}% (asymptotic ratio {:.3})", g.order, g.extrapolated, 100.0 * g.gci_fine, g.asymptotic_ratio),
+            ),
+            None => (Vec::new(), f64::NAN, "GCI needs three levels".into()),
+        };
+        out.push(MeasureAnalysis {
+            measure: f.name.clone(),
+            pairwise,
+            fitted,
+            description,
+            gci: g,
+        });
+    }
+    out
+}
+
+fn gates(case: &Case, result: &CaseResult) -> Vec<GateResult> {
+    case.gates
+        .iter()
+        .map(|g| {
+            let base = GateResult {
+                measure: g.measure.clone(),
+                variant: g.variant.clone(),
+                expected_order: g.expected_order,
+                reason: g.reason.clone(),
+                min_order: g.min_order,
+                observed_order: f64::NAN,
+                verdict: Verdict::Inconclusive,
+                detail: String::new(),
+            };
+            let Some(v) = result.variants.iter().find(|v| v.name == g.variant) else {
+                return GateResult {
+                    detail: "variant not run in this suite".into(),
+                    ..base
+                };
+            };
+            if let Some(l) = v.levels.iter().find(|l| l.error.is_some()) {
+                return GateResult {
+                    verdict: Verdict::Fail,
+                    detail: format!(
+                        "level x{} failed: {}",
+                        l.refinement,
+                        l.error.clone().unwrap_or_default()
+                    ),
+                    ..base
+                };
+            }
+            let (h, vals) = series(v, &g.measure);
+            let errs = functional_error(result, &g.measure, &vals).unwrap_or(vals.clone());
+            let mut verdict = Verdict::Pass;
+            let mut detail = Vec::new();
+            let mut observed = f64::NAN;
+            if let Some(min) = g.min_order {
+                let (vd, p, d) = order_verdict(&h, &errs, g.fit_levels, min, g.tolerance);
+                observed = p;
+                verdict = vd;
+                detail.push(d);
+            }
+            if let Some(max) = g.max_error {
+                let last = errs.last().copied().unwrap_or(f64::NAN);
+                if last.is_nan() || last > max {
+                    verdict = Verdict::Fail;
+                }
+                detail.push(format!(
+                    "finest relative error {last:.3e} {} {max:.3e}",
+                    if last <= max { "<=" } else { ">" }
+                ));
+            }
+            GateResult {
+                observed_order: observed,
+                verdict,
+                detail: detail.join("; "),
+                ..base
+            }
+        })
+        .collect()
+}
