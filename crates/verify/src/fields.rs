@@ -86,9 +86,11 @@ pub fn solution<const D: usize>(field: &NamedField, scene: &Scene) -> Result<Exa
                 "travelling" => WaveKind::Travelling,
                 "free_free" => WaveKind::FreeFree,
                 "fixed_free" => WaveKind::FixedFree,
-                k => return Err(format!(
+                k => {
+                    return Err(format!(
                     "params.kind: '{k}' is not one of standing, travelling, free_free, fixed_free"
-                )),
+                ))
+                }
             };
             let mode = num(p, "mode", Some(1.0))?;
             if mode < 1.0 || mode.fract() != 0.0 {

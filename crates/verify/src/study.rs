@@ -157,8 +157,8 @@ pub fn level_scene(
     Scene::from_json(&v.to_string()).map_err(|e| format!("variant {}: {e}", variant.name))
 }
 
-/// Relative errors by (field, norm).
-type FieldErrors = BTreeMap<(Field, Norm), f64>;
+/// Absolute errors by (field, norm), and the magnitude of the exact field by field.
+type FieldErrors = (BTreeMap<(Field, Norm), f64>, BTreeMap<Field, f64>);
 
 /// Relative field errors of a solver's samples against a reference at time t.
 fn field_errors<const D: usize>(
@@ -170,6 +170,7 @@ fn field_errors<const D: usize>(
     measures: &[Measure],
 ) -> FieldErrors {
     let mut out = BTreeMap::new();
+    let mut scales = BTreeMap::new();
     let rho0 = exact.material().rho0;
     let cells: Vec<&Sample> = samples.iter().filter(|s| s.phi >= MIN_FRACTION).collect();
     let x_of = |x: &[f64; 3]| -> [f64; D] { std::array::from_fn(|i| x[i]) };
@@ -226,24 +227,20 @@ fn field_errors<const D: usize>(
                 })
                 .collect(),
         };
-        // Normalise by the largest exact deviation (density: from ρ0; ρ0 itself if uniform).
-        let mut scale = rows.iter().map(|r| r.1).fold(0.0, f64::max);
-        if field == Field::Density && scale < 1e-9 * rho0 {
-            scale = rho0;
-        }
-        if scale == 0.0 {
-            scale = 1.0;
-        }
+        // The magnitude of the exact field (density: its deviation from ρ0); the caller divides
+        // by the largest magnitude over the run, so a field that passes through zero at the end
+        // time is not divided by zero.
+        scales.insert(field, rows.iter().map(|r| r.1).fold(0.0, f64::max));
         let wsum: f64 = rows.iter().map(|r| r.2).sum();
-        let l1 = rows.iter().map(|r| r.0 * r.2).sum::<f64>() / wsum / scale;
-        let l2 = (rows.iter().map(|r| r.0 * r.0 * r.2).sum::<f64>() / wsum).sqrt() / scale;
-        let linf = rows.iter().map(|r| r.0).fold(0.0, f64::max) / scale;
+        let l1 = rows.iter().map(|r| r.0 * r.2).sum::<f64>() / wsum;
+        let l2 = (rows.iter().map(|r| r.0 * r.0 * r.2).sum::<f64>() / wsum).sqrt();
+        let linf = rows.iter().map(|r| r.0).fold(0.0, f64::max);
         let nan = rows.is_empty();
         for (norm, v) in [(Norm::L1, l1), (Norm::L2, l2), (Norm::Linf, linf)] {
             out.insert((field, norm), if nan { f64::NAN } else { v });
         }
     }
-    out
+    (out, scales)
 }
 
 fn peak_memory() -> Option<u64> {
@@ -346,13 +343,29 @@ fn run_level<const D: usize>(
     let run_time = start.elapsed().as_secs_f64();
     let mut errors = BTreeMap::new();
     if error.is_none() {
+        // Relative errors: divided by the largest magnitude of the exact field over the run
+        // (density: of ρ − ρ0, or ρ0 itself when the exact density is uniform).
+        let rho0 = exact.map(|e| e.material().rho0).unwrap_or(1.0);
+        let scale = |f: Field| {
+            let s = time_errors
+                .iter()
+                .filter_map(|(_, (_, sc))| sc.get(&f).copied())
+                .fold(0.0, f64::max);
+            if f == Field::Density && s < 1e-9 * rho0 {
+                rho0
+            } else if s > 0.0 {
+                s
+            } else {
+                1.0
+            }
+        };
         for (name, m) in &measures {
             let value = if m.time_integrated {
                 // RMS over the output times (trapezoid with the t = 0 error taken as zero).
                 let mut acc = 0.0;
                 let mut prev = (0.0, 0.0);
-                for (t, e) in &time_errors {
-                    let v = e.get(&(m.field, m.norm)).copied().unwrap_or(f64::NAN);
+                for (t, (e, _)) in &time_errors {
+                    let v = e.get(&(m.field, m.norm)).copied().unwrap_or(f64::NAN) / scale(m.field);
                     acc += 0.5 * (prev.1 * prev.1 + v * v) * (t - prev.0);
                     prev = (*t, v);
                 }
@@ -360,8 +373,9 @@ fn run_level<const D: usize>(
             } else {
                 time_errors
                     .last()
-                    .and_then(|(_, e)| e.get(&(m.field, m.norm)).copied())
+                    .and_then(|(_, (e, _))| e.get(&(m.field, m.norm)).copied())
                     .unwrap_or(f64::NAN)
+                    / scale(m.field)
             };
             errors.insert(name.clone(), value);
         }
