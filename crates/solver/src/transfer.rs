@@ -9,6 +9,12 @@
 //!
 //! Every cell gathers from the cell-sorted marker index; nothing is scattered, so the result does
 //! not depend on the thread count.
+//!
+//! Next to a non-periodic domain face the hat sum also counts the mirror images of the markers
+//! within one cell of the face (our choice): without them, solid that touches a wall or a
+//! prescribed face had φ = 0.875 in the first cell (2 markers per cell), σ_c = φσ̄ dropped there,
+//! and the central stress divergence saw a spurious jump at the face: a uniformly compressed bar
+//! against a wall was pushed by a force of ~σ̄/(16h). The IDW averages stay one-sided.
 
 use rayon::prelude::*;
 
@@ -117,6 +123,7 @@ pub fn markers_to_mesh<const D: usize>(
             let mut rem = b;
             let mut nb = [0usize; D];
             let mut shift = nalgebra::SVector::<f64, D>::zeros();
+            let mut mirror: [Option<f64>; D] = [None; D];
             let mut hat_block = true;
             for d in 0..D {
                 let o = (rem % span[d]) as isize - reach[d] as isize;
@@ -126,12 +133,23 @@ pub fn markers_to_mesh<const D: usize>(
                 let n = mesh.n[d] as isize;
                 if j < 0 || j >= n {
                     if !ctx.periodic[d] {
-                        continue 'blocks;
+                        if o.abs() > 1 {
+                            continue 'blocks;
+                        }
+                        // Beyond a non-periodic face, the hat sees the mirror images of the
+                        // markers next to the face (volume fraction only; see the module doc).
+                        j = if j < 0 { -1 - j } else { 2 * n - 1 - j };
+                        mirror[d] = Some(if o < 0 {
+                            mesh.origin[d]
+                        } else {
+                            mesh.origin[d] + extent[d]
+                        });
+                    } else {
+                        // A marker in the wrapped cell sits one period away from this centre.
+                        let wraps = j.div_euclid(n);
+                        j = j.rem_euclid(n);
+                        shift[d] = wraps as f64 * extent[d];
                     }
-                    // A marker in the wrapped cell sits one period away from this centre.
-                    let wraps = j.div_euclid(n);
-                    j = j.rem_euclid(n);
-                    shift[d] = wraps as f64 * extent[d];
                 }
                 nb[d] = j as usize;
             }
@@ -140,8 +158,14 @@ pub fn markers_to_mesh<const D: usize>(
                 markers.cell_start[kc] as usize,
                 markers.cell_start[kc + 1] as usize,
             );
+            let mirrored = mirror.iter().any(Option::is_some);
             for p in s..e {
-                let xp = markers.x[p] + shift;
+                let mut xp = markers.x[p] + shift;
+                for d in 0..D {
+                    if let Some(face) = mirror[d] {
+                        xp[d] = 2.0 * face - xp[d];
+                    }
+                }
                 let dx = xp - xc;
                 if hat_block {
                     let mut hat = 1.0;
@@ -152,6 +176,9 @@ pub fn markers_to_mesh<const D: usize>(
                         near = true;
                         vol += markers.F[p].determinant() * markers.V0[p] * hat;
                     }
+                }
+                if mirrored {
+                    continue;
                 }
                 let dist = dx.norm();
                 if dist < eps {

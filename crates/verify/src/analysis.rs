@@ -165,7 +165,7 @@ mod tests {
         assert_eq!(order_verdict(&h, &e, 3, 3.0, 0.1).0, Verdict::Fail);
     }
 
-    /// GCI of f = f* + C h^p recovers p and f* exactly, with asymptotic ratio 1.
+    /// GCI of f = f* + C h^p recovers p and f* exactly, with asymptotic ratio f1/f2 ≈ 1.
     #[test]
     fn gci_recovers_the_exact_limit() {
         let f: Vec<f64> = [0.4, 0.2, 0.1]
@@ -175,7 +175,10 @@ mod tests {
         let g = gci(&f, 2.0).unwrap();
         assert!((g.order - 1.5).abs() < 1e-10);
         assert!((g.extrapolated - 2.0).abs() < 1e-12);
-        assert!((g.asymptotic_ratio - 1.0).abs() < 1e-10);
+        // For a pure power law the ratio is exactly f1/f2 (the GCIs are relative to different
+        // values), which is 1 to the size of the discretisation error.
+        assert!((g.asymptotic_ratio - f[2] / f[1]).abs() < 1e-10);
+        assert!((g.asymptotic_ratio - 1.0).abs() < 5e-2);
     }
 
     #[test]

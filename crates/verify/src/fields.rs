@@ -177,29 +177,26 @@ fn re<const A: usize, const B: usize>(x: &[f64; A]) -> [f64; B] {
     std::array::from_fn(|i| x[i])
 }
 
+fn restate<const A: usize, const B: usize>(
+    s: mpfv_analytic::PointState<A>,
+) -> mpfv_analytic::PointState<B> {
+    mpfv_analytic::PointState {
+        x: re(&s.x),
+        X: re(&s.X),
+        rho: s.rho,
+        v: re(&s.v),
+        F: s.F,
+        sigma: s.sigma,
+    }
+}
+
 impl<const A: usize, const B: usize> ExactSolution<B> for Recast<A, B> {
     fn state(&self, x: &[f64; B], t: f64) -> mpfv_analytic::PointState<B> {
-        let s = self.0.state(&re::<B, A>(x), t);
-        mpfv_analytic::PointState {
-            x: re(&s.x),
-            X: re(&s.X),
-            rho: s.rho,
-            v: re(&s.v),
-            F: s.F,
-            sigma: s.sigma,
-        }
+        restate(self.0.state(&re::<B, A>(x), t))
     }
     #[allow(non_snake_case)]
     fn state_at_reference(&self, X: &[f64; B], t: f64) -> mpfv_analytic::PointState<B> {
-        let s = self.0.state_at_reference(&re::<B, A>(X), t);
-        mpfv_analytic::PointState {
-            x: re(&s.x),
-            X: re(&s.X),
-            rho: s.rho,
-            v: re(&s.v),
-            F: s.F,
-            sigma: s.sigma,
-        }
+        restate(self.0.state_at_reference(&re::<B, A>(X), t))
     }
     fn body_force(&self, x: &[f64; B], t: f64) -> [f64; B] {
         re(&self.0.body_force(&re::<B, A>(x), t))
