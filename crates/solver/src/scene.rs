@@ -270,7 +270,8 @@ impl Default for TransferOptions {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum VolumeFraction {
-    /// `φ_c = min(1, Σ_p V_p N_c(x_p) / V_c)` with the multilinear hat N_c (default).
+    /// `φ_c = min(1, Σ_p V_p N_c(x_p) / V_c)` with the multilinear hat N_c, and φ = 1 where the
+    /// whole hat support holds markers (default; see `transfer`).
     #[default]
     Volume,
     /// Marker count in the cell over markers per full cell (noisier; there to show it).

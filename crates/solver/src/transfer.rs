@@ -15,6 +15,12 @@
 //! prescribed face had φ = 0.875 in the first cell (2 markers per cell), σ_c = φσ̄ dropped there,
 //! and the central stress divergence saw a spurious jump at the face: a uniformly compressed bar
 //! against a wall was pushed by a force of ~σ̄/(16h). The IDW averages stay one-sided.
+//!
+//! A cell whose whole hat support (itself and its 3^D − 1 neighbours) holds markers is full,
+//! φ = 1 (our choice). The hat sum is exactly 1 only for a uniform lattice; for a deformed one, at
+//! a fixed number of markers per cell, its quadrature error does not shrink with h, and interior
+//! cells got φ ≈ 0.97–1: σ_c = φσ̄ and ρ_c = φρ̄ then carried an O(1) error (a 4% density error
+//! plateau on the 1D manufactured solution). The hat estimate is kept where the solid ends.
 
 use rayon::prelude::*;
 
@@ -116,6 +122,8 @@ pub fn markers_to_mesh<const D: usize>(
         let mut exact: Option<usize> = None;
         let mut vol = 0.0;
         let mut near = false;
+        // Whether every cell of the hat support (3^D block, mirrored or wrapped) holds markers.
+        let mut support_full = true;
         // Iterate the (2 reach + 1)^D block of neighbour cells.
         let span: [usize; D] = std::array::from_fn(|d| 2 * reach[d] + 1);
         let total: usize = span.iter().product();
@@ -158,6 +166,9 @@ pub fn markers_to_mesh<const D: usize>(
                 markers.cell_start[kc] as usize,
                 markers.cell_start[kc + 1] as usize,
             );
+            if hat_block && s == e {
+                support_full = false;
+            }
             let mirrored = mirror.iter().any(Option::is_some);
             for p in s..e {
                 let mut xp = markers.x[p] + shift;
@@ -196,6 +207,7 @@ pub fn markers_to_mesh<const D: usize>(
             }
         }
         let phi = match ctx.volume_fraction {
+            VolumeFraction::Volume if support_full => 1.0,
             VolumeFraction::Volume => (vol / vc).min(1.0),
             VolumeFraction::Count => {
                 let s = markers.cell_start[k] as usize;
