@@ -1,4 +1,4 @@
-//! Finite-element reference for the 2D cantilever: linear elasticity (plane strain or plane
+//! Finite-element reference for the cantilever (2D Q9 here; 3D H27 in [`solve_cantilever_3d`]): linear elasticity (plane strain or plane
 //! stress) on biquadratic 9-node quadrilaterals (Q9, 3×3 Gauss), clamped at x = 0, assembled
 //! sparse and solved with faer's sparse Cholesky; the first natural frequency by inverse
 //! iteration on `K φ = ω² M φ` with the consistent mass matrix.
@@ -301,4 +301,165 @@ pub fn convergence_study(
         extrapolated_tip,
         extrapolated_frequency,
     })
+}
+
+/// A 27-node triquadratic hexahedral (H27) mesh of the 3D beam `[0, L] × [−H/2, H/2] × [−b/2, b/2]`.
+#[derive(Clone, Copy, Debug)]
+pub struct BeamMesh3d {
+    /// Elements along the length.
+    pub nx: usize,
+    /// Elements through the height.
+    pub ny: usize,
+    /// Elements across the width.
+    pub nz: usize,
+}
+
+/// Linear 3D FE solve of the cantilever (section `ThreeD`, width b) on H27 elements with 3×3×3
+/// Gauss points, clamped on x = 0, under a tip load `p` (N, total, as a uniform shear traction on
+/// the end face) and gravity `g` (down). Returns the downward displacement of the tip centre node.
+pub fn solve_cantilever_3d(
+    beam: &Cantilever,
+    mesh: BeamMesh3d,
+    p: f64,
+    g: f64,
+) -> Result<f64, FeError> {
+    let (e, nu) = (beam.youngs_modulus, beam.poisson_ratio);
+    let (l, m) = (
+        e * nu / ((1.0 + nu) * (1.0 - 2.0 * nu)),
+        e / (2.0 * (1.0 + nu)),
+    );
+    // Voigt order xx, yy, zz, xy, yz, zx (engineering shear strains).
+    let mut dmat = [[0.0; 6]; 6];
+    for i in 0..3 {
+        for j in 0..3 {
+            dmat[i][j] = if i == j { l + 2.0 * m } else { l };
+        }
+        dmat[3 + i][3 + i] = m;
+    }
+    let (nx, ny, nz) = (mesh.nx, mesh.ny, mesh.nz);
+    let (px, py, pz) = (2 * nx + 1, 2 * ny + 1, 2 * nz + 1);
+    let h = [
+        beam.length / nx as f64,
+        beam.height / ny as f64,
+        beam.width / nz as f64,
+    ];
+    let node = |i: usize, j: usize, k: usize| (k * py + j) * px + i;
+    let mut dof = vec![usize::MAX; 3 * px * py * pz];
+    let mut nfree = 0;
+    for k in 0..pz {
+        for j in 0..py {
+            for i in 1..px {
+                for c in 0..3 {
+                    dof[3 * node(i, j, k) + c] = nfree;
+                    nfree += 1;
+                }
+            }
+        }
+    }
+    let jac = h[0] * h[1] * h[2] / 8.0;
+    let mut trip: Vec<Triplet<usize, usize, f64>> = Vec::with_capacity(nx * ny * nz * 81 * 81);
+    let mut f = vec![0.0; nfree];
+    for ez in 0..nz {
+        for ey in 0..ny {
+            for ex in 0..nx {
+                let nodes: Vec<usize> = (0..27)
+                    .map(|a| node(2 * ex + a % 3, 2 * ey + (a / 3) % 3, 2 * ez + a / 9))
+                    .collect();
+                let mut ke = vec![[0.0; 81]; 81];
+                let mut fe_ = [0.0; 27];
+                for &(r, wr) in &GAUSS3 {
+                    for &(s, ws) in &GAUSS3 {
+                        for &(t, wt) in &GAUSS3 {
+                            let (nr, dr) = quad1d(r);
+                            let (ns, ds) = quad1d(s);
+                            let (nt, dt) = quad1d(t);
+                            let w = wr * ws * wt * jac;
+                            let mut n = [0.0; 27];
+                            let mut grad = [[0.0; 3]; 27];
+                            for a in 0..27 {
+                                let (ia, ja, ka) = (a % 3, (a / 3) % 3, a / 9);
+                                n[a] = nr[ia] * ns[ja] * nt[ka];
+                                grad[a] = [
+                                    dr[ia] * ns[ja] * nt[ka] * 2.0 / h[0],
+                                    nr[ia] * ds[ja] * nt[ka] * 2.0 / h[1],
+                                    nr[ia] * ns[ja] * dt[ka] * 2.0 / h[2],
+                                ];
+                            }
+                            // B (6×3) per node.
+                            let bmat = |a: usize| -> [[f64; 3]; 6] {
+                                let [gx, gy, gz] = grad[a];
+                                [
+                                    [gx, 0.0, 0.0],
+                                    [0.0, gy, 0.0],
+                                    [0.0, 0.0, gz],
+                                    [gy, gx, 0.0],
+                                    [0.0, gz, gy],
+                                    [gz, 0.0, gx],
+                                ]
+                            };
+                            for a in 0..27 {
+                                let ba = bmat(a);
+                                let mut db = [[0.0; 3]; 6];
+                                for r6 in 0..6 {
+                                    for c in 0..3 {
+                                        db[r6][c] = (0..6).map(|q| dmat[r6][q] * ba[q][c]).sum();
+                                    }
+                                }
+                                for b in 0..27 {
+                                    let bb = bmat(b);
+                                    for ca in 0..3 {
+                                        for cb in 0..3 {
+                                            let v: f64 =
+                                                (0..6).map(|q| bb[q][cb] * db[q][ca]).sum();
+                                            ke[3 * a + ca][3 * b + cb] += v * w;
+                                        }
+                                    }
+                                }
+                                fe_[a] += -beam.rho0 * g * n[a] * w;
+                            }
+                        }
+                    }
+                }
+                for a in 0..27 {
+                    let fa = dof[3 * nodes[a] + 1];
+                    if fa != usize::MAX {
+                        f[fa] += fe_[a];
+                    }
+                    for ca in 0..3 {
+                        let ra = dof[3 * nodes[a] + ca];
+                        if ra == usize::MAX {
+                            continue;
+                        }
+                        for b in 0..27 {
+                            for cb in 0..3 {
+                                let rb = dof[3 * nodes[b] + cb];
+                                if rb != usize::MAX {
+                                    trip.push(Triplet::new(ra, rb, ke[3 * a + ca][3 * b + cb]));
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+    // Tip load: uniform traction −P/(H b) on x = L with the consistent 2D weights (1,4,1)⊗(1,4,1)/36.
+    let w1 = [1.0, 4.0, 1.0];
+    for ez in 0..nz {
+        for ey in 0..ny {
+            for (kj, wj) in w1.iter().enumerate() {
+                for (kk, wk) in w1.iter().enumerate() {
+                    let d = dof[3 * node(px - 1, 2 * ey + kj, 2 * ez + kk) + 1];
+                    f[d] += -p / (beam.height * beam.width) * h[1] * h[2] * wj * wk / 36.0;
+                }
+            }
+        }
+    }
+    let kmat = SparseColMat::<usize, f64>::try_new_from_triplets(nfree, nfree, &trip)
+        .map_err(|e| FeError::Factorisation(format!("{e:?}")))?;
+    let llt = kmat
+        .sp_cholesky(Side::Lower)
+        .map_err(|e| FeError::Factorisation(format!("{e:?}")))?;
+    let u = llt.solve(&Col::<f64>::from_fn(nfree, |i| f[i]));
+    Ok(-u[dof[3 * node(px - 1, ny, nz) + 1]])
 }

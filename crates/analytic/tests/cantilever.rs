@@ -159,3 +159,53 @@ fn fe_tip_deflection_is_mesh_converged() {
     let f = s.extrapolated_frequency.unwrap();
     assert!(f < b.natural_frequency(1) && f > 0.98 * b.natural_frequency(1));
 }
+
+/// 3D (H27): a square-section beam converges under refinement, and as it gets slender its tip
+/// deflection approaches Timoshenko with the 3D modulus E (gap below 1.5% at L/H = 20).
+#[test]
+fn fe_3d_converges_to_beam_theory() {
+    use mpfv_analytic::fe::{solve_cantilever_3d, BeamMesh3d};
+    let mut gaps = Vec::new();
+    for (h, n) in [(0.1, 10), (0.05, 20)] {
+        let b = Cantilever {
+            length: 1.0,
+            height: h,
+            width: h,
+            youngs_modulus: 1.0e6,
+            poisson_ratio: 0.3,
+            rho0: 1000.0,
+            section: Section::ThreeD,
+        };
+        let coarse = solve_cantilever_3d(
+            &b,
+            BeamMesh3d {
+                nx: n / 2,
+                ny: 1,
+                nz: 1,
+            },
+            1.0,
+            0.0,
+        )
+        .unwrap();
+        let fine = solve_cantilever_3d(
+            &b,
+            BeamMesh3d {
+                nx: n,
+                ny: 2,
+                nz: 2,
+            },
+            1.0,
+            0.0,
+        )
+        .unwrap();
+        let timo = b.timoshenko_tip_load(1.0);
+        println!("3D H/L = {h}: tip {coarse:.6e} -> {fine:.6e} m, Timoshenko {timo:.6e} m");
+        assert!(
+            (fine / coarse - 1.0).abs() < 0.02,
+            "refinement changes the tip by < 2%"
+        );
+        gaps.push((fine / timo - 1.0).abs());
+    }
+    println!("3D FE vs Timoshenko gap: {gaps:.3?}");
+    assert!(gaps[1] < gaps[0] && gaps[1] < 1.5e-2, "{gaps:?}");
+}
