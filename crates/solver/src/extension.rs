@@ -67,40 +67,54 @@ pub fn extend_velocity<const D: usize>(
     v: &mut [Vector<D>],
     set: &mut Vec<bool>,
 ) {
+    extend_field(mesh, status, v, set, Vector::<D>::zeros());
+}
+
+/// Layered constant extension of any cell field from the `SOLID` cells into the `EXTEND` cells
+/// (mean of the face neighbours set in earlier layers); unreached cells get `zero`.
+pub fn extend_field<const D: usize, T>(
+    mesh: &Mesh<D>,
+    status: &[u8],
+    f: &mut [T],
+    set: &mut Vec<bool>,
+    zero: T,
+) where
+    T: Copy + Send + Sync + std::ops::Add<Output = T> + std::ops::Mul<f64, Output = T>,
+{
     set.clear();
     set.extend(status.iter().map(|&s| s == SOLID));
     loop {
-        let (vs, ss): (&[Vector<D>], &[bool]) = (v, set);
-        let values: Vec<(usize, Vector<D>)> = mesh
+        let (fs, ss): (&[T], &[bool]) = (f, set);
+        let values: Vec<(usize, T)> = mesh
             .interior
             .par_iter()
             .filter(|&&p| status[p] == EXTEND && !ss[p])
             .filter_map(|&p| {
-                let mut sum = Vector::<D>::zeros();
+                let mut sum = zero;
                 let mut count = 0.0;
                 for a in 0..D {
                     let s = mesh.stride[a];
                     for q in [p - s, p + s] {
                         if ss[q] {
-                            sum += vs[q];
+                            sum = sum + fs[q];
                             count += 1.0;
                         }
                     }
                 }
-                (count > 0.0).then(|| (p, sum / count))
+                (count > 0.0).then(|| (p, sum * (1.0 / count)))
             })
             .collect();
         if values.is_empty() {
             break;
         }
         for (p, val) in values {
-            v[p] = val;
+            f[p] = val;
             set[p] = true;
         }
     }
     for &p in &mesh.interior {
         if !set[p] {
-            v[p] = Vector::<D>::zeros();
+            f[p] = zero;
         }
     }
 }

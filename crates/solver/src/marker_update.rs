@@ -11,15 +11,58 @@ use nalgebra::Matrix3;
 use rayon::prelude::*;
 
 use crate::error::SolverError;
+use crate::extension::{extend_field, SOLID};
 use crate::markers::{derived_state, embed, Markers};
 use crate::material::{Material, SVK_MIN_STRETCH_SQUARED};
 use crate::mesh::{Mesh, Tensor, Vector, GHOST};
 use crate::scene::{DensityHandling, FUpdate, MarkerAdvection, ValidShape};
 
-/// Central-difference velocity gradient `L_ij = (v_i[c+e_j] − v_i[c−e_j]) / (2h_j)` at every
-/// padded cell that has both neighbours (all but the outermost ghost layer); zero elsewhere.
-pub fn velocity_gradient<const D: usize>(mesh: &Mesh<D>, v: &[Vector<D>], out: &mut [Tensor<D>]) {
+/// Velocity gradient `L_ij = ∂v_i/∂x_j` at cell centres: central differences
+/// `(v_i[c+e_j] − v_i[c−e_j]) / (2h_j)` where both neighbours carry a velocity of the solid
+/// (`SOLID` cells, or ghosts, which hold the boundary values), one-sided differences towards the
+/// solid at a free surface, computed in `SOLID` cells and extended into the void band by
+/// `extension::extend_field`; zero elsewhere (DESIGN.md §3.6, our choice at the surface).
+///
+/// Why one-sided at the surface: the band's velocity is a constant extension (∂v/∂n = 0 beyond
+/// the surface), so a central difference across the surface saw half the normal gradient. In
+/// bending that was a spurious shear rate at the top and bottom fibres, and a cantilever came out
+/// 6.6 times too stiff. Extending the gradient itself gives markers near the surface the solid's
+/// gradient while the velocity extension (and so the momentum update) stays constant and stable.
+pub fn velocity_gradient<const D: usize>(
+    mesh: &Mesh<D>,
+    v: &[Vector<D>],
+    status: &[u8],
+    is_ghost: &[bool],
+    out: &mut [Tensor<D>],
+    set: &mut Vec<bool>,
+) {
+    let carries = |q: usize| status[q] == SOLID || is_ghost[q];
     out.par_iter_mut().enumerate().for_each(|(p, l)| {
+        *l = Tensor::<D>::zeros();
+        if is_ghost[p] || status[p] != SOLID {
+            return;
+        }
+        for j in 0..D {
+            let s = mesh.stride[j];
+            let (lo, hi) = (p - s, p + s);
+            let (a, b, scale) = match (carries(lo), carries(hi)) {
+                (true, true) => (lo, hi, 0.5 / mesh.h[j]),
+                (false, true) => (p, hi, 1.0 / mesh.h[j]),
+                (true, false) => (lo, p, 1.0 / mesh.h[j]),
+                (false, false) => continue,
+            };
+            for i in 0..D {
+                l[(i, j)] = (v[b][i] - v[a][i]) * scale;
+            }
+        }
+    });
+    extend_field(mesh, status, out, set, Tensor::<D>::zeros());
+    // Ghost layers (all but the outermost): central differences of the boundary values, so that
+    // markers next to a domain face interpolate a gradient on both sides.
+    out.par_iter_mut().enumerate().for_each(|(p, l)| {
+        if !is_ghost[p] {
+            return;
+        }
         let idx = mesh.unravel(p);
         if (0..D).any(|d| idx[d] == 0 || idx[d] + 1 == mesh.n_pad[d]) {
             *l = Tensor::<D>::zeros();
@@ -149,7 +192,11 @@ pub fn update_markers<const D: usize>(
             let mat = &inp.materials[material[i] as usize];
             let region = inp.regions.iter().find(|(s, _)| s.contains(x));
             let (v, L) = match region {
-                Some((_, v)) => (*v, Tensor::<D>::zeros()),
+                // Clamped markers keep their place but strain with the mesh gradient (zero inside
+                // the clamp, whose cells all have the imposed velocity; non-zero only at its edge).
+                // With L = 0 they stayed stress-free, and the root of a cantilever, where the
+                // bending stress is largest, faced a spurious stress jump that drove it unstable.
+                Some((_, v)) => (*v, interpolate(inp.mesh, inp.grad_v, x)),
                 None => (
                     interpolate(inp.mesh, inp.v, x),
                     interpolate(inp.mesh, inp.grad_v, x),

@@ -84,6 +84,7 @@ pub struct Simulation<const D: usize> {
     rho_carried: Vec<f64>,
     status_scratch: Vec<u8>,
     extension_scratch: Vec<bool>,
+    is_ghost: Vec<bool>,
     remove: Vec<bool>,
     // Time.
     time: f64,
@@ -151,6 +152,7 @@ impl<const D: usize> Simulation<D> {
             rho_carried: vec![0.0; n],
             status_scratch: Vec::new(),
             extension_scratch: Vec::new(),
+            is_ghost: vec![true; len],
             remove: Vec::new(),
             time: 0.0,
             step: 0,
@@ -162,6 +164,9 @@ impl<const D: usize> Simulation<D> {
             history: Vec::new(),
             scene,
         };
+        for &p in &sim.mesh.interior {
+            sim.is_ghost[p] = false;
+        }
         sim.initialise_mesh();
         sim
     }
@@ -396,7 +401,14 @@ impl<const D: usize> Simulation<D> {
 
         // 6. Markers: interpolate v^{n+1} and ∇v^{n+1}, update F and x, then J, ρ, σ.
         let tm = Instant::now();
-        velocity_gradient(&self.mesh, &self.v, &mut self.grad_v);
+        velocity_gradient(
+            &self.mesh,
+            &self.v,
+            &self.status,
+            &self.is_ghost,
+            &mut self.grad_v,
+            &mut self.extension_scratch,
+        );
         let input = MarkerUpdateInput {
             mesh: &self.mesh,
             v: &self.v,

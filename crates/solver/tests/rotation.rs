@@ -28,7 +28,12 @@ fn spin(f_update: FUpdate) -> (f64, f64) {
         })
         .collect();
     let mut grad = vec![Tensor::<2>::zeros(); mesh.len_pad];
-    velocity_gradient(&mesh, &v, &mut grad);
+    let status = vec![mpfv_solver::extension::SOLID; mesh.len_pad];
+    let mut is_ghost = vec![true; mesh.len_pad];
+    for &p in &mesh.interior {
+        is_ghost[p] = false;
+    }
+    velocity_gradient(&mesh, &v, &status, &is_ghost, &mut grad, &mut Vec::new());
     let mat = Material::new(MaterialModel::NeoHookean, 1e6, 0.3, 1000.0).unwrap();
     let mut m = Markers::<2>::default();
     let s = h / 2.0;

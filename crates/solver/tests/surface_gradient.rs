@@ -1,0 +1,51 @@
+//! At a free surface the marker velocity gradient must be the solid's: for a rigid rotation cut by
+//! a free surface, with the velocity extended into the void band as the scheme does, the gradient
+//! at every solid and band cell is the exact rotation rate. (Regression: central differences
+//! across the surface read the constant extension and halved ∂v_x/∂y there, a spurious shear rate
+//! that made a cantilever 6.6 times too stiff.)
+use mpfv_solver::extension::{classify_band, extend_velocity, EXTEND, OCCUPIED, SOLID, VOID};
+use mpfv_solver::marker_update::velocity_gradient;
+use mpfv_solver::mesh::{Mesh, Tensor, Vector};
+
+#[test]
+fn rigid_rotation_gradient_is_exact_up_to_the_surface() {
+    let mesh = Mesh::<2>::new(
+        [20, 20],
+        Vector::<2>::zeros(),
+        Vector::<2>::from_element(0.05),
+    );
+    let omega = 1.7;
+    let mut status = vec![VOID; mesh.len_pad];
+    let mut is_ghost = vec![true; mesh.len_pad];
+    let mut v = vec![Vector::<2>::zeros(); mesh.len_pad];
+    for &p in &mesh.interior {
+        is_ghost[p] = false;
+        let x = mesh.centre_of(p);
+        // Solid below y = 0.5 (and away from the domain faces), one thin cell above it.
+        if x[1] < 0.5 && x[0] > 0.2 && x[0] < 0.8 && x[1] > 0.2 {
+            status[p] = SOLID;
+            v[p] = Vector::<2>::new(-omega * x[1], omega * x[0]);
+        } else if (0.5..0.55).contains(&x[1]) && x[0] > 0.2 && x[0] < 0.8 {
+            status[p] = OCCUPIED;
+        }
+    }
+    classify_band(&mesh, &mut status, &mut Vec::new());
+    extend_velocity(&mesh, &status, &mut v, &mut Vec::new());
+    let mut grad = vec![Tensor::<2>::zeros(); mesh.len_pad];
+    velocity_gradient(&mesh, &v, &status, &is_ghost, &mut grad, &mut Vec::new());
+    let exact = Tensor::<2>::new(0.0, -omega, omega, 0.0);
+    let mut checked = 0;
+    for &p in &mesh.interior {
+        if status[p] == SOLID || status[p] == EXTEND {
+            assert!(
+                (grad[p] - exact).norm() < 1e-12,
+                "cell {:?} status {}: {:?}",
+                mesh.centre_of(p),
+                status[p],
+                grad[p]
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked > 100);
+}
