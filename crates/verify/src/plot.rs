@@ -14,6 +14,26 @@ use crate::study::CaseResult;
 
 static FONT: Once = Once::new();
 
+/// Plot size in pixels (SVG user units).
+const SIZE: (u32, u32) = (800, 560);
+
+/// Draws one plot twice, as `<stem>.svg` and `<stem>.png` in `dir` (plotters' backends are
+/// different types, so a closure cannot serve both).
+macro_rules! svg_and_png {
+    ($dir:expr, $stem:expr, |$root:ident| $draw:expr) => {{
+        {
+            let path = $dir.join(concat!($stem, ".svg"));
+            let $root = SVGBackend::new(&path, SIZE).into_drawing_area();
+            $draw?;
+        }
+        {
+            let path = $dir.join(concat!($stem, ".png"));
+            let $root = BitMapBackend::new(&path, SIZE).into_drawing_area();
+            $draw?;
+        }
+    }};
+}
+
 /// Registers the embedded font as "sans-serif" (idempotent).
 pub fn register_font() {
     FONT.call_once(|| {
@@ -248,39 +268,23 @@ pub fn case_plots(dir: &Path, c: &CaseResult) -> Result<(), Box<dyn Error>> {
         format!("relative {measure} error")
     };
     let title = format!("{}: {measure}", c.name);
-    loglog(
-        SVGBackend::new(&dir.join("convergence.svg"), (800, 560)).into_drawing_area(),
+    svg_and_png!(dir, "convergence", |root| loglog(
+        root,
         &title,
         "cell size h (m)",
         &ylab,
         &conv,
-        true,
-    )?;
-    loglog(
-        BitMapBackend::new(&dir.join("convergence.png"), (800, 560)).into_drawing_area(),
-        &title,
-        "cell size h (m)",
-        &ylab,
-        &conv,
-        true,
-    )?;
+        true
+    ));
     let wtitle = format!("{}: error against run time", c.name);
-    loglog(
-        SVGBackend::new(&dir.join("error_vs_time.svg"), (800, 560)).into_drawing_area(),
+    svg_and_png!(dir, "error_vs_time", |root| loglog(
+        root,
         &wtitle,
         "wall time (s)",
         &ylab,
         &work,
-        false,
-    )?;
-    loglog(
-        BitMapBackend::new(&dir.join("error_vs_time.png"), (800, 560)).into_drawing_area(),
-        &wtitle,
-        "wall time (s)",
-        &ylab,
-        &work,
-        false,
-    )?;
+        false
+    ));
     if !c.profiles.is_empty() {
         let data: Vec<(String, Vec<[f64; 3]>)> = c
             .profiles
@@ -299,18 +303,7 @@ pub fn case_plots(dir: &Path, c: &CaseResult) -> Result<(), Box<dyn Error>> {
             _ => "density ρ (kg/m³)",
         };
         let ptitle = format!("{}: finest level at the end time", c.name);
-        profile(
-            SVGBackend::new(&dir.join("profile.svg"), (800, 560)).into_drawing_area(),
-            &ptitle,
-            unit,
-            &data,
-        )?;
-        profile(
-            BitMapBackend::new(&dir.join("profile.png"), (800, 560)).into_drawing_area(),
-            &ptitle,
-            unit,
-            &data,
-        )?;
+        svg_and_png!(dir, "profile", |root| profile(root, &ptitle, unit, &data));
     }
     Ok(())
 }
