@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::material::{Material, MaterialModel};
 
-/// A scene as written in JSON. Every field is documented in `verification/scenes/README.md`.
+/// A scene as written in JSON. The fields are documented in `verification/README.md`.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Scene {
