@@ -176,6 +176,7 @@ fn field_errors<const D: usize>(
     let x_of = |x: &[f64; 3]| -> [f64; D] { std::array::from_fn(|i| x[i]) };
     let fields: Vec<Field> = {
         let mut f: Vec<Field> = measures.iter().map(|m| m.field).collect();
+        f.sort();
         f.dedup();
         f
     };
