@@ -287,7 +287,12 @@ impl<const D: usize> Simulation<D> {
         for (k, &p) in self.mesh.interior.iter().enumerate() {
             let s = &self.samples[k];
             self.rho[p] = start_density(handling, s, self.rho_carried[k]);
-            self.sigma[p] = s.sigma_bar * s.phi;
+            // Void (φ below the void fraction) carries no stress (DESIGN.md §3).
+            self.sigma[p] = if self.status[p] == SOLID {
+                s.sigma_bar * s.phi
+            } else {
+                Tensor::<D>::zeros()
+            };
             self.c[p] = s.c_bar;
         }
         let mat = self.face_material;
@@ -619,7 +624,16 @@ impl<const D: usize> Simulation<D> {
                 .map(|(k, s)| start_density(handling, s, self.rho_carried[k]))
                 .collect(),
             v: mesh.interior.iter().map(|&p| self.v[p]).collect(),
-            sigma: samples.iter().map(|s| s.sigma_bar * s.phi).collect(),
+            sigma: samples
+                .iter()
+                .map(|s| {
+                    if s.phi >= vf {
+                        s.sigma_bar * s.phi
+                    } else {
+                        Tensor::<D>::zeros()
+                    }
+                })
+                .collect(),
             solid: samples.iter().map(|s| s.phi >= vf).collect(),
         }
     }
