@@ -52,6 +52,10 @@ enum Command {
         /// Solver threads (0: all cores).
         #[arg(long, default_value_t = 0)]
         threads: usize,
+        /// Also write a VTK time series (cells .vti, markers .vtp, one .pvd each) into this
+        /// folder, at t = 0 and every output interval of the scene.
+        #[arg(long, value_name = "DIR")]
+        vtk: Option<PathBuf>,
     },
 }
 
@@ -120,6 +124,7 @@ fn real_main() -> Result<ExitCode> {
             out,
             quiet,
             threads: n,
+            vtk,
         } => {
             threads(n)?;
             let out = out.unwrap_or_else(|| {
@@ -131,7 +136,8 @@ fn real_main() -> Result<ExitCode> {
                     .join("runs")
                     .join(format!("{stem}.json"))
             });
-            mpfv_verify::run::run_scene(&scene, &out, quiet).map_err(anyhow::Error::msg)?;
+            mpfv_verify::run::run_scene(&scene, &out, quiet, vtk.as_deref())
+                .map_err(anyhow::Error::msg)?;
             Ok(ExitCode::SUCCESS)
         }
     }

@@ -56,6 +56,8 @@ pub struct CellFields<const D: usize> {
     pub sigma: Vec<Tensor<D>>,
     /// Whether the cell counts as solid (φ ≥ void fraction).
     pub solid: Vec<bool>,
+    /// Volume ratio `J = ρ̄0 / ρ̄` of the IDW averages; NaN where no marker is within reach.
+    pub j: Vec<f64>,
 }
 
 /// A running simulation in D dimensions.
@@ -635,6 +637,16 @@ impl<const D: usize> Simulation<D> {
                 })
                 .collect(),
             solid: samples.iter().map(|s| s.phi >= vf).collect(),
+            j: samples
+                .iter()
+                .map(|s| {
+                    if s.rho_bar > 0.0 {
+                        s.rho0_bar / s.rho_bar
+                    } else {
+                        f64::NAN
+                    }
+                })
+                .collect(),
         }
     }
 

@@ -14,6 +14,7 @@ pub mod report;
 pub mod run;
 pub mod solver;
 pub mod study;
+pub mod vtk;
 
 use std::path::{Path, PathBuf};
 use std::time::{SystemTime, UNIX_EPOCH};

@@ -10,6 +10,7 @@ use serde::Serialize;
 
 use crate::fields::AnalyticFields;
 use crate::report::{to_json, write_atomic};
+use crate::vtk::VtkSeries;
 
 /// What a run wrote.
 #[derive(Debug, Serialize)]
@@ -56,8 +57,15 @@ pub fn diagnostics_row(d: &Diagnostics) -> String {
 pub const DIAGNOSTICS_HEADER: &str = "    step     time (s)     dt (s)   marker mass     mesh mass   kinetic (J)    strain (J)     min J     max J  max|v| m/s";
 
 /// Runs a scene to its end time, printing progress (unless `quiet`) and the diagnostics table,
-/// and writes `out` (JSON). A failing run still writes what it had, with the error.
-pub fn run_scene(path: &Path, out: &Path, quiet: bool) -> Result<RunResult, String> {
+/// and writes `out` (JSON). With `vtk`, writes a VTK time series there at t = 0 and every output
+/// interval (see [`crate::vtk`]). A failing run still writes what it had, with the error (and,
+/// with `vtk`, a last frame of the state it stopped in).
+pub fn run_scene(
+    path: &Path,
+    out: &Path,
+    quiet: bool,
+    vtk: Option<&Path>,
+) -> Result<RunResult, String> {
     let scene = load_scene(path)?;
     let mut sim = AnySimulation::new(&scene, &AnalyticFields)
         .map_err(|e| format!("{}: {e}", path.display()))?;
@@ -74,15 +82,53 @@ pub fn run_scene(path: &Path, out: &Path, quiet: bool) -> Result<RunResult, Stri
     let end = scene.end_time;
     let mut last_print = Instant::now();
     let mut err = None;
-    let res = sim.run(&mut |p| {
+    let mut series = match vtk {
+        Some(dir) => {
+            let name = path
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "scene".into());
+            let mut series = VtkSeries::new(dir, &name)?;
+            series.write(&sim)?;
+            Some(series)
+        }
+        None => None,
+    };
+    let interval = mpfv_solver::with_sim!(&sim, s => s.scene().output_interval);
+    let mut progress = |p: &mpfv_solver::Progress| {
         if !quiet && last_print.elapsed().as_secs_f64() > 0.5 {
             last_print = Instant::now();
             let el = start.elapsed().as_secs_f64();
-            let eta = if p.time > 0.0 { el * (end - p.time) / p.time } else { 0.0 };
+            let eta = if p.time > 0.0 {
+                el * (end - p.time) / p.time
+            } else {
+                0.0
+            };
             eprint!("\r  t = {:.4e} / {end:.4e} s  ({:5.1}%)  step {}  {:.0} steps/s  ~{eta:.0} s left   ", p.time, 100.0 * p.time / end, p.step, p.step as f64 / el);
             let _ = std::io::stderr().flush();
         }
-    });
+    };
+    // Advance output interval by output interval so that each VTK frame sits at an output time.
+    let res = if series.is_none() {
+        sim.run(&mut progress)
+    } else {
+        let mut k = 1u64;
+        loop {
+            // k·interval, not a running sum: the last frame lands on the end time exactly once.
+            let mut target = interval * k as f64;
+            if target >= end * (1.0 - 1e-9) {
+                target = end;
+            }
+            let r = sim.advance_to(target, &mut progress);
+            if let Some(series) = &mut series {
+                series.write(&sim)?;
+            }
+            if r.is_err() || target >= end {
+                break r;
+            }
+            k += 1;
+        }
+    };
     if !quiet {
         eprintln!();
     }
