@@ -356,11 +356,14 @@ impl Default for SchemeOptions {
 }
 
 /// Output control.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct OutputSpec {
     /// Simulated time between diagnostics outputs (s); default end_time / 10.
     pub interval: Option<f64>,
+    /// Folder for a VTK time series at every output interval (relative to the working
+    /// directory). The solver only validates it; `cargo xtask run` writes the files.
+    pub vtk: Option<String>,
 }
 
 /// A scene that failed to parse or validate: the JSON path and what is wrong / allowed.
@@ -921,6 +924,14 @@ impl Scene {
             }
             None => self.end_time / 10.0,
         };
+        if let Some(dir) = &self.output.vtk {
+            if dir.trim().is_empty() {
+                return Err(SceneError::new(
+                    "output.vtk",
+                    "is empty; expected a folder path for the VTK files",
+                ));
+            }
+        }
         Ok(ValidScene {
             domain_min,
             domain_max,

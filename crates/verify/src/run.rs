@@ -82,7 +82,9 @@ pub fn run_scene(
     let end = scene.end_time;
     let mut last_print = Instant::now();
     let mut err = None;
-    let mut series = match vtk {
+    // The command line's folder wins over the scene's `output.vtk`.
+    let scene_vtk = scene.output.vtk.as_ref().map(std::path::PathBuf::from);
+    let mut series = match vtk.or(scene_vtk.as_deref()) {
         Some(dir) => {
             let name = path
                 .file_stem()
