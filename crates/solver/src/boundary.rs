@@ -103,6 +103,24 @@ impl GhostMap {
     }
 }
 
+impl GhostMap {
+    /// The transpose of [`GhostMap::fill`] with [`mirror_velocity`] on a per-cell force: each
+    /// ghost's entry is added to the cell it was filled from (with the mirror's signs; wrapped
+    /// across periodic faces) and cleared, in reverse fill order so that corner ghosts unwind;
+    /// prescribed ghosts do not depend on the interior and their entries drop.
+    pub fn adjoint_velocity<const D: usize>(&self, faces: &[[Face<D>; 2]; D], f: &mut [Vector<D>]) {
+        for e in self.entries.iter().rev() {
+            let g = f[e.dst];
+            f[e.dst] = Vector::<D>::zeros();
+            match &faces[e.axis][e.side] {
+                Face::Periodic => f[e.src] += g,
+                Face::Prescribed(_) => {}
+                face => f[e.src] += mirror_velocity(face, e.axis, g),
+            }
+        }
+    }
+}
+
 /// Image of a scalar (density, wave speed): even at every wall.
 #[inline]
 pub fn mirror_scalar<const D: usize>(_: &Face<D>, _: usize, s: f64) -> f64 {

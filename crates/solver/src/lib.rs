@@ -32,6 +32,7 @@ pub mod par;
 pub mod scene;
 pub mod simulation;
 pub mod stress_divergence;
+pub mod stress_force;
 pub mod time_integration;
 pub mod transfer;
 

@@ -289,6 +289,18 @@ pub enum RusanovSpeed {
     AdvectivePlusSound,
 }
 
+/// How the mesh force of the stress is formed.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StressForce {
+    /// Central divergence of the transferred cell stress (the paper's; default).
+    #[default]
+    Divergence,
+    /// The exact adjoint of the markers' velocity gradient: `f_c = −∂/∂v_c Σ_p V_p σ_p : L_p`
+    /// (our addition; conserves the semi-discrete energy, see `stress_force`).
+    Adjoint,
+}
+
 /// Update of the marker deformation gradient from `dF/dt = L F`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -325,6 +337,8 @@ pub struct SchemeOptions {
     pub volume_fraction: VolumeFraction,
     /// Rusanov signal speed.
     pub rusanov_speed: RusanovSpeed,
+    /// Mesh force of the stress (default `divergence`).
+    pub stress_force: StressForce,
     /// F update.
     pub f_update: FUpdate,
     /// Marker advection.
@@ -346,6 +360,7 @@ impl Default for SchemeOptions {
             transfer: TransferOptions::default(),
             volume_fraction: VolumeFraction::default(),
             rusanov_speed: RusanovSpeed::default(),
+            stress_force: StressForce::default(),
             f_update: FUpdate::default(),
             advection: MarkerAdvection::default(),
             cfl: 0.3,

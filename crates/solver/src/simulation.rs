@@ -23,8 +23,11 @@ use crate::markers::{block, unravel_compact, Markers};
 use crate::material::Material;
 use crate::mesh::{Mesh, Tensor, Vector};
 use crate::par;
-use crate::scene::{BodyForce, DensityHandling, Face, ValidScene, ValidShape, FACE_NAMES};
+use crate::scene::{
+    BodyForce, DensityHandling, Face, StressForce, ValidScene, ValidShape, FACE_NAMES,
+};
 use crate::stress_divergence::stress_divergence;
+use crate::stress_force::{adjoint_force, AdjointScratch};
 use crate::time_integration::Ab2;
 use crate::transfer::{markers_to_mesh, CellSample, TransferContext};
 
@@ -87,6 +90,9 @@ pub struct Simulation<const D: usize> {
     status_scratch: Vec<u8>,
     extension_scratch: Vec<bool>,
     is_ghost: Vec<bool>,
+    /// Adjoint stress force per padded cell (option `stress_force: adjoint`).
+    force: Vec<Vector<D>>,
+    adjoint_scratch: AdjointScratch<D>,
     remove: Vec<bool>,
     // Time.
     time: f64,
@@ -155,6 +161,8 @@ impl<const D: usize> Simulation<D> {
             status_scratch: Vec::new(),
             extension_scratch: Vec::new(),
             is_ghost: vec![true; len],
+            force: Vec::new(),
+            adjoint_scratch: AdjointScratch::default(),
             remove: Vec::new(),
             time: 0.0,
             step: 0,
@@ -317,7 +325,22 @@ impl<const D: usize> Simulation<D> {
         // 2. Mesh residual R = −∇·F (Rusanov, piecewise constant) + ∇·D (central), where
         //    there is solid or band; cells far from every marker are skipped.
         let tr = Instant::now();
+        let adjoint = self.scene.scheme.stress_force == StressForce::Adjoint;
+        if adjoint {
+            self.force.resize(self.mesh.len_pad, Vector::<D>::zeros());
+            adjoint_force(
+                &self.mesh,
+                &self.markers,
+                &self.status,
+                &self.is_ghost,
+                &self.ghosts,
+                &self.scene.faces,
+                &mut self.adjoint_scratch,
+                &mut self.force,
+            );
+        }
         {
+            let (force, inv_vc) = (&self.force, 1.0 / self.mesh.cell_volume());
             let (mesh, rho, v, c, sigma, status, samples) = (
                 &self.mesh,
                 &self.rho,
@@ -335,7 +358,12 @@ impl<const D: usize> Simulation<D> {
                     return;
                 }
                 let (r_mass, r_adv) = advection_residual(mesh, p, speed, rho, v, c);
-                *r = (r_mass, r_adv + stress_divergence(mesh, p, sigma));
+                let stress = if adjoint {
+                    force[p] * inv_vc
+                } else {
+                    stress_divergence(mesh, p, sigma)
+                };
+                *r = (r_mass, r_adv + stress);
             });
         }
         self.timings.residual += tr.elapsed().as_secs_f64();

@@ -1,0 +1,341 @@
+//! Step 2b, option `stress_force: adjoint` (our addition, not the paper's): the mesh force is the
+//! exact adjoint of the strain rate the markers see, so the stress power the markers absorb is
+//! the power the mesh forces release and the semi-discrete energy is conserved by construction.
+//!
+//! The markers' velocity gradient is `L_p = I(E(G v))`: `G` the cell gradient of
+//! `marker_update::velocity_gradient` (central, one-sided at a free surface, central in the
+//! ghost layers), `E` the layered extension into the band, `I` the multilinear interpolation.
+//! With the stress power `P = Σ_p V_p σ_p : L_p`, the force on a cell is `f_c = −∂P/∂v_c`:
+//!
+//! 1. `S_q = Σ_p N_q(x_p) V_p σ_p` (the transpose of `I`; `N_q` the multilinear hat);
+//! 2. the transpose of `E`: each band cell hands its `S` back, in equal parts, to the cells it
+//!    averaged, last layer first;
+//! 3. the transpose of `G`: for each gradient stencil `L_q[:, j] = (v_b − v_a) s`,
+//!    `f_b −= S_q[:, j] s`, `f_a += S_q[:, j] s`;
+//! 4. the transpose of the ghost fill: a ghost's force goes to the cell it mirrors (with the
+//!    mirror's signs) or wraps; prescribed ghosts do not depend on the interior and drop it.
+//!
+//! In the interior this is the central divergence of the hat-transferred stress `S/V_c`; the
+//! paper's scheme (the default `divergence`) takes the central divergence of the IDW stress.
+//! Steps 2–4 are serial scatters in a fixed order (deterministic for any thread count).
+
+use rayon::prelude::*;
+
+use crate::boundary::GhostMap;
+use crate::extension::{EXTEND, SOLID};
+use crate::markers::Markers;
+use crate::mesh::{Mesh, Tensor, Vector, GHOST};
+use crate::scene::Face;
+
+/// Reusable buffers.
+#[derive(Clone, Debug, Default)]
+pub struct AdjointScratch<const D: usize> {
+    s: Vec<Tensor<D>>,
+    layer: Vec<u32>,
+    order: Vec<usize>,
+}
+
+/// Whether padded index `idx` is an interior cell.
+#[inline]
+fn interior_idx<const D: usize>(mesh: &Mesh<D>, idx: &[isize; D]) -> Option<[usize; D]> {
+    let mut out = [0usize; D];
+    for d in 0..D {
+        let i = idx[d] - GHOST as isize;
+        if i < 0 || i >= mesh.n[d] as isize {
+            return None;
+        }
+        out[d] = i as usize;
+    }
+    Some(out)
+}
+
+/// Computes the adjoint force `f` (N per cell, padded, zero outside the dynamic cells' reach).
+#[allow(clippy::too_many_arguments)]
+pub fn adjoint_force<const D: usize>(
+    mesh: &Mesh<D>,
+    markers: &Markers<D>,
+    status: &[u8],
+    is_ghost: &[bool],
+    ghosts: &GhostMap,
+    faces: &[[Face<D>; 2]; D],
+    scratch: &mut AdjointScratch<D>,
+    f: &mut [Vector<D>],
+) {
+    let AdjointScratch { s, layer, order } = scratch;
+    // 1. S_q = Σ_p N_q(x_p) V_p σ_p on every padded cell (markers sit in interior cells).
+    s.clear();
+    s.resize(mesh.len_pad, Tensor::<D>::zeros());
+    s.par_iter_mut().enumerate().for_each(|(q, sq)| {
+        let idx = mesh.unravel(q);
+        let xq = mesh.centre(idx);
+        let mut acc = Tensor::<D>::zeros();
+        for b in 0..3usize.pow(D as u32) {
+            let mut rem = b;
+            let mut nb = [0isize; D];
+            for d in 0..D {
+                nb[d] = idx[d] as isize + (rem % 3) as isize - 1;
+                rem /= 3;
+            }
+            let Some(c) = interior_idx(mesh, &nb) else {
+                continue;
+            };
+            let k = mesh.compact(c);
+            let (a, e) = (
+                markers.cell_start[k] as usize,
+                markers.cell_start[k + 1] as usize,
+            );
+            for p in a..e {
+                let mut hat = 1.0;
+                for d in 0..D {
+                    hat *= (1.0 - (markers.x[p][d] - xq[d]).abs() / mesh.h[d]).max(0.0);
+                }
+                if hat > 0.0 {
+                    let vp = markers.F[p].determinant() * markers.V0[p];
+                    acc += markers.sigma[p] * (vp * hat);
+                }
+            }
+        }
+        *sq = acc;
+    });
+    // Ghost cells of the outermost layer have L = 0 (marker_update::velocity_gradient).
+    for q in 0..mesh.len_pad {
+        if is_ghost[q] {
+            let idx = mesh.unravel(q);
+            if (0..D).any(|d| idx[d] == 0 || idx[d] + 1 == mesh.n_pad[d]) {
+                s[q] = Tensor::<D>::zeros();
+            }
+        }
+    }
+
+    // 2. Transpose of the layered extension (extension::extend_field): replay the layers.
+    layer.clear();
+    layer.extend(
+        status
+            .iter()
+            .map(|&st| if st == SOLID { 0 } else { u32::MAX }),
+    );
+    order.clear();
+    let mut current = 0u32;
+    loop {
+        let start = order.len();
+        for &p in &mesh.interior {
+            if status[p] == EXTEND
+                && layer[p] == u32::MAX
+                && (0..D).any(|a| {
+                    let st = mesh.stride[a];
+                    layer[p - st] <= current || layer[p + st] <= current
+                })
+            {
+                order.push(p);
+            }
+        }
+        if order.len() == start {
+            break;
+        }
+        current += 1;
+        for &p in &order[start..] {
+            layer[p] = current;
+        }
+    }
+    for &p in order.iter().rev() {
+        let lp = layer[p];
+        let mut count = 0.0;
+        for a in 0..D {
+            let st = mesh.stride[a];
+            for q in [p - st, p + st] {
+                if layer[q] < lp {
+                    count += 1.0;
+                }
+            }
+        }
+        let share = s[p] * (1.0 / count);
+        for a in 0..D {
+            let st = mesh.stride[a];
+            for q in [p - st, p + st] {
+                // A ghost (a periodic copy of a SOLID cell) is counted by the extension but
+                // holds L = 0 at that point: its share drops.
+                if layer[q] < lp && !is_ghost[q] {
+                    s[q] += share;
+                }
+            }
+        }
+    }
+
+    // 3. Transpose of the cell gradient, in SOLID interior cells and the inner ghost layers.
+    for v in f.iter_mut() {
+        *v = Vector::<D>::zeros();
+    }
+    let carries = |q: usize| status[q] == SOLID || is_ghost[q];
+    let mut scatter = |q: usize, a: usize, b: usize, j: usize, scale: f64| {
+        for i in 0..D {
+            let t = s[q][(i, j)] * scale;
+            f[b][i] -= t;
+            f[a][i] += t;
+        }
+    };
+    for q in 0..mesh.len_pad {
+        if is_ghost[q] {
+            let idx = mesh.unravel(q);
+            if (0..D).any(|d| idx[d] == 0 || idx[d] + 1 == mesh.n_pad[d]) {
+                continue;
+            }
+            for j in 0..D {
+                let st = mesh.stride[j];
+                scatter(q, q - st, q + st, j, 0.5 / mesh.h[j]);
+            }
+        } else if status[q] == SOLID {
+            for j in 0..D {
+                let st = mesh.stride[j];
+                let (lo, hi) = (q - st, q + st);
+                match (carries(lo), carries(hi)) {
+                    (true, true) => scatter(q, lo, hi, j, 0.5 / mesh.h[j]),
+                    (false, true) => scatter(q, q, hi, j, 1.0 / mesh.h[j]),
+                    (true, false) => scatter(q, lo, q, j, 1.0 / mesh.h[j]),
+                    (false, false) => {}
+                }
+            }
+        }
+    }
+
+    // 4. Transpose of the ghost fill.
+    ghosts.adjoint_velocity(faces, f);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::boundary::mirror_velocity;
+    use crate::extension::{classify_band, OCCUPIED, VOID};
+    use crate::marker_update::{interpolate, velocity_gradient};
+    use crate::material::{Material, MaterialModel};
+    use crate::scene::DensityHandling;
+    use nalgebra::Matrix3;
+
+    /// A small deterministic pseudo-random sequence in [−1, 1).
+    struct Lcg(u64);
+    impl Lcg {
+        fn next(&mut self) -> f64 {
+            self.0 = self
+                .0
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        }
+    }
+
+    /// The defining identity: for any velocity field and any marker stresses,
+    /// `Σ_c f_c · v_c = −Σ_p V_p σ_p : L_p(v)` with `L_p` exactly as the markers get it
+    /// (gradient, surface one-sided, band extension, ghosts, multilinear interpolation). A body
+    /// touching a no-slip wall and a periodic pair of faces, markers jittered, status from a
+    /// threshold so that the body has SOLID, EXTEND and VOID cells around it.
+    fn check_identity<const D: usize>(faces: [[Face<D>; 2]; D]) {
+        let n = [9usize; D];
+        let mesh = Mesh::<D>::new(n, Vector::<D>::zeros(), Vector::<D>::from_element(0.1));
+        let mat = Material::new(MaterialModel::NeoHookean, 1e6, 0.3, 1000.0).unwrap();
+        let mut rng = Lcg(7);
+        let mut markers = Markers::<D>::default();
+        // A body over cells [0, 5) on axis 0 (touching the x_min face) and [2, 6) on the others,
+        // two markers per cell per axis, jittered by up to 20% of their spacing.
+        let per = 2usize;
+        let mut count = [0usize; D];
+        for d in 0..D {
+            count[d] = per * if d == 0 { 5 } else { 4 };
+        }
+        let total: usize = count.iter().product();
+        for k in 0..total {
+            let mut rem = k;
+            let mut x = Vector::<D>::zeros();
+            for d in 0..D {
+                let i = rem % count[d];
+                rem /= count[d];
+                let start = if d == 0 { 0.0 } else { 0.2 };
+                x[d] = start + (i as f64 + 0.5 + 0.2 * rng.next()) * 0.1 / per as f64;
+            }
+            markers.push(
+                x,
+                x,
+                Matrix3::identity(),
+                (0.1f64 / per as f64).powi(D as i32),
+                0,
+                &mat,
+                DensityHandling::Compressible,
+            );
+        }
+        for p in 0..markers.len() {
+            markers.F[p] = Matrix3::from_fn(|i, j| f64::from(u8::from(i == j)) + 0.05 * rng.next());
+            let a = Tensor::<D>::from_fn(|_, _| rng.next());
+            markers.sigma[p] = (a + a.transpose()) * 1e3;
+        }
+        markers.sort_by_cell(&mesh);
+        // Status: cells holding markers are SOLID or OCCUPIED (alternating, to exercise thin
+        // cells), then the band.
+        let mut status = vec![VOID; mesh.len_pad];
+        let mut is_ghost = vec![true; mesh.len_pad];
+        for (k, &p) in mesh.interior.iter().enumerate() {
+            is_ghost[p] = false;
+            if markers.cell_start[k + 1] > markers.cell_start[k] {
+                status[p] = if k % 7 == 3 { OCCUPIED } else { SOLID };
+            }
+        }
+        let ghosts = GhostMap::new(&mesh, &faces);
+        ghosts.fill(&mesh, &faces, &mut status, |_, _, _| VOID, |_, _| VOID);
+        let mut scratch = Vec::new();
+        classify_band(&mesh, &mut status, &mut scratch);
+        assert!(status.contains(&EXTEND) && status.contains(&SOLID));
+
+        let mut v = vec![Vector::<D>::zeros(); mesh.len_pad];
+        for &p in &mesh.interior {
+            v[p] = Vector::<D>::from_fn(|_, _| rng.next());
+        }
+        ghosts.fill(
+            &mesh,
+            &faces,
+            &mut v,
+            mirror_velocity,
+            |_, _| unreachable!(),
+        );
+        let mut grad = vec![Tensor::<D>::zeros(); mesh.len_pad];
+        let mut set = Vec::new();
+        velocity_gradient(&mesh, &v, &status, &is_ghost, &mut grad, &mut set);
+        let power: f64 = (0..markers.len())
+            .map(|p| {
+                let l = interpolate(&mesh, &grad, &markers.x[p]);
+                let vp = markers.F[p].determinant() * markers.V0[p];
+                vp * markers.sigma[p].component_mul(&l).sum()
+            })
+            .sum();
+
+        let mut f = vec![Vector::<D>::zeros(); mesh.len_pad];
+        let mut s = AdjointScratch::default();
+        adjoint_force(
+            &mesh, &markers, &status, &is_ghost, &ghosts, &faces, &mut s, &mut f,
+        );
+        let work: f64 = mesh.interior.iter().map(|&p| f[p].dot(&v[p])).sum();
+        for p in 0..mesh.len_pad {
+            if is_ghost[p] {
+                assert_eq!(f[p], Vector::<D>::zeros(), "ghost {p} kept a force");
+            }
+        }
+        assert!(power.abs() > 1.0, "vacuous test: power {power}");
+        assert!(
+            (work + power).abs() < 1e-12 * power.abs(),
+            "Σ f·v = {work} but −P = {}",
+            -power
+        );
+    }
+
+    #[test]
+    fn force_is_the_adjoint_of_the_marker_strain_rate() {
+        check_identity::<1>([[Face::NoSlip, Face::TractionFree]]);
+        check_identity::<2>([
+            [Face::NoSlip, Face::Outflow],
+            [Face::Periodic, Face::Periodic],
+        ]);
+        check_identity::<2>([[Face::Slip, Face::Slip], [Face::NoSlip, Face::NoSlip]]);
+        check_identity::<3>([
+            [Face::NoSlip, Face::Slip],
+            [Face::Periodic, Face::Periodic],
+            [Face::TractionFree, Face::NoSlip],
+        ]);
+    }
+}
