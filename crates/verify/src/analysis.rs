@@ -37,28 +37,46 @@ pub struct Gci {
     pub asymptotic_ratio: f64,
 }
 
-/// GCI from values on three levels ordered coarse → fine with constant ratio r.
-pub fn gci(values: &[f64], r: f64) -> Option<Gci> {
-    if values.len() < 3 {
+/// GCI from the three finest levels, values and mesh sizes ordered coarse → fine. With a
+/// constant ratio r the order is `ln|(f3 − f2)/(f2 − f1)| / ln r`; with `r21 = h2/h1 ≠
+/// r32 = h3/h2` it is the fixed point of `p = |ln|ε32/ε21| + ln((r21^p − s)/(r32^p − s))| /
+/// ln r21`, `s = sign(ε32/ε21)` (Celik et al. 2008, the ASME procedure built on Roache's GCI).
+pub fn gci(values: &[f64], h: &[f64]) -> Option<Gci> {
+    if values.len() < 3 || h.len() != values.len() {
         return None;
     }
     let n = values.len();
     let (f3, f2, f1) = (values[n - 3], values[n - 2], values[n - 1]);
+    let (r21, r32) = (h[n - 2] / h[n - 1], h[n - 3] / h[n - 2]);
     let (e21, e32) = (f2 - f1, f3 - f2);
-    if e21 == 0.0 || e32 == 0.0 {
+    if e21 == 0.0 || e32 == 0.0 || !(r21 > 1.0 && r32 > 1.0) {
         return None;
     }
-    let order = (e32 / e21).abs().ln() / r.ln();
-    let rp = r.powf(order);
+    let sign = (e32 / e21).signum();
+    let base = (e32 / e21).abs().ln();
+    let mut order = base.abs() / r21.ln();
+    for _ in 0..100 {
+        let q = ((r21.powf(order) - sign) / (r32.powf(order) - sign)).ln();
+        let next = (base + q).abs() / r21.ln();
+        if !next.is_finite() {
+            return None;
+        }
+        let done = (next - order).abs() < 1e-12 * next.max(1.0);
+        order = next;
+        if done {
+            break;
+        }
+    }
+    let (rp21, rp32) = (r21.powf(order), r32.powf(order));
     let fs = 1.25;
-    let gci_fine = fs * (e21 / f1).abs() / (rp - 1.0);
-    let gci_coarse = fs * (e32 / f2).abs() / (rp - 1.0);
+    let gci_fine = fs * (e21 / f1).abs() / (rp21 - 1.0);
+    let gci_coarse = fs * (e32 / f2).abs() / (rp32 - 1.0);
     Some(Gci {
         order,
-        extrapolated: f1 + (f1 - f2) / (rp - 1.0),
+        extrapolated: f1 + (f1 - f2) / (rp21 - 1.0),
         gci_fine,
         gci_coarse,
-        asymptotic_ratio: gci_coarse / (rp * gci_fine),
+        asymptotic_ratio: gci_coarse / (rp21 * gci_fine),
     })
 }
 
@@ -172,13 +190,27 @@ mod tests {
             .iter()
             .map(|h: &f64| 2.0 + 0.7 * h.powf(1.5))
             .collect();
-        let g = gci(&f, 2.0).unwrap();
+        let g = gci(&f, &[0.4, 0.2, 0.1]).unwrap();
         assert!((g.order - 1.5).abs() < 1e-10);
         assert!((g.extrapolated - 2.0).abs() < 1e-12);
         // For a pure power law the ratio is exactly f1/f2 (the GCIs are relative to different
         // values), which is 1 to the size of the discretisation error.
         assert!((g.asymptotic_ratio - f[2] / f[1]).abs() < 1e-10);
         assert!((g.asymptotic_ratio - 1.0).abs() < 5e-2);
+
+        // Refinement ratios 1.4 and 1.43 (meshes of 5, 7 and 10 cells across a beam): the
+        // constant-ratio formula would be off; the general one recovers p and f* exactly.
+        let h = [0.02, 0.1 / 7.0, 0.01];
+        let f: Vec<f64> = h.iter().map(|h: &f64| 2.0 - 3.0 * h.powf(0.8)).collect();
+        let g = gci(&f, &h).unwrap();
+        assert!((g.order - 0.8).abs() < 1e-9, "{}", g.order);
+        assert!((g.extrapolated - 2.0).abs() < 1e-10);
+        assert!((g.asymptotic_ratio - f[2] / f[1]).abs() < 1e-9);
+        let naive = (((f[0] - f[1]) / (f[1] - f[2])).abs()).ln() / (h[1] / h[2]).ln();
+        assert!(
+            (naive - 0.8).abs() > 0.01,
+            "the test does not tell the two apart: {naive}"
+        );
     }
 
     #[test]

@@ -9,6 +9,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 
+use crate::case::StudyKind;
 use crate::report::measure_series;
 use crate::study::CaseResult;
 
@@ -268,13 +269,12 @@ pub fn case_plots(dir: &Path, c: &CaseResult) -> Result<(), Box<dyn Error>> {
         format!("relative {measure} error")
     };
     let title = format!("{}: {measure}", c.name);
+    let xlab = match c.study {
+        StudyKind::Time => "time step Δt (s), fixed mesh",
+        StudyKind::Space | StudyKind::Both => "cell size h (m)",
+    };
     svg_and_png!(dir, "convergence", |root| loglog(
-        root,
-        &title,
-        "cell size h (m)",
-        &ylab,
-        &conv,
-        true
+        root, &title, xlab, &ylab, &conv, true
     ));
     let wtitle = format!("{}: error against run time", c.name);
     svg_and_png!(dir, "error_vs_time", |root| loglog(

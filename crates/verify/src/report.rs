@@ -245,7 +245,7 @@ pub(crate) fn measure_series(
     variant: usize,
     measure: &str,
 ) -> (Vec<f64>, Vec<f64>) {
-    series(&c.variants[variant], measure)
+    series(&c.variants[variant], c.study, measure)
 }
 
 /// The index table as fixed-width text for the terminal.

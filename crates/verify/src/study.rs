@@ -573,15 +573,20 @@ fn run_case_d<const D: usize>(
 }
 
 /// Series (h, value) of a measure or functional over the levels that succeeded.
-pub fn series(v: &VariantResult, measure: &str) -> (Vec<f64>, Vec<f64>) {
+pub fn series(v: &VariantResult, kind: StudyKind, measure: &str) -> (Vec<f64>, Vec<f64>) {
     v.levels
         .iter()
         .filter(|l| l.error.is_none())
         .filter_map(|l| {
+            // A time study refines Δt at a fixed mesh: orders are against Δt.
+            let x = match kind {
+                StudyKind::Time => l.dt,
+                StudyKind::Space | StudyKind::Both => l.h,
+            };
             l.errors
                 .get(measure)
                 .or(l.functionals.get(measure))
-                .map(|e| (l.h, *e))
+                .map(|e| (x, *e))
         })
         .filter(|(_, e)| e.is_finite())
         .unzip()
@@ -600,7 +605,7 @@ fn functional_error(case: &CaseResult, name: &str, values: &[f64]) -> Option<Vec
 fn analyse(case: &Case, v: &VariantResult) -> Vec<MeasureAnalysis> {
     let mut out = Vec::new();
     for m in &case.measures {
-        let (h, e) = series(v, m);
+        let (h, e) = series(v, case.study.kind, m);
         if e.len() < 2 {
             continue;
         }
@@ -613,16 +618,11 @@ fn analyse(case: &Case, v: &VariantResult) -> Vec<MeasureAnalysis> {
         });
     }
     for f in &case.functionals {
-        let (h, vals) = series(v, &f.name);
+        let (h, vals) = series(v, case.study.kind, &f.name);
         if vals.len() < 2 {
             continue;
         }
-        let r = if h.len() >= 2 {
-            h[h.len() - 2] / h[h.len() - 1]
-        } else {
-            2.0
-        };
-        let g = gci(&vals, r);
+        let g = gci(&vals, &h);
         let (pairwise, fitted, description) = match g {
             Some(g) => (
                 Vec::new(),
@@ -673,7 +673,7 @@ fn gates(case: &Case, result: &CaseResult) -> Vec<GateResult> {
                     ..base
                 };
             }
-            let (h, vals) = series(v, &g.measure);
+            let (h, vals) = series(v, case.study.kind, &g.measure);
             let errs = functional_error(result, &g.measure, &vals).unwrap_or(vals.clone());
             let mut verdict = Verdict::Pass;
             let mut detail = Vec::new();
