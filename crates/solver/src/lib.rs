@@ -106,6 +106,15 @@ impl AnySimulation {
         with_sim!(self, s => s.advance_to(t, progress))
     }
 
+    /// One step towards `t` (s); false once `t` is reached (see [`Simulation::step_toward`]).
+    pub fn step_toward(
+        &mut self,
+        t: f64,
+        progress: &mut dyn FnMut(&Progress),
+    ) -> Result<bool, SolverError> {
+        with_sim!(self, s => s.step_toward(t, progress))
+    }
+
     /// Diagnostics recorded so far.
     pub fn history(&self) -> &[Diagnostics] {
         with_sim!(self, s => s.history())

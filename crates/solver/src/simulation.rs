@@ -544,45 +544,57 @@ impl<const D: usize> Simulation<D> {
         target: f64,
         progress: &mut dyn FnMut(&Progress),
     ) -> Result<(), SolverError> {
+        while self.step_toward(target, progress)? {}
+        Ok(())
+    }
+
+    /// Takes one step towards `target` (s), of the CFL size unless what remains is shorter (the
+    /// last two steps share it), records diagnostics when an output time is reached, and calls
+    /// `progress`. Returns false, taking no step, once `target` is reached; stepping this way
+    /// takes the same steps as [`Simulation::advance_to`].
+    pub fn step_toward(
+        &mut self,
+        target: f64,
+        progress: &mut dyn FnMut(&Progress),
+    ) -> Result<bool, SolverError> {
+        if target - self.time <= 1e-12 * target.abs().max(1e-300) {
+            return Ok(false);
+        }
         let interval = self.scene.output_interval;
         let mut next_output = (self.history.last().map(|d| d.time).unwrap_or(0.0) + interval)
             .min(self.scene.end_time);
-        while target - self.time > 1e-12 * target.abs().max(1e-300) {
-            let mut dt = self.stable_dt();
-            if !(dt.is_finite() && dt > 1e-14 * self.scene.end_time) {
-                return Err(SolverError::TimeStepCollapsed {
-                    step: self.step,
-                    time: self.time,
-                    dt,
-                    speed: self.signal_speed,
-                });
-            }
-            let remaining = target - self.time;
-            if remaining <= dt * (1.0 + 1e-9) {
-                dt = remaining;
-            } else if remaining < 2.0 * dt {
-                dt = 0.5 * remaining;
-            }
-            self.step(dt)?;
-            if self.time >= next_output - 1e-12 * next_output
-                || target - self.time <= 1e-12 * target
-            {
-                let td = Instant::now();
-                let d = self.diagnostics_now(dt);
-                self.history.push(d);
-                self.timings.diagnostics += td.elapsed().as_secs_f64();
-                while next_output <= self.time + 1e-12 * self.time {
-                    next_output += interval;
-                }
-            }
-            progress(&Progress {
+        while next_output <= self.time + 1e-12 * self.time {
+            next_output += interval;
+        }
+        let mut dt = self.stable_dt();
+        if !(dt.is_finite() && dt > 1e-14 * self.scene.end_time) {
+            return Err(SolverError::TimeStepCollapsed {
                 step: self.step,
                 time: self.time,
-                target,
                 dt,
+                speed: self.signal_speed,
             });
         }
-        Ok(())
+        let remaining = target - self.time;
+        if remaining <= dt * (1.0 + 1e-9) {
+            dt = remaining;
+        } else if remaining < 2.0 * dt {
+            dt = 0.5 * remaining;
+        }
+        self.step(dt)?;
+        if self.time >= next_output - 1e-12 * next_output || target - self.time <= 1e-12 * target {
+            let td = Instant::now();
+            let d = self.diagnostics_now(dt);
+            self.history.push(d);
+            self.timings.diagnostics += td.elapsed().as_secs_f64();
+        }
+        progress(&Progress {
+            step: self.step,
+            time: self.time,
+            target,
+            dt,
+        });
+        Ok(true)
     }
 
     /// Runs to the scene's end time.

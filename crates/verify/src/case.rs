@@ -106,6 +106,9 @@ pub struct FunctionalSpec {
     pub probe: Vec<f64>,
     /// Displacement component (0 = x).
     pub component: usize,
+    /// Second probe, downstream of `probe` (`wave_speed` only).
+    #[serde(default)]
+    pub probe2: Option<Vec<f64>>,
 }
 
 /// Functional kinds.
@@ -117,6 +120,9 @@ pub enum FunctionalKind {
     MeanDisplacement,
     /// Period from the mean spacing of up-crossings of the mean.
     Period,
+    /// Wave speed: the distance between `probe` and `probe2` over the mean lag from each
+    /// up-crossing of the mean at `probe` to the next one at `probe2`.
+    WaveSpeed,
 }
 
 /// A gate on the study's results.
@@ -305,6 +311,31 @@ impl Case {
                         case.scene.dimension
                     ),
                 ));
+            }
+            match (&f.probe2, f.kind) {
+                (None, FunctionalKind::WaveSpeed) => {
+                    return Err(err(
+                        &format!("functionals[{i}].probe2"),
+                        "missing: a wave_speed functional needs a second probe".into(),
+                    ))
+                }
+                (Some(p2), FunctionalKind::WaveSpeed) if p2.len() != case.scene.dimension => {
+                    return Err(err(
+                        &format!("functionals[{i}].probe2"),
+                        format!(
+                            "has {} entries; the scene is {}D",
+                            p2.len(),
+                            case.scene.dimension
+                        ),
+                    ))
+                }
+                (Some(_), FunctionalKind::MeanDisplacement | FunctionalKind::Period) => {
+                    return Err(err(
+                        &format!("functionals[{i}].probe2"),
+                        "is only used by wave_speed".into(),
+                    ))
+                }
+                _ => {}
             }
             if f.component >= case.scene.dimension {
                 return Err(err(

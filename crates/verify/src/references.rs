@@ -1,6 +1,7 @@
 //! Reference values of functionals, computed for the exact geometry a case's scene uses (never
 //! typed in): the cantilever's static tip deflection and first period from the FE reference of
-//! mpfv-analytic, with Euler–Bernoulli and Timoshenko beside them.
+//! mpfv-analytic, with Euler–Bernoulli and Timoshenko beside them; the wave speed of a 1D elastic
+//! wave from the material.
 
 use std::collections::BTreeMap;
 
@@ -13,6 +14,23 @@ use crate::case::{Case, FunctionalKind};
 /// Reference value and a sentence on its source, by functional name.
 pub fn functional_reference(case: &Case) -> BTreeMap<String, (f64, String)> {
     let mut out = BTreeMap::new();
+    if case.reference.name == "elastic_wave_1d" {
+        // The linear P-wave speed of the scene's material.
+        if let Ok(m) = crate::fields::scene_material(&case.scene) {
+            let c = m.p_wave_speed();
+            for f in case
+                .functionals
+                .iter()
+                .filter(|f| f.kind == FunctionalKind::WaveSpeed)
+            {
+                out.insert(
+                    f.name.clone(),
+                    (c, format!("linear P-wave speed sqrt(M/ρ0) = {c:.6e} m/s")),
+                );
+            }
+        }
+        return out;
+    }
     if case.reference.name != "cantilever_self_weight" || case.functionals.is_empty() {
         return out;
     }
@@ -64,6 +82,7 @@ pub fn functional_reference(case: &Case) -> BTreeMap<String, (f64, String)> {
             }
             (FunctionalKind::MeanDisplacement, None) => (-timo, "Timoshenko (FE failed)".into()),
             (FunctionalKind::Period, None) => (1.0 / f_eb, "Euler-Bernoulli (FE failed)".into()),
+            (FunctionalKind::WaveSpeed, _) => continue,
         };
         out.insert(f.name.clone(), value);
     }

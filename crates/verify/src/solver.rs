@@ -54,6 +54,9 @@ pub trait Solver {
     fn name(&self) -> &'static str;
     /// Advances to time `t` (s), calling `progress(time)` now and then.
     fn advance_to(&mut self, t: f64, progress: &mut dyn FnMut(f64)) -> Result<(), RunError>;
+    /// Takes one of the steps `advance_to(t)` would take; false, taking none, once `t` is
+    /// reached (so that probes can be read after every step without cutting steps short).
+    fn step_toward(&mut self, t: f64, progress: &mut dyn FnMut(f64)) -> Result<bool, RunError>;
     /// Simulated time (s).
     fn time(&self) -> f64;
     /// Steps taken.
@@ -68,6 +71,13 @@ pub trait Solver {
     fn timings(&self) -> Option<PhaseTimes>;
     /// Diagnostics history as JSON.
     fn diagnostics(&self) -> serde_json::Value;
+}
+
+fn run_error(e: mpfv_solver::SolverError) -> RunError {
+    RunError {
+        kind: e.kind().into(),
+        message: e.to_string(),
+    }
 }
 
 /// Which solver a study runs.
@@ -110,10 +120,12 @@ impl Solver for EulerianMarker {
     fn advance_to(&mut self, t: f64, progress: &mut dyn FnMut(f64)) -> Result<(), RunError> {
         self.0
             .advance_to(t, &mut |p| progress(p.time))
-            .map_err(|e| RunError {
-                kind: e.kind().into(),
-                message: e.to_string(),
-            })
+            .map_err(run_error)
+    }
+    fn step_toward(&mut self, t: f64, progress: &mut dyn FnMut(f64)) -> Result<bool, RunError> {
+        self.0
+            .step_toward(t, &mut |p| progress(p.time))
+            .map_err(run_error)
     }
     fn time(&self) -> f64 {
         self.0.time()
@@ -404,17 +416,22 @@ impl Solver for Lagrangian1d {
         "lagrangian_1d"
     }
     fn advance_to(&mut self, t: f64, progress: &mut dyn FnMut(f64)) -> Result<(), RunError> {
-        while t - self.time > 1e-12 * t.abs().max(1e-300) {
-            let remaining = t - self.time;
-            let dt = if remaining <= self.dt * (1.0 + 1e-9) {
-                remaining
-            } else {
-                self.dt
-            };
-            self.step(dt)?;
-            progress(self.time);
-        }
+        while self.step_toward(t, progress)? {}
         Ok(())
+    }
+    fn step_toward(&mut self, t: f64, progress: &mut dyn FnMut(f64)) -> Result<bool, RunError> {
+        if t - self.time <= 1e-12 * t.abs().max(1e-300) {
+            return Ok(false);
+        }
+        let remaining = t - self.time;
+        let dt = if remaining <= self.dt * (1.0 + 1e-9) {
+            remaining
+        } else {
+            self.dt
+        };
+        self.step(dt)?;
+        progress(self.time);
+        Ok(true)
     }
     fn time(&self) -> f64 {
         self.time

@@ -295,19 +295,29 @@ fn run_level<const D: usize>(
     let t_end = scene.end_time;
     let h = (scene.domain.max[0] - scene.domain.min[0]) / scene.domain.cells[0] as f64;
     let n_out = case.time_samples.max(1);
-    let n_probe = if case.functionals.is_empty() { 0 } else { 400 };
-    let mut targets: Vec<f64> = (1..=n_out)
+    // Probes are read after every step (the solver's own steps: the study stays at fixed CFL).
+    let has_probes = !case.functionals.is_empty();
+    let targets: Vec<f64> = (1..=n_out)
         .map(|k| t_end * k as f64 / n_out as f64)
         .collect();
-    targets.extend((1..=n_probe).map(|k| t_end * k as f64 / n_probe as f64));
-    targets.sort_by(f64::total_cmp);
-    targets.dedup_by(|a, b| (*a - *b).abs() < 1e-12 * t_end);
     let mut time_errors: Vec<(f64, FieldErrors)> = Vec::new();
-    let mut probes: Vec<Vec<(f64, f64)>> = vec![Vec::new(); case.functionals.len()];
-    let record_probes = |solver: &dyn Solver, probes: &mut Vec<Vec<(f64, f64)>>| {
+    // (t, displacement at probe, at probe2 or NaN) per functional.
+    let mut probes: Vec<Vec<(f64, f64, f64)>> = vec![Vec::new(); case.functionals.len()];
+    let record_probes = |solver: &dyn Solver, probes: &mut Vec<Vec<(f64, f64, f64)>>| {
         for (k, f) in case.functionals.iter().enumerate() {
             let r: [f64; 3] = std::array::from_fn(|d| f.probe.get(d).copied().unwrap_or(0.0));
-            probes[k].push((solver.time(), solver.probe_displacement(&r)[f.component]));
+            let u2 = match &f.probe2 {
+                Some(p2) => {
+                    let r2: [f64; 3] = std::array::from_fn(|d| p2.get(d).copied().unwrap_or(0.0));
+                    solver.probe_displacement(&r2)[f.component]
+                }
+                None => f64::NAN,
+            };
+            probes[k].push((
+                solver.time(),
+                solver.probe_displacement(&r)[f.component],
+                u2,
+            ));
         }
     };
     record_probes(&*solver, &mut probes);
@@ -316,12 +326,20 @@ fn run_level<const D: usize>(
     let mut error = None;
     let out_every = t_end / n_out as f64;
     for &t in &targets {
-        if let Err(e) = solver.advance_to(t, progress) {
+        let advanced = if has_probes {
+            loop {
+                match solver.step_toward(t, progress) {
+                    Ok(true) => record_probes(&*solver, &mut probes),
+                    Ok(false) => break Ok(()),
+                    Err(e) => break Err(e),
+                }
+            }
+        } else {
+            solver.advance_to(t, progress)
+        };
+        if let Err(e) = advanced {
             error = Some(e.to_string());
             break;
-        }
-        if n_probe > 0 {
-            record_probes(&*solver, &mut probes);
         }
         let k = (t / out_every).round();
         if let (Some(exact), true) = (
@@ -384,7 +402,17 @@ fn run_level<const D: usize>(
     let mut functionals = BTreeMap::new();
     if error.is_none() {
         for (k, f) in case.functionals.iter().enumerate() {
-            functionals.insert(f.name.clone(), functional_value(f.kind, &probes[k]));
+            let distance = f.probe2.as_ref().map_or(f64::NAN, |p2| {
+                p2.iter()
+                    .zip(&f.probe)
+                    .map(|(a, b)| (a - b) * (a - b))
+                    .sum::<f64>()
+                    .sqrt()
+            });
+            functionals.insert(
+                f.name.clone(),
+                functional_value(f.kind, &probes[k], distance),
+            );
         }
     }
     // Profile (1D): first field measure at the end time.
@@ -435,17 +463,33 @@ fn exact_for<const D: usize>(
     }
 }
 
-/// Mean of the probe history (trapezoid), or the period from crossings of the mean.
-fn functional_value(kind: FunctionalKind, history: &[(f64, f64)]) -> f64 {
+/// Trapezoid time mean of u(t).
+fn time_mean(t: &[f64], u: &[f64]) -> f64 {
+    t.windows(2)
+        .zip(u.windows(2))
+        .map(|(tw, uw)| 0.5 * (uw[0] + uw[1]) * (tw[1] - tw[0]))
+        .sum::<f64>()
+        / (t[t.len() - 1] - t[0])
+}
+
+/// Times at which `u` crosses its own time mean upwards, linearly interpolated.
+fn up_crossings(t: &[f64], u: &[f64]) -> Vec<f64> {
+    let mean = time_mean(t, u);
+    (1..t.len())
+        .filter(|&i| u[i - 1] < mean && u[i] >= mean)
+        .map(|i| t[i - 1] + (mean - u[i - 1]) / (u[i] - u[i - 1]) * (t[i] - t[i - 1]))
+        .collect()
+}
+
+/// Mean of the probe history (trapezoid); the period from crossings of the mean; the wave speed
+/// `distance / lag` from each up-crossing at the first probe to the next at the second.
+fn functional_value(kind: FunctionalKind, history: &[(f64, f64, f64)], distance: f64) -> f64 {
     if history.len() < 2 {
         return f64::NAN;
     }
-    let t_total = history.last().unwrap().0 - history[0].0;
-    let mean = history
-        .windows(2)
-        .map(|w| 0.5 * (w[0].1 + w[1].1) * (w[1].0 - w[0].0))
-        .sum::<f64>()
-        / t_total;
+    let t: Vec<f64> = history.iter().map(|h| h.0).collect();
+    let u: Vec<f64> = history.iter().map(|h| h.1).collect();
+    let mean = time_mean(&t, &u);
     match kind {
         FunctionalKind::MeanDisplacement => mean,
         FunctionalKind::Period => {
@@ -458,6 +502,21 @@ fn functional_value(kind: FunctionalKind, history: &[(f64, f64)]) -> f64 {
                 return f64::NAN;
             }
             2.0 * (crossings.last().unwrap() - crossings[0]) / (crossings.len() - 1) as f64
+        }
+        FunctionalKind::WaveSpeed => {
+            let u2: Vec<f64> = history.iter().map(|h| h.2).collect();
+            if !distance.is_finite() || u2.iter().any(|x| !x.is_finite()) {
+                return f64::NAN;
+            }
+            let (c1, c2) = (up_crossings(&t, &u), up_crossings(&t, &u2));
+            let lags: Vec<f64> = c1
+                .iter()
+                .filter_map(|a| c2.iter().find(|&&b| b > *a).map(|b| b - a))
+                .collect();
+            if lags.is_empty() {
+                return f64::NAN;
+            }
+            distance / (lags.iter().sum::<f64>() / lags.len() as f64)
         }
     }
 }
@@ -702,4 +761,32 @@ fn gates(case: &Case, result: &CaseResult) -> Vec<GateResult> {
             }
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Functionals of synthetic probe histories: a sine about an offset, and the same sine
+    /// delayed by d/c at a second probe d downstream.
+    #[test]
+    fn functionals_of_known_histories() {
+        let (period, offset, c, d) = (0.2, -0.3, 40.0, 0.25);
+        let w = 2.0 * std::f64::consts::PI / period;
+        let history: Vec<(f64, f64, f64)> = (0..=4000)
+            .map(|k| {
+                let t = 0.8 * k as f64 / 4000.0;
+                (t, offset + (w * t).sin(), offset + (w * (t - d / c)).sin())
+            })
+            .collect();
+        let mean = functional_value(FunctionalKind::MeanDisplacement, &history, f64::NAN);
+        assert!((mean - offset).abs() < 1e-6, "{mean}");
+        let p = functional_value(FunctionalKind::Period, &history, f64::NAN);
+        assert!((p - period).abs() < 1e-6, "{p}");
+        let speed = functional_value(FunctionalKind::WaveSpeed, &history, d);
+        assert!((speed - c).abs() < 1e-4 * c, "{speed}");
+        // Without a second probe there is no speed.
+        let single: Vec<_> = history.iter().map(|h| (h.0, h.1, f64::NAN)).collect();
+        assert!(functional_value(FunctionalKind::WaveSpeed, &single, d).is_nan());
+    }
 }
