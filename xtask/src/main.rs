@@ -13,6 +13,12 @@ struct Cli {
     command: Command,
 }
 
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum ReadmeMode {
+    Update,
+    Check,
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Run the verification suite (case files in verification/) and write reports/.
@@ -38,6 +44,10 @@ enum Command {
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
+        /// With --quick over the whole suite: `update` writes the gated orders into README.md,
+        /// `check` fails if the README's table differs from this run.
+        #[arg(long, value_enum)]
+        readme: Option<ReadmeMode>,
     },
     /// Run one scene: progress, the diagnostics table, results as JSON.
     Run {
@@ -93,7 +103,11 @@ fn real_main() -> Result<ExitCode> {
             cases,
             threads: n,
             quiet,
+            readme,
         } => {
+            if readme.is_some() && (!quick || case.is_some()) {
+                anyhow::bail!("--readme needs --quick over the whole suite (no --case): the README table is the quick suite's");
+            }
             let opts = mpfv_verify::SuiteOptions {
                 cases_dir: cases,
                 out_dir: out.clone(),
@@ -109,6 +123,24 @@ fn real_main() -> Result<ExitCode> {
                 out.display(),
                 out.display()
             );
+            if let Some(mode) = readme {
+                let table = mpfv_verify::readme::orders_table(&summary);
+                let path = std::path::Path::new("README.md");
+                match mode {
+                    ReadmeMode::Update => {
+                        let changed = mpfv_verify::readme::update(path, &table)
+                            .map_err(anyhow::Error::msg)?;
+                        println!(
+                            "README.md table {}",
+                            if changed { "updated" } else { "unchanged" }
+                        );
+                    }
+                    ReadmeMode::Check => {
+                        mpfv_verify::readme::check(path, &table).map_err(anyhow::Error::msg)?;
+                        println!("README.md table is current");
+                    }
+                }
+            }
             let failed = mpfv_verify::report::failed_gates(&summary);
             if gate && !failed.is_empty() {
                 eprintln!("\n{} gate(s) failed:", failed.len());

@@ -9,6 +9,7 @@ pub mod analysis;
 pub mod case;
 pub mod fields;
 pub mod plot;
+pub mod readme;
 pub mod references;
 pub mod report;
 pub mod run;
