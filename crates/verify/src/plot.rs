@@ -216,6 +216,80 @@ where
     Ok(())
 }
 
+/// Probe displacement against time, one line per variant, with the reference static value and
+/// twice it (the peak of an undamped response to a suddenly applied load) when there is one.
+fn history<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    title: &str,
+    data: &[(String, Vec<[f64; 2]>)],
+    reference: Option<f64>,
+) -> Result<(), Box<dyn Error>>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE)?;
+    let all: Vec<[f64; 2]> = data.iter().flat_map(|d| d.1.iter().copied()).collect();
+    if all.is_empty() {
+        return Ok(());
+    }
+    let t_max = all.iter().fold(0.0f64, |a, p| a.max(p[0]));
+    let mut lo = all.iter().fold(f64::MAX, |a, p| a.min(p[1]));
+    let mut hi = all.iter().fold(f64::MIN, |a, p| a.max(p[1]));
+    if let Some(r) = reference {
+        lo = lo.min(2.0 * r).min(0.0);
+        hi = hi.max(2.0 * r).max(0.0);
+    }
+    let pad = 0.08 * (hi - lo).max(1e-30);
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 22).into_font())
+        .margin(12)
+        .x_label_area_size(45)
+        .y_label_area_size(80)
+        .build_cartesian_2d(0.0..t_max, (lo - pad)..(hi + pad))?;
+    chart
+        .configure_mesh()
+        .x_desc("time t (s)")
+        .y_desc("probe displacement (m)")
+        .label_style(("sans-serif", 14))
+        .axis_desc_style(("sans-serif", 16))
+        .y_label_formatter(&|v| format!("{v:.2e}"))
+        .draw()?;
+    if let Some(r) = reference {
+        for (value, label) in [(r, "reference static"), (2.0 * r, "2 x reference static")] {
+            chart
+                .draw_series(DashedLineSeries::new(
+                    vec![(0.0, value), (t_max, value)],
+                    6,
+                    4,
+                    BLACK.stroke_width(1),
+                ))?
+                .label(label)
+                .legend(|(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(1))
+                });
+        }
+    }
+    for (i, (name, pts)) in data.iter().enumerate() {
+        let c = COLOURS[i % COLOURS.len()];
+        chart
+            .draw_series(LineSeries::new(
+                pts.iter().map(|p| (p[0], p[1])),
+                c.stroke_width(2),
+            ))?
+            .label(format!("{name} (finest level)"))
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()?;
+    root.present()?;
+    Ok(())
+}
+
 /// Writes `convergence`, `error_vs_time` and (1D) `profile` plots as SVG and PNG into `dir`.
 pub fn case_plots(dir: &Path, c: &CaseResult) -> Result<(), Box<dyn Error>> {
     register_font();
@@ -304,6 +378,20 @@ pub fn case_plots(dir: &Path, c: &CaseResult) -> Result<(), Box<dyn Error>> {
         };
         let ptitle = format!("{}: finest level at the end time", c.name);
         svg_and_png!(dir, "profile", |root| profile(root, &ptitle, unit, &data));
+    }
+    if !c.histories.is_empty() {
+        let data: Vec<(String, Vec<[f64; 2]>)> = c
+            .histories
+            .iter()
+            .map(|(k, v)| (k.clone(), v.clone()))
+            .collect();
+        let htitle = format!("{}: probe displacement history", c.name);
+        svg_and_png!(dir, "history", |root| history(
+            root,
+            &htitle,
+            &data,
+            c.history_reference
+        ));
     }
     Ok(())
 }

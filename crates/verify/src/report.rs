@@ -138,6 +138,9 @@ pub fn index_md(s: &Summary) -> String {
         if !c.profiles.is_empty() {
             out.push_str(&format!("![profile]({}/profile.svg)\n\n", c.name));
         }
+        if !c.histories.is_empty() {
+            out.push_str(&format!("![probe history]({}/history.svg)\n\n", c.name));
+        }
         for (name, (value, source)) in &c.functional_references {
             out.push_str(&format!("- Reference `{name}` = {value:.5e}: {source}\n"));
         }
@@ -191,6 +194,9 @@ pub fn index_html(s: &Summary) -> String {
         out.push_str(&format!("<h2 id=\"{0}\">{0}</h2><p>{1}</p><img src=\"{0}/convergence.svg\"><img src=\"{0}/error_vs_time.svg\">", esc(&c.name), esc(&c.description)));
         if !c.profiles.is_empty() {
             out.push_str(&format!("<img src=\"{}/profile.svg\">", esc(&c.name)));
+        }
+        if !c.histories.is_empty() {
+            out.push_str(&format!("<img src=\"{}/history.svg\">", esc(&c.name)));
         }
         out.push_str("<ul>");
         for v in &c.variants {

@@ -113,6 +113,12 @@ pub struct CaseResult {
     /// Profiles at the end time on the finest level of each variant (x, numeric, exact) for the
     /// first measured field, in 1D.
     pub profiles: BTreeMap<String, Vec<[f64; 3]>>,
+    /// History (t, displacement) of the first functional's probe on the finest level of each
+    /// variant, thinned to at most 2000 points.
+    pub histories: BTreeMap<String, Vec<[f64; 2]>>,
+    /// The reference static displacement of that probe, when the first functional is a mean
+    /// displacement (the histories oscillate about it, up to twice it under a sudden load).
+    pub history_reference: Option<f64>,
     /// Wall time of the whole case (s).
     pub run_time: f64,
 }
@@ -268,7 +274,7 @@ fn run_level<const D: usize>(
     scene: &Scene,
     refinement: u32,
     progress: &mut dyn FnMut(f64),
-) -> (LevelResult, Vec<[f64; 3]>) {
+) -> (LevelResult, Vec<[f64; 3]>, Vec<[f64; 2]>) {
     let measures: Vec<(String, Measure)> = case
         .measures
         .iter()
@@ -447,7 +453,18 @@ fn run_level<const D: usize>(
         size: (solver.field_samples().len(), solver.point_samples().len()),
         error,
     };
-    (level, profile)
+    let history: Vec<[f64; 2]> = match probes.first() {
+        Some(h) if !h.is_empty() => {
+            let every = h.len().div_ceil(2000);
+            h.iter()
+                .enumerate()
+                .filter(|(i, _)| i % every == 0 || *i + 1 == h.len())
+                .map(|(_, p)| [p.0, p.1])
+                .collect()
+        }
+        _ => Vec::new(),
+    };
+    (level, profile, history)
 }
 
 /// The exact solution for the field measures; none when the case measures only functionals
@@ -560,6 +577,12 @@ fn run_case_d<const D: usize>(
     let variants: Vec<&crate::case::Variant> =
         case.variants.iter().filter(|v| !quick || v.quick).collect();
     let functional_references = functional_reference(case);
+    let history_reference = case
+        .functionals
+        .first()
+        .filter(|f| f.kind == FunctionalKind::MeanDisplacement)
+        .and_then(|f| functional_references.get(&f.name))
+        .map(|r| r.0);
     let mut result = CaseResult {
         name: case.name.clone(),
         description: case.description.clone(),
@@ -568,6 +591,8 @@ fn run_case_d<const D: usize>(
         gates: Vec::new(),
         functional_references,
         profiles: BTreeMap::new(),
+        histories: BTreeMap::new(),
+        history_reference,
         run_time: 0.0,
     };
     let total = (variants.len() * refinements.len()) as f64;
@@ -601,7 +626,7 @@ fn run_case_d<const D: usize>(
                     (Ok(mut solver), Ok(exact)) => {
                         let t_end = scene.end_time;
                         let mut cb = |t: f64| progress(&label, (done + t / t_end) / total);
-                        let (level, profile) = run_level::<D>(
+                        let (level, profile, history) = run_level::<D>(
                             case,
                             solver.as_mut(),
                             exact.as_deref(),
@@ -611,6 +636,9 @@ fn run_case_d<const D: usize>(
                         );
                         if !profile.is_empty() {
                             result.profiles.insert(variant.name.clone(), profile);
+                        }
+                        if !history.is_empty() {
+                            result.histories.insert(variant.name.clone(), history);
                         }
                         level
                     }
