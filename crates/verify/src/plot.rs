@@ -290,6 +290,98 @@ where
     Ok(())
 }
 
+/// Markers at one time coloured by von Mises stress (colour bar in MPa), with a reference
+/// deflection curve over them.
+fn shape<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    title: &str,
+    points: &[[f64; 3]],
+    reference: &[[f64; 2]],
+    reference_label: &str,
+) -> Result<(), Box<dyn Error>>
+where
+    DB::ErrorType: 'static,
+{
+    use plotters::style::colors::colormaps::ViridisRGB;
+    root.fill(&WHITE)?;
+    let finite: Vec<&[f64; 3]> = points.iter().filter(|p| p[2].is_finite()).collect();
+    if finite.is_empty() {
+        return Ok(());
+    }
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+    for p in finite
+        .iter()
+        .map(|p| [p[0], p[1]])
+        .chain(reference.iter().copied())
+    {
+        x0 = x0.min(p[0]);
+        x1 = x1.max(p[0]);
+        y0 = y0.min(p[1]);
+        y1 = y1.max(p[1]);
+    }
+    let (px, py) = (0.03 * (x1 - x0).max(1e-30), 0.08 * (y1 - y0).max(1e-30));
+    let vmax = finite.iter().fold(0.0f64, |a, p| a.max(p[2])) / 1e6;
+    let vmax = if vmax > 0.0 { vmax } else { 1.0 };
+    let (left, right) = root.split_horizontally(SIZE.0 - 110);
+    let mut chart = ChartBuilder::on(&left)
+        .caption(title, ("sans-serif", 18).into_font())
+        .margin(12)
+        .x_label_area_size(45)
+        .y_label_area_size(80)
+        .build_cartesian_2d((x0 - px)..(x1 + px), (y0 - py)..(y1 + py))?;
+    chart
+        .configure_mesh()
+        .x_desc("x (m)")
+        .y_desc("y (m)")
+        .label_style(("sans-serif", 14))
+        .axis_desc_style(("sans-serif", 16))
+        .draw()?;
+    chart.draw_series(finite.iter().map(|p| {
+        let c: RGBColor = ViridisRGB.get_color_normalized(p[2] / 1e6, 0.0, vmax);
+        Circle::new((p[0], p[1]), 2, c.filled())
+    }))?;
+    if !reference.is_empty() {
+        chart
+            .draw_series(DashedLineSeries::new(
+                reference.iter().map(|p| (p[0], p[1])),
+                8,
+                5,
+                RED.stroke_width(2),
+            ))?
+            .label(reference_label)
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED.stroke_width(2)));
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 14))
+            .position(SeriesLabelPosition::LowerLeft)
+            .draw()?;
+    }
+    let mut bar = ChartBuilder::on(&right)
+        .margin_top(40)
+        .margin_bottom(57)
+        .margin_right(8)
+        .y_label_area_size(70)
+        .build_cartesian_2d(0.0..1.0, 0.0..vmax)?;
+    bar.configure_mesh()
+        .disable_x_mesh()
+        .disable_x_axis()
+        .disable_y_mesh()
+        .y_desc("von Mises stress (MPa)")
+        .label_style(("sans-serif", 13))
+        .axis_desc_style(("sans-serif", 14))
+        .draw()?;
+    let n = 100;
+    bar.draw_series((0..n).map(|k| {
+        let (a, b) = (vmax * k as f64 / n as f64, vmax * (k + 1) as f64 / n as f64);
+        let c: RGBColor = ViridisRGB.get_color_normalized(0.5 * (a + b), 0.0, vmax);
+        Rectangle::new([(0.0, a), (1.0, b)], c.filled())
+    }))?;
+    root.present()?;
+    Ok(())
+}
+
 /// Writes `convergence`, `error_vs_time` and (1D) `profile` plots as SVG and PNG into `dir`.
 pub fn case_plots(dir: &Path, c: &CaseResult) -> Result<(), Box<dyn Error>> {
     register_font();
@@ -391,6 +483,16 @@ pub fn case_plots(dir: &Path, c: &CaseResult) -> Result<(), Box<dyn Error>> {
             &htitle,
             &data,
             c.history_reference
+        ));
+    }
+    if let Some((variant, (t, pts))) = c.shapes.iter().next() {
+        let stitle = format!("{}: markers at t = {t:.3} s ({variant}, finest)", c.name);
+        svg_and_png!(dir, "shape", |root| shape(
+            root,
+            &stitle,
+            pts,
+            &c.shape_reference,
+            "2 x FE static tip, Euler-Bernoulli shape"
         ));
     }
     Ok(())

@@ -88,3 +88,43 @@ pub fn functional_reference(case: &Case) -> BTreeMap<String, (f64, String)> {
     }
     out
 }
+
+/// For a cantilever case: the Euler–Bernoulli self-weight deflection shape
+/// `w(ξ) = ξ²(6 − 4ξ + ξ²)/3` (ξ from the clamp), scaled so that its tip is `scale` times the FE
+/// static tip deflection (from `refs`, [`functional_reference`]), as (x, y) points along the beam
+/// axis; empty for other cases.
+pub fn deflection_curve(
+    case: &Case,
+    refs: &BTreeMap<String, (f64, String)>,
+    scale: f64,
+) -> Vec<[f64; 2]> {
+    let Some(tip) = case
+        .functionals
+        .iter()
+        .find(|f| f.kind == FunctionalKind::MeanDisplacement)
+        .and_then(|f| refs.get(&f.name))
+        .map(|r| r.0)
+    else {
+        return Vec::new();
+    };
+    let clamp_x = case
+        .reference
+        .params
+        .get("clamp_x")
+        .and_then(|v| v.as_f64())
+        .unwrap_or(0.0);
+    let Shape::Box { min, max } = &case.scene.bodies[0].shape else {
+        return Vec::new();
+    };
+    if min.len() < 2 {
+        return Vec::new();
+    }
+    let (length, axis_y) = (max[0] - clamp_x, 0.5 * (min[1] + max[1]));
+    (0..=100)
+        .map(|k| {
+            let xi = k as f64 / 100.0;
+            let w = xi * xi * (6.0 - 4.0 * xi + xi * xi) / 3.0;
+            [clamp_x + xi * length, axis_y + scale * tip * w]
+        })
+        .collect()
+}

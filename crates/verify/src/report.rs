@@ -141,6 +141,9 @@ pub fn index_md(s: &Summary) -> String {
         if !c.histories.is_empty() {
             out.push_str(&format!("![probe history]({}/history.svg)\n\n", c.name));
         }
+        if !c.shapes.is_empty() {
+            out.push_str(&format!("![deformed shape]({}/shape.svg)\n\n", c.name));
+        }
         for (name, (value, source)) in &c.functional_references {
             out.push_str(&format!("- Reference `{name}` = {value:.5e}: {source}\n"));
         }
@@ -197,6 +200,9 @@ pub fn index_html(s: &Summary) -> String {
         }
         if !c.histories.is_empty() {
             out.push_str(&format!("<img src=\"{}/history.svg\">", esc(&c.name)));
+        }
+        if !c.shapes.is_empty() {
+            out.push_str(&format!("<img src=\"{}/shape.svg\">", esc(&c.name)));
         }
         out.push_str("<ul>");
         for v in &c.variants {

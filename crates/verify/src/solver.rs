@@ -36,6 +36,9 @@ pub struct PointSample {
     pub x: [f64; 3],
     /// Weight for the norms (reference volume).
     pub weight: f64,
+    /// Von Mises stress of the full 3×3 Cauchy stress (Pa); NaN where the solver has no full
+    /// stress (the 1D Lagrangian reference).
+    pub von_mises: f64,
 }
 
 /// A failed run: a short kind and the full message (what, where, when).
@@ -156,7 +159,19 @@ impl Solver for EulerianMarker {
     fn point_samples(&self) -> Vec<PointSample> {
         with_sim!(&self.0, s => {
             let m = s.markers();
-            (0..m.len()).map(|i| { let d = m.x[i].len(); PointSample { X: pad(d, |k| m.X[i][k]), x: pad(d, |k| m.x[i][k]), weight: m.V0[i] } }).collect()
+            let mats = s.materials();
+            (0..m.len())
+                .map(|i| {
+                    let d = m.x[i].len();
+                    let sigma = mats[m.material[i] as usize].cauchy_stress(&m.F[i]);
+                    PointSample {
+                        X: pad(d, |k| m.X[i][k]),
+                        x: pad(d, |k| m.x[i][k]),
+                        weight: m.V0[i],
+                        von_mises: crate::vtk::von_mises(&sigma),
+                    }
+                })
+                .collect()
         })
     }
     fn probe_displacement(&self, reference: &[f64; 3]) -> [f64; 3] {
@@ -478,6 +493,7 @@ impl Solver for Lagrangian1d {
                 X: [self.X[i], 0.0, 0.0],
                 x: [self.x[i], 0.0, 0.0],
                 weight: self.mass[i] / self.material.rho0,
+                von_mises: f64::NAN,
             })
             .collect()
     }

@@ -119,8 +119,24 @@ pub struct CaseResult {
     /// The reference static displacement of that probe, when the first functional is a mean
     /// displacement (the histories oscillate about it, up to twice it under a sudden load).
     pub history_reference: Option<f64>,
+    /// 2D: the markers (x, y, von Mises) of the finest level of each variant near half the run,
+    /// with the time.
+    pub shapes: BTreeMap<String, (f64, Vec<[f64; 3]>)>,
+    /// A reference deflection curve (x, y) to draw over the shapes (the cantilever: the
+    /// Euler–Bernoulli self-weight shape scaled to twice the FE static tip deflection).
+    pub shape_reference: Vec<[f64; 2]>,
     /// Wall time of the whole case (s).
     pub run_time: f64,
+}
+
+/// What a level gives the plots besides its numbers.
+struct LevelExtras {
+    /// 1D profile at the end (x, numeric, exact).
+    profile: Vec<[f64; 3]>,
+    /// First functional's probe history (t, displacement).
+    history: Vec<[f64; 2]>,
+    /// 2D: time and the markers (x, y, von Mises) at the output time nearest half the run.
+    shape: Option<(f64, Vec<[f64; 3]>)>,
 }
 
 /// The scene of one level of one variant.
@@ -274,7 +290,7 @@ fn run_level<const D: usize>(
     scene: &Scene,
     refinement: u32,
     progress: &mut dyn FnMut(f64),
-) -> (LevelResult, Vec<[f64; 3]>, Vec<[f64; 2]>) {
+) -> (LevelResult, LevelExtras) {
     let measures: Vec<(String, Measure)> = case
         .measures
         .iter()
@@ -330,6 +346,7 @@ fn run_level<const D: usize>(
     reset_peak_memory();
     let start = Instant::now();
     let mut error = None;
+    let mut shape: Option<(f64, Vec<[f64; 3]>)> = None;
     let out_every = t_end / n_out as f64;
     for &t in &targets {
         let advanced = if has_probes {
@@ -346,6 +363,14 @@ fn run_level<const D: usize>(
         if let Err(e) = advanced {
             error = Some(e.to_string());
             break;
+        }
+        if D == 2 && shape.is_none() && t >= 0.5 * t_end * (1.0 - 1e-9) {
+            let pts = solver
+                .point_samples()
+                .iter()
+                .map(|p| [p.x[0], p.x[1], p.von_mises])
+                .collect();
+            shape = Some((solver.time(), pts));
         }
         let k = (t / out_every).round();
         if let (Some(exact), true) = (
@@ -464,7 +489,14 @@ fn run_level<const D: usize>(
         }
         _ => Vec::new(),
     };
-    (level, profile, history)
+    (
+        level,
+        LevelExtras {
+            profile,
+            history,
+            shape,
+        },
+    )
 }
 
 /// The exact solution for the field measures; none when the case measures only functionals
@@ -583,6 +615,7 @@ fn run_case_d<const D: usize>(
         .filter(|f| f.kind == FunctionalKind::MeanDisplacement)
         .and_then(|f| functional_references.get(&f.name))
         .map(|r| r.0);
+    let shape_reference = crate::references::deflection_curve(case, &functional_references, 2.0);
     let mut result = CaseResult {
         name: case.name.clone(),
         description: case.description.clone(),
@@ -593,6 +626,8 @@ fn run_case_d<const D: usize>(
         profiles: BTreeMap::new(),
         histories: BTreeMap::new(),
         history_reference,
+        shapes: BTreeMap::new(),
+        shape_reference,
         run_time: 0.0,
     };
     let total = (variants.len() * refinements.len()) as f64;
@@ -626,7 +661,7 @@ fn run_case_d<const D: usize>(
                     (Ok(mut solver), Ok(exact)) => {
                         let t_end = scene.end_time;
                         let mut cb = |t: f64| progress(&label, (done + t / t_end) / total);
-                        let (level, profile, history) = run_level::<D>(
+                        let (level, extras) = run_level::<D>(
                             case,
                             solver.as_mut(),
                             exact.as_deref(),
@@ -634,11 +669,16 @@ fn run_case_d<const D: usize>(
                             r,
                             &mut cb,
                         );
-                        if !profile.is_empty() {
-                            result.profiles.insert(variant.name.clone(), profile);
+                        if !extras.profile.is_empty() {
+                            result.profiles.insert(variant.name.clone(), extras.profile);
                         }
-                        if !history.is_empty() {
-                            result.histories.insert(variant.name.clone(), history);
+                        if !extras.history.is_empty() {
+                            result
+                                .histories
+                                .insert(variant.name.clone(), extras.history);
+                        }
+                        if let Some(shape) = extras.shape {
+                            result.shapes.insert(variant.name.clone(), shape);
                         }
                         level
                     }
