@@ -382,6 +382,68 @@ where
     Ok(())
 }
 
+/// A 1D field along the bar at several times: exact as lines, numeric as dots, one colour per
+/// time.
+fn profiles_in_time<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    title: &str,
+    y_label: &str,
+    snaps: &[(f64, Vec<[f64; 3]>)],
+) -> Result<(), Box<dyn Error>>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE)?;
+    let all: Vec<&[f64; 3]> = snaps.iter().flat_map(|s| s.1.iter()).collect();
+    if all.is_empty() {
+        return Ok(());
+    }
+    let (x0, x1) = all
+        .iter()
+        .fold((f64::MAX, f64::MIN), |a, p| (a.0.min(p[0]), a.1.max(p[0])));
+    let (y0, y1) = all.iter().fold((f64::MAX, f64::MIN), |a, p| {
+        (a.0.min(p[1]).min(p[2]), a.1.max(p[1]).max(p[2]))
+    });
+    let pad = 0.08 * (y1 - y0).max(1e-30 * y1.abs().max(1.0));
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 20).into_font())
+        .margin(12)
+        .x_label_area_size(45)
+        .y_label_area_size(90)
+        .build_cartesian_2d(x0..x1, (y0 - pad)..(y1 + pad))?;
+    chart
+        .configure_mesh()
+        .x_desc("x (m)")
+        .y_desc(y_label)
+        .label_style(("sans-serif", 14))
+        .axis_desc_style(("sans-serif", 16))
+        .y_label_formatter(&|v| format!("{v:.4e}"))
+        .draw()?;
+    for (i, (t, pts)) in snaps.iter().enumerate() {
+        let c = COLOURS[i % COLOURS.len()];
+        chart
+            .draw_series(LineSeries::new(
+                pts.iter().map(|p| (p[0], p[2])),
+                c.stroke_width(1),
+            ))?
+            .label(format!("exact, t = {t:.3e} s"))
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(1)));
+        chart
+            .draw_series(pts.iter().map(|p| Circle::new((p[0], p[1]), 2, c.filled())))?
+            .label(format!("numeric, t = {t:.3e} s"))
+            .legend(move |(x, y)| Circle::new((x + 10, y), 3, c.filled()));
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 12))
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()?;
+    root.present()?;
+    Ok(())
+}
+
 /// Writes `convergence`, `error_vs_time` and (1D) `profile` plots as SVG and PNG into `dir`.
 pub fn case_plots(dir: &Path, c: &CaseResult) -> Result<(), Box<dyn Error>> {
     register_font();
@@ -483,6 +545,29 @@ pub fn case_plots(dir: &Path, c: &CaseResult) -> Result<(), Box<dyn Error>> {
             &htitle,
             &data,
             c.history_reference
+        ));
+    }
+    if let Some((variant, snaps)) = c.snapshots.iter().next() {
+        let pick = |a: usize, b: usize| -> Vec<(f64, Vec<[f64; 3]>)> {
+            snaps
+                .iter()
+                .map(|(t, rows)| (*t, rows.iter().map(|r| [r[0], r[a], r[b]]).collect()))
+                .collect()
+        };
+        let (stress, density) = (pick(1, 2), pick(3, 4));
+        let st = format!("{}: stress along the bar ({variant}, finest)", c.name);
+        svg_and_png!(dir, "profiles_stress", |root| profiles_in_time(
+            root,
+            &st,
+            "stress σ11 (Pa)",
+            &stress
+        ));
+        let dt = format!("{}: density along the bar ({variant}, finest)", c.name);
+        svg_and_png!(dir, "profiles_density", |root| profiles_in_time(
+            root,
+            &dt,
+            "density ρ (kg/m³)",
+            &density
         ));
     }
     if let Some((variant, (t, pts))) = c.shapes.iter().next() {

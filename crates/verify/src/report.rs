@@ -144,6 +144,12 @@ pub fn index_md(s: &Summary) -> String {
         if !c.shapes.is_empty() {
             out.push_str(&format!("![deformed shape]({}/shape.svg)\n\n", c.name));
         }
+        if !c.snapshots.is_empty() {
+            out.push_str(&format!(
+                "![stress in time]({0}/profiles_stress.svg) ![density in time]({0}/profiles_density.svg)\n\n",
+                c.name
+            ));
+        }
         for (name, (value, source)) in &c.functional_references {
             out.push_str(&format!("- Reference `{name}` = {value:.5e}: {source}\n"));
         }
@@ -203,6 +209,12 @@ pub fn index_html(s: &Summary) -> String {
         }
         if !c.shapes.is_empty() {
             out.push_str(&format!("<img src=\"{}/shape.svg\">", esc(&c.name)));
+        }
+        if !c.snapshots.is_empty() {
+            out.push_str(&format!(
+                "<img src=\"{0}/profiles_stress.svg\"><img src=\"{0}/profiles_density.svg\">",
+                esc(&c.name)
+            ));
         }
         out.push_str("<ul>");
         for v in &c.variants {

@@ -95,6 +95,9 @@ pub struct GateResult {
     pub detail: String,
 }
 
+/// A 1D snapshot: time and rows [x, σ, σ exact, ρ, ρ exact].
+pub type Snapshot1d = (f64, Vec<[f64; 5]>);
+
 /// Everything a case produced.
 #[derive(Clone, Debug, Serialize)]
 pub struct CaseResult {
@@ -125,6 +128,9 @@ pub struct CaseResult {
     /// A reference deflection curve (x, y) to draw over the shapes (the cantilever: the
     /// Euler–Bernoulli self-weight shape scaled to twice the FE static tip deflection).
     pub shape_reference: Vec<[f64; 2]>,
+    /// 1D: stress and density along the bar, numeric and exact, at several times (finest level
+    /// of each variant): (t, [x, σ, σ exact, ρ, ρ exact]).
+    pub snapshots: BTreeMap<String, Vec<Snapshot1d>>,
     /// Wall time of the whole case (s).
     pub run_time: f64,
 }
@@ -137,6 +143,9 @@ struct LevelExtras {
     history: Vec<[f64; 2]>,
     /// 2D: time and the markers (x, y, von Mises) at the output time nearest half the run.
     shape: Option<(f64, Vec<[f64; 3]>)>,
+    /// 1D: (t, [x, σ, σ exact, ρ, ρ exact]) at a quarter, half, three quarters and the end, in
+    /// the cells with φ ≥ MIN_FRACTION.
+    snapshots: Vec<Snapshot1d>,
 }
 
 /// The scene of one level of one variant.
@@ -347,6 +356,7 @@ fn run_level<const D: usize>(
     let start = Instant::now();
     let mut error = None;
     let mut shape: Option<(f64, Vec<[f64; 3]>)> = None;
+    let mut snapshots: Vec<Snapshot1d> = Vec::new();
     let out_every = t_end / n_out as f64;
     for &t in &targets {
         let advanced = if has_probes {
@@ -363,6 +373,22 @@ fn run_level<const D: usize>(
         if let Err(e) = advanced {
             error = Some(e.to_string());
             break;
+        }
+        if let (1, Some(exact)) = (D, exact) {
+            let k = (t / out_every).round() as usize;
+            if n_out >= 4 && k.is_multiple_of(n_out / 4) {
+                // The cells the norms measure (interface mixtures φρ̄ left out, as there).
+                let rows = solver
+                    .field_samples()
+                    .iter()
+                    .filter(|s| s.phi >= MIN_FRACTION)
+                    .map(|s| {
+                        let e = exact.state(&std::array::from_fn(|i| s.x[i]), solver.time());
+                        [s.x[0], s.sigma[0][0], e.sigma[0][0], s.rho, e.rho]
+                    })
+                    .collect();
+                snapshots.push((solver.time(), rows));
+            }
         }
         if D == 2 && shape.is_none() && t >= 0.5 * t_end * (1.0 - 1e-9) {
             let pts = solver
@@ -495,6 +521,7 @@ fn run_level<const D: usize>(
             profile,
             history,
             shape,
+            snapshots,
         },
     )
 }
@@ -628,6 +655,7 @@ fn run_case_d<const D: usize>(
         history_reference,
         shapes: BTreeMap::new(),
         shape_reference,
+        snapshots: BTreeMap::new(),
         run_time: 0.0,
     };
     let total = (variants.len() * refinements.len()) as f64;
@@ -679,6 +707,11 @@ fn run_case_d<const D: usize>(
                         }
                         if let Some(shape) = extras.shape {
                             result.shapes.insert(variant.name.clone(), shape);
+                        }
+                        if !extras.snapshots.is_empty() {
+                            result
+                                .snapshots
+                                .insert(variant.name.clone(), extras.snapshots);
                         }
                         level
                     }
