@@ -11,6 +11,15 @@ use mpfv_solver::scene::{BodyForceSpec, Shape};
 
 use crate::case::{Case, FunctionalKind};
 
+/// The clamp position of a cantilever case (`reference.params.clamp_x`, default 0).
+fn clamp_x(case: &Case) -> f64 {
+    case.reference
+        .params
+        .get("clamp_x")
+        .and_then(|v| v.as_f64())
+        .unwrap_or(0.0)
+}
+
 /// Reference value and a sentence on its source, by functional name.
 pub fn functional_reference(case: &Case) -> BTreeMap<String, (f64, String)> {
     let mut out = BTreeMap::new();
@@ -35,12 +44,7 @@ pub fn functional_reference(case: &Case) -> BTreeMap<String, (f64, String)> {
         return out;
     }
     let scene = &case.scene;
-    let clamp_x = case
-        .reference
-        .params
-        .get("clamp_x")
-        .and_then(|v| v.as_f64())
-        .unwrap_or(0.0);
+    let clamp_x = clamp_x(case);
     let (length, height) = match &scene.bodies[0].shape {
         Shape::Box { min, max } if min.len() >= 2 => (max[0] - clamp_x, max[1] - min[1]),
         _ => return out,
@@ -107,12 +111,7 @@ pub fn deflection_curve(
     else {
         return Vec::new();
     };
-    let clamp_x = case
-        .reference
-        .params
-        .get("clamp_x")
-        .and_then(|v| v.as_f64())
-        .unwrap_or(0.0);
+    let clamp_x = clamp_x(case);
     let Shape::Box { min, max } = &case.scene.bodies[0].shape else {
         return Vec::new();
     };
