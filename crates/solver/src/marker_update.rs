@@ -63,8 +63,7 @@ pub fn velocity_gradient<const D: usize>(
         if !is_ghost[p] {
             return;
         }
-        let idx = mesh.unravel(p);
-        if (0..D).any(|d| idx[d] == 0 || idx[d] + 1 == mesh.n_pad[d]) {
+        if mesh.in_outer_layer(p) {
             *l = Tensor::<D>::zeros();
             return;
         }

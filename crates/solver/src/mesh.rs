@@ -94,6 +94,13 @@ impl<const D: usize> Mesh<D> {
         out
     }
 
+    /// Whether padded cell `p` is in the outermost ghost layer (no neighbour beyond it).
+    #[inline]
+    pub fn in_outer_layer(&self, p: usize) -> bool {
+        let idx = self.unravel(p);
+        (0..D).any(|d| idx[d] == 0 || idx[d] + 1 == self.n_pad[d])
+    }
+
     /// Padded linear index of a padded multi-index.
     #[inline]
     pub fn ravel(&self, idx: [usize; D]) -> usize {

@@ -97,15 +97,7 @@ pub fn adjoint_force<const D: usize>(
         }
         *sq = acc;
     });
-    // Ghost cells of the outermost layer have L = 0 (marker_update::velocity_gradient).
-    for q in 0..mesh.len_pad {
-        if is_ghost[q] {
-            let idx = mesh.unravel(q);
-            if (0..D).any(|d| idx[d] == 0 || idx[d] + 1 == mesh.n_pad[d]) {
-                s[q] = Tensor::<D>::zeros();
-            }
-        }
-    }
+    // (The outermost ghost layer, where L = 0, is two cells from every marker: its S is zero.)
 
     // 2. Transpose of the layered extension (extension::extend_field): replay the layers.
     layer.clear();
@@ -175,8 +167,7 @@ pub fn adjoint_force<const D: usize>(
     };
     for q in 0..mesh.len_pad {
         if is_ghost[q] {
-            let idx = mesh.unravel(q);
-            if (0..D).any(|d| idx[d] == 0 || idx[d] + 1 == mesh.n_pad[d]) {
+            if mesh.in_outer_layer(q) {
                 continue;
             }
             for j in 0..D {

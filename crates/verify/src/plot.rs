@@ -5,6 +5,7 @@ use std::error::Error;
 use std::path::Path;
 use std::sync::Once;
 
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
@@ -33,6 +34,43 @@ macro_rules! svg_and_png {
             $draw?;
         }
     }};
+}
+
+/// A linear x–y chart with the suite's caption, margins, fonts and axis labels; `y_digits`
+/// formats the y ticks in scientific notation with that many decimals.
+fn linear_chart<'a, DB>(
+    area: &'a DrawingArea<DB, Shift>,
+    (title, title_size): (&str, u32),
+    y_area: u32,
+    x: std::ops::Range<f64>,
+    y: std::ops::Range<f64>,
+    (x_desc, y_desc): (&str, &str),
+    y_digits: Option<usize>,
+) -> Result<ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>, Box<dyn Error>>
+where
+    DB: DrawingBackend + 'a,
+    DB::ErrorType: 'static,
+{
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, ("sans-serif", title_size).into_font())
+        .margin(12)
+        .x_label_area_size(45)
+        .y_label_area_size(y_area)
+        .build_cartesian_2d(x, y)?;
+    let fmt = |v: &f64| match y_digits {
+        Some(d) => format!("{v:.d$e}"),
+        None => format!("{v}"),
+    };
+    let mut mesh = chart.configure_mesh();
+    mesh.x_desc(x_desc)
+        .y_desc(y_desc)
+        .label_style(("sans-serif", 14))
+        .axis_desc_style(("sans-serif", 16));
+    if y_digits.is_some() {
+        mesh.y_label_formatter(&fmt);
+    }
+    mesh.draw()?;
+    Ok(chart)
 }
 
 /// The legend box every plot uses: white, framed, at `pos`, labels at `size` px.
@@ -195,20 +233,15 @@ where
         (a.0.min(p[1]).min(p[2]), a.1.max(p[1]).max(p[2]))
     });
     let pad = 0.08 * (ymax - ymin).max(1e-30);
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 22).into_font())
-        .margin(12)
-        .x_label_area_size(45)
-        .y_label_area_size(80)
-        .build_cartesian_2d(xmin..xmax, (ymin - pad)..(ymax + pad))?;
-    chart
-        .configure_mesh()
-        .x_desc("x (m)")
-        .y_desc(y_label)
-        .label_style(("sans-serif", 14))
-        .axis_desc_style(("sans-serif", 16))
-        .y_label_formatter(&|v| format!("{v:.2e}"))
-        .draw()?;
+    let mut chart = linear_chart(
+        &root,
+        (title, 22),
+        80,
+        xmin..xmax,
+        (ymin - pad)..(ymax + pad),
+        ("x (m)", y_label),
+        Some(2),
+    )?;
     let exact: Vec<(f64, f64)> = data[0].1.iter().map(|p| (p[0], p[2])).collect();
     chart
         .draw_series(LineSeries::new(exact, BLACK.stroke_width(2)))?
@@ -250,20 +283,15 @@ where
         hi = hi.max(2.0 * r).max(0.0);
     }
     let pad = 0.08 * (hi - lo).max(1e-30);
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 22).into_font())
-        .margin(12)
-        .x_label_area_size(45)
-        .y_label_area_size(80)
-        .build_cartesian_2d(0.0..t_max, (lo - pad)..(hi + pad))?;
-    chart
-        .configure_mesh()
-        .x_desc("time t (s)")
-        .y_desc("probe displacement (m)")
-        .label_style(("sans-serif", 14))
-        .axis_desc_style(("sans-serif", 16))
-        .y_label_formatter(&|v| format!("{v:.2e}"))
-        .draw()?;
+    let mut chart = linear_chart(
+        &root,
+        (title, 22),
+        80,
+        0.0..t_max,
+        (lo - pad)..(hi + pad),
+        ("time t (s)", "probe displacement (m)"),
+        Some(2),
+    )?;
     if let Some(r) = reference {
         for (value, label) in [(r, "reference static"), (2.0 * r, "2 x reference static")] {
             chart
@@ -327,19 +355,15 @@ where
     let vmax = finite.iter().fold(0.0f64, |a, p| a.max(p[2])) / 1e6;
     let vmax = if vmax > 0.0 { vmax } else { 1.0 };
     let (left, right) = root.split_horizontally(SIZE.0 - 110);
-    let mut chart = ChartBuilder::on(&left)
-        .caption(title, ("sans-serif", 18).into_font())
-        .margin(12)
-        .x_label_area_size(45)
-        .y_label_area_size(80)
-        .build_cartesian_2d((x0 - px)..(x1 + px), (y0 - py)..(y1 + py))?;
-    chart
-        .configure_mesh()
-        .x_desc("x (m)")
-        .y_desc("y (m)")
-        .label_style(("sans-serif", 14))
-        .axis_desc_style(("sans-serif", 16))
-        .draw()?;
+    let mut chart = linear_chart(
+        &left,
+        (title, 18),
+        80,
+        (x0 - px)..(x1 + px),
+        (y0 - py)..(y1 + py),
+        ("x (m)", "y (m)"),
+        None,
+    )?;
     chart.draw_series(finite.iter().map(|p| {
         let c: RGBColor = ViridisRGB.get_color_normalized(p[2] / 1e6, 0.0, vmax);
         Circle::new((p[0], p[1]), 2, c.filled())
@@ -403,20 +427,15 @@ where
         (a.0.min(p[1]).min(p[2]), a.1.max(p[1]).max(p[2]))
     });
     let pad = 0.08 * (y1 - y0).max(1e-30 * y1.abs().max(1.0));
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 20).into_font())
-        .margin(12)
-        .x_label_area_size(45)
-        .y_label_area_size(90)
-        .build_cartesian_2d(x0..x1, (y0 - pad)..(y1 + pad))?;
-    chart
-        .configure_mesh()
-        .x_desc("x (m)")
-        .y_desc(y_label)
-        .label_style(("sans-serif", 14))
-        .axis_desc_style(("sans-serif", 16))
-        .y_label_formatter(&|v| format!("{v:.4e}"))
-        .draw()?;
+    let mut chart = linear_chart(
+        &root,
+        (title, 20),
+        90,
+        x0..x1,
+        (y0 - pad)..(y1 + pad),
+        ("x (m)", y_label),
+        Some(4),
+    )?;
     for (i, (t, pts)) in snaps.iter().enumerate() {
         let c = COLOURS[i % COLOURS.len()];
         chart

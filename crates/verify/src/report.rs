@@ -287,15 +287,21 @@ pub fn index_table_text(s: &Summary) -> String {
     out
 }
 
+/// An order column rounded to 0.1, so that tables do not change with the last digits of a
+/// machine's arithmetic; non-numeric entries (`–`) as they are.
+pub fn order_to_tenth(order: &str) -> String {
+    order
+        .parse::<f64>()
+        .map(|o| format!("{o:.1}"))
+        .unwrap_or_else(|_| order.to_string())
+}
+
 /// The index table for snapshot tests: orders rounded to one decimal, no run times, so it is
 /// stable across machines and shows a change in accuracy in review.
 pub fn snapshot_table(s: &Summary) -> String {
     let mut out = String::new();
     for r in table_rows(s) {
-        let order = r[3]
-            .parse::<f64>()
-            .map(|o| format!("{o:.1}"))
-            .unwrap_or_else(|_| r[3].clone());
+        let order = order_to_tenth(&r[3]);
         out.push_str(&format!(
             "{:<20} {:<16} {:<18} {:>6} {:>6} {}\n",
             r[0], r[1], r[2], order, r[4], r[5]

@@ -11,6 +11,7 @@
 
 use std::path::{Path, PathBuf};
 
+use mpfv_solver::markers::embed;
 use mpfv_solver::{AnySimulation, Simulation};
 use nalgebra::Matrix3;
 use vtkio::model::{
@@ -32,16 +33,6 @@ fn pad3<const D: usize>(v: &nalgebra::SVector<f64, D>) -> [f64; 3] {
         out[d] = v[d];
     }
     out
-}
-
-fn embed<const D: usize>(t: &nalgebra::SMatrix<f64, D, D>) -> Matrix3<f64> {
-    let mut m = Matrix3::zeros();
-    for i in 0..D {
-        for j in 0..D {
-            m[(i, j)] = t[(i, j)];
-        }
-    }
-    m
 }
 
 fn tensor9(m: &Matrix3<f64>, out: &mut Vec<f64>) {

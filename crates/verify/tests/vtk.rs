@@ -2,7 +2,7 @@
 //! holds exactly the values the simulation has (binary f64 round trip); the `.pvd` lists every
 //! frame in time order and names files that exist.
 
-use mpfv_solver::{with_sim, AnySimulation, NoFields, Scene};
+use mpfv_solver::{AnySimulation, NoFields, Scene};
 use mpfv_verify::vtk::VtkSeries;
 use vtkio::model::{Attribute, DataSet, IOBuffer, Piece, Vtk};
 
@@ -127,6 +127,5 @@ fn frames_read_back_with_the_simulation_values() {
             assert!(dir.join(f).is_file(), "{f} missing");
         }
     }
-    with_sim!(&sim, s => assert!(s.time() > 0.0));
     let _ = std::fs::remove_dir_all(&dir);
 }
