@@ -3,11 +3,11 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::{Parser, Subcommand};
 
 #[derive(Parser)]
-#[command(name = "cargo xtask", about = "mpfv: verify, run")]
+#[command(name = "cargo xtask", about = "mpfv: verify, stress, run")]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -49,6 +49,31 @@ enum Command {
         #[arg(long, value_enum)]
         readme: Option<ReadmeMode>,
     },
+    /// Stability studies (CFL sweep, long runs, large deformation, hard parameters) with stated
+    /// pass criteria; reports in reports/stress/.
+    Stress {
+        /// The CI-sized studies.
+        #[arg(long)]
+        quick: bool,
+        /// Exit non-zero if any study's criterion is not met.
+        #[arg(long)]
+        gate: bool,
+        /// Run only this study.
+        #[arg(long)]
+        study: Option<String>,
+        /// Output folder.
+        #[arg(long, default_value = "reports/stress")]
+        out: PathBuf,
+        /// Folder with the base scenes.
+        #[arg(long, default_value = "verification/scenes")]
+        scenes: PathBuf,
+        /// Solver threads (0: all cores).
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
+        /// No progress lines.
+        #[arg(long)]
+        quiet: bool,
+    },
     /// Run one scene: progress, the diagnostics table, results as JSON.
     Run {
         /// Scene file (JSON).
@@ -67,19 +92,6 @@ enum Command {
         #[arg(long, value_name = "DIR")]
         vtk: Option<PathBuf>,
     },
-}
-
-fn threads(n: usize) -> Result<()> {
-    if n > 0 {
-        rayon_init(n)?;
-    }
-    Ok(())
-}
-
-fn rayon_init(n: usize) -> Result<()> {
-    mpfv_verify::set_global_threads(n)
-        .map_err(anyhow::Error::msg)
-        .context("--threads")
 }
 
 fn main() -> ExitCode {
@@ -151,6 +163,44 @@ fn real_main() -> Result<ExitCode> {
             }
             Ok(ExitCode::SUCCESS)
         }
+        Command::Stress {
+            quick,
+            gate,
+            study,
+            out,
+            scenes,
+            threads: n,
+            quiet,
+        } => {
+            let opts = mpfv_verify::stress::StressOptions {
+                scenes_dir: scenes,
+                out_dir: out.clone(),
+                quick,
+                study,
+                threads: n,
+                progress: !quiet,
+                cancel: None,
+            };
+            let summary = mpfv_verify::stress::run_stress(&opts).map_err(anyhow::Error::msg)?;
+            for (name, passed, wall) in &summary.studies {
+                println!(
+                    "{name:<20} {:<5} {wall:7.1} s",
+                    if *passed { "pass" } else { "FAIL" }
+                );
+            }
+            println!("reports written to {}/index.md", out.display());
+            let failed = mpfv_verify::stress::failures(&summary);
+            if !failed.is_empty() {
+                eprintln!("\n{} stress stud(ies) not passing:", failed.len());
+                for f in &failed {
+                    eprintln!("  {f}");
+                }
+                if gate {
+                    return Ok(ExitCode::FAILURE);
+                }
+            }
+            Ok(ExitCode::SUCCESS)
+        }
         Command::Run {
             scene,
             out,
@@ -158,7 +208,6 @@ fn real_main() -> Result<ExitCode> {
             threads: n,
             vtk,
         } => {
-            threads(n)?;
             let out = out.unwrap_or_else(|| {
                 let stem = scene
                     .file_stem()
@@ -168,7 +217,8 @@ fn real_main() -> Result<ExitCode> {
                     .join("runs")
                     .join(format!("{stem}.json"))
             });
-            mpfv_verify::run::run_scene(&scene, &out, quiet, vtk.as_deref())
+            let pool = mpfv_verify::pool(n).map_err(anyhow::Error::msg)?;
+            pool.install(|| mpfv_verify::run::run_scene(&scene, &out, quiet, vtk.as_deref()))
                 .map_err(anyhow::Error::msg)?;
             Ok(ExitCode::SUCCESS)
         }

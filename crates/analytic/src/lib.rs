@@ -12,6 +12,7 @@
 //! - [`cantilever`]: Euler–Bernoulli, Timoshenko, natural frequencies, elastica; [`fe`]: a
 //!   finite-element reference for the same geometry.
 //! - [`mms`]: manufactured solutions from a motion map with exact derivatives ([`dual`]).
+//! - [`rigid`]: rigid rotation held by its centripetal force (J = 1 and ρ = ρ0 exactly).
 
 pub mod cantilever;
 pub mod check;
@@ -20,6 +21,7 @@ pub mod dual;
 pub mod fe;
 pub mod material;
 pub mod mms;
+pub mod rigid;
 pub mod tensor;
 pub mod wave;
 

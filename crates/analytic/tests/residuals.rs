@@ -334,3 +334,36 @@ fn static_uniaxial_states() {
         );
     }
 }
+
+#[test]
+fn rigid_rotation_is_exact_and_rigid() {
+    use mpfv_analytic::rigid::RigidRotation;
+    for model in MODELS {
+        let s = RigidRotation {
+            omega: 3.0,
+            centre: [0.2, -0.1],
+            material: mat(model),
+        };
+        let pts: Vec<[f64; 2]> = (0..12)
+            .map(|k| {
+                let a = k as f64 * 0.55;
+                [
+                    0.2 + 0.3 * a.cos() * (0.2 + 0.05 * k as f64),
+                    -0.1 + 0.3 * a.sin(),
+                ]
+            })
+            .collect();
+        // v(x) is steady and linear and ρ constant: central differences are exact, so both
+        // residuals are round-off (v·∇v = −ω²r is exactly the body force).
+        let scale = (1000.0 * 3.0, 1000.0 * 9.0 * 0.3);
+        assert_converging("rigid rotation", &s, &pts, 0.4, 1e-3, 1e-3, scale);
+        for x in &pts {
+            let p = s.state(x, 0.7);
+            let back = s.state_at_reference(&p.X, 0.7);
+            assert!((back.x[0] - x[0]).abs() < 1e-14 && (back.x[1] - x[1]).abs() < 1e-14);
+            let f = p.F;
+            let det = f[0][0] * f[1][1] - f[0][1] * f[1][0];
+            assert!((det - 1.0).abs() < 1e-14, "det F = {det}");
+        }
+    }
+}

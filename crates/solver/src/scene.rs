@@ -909,7 +909,9 @@ impl Scene {
                 Err(SceneError::new(path, format!("{v} is not in {allowed}")))
             }
         };
-        check("scheme.cfl", s.cfl, s.cfl > 0.0 && s.cfl <= 1.0, "(0, 1]")?;
+        // Up to 2: the linear limit of the default scheme is √2 in 1D and 1 in 2D, and the stress
+        // studies need to step past it to find it (`cargo xtask stress --study cfl_sweep`).
+        check("scheme.cfl", s.cfl, s.cfl > 0.0 && s.cfl <= 2.0, "(0, 2]")?;
         check(
             "scheme.transfer.radius",
             s.transfer.radius,

@@ -17,6 +17,7 @@ use std::sync::Arc;
 
 use mpfv_analytic::compression::{HomogeneousCompression, WallImpact};
 use mpfv_analytic::mms::{AxisAligned, GeneralizedVortex, Manufactured};
+use mpfv_analytic::rigid::RigidRotation;
 use mpfv_analytic::wave::{ElasticWave1d, WaveKind};
 use mpfv_analytic::{Elastic, ExactSolution, Model};
 use mpfv_solver::scene::{
@@ -65,7 +66,7 @@ pub fn solution<const D: usize>(field: &NamedField, scene: &Scene) -> Result<Exa
     let material = scene_material(scene)?;
     let p = &field.params;
     let known =
-        "elastic_wave_1d, uniaxial_compression, wall_impact, mms_axis_aligned, generalized_vortex";
+        "elastic_wave_1d, uniaxial_compression, wall_impact, mms_axis_aligned, generalized_vortex, rigid_rotation";
     let wrong_dim = |allowed: &str| {
         Err(format!(
             "'{}' is defined in {allowed}, not in {D}D",
@@ -145,24 +146,42 @@ pub fn solution<const D: usize>(field: &NamedField, scene: &Scene) -> Result<Exa
             if D != 2 {
                 return wrong_dim("2D");
             }
-            let centre = p
-                .get("centre")
-                .and_then(Value::as_array)
-                .map(|a| a.iter().filter_map(Value::as_f64).collect::<Vec<_>>())
-                .unwrap_or(vec![0.0, 0.0]);
-            if centre.len() != 2 {
-                return Err("params.centre: needs two numbers".into());
-            }
             let v = GeneralizedVortex {
                 amplitude: num(p, "amplitude", None)?,
                 half_period: num(p, "half_period", Some(1.0))?,
-                centre: [centre[0], centre[1]],
+                centre: centre_2d(p)?,
             };
             cast::<2, D>(Arc::new(Manufactured::<_, 2> { map: v, material }))
+        }
+        "rigid_rotation" => {
+            if D != 2 {
+                return wrong_dim("2D");
+            }
+            cast::<2, D>(Arc::new(RigidRotation {
+                omega: num(p, "omega", None)?,
+                centre: centre_2d(p)?,
+                material,
+            }))
         }
         other => return Err(format!("unknown solution '{other}'; known: {known}")),
     };
     Ok(out)
+}
+
+/// `params.centre` as two numbers (default the origin).
+fn centre_2d(p: &Value) -> Result<[f64; 2], String> {
+    match p.get("centre") {
+        None => Ok([0.0, 0.0]),
+        Some(c) => match c
+            .as_array()
+            .map(|a| a.iter().map(Value::as_f64).collect::<Vec<_>>())
+        {
+            Some(v) if v.len() == 2 && v.iter().all(|x| x.is_some_and(f64::is_finite)) => {
+                Ok([v[0].unwrap_or(0.0), v[1].unwrap_or(0.0)])
+            }
+            _ => Err(format!("params.centre: {c} is not two finite numbers")),
+        },
+    }
 }
 
 /// Re-types an `Exact<A>` as `Exact<B>` when A == B (checked by the caller's dimension match).

@@ -14,6 +14,7 @@ pub mod references;
 pub mod report;
 pub mod run;
 pub mod solver;
+pub mod stress;
 pub mod study;
 pub mod vtk;
 
@@ -95,15 +96,8 @@ pub fn run_suite(opts: &SuiteOptions) -> Result<Summary, String> {
             ));
         }
     }
-    let threads = if opts.threads == 0 {
-        rayon::current_num_threads()
-    } else {
-        opts.threads
-    };
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .map_err(|e| e.to_string())?;
+    let pool = pool(opts.threads)?;
+    let threads = pool.current_num_threads();
     let mut summary = Summary {
         provenance: Provenance {
             commit: commit(),
@@ -165,10 +159,14 @@ pub fn run_suite(opts: &SuiteOptions) -> Result<Summary, String> {
     Ok(summary)
 }
 
-/// Sets the global rayon pool to `n` threads (once per process).
-pub fn set_global_threads(n: usize) -> Result<(), String> {
-    rayon::ThreadPoolBuilder::new()
-        .num_threads(n)
-        .build_global()
-        .map_err(|e| e.to_string())
+/// A rayon pool of `n` threads (0: rayon's default). Run the solver *inside* it
+/// (`pool.install`): the parallel loops of a step then start on a worker thread, where calling
+/// them from outside would cost a cross-thread wake-up per loop (measured on a 336-cell
+/// cantilever, one thread: 1.8 ms per step from outside, 0.19 ms inside).
+pub fn pool(n: usize) -> Result<rayon::ThreadPool, String> {
+    let mut b = rayon::ThreadPoolBuilder::new();
+    if n > 0 {
+        b = b.num_threads(n);
+    }
+    b.build().map_err(|e| format!("--threads {n}: {e}"))
 }

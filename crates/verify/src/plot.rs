@@ -36,8 +36,18 @@ macro_rules! svg_and_png {
     }};
 }
 
-/// A linear x–y chart with the suite's caption, margins, fonts and axis labels; `y_digits`
-/// formats the y ticks in scientific notation with that many decimals.
+/// How the y ticks of a [`linear_chart`] are written.
+#[derive(Clone, Copy)]
+enum Ticks {
+    /// plotters' default.
+    Plain,
+    /// Scientific notation with this many decimals.
+    Sci(usize),
+    /// The axis holds log10 of the value: ticks as `1e<v>`.
+    Pow10,
+}
+
+/// A linear x–y chart with the suite's caption, margins, fonts, axis labels and y ticks.
 fn linear_chart<'a, DB>(
     area: &'a DrawingArea<DB, Shift>,
     (title, title_size): (&str, u32),
@@ -45,7 +55,7 @@ fn linear_chart<'a, DB>(
     x: std::ops::Range<f64>,
     y: std::ops::Range<f64>,
     (x_desc, y_desc): (&str, &str),
-    y_digits: Option<usize>,
+    ticks: Ticks,
 ) -> Result<ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>, Box<dyn Error>>
 where
     DB: DrawingBackend + 'a,
@@ -57,16 +67,17 @@ where
         .x_label_area_size(45)
         .y_label_area_size(y_area)
         .build_cartesian_2d(x, y)?;
-    let fmt = |v: &f64| match y_digits {
-        Some(d) => format!("{v:.d$e}"),
-        None => format!("{v}"),
+    let fmt = |v: &f64| match ticks {
+        Ticks::Sci(d) => format!("{v:.d$e}"),
+        Ticks::Pow10 => format!("1e{v:.1}"),
+        Ticks::Plain => format!("{v}"),
     };
     let mut mesh = chart.configure_mesh();
     mesh.x_desc(x_desc)
         .y_desc(y_desc)
         .label_style(("sans-serif", 14))
         .axis_desc_style(("sans-serif", 16));
-    if y_digits.is_some() {
+    if !matches!(ticks, Ticks::Plain) {
         mesh.y_label_formatter(&fmt);
     }
     mesh.draw()?;
@@ -240,7 +251,7 @@ where
         xmin..xmax,
         (ymin - pad)..(ymax + pad),
         ("x (m)", y_label),
-        Some(2),
+        Ticks::Sci(2),
     )?;
     let exact: Vec<(f64, f64)> = data[0].1.iter().map(|p| (p[0], p[2])).collect();
     chart
@@ -290,7 +301,7 @@ where
         0.0..t_max,
         (lo - pad)..(hi + pad),
         ("time t (s)", "probe displacement (m)"),
-        Some(2),
+        Ticks::Sci(2),
     )?;
     if let Some(r) = reference {
         for (value, label) in [(r, "reference static"), (2.0 * r, "2 x reference static")] {
@@ -362,7 +373,7 @@ where
         (x0 - px)..(x1 + px),
         (y0 - py)..(y1 + py),
         ("x (m)", "y (m)"),
-        None,
+        Ticks::Plain,
     )?;
     chart.draw_series(finite.iter().map(|p| {
         let c: RGBColor = ViridisRGB.get_color_normalized(p[2] / 1e6, 0.0, vmax);
@@ -434,7 +445,7 @@ where
         x0..x1,
         (y0 - pad)..(y1 + pad),
         ("x (m)", y_label),
-        Some(4),
+        Ticks::Sci(4),
     )?;
     for (i, (t, pts)) in snaps.iter().enumerate() {
         let c = COLOURS[i % COLOURS.len()];
@@ -591,5 +602,145 @@ pub fn case_plots(dir: &Path, c: &CaseResult) -> Result<(), Box<dyn Error>> {
             "2 x FE static tip, Euler-Bernoulli shape"
         ));
     }
+    Ok(())
+}
+
+/// One curve of an [`XyPlot`]: a line, dots, or a dashed line.
+#[derive(Clone, Debug)]
+pub struct Curve {
+    /// Legend text.
+    pub label: String,
+    /// (x, y) points.
+    pub points: Vec<(f64, f64)>,
+    /// How it is drawn.
+    pub style: CurveStyle,
+}
+
+/// How a [`Curve`] is drawn.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CurveStyle {
+    /// A solid line with dots at the points.
+    LineDots,
+    /// A solid line.
+    Line,
+    /// A dashed black-ish line (references, predictions).
+    Dashed,
+    /// Dots only.
+    Dots,
+}
+
+/// A plot of curves against a linear x axis; y linear or logarithmic (base 10, ticks as powers).
+#[derive(Clone, Debug)]
+pub struct XyPlot {
+    /// Caption.
+    pub title: String,
+    /// x axis label.
+    pub x_label: String,
+    /// y axis label.
+    pub y_label: String,
+    /// Logarithmic y axis (non-positive values are left out).
+    pub log_y: bool,
+    /// The curves.
+    pub curves: Vec<Curve>,
+}
+
+fn xy_draw<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    p: &XyPlot,
+) -> Result<(), Box<dyn Error>>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE)?;
+    let keep = |q: &(f64, f64)| q.0.is_finite() && q.1.is_finite() && (!p.log_y || q.1 > 0.0);
+    let tf = |y: f64| if p.log_y { y.log10() } else { y };
+    let all: Vec<(f64, f64)> = p
+        .curves
+        .iter()
+        .flat_map(|c| c.points.iter().copied())
+        .filter(keep)
+        .map(|q| (q.0, tf(q.1)))
+        .collect();
+    if all.is_empty() {
+        root.draw(&Text::new(
+            format!("{}: no data", p.title),
+            (20, 20),
+            ("sans-serif", 20).into_font(),
+        ))?;
+        return Ok(());
+    }
+    let (x0, x1) = all
+        .iter()
+        .fold((f64::MAX, f64::MIN), |a, q| (a.0.min(q.0), a.1.max(q.0)));
+    let (y0, y1) = all
+        .iter()
+        .fold((f64::MAX, f64::MIN), |a, q| (a.0.min(q.1), a.1.max(q.1)));
+    let pad = 0.06 * (y1 - y0).max(if p.log_y { 0.5 } else { 1e-30 });
+    let xpad = if x1 > x0 { 0.0 } else { 1.0 };
+    let y_label = if p.log_y {
+        format!("{} (log scale)", p.y_label)
+    } else {
+        p.y_label.clone()
+    };
+    let mut chart = linear_chart(
+        &root,
+        (&p.title, 20),
+        80,
+        (x0 - xpad)..(x1 + xpad),
+        (y0 - pad)..(y1 + pad),
+        (&p.x_label, &y_label),
+        if p.log_y { Ticks::Pow10 } else { Ticks::Sci(2) },
+    )?;
+    for (i, c) in p.curves.iter().enumerate() {
+        let colour = if c.style == CurveStyle::Dashed {
+            [RGBColor(0, 0, 0), RGBColor(120, 120, 120)][i % 2]
+        } else {
+            COLOURS[i % COLOURS.len()]
+        };
+        let pts: Vec<(f64, f64)> = c
+            .points
+            .iter()
+            .copied()
+            .filter(keep)
+            .map(|q| (q.0, tf(q.1)))
+            .collect();
+        let style = colour.stroke_width(2);
+        match c.style {
+            CurveStyle::Line | CurveStyle::LineDots => {
+                chart
+                    .draw_series(LineSeries::new(pts.clone(), style))?
+                    .label(c.label.clone())
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
+                if c.style == CurveStyle::LineDots {
+                    chart.draw_series(pts.iter().map(|q| Circle::new(*q, 3, colour.filled())))?;
+                }
+            }
+            CurveStyle::Dashed => {
+                chart
+                    .draw_series(DashedLineSeries::new(pts, 6, 4, style))?
+                    .label(c.label.clone())
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
+            }
+            CurveStyle::Dots => {
+                chart
+                    .draw_series(pts.iter().map(|q| Circle::new(*q, 3, colour.filled())))?
+                    .label(c.label.clone())
+                    .legend(move |(x, y)| Circle::new((x + 10, y), 3, colour.filled()));
+            }
+        }
+    }
+    legend(&mut chart, SeriesLabelPosition::UpperRight, 12)?;
+    root.present()?;
+    Ok(())
+}
+
+/// Writes `plot` as `<stem>.svg` and `<stem>.png` in `dir`.
+pub fn xy_plot(dir: &Path, stem: &str, plot: &XyPlot) -> Result<(), Box<dyn Error>> {
+    register_font();
+    std::fs::create_dir_all(dir)?;
+    let svg = dir.join(format!("{stem}.svg"));
+    xy_draw(SVGBackend::new(&svg, SIZE).into_drawing_area(), plot)?;
+    let png = dir.join(format!("{stem}.png"));
+    xy_draw(BitMapBackend::new(&png, SIZE).into_drawing_area(), plot)?;
     Ok(())
 }
