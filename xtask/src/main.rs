@@ -67,6 +67,9 @@ enum Command {
         /// Folder with the base scenes.
         #[arg(long, default_value = "verification/scenes")]
         scenes: PathBuf,
+        /// Folder with the case files (some studies start from a case's scene).
+        #[arg(long, default_value = "verification")]
+        cases: PathBuf,
         /// Solver threads (0: all cores).
         #[arg(long, default_value_t = 0)]
         threads: usize,
@@ -169,11 +172,13 @@ fn real_main() -> Result<ExitCode> {
             study,
             out,
             scenes,
+            cases,
             threads: n,
             quiet,
         } => {
             let opts = mpfv_verify::stress::StressOptions {
                 scenes_dir: scenes,
+                cases_dir: cases,
                 out_dir: out.clone(),
                 quick,
                 study,
@@ -182,10 +187,15 @@ fn real_main() -> Result<ExitCode> {
                 cancel: None,
             };
             let summary = mpfv_verify::stress::run_stress(&opts).map_err(anyhow::Error::msg)?;
-            for (name, passed, wall) in &summary.studies {
+            for (name, passed, open, wall) in &summary.studies {
                 println!(
-                    "{name:<20} {:<5} {wall:7.1} s",
-                    if *passed { "pass" } else { "FAIL" }
+                    "{name:<20} {:<5} {wall:7.1} s{}",
+                    if *passed { "pass" } else { "FAIL" },
+                    if *open > 0 {
+                        format!("  ({open} open target(s) not met, reported, not gated)")
+                    } else {
+                        String::new()
+                    }
                 );
             }
             println!("reports written to {}/index.md", out.display());

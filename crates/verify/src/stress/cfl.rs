@@ -319,6 +319,7 @@ pub fn run(ctx: &Ctx) -> Result<StudyReport, String> {
             setups[1].periods
         ),
         passed,
+        open: Vec::new(),
         table,
         notes,
         plots,

@@ -121,6 +121,17 @@ pub fn simulate(
     probe: Option<[f64; 3]>,
     stop: &dyn Fn(&Sample, &Sample) -> Option<String>,
 ) -> Result<Trace, String> {
+    simulate_then(scene, every, probe, stop, &mut |_| {})
+}
+
+/// [`simulate`], then `at_end` sees the simulation as it stopped (finished or not).
+pub fn simulate_then(
+    scene: &Scene,
+    every: f64,
+    probe: Option<[f64; 3]>,
+    stop: &dyn Fn(&Sample, &Sample) -> Option<String>,
+    at_end: &mut dyn FnMut(&AnySimulation),
+) -> Result<Trace, String> {
     let mut sim = AnySimulation::new(scene, &AnalyticFields).map_err(|e| e.to_string())?;
     let gravity = match &scene.body_force {
         Some(BodyForceSpec::Gravity(g)) => Some(g.clone()),
@@ -151,6 +162,7 @@ pub fn simulate(
         }
         k += 1;
     }
+    at_end(&sim);
     Ok(Trace {
         samples,
         error,

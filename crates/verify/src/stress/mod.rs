@@ -5,7 +5,9 @@
 //! re-run alone from the `scenes/` folder of its report with `cargo xtask run`.
 
 pub mod cfl;
+pub mod deformation;
 pub mod driver;
+pub mod long;
 pub mod von_neumann;
 
 use std::path::{Path, PathBuf};
@@ -26,6 +28,8 @@ use crate::report::{to_json, write_atomic};
 pub struct StressOptions {
     /// Folder of the base scenes (`verification/scenes`).
     pub scenes_dir: PathBuf,
+    /// Folder of the case files whose scenes some studies start from (`verification`).
+    pub cases_dir: PathBuf,
     /// Output folder (`reports/stress`).
     pub out_dir: PathBuf,
     /// The CI-sized studies.
@@ -44,6 +48,7 @@ pub struct StressOptions {
 pub struct Ctx {
     quick: bool,
     scenes_dir: PathBuf,
+    cases_dir: PathBuf,
     out_dir: PathBuf,
     progress: bool,
 }
@@ -62,6 +67,19 @@ impl Ctx {
         let text =
             std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
         serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))
+    }
+
+    /// The scene of a case file in the cases folder, as JSON to modify.
+    pub fn case_scene(&self, file: &str) -> Result<Value, String> {
+        let path = self.cases_dir.join(file);
+        let text =
+            std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let case: Value =
+            serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+        match case.get("scene") {
+            Some(s) => Ok(s.clone()),
+            None => Err(format!("{}: no `scene`", path.display())),
+        }
     }
 
     /// A study's output folder.
@@ -125,8 +143,11 @@ pub struct StudyReport {
     pub title: String,
     /// The pass criterion, stated.
     pub criterion: String,
-    /// Whether it was met.
+    /// Whether every gated criterion was met.
     pub passed: bool,
+    /// Targets the scheme does not meet, reported (FAIL, with the numbers and why) but not gated:
+    /// `--gate` fails on `passed` only. Each is listed in the report and the README.
+    pub open: Vec<String>,
     /// The results table.
     pub table: Table,
     /// Findings, one line each.
@@ -144,8 +165,8 @@ pub struct StressSummary {
     pub quick: bool,
     /// Solver threads.
     pub threads: usize,
-    /// Finished studies (name, passed, wall time in s).
-    pub studies: Vec<(String, bool, f64)>,
+    /// Finished studies (name, passed, open targets not met, wall time in s).
+    pub studies: Vec<(String, bool, usize, f64)>,
     /// Studies selected but not finished (interrupted or failed to run).
     pub missing: Vec<String>,
     /// Studies that could not run, with why.
@@ -155,7 +176,11 @@ pub struct StressSummary {
 type StudyFn = fn(&Ctx) -> Result<StudyReport, String>;
 
 /// Every study, in run order.
-pub const STUDIES: &[(&str, StudyFn)] = &[("cfl_sweep", cfl::run)];
+pub const STUDIES: &[(&str, StudyFn)] = &[
+    ("cfl_sweep", cfl::run),
+    ("long_runs", long::run),
+    ("large_deformation", deformation::run),
+];
 
 /// Scene from JSON, errors as text.
 pub fn scene_from(j: &Value) -> Result<Scene, String> {
@@ -228,6 +253,7 @@ pub fn run_stress(opts: &StressOptions) -> Result<StressSummary, String> {
     let ctx = Ctx {
         quick: opts.quick,
         scenes_dir: opts.scenes_dir.clone(),
+        cases_dir: opts.cases_dir.clone(),
         out_dir: opts.out_dir.clone(),
         progress: opts.progress,
     };
@@ -253,7 +279,9 @@ pub fn run_stress(opts: &StressOptions) -> Result<StressSummary, String> {
             Ok(r) => {
                 let wall = start.elapsed().as_secs_f64();
                 write_study(&ctx.dir(name), &r)?;
-                summary.studies.push((name.to_string(), r.passed, wall));
+                summary
+                    .studies
+                    .push((name.to_string(), r.passed, r.open.len(), wall));
                 summary.missing.retain(|m| m != name);
                 reports.push(r);
             }
@@ -273,6 +301,9 @@ fn study_md(r: &StudyReport) -> String {
         r.criterion,
         if r.passed { "pass" } else { "FAIL" }
     );
+    for o in &r.open {
+        s += &format!("**Open target, not met (reported, not gated):** {o}\n\n");
+    }
     s += &r.table.markdown();
     s += "\n";
     for n in &r.notes {
@@ -299,16 +330,19 @@ fn write_index(dir: &Path, s: &StressSummary, reports: &[StudyReport]) -> Result
         if s.quick { " (quick)" } else { "" },
         s.threads
     );
-    md += "| study | result | wall time (s) |\n|---|---|---|\n";
-    for (n, p, w) in &s.studies {
-        md += &format!("| {n} | {} | {w:.1} |\n", if *p { "pass" } else { "FAIL" });
+    md += "| study | result | open targets not met | wall time (s) |\n|---|---|---|---|\n";
+    for (n, p, o, w) in &s.studies {
+        md += &format!(
+            "| {n} | {} | {o} | {w:.1} |\n",
+            if *p { "pass" } else { "FAIL" }
+        );
     }
     for (n, e) in &s.errors {
-        md += &format!("| {n} | could not run: {e} | |\n");
+        md += &format!("| {n} | could not run: {e} | | |\n");
     }
     for m in &s.missing {
         if !s.errors.iter().any(|(n, _)| n == m) {
-            md += &format!("| {m} | missing (not run or interrupted) | |\n");
+            md += &format!("| {m} | missing (not run or interrupted) | | |\n");
         }
     }
     md += "\n";

@@ -33,16 +33,36 @@ use nalgebra::Matrix3;
 
 /// Largest |g| over the three roots for given `w² = −(C s)²` and `δ`.
 pub fn growth(cs: f64, delta: f64) -> f64 {
+    roots(cs, delta)
+        .iter()
+        .map(|z| z.norm())
+        .fold(0.0, f64::max)
+}
+
+/// The physical root for a resolved wave: of largest modulus, with arg(g) ≥ 0 (the wave's
+/// phase advance per step; the exact one is C s for s = θ small).
+pub fn principal_root(cs: f64, delta: f64) -> nalgebra::Complex<f64> {
+    roots(cs, delta)
+        .iter()
+        .map(|z| if z.im < 0.0 { z.conj() } else { *z })
+        .fold(nalgebra::Complex::new(0.0, 0.0), |a, z| {
+            if z.norm() > a.norm() {
+                z
+            } else {
+                a
+            }
+        })
+}
+
+fn roots(cs: f64, delta: f64) -> [nalgebra::Complex<f64>; 3] {
     let w2 = -cs * cs;
     // Monic companion matrix of g³ + p g² + q g + r.
     let p = -(4.0 + 3.0 * (w2 - delta)) / 2.0;
     let q = (2.0 - 4.0 * delta + w2) / 2.0;
     let r = delta / 2.0;
     let m = Matrix3::new(0.0, 0.0, -r, 1.0, 0.0, -q, 0.0, 1.0, -p);
-    m.complex_eigenvalues()
-        .iter()
-        .map(|z| z.norm())
-        .fold(0.0, f64::max)
+    let e = m.complex_eigenvalues();
+    [e[0], e[1], e[2]]
 }
 
 /// Which operator a prediction is for.

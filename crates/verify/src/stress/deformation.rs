@@ -1,0 +1,358 @@
+//! Large deformation: homogeneous compression to J = 0.5, a rigidly spinning disc (J and ρ must
+//! stay constant), and a wall impact fast enough to shock, each against its exact solution.
+
+use mpfv_analytic::compression::WallImpact;
+use mpfv_analytic::ExactSolution;
+use mpfv_solver::scene::NamedField;
+use mpfv_solver::with_sim;
+use rayon::prelude::*;
+use serde_json::{json, Value};
+
+use super::driver::{run_through, simulate_then, Trace};
+use super::{scene_from, Ctx, StudyReport, Table};
+use crate::fields::{scene_material, solution};
+use crate::plot::{Curve, CurveStyle, XyPlot};
+
+const DENSITIES: [&str; 4] = [
+    "compressible",
+    "nonconservative",
+    "incompressible",
+    "mesh_density",
+];
+
+/// Handling, J error, density error, stress error, solver error.
+type CompressionRow = (String, f64, f64, f64, Option<String>);
+/// Handling, the cells at the end, solver error.
+type EndCells = (String, Vec<[f64; 4]>, Option<String>);
+
+/// Cell state at the end of a 1D run: (x, ρ, σ11, φ).
+fn cells_1d(sim: &mpfv_solver::AnySimulation) -> Vec<[f64; 4]> {
+    with_sim!(sim, s => {
+        let f = s.cell_fields();
+        (0..f.x.len()).map(|k| [f.x[k][0], f.rho[k], f.sigma[k][(0, 0)], f.phi[k]]).collect()
+    })
+}
+
+fn with_density(base: &Value, density: &str) -> Value {
+    let mut j = base.clone();
+    j["scheme"]["density"] = json!(density);
+    j
+}
+
+/// Homogeneous uniaxial-strain compression to stretch (= J) 0.5.
+fn compression(ctx: &Ctx, table: &mut Table, notes: &mut Vec<String>) -> Result<bool, String> {
+    let case = ctx.case_scene("compression_1d.json")?;
+    let mut base = case;
+    let params = base["boundaries"]["x_max"]["prescribed"]["params"].clone();
+    let rate = params["rate"]
+        .as_f64()
+        .ok_or("compression_1d: params.rate")?;
+    let end = (0.5 - 1.0) / rate; // stretch 1 + rate t = 0.5
+    base["end_time"] = json!(end);
+    base["output"] = json!({ "interval": end / 10.0 });
+    base["domain"]["cells"] = json!([if ctx.quick() { 16 } else { 64 }]);
+    ctx.keep_scene("large_deformation", "compression_to_half", &base)?;
+    let field = NamedField {
+        name: "uniaxial_compression".into(),
+        params,
+    };
+    let results: Vec<Result<CompressionRow, String>> = DENSITIES
+        .par_iter()
+        .map(|d| {
+            let j = with_density(&base, d);
+            let scene = scene_from(&j)?;
+            let exact = solution::<1>(&field, &scene)?;
+            let mut cells = Vec::new();
+            let t = simulate_then(&scene, end / 10.0, None, &run_through, &mut |s| {
+                cells = cells_1d(s)
+            })?;
+            let last = t.samples.last();
+            let j_err = last
+                .map(|s| {
+                    (s.j_range[0] / 0.5 - 1.0)
+                        .abs()
+                        .max((s.j_range[1] / 0.5 - 1.0).abs())
+                })
+                .unwrap_or(f64::NAN);
+            let (mut rho_err, mut sig_err) = (0.0f64, 0.0f64);
+            let sig_scale = exact.state(&[0.25], end).sigma[0][0].abs();
+            for c in cells.iter().filter(|c| c[3] >= 0.99) {
+                let e = exact.state(&[c[0]], end);
+                rho_err = rho_err.max((c[1] / e.rho - 1.0).abs());
+                sig_err = sig_err.max((c[2] - e.sigma[0][0]).abs() / sig_scale);
+            }
+            Ok((d.to_string(), j_err, rho_err, sig_err, t.error))
+        })
+        .collect();
+    let mut ok = true;
+    for r in results {
+        let (d, j_err, rho_err, sig_err, err) = r?;
+        let pass = err.is_none() && j_err <= 0.01 && rho_err <= 0.02;
+        if d == "compressible" {
+            ok &= pass;
+        }
+        table.push(vec![
+            "compression to J = 0.5".into(),
+            d.clone(),
+            format!(
+                "max |J/J_exact - 1| {j_err:.2e}; density {rho_err:.2e}; sigma11 {sig_err:.2e} (of |sigma11|)"
+            ),
+            err.map(|e| format!("stopped: {e}")).unwrap_or_else(|| if pass { "J <= 1%, density <= 2%: met".into() } else { "J <= 1%, density <= 2%: not met".into() }),
+        ]);
+    }
+    notes.push(format!(
+        "compression to J = 0.5 ({} cells): gated on the default (compressible) handling; others reported",
+        base["domain"]["cells"][0]
+    ));
+    Ok(ok)
+}
+
+/// The rigidly spinning disc, Cayley against explicit Euler.
+fn disc(ctx: &Ctx, table: &mut Table, open: &mut Vec<String>) -> Result<Vec<Curve>, String> {
+    let n = if ctx.quick() { 32 } else { 64 };
+    let (radius, omega) = (0.3, 12.0);
+    let field =
+        json!({ "name": "rigid_rotation", "params": { "omega": omega, "centre": [0.0, 0.0] } });
+    let revolution = std::f64::consts::TAU / omega;
+    let base = json!({
+        "dimension": 2,
+        "domain": { "min": [-0.5, -0.5], "max": [0.5, 0.5], "cells": [n, n] },
+        "boundaries": { "x_min": "no_slip", "x_max": "no_slip", "y_min": "no_slip", "y_max": "no_slip" },
+        "bodies": [{ "shape": { "ball": { "centre": [0.0, 0.0], "radius": radius } },
+                     "material": { "model": "neo_hookean", "E": 1.0e6, "nu": 0.3, "rho0": 1000.0 } }],
+        "initial": field,
+        "body_force": { "field": field },
+        "end_time": revolution,
+        "output": { "interval": revolution / 20.0 }
+    });
+    ctx.keep_scene("large_deformation", "spinning_disc", &base)?;
+    let runs: Vec<Result<(String, Trace, f64), String>> = ["cayley", "explicit_euler"]
+        .par_iter()
+        .map(|f| {
+            let mut j = base.clone();
+            j["scheme"]["f_update"] = json!(f);
+            let scene = scene_from(&j)?;
+            let exact = solution::<2>(&NamedField { name: "rigid_rotation".into(), params: field["params"].clone() }, &scene)?;
+            let mut pos_err = f64::NAN;
+            let t = simulate_then(&scene, revolution / 40.0, None, &run_through, &mut |s| {
+                with_sim!(s, s => {
+                    let m = s.markers();
+                    let time = s.time();
+                    pos_err = (0..m.len())
+                        .map(|i| {
+                            let e = exact.state_at_reference(&[m.X[i][0], m.X[i][1 % m.X[i].len()]], time);
+                            ((m.x[i][0] - e.x[0]).powi(2) + (m.x[i][1 % m.x[i].len()] - e.x[1]).powi(2)).sqrt()
+                        })
+                        .fold(0.0, f64::max);
+                })
+            })?;
+            Ok((f.to_string(), t, pos_err))
+        })
+        .collect();
+    let mut curves = Vec::new();
+    let mut devs = Vec::new();
+    for r in runs {
+        let (f, t, pos_err) = r?;
+        let ke = match (t.samples.first(), t.samples.last()) {
+            (Some(a), Some(b)) => b.kinetic / a.kinetic,
+            _ => f64::NAN,
+        };
+        let j_dev = t
+            .samples
+            .iter()
+            .map(|s| (s.j_range[0] - 1.0).abs().max((s.j_range[1] - 1.0).abs()))
+            .fold(0.0, f64::max);
+        let m_dev = t
+            .samples
+            .iter()
+            .map(|s| s.marker_rho_dev)
+            .fold(0.0, f64::max);
+        let c_dev = t.samples.iter().map(|s| s.cell_rho_dev).fold(0.0, f64::max);
+        let round_off = 1e-10;
+        let pass = t.error.is_none() && j_dev <= round_off && m_dev <= round_off;
+        devs.push((f.clone(), pass, j_dev, ke));
+        table.push(vec![
+            format!("spinning disc, one revolution, {n}x{n}, tip speed {:.1} m/s", omega * radius),
+            format!("f_update = {f}"),
+            format!(
+                "max |J - 1| {j_dev:.2e}; markers max |rho/rho0 - 1| {m_dev:.2e}; full cells {c_dev:.2e}; kinetic energy kept {ke:.3}; marker position error {:.2e} R",
+                pos_err / radius
+            ),
+            match &t.error {
+                Some(e) => format!("stopped: {e}"),
+                None if f == "cayley" => format!("J and marker density to round-off (<= {round_off:.0e}): {}", if pass { "met" } else { "not met" }),
+                None => "reported (explicit Euler grows det F by (omega dt)^2 per step)".into(),
+            },
+        ]);
+        curves.push(Curve {
+            label: format!("{f}: max |J - 1| over markers"),
+            points: t
+                .samples
+                .iter()
+                .map(|s| {
+                    (
+                        s.t / revolution,
+                        (s.j_range[0] - 1.0)
+                            .abs()
+                            .max((s.j_range[1] - 1.0).abs())
+                            .max(1e-17),
+                    )
+                })
+                .collect(),
+            style: CurveStyle::Line,
+        });
+        curves.push(Curve {
+            label: format!("{f}: max |rho/rho0 - 1| over full cells"),
+            points: t
+                .samples
+                .iter()
+                .map(|s| (s.t / revolution, s.cell_rho_dev.max(1e-17)))
+                .collect(),
+            style: CurveStyle::Dashed,
+        });
+    }
+    if let [(_, false, j_cayley, ke), (_, _, j_euler, _)] = devs.as_slice() {
+        open.push(format!(
+            "the spinning disc ({n}x{n}, Cayley) should keep J and the marker density at 1 to round-off (<= 1e-10); measured max |J - 1| = {j_cayley:.2e} (explicit Euler: {j_euler:.2e}, so the F update is not what limits it). The scheme's mesh velocity does not stay rigid: the disc keeps {ke:.2} of its kinetic energy over the revolution, and a velocity gradient that is not trace-free changes det F under any F update"
+        ));
+    }
+    Ok(curves)
+}
+
+/// A wall impact at a quarter of the wave speed: a strong shock against Rankine–Hugoniot.
+fn shock(
+    ctx: &Ctx,
+    table: &mut Table,
+    notes: &mut Vec<String>,
+) -> Result<(bool, Vec<Curve>), String> {
+    let mut base = ctx.case_scene("wall_impact_1d.json")?;
+    let material = scene_material(&scene_from(&base)?)?;
+    let speed = 0.25 * material.p_wave_speed();
+    let exact = WallImpact {
+        speed,
+        length: 1.0,
+        material,
+    };
+    let end = 0.8 * exact.valid_until();
+    base["initial"]["params"]["speed"] = json!(speed);
+    base["end_time"] = json!(end);
+    base["output"] = json!({ "interval": end / 8.0 });
+    base["domain"]["cells"] = json!([if ctx.quick() { 40 } else { 100 }]);
+    ctx.keep_scene("large_deformation", "shock_impact", &base)?;
+    let h = 1.25 / base["domain"]["cells"][0].as_f64().unwrap_or(1.0);
+    let rho1 = material.rho0 / exact.compressed_stretch();
+    let xs = (exact.shock_speed() - speed) * end;
+    let runs: Vec<Result<EndCells, String>> = DENSITIES
+        .par_iter()
+        .map(|d| {
+            let scene = scene_from(&with_density(&base, d))?;
+            let mut cells = Vec::new();
+            let t = simulate_then(&scene, end / 8.0, None, &run_through, &mut |s| {
+                cells = cells_1d(s)
+            })?;
+            Ok((d.to_string(), cells, t.error))
+        })
+        .collect();
+    let mut ok = true;
+    let mut curves = Vec::new();
+    for r in runs {
+        let (d, cells, err) = r?;
+        // Plateau: full cells in the inner half of the shocked region; shock: the last full
+        // cell, from the wall, above the mid density.
+        let plateau: Vec<f64> = cells
+            .iter()
+            .filter(|c| c[0] > 2.0 * h && c[0] < 0.5 * xs && c[3] >= 0.99)
+            .map(|c| c[1])
+            .collect();
+        let mean = plateau.iter().sum::<f64>() / plateau.len().max(1) as f64;
+        let mid = 0.5 * (material.rho0 + rho1);
+        let x_meas = cells
+            .iter()
+            .filter(|c| c[1] > mid && c[3] >= 0.99)
+            .map(|c| c[0])
+            .fold(f64::NAN, f64::max);
+        let plateau_err = mean / rho1 - 1.0;
+        let shift = (x_meas - xs) / h;
+        let pass = err.is_none() && plateau_err.abs() <= 0.02 && shift.abs() <= 2.0;
+        if d == "compressible" {
+            ok &= pass;
+        }
+        table.push(vec![
+            format!("wall impact at v = c/4 = {speed:.2} m/s, stretch {:.3} behind the shock", exact.compressed_stretch()),
+            d.clone(),
+            format!("plateau density {plateau_err:+.2e} of Rankine-Hugoniot; shock position {shift:+.2} cells"),
+            err.map(|e| format!("stopped: {e}")).unwrap_or_else(|| format!("plateau <= 2%, shock <= 2 cells: {}", if pass { "met" } else { "not met" })),
+        ]);
+        curves.push(Curve {
+            label: d.clone(),
+            points: cells
+                .iter()
+                .filter(|c| c[3] >= 0.5)
+                .map(|c| (c[0], c[1]))
+                .collect(),
+            style: CurveStyle::LineDots,
+        });
+    }
+    let fine: Vec<(f64, f64)> = (0..=500)
+        .map(|k| {
+            let x = k as f64 / 500.0 * (1.0 - speed * end);
+            (x, exact.state(&[x], end).rho)
+        })
+        .collect();
+    curves.push(Curve {
+        label: "exact (Rankine-Hugoniot)".into(),
+        points: fine,
+        style: CurveStyle::Dashed,
+    });
+    notes.push("shock: gated on the default (compressible) handling; others reported".into());
+    Ok((ok, curves))
+}
+
+/// Runs the three.
+pub fn run(ctx: &Ctx) -> Result<StudyReport, String> {
+    let mut table = Table::new(&["test", "variant", "measured", "criterion"]);
+    let mut notes = Vec::new();
+    let c_ok = compression(ctx, &mut table, &mut notes)?;
+    ctx.say("  large_deformation: compression done");
+    notes.push("spinning disc: rigid rotation held by its centripetal body force (mpfv-analytic `rigid_rotation`): the exact J is 1 and ρ is ρ0 for all time".into());
+    let mut open = Vec::new();
+    let d_curves = disc(ctx, &mut table, &mut open)?;
+    ctx.say("  large_deformation: disc done");
+    let (s_ok, s_curves) = shock(ctx, &mut table, &mut notes)?;
+    let dir = ctx.dir("large_deformation");
+    crate::plot::xy_plot(
+        &dir,
+        "disc_j",
+        &XyPlot {
+            title: "Spinning disc: deviation of J and density from 1 (exact: 0)".into(),
+            x_label: "revolutions".into(),
+            y_label: "max deviation (floored at 1e-17)".into(),
+            log_y: true,
+            curves: d_curves,
+        },
+    )
+    .map_err(|e| e.to_string())?;
+    crate::plot::xy_plot(
+        &dir,
+        "shock_density",
+        &XyPlot {
+            title: "Wall impact at c/4: density at 0.8 of the transit time".into(),
+            x_label: "x (m)".into(),
+            y_label: "density (kg/m^3), cells with phi >= 0.5".into(),
+            log_y: false,
+            curves: s_curves,
+        },
+    )
+    .map_err(|e| e.to_string())?;
+    Ok(StudyReport {
+        name: "large_deformation".into(),
+        title: "Large deformation: compression to J = 0.5, spinning disc, shock".into(),
+        criterion: "default scheme: compression to J = 0.5 with J within 1% and density within 2% of exact; the c/4 wall impact's plateau density within 2% of Rankine-Hugoniot and its shock within 2 cells (gated); the spinning disc keeps J and marker density at 1 to round-off (1e-10) over a revolution (open target)".into(),
+        passed: c_ok && s_ok,
+        open,
+        table,
+        notes,
+        plots: vec!["disc_j".into(), "shock_density".into()],
+        data: json!({}),
+    })
+}
