@@ -51,6 +51,19 @@ struct SortScratch<const D: usize> {
     cell: Vec<u32>,
 }
 
+/// A number uniform in [−1, 1) from (seed, cell, marker, axis): splitmix64 over their mix.
+fn unit_hash(seed: u64, cell: usize, marker: usize, axis: usize) -> f64 {
+    let mut z = seed
+        ^ (cell as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        ^ (marker as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F)
+        ^ (axis as u64).wrapping_mul(0x1656_67B1_9E37_79F9);
+    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^= z >> 31;
+    (z >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+}
+
 /// The D×D block of a 3×3 tensor.
 #[inline]
 pub fn block<const D: usize>(m: &Matrix3<f64>) -> Tensor<D> {
@@ -122,7 +135,11 @@ impl<const D: usize> Markers<D> {
                 for d in 0..D {
                     let sub = rem % n;
                     rem /= n;
-                    X[d] += (idx[d] as f64 + (sub as f64 + 0.5) / n as f64) * mesh.h[d];
+                    let jitter = match &scene.marker_jitter {
+                        Some(j) => j.fraction * unit_hash(j.seed, k, s, d),
+                        None => 0.0,
+                    };
+                    X[d] += (idx[d] as f64 + (sub as f64 + 0.5 + jitter) / n as f64) * mesh.h[d];
                 }
                 if let Some(b) = scene.bodies.iter().position(|b| b.shape.contains(&X)) {
                     let (x, F) = match &scene.initial {

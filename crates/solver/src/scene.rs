@@ -31,6 +31,9 @@ pub struct Scene {
     /// Markers per cell per axis (default 2).
     #[serde(default = "default_markers_per_cell")]
     pub markers_per_cell: usize,
+    /// Random (seeded) displacement of each marker from its lattice site, for robustness studies.
+    #[serde(default)]
+    pub marker_jitter: Option<MarkerJitter>,
     /// Initial placement, deformation and velocity from a named field (overrides body velocities).
     #[serde(default)]
     pub initial: Option<NamedField>,
@@ -49,6 +52,20 @@ pub struct Scene {
 
 fn default_markers_per_cell() -> usize {
     2
+}
+
+/// Marker lattice jitter: each reference position moves by `fraction × spacing × u` per axis,
+/// u uniform in [−1, 1) from a hash of (seed, cell, marker, axis), so the lattice is the same
+/// for any thread count and run. The marker volume stays the lattice's.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MarkerJitter {
+    /// Largest offset as a fraction of the marker spacing, in [0, 0.5) (markers stay in their
+    /// sub-cell).
+    pub fraction: f64,
+    /// Seed.
+    #[serde(default)]
+    pub seed: u64,
 }
 
 /// Domain box `[min, max]` (m) and cells per axis.
@@ -645,6 +662,8 @@ pub struct ValidScene<const D: usize> {
     pub regions: Vec<ValidRegion<D>>,
     /// Markers per cell per axis.
     pub markers_per_cell: usize,
+    /// Marker lattice jitter.
+    pub marker_jitter: Option<MarkerJitter>,
     /// Initial fields from a solution, if any.
     pub initial: Option<Arc<dyn InitialCondition<D>>>,
     /// Body force.
@@ -876,6 +895,14 @@ impl Scene {
             };
             regions.push(ValidRegion { shape: s, velocity });
         }
+        if let Some(j) = &self.marker_jitter {
+            if !(j.fraction.is_finite() && (0.0..0.5).contains(&j.fraction)) {
+                return Err(SceneError::new(
+                    "marker_jitter.fraction",
+                    format!("{} is not in [0, 0.5)", j.fraction),
+                ));
+            }
+        }
         if !(1..=8).contains(&self.markers_per_cell) {
             return Err(SceneError::new(
                 "markers_per_cell",
@@ -957,6 +984,7 @@ impl Scene {
             bodies,
             regions,
             markers_per_cell: self.markers_per_cell,
+            marker_jitter: self.marker_jitter,
             initial,
             body_force,
             scheme: *s,

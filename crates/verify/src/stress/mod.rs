@@ -7,6 +7,7 @@
 pub mod cfl;
 pub mod deformation;
 pub mod driver;
+pub mod hard;
 pub mod long;
 pub mod von_neumann;
 
@@ -180,6 +181,7 @@ pub const STUDIES: &[(&str, StudyFn)] = &[
     ("cfl_sweep", cfl::run),
     ("long_runs", long::run),
     ("large_deformation", deformation::run),
+    ("hard_parameters", hard::run),
 ];
 
 /// Scene from JSON, errors as text.

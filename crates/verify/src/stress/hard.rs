@@ -1,0 +1,302 @@
+//! Hard parameters: near-incompressible ν, a 10⁴ stiffness contrast between two bodies, 1 to 4
+//! markers per cell per axis, and a marker lattice jittered by up to 40% of its spacing.
+
+use mpfv_analytic::fe::convergence_study;
+use rayon::prelude::*;
+use serde_json::{json, Value};
+
+use super::driver::{run_through, simulate, Trace};
+use super::long::windows;
+use super::{beam, p_wave_speed, scene_from, Ctx, StudyReport, Table};
+
+/// Energy may not grow by more than this (of the first sample; with gravity, of the largest
+/// mechanical energy).
+const GROWTH_TOL: f64 = 0.01;
+
+/// Largest energy growth: over the first sample without gravity, over the largest kinetic +
+/// strain energy with it (the total then starts near zero).
+fn growth(t: &Trace, gravity: bool) -> f64 {
+    let Some(first) = t.samples.first() else {
+        return f64::NAN;
+    };
+    let e0 = first.energy();
+    let scale = if gravity {
+        t.samples
+            .iter()
+            .map(|s| s.kinetic + s.strain)
+            .fold(0.0, f64::max)
+    } else {
+        e0
+    };
+    t.samples
+        .iter()
+        .map(|s| (s.energy() - e0) / scale)
+        .fold(f64::NAN, f64::max)
+}
+
+fn verdict(t: &Trace, g: f64) -> (bool, String) {
+    match &t.error {
+        Some(e) => (false, format!("stopped: {e}")),
+        None if g <= GROWTH_TOL => (true, "stable".into()),
+        None => (false, format!("energy grew {g:+.2e}")),
+    }
+}
+
+struct WaveRun {
+    label: String,
+    scene: Value,
+}
+
+/// The standing wave for `periods`: amplitude and phase in the last period against exact.
+fn wave_rows(
+    ctx: &Ctx,
+    runs: Vec<WaveRun>,
+    periods: f64,
+    table: &mut Table,
+) -> Result<bool, String> {
+    let results: Vec<Result<(String, Trace, f64, f64), String>> = runs
+        .into_par_iter()
+        .map(|r| {
+            let c = p_wave_speed(&r.scene)?;
+            let period = 1.0 / c;
+            let amplitude = r.scene["initial"]["params"]["amplitude"]
+                .as_f64()
+                .unwrap_or(f64::NAN);
+            let mut j = r.scene;
+            j["end_time"] = json!(periods * period);
+            j["output"] = json!({ "interval": period });
+            let t = simulate(
+                &scene_from(&j)?,
+                period / 40.0,
+                Some([0.25, 0.0, 0.0]),
+                &run_through,
+            )?;
+            let w = windows(&t, 0, period, 0.0);
+            let (a, p) = w
+                .last()
+                .map(|w| (w.amplitude / amplitude, w.phase_deg))
+                .unwrap_or((f64::NAN, f64::NAN));
+            Ok((r.label, t, a, p))
+        })
+        .collect();
+    let mut ok = true;
+    for r in results {
+        let (label, t, a, p) = r?;
+        let g = growth(&t, false);
+        let (pass, v) = verdict(&t, g);
+        ok &= pass;
+        table.push(vec![
+            label,
+            format!("standing wave, {periods} periods"),
+            format!("amplitude in the last period / exact {a:.3}; phase {p:+.1} deg; energy growth {g:+.1e}"),
+            v,
+        ]);
+    }
+    let _ = ctx;
+    Ok(ok)
+}
+
+struct BeamRun {
+    label: String,
+    scene: Value,
+}
+
+/// The cantilever under gravity for one FE period: tip amplitude against the FE static
+/// deflection for the scene's own ν.
+fn beam_rows(runs: Vec<BeamRun>, table: &mut Table) -> Result<bool, String> {
+    let results: Vec<Result<(String, Trace, f64, f64), String>> = runs
+        .into_par_iter()
+        .map(|r| {
+            let b = beam(&r.scene)?;
+            let g = -r.scene["body_force"]["gravity"][1].as_f64().unwrap_or(9.81);
+            let fe = convergence_study(&b, 2, 0.0, g, true)
+                .map_err(|e| format!("FE reference: {e:?}"))?;
+            let period = 1.0 / fe.extrapolated_frequency.unwrap_or(f64::NAN);
+            let mut j = r.scene;
+            j["end_time"] = json!(period);
+            j["output"] = json!({ "interval": period / 4.0 });
+            let t = simulate(
+                &scene_from(&j)?,
+                period / 40.0,
+                Some([b.length, 0.0, 0.0]),
+                &run_through,
+            )?;
+            let a = windows(&t, 1, period, 0.0)
+                .first()
+                .map(|w| w.amplitude)
+                .unwrap_or(f64::NAN);
+            Ok((r.label, t, a / fe.extrapolated_tip, period))
+        })
+        .collect();
+    let mut ok = true;
+    for r in results {
+        let (label, t, ratio, period) = r?;
+        let g = growth(&t, true);
+        let (pass, v) = verdict(&t, g);
+        ok &= pass;
+        table.push(vec![
+            label,
+            format!(
+                "cantilever {}x{}, one FE period ({period:.4} s)",
+                t.sizes.0 / 18,
+                18
+            ),
+            format!(
+                "tip amplitude / FE static deflection {ratio:.3}; energy growth {g:+.1e}; {} steps",
+                t.steps
+            ),
+            v,
+        ]);
+    }
+    Ok(ok)
+}
+
+/// Runs the four groups.
+pub fn run(ctx: &Ctx) -> Result<StudyReport, String> {
+    let quick = ctx.quick();
+    let mut table = Table::new(&["parameter", "scene", "measured", "verdict"]);
+    let mut ok = true;
+    let wave = ctx.base_scene("standing_wave_1d.json")?;
+    let mut cant = ctx.base_scene("cantilever_2d.json")?;
+    cant["domain"]["cells"] = json!([42, 18]);
+
+    // Near-incompressible ν on the cantilever (the P-wave speed, hence the step count, grows as
+    // 1/√(1 − 2ν)).
+    let nus: &[f64] = if quick {
+        &[0.45, 0.49]
+    } else {
+        &[0.45, 0.49, 0.499]
+    };
+    let beams = nus
+        .iter()
+        .map(|&nu| {
+            let mut j = cant.clone();
+            j["bodies"][0]["material"]["nu"] = json!(nu);
+            BeamRun {
+                label: format!("nu = {nu}"),
+                scene: j,
+            }
+        })
+        .collect();
+    ok &= beam_rows(beams, &mut table)?;
+    ctx.say("  hard_parameters: nu done");
+
+    // Two bodies with a stiffness contrast of 1, 1e2 and 1e4, the stiff one moving into the soft
+    // one.
+    let mut two = wave.clone();
+    if let Some(o) = two.as_object_mut() {
+        o.remove("initial");
+    }
+    let mat = |e: f64| json!({ "model": "neo_hookean", "E": e, "nu": 0.3, "rho0": 1000.0 });
+    let c_stiff = p_wave_speed(&json!({ "bodies": [{ "material": mat(1.0e6) }] }))?;
+    let transit = 0.5 / c_stiff;
+    let transits = if quick { 20.0 } else { 80.0 };
+    two["end_time"] = json!(transits * transit);
+    two["output"] = json!({ "interval": transit });
+    let mut open = Vec::new();
+    let contrasts = [1.0, 1.0e2, 1.0e4];
+    let runs: Vec<Result<(f64, Trace), String>> = contrasts
+        .par_iter()
+        .map(|&ratio| {
+            let mut j = two.clone();
+            j["bodies"] = json!([
+                { "shape": { "box": { "min": [0.0], "max": [0.5] } }, "material": mat(1.0e6 / ratio) },
+                { "shape": { "box": { "min": [0.5], "max": [1.0] } }, "material": mat(1.0e6), "velocity": [0.01] }
+            ]);
+            ctx.keep_scene("hard_parameters", &format!("stiffness_contrast_{ratio:.0e}"), &j)?;
+            Ok((ratio, simulate(&scene_from(&j)?, transit / 4.0, None, &run_through)?))
+        })
+        .collect();
+    for r in runs {
+        let (ratio, t) = r?;
+        let g = growth(&t, false);
+        let (pass, v) = verdict(&t, g);
+        if !pass {
+            open.push(format!(
+                "two bodies with a stiffness contrast of {ratio:.0e} (1D, the stiff half at 0.01 m/s into the soft one) should keep the energy from growing (<= {GROWTH_TOL}); measured: {v} within {transits} stiff transit times"
+            ));
+        }
+        let (jmin, jmax) = t.samples.iter().fold((f64::MAX, f64::MIN), |a, s| {
+            (a.0.min(s.j_range[0]), a.1.max(s.j_range[1]))
+        });
+        let end = match (t.samples.first(), t.samples.last()) {
+            (Some(a), Some(b)) => b.energy() / a.energy(),
+            _ => f64::NAN,
+        };
+        table.push(vec![
+            format!("E ratio {ratio:.0e} (two bodies)"),
+            format!("1D bar, stiff half at 0.01 m/s into the soft half, {transits} stiff transit times"),
+            format!("energy growth {g:+.2e}, at the end {end:.3} of the start; J in [{jmin:.4}, {jmax:.4}]; {} steps", t.steps),
+            if pass { v } else { format!("{v} (open target)") },
+        ]);
+    }
+
+    // Markers per cell per axis.
+    let per_cell: Vec<WaveRun> = (1..=4)
+        .map(|n| {
+            let mut j = wave.clone();
+            j["markers_per_cell"] = json!(n);
+            WaveRun {
+                label: format!("{n} marker(s) per cell per axis"),
+                scene: j,
+            }
+        })
+        .collect();
+    ok &= wave_rows(ctx, per_cell, 5.0, &mut table)?;
+    if !quick {
+        let beams = (1..=4)
+            .map(|n| {
+                let mut j = cant.clone();
+                j["markers_per_cell"] = json!(n);
+                BeamRun {
+                    label: format!("{n} marker(s) per cell per axis"),
+                    scene: j,
+                }
+            })
+            .collect();
+        ok &= beam_rows(beams, &mut table)?;
+    }
+    ctx.say("  hard_parameters: markers per cell done");
+
+    // A jittered lattice.
+    let jitters = [0.0, 0.2, 0.4];
+    let runs = jitters
+        .iter()
+        .map(|&f| {
+            let mut j = wave.clone();
+            j["marker_jitter"] = json!({ "fraction": f, "seed": 7 });
+            WaveRun {
+                label: format!("jitter {:.0}% of the spacing", 100.0 * f),
+                scene: j,
+            }
+        })
+        .collect();
+    ok &= wave_rows(ctx, runs, 5.0, &mut table)?;
+    if !quick {
+        let beams = jitters
+            .iter()
+            .map(|&f| {
+                let mut j = cant.clone();
+                j["marker_jitter"] = json!({ "fraction": f, "seed": 7 });
+                BeamRun {
+                    label: format!("jitter {:.0}% of the spacing", 100.0 * f),
+                    scene: j,
+                }
+            })
+            .collect();
+        ok &= beam_rows(beams, &mut table)?;
+    }
+    Ok(StudyReport {
+        name: "hard_parameters".into(),
+        title: "Hard parameters: nu to 0.499, stiffness contrast 1e4, 1-4 markers per cell, jittered lattice".into(),
+        criterion: format!(
+            "every run finishes with no energy growth beyond {GROWTH_TOL} (of the first sample; with gravity, of the largest mechanical energy); gated for nu, markers per cell and jitter, an open target for the stiffness contrast; accuracy is reported against the exact wave and the FE cantilever for the same parameters"
+        ),
+        passed: ok,
+        open,
+        table,
+        notes: vec!["the cantilever runs are 42x18 (3 cells through the height): their accuracy is coarse-mesh accuracy; compare rows with each other".into()],
+        plots: Vec::new(),
+        data: json!({}),
+    })
+}
