@@ -2,6 +2,8 @@
 
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
@@ -97,6 +99,24 @@ enum Command {
     },
 }
 
+/// A flag set by the first Ctrl-C (the run stops within a step and writes what it has); a
+/// second Ctrl-C quits at once.
+fn interrupt_flag() -> Arc<AtomicBool> {
+    let flag = Arc::new(AtomicBool::new(false));
+    let f = flag.clone();
+    let installed = ctrlc::set_handler(move || {
+        if f.swap(true, Ordering::SeqCst) {
+            eprintln!("\nsecond interrupt: quitting now");
+            std::process::exit(130);
+        }
+        eprintln!("\ninterrupt: stopping after the current step and writing what is done (Ctrl-C again to quit now)");
+    });
+    if let Err(e) = installed {
+        eprintln!("warning: no Ctrl-C handler ({e}); an interrupt will lose the running level");
+    }
+    flag
+}
+
 fn main() -> ExitCode {
     match real_main() {
         Ok(code) => code,
@@ -130,8 +150,22 @@ fn real_main() -> Result<ExitCode> {
                 case,
                 threads: n,
                 progress: !quiet,
+                cancel: Some(interrupt_flag()),
             };
             let summary = mpfv_verify::run_suite(&opts).map_err(anyhow::Error::msg)?;
+            if summary.interrupted {
+                println!("{}", mpfv_verify::report::index_table_text(&summary));
+                eprintln!(
+                    "interrupted: every finished level is in {}/; not finished: {}",
+                    out.display(),
+                    if summary.missing.is_empty() {
+                        "-".to_string()
+                    } else {
+                        summary.missing.join(", ")
+                    }
+                );
+                return Ok(ExitCode::from(130));
+            }
             println!("{}", mpfv_verify::report::index_table_text(&summary));
             println!(
                 "reports written to {}/index.md and {}/index.html",
@@ -184,7 +218,7 @@ fn real_main() -> Result<ExitCode> {
                 study,
                 threads: n,
                 progress: !quiet,
-                cancel: None,
+                cancel: Some(interrupt_flag()),
             };
             let summary = mpfv_verify::stress::run_stress(&opts).map_err(anyhow::Error::msg)?;
             for (name, passed, open, wall) in &summary.studies {

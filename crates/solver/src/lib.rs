@@ -43,6 +43,7 @@ pub use scene::{DensityHandling, Resolver, Scene, SceneError, ValidScene};
 pub use simulation::{CellFields, Progress, Simulation};
 
 /// A simulation of any dimension: the one place where the dimension is dispatched.
+#[derive(Clone)]
 pub enum AnySimulation {
     /// 1D, uniaxial strain.
     D1(Simulation<1>),

@@ -427,17 +427,43 @@ impl Scene {
                 "empty input; a scene is a JSON object",
             ));
         }
+        if !text.trim_start().starts_with('{') {
+            return Err(SceneError::new(
+                "(file)",
+                "a scene is a JSON object `{ ... }`; this text does not start with `{`",
+            ));
+        }
         let de = &mut serde_json::Deserializer::from_str(text);
         serde_path_to_error::deserialize(de).map_err(|e| {
-            let path = e.path().to_string();
-            let path = if path == "." {
-                "(root)".to_string()
-            } else {
-                path
+            let path = match e.path().to_string().as_str() {
+                "." => "(root)".to_string(),
+                "?" => "(file)".to_string(),
+                p => p.trim_end_matches(".?").to_string(),
             };
-            SceneError::new(path, e.into_inner().to_string())
+            let inner = e.into_inner();
+            SceneError::new(path, json_message(text, &inner))
         })
     }
+}
+
+/// serde_json's message, with the one case it words badly made plain: JSON has no NaN or
+/// infinity, so `NaN`, `Infinity` and `-Infinity` are "expected value" errors.
+pub fn json_message(text: &str, e: &serde_json::Error) -> String {
+    let msg = e.to_string();
+    if e.is_syntax() && msg.starts_with("expected value") {
+        let line = text.lines().nth(e.line().saturating_sub(1)).unwrap_or("");
+        let at = line.get(e.column().saturating_sub(1)..).unwrap_or("");
+        for bad in ["NaN", "Infinity", "-Infinity", "inf", "nan"] {
+            if at.trim_start().starts_with(bad) {
+                return format!(
+                    "`{bad}` is not a JSON number (JSON has no NaN or infinity; write a finite number) at line {} column {}",
+                    e.line(),
+                    e.column()
+                );
+            }
+        }
+    }
+    msg
 }
 
 /// Exact state handed to the solver by a `prescribed` face: velocity and deformation gradient
@@ -889,6 +915,16 @@ impl Scene {
         for (i, r) in self.regions.iter().enumerate() {
             let path = format!("regions[{i}]");
             let s = shape::<D>(&format!("{path}.shape"), &r.shape)?;
+            let (lo, hi) = s.bounds();
+            if let Some(d) = (0..D).find(|&d| hi[d] <= domain_min[d] || lo[d] >= domain_max[d]) {
+                return Err(SceneError::new(
+                    format!("{path}.shape"),
+                    format!(
+                        "spans [{}, {}] on axis {d}, entirely outside the domain [{}, {}]: it would fix no cell",
+                        lo[d], hi[d], domain_min[d], domain_max[d]
+                    ),
+                ));
+            }
             let velocity = match &r.velocity {
                 Some(v) => vector::<D>(&format!("{path}.velocity"), v)?,
                 None => SVector::zeros(),

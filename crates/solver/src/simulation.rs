@@ -64,6 +64,7 @@ pub struct CellFields<const D: usize> {
 }
 
 /// A running simulation in D dimensions.
+#[derive(Clone)]
 pub struct Simulation<const D: usize> {
     scene: ValidScene<D>,
     mesh: Mesh<D>,

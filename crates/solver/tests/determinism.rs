@@ -1,14 +1,29 @@
-//! Results are bitwise identical for 1 and 2 threads, and from run to run.
-use mpfv_solver::{AnySimulation, NoFields, Scene};
+//! Results are bitwise identical for 1 and 2 threads, and from run to run, in 1D, 2D and 3D:
+//! marker positions and deformation gradients, and the last diagnostics.
+use mpfv_solver::{with_sim, AnySimulation, NoFields, Scene};
 
-fn run(threads: usize) -> (Vec<u64>, Vec<u64>) {
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../verification/scenes/cantilever_2d.json"
-    ))
-    .unwrap();
+/// 1D: a bar hitting a wall (a shock runs back through it).
+const IMPACT_1D: &str = r#"{
+    "dimension": 1,
+    "domain": { "min": [0.0], "max": [1.25], "cells": [64] },
+    "boundaries": { "x_min": "no_slip", "x_max": "outflow" },
+    "bodies": [{ "shape": { "box": { "min": [0.0], "max": [1.0] } },
+                 "material": { "E": 1.0e6, "nu": 0.3, "rho0": 1000.0 }, "velocity": [-3.0] }],
+    "end_time": 1.0
+}"#;
+
+fn run(file: &str, end_time: f64, threads: usize) -> Vec<u64> {
+    let text = if file.ends_with(".json") {
+        std::fs::read_to_string(format!(
+            "{}/../../verification/scenes/{file}",
+            env!("CARGO_MANIFEST_DIR")
+        ))
+        .unwrap()
+    } else {
+        file.to_string()
+    };
     let mut scene = Scene::from_json(&text).unwrap();
-    scene.end_time = 0.004;
+    scene.end_time = end_time;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -16,34 +31,37 @@ fn run(threads: usize) -> (Vec<u64>, Vec<u64>) {
     pool.install(|| {
         let mut sim = AnySimulation::new(&scene, &NoFields).unwrap();
         sim.run(&mut |_| {}).unwrap();
-        match sim {
-            AnySimulation::D2(s) => {
-                let x: Vec<u64> = s
-                    .markers()
-                    .x
-                    .iter()
-                    .flat_map(|x| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>())
-                    .collect();
-                let d = s.history().last().unwrap();
-                let diag = vec![
-                    d.kinetic_energy.to_bits(),
-                    d.strain_energy.to_bits(),
-                    d.mesh_mass.to_bits(),
-                    d.momentum[1].to_bits(),
-                ];
-                (x, diag)
+        with_sim!(&sim, s => {
+            let m = s.markers();
+            let mut bits: Vec<u64> = Vec::new();
+            for i in 0..m.len() {
+                bits.extend(m.x[i].iter().map(|v| v.to_bits()));
+                bits.extend(m.F[i].iter().map(|v| v.to_bits()));
             }
-            _ => unreachable!(),
-        }
+            let d = s.history().last().unwrap();
+            bits.extend([d.kinetic_energy, d.strain_energy, d.mesh_mass, d.momentum[0]].map(f64::to_bits));
+            bits
+        })
     })
 }
 
 #[test]
 fn one_and_two_threads_are_bitwise_identical() {
-    let one = run(1);
-    let two = run(2);
-    let again = run(2);
-    assert!(!one.0.is_empty());
-    assert_eq!(one, two);
-    assert_eq!(two, again);
+    for (file, end) in [
+        (IMPACT_1D, 0.01),
+        ("cantilever_2d.json", 0.004),
+        ("block_3d.json", 0.002),
+    ] {
+        let one = run(file, end, 1);
+        let two = run(file, end, 2);
+        let again = run(file, end, 2);
+        let name = if file.ends_with(".json") {
+            file
+        } else {
+            "1D impact"
+        };
+        assert!(one.len() > 8, "{name}: nothing ran");
+        assert!(one == two, "{name}: 1 and 2 threads differ");
+        assert!(two == again, "{name}: two runs differ");
+    }
 }

@@ -253,9 +253,21 @@ impl Case {
         if text.trim().is_empty() {
             return Err(err("(file)", "empty; a case is a JSON object".into()));
         }
+        if !text.trim_start().starts_with('{') {
+            return Err(err(
+                "(file)",
+                "a case is a JSON object `{ ... }`; this text does not start with `{`".into(),
+            ));
+        }
         let de = &mut serde_json::Deserializer::from_str(text);
-        let mut case: Case = serde_path_to_error::deserialize(de)
-            .map_err(|e| err(&e.path().to_string(), e.into_inner().to_string()))?;
+        let mut case: Case = serde_path_to_error::deserialize(de).map_err(|e| {
+            let path = match e.path().to_string().as_str() {
+                "." => "(root)".to_string(),
+                "?" => "(file)".to_string(),
+                p => p.trim_end_matches(".?").to_string(),
+            };
+            err(&path, mpfv_solver::scene::json_message(text, e.inner()))
+        })?;
         if case.variants.is_empty() {
             case.variants = mpfv_solver::DensityHandling::ALL
                 .iter()
@@ -289,6 +301,18 @@ impl Case {
                 "study.refinements",
                 format!("{r:?} must be at least two ascending positive factors"),
             ));
+        }
+        if let Some(q) = case.study.quick_levels {
+            if q < 2 || q > r.len() {
+                return Err(err(
+                    "study.quick_levels",
+                    format!(
+                        "{q} is not in [2, {}] (at least two levels, at most the {} refinements)",
+                        r.len(),
+                        r.len()
+                    ),
+                ));
+            }
         }
         if matches!(case.study.kind, StudyKind::Time | StudyKind::Both)
             && case.study.dt.is_none_or(|d| d.is_nan() || d <= 0.0)
@@ -372,10 +396,26 @@ impl Case {
                 ));
             }
         }
-        // The scene template itself must validate (with the analytic names resolved).
+        // The scene template itself must validate (with the analytic names resolved), and so
+        // must every variant's scene at the coarsest level.
         crate::solver::build(SolverKind::EulerianMarker, &case.scene)
             .map(|_| ())
             .map_err(|e| err("scene", e.message))?;
+        for (i, v) in case.variants.iter().enumerate() {
+            let scene = crate::study::level_scene(&case, v, r[0])
+                .map_err(|e| err(&format!("variants[{i}].scheme"), e))?;
+            crate::solver::build(v.solver, &scene)
+                .map_err(|e| err(&format!("variants[{i}]"), e.message))?;
+        }
+        // Field measures need the reference as an exact solution.
+        if !case.measures.is_empty() {
+            let known = match case.scene.dimension {
+                1 => crate::fields::solution::<1>(&case.reference, &case.scene).map(|_| ()),
+                2 => crate::fields::solution::<2>(&case.reference, &case.scene).map(|_| ()),
+                _ => crate::fields::solution::<3>(&case.reference, &case.scene).map(|_| ()),
+            };
+            known.map_err(|e| err("reference", e))?;
+        }
         Ok(case)
     }
 }

@@ -8,6 +8,7 @@
 pub mod analysis;
 pub mod case;
 pub mod fields;
+pub mod guard;
 pub mod plot;
 pub mod readme;
 pub mod references;
@@ -19,6 +20,8 @@ pub mod study;
 pub mod vtk;
 
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 use std::time::{SystemTime, UNIX_EPOCH};
 
 use case::{Case, CaseError};
@@ -39,6 +42,9 @@ pub struct SuiteOptions {
     pub threads: usize,
     /// Show a progress bar.
     pub progress: bool,
+    /// Set (for example by a Ctrl-C handler) to stop: the level running stops within a step,
+    /// every finished level stays on disk, and the report lists what is missing.
+    pub cancel: Option<Arc<AtomicBool>>,
 }
 
 /// Loads and validates every `*.json` case in `dir` (sorted by file name).
@@ -51,9 +57,16 @@ pub fn load_cases(dir: &Path) -> Result<Vec<Case>, CaseError> {
     let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
         .map_err(|e| err(format!("cannot read the case folder: {e}")))?
         .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|e| e == "json") && p.is_file())
+        .filter(|p| p.extension().is_some_and(|e| e == "json"))
         .collect();
     files.sort();
+    if let Some(d) = files.iter().find(|p| !p.is_file()) {
+        return Err(CaseError {
+            file: d.display().to_string(),
+            path: "(file)".into(),
+            message: "is a directory (or not a regular file); a case is a JSON file".into(),
+        });
+    }
     files
         .iter()
         .map(|f| {
@@ -113,6 +126,7 @@ pub fn run_suite(opts: &SuiteOptions) -> Result<Summary, String> {
         },
         cases: Vec::new(),
         missing: selected.iter().map(|c| c.name.clone()).collect(),
+        interrupted: false,
     };
     let bar = if opts.progress {
         indicatif::ProgressBar::new(1000)
@@ -129,12 +143,18 @@ pub fn run_suite(opts: &SuiteOptions) -> Result<Summary, String> {
     let out = &opts.out_dir;
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
     let n = selected.len();
+    let never = AtomicBool::new(false);
+    let cancel: &AtomicBool = opts.cancel.as_deref().unwrap_or(&never);
     for (i, case) in selected.iter().enumerate() {
+        if cancel.load(Ordering::Relaxed) {
+            break;
+        }
         bar.set_prefix(format!("{}/{n}", i + 1));
         let result = pool.install(|| {
             study::run_case(
                 case,
                 opts.quick,
+                cancel,
                 &mut |label, frac| {
                     bar.set_message(label.to_string());
                     bar.set_position(
@@ -143,19 +163,25 @@ pub fn run_suite(opts: &SuiteOptions) -> Result<Summary, String> {
                 },
                 &mut |partial| {
                     // Level by level: nothing finished is lost if the run is interrupted.
-                    let _ = report::write_atomic(
-                        &out.join(&partial.name).join("results.json"),
-                        report::to_json(partial).as_bytes(),
-                    );
+                    let _ = report::write_results(out, partial);
                 },
             )
         });
         report::write_case(out, &result).map_err(|e| format!("writing {}: {e}", case.name))?;
-        summary.missing.retain(|m| m != &case.name);
+        let finished = result.missing_levels.is_empty()
+            && result
+                .variants
+                .iter()
+                .all(|v| v.levels.iter().all(|l| !l.interrupted));
+        if finished {
+            summary.missing.retain(|m| m != &case.name);
+        }
         summary.cases.push(result);
         report::write_summary(out, &summary).map_err(|e| format!("writing the summary: {e}"))?;
     }
     bar.finish_and_clear();
+    summary.interrupted = cancel.load(Ordering::Relaxed);
+    report::write_summary(out, &summary).map_err(|e| format!("writing the summary: {e}"))?;
     Ok(summary)
 }
 

@@ -32,6 +32,8 @@ pub struct Summary {
     pub cases: Vec<CaseResult>,
     /// Cases that were requested but have not finished (interrupted runs).
     pub missing: Vec<String>,
+    /// The user interrupted the run (Ctrl-C).
+    pub interrupted: bool,
 }
 
 /// Writes `bytes` to `path` atomically.
@@ -99,7 +101,18 @@ pub fn table_rows(s: &Summary) -> Vec<[String; 7]> {
                     format!("level x{}", l.refinement),
                     "–".into(),
                     "–".into(),
-                    format!("error: {}", l.error.clone().unwrap_or_default()),
+                    match (&l.diverged, &l.last_good_file) {
+                        (true, Some(f)) => format!(
+                            "diverged: {} (last good state: {}/{f})",
+                            l.error.clone().unwrap_or_default(),
+                            c.name
+                        ),
+                        (true, None) => {
+                            format!("diverged: {}", l.error.clone().unwrap_or_default())
+                        }
+                        _ if l.interrupted => l.error.clone().unwrap_or_default(),
+                        _ => format!("error: {}", l.error.clone().unwrap_or_default()),
+                    },
                     format!("{time:.1} s"),
                 ]);
             }
@@ -125,8 +138,20 @@ pub fn index_md(s: &Summary) -> String {
     }
     if !s.missing.is_empty() {
         out.push_str(&format!(
-            "\n**Not finished (interrupted):** {}\n",
+            "\n**Not finished{}:** {}\n",
+            if s.interrupted {
+                " (interrupted by the user)"
+            } else {
+                ""
+            },
             s.missing.join(", ")
+        ));
+    }
+    for c in s.cases.iter().filter(|c| !c.missing_levels.is_empty()) {
+        out.push_str(&format!(
+            "\n**{}: levels not run (interrupted):** {}\n",
+            c.name,
+            c.missing_levels.join(", ")
         ));
     }
     for c in &s.cases {
@@ -235,9 +260,19 @@ pub fn index_html(s: &Summary) -> String {
 
 /// Writes one case's results and plots into `dir/<case>/`.
 pub fn write_case(dir: &Path, c: &CaseResult) -> std::io::Result<()> {
+    write_results(dir, c)?;
+    crate::plot::case_plots(&dir.join(&c.name), c).map_err(|e| std::io::Error::other(e.to_string()))
+}
+
+/// Writes one case's `results.json` and the last good state of every diverged level into
+/// `dir/<case>/` (each atomically), without the plots: after every level.
+pub fn write_results(dir: &Path, c: &CaseResult) -> std::io::Result<()> {
     let d = dir.join(&c.name);
     write_atomic(&d.join("results.json"), to_json(c).as_bytes())?;
-    crate::plot::case_plots(&d, c).map_err(|e| std::io::Error::other(e.to_string()))
+    for (file, state) in &c.last_good {
+        write_atomic(&d.join(file), to_json(state).as_bytes())?;
+    }
+    Ok(())
 }
 
 /// Writes the summary files into `dir`.

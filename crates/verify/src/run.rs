@@ -31,6 +31,8 @@ pub struct RunResult {
     pub diagnostics: Vec<Diagnostics>,
     /// The failure, if the run stopped early (what was computed up to it is kept).
     pub error: Option<String>,
+    /// With a failure: the file holding the state after the last good step.
+    pub last_good_file: Option<String>,
 }
 
 /// Loads a scene file with errors that name the file and the JSON path.
@@ -67,14 +69,16 @@ pub fn run_scene(
     vtk: Option<&Path>,
 ) -> Result<RunResult, String> {
     let scene = load_scene(path)?;
-    let mut sim = AnySimulation::new(&scene, &AnalyticFields)
-        .map_err(|e| format!("{}: {e}", path.display()))?;
-    let (cells, markers) = sim.sizes();
+    let mut guarded = crate::guard::Guarded::new(
+        AnySimulation::new(&scene, &AnalyticFields)
+            .map_err(|e| format!("{}: {e}", path.display()))?,
+    );
+    let (cells, markers) = guarded.sim.sizes();
     if !quiet {
         println!(
             "{}: {}D, {cells} cells, {markers} markers, end time {} s",
             path.display(),
-            sim.dimension(),
+            guarded.sim.dimension(),
             scene.end_time
         );
     }
@@ -91,12 +95,12 @@ pub fn run_scene(
                 .map(|s| s.to_string_lossy().into_owned())
                 .unwrap_or_else(|| "scene".into());
             let mut series = VtkSeries::new(dir, &name)?;
-            series.write(&sim)?;
+            series.write(&guarded.sim)?;
             Some(series)
         }
         None => None,
     };
-    let interval = mpfv_solver::with_sim!(&sim, s => s.scene().output_interval);
+    let interval = mpfv_solver::with_sim!(&guarded.sim, s => s.scene().output_interval);
     let mut progress = |p: &mpfv_solver::Progress| {
         if !quiet && last_print.elapsed().as_secs_f64() > 0.5 {
             last_print = Instant::now();
@@ -112,7 +116,7 @@ pub fn run_scene(
     };
     // Advance output interval by output interval so that each VTK frame sits at an output time.
     let res = if series.is_none() {
-        sim.run(&mut progress)
+        guarded.advance_to(end, &mut progress)
     } else {
         let mut k = 1u64;
         loop {
@@ -121,9 +125,9 @@ pub fn run_scene(
             if target >= end * (1.0 - 1e-9) {
                 target = end;
             }
-            let r = sim.advance_to(target, &mut progress);
+            let r = guarded.advance_to(target, &mut progress);
             if let Some(series) = &mut series {
-                series.write(&sim)?;
+                series.write(&guarded.sim)?;
             }
             if r.is_err() || target >= end {
                 break r;
@@ -134,9 +138,16 @@ pub fn run_scene(
     if !quiet {
         eprintln!();
     }
+    let mut last_good_file = None;
     if let Err(e) = res {
         err = Some(e.to_string());
+        if let Some(good) = guarded.last_good() {
+            let f = out.with_extension("diverged.json");
+            crate::guard::write_diverged(&f, &e.to_string(), good)?;
+            last_good_file = Some(f.display().to_string());
+        }
     }
+    let sim = &guarded.sim;
     let result = RunResult {
         scene: path.display().to_string(),
         cells,
@@ -146,6 +157,7 @@ pub fn run_scene(
         phases: sim.timings(),
         diagnostics: sim.history().to_vec(),
         error: err.clone(),
+        last_good_file: last_good_file.clone(),
     };
     if !quiet {
         println!("{DIAGNOSTICS_HEADER}");
@@ -163,8 +175,11 @@ pub fn run_scene(
         .map_err(|e| format!("{}: {e}", out.display()))?;
     match err {
         Some(e) => Err(format!(
-            "the run stopped: {e} (diagnostics up to then are in {})",
-            out.display()
+            "the run stopped: {e} (diagnostics up to then are in {}{})",
+            out.display(),
+            last_good_file
+                .map(|f| format!(", the last good state in {f}"))
+                .unwrap_or_default()
         )),
         None => Ok(result),
     }

@@ -74,6 +74,10 @@ pub trait Solver {
     fn timings(&self) -> Option<PhaseTimes>;
     /// Diagnostics history as JSON.
     fn diagnostics(&self) -> serde_json::Value;
+    /// After a failed step: the state after the last step that succeeded (see [`crate::guard`]).
+    fn last_good_state(&self) -> Option<serde_json::Value> {
+        None
+    }
 }
 
 fn run_error(e: mpfv_solver::SolverError) -> RunError {
@@ -101,15 +105,15 @@ pub fn build(kind: SolverKind, scene: &Scene) -> Result<Box<dyn Solver>, RunErro
         message: e,
     };
     match kind {
-        SolverKind::EulerianMarker => Ok(Box::new(EulerianMarker(
+        SolverKind::EulerianMarker => Ok(Box::new(EulerianMarker(crate::guard::Guarded::new(
             AnySimulation::new(scene, &AnalyticFields).map_err(|e| scene_err(e.to_string()))?,
-        ))),
+        )))),
         SolverKind::Lagrangian1d => Ok(Box::new(Lagrangian1d::new(scene).map_err(scene_err)?)),
     }
 }
 
 /// The Eulerian marker scheme behind the trait.
-pub struct EulerianMarker(pub AnySimulation);
+pub struct EulerianMarker(pub crate::guard::Guarded);
 
 /// The first `n` entries from `x`, zero-padded to three.
 fn pad(n: usize, x: impl Fn(usize) -> f64) -> [f64; 3] {
@@ -131,13 +135,13 @@ impl Solver for EulerianMarker {
             .map_err(run_error)
     }
     fn time(&self) -> f64 {
-        self.0.time()
+        self.0.sim.time()
     }
     fn steps(&self) -> u64 {
-        self.0.steps()
+        self.0.sim.steps()
     }
     fn field_samples(&self) -> Vec<Sample> {
-        with_sim!(&self.0, s => {
+        with_sim!(&self.0.sim, s => {
             let f = s.cell_fields();
             let w = s.mesh().cell_volume();
             (0..f.x.len())
@@ -157,7 +161,7 @@ impl Solver for EulerianMarker {
         })
     }
     fn point_samples(&self) -> Vec<PointSample> {
-        with_sim!(&self.0, s => {
+        with_sim!(&self.0.sim, s => {
             let m = s.markers();
             let mats = s.materials();
             (0..m.len())
@@ -175,7 +179,7 @@ impl Solver for EulerianMarker {
         })
     }
     fn probe_displacement(&self, reference: &[f64; 3]) -> [f64; 3] {
-        with_sim!(&self.0, s => {
+        with_sim!(&self.0.sim, s => {
             let m = s.markers();
             let d2 = |i: usize| (0..m.X[i].len()).map(|d| (m.X[i][d] - reference[d]).powi(2)).sum::<f64>();
             let best = (0..m.len()).min_by(|&a, &b| d2(a).total_cmp(&d2(b)).then(a.cmp(&b)));
@@ -186,10 +190,13 @@ impl Solver for EulerianMarker {
         })
     }
     fn timings(&self) -> Option<PhaseTimes> {
-        Some(self.0.timings())
+        Some(self.0.sim.timings())
+    }
+    fn last_good_state(&self) -> Option<serde_json::Value> {
+        self.0.last_good().map(crate::guard::state_json)
     }
     fn diagnostics(&self) -> serde_json::Value {
-        serde_json::to_value(self.0.history()).unwrap_or_default()
+        serde_json::to_value(self.0.sim.history()).unwrap_or_default()
     }
 }
 

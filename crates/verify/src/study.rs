@@ -3,6 +3,7 @@
 //! the study goes on.
 
 use std::collections::BTreeMap;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use mpfv_analytic::ExactSolution;
@@ -44,6 +45,12 @@ pub struct LevelResult {
     pub size: (usize, usize),
     /// The failure, if the run stopped.
     pub error: Option<String>,
+    /// The run stopped on a solver check (non-finite value, J ≤ 0, ...), not a set-up error.
+    pub diverged: bool,
+    /// File (in the case's folder) with the last good state, when the run diverged.
+    pub last_good_file: Option<String>,
+    /// The user interrupted the run (Ctrl-C); its numbers are partial and not analysed.
+    pub interrupted: bool,
 }
 
 /// Analysis of one measure for one variant.
@@ -133,6 +140,12 @@ pub struct CaseResult {
     pub snapshots: BTreeMap<String, Vec<Snapshot1d>>,
     /// Wall time of the whole case (s).
     pub run_time: f64,
+    /// Last good states of diverged levels: (file name, `{ error, last_good_state }`), written
+    /// beside `results.json` (not inside it).
+    /// Levels not run because the user interrupted (`variant xR`).
+    pub missing_levels: Vec<String>,
+    #[serde(skip)]
+    pub last_good: Vec<(String, serde_json::Value)>,
 }
 
 /// What a level gives the plots besides its numbers.
@@ -146,6 +159,8 @@ struct LevelExtras {
     /// 1D: (t, [x, σ, σ exact, ρ, ρ exact]) at a quarter, half, three quarters and the end, in
     /// the cells with φ ≥ MIN_FRACTION.
     snapshots: Vec<Snapshot1d>,
+    /// The last good state after a divergence.
+    last_good: Option<serde_json::Value>,
 }
 
 /// The scene of one level of one variant.
@@ -294,6 +309,7 @@ fn reset_peak_memory() {
 #[allow(clippy::too_many_arguments)]
 fn run_level<const D: usize>(
     case: &Case,
+    cancel: &AtomicBool,
     solver: &mut dyn Solver,
     exact: Option<&dyn ExactSolution<D>>,
     scene: &Scene,
@@ -355,24 +371,41 @@ fn run_level<const D: usize>(
     reset_peak_memory();
     let start = Instant::now();
     let mut error = None;
+    let mut last_good = None;
     let mut shape: Option<(f64, Vec<[f64; 3]>)> = None;
     let mut snapshots: Vec<Snapshot1d> = Vec::new();
     let out_every = t_end / n_out as f64;
+    let mut interrupted = false;
     for &t in &targets {
-        let advanced = if has_probes {
-            loop {
-                match solver.step_toward(t, progress) {
-                    Ok(true) => record_probes(&*solver, &mut probes),
-                    Ok(false) => break Ok(()),
-                    Err(e) => break Err(e),
-                }
+        // Step by step (the solver's own steps): probes are read after each, and an interrupt
+        // is seen within one step.
+        let advanced = loop {
+            if cancel.load(Ordering::Relaxed) {
+                break Err(None);
             }
-        } else {
-            solver.advance_to(t, progress)
+            match solver.step_toward(t, progress) {
+                Ok(true) if has_probes => record_probes(&*solver, &mut probes),
+                Ok(true) => {}
+                Ok(false) => break Ok(()),
+                Err(e) => break Err(Some(e)),
+            }
         };
-        if let Err(e) = advanced {
-            error = Some(e.to_string());
-            break;
+        match advanced {
+            Ok(()) => {}
+            Err(Some(e)) => {
+                error = Some(e.to_string());
+                last_good = solver.last_good_state();
+                break;
+            }
+            Err(None) => {
+                error = Some(format!(
+                    "interrupted by the user at t = {:.4e} s, step {}",
+                    solver.time(),
+                    solver.steps()
+                ));
+                interrupted = true;
+                break;
+            }
         }
         if let (1, Some(exact)) = (D, exact) {
             let k = (t / out_every).round() as usize;
@@ -502,6 +535,9 @@ fn run_level<const D: usize>(
         run_time,
         peak_memory: peak_memory(),
         size: (solver.field_samples().len(), solver.point_samples().len()),
+        diverged: error.is_some() && !interrupted,
+        last_good_file: None,
+        interrupted,
         error,
     };
     let history: Vec<[f64; 2]> = match probes.first() {
@@ -522,6 +558,7 @@ fn run_level<const D: usize>(
             history,
             shape,
             snapshots,
+            last_good,
         },
     )
 }
@@ -602,19 +639,21 @@ fn functional_value(kind: FunctionalKind, history: &[(f64, f64, f64)], distance:
 pub fn run_case(
     case: &Case,
     quick: bool,
+    cancel: &AtomicBool,
     progress: &mut dyn FnMut(&str, f64),
     on_level: &mut dyn FnMut(&CaseResult),
 ) -> CaseResult {
     match case.scene.dimension {
-        1 => run_case_d::<1>(case, quick, progress, on_level),
-        2 => run_case_d::<2>(case, quick, progress, on_level),
-        _ => run_case_d::<3>(case, quick, progress, on_level),
+        1 => run_case_d::<1>(case, quick, cancel, progress, on_level),
+        2 => run_case_d::<2>(case, quick, cancel, progress, on_level),
+        _ => run_case_d::<3>(case, quick, cancel, progress, on_level),
     }
 }
 
 fn run_case_d<const D: usize>(
     case: &Case,
     quick: bool,
+    cancel: &AtomicBool,
     progress: &mut dyn FnMut(&str, f64),
     on_level: &mut dyn FnMut(&CaseResult),
 ) -> CaseResult {
@@ -657,6 +696,8 @@ fn run_case_d<const D: usize>(
         shape_reference,
         snapshots: BTreeMap::new(),
         run_time: 0.0,
+        missing_levels: Vec::new(),
+        last_good: Vec::new(),
     };
     let total = (variants.len() * refinements.len()) as f64;
     let mut done = 0.0;
@@ -668,6 +709,10 @@ fn run_case_d<const D: usize>(
             analyses: Vec::new(),
         };
         for &r in &refinements {
+            if cancel.load(Ordering::Relaxed) {
+                result.missing_levels.push(format!("{} x{r}", variant.name));
+                continue;
+            }
             let label = format!("{} / {} / x{r}", case.name, variant.name);
             let fail = |msg: String| LevelResult {
                 refinement: r,
@@ -680,6 +725,9 @@ fn run_case_d<const D: usize>(
                 peak_memory: None,
                 size: (0, 0),
                 error: Some(msg),
+                diverged: false,
+                last_good_file: None,
+                interrupted: false,
             };
             let level = match level_scene(case, variant, r) {
                 Err(e) => fail(e),
@@ -691,6 +739,7 @@ fn run_case_d<const D: usize>(
                         let mut cb = |t: f64| progress(&label, (done + t / t_end) / total);
                         let (level, extras) = run_level::<D>(
                             case,
+                            cancel,
                             solver.as_mut(),
                             exact.as_deref(),
                             &scene,
@@ -712,6 +761,15 @@ fn run_case_d<const D: usize>(
                             result
                                 .snapshots
                                 .insert(variant.name.clone(), extras.snapshots);
+                        }
+                        let mut level = level;
+                        if let Some(state) = extras.last_good {
+                            let file = format!("diverged_{}_x{r}.json", variant.name);
+                            result.last_good.push((
+                                file.clone(),
+                                serde_json::json!({ "error": level.error, "last_good_state": state }),
+                            ));
+                            level.last_good_file = Some(file);
                         }
                         level
                     }

@@ -12,6 +12,7 @@ fn quick_suite_passes_and_matches_snapshot() {
         case: None,
         threads: 2,
         progress: false,
+        cancel: None,
     };
     let summary = run_suite(&opts).unwrap();
     assert!(out.join("summary.json").is_file() && out.join("index.html").is_file());

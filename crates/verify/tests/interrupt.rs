@@ -1,0 +1,60 @@
+//! Interrupting the suite (what Ctrl-C does through the cancel flag) keeps every finished level
+//! on disk and reports what is missing (issue 6).
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+use mpfv_verify::{run_suite, SuiteOptions};
+
+fn opts(out: &std::path::Path, case: Option<&str>, cancel: Arc<AtomicBool>) -> SuiteOptions {
+    SuiteOptions {
+        cases_dir: concat!(env!("CARGO_MANIFEST_DIR"), "/../../verification").into(),
+        out_dir: out.to_path_buf(),
+        quick: true,
+        case: case.map(String::from),
+        threads: 1,
+        progress: false,
+        cancel: Some(cancel),
+    }
+}
+
+#[test]
+fn an_interrupt_mid_level_keeps_what_finished_and_says_what_is_missing() {
+    let out = std::env::temp_dir().join(format!("mpfv-interrupt-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let cancel = Arc::new(AtomicBool::new(false));
+    let c = cancel.clone();
+    // The cantilever's first quick level takes seconds: the interrupt lands inside it.
+    let timer = std::thread::spawn(move || {
+        std::thread::sleep(std::time::Duration::from_millis(1500));
+        c.store(true, Ordering::SeqCst);
+    });
+    let summary = run_suite(&opts(&out, Some("cantilever_2d"), cancel)).unwrap();
+    timer.join().unwrap();
+    assert!(summary.interrupted);
+    assert_eq!(summary.missing, vec!["cantilever_2d".to_string()]);
+    let case = &summary.cases[0];
+    let levels: Vec<_> = case.variants.iter().flat_map(|v| v.levels.iter()).collect();
+    assert!(levels.iter().any(|l| l.interrupted), "{levels:?}");
+    assert!(!case.missing_levels.is_empty());
+    // On disk: the partial case and a summary that names what is missing.
+    assert!(out.join("cantilever_2d").join("results.json").is_file());
+    let index = std::fs::read_to_string(out.join("index.md")).unwrap();
+    assert!(
+        index.contains("Not finished (interrupted by the user):** cantilever_2d"),
+        "{index}"
+    );
+    assert!(index.contains("levels not run (interrupted)"), "{index}");
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn an_interrupt_before_the_start_runs_nothing_and_reports_everything_missing() {
+    let out = std::env::temp_dir().join(format!("mpfv-interrupt0-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let summary = run_suite(&opts(&out, None, Arc::new(AtomicBool::new(true)))).unwrap();
+    assert!(summary.interrupted && summary.cases.is_empty());
+    assert!(summary.missing.len() >= 5, "{:?}", summary.missing);
+    assert!(out.join("summary.json").is_file());
+    let _ = std::fs::remove_dir_all(&out);
+}

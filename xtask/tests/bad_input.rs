@@ -1,0 +1,444 @@
+//! The bad-input table (issue 6): every way a scene, a case file or a command line can plausibly
+//! be wrong gets one line on stderr naming the file, the JSON path and what is allowed, a
+//! non-zero exit code, and no panic. Each row runs the real `xtask` binary.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use serde_json::{json, Value};
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("mpfv-bad-input-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn good_scene() -> Value {
+    json!({
+        "dimension": 1,
+        "domain": { "min": [0.0], "max": [1.0], "cells": [8] },
+        "boundaries": { "x_min": "no_slip", "x_max": "traction_free" },
+        "bodies": [{ "shape": { "box": { "min": [0.0], "max": [1.0] } },
+                     "material": { "E": 1.0e6, "nu": 0.3, "rho0": 1000.0 } }],
+        "end_time": 0.001
+    })
+}
+
+/// Runs xtask; returns (exit code, stderr).
+fn xtask(args: &[&str]) -> (i32, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_xtask"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("xtask runs");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// Asserts a clean failure: non-zero, no panic, one `error:` line containing every fragment.
+fn assert_clean_error(what: &str, (code, err): (i32, String), fragments: &[&str]) {
+    assert_ne!(code, 0, "{what}: accepted\n{err}");
+    assert!(!err.contains("panicked"), "{what}: panicked\n{err}");
+    let lines: Vec<&str> = err.lines().filter(|l| !l.trim().is_empty()).collect();
+    assert_eq!(lines.len(), 1, "{what}: not one line:\n{err}");
+    assert!(lines[0].starts_with("error: "), "{what}: {err}");
+    for f in fragments {
+        assert!(
+            lines[0].contains(f),
+            "{what}: `{f}` missing from\n  {}",
+            lines[0]
+        );
+    }
+}
+
+type Edit = fn(&mut Value);
+
+#[test]
+fn bad_scenes_fail_cleanly_naming_path_and_allowed() {
+    let dir = scratch("scenes");
+    let edits: &[(&str, Edit, &[&str])] = &[
+        (
+            "wrong type",
+            |s| s["end_time"] = json!("soon"),
+            &["end_time: invalid type: string \"soon\", expected f64"],
+        ),
+        (
+            "unknown field",
+            |s| s["colour"] = json!(1),
+            &["colour: unknown field `colour`, expected one of"],
+        ),
+        (
+            "missing field",
+            |s| {
+                s.as_object_mut().unwrap().remove("end_time");
+            },
+            &["(root): missing field `end_time`"],
+        ),
+        (
+            "missing boundary",
+            |s| {
+                s["boundaries"].as_object_mut().unwrap().remove("x_max");
+            },
+            &["boundaries.x_max"],
+        ),
+        (
+            "out-of-range nu",
+            |s| s["bodies"][0]["material"]["nu"] = json!(0.7),
+            &["bodies[0].material.nu: 0.7 is not in (-1, 0.5)"],
+        ),
+        (
+            "out-of-range cfl",
+            |s| s["scheme"] = json!({ "cfl": 5.0 }),
+            &["scheme.cfl: 5 is not in (0, 2]"],
+        ),
+        (
+            "unknown option value",
+            |s| s["scheme"] = json!({ "density": "fluffy" }),
+            &["scheme.density: unknown variant `fluffy`, expected one of `compressible`"],
+        ),
+        (
+            "inconsistent dimension",
+            |s| s["domain"]["min"] = json!([0.0, 0.0]),
+            &["domain.min: has 2 entries; the scene's dimension is 1"],
+        ),
+        (
+            "gravity of another dimension",
+            |s| s["body_force"] = json!({ "gravity": [0.0, -9.81] }),
+            &["body_force.gravity: has 2 entries"],
+        ),
+        (
+            "body outside the domain",
+            |s| s["bodies"][0]["shape"]["box"] = json!({ "min": [2.0], "max": [3.0] }),
+            &["bodies[0].shape: extends over [2, 3] on axis 0, outside the domain [0, 1]"],
+        ),
+        (
+            "region outside the domain",
+            |s| s["regions"] = json!([{ "shape": { "box": { "min": [5.0], "max": [6.0] } } }]),
+            &["regions[0].shape: spans [5, 6] on axis 0, entirely outside the domain"],
+        ),
+        (
+            "no bodies",
+            |s| s["bodies"] = json!([]),
+            &["bodies: is empty"],
+        ),
+        (
+            "prescribed face without a solution",
+            |s| s["boundaries"]["x_max"] = json!({ "prescribed": {} }),
+            &["boundaries.x_max.prescribed: missing field `name`"],
+        ),
+        (
+            "prescribed face with an unknown solution",
+            |s| s["boundaries"]["x_max"] = json!({ "prescribed": { "name": "nope" } }),
+            &["boundaries.x_max.prescribed.name: unknown solution 'nope'; known:"],
+        ),
+        (
+            "initial field of another dimension",
+            |s| s["initial"] = json!({ "name": "rigid_rotation", "params": { "omega": 1.0 } }),
+            &["initial.name: 'rigid_rotation' is defined in 2D, not in 1D"],
+        ),
+        (
+            "zero domain size",
+            |s| s["domain"]["max"] = json!([0.0]),
+            &["domain.max[0]: 0 must be greater than domain.min[0] = 0"],
+        ),
+        (
+            "negative domain size",
+            |s| s["domain"]["max"] = json!([-1.0]),
+            &["domain.max[0]: -1 must be greater than"],
+        ),
+        (
+            "zero cells",
+            |s| s["domain"]["cells"] = json!([0]),
+            &["domain.cells[0]: 0 is not in [1, 65536]"],
+        ),
+        (
+            "negative cells",
+            |s| s["domain"]["cells"] = json!([-3]),
+            &["domain.cells[0]: invalid value: integer `-3`"],
+        ),
+        (
+            "negative radius",
+            |s| s["bodies"][0]["shape"] = json!({ "ball": { "centre": [0.5], "radius": -0.1 } }),
+            &["bodies[0].shape.ball.radius: -0.1 is not in (0, inf)"],
+        ),
+        (
+            "zero end time",
+            |s| s["end_time"] = json!(0.0),
+            &["end_time: 0 is not in (0, inf)"],
+        ),
+        (
+            "negative output interval",
+            |s| s["output"] = json!({ "interval": -1.0 }),
+            &["output.interval: -1 is not in (0, inf)"],
+        ),
+        (
+            "markers per cell 0",
+            |s| s["markers_per_cell"] = json!(0),
+            &["markers_per_cell: 0 is not in [1, 8]"],
+        ),
+        (
+            "jitter too large",
+            |s| s["marker_jitter"] = json!({ "fraction": 0.7 }),
+            &["marker_jitter.fraction: 0.7 is not in [0, 0.5)"],
+        ),
+    ];
+    for (what, edit, fragments) in edits {
+        let mut s = good_scene();
+        edit(&mut s);
+        let f = dir.join("scene.json");
+        std::fs::write(&f, s.to_string()).unwrap();
+        let out = dir.join("out.json");
+        let r = xtask(&[
+            "run",
+            f.to_str().unwrap(),
+            "--quiet",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        let mut all = vec![f.to_str().unwrap()];
+        all.extend_from_slice(fragments);
+        assert_clean_error(what, r, &all);
+    }
+    // Texts that are not a scene at all.
+    let with = |bad: &str| {
+        let mut s = good_scene();
+        s["bodies"][0]["material"]["rho0"] = json!("__BAD__");
+        s.to_string().replace("\"__BAD__\"", bad)
+    };
+    let texts: &[(&str, String, &str)] = &[
+        (
+            "NaN in JSON",
+            with("NaN"),
+            "bodies[0].material.rho0: `NaN` is not a JSON number",
+        ),
+        (
+            "infinity in JSON",
+            with("Infinity"),
+            "bodies[0].material.rho0: `Infinity` is not a JSON number",
+        ),
+        ("empty file", String::new(), "(file): empty input"),
+        ("whitespace only", "  \n ".into(), "(file): empty input"),
+        (
+            "an array",
+            "[1, 2]".into(),
+            "(file): a scene is a JSON object",
+        ),
+        (
+            "truncated",
+            good_scene().to_string()[..40].to_string(),
+            "EOF while parsing",
+        ),
+    ];
+    for (what, text, fragment) in texts {
+        let f = dir.join("scene.json");
+        std::fs::write(&f, text).unwrap();
+        let r = xtask(&[
+            "run",
+            f.to_str().unwrap(),
+            "--quiet",
+            "--out",
+            dir.join("o.json").to_str().unwrap(),
+        ]);
+        assert_clean_error(what, r, &[fragment]);
+    }
+    // A directory, and a missing file.
+    let d = dir.join("folder.json");
+    std::fs::create_dir_all(&d).unwrap();
+    assert_clean_error(
+        "a directory",
+        xtask(&["run", d.to_str().unwrap(), "--quiet"]),
+        &["is a directory"],
+    );
+    assert_clean_error(
+        "a missing file",
+        xtask(&["run", "no/such/scene.json", "--quiet"]),
+        &["no/such/scene.json"],
+    );
+}
+
+fn good_case() -> Value {
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../verification/wave_standing_1d.json"),
+    )
+    .unwrap();
+    serde_json::from_str(&text).unwrap()
+}
+
+#[test]
+fn bad_case_files_fail_cleanly_naming_path_and_allowed() {
+    let edits: &[(&str, Edit, &[&str])] = &[
+        (
+            "unknown field",
+            |c| c["colour"] = json!(1),
+            &["colour: unknown field `colour`"],
+        ),
+        (
+            "missing scene",
+            |c| {
+                c.as_object_mut().unwrap().remove("scene");
+            },
+            &["(root): missing field `scene`"],
+        ),
+        (
+            "bad measure",
+            |c| c["measures"] = json!(["rho_l7"]),
+            &["measures[0]: field 'rho' is not one of"],
+        ),
+        (
+            "gate on an unknown measure",
+            |c| c["gates"][0]["measure"] = json!("foo"),
+            &["gates[0].measure: 'foo' is not one of the case's measures"],
+        ),
+        (
+            "gate on an unknown variant",
+            |c| c["gates"][0]["variant"] = json!("foo"),
+            &["gates[0].variant: 'foo' is not one of the case's variants"],
+        ),
+        (
+            "wrong type",
+            |c| c["gates"][0]["min_order"] = json!("high"),
+            &["gates[0].min_order: invalid type: string \"high\""],
+        ),
+        (
+            "variant with a bad option",
+            |c| c["variants"][0]["scheme"]["density"] = json!("fluffy"),
+            &["variants[0].scheme", "unknown variant `fluffy`"],
+        ),
+        (
+            "descending refinements",
+            |c| c["study"]["refinements"] = json!([2, 1]),
+            &["study.refinements: [2, 1] must be at least two ascending"],
+        ),
+        (
+            "too many quick levels",
+            |c| c["study"]["quick_levels"] = json!(9),
+            &["study.quick_levels: 9 is not in [2, 4]"],
+        ),
+        (
+            "unknown study kind",
+            |c| c["study"]["kind"] = json!("sideways"),
+            &["study.kind: unknown variant `sideways`"],
+        ),
+        (
+            "unknown reference",
+            |c| c["reference"]["name"] = json!("nope"),
+            &["reference: unknown solution 'nope'"],
+        ),
+        (
+            "bad scene inside",
+            |c| c["scene"]["bodies"][0]["material"]["nu"] = json!(0.7),
+            &["scene: bodies[0].material.nu: 0.7 is not in (-1, 0.5)"],
+        ),
+    ];
+    for (i, (what, edit, fragments)) in edits.iter().enumerate() {
+        let dir = scratch(&format!("case{i}"));
+        let mut c = good_case();
+        edit(&mut c);
+        let f = dir.join("case.json");
+        std::fs::write(&f, c.to_string()).unwrap();
+        let r = xtask(&[
+            "verify",
+            "--cases",
+            dir.to_str().unwrap(),
+            "--quiet",
+            "--out",
+            dir.join("out").to_str().unwrap(),
+        ]);
+        let mut all = vec![f.to_str().unwrap()];
+        all.extend_from_slice(fragments);
+        assert_clean_error(what, r, &all);
+    }
+    let dir = scratch("case_nan");
+    let mut c = good_case();
+    c["scene"]["initial"]["params"]["amplitude"] = json!("__BAD__");
+    std::fs::write(
+        dir.join("case.json"),
+        c.to_string().replace("\"__BAD__\"", "NaN"),
+    )
+    .unwrap();
+    let r = xtask(&[
+        "verify",
+        "--cases",
+        dir.to_str().unwrap(),
+        "--quiet",
+        "--out",
+        dir.join("out").to_str().unwrap(),
+    ]);
+    assert_clean_error(
+        "NaN in a case",
+        r,
+        &["scene.initial.params.amplitude: `NaN` is not a JSON number"],
+    );
+    let dir = scratch("case_empty");
+    std::fs::write(dir.join("case.json"), "").unwrap();
+    let r = xtask(&[
+        "verify",
+        "--cases",
+        dir.to_str().unwrap(),
+        "--quiet",
+        "--out",
+        dir.join("out").to_str().unwrap(),
+    ]);
+    assert_clean_error("empty case", r, &["(file): empty"]);
+    let dir = scratch("case_dir");
+    std::fs::create_dir_all(dir.join("x.json")).unwrap();
+    let r = xtask(&[
+        "verify",
+        "--cases",
+        dir.to_str().unwrap(),
+        "--quiet",
+        "--out",
+        dir.join("out").to_str().unwrap(),
+    ]);
+    assert_clean_error(
+        "a directory named like a case",
+        r,
+        &["x.json", "is a directory"],
+    );
+    let r = xtask(&["verify", "--cases", "no/such/folder", "--quiet"]);
+    assert_clean_error(
+        "a missing case folder",
+        r,
+        &["no/such/folder", "cannot read the case folder"],
+    );
+    let r = xtask(&[
+        "verify",
+        "--case",
+        "nope",
+        "--quiet",
+        "--cases",
+        "../verification",
+    ]);
+    assert_clean_error(
+        "an unknown case",
+        r,
+        &["--case nope: no such case; known: cantilever_2d"],
+    );
+}
+
+#[test]
+fn bad_command_lines_fail_without_panic() {
+    for args in [
+        &["verify", "--threads", "many"][..],
+        &["stress", "--study", "nope", "--quiet"],
+        &["run"],
+        &["bench-nothing"],
+        &["verify", "--readme", "sideways"],
+    ] {
+        let (code, err) = xtask(args);
+        assert_ne!(code, 0, "{args:?} accepted");
+        assert!(!err.contains("panicked"), "{args:?} panicked:\n{err}");
+        assert!(
+            err.lines().next().is_some_and(|l| l.starts_with("error:")),
+            "{args:?}:\n{err}"
+        );
+    }
+    let (_, err) = xtask(&["stress", "--study", "nope", "--quiet"]);
+    assert!(
+        err.contains("--study nope: no such study; known: cfl_sweep"),
+        "{err}"
+    );
+}
