@@ -446,6 +446,9 @@ impl Scene {
     }
 }
 
+/// Largest ratio of the longest to the shortest cell edge.
+pub const MAX_CELL_ASPECT: f64 = 16.0;
+
 /// serde_json's message, with the one case it words badly made plain: JSON has no NaN or
 /// infinity, so `NaN`, `Infinity` and `-Infinity` are "expected value" errors.
 pub fn json_message(text: &str, e: &serde_json::Error) -> String {
@@ -812,6 +815,22 @@ impl Scene {
             return Err(SceneError::new(
                 "domain.cells",
                 "more than 2^28 cells in total",
+            ));
+        }
+        // The transfer reaches R·h_max along every axis: a thin, long cell would make it sweep
+        // (R h_max / h_min)^D neighbours per cell.
+        let h: [f64; D] =
+            std::array::from_fn(|d| (domain_max[d] - domain_min[d]) / cells[d] as f64);
+        let (h_lo, h_hi) = h
+            .iter()
+            .fold((f64::MAX, 0.0f64), |a, &x| (a.0.min(x), a.1.max(x)));
+        if !(h_hi.is_finite() && h_hi / h_lo <= MAX_CELL_ASPECT) {
+            return Err(SceneError::new(
+                "domain",
+                format!(
+                    "cell sizes {h:?} have an aspect ratio of {:.3e}; at most {MAX_CELL_ASPECT} is allowed (the marker transfer reaches R·h_max along every axis)",
+                    h_hi / h_lo
+                ),
             ));
         }
 

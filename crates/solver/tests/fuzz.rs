@@ -223,7 +223,10 @@ fn valid_scene() -> impl Strategy<Value = Value> {
             let h = (0..dim).map(|a| l[a] / n[a] as f64).fold(f64::MAX, f64::min);
             let end = 20.0 * scheme.5 * h / c;
             let velocity = [vel.0 * c, vel.1 * c][..dim].to_vec();
-            let g = [0.0, -9.81e3][..dim].to_vec();
+            // Strong but bounded: gravity adds at most half the wave speed over the run, so the
+            // CFL step cannot shrink without bound (a free fall in a periodic domain would be
+            // right to take ever more steps).
+            let g = [0.0, -0.5 * c / end][..dim].to_vec();
             let mut s = json!({
                 "dimension": dim,
                 "domain": { "min": vec![0.0; dim], "max": l[..dim].to_vec(), "cells": n[..dim].to_vec() },
@@ -257,13 +260,42 @@ proptest! {
 
     #[test]
     fn random_valid_scenes_run_or_fail_typed(s in valid_scene()) {
+        POOL.with(|pool| pool.install(|| run_one(&s)))?;
+    }
+}
+
+thread_local! {
+    // The solver's parallel loops called from outside a rayon pool pay a cross-thread wake-up
+    // each; inside a one-thread pool they run inline (tiny scenes: 10x faster).
+    static POOL: rayon::ThreadPool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+}
+
+fn run_one(s: &Value) -> Result<(), TestCaseError> {
+    {
         let scene = Scene::from_json(&s.to_string()).expect("the generator writes valid JSON");
         // Validation may still refuse (for example a body too thin to hold a marker); that is a
         // typed error too. What may not happen is a panic.
         if let Ok(mut sim) = AnySimulation::new(&scene, &NoFields) {
-            if let Err(e) = sim.run(&mut |_| {}) {
-                prop_assert!(!e.to_string().is_empty());
+            // The end time is ~20 CFL steps of the initial state; a run that takes thousands
+            // is a time step shrinking without bound, which must end in a typed error too.
+            let mut steps = 0u32;
+            loop {
+                match sim.step_toward(scene.end_time, &mut |_| {}) {
+                    Ok(true) => steps += 1,
+                    Ok(false) => break,
+                    Err(e) => {
+                        prop_assert!(!e.to_string().is_empty());
+                        break;
+                    }
+                }
+                prop_assert!(
+                    steps < 20_000,
+                    "ran away: {steps} steps at t = {:.3e} of {:.3e}\n{s}",
+                    sim.time(),
+                    scene.end_time
+                );
             }
         }
     }
+    Ok(())
 }

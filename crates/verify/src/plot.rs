@@ -692,11 +692,7 @@ where
         if p.log_y { Ticks::Pow10 } else { Ticks::Sci(2) },
     )?;
     for (i, c) in p.curves.iter().enumerate() {
-        let colour = if c.style == CurveStyle::Dashed {
-            [RGBColor(0, 0, 0), RGBColor(120, 120, 120)][i % 2]
-        } else {
-            COLOURS[i % COLOURS.len()]
-        };
+        let colour = COLOURS[i % COLOURS.len()];
         let pts: Vec<(f64, f64)> = c
             .points
             .iter()

@@ -202,6 +202,15 @@ fn disc(ctx: &Ctx, table: &mut Table, open: &mut Vec<String>) -> Result<Vec<Curv
             style: CurveStyle::Line,
         });
         curves.push(Curve {
+            label: format!("{f}: kinetic energy / start"),
+            points: t
+                .samples
+                .iter()
+                .map(|s| (s.t / revolution, s.kinetic / t.samples[0].kinetic))
+                .collect(),
+            style: CurveStyle::Dots,
+        });
+        curves.push(Curve {
             label: format!("{f}: max |rho/rho0 - 1| over full cells"),
             points: t
                 .samples
@@ -324,7 +333,8 @@ pub fn run(ctx: &Ctx) -> Result<StudyReport, String> {
         &dir,
         "disc_j",
         &XyPlot {
-            title: "Spinning disc: deviation of J and density from 1 (exact: 0)".into(),
+            title: "Spinning disc: J and density deviations (exact: 0), kinetic energy (exact: 1)"
+                .into(),
             x_label: "revolutions".into(),
             y_label: "max deviation (floored at 1e-17)".into(),
             log_y: true,
