@@ -93,7 +93,30 @@ pub enum SolverError {
         /// Max |v| + c_p (m/s).
         speed: f64,
     },
+    /// The signal speed ran away ([`RUNAWAY_FACTOR`] times its initial value).
+    #[error("step {step}, t = {time:.6e} s: speed runaway: max |v| + c = {speed:.3e} m/s is over {factor:.0e} times its initial {initial:.3e} m/s; fastest cell {cell:?} at x = {position:?} (the run is unstable: try a smaller scheme.cfl)")]
+    SpeedRunaway {
+        /// Step number.
+        step: u64,
+        /// Time (s).
+        time: f64,
+        /// Max |v| + c_p now (m/s).
+        speed: f64,
+        /// At the start (m/s).
+        initial: f64,
+        /// The factor.
+        factor: f64,
+        /// The cell with the largest |v|.
+        cell: Vec<usize>,
+        /// Its centre (m).
+        position: Vec<f64>,
+    },
 }
+
+/// A run whose signal speed grows past this factor of its initial value is diverging: material
+/// speeds of 10⁴ times the wave speed have no place in a solid (the CFL step would otherwise
+/// shrink step after step, and the run look hung).
+pub const RUNAWAY_FACTOR: f64 = 1e4;
 
 impl SolverError {
     /// Short kind name for reports (`non_finite`, `non_positive_jacobian`, ...).
@@ -104,6 +127,7 @@ impl SolverError {
             SolverError::LossOfHyperbolicity { .. } => "loss_of_hyperbolicity",
             SolverError::MarkerLeftDomain { .. } => "marker_left_domain",
             SolverError::TimeStepCollapsed { .. } => "time_step_collapsed",
+            SolverError::SpeedRunaway { .. } => "speed_runaway",
         }
     }
 }

@@ -14,7 +14,7 @@ use rayon::prelude::*;
 use crate::boundary::{mirror_scalar, mirror_stress, mirror_velocity, GhostMap, RegionCells};
 use crate::density::{new_velocity, start_density};
 use crate::diagnostics::{Diagnostics, PhaseTimes};
-use crate::error::SolverError;
+use crate::error::{SolverError, RUNAWAY_FACTOR};
 use crate::extension::{classify_band, extend_velocity, OCCUPIED, SOLID, VOID};
 use crate::flux::advection_residual;
 use crate::inflow::InflowFace;
@@ -100,6 +100,8 @@ pub struct Simulation<const D: usize> {
     step: u64,
     dt_prev: Option<f64>,
     signal_speed: f64,
+    /// The signal speed at the start (for the runaway check).
+    initial_signal_speed: f64,
     inflow_mass: f64,
     outflow_mass: f64,
     timings: PhaseTimes,
@@ -169,6 +171,7 @@ impl<const D: usize> Simulation<D> {
             step: 0,
             dt_prev: None,
             signal_speed: 0.0,
+            initial_signal_speed: 0.0,
             inflow_mass: 0.0,
             outflow_mass: 0.0,
             timings: PhaseTimes::default(),
@@ -232,6 +235,7 @@ impl<const D: usize> Simulation<D> {
         });
         let max_c = par::max(self.markers.len(), |i| self.markers.c[i]);
         self.signal_speed = max_v.max(0.0) + max_c.max(0.0);
+        self.initial_signal_speed = self.signal_speed;
         self.history.push(self.diagnostics_now(0.0));
     }
 
@@ -470,6 +474,25 @@ impl<const D: usize> Simulation<D> {
             self.v[self.mesh.interior[k]].norm()
         });
         self.signal_speed = speed.max(max_v);
+        if self.signal_speed > RUNAWAY_FACTOR * self.initial_signal_speed
+            && self.initial_signal_speed > 0.0
+        {
+            let nc = self.mesh.num_cells();
+            let speed_of = |k: usize| self.v[self.mesh.interior[k]].norm();
+            let k = (0..nc)
+                .max_by(|&a, &b| speed_of(a).total_cmp(&speed_of(b)).then(b.cmp(&a)))
+                .unwrap_or(0);
+            let p = self.mesh.interior[k];
+            return Err(SolverError::SpeedRunaway {
+                step: self.step + 1,
+                time: t,
+                speed: self.signal_speed,
+                initial: self.initial_signal_speed,
+                factor: RUNAWAY_FACTOR,
+                cell: unravel_compact(&self.mesh, k).to_vec(),
+                position: self.mesh.centre_of(p).iter().copied().collect(),
+            });
+        }
         self.time = t + dt;
         self.step += 1;
         self.dt_prev = Some(dt);

@@ -49,3 +49,24 @@ fn bad_scenes_name_the_path_and_the_allowed_range() {
     assert!(error_of("").contains("empty input"));
     assert!(error_of("{\"dimension\": \"two\"}").starts_with("dimension: invalid type"));
 }
+
+/// Found by the fuzzer: an unstable run (C = 1.17 with the sound-speed Rusanov flux, limit 1/4
+/// in 2D) whose speed grows without a NaN or J <= 0; the CFL step then shrinks step after step
+/// and the run looks hung. It must stop as a runaway, saying where.
+#[test]
+fn a_speed_runaway_stops_with_where_and_when() {
+    let text = r#"{"bodies":[{"material":{"E":1000.0,"model":"neo_hookean","nu":0.0,"rho0":10.0},
+        "shape":{"box":{"max":[1.7586379769189198,0.2883460227536478],"min":[0.26991123865061667,0.15989767488777262]}},
+        "velocity":[0.0,0.49573510734980153]}],"body_force":{"gravity":[0.0,-35.7289486950321]},
+        "boundaries":{"x_max":"no_slip","x_min":"traction_free","y_max":"periodic","y_min":"periodic"},
+        "dimension":2,"domain":{"cells":[2,2],"max":[1.7686753037594833,0.47841105231500375],"min":[0.0,0.0]},
+        "end_time":0.2798850894090382,"markers_per_cell":3,
+        "scheme":{"advection":"euler","cfl":1.1700611348951504,"density":"mesh_density","f_update":"cayley",
+                  "rusanov_speed":"advective_plus_sound","stress_force":"divergence"}}"#;
+    let scene = Scene::from_json(text).unwrap();
+    let mut sim = AnySimulation::new(&scene, &NoFields).unwrap();
+    let err = sim.run(&mut |_| {}).expect_err("diverges");
+    assert_eq!(err.kind(), "speed_runaway", "{err}");
+    assert!(sim.steps() < 100, "caught after {} steps", sim.steps());
+    assert!(err.to_string().contains("fastest cell ["), "{err}");
+}

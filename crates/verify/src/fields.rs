@@ -168,6 +168,27 @@ pub fn solution<const D: usize>(field: &NamedField, scene: &Scene) -> Result<Exa
     Ok(out)
 }
 
+/// `ramped_gravity`: `b = g · min(t / ramp, 1)` with `params.g` (D numbers, m/s²) and
+/// `params.ramp` (s, > 0): a load applied slowly, for quasi-static answers from a dynamic
+/// solver (the residual oscillation is about T/(π ramp) of the static response for a period T).
+fn ramped_gravity<const D: usize>(p: &Value) -> Result<VectorFn<D>, String> {
+    let g: Vec<f64> = match p.get("g").and_then(Value::as_array) {
+        Some(a) => a.iter().map(|v| v.as_f64().unwrap_or(f64::NAN)).collect(),
+        None => return Err("params.g: missing; expected D numbers (m/s^2)".into()),
+    };
+    if g.len() != D || g.iter().any(|x| !x.is_finite()) {
+        return Err(format!("params.g: {g:?} is not {D} finite numbers"));
+    }
+    let ramp = num(p, "ramp", None)?;
+    if !(ramp.is_finite() && ramp > 0.0) {
+        return Err(format!("params.ramp: {ramp} is not in (0, inf)"));
+    }
+    let g = SVector::<f64, D>::from_iterator(g);
+    Ok(Arc::new(move |_x: &SVector<f64, D>, t: f64| {
+        g * (t / ramp).min(1.0)
+    }))
+}
+
 /// `params.centre` as two numbers (default the origin).
 fn centre_2d(p: &Value) -> Result<[f64; 2], String> {
     match p.get("centre") {
@@ -250,6 +271,9 @@ impl<const D: usize> InitialCondition<D> for Initial<D> {
 
 impl<const D: usize> Resolver<D> for AnalyticFields {
     fn body_force(&self, field: &NamedField, scene: &Scene) -> Result<VectorFn<D>, String> {
+        if field.name == "ramped_gravity" {
+            return ramped_gravity::<D>(&field.params);
+        }
         let s = solution::<D>(field, scene)?;
         Ok(Arc::new(move |x: &SVector<f64, D>, t: f64| {
             SVector::from_iterator(s.body_force(&arr(x), t))

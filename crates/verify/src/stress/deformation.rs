@@ -317,7 +317,90 @@ fn shock(
     Ok((ok, curves))
 }
 
-/// Runs the three.
+/// The cantilever at large deflection: the softening of the mean tip deflection from a small
+/// load to one whose linear deflection is 35% of the length, against the elastica's (the ratio
+/// cancels the scheme's own stiffness error at small loads).
+fn elastica(
+    ctx: &Ctx,
+    table: &mut Table,
+    notes: &mut Vec<String>,
+    open: &mut Vec<String>,
+) -> Result<bool, String> {
+    let mut cant = ctx.base_scene("cantilever_2d.json")?;
+    let nx = if ctx.quick() { 42 } else { 70 };
+    let h = 1.4 / nx as f64;
+    // Room below for the swing to twice the static deflection.
+    cant["domain"]["min"] = json!([-0.2, -1.0]);
+    cant["domain"]["cells"] = json!([nx, (1.2 / h).round() as usize]);
+    let b = super::beam(&cant)?;
+    let g_large = 0.35 * b.length / b.self_weight_tip_deflection(1.0);
+    let g_small = g_large / 20.0;
+    let fe = mpfv_analytic::fe::convergence_study(&b, 2, 0.0, g_small, true)
+        .map_err(|e| format!("FE reference: {e:?}"))?;
+    let period = 1.0 / fe.extrapolated_frequency.unwrap_or(f64::NAN);
+    // The load ramps up over three small-load periods, then one period is averaged.
+    let ramp = 3.0 * period;
+    let periods = 4.0;
+    let runs: Vec<Result<(f64, Trace), String>> = [g_small, g_large]
+        .par_iter()
+        .map(|&g| {
+            let mut j = cant.clone();
+            j["body_force"] = json!({ "field": { "name": "ramped_gravity", "params": { "g": [0.0, -g], "ramp": ramp } } });
+            j["end_time"] = json!(periods * period);
+            j["output"] = json!({ "interval": period / 4.0 });
+            ctx.keep_scene("large_deformation", &format!("cantilever_g{g:.0}"), &j)?;
+            let t = simulate_then(&scene_from(&j)?, period / 40.0, Some([b.length, 0.0, 0.0]), &run_through, &mut |_| {})?;
+            Ok((g, t))
+        })
+        .collect();
+    let mut means = Vec::new();
+    let mut ok = true;
+    for r in runs {
+        let (g, t) = r?;
+        let wy = super::long::windows(&t, 1, period, ramp);
+        let wx = super::long::windows(&t, 0, period, ramp);
+        let mean = |w: &[super::long::Window]| {
+            w.iter().map(|x| x.mean).sum::<f64>() / w.len().max(1) as f64
+        };
+        ok &= t.error.is_none();
+        means.push((g, -mean(&wy), mean(&wx), t.error.clone()));
+    }
+    let el = b.elastica(0.0, b.self_weight_load(g_large), 4000);
+    let lin_large = b.self_weight_tip_deflection(g_large);
+    let ratio_exact = el.tip_deflection() / lin_large;
+    let ((_, d_small, _, e_small), (_, d_large, x_large, e_large)) =
+        (means[0].clone(), means[1].clone());
+    let ratio = (d_large / d_small) * (g_small / g_large);
+    let pass = ok && (ratio / ratio_exact - 1.0).abs() <= 0.05;
+    if ok && !pass {
+        open.push(format!(
+            "the cantilever at large deflection ({nx} cells along, linear tip 0.35 L) should soften like the elastica (mean tip deflection per unit load {ratio_exact:.3} of the small load's, within 5%); measured {ratio:.3}: the mean tip sits {d_large:.3} m down against the elastica's {:.3} m, too soft at large rotation",
+            el.tip_deflection()
+        ));
+    }
+    table.push(vec![
+        format!("cantilever at large deflection, {nx}x{}, {periods} periods", cant["domain"]["cells"][1]),
+        format!("g = {g_small:.1} and {g_large:.1} m/s^2 (linear tip {:.3} L at the large)", lin_large / b.length),
+        format!(
+            "mean tip deflection {d_small:.4e} and {d_large:.4e} m: softening {ratio:.3}; mean tip x shift {x_large:+.4e} m",
+        ),
+        format!(
+            "elastica softening {ratio_exact:.3} (tip {:.4e} m, x shift {:+.4e} m), within 5%: {}{}",
+            el.tip_deflection(),
+            el.tip_x() - b.length,
+            if pass { "met" } else { "not met" },
+            match (e_small, e_large) {
+                (None, None) => String::new(),
+                (a, b) => format!("; stopped: {}", a.or(b).unwrap_or_default()),
+            }
+        ),
+    ]);
+    notes.push("large deflection: gravity ramped up over three small-load FE periods (`ramped_gravity`), then the tip averaged over the next period; the softening ratio (mean tip deflection per unit load, large over small) is compared with the elastica's over linear Euler-Bernoulli, so the scheme's small-load stiffness error cancels".into());
+    // Gated: both runs finish; the softening itself is an open target when not met.
+    Ok(ok)
+}
+
+/// Runs the four.
 pub fn run(ctx: &Ctx) -> Result<StudyReport, String> {
     let mut table = Table::new(&["test", "variant", "measured", "criterion"]);
     let mut notes = Vec::new();
@@ -328,6 +411,8 @@ pub fn run(ctx: &Ctx) -> Result<StudyReport, String> {
     let d_curves = disc(ctx, &mut table, &mut open)?;
     ctx.say("  large_deformation: disc done");
     let (s_ok, s_curves) = shock(ctx, &mut table, &mut notes)?;
+    ctx.say("  large_deformation: shock done");
+    let e_ok = elastica(ctx, &mut table, &mut notes, &mut open)?;
     let dir = ctx.dir("large_deformation");
     crate::plot::xy_plot(
         &dir,
@@ -356,9 +441,9 @@ pub fn run(ctx: &Ctx) -> Result<StudyReport, String> {
     .map_err(|e| e.to_string())?;
     Ok(StudyReport {
         name: "large_deformation".into(),
-        title: "Large deformation: compression to J = 0.5, spinning disc, shock".into(),
-        criterion: "default scheme: compression to J = 0.5 with J within 1% and density within 2% of exact; the c/4 wall impact's plateau density within 2% of Rankine-Hugoniot and its shock within 2 cells (gated); the spinning disc keeps J and marker density at 1 to round-off (1e-10) over a revolution (open target)".into(),
-        passed: c_ok && s_ok,
+        title: "Large deformation: compression to J = 0.5, spinning disc, shock, elastica".into(),
+        criterion: "default scheme: compression to J = 0.5 with J within 1% and density within 2% of exact; the c/4 wall impact's plateau density within 2% of Rankine-Hugoniot and its shock within 2 cells; the large-deflection cantilever runs finish (gated); its softening at a load of 0.35 L linear deflection within 5% of the elastica's (open target); the spinning disc keeps J and marker density at 1 to round-off (1e-10) over a revolution (open target)".into(),
+        passed: c_ok && s_ok && e_ok,
         open,
         table,
         notes,
