@@ -259,6 +259,34 @@ fn bad_scenes_fail_cleanly_naming_path_and_allowed() {
     );
 }
 
+/// `xtask verify` on a folder holding one case file with `text` (`None`: a directory named
+/// `x.json` instead); returns the case file's path and the outcome.
+fn verify_one(name: &str, text: Option<&str>) -> (String, (i32, String)) {
+    let dir = scratch(name);
+    let f = match text {
+        Some(t) => {
+            let f = dir.join("case.json");
+            std::fs::write(&f, t).unwrap();
+            f
+        }
+        None => {
+            let f = dir.join("x.json");
+            std::fs::create_dir_all(&f).unwrap();
+            f
+        }
+    };
+    let out = dir.join("out");
+    let r = xtask(&[
+        "verify",
+        "--cases",
+        dir.to_str().unwrap(),
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    (f.display().to_string(), r)
+}
+
 fn good_case() -> Value {
     let text = std::fs::read_to_string(
         Path::new(env!("CARGO_MANIFEST_DIR")).join("../verification/wave_standing_1d.json"),
@@ -334,65 +362,25 @@ fn bad_case_files_fail_cleanly_naming_path_and_allowed() {
         ),
     ];
     for (i, (what, edit, fragments)) in edits.iter().enumerate() {
-        let dir = scratch(&format!("case{i}"));
         let mut c = good_case();
         edit(&mut c);
-        let f = dir.join("case.json");
-        std::fs::write(&f, c.to_string()).unwrap();
-        let r = xtask(&[
-            "verify",
-            "--cases",
-            dir.to_str().unwrap(),
-            "--quiet",
-            "--out",
-            dir.join("out").to_str().unwrap(),
-        ]);
-        let mut all = vec![f.to_str().unwrap()];
+        let (f, r) = verify_one(&format!("case{i}"), Some(&c.to_string()));
+        let mut all = vec![f.as_str()];
         all.extend_from_slice(fragments);
         assert_clean_error(what, r, &all);
     }
-    let dir = scratch("case_nan");
     let mut c = good_case();
     c["scene"]["initial"]["params"]["amplitude"] = json!("__BAD__");
-    std::fs::write(
-        dir.join("case.json"),
-        c.to_string().replace("\"__BAD__\"", "NaN"),
-    )
-    .unwrap();
-    let r = xtask(&[
-        "verify",
-        "--cases",
-        dir.to_str().unwrap(),
-        "--quiet",
-        "--out",
-        dir.join("out").to_str().unwrap(),
-    ]);
+    let nan = c.to_string().replace("\"__BAD__\"", "NaN");
+    let (_, r) = verify_one("case_nan", Some(&nan));
     assert_clean_error(
         "NaN in a case",
         r,
         &["scene.initial.params.amplitude: `NaN` is not a JSON number"],
     );
-    let dir = scratch("case_empty");
-    std::fs::write(dir.join("case.json"), "").unwrap();
-    let r = xtask(&[
-        "verify",
-        "--cases",
-        dir.to_str().unwrap(),
-        "--quiet",
-        "--out",
-        dir.join("out").to_str().unwrap(),
-    ]);
+    let (_, r) = verify_one("case_empty", Some(""));
     assert_clean_error("empty case", r, &["(file): empty"]);
-    let dir = scratch("case_dir");
-    std::fs::create_dir_all(dir.join("x.json")).unwrap();
-    let r = xtask(&[
-        "verify",
-        "--cases",
-        dir.to_str().unwrap(),
-        "--quiet",
-        "--out",
-        dir.join("out").to_str().unwrap(),
-    ]);
+    let (_, r) = verify_one("case_dir", None);
     assert_clean_error(
         "a directory named like a case",
         r,

@@ -42,18 +42,14 @@ fn verdict(t: &Trace, g: f64) -> (bool, String) {
     }
 }
 
-struct WaveRun {
+/// A labelled scene.
+struct Run {
     label: String,
     scene: Value,
 }
 
 /// The standing wave for `periods`: amplitude and phase in the last period against exact.
-fn wave_rows(
-    ctx: &Ctx,
-    runs: Vec<WaveRun>,
-    periods: f64,
-    table: &mut Table,
-) -> Result<bool, String> {
+fn wave_rows(runs: Vec<Run>, periods: f64, table: &mut Table) -> Result<bool, String> {
     let results: Vec<Result<(String, Trace, f64, f64), String>> = runs
         .into_par_iter()
         .map(|r| {
@@ -92,18 +88,12 @@ fn wave_rows(
             v,
         ]);
     }
-    let _ = ctx;
     Ok(ok)
-}
-
-struct BeamRun {
-    label: String,
-    scene: Value,
 }
 
 /// The cantilever under gravity for one FE period: tip amplitude against the FE static
 /// deflection for the scene's own ν.
-fn beam_rows(runs: Vec<BeamRun>, table: &mut Table) -> Result<bool, String> {
+fn beam_rows(runs: Vec<Run>, table: &mut Table) -> Result<bool, String> {
     let results: Vec<Result<(String, Trace, f64, f64), String>> = runs
         .into_par_iter()
         .map(|r| {
@@ -172,7 +162,7 @@ pub fn run(ctx: &Ctx) -> Result<StudyReport, String> {
         .map(|&nu| {
             let mut j = cant.clone();
             j["bodies"][0]["material"]["nu"] = json!(nu);
-            BeamRun {
+            Run {
                 label: format!("nu = {nu}"),
                 scene: j,
             }
@@ -231,61 +221,41 @@ pub fn run(ctx: &Ctx) -> Result<StudyReport, String> {
         ]);
     }
 
-    // Markers per cell per axis.
-    let per_cell: Vec<WaveRun> = (1..=4)
+    // The marker lattice: 1 to 4 markers per cell per axis, and jittered by up to 40%.
+    let lattices: Vec<(String, &str, Value)> = (1..=4)
         .map(|n| {
-            let mut j = wave.clone();
-            j["markers_per_cell"] = json!(n);
-            WaveRun {
-                label: format!("{n} marker(s) per cell per axis"),
-                scene: j,
-            }
+            (
+                format!("{n} marker(s) per cell per axis"),
+                "markers_per_cell",
+                json!(n),
+            )
         })
+        .chain([0.0, 0.2, 0.4].map(|f| {
+            (
+                format!("jitter {:.0}% of the spacing", 100.0 * f),
+                "marker_jitter",
+                json!({ "fraction": f, "seed": 7 }),
+            )
+        }))
         .collect();
-    ok &= wave_rows(ctx, per_cell, 5.0, &mut table)?;
-    if !quick {
-        let beams = (1..=4)
-            .map(|n| {
-                let mut j = cant.clone();
-                j["markers_per_cell"] = json!(n);
-                BeamRun {
-                    label: format!("{n} marker(s) per cell per axis"),
-                    scene: j,
-                }
-            })
-            .collect();
-        ok &= beam_rows(beams, &mut table)?;
-    }
-    ctx.say("  hard_parameters: markers per cell done");
-
-    // A jittered lattice.
-    let jitters = [0.0, 0.2, 0.4];
-    let runs = jitters
-        .iter()
-        .map(|&f| {
-            let mut j = wave.clone();
-            j["marker_jitter"] = json!({ "fraction": f, "seed": 7 });
-            WaveRun {
-                label: format!("jitter {:.0}% of the spacing", 100.0 * f),
-                scene: j,
-            }
-        })
-        .collect();
-    ok &= wave_rows(ctx, runs, 5.0, &mut table)?;
-    if !quick {
-        let beams = jitters
+    let runs_on = |base: &Value| -> Vec<Run> {
+        lattices
             .iter()
-            .map(|&f| {
-                let mut j = cant.clone();
-                j["marker_jitter"] = json!({ "fraction": f, "seed": 7 });
-                BeamRun {
-                    label: format!("jitter {:.0}% of the spacing", 100.0 * f),
+            .map(|(label, key, value)| {
+                let mut j = base.clone();
+                j[*key] = value.clone();
+                Run {
+                    label: label.clone(),
                     scene: j,
                 }
             })
-            .collect();
-        ok &= beam_rows(beams, &mut table)?;
+            .collect()
+    };
+    ok &= wave_rows(runs_on(&wave), 5.0, &mut table)?;
+    if !quick {
+        ok &= beam_rows(runs_on(&cant), &mut table)?;
     }
+    ctx.say("  hard_parameters: marker lattices done");
     Ok(StudyReport {
         name: "hard_parameters".into(),
         title: "Hard parameters: nu to 0.499, stiffness contrast 1e4, 1-4 markers per cell, jittered lattice".into(),
