@@ -5,9 +5,9 @@
 //!
 //! `cargo bench -p mpfv-solver --bench step`
 //!
-//! First measurement (2 cores, this commit): 2D 256², 168,100 markers: 1.39 M marker-steps/s on
-//! 1 thread, 2.87 M on 2 (target 25 M: not met); the marker → mesh transfer is 51–57% of the
-//! step in 2D and 74–78% in 3D, the marker update 29–30% in 2D.
+//! Measured (2 cores): 2D 256², 168,100 markers: 1.39 M marker-steps/s on 1 thread and 2.87 M
+//! on 2 at first, the marker → mesh transfer 51–57% of the step (74–78% in 3D); with the IDW
+//! weight's `powf(2)` as a product, 2.14 M and 3.63 M (target 25 M: not met).
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use mpfv_solver::{AnySimulation, NoFields, Scene};

@@ -66,10 +66,12 @@ pub fn idw_weight(weight: IdwWeight, d: f64, r: f64, p: f64) -> Option<f64> {
     if d >= r {
         return None;
     }
-    Some(match weight {
-        IdwWeight::Franke => ((r - d) / (r * d)).powf(p),
-        IdwWeight::Shepard => d.powf(-p),
-    })
+    let q = match weight {
+        IdwWeight::Franke => (r - d) / (r * d),
+        IdwWeight::Shepard => 1.0 / d,
+    };
+    // The default exponent 2 as a product: powf was a third of the transfer's time.
+    Some(if p == 2.0 { q * q } else { q.powf(p) })
 }
 
 /// Geometry the transfer needs: which axes wrap around.
