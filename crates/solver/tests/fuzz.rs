@@ -271,30 +271,28 @@ thread_local! {
 }
 
 fn run_one(s: &Value) -> Result<(), TestCaseError> {
-    {
-        let scene = Scene::from_json(&s.to_string()).expect("the generator writes valid JSON");
-        // Validation may still refuse (for example a body too thin to hold a marker); that is a
-        // typed error too. What may not happen is a panic.
-        if let Ok(mut sim) = AnySimulation::new(&scene, &NoFields) {
-            // The end time is ~20 CFL steps of the initial state; a run that takes thousands
-            // is a time step shrinking without bound, which must end in a typed error too.
-            let mut steps = 0u32;
-            loop {
-                match sim.step_toward(scene.end_time, &mut |_| {}) {
-                    Ok(true) => steps += 1,
-                    Ok(false) => break,
-                    Err(e) => {
-                        prop_assert!(!e.to_string().is_empty());
-                        break;
-                    }
+    let scene = Scene::from_json(&s.to_string()).expect("the generator writes valid JSON");
+    // Validation may still refuse (for example a body too thin to hold a marker); that is a
+    // typed error too. What may not happen is a panic.
+    if let Ok(mut sim) = AnySimulation::new(&scene, &NoFields) {
+        // The end time is ~20 CFL steps of the initial state; a run that takes thousands
+        // is a time step shrinking without bound, which must end in a typed error too.
+        let mut steps = 0u32;
+        loop {
+            match sim.step_toward(scene.end_time, &mut |_| {}) {
+                Ok(true) => steps += 1,
+                Ok(false) => break,
+                Err(e) => {
+                    prop_assert!(!e.to_string().is_empty());
+                    break;
                 }
-                prop_assert!(
-                    steps < 20_000,
-                    "ran away: {steps} steps at t = {:.3e} of {:.3e}\n{s}",
-                    sim.time(),
-                    scene.end_time
-                );
             }
+            prop_assert!(
+                steps < 20_000,
+                "ran away: {steps} steps at t = {:.3e} of {:.3e}\n{s}",
+                sim.time(),
+                scene.end_time
+            );
         }
     }
     Ok(())

@@ -112,6 +112,20 @@ pub fn build(kind: SolverKind, scene: &Scene) -> Result<Box<dyn Solver>, RunErro
     }
 }
 
+/// Displacement x − X (m) of the marker whose reference position is nearest `reference` (the
+/// lowest index on ties); NaN without markers.
+pub fn marker_displacement(sim: &AnySimulation, reference: &[f64; 3]) -> [f64; 3] {
+    with_sim!(sim, s => {
+        let m = s.markers();
+        let d2 = |i: usize| (0..m.X[i].len()).map(|d| (m.X[i][d] - reference[d]).powi(2)).sum::<f64>();
+        let best = (0..m.len()).min_by(|&a, &b| d2(a).total_cmp(&d2(b)).then(a.cmp(&b)));
+        match best {
+            Some(i) => pad(m.x[i].len(), |d| m.x[i][d] - m.X[i][d]),
+            None => [f64::NAN; 3],
+        }
+    })
+}
+
 /// The Eulerian marker scheme behind the trait.
 pub struct EulerianMarker(pub crate::guard::Guarded);
 
@@ -179,15 +193,7 @@ impl Solver for EulerianMarker {
         })
     }
     fn probe_displacement(&self, reference: &[f64; 3]) -> [f64; 3] {
-        with_sim!(&self.0.sim, s => {
-            let m = s.markers();
-            let d2 = |i: usize| (0..m.X[i].len()).map(|d| (m.X[i][d] - reference[d]).powi(2)).sum::<f64>();
-            let best = (0..m.len()).min_by(|&a, &b| d2(a).total_cmp(&d2(b)).then(a.cmp(&b)));
-            match best {
-                Some(i) => pad(m.x[i].len(), |d| m.x[i][d] - m.X[i][d]),
-                None => [f64::NAN; 3],
-            }
-        })
+        marker_displacement(&self.0.sim, reference)
     }
     fn timings(&self) -> Option<PhaseTimes> {
         Some(self.0.sim.timings())

@@ -90,14 +90,7 @@ fn sample(sim: &AnySimulation, gravity: Option<&[f64]>, probe: Option<&[f64; 3]>
             .filter(|&k| f.phi[k] >= 0.99)
             .map(|k| (f.rho[k] / rho0 - 1.0).abs())
             .fold(0.0, f64::max);
-        let probe = probe.map(|r| {
-            let d2 = |i: usize| (0..m.X[i].len()).map(|a| (m.X[i][a] - r[a]).powi(2)).sum::<f64>();
-            let best = (0..m.len()).min_by(|&a, &b| d2(a).total_cmp(&d2(b)).then(a.cmp(&b)));
-            match best {
-                Some(i) => std::array::from_fn(|a| if a < m.x[i].len() { m.x[i][a] - m.X[i][a] } else { 0.0 }),
-                None => [f64::NAN; 3],
-            }
-        });
+        let probe = probe.map(|r| crate::solver::marker_displacement(sim, r));
         Sample {
             t: s.time(),
             kinetic: d.kinetic_energy,
