@@ -7,43 +7,16 @@
 //!
 //! Measured (2 cores): 2D 256², 168,100 markers: 1.39 M marker-steps/s on 1 thread and 2.87 M
 //! on 2 at first, the marker → mesh transfer 51–57% of the step (74–78% in 3D); with the IDW
-//! weight's `powf(2)` as a product, 2.14 M and 3.63 M (target 25 M: not met).
+//! weight's `powf(2)` as a product, 2.14 M and 3.63 M; with the transfer visiting only the
+//! neighbour cells within R, the marker update's D×D Cayley inverse and shared invariants, and
+//! the sort in parallel: 4.30 M and 6.14 M (target 25 M: not met). Per-phase figures:
+//! `cargo bench -p mpfv-solver --bench phases`.
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use mpfv_solver::{AnySimulation, NoFields, Scene};
+use mpfv_solver::{AnySimulation, NoFields};
 
-/// A block of solid filling most of the domain, moving and under gravity (every phase works):
-/// `n` cells per axis, 2 markers per cell per axis.
-fn scene(dim: usize, n: usize) -> Scene {
-    let v = |x: f64| vec![x; dim];
-    let mut g = vec![0.0; dim];
-    g[dim - 1] = -9.81;
-    let mut vel = vec![0.0; dim];
-    vel[0] = 1.0;
-    let faces: Vec<(String, &str)> = ["x", "y", "z"][..dim]
-        .iter()
-        .flat_map(|a| {
-            [
-                (format!("{a}_min"), "no_slip"),
-                (format!("{a}_max"), "no_slip"),
-            ]
-        })
-        .collect();
-    let boundaries: serde_json::Map<String, serde_json::Value> =
-        faces.into_iter().map(|(k, f)| (k, f.into())).collect();
-    let j = serde_json::json!({
-        "dimension": dim,
-        "domain": { "min": v(0.0), "max": v(1.0), "cells": vec![n; dim] },
-        "boundaries": boundaries,
-        "bodies": [{ "shape": { "box": { "min": v(0.1), "max": v(0.9) } },
-                     "material": { "model": "neo_hookean", "E": 1.0e6, "nu": 0.3, "rho0": 1000.0 },
-                     "velocity": vel }],
-        "markers_per_cell": 2,
-        "body_force": { "gravity": g },
-        "end_time": 1.0
-    });
-    Scene::from_json(&j.to_string()).expect("bench scene")
-}
+mod common;
+use common::scene;
 
 fn bench_step(c: &mut Criterion, dim: usize, n: usize) {
     let scene = scene(dim, n);

@@ -40,7 +40,7 @@ pub use diagnostics::{Diagnostics, PhaseTimes};
 pub use error::SolverError;
 pub use material::{Material, MaterialModel};
 pub use scene::{DensityHandling, Resolver, Scene, SceneError, ValidScene};
-pub use simulation::{CellFields, Progress, Simulation};
+pub use simulation::{CellFields, Phase, Progress, Simulation};
 
 /// A simulation of any dimension: the one place where the dimension is dispatched.
 #[derive(Clone)]
@@ -114,6 +114,16 @@ impl AnySimulation {
         progress: &mut dyn FnMut(&Progress),
     ) -> Result<bool, SolverError> {
         with_sim!(self, s => s.step_toward(t, progress))
+    }
+
+    /// Runs one phase again on the current state (benchmarks; see [`Simulation::run_phase`]).
+    pub fn run_phase(&mut self, phase: Phase, dt: f64) -> Result<(), SolverError> {
+        with_sim!(self, s => s.run_phase(phase, dt))
+    }
+
+    /// The next stable time step (s).
+    pub fn stable_dt(&self) -> f64 {
+        with_sim!(self, s => s.stable_dt())
     }
 
     /// Diagnostics recorded so far.

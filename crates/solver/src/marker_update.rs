@@ -7,12 +7,14 @@
 //!   `F ← (I + ΔtL) F`.
 //! - Position: Euler `x ← x + Δt v^{n+1}(x)` or midpoint `x ← x + Δt v^{n+1}(x + ½Δt v^{n+1}(x))`.
 
+use std::sync::atomic::{AtomicUsize, Ordering};
+
 use nalgebra::Matrix3;
 use rayon::prelude::*;
 
 use crate::error::SolverError;
 use crate::extension::{extend_field, SOLID};
-use crate::markers::{derived_state, embed, Markers};
+use crate::markers::{derived_state, Markers};
 use crate::material::{Material, SVK_MIN_STRETCH_SQUARED};
 use crate::mesh::{Mesh, Tensor, Vector, GHOST};
 use crate::scene::{DensityHandling, FUpdate, MarkerAdvection, ValidShape};
@@ -88,33 +90,62 @@ fn locate<const D: usize>(mesh: &Mesh<D>, x: &Vector<D>) -> ([usize; D], [f64; D
     (base, frac)
 }
 
+/// The 2^D cells and multilinear weights of a point (the first `1 << D` entries are used), so
+/// that several fields interpolate at one point with one search.
+#[derive(Clone, Copy, Debug)]
+pub struct Stencil {
+    cells: [usize; 8],
+    weights: [f64; 8],
+}
+
+impl Stencil {
+    /// The stencil of x on the padded mesh.
+    #[inline]
+    pub fn at<const D: usize>(mesh: &Mesh<D>, x: &Vector<D>) -> Self {
+        let (base, frac) = locate(mesh, x);
+        let p0 = mesh.ravel(base);
+        let mut st = Stencil {
+            cells: [p0; 8],
+            weights: [0.0; 8],
+        };
+        for corner in 0..(1usize << D) {
+            let mut w = 1.0;
+            let mut p = p0;
+            for d in 0..D {
+                if corner >> d & 1 == 1 {
+                    w *= frac[d];
+                    p += mesh.stride[d];
+                } else {
+                    w *= 1.0 - frac[d];
+                }
+            }
+            st.cells[corner] = p;
+            st.weights[corner] = w;
+        }
+        st
+    }
+
+    /// The interpolated value of a padded cell-centred field.
+    #[inline]
+    pub fn apply<const D: usize, T>(&self, field: &[T]) -> T
+    where
+        T: Copy + std::ops::Mul<f64, Output = T> + std::ops::Add<Output = T>,
+    {
+        let mut acc = field[self.cells[0]] * self.weights[0];
+        for corner in 1..(1usize << D) {
+            acc = acc + field[self.cells[corner]] * self.weights[corner];
+        }
+        acc
+    }
+}
+
 /// Multilinear interpolation of a padded cell-centred field at x.
 #[inline]
 pub fn interpolate<const D: usize, T>(mesh: &Mesh<D>, field: &[T], x: &Vector<D>) -> T
 where
     T: Copy + std::ops::Mul<f64, Output = T> + std::ops::Add<Output = T>,
 {
-    let (base, frac) = locate(mesh, x);
-    let p0 = mesh.ravel(base);
-    let mut acc: Option<T> = None;
-    for corner in 0..(1usize << D) {
-        let mut w = 1.0;
-        let mut p = p0;
-        for d in 0..D {
-            if corner >> d & 1 == 1 {
-                w *= frac[d];
-                p += mesh.stride[d];
-            } else {
-                w *= 1.0 - frac[d];
-            }
-        }
-        let term = field[p] * w;
-        acc = Some(match acc {
-            Some(a) => a + term,
-            None => term,
-        });
-    }
-    acc.expect("2^D >= 1 corners")
+    Stencil::at(mesh, x).apply::<D, T>(field)
 }
 
 /// Everything the marker update reads.
@@ -154,12 +185,109 @@ pub fn update_F(method: FUpdate, L: &Matrix3<f64>, F: &Matrix3<f64>, dt: f64) ->
             let A = I - L * (0.5 * dt);
             let B = (I + L * (0.5 * dt)) * F;
             // (I − ΔtL/2) is invertible for Δt|L| < 2, which the CFL bound guarantees in practice;
-            // a singular matrix yields NaN and is caught as non-finite below.
-            A.lu()
-                .solve(&B)
+            // a singular matrix yields NaN and is caught as non-finite below. The closed-form 3×3
+            // inverse, not an LU solve: the marker update's largest cost before.
+            A.try_inverse()
+                .map(|inv| inv * B)
                 .unwrap_or_else(|| Matrix3::from_element(f64::NAN))
         }
     }
+}
+
+/// `dF/dt = L F` over one step for a velocity gradient with only its D×D block non-zero (the
+/// embedded `L` of a D-dimensional run): `F ← M F` with `M = I + ΔtL` or the Cayley
+/// `M = (I − ΔtL/2)⁻¹ (I + ΔtL/2)`, which are the identity outside the block, so only the first
+/// D rows of F change. The same as [`update_F`] with the embedded L, at a D×D inverse's cost.
+#[allow(non_snake_case)]
+#[inline]
+pub fn update_F_block<const D: usize>(
+    method: FUpdate,
+    L: &Tensor<D>,
+    F: &Matrix3<f64>,
+    dt: f64,
+) -> Matrix3<f64> {
+    let I = Tensor::<D>::identity();
+    let M = match method {
+        FUpdate::ExplicitEuler => I + L * dt,
+        // (I − ΔtL/2) is invertible for Δt|L| < 2, which the CFL bound guarantees in practice;
+        // a singular matrix yields NaN and is caught as non-finite.
+        FUpdate::Cayley => (I - L * (0.5 * dt))
+            .try_inverse()
+            .map(|inv| inv * (I + L * (0.5 * dt)))
+            .unwrap_or_else(|| Tensor::<D>::from_element(f64::NAN)),
+    };
+    let mut out = *F;
+    for i in 0..D {
+        for j in 0..3 {
+            let mut acc = 0.0;
+            for k in 0..D {
+                acc += M[(i, k)] * F[(k, j)];
+            }
+            out[(i, j)] = acc;
+        }
+    }
+    out
+}
+
+/// Why one marker's update failed (the error itself is built afterwards, for the first one).
+#[derive(Clone, Copy, Debug)]
+enum Failure {
+    NonFinite(&'static str),
+    NonPositiveJacobian(f64),
+    Hyperbolicity(f64),
+}
+
+/// A marker's new state: x, F, ρ, σ, c and its signal speed |v| + c.
+type NewState<const D: usize> = (Vector<D>, Matrix3<f64>, f64, Tensor<D>, f64, f64);
+
+/// One marker's update from x and F (unchanged on failure).
+#[allow(non_snake_case)]
+#[inline]
+fn update_one<const D: usize>(
+    inp: &MarkerUpdateInput<'_, D>,
+    mat: &Material,
+    x: &Vector<D>,
+    F: &Matrix3<f64>,
+) -> Result<NewState<D>, Failure> {
+    let region = inp.regions.iter().find(|(s, _)| s.contains(x));
+    let at = Stencil::at(inp.mesh, x);
+    let L = at.apply::<D, _>(inp.grad_v);
+    let v = match region {
+        // Clamped markers keep their place but strain with the mesh gradient (zero inside the
+        // clamp, whose cells all have the imposed velocity; non-zero only at its edge). With
+        // L = 0 they stayed stress-free, and the root of a cantilever, where the bending stress
+        // is largest, faced a spurious stress jump that drove it unstable.
+        Some((_, v)) => *v,
+        None => at.apply::<D, _>(inp.v),
+    };
+    let F_new = update_F_block(inp.f_update, &L, F, inp.dt);
+    let x_new = match (inp.advection, region) {
+        (_, Some(_)) | (MarkerAdvection::Euler, None) => *x + v * inp.dt,
+        (MarkerAdvection::Midpoint, None) => {
+            let mid = *x + v * (0.5 * inp.dt);
+            *x + interpolate(inp.mesh, inp.v, &mid) * inp.dt
+        }
+    };
+    if !F_new.iter().all(|f| f.is_finite()) {
+        return Err(Failure::NonFinite("deformation gradient F"));
+    }
+    if !x_new.iter().all(|f| f.is_finite()) {
+        return Err(Failure::NonFinite("position x"));
+    }
+    let J = F_new.determinant();
+    if J <= 0.0 {
+        return Err(Failure::NonPositiveJacobian(J));
+    }
+    if let Some(c_min) = mat.hyperbolicity_margin(&F_new) {
+        if c_min < SVK_MIN_STRETCH_SQUARED {
+            return Err(Failure::Hyperbolicity(c_min));
+        }
+    }
+    let (r, s, cp) = derived_state::<D>(&F_new, mat, inp.density);
+    if !(r.is_finite() && cp.is_finite() && s.iter().all(|v| v.is_finite())) {
+        return Err(Failure::NonFinite("stress or density"));
+    }
+    Ok((x_new, F_new, r, s, cp, v.norm() + cp))
 }
 
 /// Advances every marker. Returns the largest signal speed `max_p(|v_p| + c_p)` for the next
@@ -180,7 +308,8 @@ pub fn update_markers<const D: usize>(
         ..
     } = m;
     let material = &*material;
-    let (first_error, speed) = x
+    let first_failure = AtomicUsize::new(usize::MAX);
+    let speed = x
         .par_iter_mut()
         .zip(F.par_iter_mut())
         .zip(rho.par_iter_mut())
@@ -189,104 +318,84 @@ pub fn update_markers<const D: usize>(
         .enumerate()
         .map(|(i, ((((x, F), rho), sigma), c))| {
             let mat = &inp.materials[material[i] as usize];
-            let region = inp.regions.iter().find(|(s, _)| s.contains(x));
-            let (v, L) = match region {
-                // Clamped markers keep their place but strain with the mesh gradient (zero inside
-                // the clamp, whose cells all have the imposed velocity; non-zero only at its edge).
-                // With L = 0 they stayed stress-free, and the root of a cantilever, where the
-                // bending stress is largest, faced a spurious stress jump that drove it unstable.
-                Some((_, v)) => (*v, interpolate(inp.mesh, inp.grad_v, x)),
-                None => (
-                    interpolate(inp.mesh, inp.v, x),
-                    interpolate(inp.mesh, inp.grad_v, x),
-                ),
-            };
-            let F_new = update_F(inp.f_update, &embed(&L), F, inp.dt);
-            let x_new = match (inp.advection, region) {
-                (_, Some(_)) | (MarkerAdvection::Euler, None) => *x + v * inp.dt,
-                (MarkerAdvection::Midpoint, None) => {
-                    let mid = *x + v * (0.5 * inp.dt);
-                    *x + interpolate(inp.mesh, inp.v, &mid) * inp.dt
+            match update_one(inp, mat, x, F) {
+                Ok((x_new, F_new, r, s, cp, speed)) => {
+                    *x = x_new;
+                    *F = F_new;
+                    *rho = r;
+                    *sigma = s;
+                    *c = cp;
+                    speed
                 }
-            };
-            let pos = || x.iter().copied().collect::<Vec<f64>>();
-            let fail = |field: &'static str| SolverError::NonFiniteMarker {
-                step: inp.step,
-                time: inp.time,
-                field,
-                marker: i,
-                position: pos(),
-            };
-            if !F_new.iter().all(|f| f.is_finite()) {
-                return (Some((i, fail("deformation gradient F"))), 0.0);
-            }
-            if !x_new.iter().all(|f| f.is_finite()) {
-                return (Some((i, fail("position x"))), 0.0);
-            }
-            let J = F_new.determinant();
-            if J <= 0.0 {
-                return (
-                    Some((
-                        i,
-                        SolverError::NonPositiveJacobian {
-                            step: inp.step,
-                            time: inp.time,
-                            marker: i,
-                            position: pos(),
-                            j: J,
-                        },
-                    )),
-                    0.0,
-                );
-            }
-            if let Some(c_min) = mat.hyperbolicity_margin(&F_new) {
-                if c_min < SVK_MIN_STRETCH_SQUARED {
-                    return (
-                        Some((
-                            i,
-                            SolverError::LossOfHyperbolicity {
-                                step: inp.step,
-                                time: inp.time,
-                                marker: i,
-                                position: pos(),
-                                c_min,
-                            },
-                        )),
-                        0.0,
-                    );
+                Err(_) => {
+                    first_failure.fetch_min(i, Ordering::Relaxed);
+                    0.0
                 }
             }
-            let (r, s, cp) = derived_state::<D>(&F_new, mat, inp.density);
-            if !(r.is_finite() && cp.is_finite() && s.iter().all(|v| v.is_finite())) {
-                return (Some((i, fail("stress or density"))), 0.0);
-            }
-            *x = x_new;
-            *F = F_new;
-            *rho = r;
-            *sigma = s;
-            *c = cp;
-            (None, v.norm() + cp)
         })
-        .reduce(
-            || (None, 0.0),
-            |(ea, sa), (eb, sb)| {
-                let e = match (ea, eb) {
-                    (Some(a), Some(b)) => Some(if a.0 <= b.0 { a } else { b }),
-                    (a, b) => a.or(b),
-                };
-                (e, sa.max(sb))
-            },
-        );
-    match first_error {
-        Some((_, e)) => Err(e),
-        None => Ok(speed),
+        .reduce(|| 0.0, f64::max);
+    let i = first_failure.into_inner();
+    if i == usize::MAX {
+        return Ok(speed);
     }
+    // The failed marker kept its state: evaluate it again for the report.
+    let mat = &inp.materials[material[i] as usize];
+    let failure =
+        update_one(inp, mat, &x[i], &F[i]).expect_err("the marker failed on the same input");
+    let position = x[i].iter().copied().collect();
+    let (step, time, marker) = (inp.step, inp.time, i);
+    Err(match failure {
+        Failure::NonFinite(field) => SolverError::NonFiniteMarker {
+            step,
+            time,
+            field,
+            marker,
+            position,
+        },
+        Failure::NonPositiveJacobian(j) => SolverError::NonPositiveJacobian {
+            step,
+            time,
+            marker,
+            position,
+            j,
+        },
+        Failure::Hyperbolicity(c_min) => SolverError::LossOfHyperbolicity {
+            step,
+            time,
+            marker,
+            position,
+            c_min,
+        },
+    })
 }
 
 #[cfg(test)]
 #[allow(non_snake_case)]
 mod tests {
     use super::*;
+    use crate::markers::embed;
+
+    /// The D×D block update agrees with the full 3×3 one on the embedded gradient, for a general
+    /// (not block-structured) F, in 1D, 2D and 3D, with both methods.
+    #[test]
+    #[allow(non_snake_case)]
+    fn block_update_matches_full_update() {
+        fn check<const D: usize>() {
+            let L = Tensor::<D>::from_fn(|i, j| 0.3 * (i as f64 + 1.0) - 0.7 * j as f64 + 0.11);
+            let F = Matrix3::new(1.1, 0.2, -0.1, 0.05, 0.9, 0.3, -0.2, 0.1, 1.2);
+            for method in [FUpdate::Cayley, FUpdate::ExplicitEuler] {
+                let block = update_F_block(method, &L, &F, 0.05);
+                let full = update_F(method, &embed(&L), &F, 0.05);
+                assert!(
+                    (block - full).norm() < 1e-14,
+                    "{D}D {method:?}: {block} vs {full}"
+                );
+            }
+        }
+        check::<1>();
+        check::<2>();
+        check::<3>();
+    }
 
     /// Cayley keeps det F = 1 to round-off under a rigid spin; Euler grows it by (1 + ω²Δt²) per step.
     #[test]

@@ -5,6 +5,7 @@
 //! `σ` (its D×D block, the part the momentum equation sees) and P-wave speed bound `c`.
 
 use nalgebra::Matrix3;
+use rayon::prelude::*;
 
 use crate::material::Material;
 use crate::mesh::{Mesh, Tensor, Vector};
@@ -154,12 +155,18 @@ impl<const D: usize> Markers<D> {
     }
 
     /// Recomputes each marker's cell and reorders all arrays by cell (a stable counting sort), so
-    /// gathers read contiguous memory and `cell_start` indexes the markers of every cell.
+    /// gathers read contiguous memory and `cell_start` indexes the markers of every cell. The
+    /// cells and the reordering run in parallel (a gather by the permutation, the same for any
+    /// thread count); when no marker changed place in the order, nothing is moved.
     pub fn sort_by_cell(&mut self, mesh: &Mesh<D>) {
         let ncell = mesh.num_cells();
         let n = self.len();
-        for i in 0..n {
-            self.cell[i] = mesh.compact(mesh.cell_of(&self.x[i])) as u32;
+        {
+            let x = &self.x;
+            self.cell
+                .par_iter_mut()
+                .enumerate()
+                .for_each(|(i, c)| *c = mesh.compact(mesh.cell_of(&x[i])) as u32);
         }
         let s = &mut self.scratch;
         s.count.clear();
@@ -173,10 +180,16 @@ impl<const D: usize> Markers<D> {
         self.cell_start.clear();
         self.cell_start.extend_from_slice(&s.count);
         s.perm.resize(n, 0);
+        let mut identity = true;
         for i in 0..n {
             let c = self.cell[i] as usize;
-            s.perm[s.count[c] as usize] = i as u32;
+            let to = s.count[c] as usize;
+            identity &= to == i;
+            s.perm[to] = i as u32;
             s.count[c] += 1;
+        }
+        if identity {
+            return;
         }
         let perm = &s.perm;
         permute(&mut self.x, perm, &mut s.x);
@@ -233,11 +246,8 @@ pub fn derived_state<const D: usize>(
         DensityHandling::Incompressible => material.rho0,
         _ => material.rho0 / J,
     };
-    (
-        rho,
-        block::<D>(&material.cauchy_stress(F)),
-        material.wave_speed_bound(F),
-    )
+    let (sigma, c) = material.stress_and_wave_speed(F);
+    (rho, block::<D>(&sigma), c)
 }
 
 /// Interior multi-index of a compact index.
@@ -252,8 +262,16 @@ pub fn unravel_compact<const D: usize>(mesh: &Mesh<D>, k: usize) -> [usize; D] {
     idx
 }
 
-fn permute<T: Copy>(v: &mut Vec<T>, perm: &[u32], scratch: &mut Vec<T>) {
-    scratch.clear();
-    scratch.extend(perm.iter().map(|&p| v[p as usize]));
+/// `v ← v[perm]`, gathered in parallel into `scratch` (which keeps its capacity) and swapped.
+fn permute<T: Copy + Send + Sync>(v: &mut Vec<T>, perm: &[u32], scratch: &mut Vec<T>) {
+    let Some(&first) = v.first() else {
+        return;
+    };
+    scratch.resize(perm.len(), first);
+    let src = &*v;
+    scratch
+        .par_iter_mut()
+        .zip(perm.par_iter())
+        .for_each(|(o, &p)| *o = src[p as usize]);
     std::mem::swap(v, scratch);
 }

@@ -55,7 +55,31 @@ pub struct MaterialError {
 /// uniaxial compression: `dP11/dλ1 = (λ + 2μ)(3λ1² − 1)/2 > 0` needs `λ1² > 1/3`.
 pub const SVK_MIN_STRETCH_SQUARED: f64 = 1.0 / 3.0;
 
+/// `J = det F`, `B = F Fᵀ` and `ln J` (neo-Hookean only; NaN for the other models), shared by
+/// the stress and the wave speed.
+#[allow(non_snake_case)]
+struct Invariants {
+    J: f64,
+    B: Matrix3<f64>,
+    ln_J: f64,
+}
+
 impl Material {
+    #[allow(non_snake_case)]
+    #[inline]
+    fn invariants(&self, F: &Matrix3<f64>) -> Invariants {
+        let J = F.determinant();
+        Invariants {
+            J,
+            B: F * F.transpose(),
+            ln_J: if self.model == MaterialModel::NeoHookean {
+                J.ln()
+            } else {
+                f64::NAN
+            },
+        }
+    }
+
     /// Validates `E > 0`, `−1 < ν < 0.5`, `ρ0 > 0` (all finite) and derives λ and μ.
     pub fn new(model: MaterialModel, e: f64, nu: f64, rho0: f64) -> Result<Self, MaterialError> {
         if !(e.is_finite() && e > 0.0) {
@@ -105,24 +129,36 @@ impl Material {
     #[allow(non_snake_case)]
     #[inline]
     pub fn cauchy_stress(&self, F: &Matrix3<f64>) -> Matrix3<f64> {
+        self.stress_from(F, &self.invariants(F))
+    }
+
+    /// Cauchy stress and P-wave speed bound together, `(σ(F), c(F))`: the same values as
+    /// [`Material::cauchy_stress`] and [`Material::wave_speed_bound`], with `J`, `B = F Fᵀ` and
+    /// `ln J` computed once (the marker update calls this for every marker every step).
+    #[allow(non_snake_case)]
+    #[inline]
+    pub fn stress_and_wave_speed(&self, F: &Matrix3<f64>) -> (Matrix3<f64>, f64) {
+        let inv = self.invariants(F);
+        (self.stress_from(F, &inv), self.wave_speed_from(&inv))
+    }
+
+    #[allow(non_snake_case)]
+    #[inline]
+    fn stress_from(&self, F: &Matrix3<f64>, inv: &Invariants) -> Matrix3<f64> {
         let (lambda, mu) = (self.lambda, self.mu);
         let I = Matrix3::identity();
+        let J = inv.J;
         match self.model {
             MaterialModel::Hookean => {
                 let eps = 0.5 * (F + F.transpose()) - I;
                 I * (lambda * eps.trace()) + eps * (2.0 * mu)
             }
             MaterialModel::SaintVenantKirchhoff => {
-                let J = F.determinant();
                 let E = 0.5 * (F.transpose() * F - I);
                 let S = I * (lambda * E.trace()) + E * (2.0 * mu);
                 F * S * F.transpose() / J
             }
-            MaterialModel::NeoHookean => {
-                let J = F.determinant();
-                let B = F * F.transpose();
-                (B - I) * (mu / J) + I * (lambda * J.ln() / J)
-            }
+            MaterialModel::NeoHookean => (inv.B - I) * (mu / J) + I * (lambda * inv.ln_J / J),
         }
     }
 
@@ -162,9 +198,14 @@ impl Material {
     #[allow(non_snake_case)]
     #[inline]
     pub fn wave_speed_bound(&self, F: &Matrix3<f64>) -> f64 {
+        self.wave_speed_from(&self.invariants(F))
+    }
+
+    #[allow(non_snake_case)]
+    #[inline]
+    fn wave_speed_from(&self, inv: &Invariants) -> f64 {
         let M = self.p_wave_modulus();
-        let J = F.determinant();
-        let B = F * F.transpose();
+        let (J, B) = (inv.J, &inv.B);
         let b_max = (0..3)
             .map(|i| (0..3).map(|j| B[(i, j)].abs()).sum::<f64>())
             .fold(0.0_f64, f64::max);
@@ -174,7 +215,7 @@ impl Material {
                 M * b_max * (3.0 * b_max - 1.0).max(1.0) / (2.0 * self.rho0)
             }
             MaterialModel::NeoHookean => {
-                (self.mu * (1.0 + b_max) + self.lambda * (1.0 - J.ln()).abs()) / self.rho0
+                (self.mu * (1.0 + b_max) + self.lambda * (1.0 - inv.ln_J).abs()) / self.rho0
             }
         };
         c2.sqrt()

@@ -29,7 +29,9 @@ use crate::scene::{
 use crate::stress_divergence::stress_divergence;
 use crate::stress_force::{adjoint_force, AdjointScratch};
 use crate::time_integration::Ab2;
-use crate::transfer::{markers_to_mesh, CellSample, TransferContext};
+use crate::transfer::{
+    markers_to_mesh, neighbour_blocks, CellSample, NeighbourBlock, TransferContext,
+};
 
 /// Progress of a running simulation, handed to the caller's callback after every step.
 #[derive(Clone, Copy, Debug)]
@@ -63,6 +65,38 @@ pub struct CellFields<const D: usize> {
     pub j: Vec<f64>,
 }
 
+fn transfer_context<'a, const D: usize>(
+    mesh: &'a Mesh<D>,
+    scene: &ValidScene<D>,
+    blocks: &'a [NeighbourBlock<D>],
+) -> TransferContext<'a, D> {
+    TransferContext {
+        mesh,
+        periodic: std::array::from_fn(|a| matches!(scene.faces[a][0], Face::Periodic)),
+        options: scene.scheme.transfer,
+        volume_fraction: scene.scheme.volume_fraction,
+        markers_per_cell: scene.markers_per_cell,
+        blocks,
+    }
+}
+
+/// A phase of the step, for [`Simulation::run_phase`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Phase {
+    /// Markers re-sorted by cell.
+    Sort,
+    /// Markers → mesh transfer (IDW averages and volume fraction).
+    Transfer,
+    /// Rusanov advection residual.
+    Advection,
+    /// Stress divergence (central, or the adjoint force).
+    StressDivergence,
+    /// AB2 time update with the body force and the density handling.
+    TimeUpdate,
+    /// Velocity gradient and marker update (F, x, J, ρ, σ).
+    MarkerUpdate,
+}
+
 /// A running simulation in D dimensions.
 #[derive(Clone)]
 pub struct Simulation<const D: usize> {
@@ -74,6 +108,7 @@ pub struct Simulation<const D: usize> {
     regions: Vec<(ValidShape<D>, Vector<D>)>,
     region_cells: RegionCells<D>,
     markers: Markers<D>,
+    transfer_blocks: Vec<NeighbourBlock<D>>,
     inflow: Vec<InflowFace<D>>,
     // Padded mesh fields.
     rho: Vec<f64>,
@@ -139,6 +174,7 @@ impl<const D: usize> Simulation<D> {
             }
         }
         markers.sort_by_cell(&mesh);
+        let transfer_blocks = neighbour_blocks(&mesh, &scene.scheme.transfer);
         let n = mesh.num_cells();
         let len = mesh.len_pad;
         let mut sim = Self {
@@ -148,6 +184,7 @@ impl<const D: usize> Simulation<D> {
             face_material,
             regions,
             region_cells,
+            transfer_blocks,
             markers,
             inflow,
             rho: vec![0.0; len],
@@ -244,16 +281,7 @@ impl<const D: usize> Simulation<D> {
         let t0 = Instant::now();
         self.markers.sort_by_cell(&self.mesh);
         let t1 = Instant::now();
-        let periodic: [bool; D] =
-            std::array::from_fn(|a| matches!(self.scene.faces[a][0], Face::Periodic));
-        let ctx = TransferContext {
-            mesh: &self.mesh,
-            periodic,
-            options: self.scene.scheme.transfer,
-            volume_fraction: self.scene.scheme.volume_fraction,
-            markers_per_cell: self.scene.markers_per_cell,
-        };
-        markers_to_mesh(&ctx, &self.markers, &self.materials, &mut self.samples);
+        self.transfer();
         let t2 = Instant::now();
         let void_fraction = self.scene.scheme.void_fraction;
         for (k, &p) in self.mesh.interior.iter().enumerate() {
@@ -291,179 +319,40 @@ impl<const D: usize> Simulation<D> {
     }
 
     /// One step of size `dt` (s): DESIGN.md §3 steps 1–6 in order.
-    #[allow(non_snake_case)]
     pub fn step(&mut self, dt: f64) -> Result<(), SolverError> {
         let t = self.time;
-        let handling = self.scene.scheme.density;
 
         // 1. Markers → mesh: σ_c = φ σ̄, ρ_c = φ ρ̄ (or the handling's density), status.
         self.transfer_and_classify();
         let tb = Instant::now();
-        for (k, &p) in self.mesh.interior.iter().enumerate() {
-            let s = &self.samples[k];
-            self.rho[p] = start_density(handling, s, self.rho_carried[k]);
-            // Void (φ below the void fraction) carries no stress (DESIGN.md §3).
-            self.sigma[p] = if self.status[p] == SOLID {
-                s.sigma_bar * s.phi
-            } else {
-                Tensor::<D>::zeros()
-            };
-            self.c[p] = s.c_bar;
-        }
-        let mat = self.face_material;
-        let (mesh, faces) = (&self.mesh, &self.scene.faces);
-        self.ghosts
-            .fill(mesh, faces, &mut self.rho, mirror_scalar, |f, x| {
-                mat.rho0 / f(x, t).F.determinant()
-            });
-        self.ghosts
-            .fill(mesh, faces, &mut self.sigma, mirror_stress, |f, x| {
-                block::<D>(&mat.cauchy_stress(&f(x, t).F))
-            });
-        self.ghosts
-            .fill(mesh, faces, &mut self.c, mirror_scalar, |f, x| {
-                mat.wave_speed_bound(&f(x, t).F)
-            });
-        self.fill_velocity_ghosts(t);
+        self.load_mesh_fields(t);
         self.timings.boundaries += tb.elapsed().as_secs_f64();
 
         // 2. Mesh residual R = −∇·F (Rusanov, piecewise constant) + ∇·D (central), where
         //    there is solid or band; cells far from every marker are skipped.
         let tr = Instant::now();
-        let adjoint = self.scene.scheme.stress_force == StressForce::Adjoint;
-        if adjoint {
-            self.force.resize(self.mesh.len_pad, Vector::<D>::zeros());
-            adjoint_force(
-                &self.mesh,
-                &self.markers,
-                &self.status,
-                &self.is_ghost,
-                &self.ghosts,
-                &self.scene.faces,
-                &mut self.adjoint_scratch,
-                &mut self.force,
-            );
-        }
-        {
-            let (force, inv_vc) = (&self.force, 1.0 / self.mesh.cell_volume());
-            let (mesh, rho, v, c, sigma, status, samples) = (
-                &self.mesh,
-                &self.rho,
-                &self.v,
-                &self.c,
-                &self.sigma,
-                &self.status,
-                &self.samples,
-            );
-            let speed = self.scene.scheme.rusanov_speed;
-            self.residual.par_iter_mut().enumerate().for_each(|(k, r)| {
-                let p = mesh.interior[k];
-                if status[p] == VOID && !samples[k].near {
-                    *r = (0.0, Vector::<D>::zeros());
-                    return;
-                }
-                let (r_mass, r_adv) = advection_residual(mesh, p, speed, rho, v, c);
-                let stress = if adjoint {
-                    force[p] * inv_vc
-                } else {
-                    stress_divergence(mesh, p, sigma)
-                };
-                *r = (r_mass, r_adv + stress);
-            });
-        }
+        self.compute_residual(true, true);
         self.timings.residual += tr.elapsed().as_secs_f64();
 
         // 3.–4. AB2 on the residual, Euler on ρb; the density handling recovers v^{n+1}.
         let tu = Instant::now();
-        {
-            let ab = Ab2::new(dt, self.dt_prev);
-            let (mesh, rho, v, status) = (&self.mesh, &self.rho, &self.v, &self.status);
-            let (res, res_prev) = (&self.residual, &self.residual_prev);
-            let body_force = &self.scene.body_force;
-            self.v_new
-                .par_iter_mut()
-                .zip(self.rho_carried.par_iter_mut())
-                .enumerate()
-                .for_each(|(k, (v_out, rho_out))| {
-                    let p = mesh.interior[k];
-                    let (r, rp) = (&res[k], &res_prev[k]);
-                    let rho_n = rho[p];
-                    let rho_star = rho_n + dt * (ab.now * r.0 + ab.prev * rp.0);
-                    let mut m_star = v[p] * rho_n + (r.1 * ab.now + rp.1 * ab.prev) * dt;
-                    match body_force {
-                        BodyForce::None => {}
-                        BodyForce::Uniform(b) => m_star += b * (rho_n * dt),
-                        BodyForce::Field(f) => m_star += f(&mesh.centre_of(p), t) * (rho_n * dt),
-                    }
-                    *rho_out = match handling {
-                        DensityHandling::MeshDensity => rho_star,
-                        _ => *rho_out,
-                    };
-                    let divisor_ok = rho_n > 0.0 && rho_star > 0.0;
-                    *v_out = if status[p] == SOLID && divisor_ok {
-                        new_velocity(handling, rho_n, rho_star, &m_star)
-                    } else {
-                        v[p]
-                    };
-                });
-            std::mem::swap(&mut self.residual, &mut self.residual_prev);
-            for (k, &p) in self.mesh.interior.iter().enumerate() {
-                self.v[p] = self.v_new[k];
-            }
+        self.time_update(t, dt);
+        std::mem::swap(&mut self.residual, &mut self.residual_prev);
+        for (k, &p) in self.mesh.interior.iter().enumerate() {
+            self.v[p] = self.v_new[k];
         }
         self.timings.update += tu.elapsed().as_secs_f64();
 
         // 5. Boundaries on the new velocity: fixed regions, extension into the void band, ghosts.
         let tb = Instant::now();
-        for (p, v) in &self.region_cells.cells {
-            self.v[*p] = *v;
-        }
-        extend_velocity(
-            &self.mesh,
-            &self.status,
-            &mut self.v,
-            &mut self.extension_scratch,
-        );
-        self.fill_velocity_ghosts(t + dt);
-        if let Some(k) = (0..self.mesh.num_cells())
-            .find(|&k| !self.v[self.mesh.interior[k]].iter().all(|x| x.is_finite()))
-        {
-            let p = self.mesh.interior[k];
-            return Err(SolverError::NonFiniteCell {
-                step: self.step + 1,
-                time: t,
-                field: "velocity",
-                cell: unravel_compact(&self.mesh, k).to_vec(),
-                position: self.mesh.centre_of(p).iter().copied().collect(),
-            });
-        }
+        self.velocity_boundaries(t, dt)?;
         self.timings.boundaries += tb.elapsed().as_secs_f64();
 
         // 6. Markers: interpolate v^{n+1} and ∇v^{n+1}, update F and x, then J, ρ, σ.
         let tm = Instant::now();
-        velocity_gradient(
-            &self.mesh,
-            &self.v,
-            &self.status,
-            &self.is_ghost,
-            &mut self.grad_v,
-            &mut self.extension_scratch,
-        );
-        let input = MarkerUpdateInput {
-            mesh: &self.mesh,
-            v: &self.v,
-            grad_v: &self.grad_v,
-            materials: &self.materials,
-            regions: &self.regions,
-            dt,
-            f_update: self.scene.scheme.f_update,
-            advection: self.scene.scheme.advection,
-            density: handling,
-            step: self.step + 1,
-            time: t,
-        };
-        let speed = update_markers(&input, &mut self.markers)?;
+        let speed = self.update_markers(t, dt)?;
         self.cross_faces(t)?;
+        let handling = self.scene.scheme.density;
         for face in &mut self.inflow {
             self.inflow_mass += face.seed(t, dt, &mut self.markers, &self.materials, handling);
         }
@@ -497,6 +386,208 @@ impl<const D: usize> Simulation<D> {
         self.step += 1;
         self.dt_prev = Some(dt);
         Ok(())
+    }
+
+    /// Runs one phase of a step again on the current state, for the per-phase benchmarks: the
+    /// phases the step runs, in isolation (`Sort` and `Transfer` as in step 1, `Advection` and
+    /// `StressDivergence` each alone into the residual that step 2 computes fused, `TimeUpdate`
+    /// as steps 3–4 without committing the new velocity, `MarkerUpdate` as step 6 without the
+    /// face crossings). Only the marker update changes the physical state (it moves the markers
+    /// by `dt`); call [`Simulation::step`] for a step.
+    pub fn run_phase(&mut self, phase: Phase, dt: f64) -> Result<(), SolverError> {
+        let t = self.time;
+        match phase {
+            Phase::Sort => self.markers.sort_by_cell(&self.mesh),
+            Phase::Transfer => {
+                self.transfer();
+            }
+            Phase::Advection => self.compute_residual(true, false),
+            Phase::StressDivergence => self.compute_residual(false, true),
+            Phase::TimeUpdate => self.time_update(t, dt),
+            Phase::MarkerUpdate => {
+                self.update_markers(t, dt)?;
+            }
+        }
+        Ok(())
+    }
+
+    fn transfer_context(&self) -> TransferContext<'_, D> {
+        transfer_context(&self.mesh, &self.scene, &self.transfer_blocks)
+    }
+
+    /// The markers → mesh transfer into `samples` (markers sorted).
+    fn transfer(&mut self) {
+        let ctx = transfer_context(&self.mesh, &self.scene, &self.transfer_blocks);
+        markers_to_mesh(&ctx, &self.markers, &self.materials, &mut self.samples);
+    }
+
+    /// Step 1's mesh fields from the transfer: ρ, σ (zero outside solid), c, and their ghosts.
+    fn load_mesh_fields(&mut self, t: f64) {
+        let handling = self.scene.scheme.density;
+        for (k, &p) in self.mesh.interior.iter().enumerate() {
+            let s = &self.samples[k];
+            self.rho[p] = start_density(handling, s, self.rho_carried[k]);
+            // Void (φ below the void fraction) carries no stress (DESIGN.md §3).
+            self.sigma[p] = if self.status[p] == SOLID {
+                s.sigma_bar * s.phi
+            } else {
+                Tensor::<D>::zeros()
+            };
+            self.c[p] = s.c_bar;
+        }
+        let mat = self.face_material;
+        let (mesh, faces) = (&self.mesh, &self.scene.faces);
+        self.ghosts
+            .fill(mesh, faces, &mut self.rho, mirror_scalar, |f, x| {
+                mat.rho0 / f(x, t).F.determinant()
+            });
+        self.ghosts
+            .fill(mesh, faces, &mut self.sigma, mirror_stress, |f, x| {
+                block::<D>(&mat.cauchy_stress(&f(x, t).F))
+            });
+        self.ghosts
+            .fill(mesh, faces, &mut self.c, mirror_scalar, |f, x| {
+                mat.wave_speed_bound(&f(x, t).F)
+            });
+        self.fill_velocity_ghosts(t);
+    }
+
+    /// Step 2, the residual of every cell with solid or band (zero far from every marker): the
+    /// Rusanov advection residual and the stress divergence (central, or the adjoint force).
+    fn compute_residual(&mut self, advection: bool, stress: bool) {
+        let adjoint = self.scene.scheme.stress_force == StressForce::Adjoint;
+        if adjoint && stress {
+            self.force.resize(self.mesh.len_pad, Vector::<D>::zeros());
+            adjoint_force(
+                &self.mesh,
+                &self.markers,
+                &self.status,
+                &self.is_ghost,
+                &self.ghosts,
+                &self.scene.faces,
+                &mut self.adjoint_scratch,
+                &mut self.force,
+            );
+        }
+        let (force, inv_vc) = (&self.force, 1.0 / self.mesh.cell_volume());
+        let (mesh, rho, v, c, sigma, status, samples) = (
+            &self.mesh,
+            &self.rho,
+            &self.v,
+            &self.c,
+            &self.sigma,
+            &self.status,
+            &self.samples,
+        );
+        let speed = self.scene.scheme.rusanov_speed;
+        self.residual.par_iter_mut().enumerate().for_each(|(k, r)| {
+            let p = mesh.interior[k];
+            if status[p] == VOID && !samples[k].near {
+                *r = (0.0, Vector::<D>::zeros());
+                return;
+            }
+            let (r_mass, r_adv) = if advection {
+                advection_residual(mesh, p, speed, rho, v, c)
+            } else {
+                (0.0, Vector::<D>::zeros())
+            };
+            let r_stress = match (stress, adjoint) {
+                (false, _) => Vector::<D>::zeros(),
+                (true, true) => force[p] * inv_vc,
+                (true, false) => stress_divergence(mesh, p, sigma),
+            };
+            *r = (r_mass, r_adv + r_stress);
+        });
+    }
+
+    /// Steps 3–4: AB2 on the residual, Euler on the body force, the density handling's new
+    /// velocity into `v_new` and carried density into `rho_carried` (not yet committed).
+    fn time_update(&mut self, t: f64, dt: f64) {
+        let handling = self.scene.scheme.density;
+        let ab = Ab2::new(dt, self.dt_prev);
+        let (mesh, rho, v, status) = (&self.mesh, &self.rho, &self.v, &self.status);
+        let (res, res_prev) = (&self.residual, &self.residual_prev);
+        let body_force = &self.scene.body_force;
+        self.v_new
+            .par_iter_mut()
+            .zip(self.rho_carried.par_iter_mut())
+            .enumerate()
+            .for_each(|(k, (v_out, rho_out))| {
+                let p = mesh.interior[k];
+                let (r, rp) = (&res[k], &res_prev[k]);
+                let rho_n = rho[p];
+                let rho_star = rho_n + dt * (ab.now * r.0 + ab.prev * rp.0);
+                let mut m_star = v[p] * rho_n + (r.1 * ab.now + rp.1 * ab.prev) * dt;
+                match body_force {
+                    BodyForce::None => {}
+                    BodyForce::Uniform(b) => m_star += b * (rho_n * dt),
+                    BodyForce::Field(f) => m_star += f(&mesh.centre_of(p), t) * (rho_n * dt),
+                }
+                if handling == DensityHandling::MeshDensity {
+                    *rho_out = rho_star;
+                }
+                let divisor_ok = rho_n > 0.0 && rho_star > 0.0;
+                *v_out = if status[p] == SOLID && divisor_ok {
+                    new_velocity(handling, rho_n, rho_star, &m_star)
+                } else {
+                    v[p]
+                };
+            });
+    }
+
+    /// Step 5: fixed regions, extension into the void band, ghosts; a non-finite velocity is an
+    /// error naming the cell.
+    fn velocity_boundaries(&mut self, t: f64, dt: f64) -> Result<(), SolverError> {
+        for (p, v) in &self.region_cells.cells {
+            self.v[*p] = *v;
+        }
+        extend_velocity(
+            &self.mesh,
+            &self.status,
+            &mut self.v,
+            &mut self.extension_scratch,
+        );
+        self.fill_velocity_ghosts(t + dt);
+        if let Some(k) = (0..self.mesh.num_cells())
+            .find(|&k| !self.v[self.mesh.interior[k]].iter().all(|x| x.is_finite()))
+        {
+            let p = self.mesh.interior[k];
+            return Err(SolverError::NonFiniteCell {
+                step: self.step + 1,
+                time: t,
+                field: "velocity",
+                cell: unravel_compact(&self.mesh, k).to_vec(),
+                position: self.mesh.centre_of(p).iter().copied().collect(),
+            });
+        }
+        Ok(())
+    }
+
+    /// Step 6 without the face crossings: ∇v^{n+1}, then every marker's v, L, F, x, J, ρ, σ;
+    /// returns the largest marker signal speed |v| + c.
+    fn update_markers(&mut self, t: f64, dt: f64) -> Result<f64, SolverError> {
+        velocity_gradient(
+            &self.mesh,
+            &self.v,
+            &self.status,
+            &self.is_ghost,
+            &mut self.grad_v,
+            &mut self.extension_scratch,
+        );
+        let input = MarkerUpdateInput {
+            mesh: &self.mesh,
+            v: &self.v,
+            grad_v: &self.grad_v,
+            materials: &self.materials,
+            regions: &self.regions,
+            dt,
+            f_update: self.scene.scheme.f_update,
+            advection: self.scene.scheme.advection,
+            density: self.scene.scheme.density,
+            step: self.step + 1,
+            time: t,
+        };
+        update_markers(&input, &mut self.markers)
     }
 
     /// Markers past a face: wrapped (periodic), removed (outflow, prescribed) or an error (walls).
@@ -668,15 +759,7 @@ impl<const D: usize> Simulation<D> {
         let mesh = &self.mesh;
         let mut markers = self.markers.clone();
         markers.sort_by_cell(mesh);
-        let periodic: [bool; D] =
-            std::array::from_fn(|a| matches!(self.scene.faces[a][0], Face::Periodic));
-        let ctx = TransferContext {
-            mesh,
-            periodic,
-            options: self.scene.scheme.transfer,
-            volume_fraction: self.scene.scheme.volume_fraction,
-            markers_per_cell: self.scene.markers_per_cell,
-        };
+        let ctx = self.transfer_context();
         let mut samples = vec![CellSample::default(); mesh.num_cells()];
         markers_to_mesh(&ctx, &markers, &self.materials, &mut samples);
         let handling = self.scene.scheme.density;

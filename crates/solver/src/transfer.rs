@@ -87,6 +87,53 @@ pub struct TransferContext<'a, const D: usize> {
     pub volume_fraction: VolumeFraction,
     /// Markers per cell per axis (for the count measure).
     pub markers_per_cell: usize,
+    /// The neighbour cells to visit, from [`neighbour_blocks`] for this mesh and these options:
+    /// the `(2 reach + 1)^D` block less the cells whose every point is at least R from the
+    /// centre outside the hat's 3^D block. For the default R = 1.5 h only the 3^D block is left
+    /// (25 → 9 cells in 2D, 125 → 27 in 3D).
+    pub blocks: &'a [NeighbourBlock<D>],
+}
+
+/// A neighbour cell offset the gather visits, and whether it lies in the hat's 3^D block.
+pub type NeighbourBlock<const D: usize> = ([isize; D], bool);
+
+/// Cells of reach per axis and the transfer radius R (m).
+fn reach<const D: usize>(mesh: &Mesh<D>, options: &TransferOptions) -> ([usize; D], f64) {
+    let r = options.radius * mesh.h_max();
+    (
+        std::array::from_fn(|d| (r / mesh.h[d]).ceil().max(1.0) as usize),
+        r,
+    )
+}
+
+/// The neighbour offsets the gather visits, in lexicographic order (first axis fastest), each
+/// with whether it lies in the hat's 3^D block: the `(2 reach + 1)^D` block less the cells whose
+/// nearest point to the centre cell's centre is at least `r` away.
+/// Computed once per simulation and passed in [`TransferContext::blocks`].
+pub fn neighbour_blocks<const D: usize>(
+    mesh: &Mesh<D>,
+    options: &TransferOptions,
+) -> Vec<NeighbourBlock<D>> {
+    let (reach, r) = reach(mesh, options);
+    let h = &mesh.h;
+    let span: [usize; D] = std::array::from_fn(|d| 2 * reach[d] + 1);
+    let total: usize = span.iter().product();
+    (0..total)
+        .filter_map(|b| {
+            let mut rem = b;
+            let mut offset = [0isize; D];
+            let mut nearest2 = 0.0;
+            for d in 0..D {
+                let o = (rem % span[d]) as isize - reach[d] as isize;
+                rem /= span[d];
+                offset[d] = o;
+                let gap = (o.unsigned_abs() as f64 - 0.5).max(0.0) * h[d];
+                nearest2 += gap * gap;
+            }
+            let hat_block = offset.iter().all(|o| o.abs() <= 1);
+            (hat_block || nearest2 < r * r).then_some((offset, hat_block))
+        })
+        .collect()
 }
 
 /// Gathers the transfer for every cell into `out` (compact ordering, length = cells).
@@ -97,8 +144,7 @@ pub fn markers_to_mesh<const D: usize>(
     out: &mut [CellSample<D>],
 ) {
     let mesh = ctx.mesh;
-    let r = ctx.options.radius * mesh.h_max();
-    let reach: [usize; D] = std::array::from_fn(|d| (r / mesh.h[d]).ceil().max(1.0) as usize);
+    let (_, r) = reach(mesh, &ctx.options);
     let per_cell = (ctx.markers_per_cell as f64).powi(D as i32);
     let vc = mesh.cell_volume();
     let extent = mesh
@@ -126,19 +172,13 @@ pub fn markers_to_mesh<const D: usize>(
         let mut near = false;
         // Whether every cell of the hat support (3^D block, mirrored or wrapped) holds markers.
         let mut support_full = true;
-        // Iterate the (2 reach + 1)^D block of neighbour cells.
-        let span: [usize; D] = std::array::from_fn(|d| 2 * reach[d] + 1);
-        let total: usize = span.iter().product();
-        'blocks: for b in 0..total {
-            let mut rem = b;
+        // Iterate the neighbour cells that can hold a marker within R or the hat support.
+        'blocks: for &(offset, hat_block) in ctx.blocks {
             let mut nb = [0usize; D];
             let mut shift = nalgebra::SVector::<f64, D>::zeros();
             let mut mirror: [Option<f64>; D] = [None; D];
-            let mut hat_block = true;
             for d in 0..D {
-                let o = (rem % span[d]) as isize - reach[d] as isize;
-                rem /= span[d];
-                hat_block &= o.abs() <= 1;
+                let o = offset[d];
                 let mut j = idx[d] as isize + o;
                 let n = mesh.n[d] as isize;
                 if j < 0 || j >= n {

@@ -4,7 +4,7 @@ use mpfv_solver::markers::Markers;
 use mpfv_solver::material::{Material, MaterialModel};
 use mpfv_solver::mesh::{Mesh, Tensor, Vector};
 use mpfv_solver::scene::{IdwWeight, TransferOptions, VolumeFraction};
-use mpfv_solver::transfer::{markers_to_mesh, CellSample, TransferContext};
+use mpfv_solver::transfer::{markers_to_mesh, neighbour_blocks, CellSample, TransferContext};
 use mpfv_solver::DensityHandling;
 use nalgebra::Matrix3;
 
@@ -45,15 +45,18 @@ fn transfer(
     mats: &[Material],
     weight: IdwWeight,
 ) -> Vec<CellSample<2>> {
+    let options = TransferOptions {
+        weight,
+        ..Default::default()
+    };
+    let blocks = neighbour_blocks(mesh, &options);
     let ctx = TransferContext {
         mesh,
         periodic: [true, true],
-        options: TransferOptions {
-            weight,
-            ..Default::default()
-        },
+        options,
         volume_fraction: VolumeFraction::Volume,
         markers_per_cell: 2,
+        blocks: &blocks,
     };
     let mut out = vec![CellSample::default(); mesh.num_cells()];
     markers_to_mesh(&ctx, m, mats, &mut out);
