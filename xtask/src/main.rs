@@ -9,7 +9,7 @@ use anyhow::Result;
 use clap::{Parser, Subcommand};
 
 #[derive(Parser)]
-#[command(name = "cargo xtask", about = "mpfv: verify, stress, run")]
+#[command(name = "cargo xtask", about = "mpfv: verify, stress, bench, run")]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -75,6 +75,31 @@ enum Command {
         /// Solver threads (0: all cores).
         #[arg(long, default_value_t = 0)]
         threads: usize,
+        /// No progress lines.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Benchmarks: work-precision per case, scaling with size, 1 against N threads, memory per
+    /// marker and per cell; reports/bench/bench.json, plots, and a table.
+    Bench {
+        /// CI-sized: the quick suite, scaling up to 256² and 32³.
+        #[arg(long)]
+        quick: bool,
+        /// Threads of the scaling runs and the parallel side of the thread comparison.
+        #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u32).range(1..))]
+        threads: u32,
+        /// Skip the work-precision part (the verification suite run).
+        #[arg(long)]
+        no_suite: bool,
+        /// Output folder.
+        #[arg(long, default_value = "reports/bench")]
+        out: PathBuf,
+        /// Folder with the benchmark scenes (bench_block_<D>d.json).
+        #[arg(long, default_value = "verification/scenes")]
+        scenes: PathBuf,
+        /// Folder with the case files.
+        #[arg(long, default_value = "verification")]
+        cases: PathBuf,
         /// No progress lines.
         #[arg(long)]
         quiet: bool,
@@ -242,6 +267,34 @@ fn real_main() -> Result<ExitCode> {
                 if gate {
                     return Ok(ExitCode::FAILURE);
                 }
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Bench {
+            quick,
+            threads,
+            no_suite,
+            out,
+            scenes,
+            cases,
+            quiet,
+        } => {
+            let opts = mpfv_verify::bench::BenchOptions {
+                scenes_dir: scenes,
+                cases_dir: cases,
+                out_dir: out.clone(),
+                quick,
+                threads: threads as usize,
+                no_suite,
+                progress: !quiet,
+                cancel: Some(interrupt_flag()),
+            };
+            let report = mpfv_verify::bench::run_bench(&opts).map_err(anyhow::Error::msg)?;
+            println!("{}", mpfv_verify::bench::table(&report));
+            println!("results written to {}/bench.json", out.display());
+            if report.interrupted {
+                eprintln!("interrupted: the results are partial");
+                return Ok(ExitCode::from(130));
             }
             Ok(ExitCode::SUCCESS)
         }

@@ -33,6 +33,11 @@ pub struct GhostMap {
 }
 
 impl GhostMap {
+    /// Heap bytes of the map.
+    pub fn heap_bytes(&self) -> usize {
+        self.entries.capacity() * std::mem::size_of::<GhostEntry>()
+    }
+
     /// Builds the map for a mesh and its faces.
     pub fn new<const D: usize>(mesh: &Mesh<D>, faces: &[[Face<D>; 2]; D]) -> Self {
         let mut entries = Vec::new();

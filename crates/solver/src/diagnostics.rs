@@ -68,3 +68,24 @@ impl PhaseTimes {
             + self.diagnostics
     }
 }
+
+/// Heap bytes of a simulation's own structures (capacities), split by what they scale with.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct MemoryUse {
+    /// Marker state (x, X, F, V0, material, ρ, σ, c, cell).
+    pub marker_state: usize,
+    /// The marker sort's scratch (permutation and one reorder buffer per field type).
+    pub marker_scratch: usize,
+    /// Per-cell arrays: padded fields, transfer samples, residuals, status, scratch, the
+    /// per-cell marker index and the ghost map.
+    pub cells: usize,
+    /// Everything else (region cells, inflow columns, diagnostics history).
+    pub other: usize,
+}
+
+impl MemoryUse {
+    /// All of it.
+    pub fn total(&self) -> usize {
+        self.marker_state + self.marker_scratch + self.cells + self.other
+    }
+}

@@ -12,8 +12,6 @@
 //! each `EXTEND` cell takes the mean velocity of its face neighbours set in earlier layers: a
 //! Jacobi sweep that does not depend on the order cells are visited in.
 
-use rayon::prelude::*;
-
 use crate::mesh::{Mesh, Vector};
 
 /// A cell with φ below the threshold beyond the band.
@@ -29,7 +27,8 @@ pub const OCCUPIED: u8 = 3;
 pub const BAND_LAYERS: usize = 2;
 
 /// Turns a status array of `SOLID` / `OCCUPIED` (0 < φ < threshold) / `VOID` into `SOLID` /
-/// `EXTEND` / `VOID` (in place on the padded array; ghosts are read as they are).
+/// `EXTEND` / `VOID` (in place on the padded array; ghosts are read as they are). Serial: the
+/// scan is a byte compare per cell, and it allocates nothing once `scratch` has grown.
 pub fn classify_band<const D: usize>(mesh: &Mesh<D>, status: &mut [u8], scratch: &mut Vec<u8>) {
     for &p in &mesh.interior {
         if status[p] == OCCUPIED {
@@ -41,23 +40,35 @@ pub fn classify_band<const D: usize>(mesh: &Mesh<D>, status: &mut [u8], scratch:
         scratch.clear();
         scratch.extend_from_slice(status);
         let snapshot = &*scratch;
-        let updates: Vec<usize> = mesh
-            .interior
-            .par_iter()
-            .filter(|&&p| {
-                snapshot[p] == VOID
-                    && (0..D).any(|a| {
-                        let s = mesh.stride[a];
-                        snapshot[p - s] != VOID || snapshot[p + s] != VOID
-                    })
-            })
-            .copied()
-            .collect();
-        for p in updates {
-            status[p] = EXTEND;
+        for &p in &mesh.interior {
+            if snapshot[p] == VOID
+                && (0..D).any(|a| {
+                    let s = mesh.stride[a];
+                    snapshot[p - s] != VOID || snapshot[p + s] != VOID
+                })
+            {
+                status[p] = EXTEND;
+            }
         }
     }
 }
+
+/// Scratch of the layered extension: the layer each cell was set in (0 for `SOLID`) and the
+/// `EXTEND` cells still to set. Reused from step to step, so the extension allocates nothing.
+#[derive(Clone, Debug, Default)]
+pub struct ExtensionScratch {
+    layer: Vec<u16>,
+    pending: Vec<usize>,
+}
+
+impl ExtensionScratch {
+    /// Heap bytes.
+    pub fn heap_bytes(&self) -> usize {
+        self.layer.capacity() * 2 + self.pending.capacity() * std::mem::size_of::<usize>()
+    }
+}
+
+const UNSET: u16 = u16::MAX;
 
 /// Extends the velocity into the `EXTEND` cells layer by layer from the `SOLID` ones; `EXTEND`
 /// cells no layer reaches, and `VOID` cells, get zero velocity.
@@ -65,55 +76,66 @@ pub fn extend_velocity<const D: usize>(
     mesh: &Mesh<D>,
     status: &[u8],
     v: &mut [Vector<D>],
-    set: &mut Vec<bool>,
+    scratch: &mut ExtensionScratch,
 ) {
-    extend_field(mesh, status, v, set, Vector::<D>::zeros());
+    extend_field(mesh, status, v, scratch, Vector::<D>::zeros());
 }
 
 /// Layered constant extension of any cell field from the `SOLID` cells into the `EXTEND` cells
-/// (mean of the face neighbours set in earlier layers); unreached cells get `zero`.
+/// (mean of the face neighbours set in earlier layers); unreached cells get `zero`. Layer L
+/// reads only cells of layers < L and writes only cells of layer L, so it runs in place, in any
+/// order, with the same result (a Jacobi sweep per layer). Serial over the band's cells, which
+/// are few (a surface measure).
 pub fn extend_field<const D: usize, T>(
     mesh: &Mesh<D>,
     status: &[u8],
     f: &mut [T],
-    set: &mut Vec<bool>,
+    scratch: &mut ExtensionScratch,
     zero: T,
 ) where
     T: Copy + Send + Sync + std::ops::Add<Output = T> + std::ops::Mul<f64, Output = T>,
 {
-    set.clear();
-    set.extend(status.iter().map(|&s| s == SOLID));
-    loop {
-        let (fs, ss): (&[T], &[bool]) = (f, set);
-        let values: Vec<(usize, T)> = mesh
-            .interior
-            .par_iter()
-            .filter(|&&p| status[p] == EXTEND && !ss[p])
-            .filter_map(|&p| {
-                let mut sum = zero;
-                let mut count = 0.0;
-                for a in 0..D {
-                    let s = mesh.stride[a];
-                    for q in [p - s, p + s] {
-                        if ss[q] {
-                            sum = sum + fs[q];
-                            count += 1.0;
-                        }
+    let ExtensionScratch { layer, pending } = scratch;
+    layer.clear();
+    layer.extend(status.iter().map(|&s| if s == SOLID { 0 } else { UNSET }));
+    pending.clear();
+    pending.extend(
+        mesh.interior
+            .iter()
+            .copied()
+            .filter(|&p| status[p] == EXTEND),
+    );
+    let mut l: u16 = 1;
+    while l < UNSET {
+        let mut any = false;
+        for &p in pending.iter() {
+            if layer[p] != UNSET {
+                continue;
+            }
+            let mut sum = zero;
+            let mut count = 0.0;
+            for a in 0..D {
+                let s = mesh.stride[a];
+                for q in [p - s, p + s] {
+                    if layer[q] < l {
+                        sum = sum + f[q];
+                        count += 1.0;
                     }
                 }
-                (count > 0.0).then(|| (p, sum * (1.0 / count)))
-            })
-            .collect();
-        if values.is_empty() {
+            }
+            if count > 0.0 {
+                f[p] = sum * (1.0 / count);
+                layer[p] = l;
+                any = true;
+            }
+        }
+        if !any {
             break;
         }
-        for (p, val) in values {
-            f[p] = val;
-            set[p] = true;
-        }
+        l += 1;
     }
     for &p in &mesh.interior {
-        if !set[p] {
+        if layer[p] == UNSET {
             f[p] = zero;
         }
     }

@@ -36,7 +36,7 @@ pub mod stress_force;
 pub mod time_integration;
 pub mod transfer;
 
-pub use diagnostics::{Diagnostics, PhaseTimes};
+pub use diagnostics::{Diagnostics, MemoryUse, PhaseTimes};
 pub use error::SolverError;
 pub use material::{Material, MaterialModel};
 pub use scene::{DensityHandling, Resolver, Scene, SceneError, ValidScene};
@@ -119,6 +119,11 @@ impl AnySimulation {
     /// Runs one phase again on the current state (benchmarks; see [`Simulation::run_phase`]).
     pub fn run_phase(&mut self, phase: Phase, dt: f64) -> Result<(), SolverError> {
         with_sim!(self, s => s.run_phase(phase, dt))
+    }
+
+    /// Heap bytes of the simulation's structures (see [`Simulation::memory`]).
+    pub fn memory(&self) -> MemoryUse {
+        with_sim!(self, s => s.memory())
     }
 
     /// The next stable time step (s).

@@ -13,7 +13,7 @@ use nalgebra::Matrix3;
 use rayon::prelude::*;
 
 use crate::error::SolverError;
-use crate::extension::{extend_field, SOLID};
+use crate::extension::{extend_field, ExtensionScratch, SOLID};
 use crate::markers::{derived_state, Markers};
 use crate::material::{Material, SVK_MIN_STRETCH_SQUARED};
 use crate::mesh::{Mesh, Tensor, Vector, GHOST};
@@ -36,7 +36,7 @@ pub fn velocity_gradient<const D: usize>(
     status: &[u8],
     is_ghost: &[bool],
     out: &mut [Tensor<D>],
-    set: &mut Vec<bool>,
+    set: &mut ExtensionScratch,
 ) {
     let carries = |q: usize| status[q] == SOLID || is_ghost[q];
     out.par_iter_mut().enumerate().for_each(|(p, l)| {

@@ -35,21 +35,19 @@ pub struct Markers<const D: usize> {
     pub cell: Vec<u32>,
     /// `cell_start[k]..cell_start[k+1]` are the markers of cell k after [`Markers::sort_by_cell`].
     pub cell_start: Vec<u32>,
-    scratch: SortScratch<D>,
+    scratch: SortScratch,
 }
 
+/// The sort's scratch: per marker only the permutation and a visited flag; the reordering
+/// moves the markers that changed place along the permutation's cycles, in place.
 #[derive(Clone, Debug, Default)]
-#[allow(non_snake_case)]
-struct SortScratch<const D: usize> {
+struct SortScratch {
     count: Vec<u32>,
     perm: Vec<u32>,
-    x: Vec<Vector<D>>,
-    X: Vec<Vector<D>>,
-    F: Vec<Matrix3<f64>>,
-    f64s: Vec<f64>,
-    material: Vec<u16>,
-    sigma: Vec<Tensor<D>>,
-    cell: Vec<u32>,
+    visited: Vec<bool>,
+    /// The non-trivial cycles of the permutation, concatenated; `cycle_start` delimits them.
+    cycles: Vec<u32>,
+    cycle_start: Vec<u32>,
 }
 
 /// A number uniform in [−1, 1) from (seed, cell, marker, axis): splitmix64 over their mix.
@@ -151,7 +149,21 @@ impl<const D: usize> Markers<D> {
                 }
             }
         }
+        m.shrink_to_fit();
         m
+    }
+
+    /// Drops the spare capacity of the marker arrays (pushing one by one leaves up to half).
+    pub fn shrink_to_fit(&mut self) {
+        self.x.shrink_to_fit();
+        self.X.shrink_to_fit();
+        self.F.shrink_to_fit();
+        self.V0.shrink_to_fit();
+        self.material.shrink_to_fit();
+        self.rho.shrink_to_fit();
+        self.sigma.shrink_to_fit();
+        self.c.shrink_to_fit();
+        self.cell.shrink_to_fit();
     }
 
     /// Recomputes each marker's cell and reorders all arrays by cell (a stable counting sort), so
@@ -180,6 +192,11 @@ impl<const D: usize> Markers<D> {
         self.cell_start.clear();
         self.cell_start.extend_from_slice(&s.count);
         s.perm.resize(n, 0);
+        // The reorder's buffers at their largest (every marker on a cycle) from the first sort:
+        // a step never allocates (7 bytes per marker).
+        reserve_total(&mut s.visited, n);
+        reserve_total(&mut s.cycles, n);
+        reserve_total(&mut s.cycle_start, n / 2 + 1);
         let mut identity = true;
         for i in 0..n {
             let c = self.cell[i] as usize;
@@ -191,16 +208,59 @@ impl<const D: usize> Markers<D> {
         if identity {
             return;
         }
-        let perm = &s.perm;
-        permute(&mut self.x, perm, &mut s.x);
-        permute(&mut self.X, perm, &mut s.X);
-        permute(&mut self.F, perm, &mut s.F);
-        permute(&mut self.V0, perm, &mut s.f64s);
-        permute(&mut self.rho, perm, &mut s.f64s);
-        permute(&mut self.c, perm, &mut s.f64s);
-        permute(&mut self.material, perm, &mut s.material);
-        permute(&mut self.sigma, perm, &mut s.sigma);
-        permute(&mut self.cell, perm, &mut s.cell);
+        // new[j] = old[perm[j]]: walk each cycle of the permutation once.
+        s.visited.clear();
+        s.visited.resize(n, false);
+        s.cycles.clear();
+        s.cycle_start.clear();
+        for i in 0..n {
+            if s.visited[i] || s.perm[i] as usize == i {
+                continue;
+            }
+            s.cycle_start.push(s.cycles.len() as u32);
+            let mut j = i;
+            while !s.visited[j] {
+                s.visited[j] = true;
+                s.cycles.push(j as u32);
+                j = s.perm[j] as usize;
+            }
+        }
+        s.cycle_start.push(s.cycles.len() as u32);
+        let (cycles, starts) = (&s.cycles, &s.cycle_start);
+        permute_cycles(&mut self.x, cycles, starts);
+        permute_cycles(&mut self.X, cycles, starts);
+        permute_cycles(&mut self.F, cycles, starts);
+        permute_cycles(&mut self.V0, cycles, starts);
+        permute_cycles(&mut self.rho, cycles, starts);
+        permute_cycles(&mut self.c, cycles, starts);
+        permute_cycles(&mut self.material, cycles, starts);
+        permute_cycles(&mut self.sigma, cycles, starts);
+        permute_cycles(&mut self.cell, cycles, starts);
+    }
+
+    /// Heap bytes held by the marker arrays, `cell_start` excluded (it is per cell): the state
+    /// itself and, separately, the sort's scratch (capacities, not lengths).
+    pub fn heap_bytes(&self) -> (usize, usize) {
+        fn b<T>(v: &Vec<T>) -> usize {
+            v.capacity() * std::mem::size_of::<T>()
+        }
+        let state = b(&self.x)
+            + b(&self.X)
+            + b(&self.F)
+            + b(&self.V0)
+            + b(&self.material)
+            + b(&self.rho)
+            + b(&self.sigma)
+            + b(&self.c)
+            + b(&self.cell);
+        let s = &self.scratch;
+        let scratch = b(&s.perm) + b(&s.visited) + b(&s.cycles) + b(&s.cycle_start);
+        (state, scratch)
+    }
+
+    /// Heap bytes of the per-cell index (`cell_start` and the sort's count).
+    pub fn cell_index_bytes(&self) -> usize {
+        (self.cell_start.capacity() + self.scratch.count.capacity()) * std::mem::size_of::<u32>()
     }
 
     /// Removes the markers for which `remove[i]` is true, keeping the order of the rest.
@@ -262,16 +322,116 @@ pub fn unravel_compact<const D: usize>(mesh: &Mesh<D>, k: usize) -> [usize; D] {
     idx
 }
 
-/// `v ← v[perm]`, gathered in parallel into `scratch` (which keeps its capacity) and swapped.
-fn permute<T: Copy + Send + Sync>(v: &mut Vec<T>, perm: &[u32], scratch: &mut Vec<T>) {
-    let Some(&first) = v.first() else {
-        return;
-    };
-    scratch.resize(perm.len(), first);
-    let src = &*v;
-    scratch
-        .par_iter_mut()
-        .zip(perm.par_iter())
-        .for_each(|(o, &p)| *o = src[p as usize]);
-    std::mem::swap(v, scratch);
+/// Capacity for at least `n` elements in all.
+fn reserve_total<T>(v: &mut Vec<T>, n: usize) {
+    if v.capacity() < n {
+        v.reserve_exact(n - v.len());
+    }
+}
+
+/// `v ← v[perm]` in place along the permutation's cycles (`cycles[starts[c]..starts[c+1]]` is
+/// the cycle j0 → perm[j0] → …): only the markers that change place move. The cycles are
+/// disjoint, so they run in parallel; the result does not depend on the thread count.
+fn permute_cycles<T: Copy + Send + Sync>(v: &mut [T], cycles: &[u32], starts: &[u32]) {
+    let ncycles = starts.len().saturating_sub(1);
+    let shared = SharedSlice(v.as_mut_ptr(), v.len());
+    (0..ncycles).into_par_iter().for_each(|c| {
+        let cycle = &cycles[starts[c] as usize..starts[c + 1] as usize];
+        // SAFETY: the cycles are disjoint sets of indices < len, so no two tasks touch the same
+        // element, and `v` outlives the loop.
+        unsafe {
+            let first = shared.read(cycle[0] as usize);
+            for w in cycle.windows(2) {
+                shared.write(w[0] as usize, shared.read(w[1] as usize));
+            }
+            shared.write(cycle[cycle.len() - 1] as usize, first);
+        }
+    });
+}
+
+/// A slice shared by tasks that write disjoint indices ([`permute_cycles`]).
+struct SharedSlice<T>(*mut T, usize);
+
+// SAFETY: used only for disjoint-index access from `permute_cycles`.
+unsafe impl<T: Send> Send for SharedSlice<T> {}
+unsafe impl<T: Send> Sync for SharedSlice<T> {}
+
+impl<T: Copy> SharedSlice<T> {
+    /// # Safety
+    /// `i < len` and no other task writes index `i` concurrently.
+    unsafe fn read(&self, i: usize) -> T {
+        assert!(i < self.1);
+        *self.0.add(i)
+    }
+
+    /// # Safety
+    /// `i < len` and no other task reads or writes index `i` concurrently.
+    unsafe fn write(&self, i: usize, x: T) {
+        assert!(i < self.1);
+        *self.0.add(i) = x;
+    }
+}
+
+#[cfg(test)]
+#[allow(non_snake_case)]
+mod tests {
+    use super::*;
+    use crate::material::MaterialModel;
+
+    /// The sort orders markers by cell, keeps the original order within a cell (stable), and
+    /// carries every field along; a second sort changes nothing. Checked against a plain
+    /// stable sort of the indices, on 1 and 2 threads.
+    #[test]
+    fn sort_is_a_stable_sort_by_cell_carrying_every_field() {
+        let mesh = Mesh::<2>::new([7, 5], Vector::<2>::zeros(), Vector::<2>::new(0.1, 0.2));
+        let mat = Material::new(MaterialModel::NeoHookean, 1.0e6, 0.3, 1000.0).unwrap();
+        let mut m = Markers::<2>::default();
+        let n = 300;
+        for i in 0..n {
+            let x = Vector::<2>::new(
+                0.7 * (0.5 + 0.5 * unit_hash(1, i, 0, 0)),
+                1.0 * (0.5 + 0.5 * unit_hash(1, i, 0, 1)),
+            );
+            let F = Matrix3::identity() * (1.0 + 1e-3 * i as f64);
+            m.push(
+                x,
+                x * 2.0,
+                F,
+                i as f64,
+                (i % 3) as u16,
+                &mat,
+                DensityHandling::Compressible,
+            );
+        }
+        let cell_of = |x: &Vector<2>| mesh.compact(mesh.cell_of(x));
+        let mut expected: Vec<usize> = (0..n).collect();
+        expected.sort_by_key(|&i| cell_of(&m.x[i]));
+        for threads in [1, 2] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let mut s = m.clone();
+            pool.install(|| s.sort_by_cell(&mesh));
+            for (j, &i) in expected.iter().enumerate() {
+                assert_eq!(s.x[j], m.x[i]);
+                assert_eq!(s.X[j], m.X[i]);
+                assert_eq!(s.F[j], m.F[i]);
+                assert_eq!(s.V0[j], m.V0[i]);
+                assert_eq!(s.material[j], m.material[i]);
+                assert_eq!(s.rho[j], m.rho[i]);
+                assert_eq!(s.sigma[j], m.sigma[i]);
+                assert_eq!(s.c[j], m.c[i]);
+                assert_eq!(s.cell[j] as usize, cell_of(&m.x[i]));
+            }
+            for k in 0..mesh.num_cells() {
+                for j in s.cell_start[k] as usize..s.cell_start[k + 1] as usize {
+                    assert_eq!(s.cell[j] as usize, k);
+                }
+            }
+            let once = s.x.clone();
+            pool.install(|| s.sort_by_cell(&mesh));
+            assert_eq!(s.x, once);
+        }
+    }
 }

@@ -13,9 +13,9 @@ use rayon::prelude::*;
 
 use crate::boundary::{mirror_scalar, mirror_stress, mirror_velocity, GhostMap, RegionCells};
 use crate::density::{new_velocity, start_density};
-use crate::diagnostics::{Diagnostics, PhaseTimes};
+use crate::diagnostics::{Diagnostics, MemoryUse, PhaseTimes};
 use crate::error::{SolverError, RUNAWAY_FACTOR};
-use crate::extension::{classify_band, extend_velocity, OCCUPIED, SOLID, VOID};
+use crate::extension::{classify_band, extend_velocity, ExtensionScratch, OCCUPIED, SOLID, VOID};
 use crate::flux::advection_residual;
 use crate::inflow::InflowFace;
 use crate::marker_update::{update_markers, velocity_gradient, MarkerUpdateInput};
@@ -124,7 +124,7 @@ pub struct Simulation<const D: usize> {
     v_new: Vec<Vector<D>>,
     rho_carried: Vec<f64>,
     status_scratch: Vec<u8>,
-    extension_scratch: Vec<bool>,
+    extension_scratch: ExtensionScratch,
     is_ghost: Vec<bool>,
     /// Adjoint stress force per padded cell (option `stress_force: adjoint`).
     force: Vec<Vector<D>>,
@@ -199,7 +199,7 @@ impl<const D: usize> Simulation<D> {
             v_new: vec![Vector::<D>::zeros(); n],
             rho_carried: vec![0.0; n],
             status_scratch: Vec::new(),
-            extension_scratch: Vec::new(),
+            extension_scratch: ExtensionScratch::default(),
             is_ghost: vec![true; len],
             force: Vec::new(),
             adjoint_scratch: AdjointScratch::default(),
@@ -386,6 +386,43 @@ impl<const D: usize> Simulation<D> {
         self.step += 1;
         self.dt_prev = Some(dt);
         Ok(())
+    }
+
+    /// Heap bytes of the simulation's structures, by what they scale with (capacities).
+    pub fn memory(&self) -> MemoryUse {
+        fn b<T>(v: &Vec<T>) -> usize {
+            v.capacity() * std::mem::size_of::<T>()
+        }
+        let (marker_state, marker_scratch) = self.markers.heap_bytes();
+        let cells = b(&self.rho)
+            + b(&self.v)
+            + b(&self.sigma)
+            + b(&self.c)
+            + b(&self.status)
+            + b(&self.grad_v)
+            + b(&self.samples)
+            + b(&self.residual)
+            + b(&self.residual_prev)
+            + b(&self.v_new)
+            + b(&self.rho_carried)
+            + b(&self.status_scratch)
+            + self.extension_scratch.heap_bytes()
+            + b(&self.is_ghost)
+            + b(&self.force)
+            + b(&self.mesh.interior)
+            + self.adjoint_scratch.heap_bytes()
+            + self.ghosts.heap_bytes()
+            + self.markers.cell_index_bytes();
+        let other = b(&self.region_cells.cells)
+            + b(&self.remove)
+            + b(&self.transfer_blocks)
+            + b(&self.history);
+        MemoryUse {
+            marker_state,
+            marker_scratch,
+            cells,
+            other,
+        }
     }
 
     /// Runs one phase of a step again on the current state, for the per-phase benchmarks: the

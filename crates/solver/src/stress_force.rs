@@ -35,6 +35,15 @@ pub struct AdjointScratch<const D: usize> {
     order: Vec<usize>,
 }
 
+impl<const D: usize> AdjointScratch<D> {
+    /// Heap bytes of the scratch.
+    pub fn heap_bytes(&self) -> usize {
+        self.s.capacity() * std::mem::size_of::<Tensor<D>>()
+            + self.layer.capacity() * 4
+            + self.order.capacity() * std::mem::size_of::<usize>()
+    }
+}
+
 /// Whether padded index `idx` is an interior cell.
 #[inline]
 fn interior_idx<const D: usize>(mesh: &Mesh<D>, idx: &[isize; D]) -> Option<[usize; D]> {
@@ -286,7 +295,7 @@ mod tests {
             |_, _| unreachable!(),
         );
         let mut grad = vec![Tensor::<D>::zeros(); mesh.len_pad];
-        let mut set = Vec::new();
+        let mut set = crate::extension::ExtensionScratch::default();
         velocity_gradient(&mesh, &v, &status, &is_ghost, &mut grad, &mut set);
         let power: f64 = (0..markers.len())
             .map(|p| {

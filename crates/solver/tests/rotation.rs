@@ -5,6 +5,7 @@
 //! The velocity field is held rigid here: a free elastic disc spinning under the full scheme is
 //! not stress-free (it needs centripetal tension and expands slightly), so only a prescribed rigid
 //! motion isolates the property of the F update.
+use mpfv_solver::extension::ExtensionScratch;
 use mpfv_solver::marker_update::{update_markers, velocity_gradient, MarkerUpdateInput};
 use mpfv_solver::markers::Markers;
 use mpfv_solver::material::{Material, MaterialModel};
@@ -33,7 +34,14 @@ fn spin(f_update: FUpdate) -> (f64, f64) {
     for &p in &mesh.interior {
         is_ghost[p] = false;
     }
-    velocity_gradient(&mesh, &v, &status, &is_ghost, &mut grad, &mut Vec::new());
+    velocity_gradient(
+        &mesh,
+        &v,
+        &status,
+        &is_ghost,
+        &mut grad,
+        &mut ExtensionScratch::default(),
+    );
     let mat = Material::new(MaterialModel::NeoHookean, 1e6, 0.3, 1000.0).unwrap();
     let mut m = Markers::<2>::default();
     let s = h / 2.0;

@@ -3,7 +3,9 @@
 //! at every solid and band cell is the exact rotation rate. (Regression: central differences
 //! across the surface read the constant extension and halved ∂v_x/∂y there, a spurious shear rate
 //! that made a cantilever 6.6 times too stiff.)
-use mpfv_solver::extension::{classify_band, extend_velocity, EXTEND, OCCUPIED, SOLID, VOID};
+use mpfv_solver::extension::{
+    classify_band, extend_velocity, ExtensionScratch, EXTEND, OCCUPIED, SOLID, VOID,
+};
 use mpfv_solver::marker_update::velocity_gradient;
 use mpfv_solver::mesh::{Mesh, Tensor, Vector};
 
@@ -30,9 +32,16 @@ fn rigid_rotation_gradient_is_exact_up_to_the_surface() {
         }
     }
     classify_band(&mesh, &mut status, &mut Vec::new());
-    extend_velocity(&mesh, &status, &mut v, &mut Vec::new());
+    extend_velocity(&mesh, &status, &mut v, &mut ExtensionScratch::default());
     let mut grad = vec![Tensor::<2>::zeros(); mesh.len_pad];
-    velocity_gradient(&mesh, &v, &status, &is_ghost, &mut grad, &mut Vec::new());
+    velocity_gradient(
+        &mesh,
+        &v,
+        &status,
+        &is_ghost,
+        &mut grad,
+        &mut ExtensionScratch::default(),
+    );
     let exact = Tensor::<2>::new(0.0, -omega, omega, 0.0);
     let mut checked = 0;
     for &p in &mesh.interior {

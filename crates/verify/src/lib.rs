@@ -6,6 +6,7 @@
 //! plots. It joins mpfv-solver and mpfv-analytic; neither knows the other.
 
 pub mod analysis;
+pub mod bench;
 pub mod case;
 pub mod fields;
 pub mod guard;
@@ -80,7 +81,7 @@ pub fn load_cases(dir: &Path) -> Result<Vec<Case>, CaseError> {
         .collect()
 }
 
-fn commit() -> Option<String> {
+pub(crate) fn commit() -> Option<String> {
     let out = std::process::Command::new("git")
         .args(["rev-parse", "--short=12", "HEAD"])
         .output()

@@ -466,6 +466,46 @@ where
     Ok(())
 }
 
+/// A case's error against run time: its first measure, the y label, and one (wall time s,
+/// error) series per variant (relative to the functional's reference when it has one). What the
+/// case's `error_vs_time` plot shows, and the benchmark's work-precision data.
+#[allow(clippy::type_complexity)]
+pub fn work_series(c: &CaseResult) -> Option<(String, String, Vec<(String, Vec<(f64, f64)>)>)> {
+    let measure = c.variants.first()?.analyses.first()?.measure.clone();
+    let reference = c.functional_references.get(&measure).map(|r| r.0);
+    let rel = |v: f64| match reference {
+        Some(r) => ((v - r) / r).abs(),
+        None => v,
+    };
+    let curves = c
+        .variants
+        .iter()
+        .enumerate()
+        .map(|(i, v)| {
+            let (_, e) = measure_series(c, i, &measure);
+            let t: Vec<f64> = v
+                .levels
+                .iter()
+                .filter(|l| {
+                    l.error.is_none()
+                        && (l.errors.contains_key(&measure) || l.functionals.contains_key(&measure))
+                })
+                .map(|l| l.run_time)
+                .collect();
+            (
+                v.name.clone(),
+                t.into_iter().zip(e).map(|(t, e)| (t, rel(e))).collect(),
+            )
+        })
+        .collect();
+    let ylab = if reference.is_some() {
+        format!("relative error of {measure}")
+    } else {
+        format!("relative {measure} error")
+    };
+    Some((measure, ylab, curves))
+}
+
 /// Writes `convergence`, `error_vs_time` and (1D) `profile` plots as SVG and PNG into `dir`.
 pub fn case_plots(dir: &Path, c: &CaseResult) -> Result<(), Box<dyn Error>> {
     register_font();
@@ -492,26 +532,11 @@ pub fn case_plots(dir: &Path, c: &CaseResult) -> Result<(), Box<dyn Error>> {
             }
         })
         .collect();
-    let work: Vec<Series> = c
-        .variants
-        .iter()
-        .enumerate()
-        .map(|(i, v)| {
-            let (_, e) = measure_series(c, i, &measure);
-            let t: Vec<f64> = v
-                .levels
-                .iter()
-                .filter(|l| {
-                    l.error.is_none()
-                        && (l.errors.contains_key(&measure) || l.functionals.contains_key(&measure))
-                })
-                .map(|l| l.run_time)
-                .collect();
-            Series {
-                label: v.name.clone(),
-                points: t.into_iter().zip(e).map(|(t, e)| (t, rel(e))).collect(),
-            }
-        })
+    let work: Vec<Series> = work_series(c)
+        .map(|(_, _, curves)| curves)
+        .unwrap_or_default()
+        .into_iter()
+        .map(|(label, points)| Series { label, points })
         .collect();
     let ylab = if reference.is_some() {
         format!("relative error of {measure}")
@@ -738,5 +763,45 @@ pub fn xy_plot(dir: &Path, stem: &str, plot: &XyPlot) -> Result<(), Box<dyn Erro
     xy_draw(SVGBackend::new(&svg, SIZE).into_drawing_area(), plot)?;
     let png = dir.join(format!("{stem}.png"));
     xy_draw(BitMapBackend::new(&png, SIZE).into_drawing_area(), plot)?;
+    Ok(())
+}
+
+/// Writes a log-log plot of labelled point series (lines with dots, no slope triangles) as
+/// `<stem>.svg` and `<stem>.png` in `dir`: the benchmark's work-precision and scaling plots.
+pub fn loglog_plot(
+    dir: &Path,
+    stem: &str,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    curves: &[(String, Vec<(f64, f64)>)],
+) -> Result<(), Box<dyn Error>> {
+    register_font();
+    std::fs::create_dir_all(dir)?;
+    let series: Vec<Series> = curves
+        .iter()
+        .map(|(label, points)| Series {
+            label: label.clone(),
+            points: points.clone(),
+        })
+        .collect();
+    let svg = dir.join(format!("{stem}.svg"));
+    loglog(
+        SVGBackend::new(&svg, SIZE).into_drawing_area(),
+        title,
+        x_label,
+        y_label,
+        &series,
+        false,
+    )?;
+    let png = dir.join(format!("{stem}.png"));
+    loglog(
+        BitMapBackend::new(&png, SIZE).into_drawing_area(),
+        title,
+        x_label,
+        y_label,
+        &series,
+        false,
+    )?;
     Ok(())
 }

@@ -290,7 +290,7 @@ fn field_errors<const D: usize>(
     (out, scales)
 }
 
-fn peak_memory() -> Option<u64> {
+pub(crate) fn peak_memory() -> Option<u64> {
     let s = std::fs::read_to_string("/proc/self/status").ok()?;
     let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
     line.split_whitespace()
@@ -300,7 +300,7 @@ fn peak_memory() -> Option<u64> {
         .map(|kb| kb * 1024)
 }
 
-fn reset_peak_memory() {
+pub(crate) fn reset_peak_memory() {
     // Linux ≥ 4.0: writing 5 resets the peak resident set size of the process.
     let _ = std::fs::write("/proc/self/clear_refs", "5");
 }

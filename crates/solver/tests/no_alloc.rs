@@ -1,0 +1,125 @@
+//! No allocation inside a step (issue 5): a counting global allocator around `Simulation::step`
+//! after warm-up, on 1 and 2 threads, for scenes that use the walls, the void band, gravity,
+//! periodic faces, the adjoint stress force and clamped regions. (The only test in this binary:
+//! the counter sees every thread of the process.)
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use mpfv_solver::{with_sim, AnySimulation, NoFields, Scene};
+
+struct Counting;
+
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+// SAFETY: forwards to the system allocator; only counts.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        System.alloc(layout)
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        System.dealloc(ptr, layout)
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        System.realloc(ptr, layout, new_size)
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// A periodic box filled with solid, moving diagonally (markers wrap across the faces).
+const PERIODIC_2D: &str = r#"{
+    "dimension": 2,
+    "domain": { "min": [0.0, 0.0], "max": [1.0, 1.0], "cells": [16, 16] },
+    "boundaries": { "x_min": "periodic", "x_max": "periodic",
+                    "y_min": "periodic", "y_max": "periodic" },
+    "bodies": [{ "shape": { "box": { "min": [0.0, 0.0], "max": [1.0, 1.0] } },
+                 "material": { "E": 1.0e6, "nu": 0.3, "rho0": 1000.0 },
+                 "velocity": [20.0, 10.0] }],
+    "end_time": 1.0
+}"#;
+
+fn scene(file: &str, cells: Option<usize>) -> Scene {
+    let path = format!(
+        "{}/../../verification/scenes/{file}",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let mut j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    if let Some(n) = cells {
+        let dim = j["dimension"].as_u64().unwrap() as usize;
+        j["domain"]["cells"] = serde_json::json!(vec![n; dim]);
+    }
+    Scene::from_json(&j.to_string()).unwrap()
+}
+
+/// Allocations during `steps` steps after `warm` warm-up steps.
+fn allocations_in_steps(
+    scene: &Scene,
+    pool: &rayon::ThreadPool,
+    warm: usize,
+    steps: usize,
+) -> usize {
+    pool.install(|| {
+        let mut sim = AnySimulation::new(scene, &NoFields).unwrap();
+        with_sim!(&mut sim, s => {
+            for _ in 0..warm {
+                let dt = s.stable_dt();
+                s.step(dt).unwrap();
+            }
+            let before = ALLOCATIONS.load(Ordering::SeqCst);
+            for _ in 0..steps {
+                let dt = s.stable_dt();
+                s.step(dt).unwrap();
+            }
+            ALLOCATIONS.load(Ordering::SeqCst) - before
+        })
+    })
+}
+
+#[test]
+fn a_step_does_not_allocate() {
+    let scenes = [
+        (
+            "bench_block_1d.json",
+            scene("bench_block_1d.json", Some(64)),
+        ),
+        (
+            "bench_block_2d.json",
+            scene("bench_block_2d.json", Some(24)),
+        ),
+        (
+            "bench_block_3d.json",
+            scene("bench_block_3d.json", Some(10)),
+        ),
+        ("periodic 2D", Scene::from_json(PERIODIC_2D).unwrap()),
+        ("cantilever_2d.json", scene("cantilever_2d.json", None)),
+    ];
+    // The pools live through the whole test: a pool's threads shutting down allocate, and the
+    // counter sees every thread.
+    let pools: Vec<rayon::ThreadPool> = [1, 2]
+        .iter()
+        .map(|&t| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(t)
+                .build()
+                .unwrap()
+        })
+        .collect();
+    let mut failures = Vec::new();
+    for (name, s) in &scenes {
+        for pool in &pools {
+            let threads = pool.current_num_threads();
+            let n = allocations_in_steps(s, pool, 5, 20);
+            if n > 0 {
+                failures.push(format!(
+                    "{name}, {threads} thread(s): {n} allocations in 20 steps"
+                ));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
