@@ -1,0 +1,99 @@
+//! What the step skips when a scene does not need it (issue 5), measured:
+//!
+//! - `body_force`: the time update of the 2D 256² benchmark block with gravity and without (the
+//!   body-force term is a branch per cell, not a pass).
+//! - `sparse`: a full step of the same 32 × 32-cell solid block (1,024 cells holding solid,
+//!   4,096 markers) in domains of 64², 128², 256² and 512² cells. With an active-cell set the
+//!   time would not grow with the domain; the growth is what the passes over every cell still
+//!   cost (transfer lookups of empty neighbours, classification, the time update, ghosts, the
+//!   velocity checks), printed per added empty cell.
+//!
+//! Measured (1 thread): time update 497 µs with gravity, 460 µs without (within the noise);
+//! sparse: 1.79, 2.11, 6.50, 27.1 ms per step for 64²…512², 98 ns per added empty cell-step at
+//! 512² (an occupied cell-step costs about 600 ns): there is no active-cell set yet, only
+//! per-cell early-outs.
+//!
+//! `cargo bench -p mpfv-solver --bench skip`
+
+use std::time::Instant;
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use mpfv_solver::{AnySimulation, NoFields, Phase, Scene};
+
+mod common;
+
+fn pool() -> rayon::ThreadPool {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap()
+}
+
+fn body_force(c: &mut Criterion) {
+    let with = common::scene(2, 256);
+    let mut j: serde_json::Value = serde_json::to_value(&with).unwrap();
+    j.as_object_mut().unwrap().remove("body_force");
+    let without = Scene::from_json(&j.to_string()).unwrap();
+    let mut group = c.benchmark_group("skip_body_force_2d_256^2_time_update");
+    group.sample_size(20);
+    let pool = pool();
+    for (name, scene) in [("gravity", &with), ("none", &without)] {
+        let mut sim = pool.install(|| AnySimulation::new(scene, &NoFields).unwrap());
+        pool.install(|| sim.step_toward(1.0, &mut |_| {}).unwrap());
+        let dt = sim.stable_dt();
+        group.bench_function(name, |b| {
+            b.iter(|| pool.install(|| sim.run_phase(Phase::TimeUpdate, dt).unwrap()))
+        });
+    }
+    group.finish();
+}
+
+/// The 2D benchmark block reduced to a 32 × 32-cell body in the middle of an n² domain.
+fn sparse_scene(n: usize) -> Scene {
+    let mut j: serde_json::Value = serde_json::to_value(common::scene(2, n)).unwrap();
+    let half = 16.0 / n as f64;
+    j["bodies"][0]["shape"]["box"]["min"] = serde_json::json!([0.5 - half, 0.5 - half]);
+    j["bodies"][0]["shape"]["box"]["max"] = serde_json::json!([0.5 + half, 0.5 + half]);
+    Scene::from_json(&j.to_string()).unwrap()
+}
+
+fn sparse(c: &mut Criterion) {
+    let mut group = c.benchmark_group("skip_sparse_2d_32^2_body_step");
+    group.sample_size(10);
+    let mut base: Option<(f64, usize)> = None;
+    let pool = pool();
+    let step = |sim: &mut AnySimulation| {
+        pool.install(|| sim.step_toward(1.0, &mut |_| {}).unwrap());
+    };
+    for n in [64, 128, 256, 512] {
+        let scene = sparse_scene(n);
+        let mut sim = pool.install(|| AnySimulation::new(&scene, &NoFields).unwrap());
+        let (cells, markers) = sim.sizes();
+        for _ in 0..3 {
+            step(&mut sim);
+        }
+        group.bench_function(format!("{n}^2_domain"), |b| b.iter(|| step(&mut sim)));
+        let reps = 20;
+        let t0 = Instant::now();
+        for _ in 0..reps {
+            step(&mut sim);
+        }
+        let per = t0.elapsed().as_secs_f64() / reps as f64;
+        let extra = match base {
+            Some((t, c0)) => format!(
+                ", {:.1} ns per added empty cell",
+                (per - t) * 1e9 / (cells - c0) as f64
+            ),
+            None => String::new(),
+        };
+        eprintln!(
+            "sparse: {n}^2 domain, {cells} cells, {markers} markers, 1 thread: {:.3} ms/step{extra}",
+            per * 1e3
+        );
+        base.get_or_insert((per, cells));
+    }
+    group.finish();
+}
+
+criterion_group!(benches, body_force, sparse);
+criterion_main!(benches);
