@@ -90,6 +90,16 @@ fn sparse(c: &mut Criterion) {
             "sparse: {n}^2 domain, {cells} cells, {markers} markers, 1 thread: {:.3} ms/step{extra}",
             per * 1e3
         );
+        let (t, steps) = (sim.timings(), sim.steps() as f64);
+        eprintln!(
+            "  per step: sort {:.3} ms, transfer {:.3}, boundaries {:.3}, residual {:.3}, update {:.3}, markers {:.3}",
+            t.sort / steps * 1e3,
+            t.transfer / steps * 1e3,
+            t.boundaries / steps * 1e3,
+            t.residual / steps * 1e3,
+            t.update / steps * 1e3,
+            t.markers / steps * 1e3
+        );
         base.get_or_insert((per, cells));
     }
     group.finish();

@@ -237,8 +237,8 @@ enum Failure {
     Hyperbolicity(f64),
 }
 
-/// A marker's new state: x, F, ρ, σ, c and its signal speed |v| + c.
-type NewState<const D: usize> = (Vector<D>, Matrix3<f64>, f64, Tensor<D>, f64, f64);
+/// A marker's new state: x, F, J, ρ, σ, c and its signal speed |v| + c.
+type NewState<const D: usize> = (Vector<D>, Matrix3<f64>, f64, f64, Tensor<D>, f64, f64);
 
 /// One marker's update from x and F (unchanged on failure).
 #[allow(non_snake_case)]
@@ -287,7 +287,7 @@ fn update_one<const D: usize>(
     if !(r.is_finite() && cp.is_finite() && s.iter().all(|v| v.is_finite())) {
         return Err(Failure::NonFinite("stress or density"));
     }
-    Ok((x_new, F_new, r, s, cp, v.norm() + cp))
+    Ok((x_new, F_new, J, r, s, cp, v.norm() + cp))
 }
 
 /// Advances every marker. Returns the largest signal speed `max_p(|v_p| + c_p)` for the next
@@ -301,13 +301,15 @@ pub fn update_markers<const D: usize>(
     let Markers {
         x,
         F,
+        V0,
+        volume,
         rho,
         sigma,
         c,
         material,
         ..
     } = m;
-    let material = &*material;
+    let (material, V0) = (&*material, &*V0);
     let first_failure = AtomicUsize::new(usize::MAX);
     let speed = x
         .par_iter_mut()
@@ -315,13 +317,15 @@ pub fn update_markers<const D: usize>(
         .zip(rho.par_iter_mut())
         .zip(sigma.par_iter_mut())
         .zip(c.par_iter_mut())
+        .zip(volume.par_iter_mut())
         .enumerate()
-        .map(|(i, ((((x, F), rho), sigma), c))| {
+        .map(|(i, (((((x, F), rho), sigma), c), vol))| {
             let mat = &inp.materials[material[i] as usize];
             match update_one(inp, mat, x, F) {
-                Ok((x_new, F_new, r, s, cp, speed)) => {
+                Ok((x_new, F_new, J, r, s, cp, speed)) => {
                     *x = x_new;
                     *F = F_new;
+                    *vol = J * V0[i];
                     *rho = r;
                     *sigma = s;
                     *c = cp;

@@ -23,6 +23,9 @@ pub struct Markers<const D: usize> {
     pub F: Vec<Matrix3<f64>>,
     /// Reference volumes V0 (m^D).
     pub V0: Vec<f64>,
+    /// Current volumes `J V0 = det(F) V0` (m^D), kept with F (the transfer's volume fraction
+    /// reads it nine times per marker in 2D).
+    pub volume: Vec<f64>,
     /// Material index into the simulation's material table.
     pub material: Vec<u16>,
     /// Density ρ = ρ0 / J (kg/m³), or ρ0 under incompressible density handling.
@@ -110,6 +113,7 @@ impl<const D: usize> Markers<D> {
         self.X.push(X);
         self.F.push(F);
         self.V0.push(V0);
+        self.volume.push(F.determinant() * V0);
         self.material.push(material_index);
         self.rho.push(rho);
         self.sigma.push(sigma);
@@ -159,6 +163,7 @@ impl<const D: usize> Markers<D> {
         self.X.shrink_to_fit();
         self.F.shrink_to_fit();
         self.V0.shrink_to_fit();
+        self.volume.shrink_to_fit();
         self.material.shrink_to_fit();
         self.rho.shrink_to_fit();
         self.sigma.shrink_to_fit();
@@ -231,6 +236,7 @@ impl<const D: usize> Markers<D> {
         permute_cycles(&mut self.X, cycles, starts);
         permute_cycles(&mut self.F, cycles, starts);
         permute_cycles(&mut self.V0, cycles, starts);
+        permute_cycles(&mut self.volume, cycles, starts);
         permute_cycles(&mut self.rho, cycles, starts);
         permute_cycles(&mut self.c, cycles, starts);
         permute_cycles(&mut self.material, cycles, starts);
@@ -248,6 +254,7 @@ impl<const D: usize> Markers<D> {
             + b(&self.X)
             + b(&self.F)
             + b(&self.V0)
+            + b(&self.volume)
             + b(&self.material)
             + b(&self.rho)
             + b(&self.sigma)
@@ -279,6 +286,7 @@ impl<const D: usize> Markers<D> {
         retain(&mut self.X, remove);
         retain(&mut self.F, remove);
         retain(&mut self.V0, remove);
+        retain(&mut self.volume, remove);
         retain(&mut self.material, remove);
         retain(&mut self.rho, remove);
         retain(&mut self.sigma, remove);
@@ -418,6 +426,7 @@ mod tests {
                 assert_eq!(s.X[j], m.X[i]);
                 assert_eq!(s.F[j], m.F[i]);
                 assert_eq!(s.V0[j], m.V0[i]);
+                assert_eq!(s.volume[j], m.volume[i]);
                 assert_eq!(s.material[j], m.material[i]);
                 assert_eq!(s.rho[j], m.rho[i]);
                 assert_eq!(s.sigma[j], m.sigma[i]);

@@ -153,134 +153,165 @@ pub fn markers_to_mesh<const D: usize>(
             mesh.n[d] as f64
         }));
     let eps = 1e-12 * mesh.h_min();
-    out.par_iter_mut().enumerate().for_each(|(k, out)| {
-        let idx = unravel_compact(mesh, k);
-        let xc = {
-            let mut x = mesh.origin;
-            for d in 0..D {
-                x[d] += (idx[d] as f64 + 0.5) * mesh.h[d];
-            }
-            x
-        };
-        let mut wsum = 0.0;
-        let mut rho = 0.0;
-        let mut rho0 = 0.0;
-        let mut sigma = Tensor::<D>::zeros();
-        let mut c = 0.0;
-        let mut exact: Option<usize> = None;
-        let mut vol = 0.0;
-        let mut near = false;
-        // Whether every cell of the hat support (3^D block, mirrored or wrapped) holds markers.
-        let mut support_full = true;
-        // Iterate the neighbour cells that can hold a marker within R or the hat support.
-        'blocks: for &(offset, hat_block) in ctx.blocks {
-            let mut nb = [0usize; D];
-            let mut shift = nalgebra::SVector::<f64, D>::zeros();
-            let mut mirror: [Option<f64>; D] = [None; D];
-            for d in 0..D {
-                let o = offset[d];
-                let mut j = idx[d] as isize + o;
-                let n = mesh.n[d] as isize;
-                if j < 0 || j >= n {
-                    if !ctx.periodic[d] {
-                        if o.abs() > 1 {
-                            continue 'blocks;
-                        }
-                        // Beyond a non-periodic face, the hat sees the mirror images of the
-                        // markers next to the face (volume fraction only; see the module doc).
-                        j = if j < 0 { -1 - j } else { 2 * n - 1 - j };
-                        mirror[d] = Some(if o < 0 {
-                            mesh.origin[d]
-                        } else {
-                            mesh.origin[d] + extent[d]
-                        });
-                    } else {
-                        // A marker in the wrapped cell sits one period away from this centre.
-                        let wraps = j.div_euclid(n);
-                        j = j.rem_euclid(n);
-                        shift[d] = wraps as f64 * extent[d];
-                    }
-                }
-                nb[d] = j as usize;
-            }
-            let kc = mesh.compact(nb);
-            let (s, e) = (
-                markers.cell_start[kc] as usize,
-                markers.cell_start[kc + 1] as usize,
-            );
-            if hat_block && s == e {
-                support_full = false;
-            }
-            let mirrored = mirror.iter().any(Option::is_some);
-            for p in s..e {
-                let mut xp = markers.x[p] + shift;
-                for d in 0..D {
-                    if let Some(face) = mirror[d] {
-                        xp[d] = 2.0 * face - xp[d];
-                    }
-                }
-                let dx = xp - xc;
-                if hat_block {
-                    let mut hat = 1.0;
+    let max_offset = ctx
+        .blocks
+        .iter()
+        .flat_map(|(o, _)| o.iter().map(|x| x.unsigned_abs()))
+        .max()
+        .unwrap_or(0);
+    let compact_stride: [isize; D] =
+        std::array::from_fn(|d| mesh.n[..d].iter().product::<usize>() as isize);
+    // Row by row (axis 0 fastest): one index division per row, not per cell.
+    let row = mesh.n[0];
+    out.par_chunks_mut(row)
+        .enumerate()
+        .for_each(|(row_index, out_row)| {
+            let row_idx = unravel_compact(mesh, row_index * row);
+            for (i, out) in out_row.iter_mut().enumerate() {
+                let k = row_index * row + i;
+                let mut idx = row_idx;
+                idx[0] = i;
+                let xc = {
+                    let mut x = mesh.origin;
                     for d in 0..D {
-                        hat *= (1.0 - dx[d].abs() / mesh.h[d]).max(0.0);
+                        x[d] += (idx[d] as f64 + 0.5) * mesh.h[d];
                     }
-                    if hat > 0.0 {
-                        near = true;
-                        vol += markers.F[p].determinant() * markers.V0[p] * hat;
+                    x
+                };
+                let mut wsum = 0.0;
+                let mut rho = 0.0;
+                let mut rho0 = 0.0;
+                let mut sigma = Tensor::<D>::zeros();
+                let mut c = 0.0;
+                let mut exact: Option<usize> = None;
+                let mut vol = 0.0;
+                let mut near = false;
+                // Whether every cell of the hat support (3^D block, mirrored or wrapped) holds markers.
+                let mut support_full = true;
+                // Iterate the neighbour cells that can hold a marker within R or the hat support.
+                // Cells at least `max_offset` from every face see no wrap and no mirror: their
+                // neighbours are plain compact-index offsets (the fast path; empty cells cost little).
+                let inside =
+                    (0..D).all(|d| idx[d] >= max_offset && idx[d] + max_offset < mesh.n[d]);
+                'blocks: for &(offset, hat_block) in ctx.blocks {
+                    let mut shift = nalgebra::SVector::<f64, D>::zeros();
+                    let mut mirror: [Option<f64>; D] = [None; D];
+                    let kc = if inside {
+                        let mut kc = k as isize;
+                        for d in 0..D {
+                            kc += offset[d] * compact_stride[d];
+                        }
+                        kc as usize
+                    } else {
+                        let mut nb = [0usize; D];
+                        for d in 0..D {
+                            let o = offset[d];
+                            let mut j = idx[d] as isize + o;
+                            let n = mesh.n[d] as isize;
+                            if j < 0 || j >= n {
+                                if !ctx.periodic[d] {
+                                    if o.abs() > 1 {
+                                        continue 'blocks;
+                                    }
+                                    // Beyond a non-periodic face, the hat sees the mirror images of the
+                                    // markers next to the face (volume fraction only; see the module doc).
+                                    j = if j < 0 { -1 - j } else { 2 * n - 1 - j };
+                                    mirror[d] = Some(if o < 0 {
+                                        mesh.origin[d]
+                                    } else {
+                                        mesh.origin[d] + extent[d]
+                                    });
+                                } else {
+                                    // A marker in the wrapped cell sits one period away from this centre.
+                                    let wraps = j.div_euclid(n);
+                                    j = j.rem_euclid(n);
+                                    shift[d] = wraps as f64 * extent[d];
+                                }
+                            }
+                            nb[d] = j as usize;
+                        }
+                        mesh.compact(nb)
+                    };
+                    let (s, e) = (
+                        markers.cell_start[kc] as usize,
+                        markers.cell_start[kc + 1] as usize,
+                    );
+                    if hat_block && s == e {
+                        support_full = false;
+                    }
+                    let mirrored = mirror.iter().any(Option::is_some);
+                    for p in s..e {
+                        let mut xp = markers.x[p] + shift;
+                        for d in 0..D {
+                            if let Some(face) = mirror[d] {
+                                xp[d] = 2.0 * face - xp[d];
+                            }
+                        }
+                        let dx = xp - xc;
+                        if hat_block {
+                            let mut hat = 1.0;
+                            for d in 0..D {
+                                hat *= (1.0 - dx[d].abs() / mesh.h[d]).max(0.0);
+                            }
+                            if hat > 0.0 {
+                                near = true;
+                                vol += markers.volume[p] * hat;
+                            }
+                        }
+                        if mirrored {
+                            continue;
+                        }
+                        let dist = dx.norm();
+                        if dist < eps {
+                            exact.get_or_insert(p);
+                            continue;
+                        }
+                        if let Some(w) =
+                            idw_weight(ctx.options.weight, dist, r, ctx.options.exponent)
+                        {
+                            near = true;
+                            wsum += w;
+                            rho += w * markers.rho[p];
+                            rho0 += w * materials[markers.material[p] as usize].rho0;
+                            sigma += markers.sigma[p] * w;
+                            c += w * markers.c[p];
+                        }
                     }
                 }
-                if mirrored {
-                    continue;
-                }
-                let dist = dx.norm();
-                if dist < eps {
-                    exact.get_or_insert(p);
-                    continue;
-                }
-                if let Some(w) = idw_weight(ctx.options.weight, dist, r, ctx.options.exponent) {
-                    near = true;
-                    wsum += w;
-                    rho += w * markers.rho[p];
-                    rho0 += w * materials[markers.material[p] as usize].rho0;
-                    sigma += markers.sigma[p] * w;
-                    c += w * markers.c[p];
-                }
+                let phi = match ctx.volume_fraction {
+                    VolumeFraction::Volume if support_full => 1.0,
+                    VolumeFraction::Volume => (vol / vc).min(1.0),
+                    VolumeFraction::Count => {
+                        let s = markers.cell_start[k] as usize;
+                        let e = markers.cell_start[k + 1] as usize;
+                        ((e - s) as f64 / per_cell).min(1.0)
+                    }
+                };
+                *out = if let Some(p) = exact {
+                    CellSample {
+                        phi,
+                        rho_bar: markers.rho[p],
+                        rho0_bar: materials[markers.material[p] as usize].rho0,
+                        sigma_bar: markers.sigma[p],
+                        c_bar: markers.c[p],
+                        near: true,
+                    }
+                } else if wsum > 0.0 {
+                    CellSample {
+                        phi,
+                        rho_bar: rho / wsum,
+                        rho0_bar: rho0 / wsum,
+                        sigma_bar: sigma / wsum,
+                        c_bar: c / wsum,
+                        near,
+                    }
+                } else {
+                    CellSample {
+                        phi,
+                        near,
+                        ..Default::default()
+                    }
+                };
             }
-        }
-        let phi = match ctx.volume_fraction {
-            VolumeFraction::Volume if support_full => 1.0,
-            VolumeFraction::Volume => (vol / vc).min(1.0),
-            VolumeFraction::Count => {
-                let s = markers.cell_start[k] as usize;
-                let e = markers.cell_start[k + 1] as usize;
-                ((e - s) as f64 / per_cell).min(1.0)
-            }
-        };
-        *out = if let Some(p) = exact {
-            CellSample {
-                phi,
-                rho_bar: markers.rho[p],
-                rho0_bar: materials[markers.material[p] as usize].rho0,
-                sigma_bar: markers.sigma[p],
-                c_bar: markers.c[p],
-                near: true,
-            }
-        } else if wsum > 0.0 {
-            CellSample {
-                phi,
-                rho_bar: rho / wsum,
-                rho0_bar: rho0 / wsum,
-                sigma_bar: sigma / wsum,
-                c_bar: c / wsum,
-                near,
-            }
-        } else {
-            CellSample {
-                phi,
-                near,
-                ..Default::default()
-            }
-        };
-    });
+        });
 }

@@ -6,7 +6,8 @@
 //! 2. Scaling: time per step of the benchmark block (`verification/scenes/bench_block_2d.json`,
 //!    `bench_block_3d.json`) from 64² to 1024² cells in 2D and 32³ to 128³ in 3D (quick: up to
 //!    256² and 32³), with the cost per cell-step and per marker-step.
-//! 3. Threads: the 2D 256² block (and 3D 32³) on 1 and on `threads` threads.
+//! 3. Threads: the 2D 256² block (and 3D 32³) on 1 and on `threads` threads, the fastest of
+//!    three runs each.
 //! 4. Memory: the structures' own sizes (capacities, per marker and per cell) and the peak
 //!    resident set over each scaling run (its growth over the resident set before the run).
 //!
@@ -229,13 +230,22 @@ pub fn run_bench(opts: &BenchOptions) -> Result<BenchReport, String> {
             .map_err(|e| format!("writing bench.json: {e}"))
     };
 
-    // 3. Threads first (the headline numbers), then 2. scaling, then 1. the suite.
+    // 3. Threads first (the headline numbers), then 2. scaling, then 1. the suite. The
+    //    thread comparison times each thread count three times and keeps the fastest run:
+    //    this machine's timings vary by 10–20% from run to run.
     for (dim, n) in [(2, 256), (3, 32)] {
         for threads in [1, opts.threads] {
             if cancel.load(Ordering::Relaxed) {
                 break;
             }
-            let t = time_scene(&bench_scene(&opts.scenes_dir, dim, n)?, threads)?;
+            let scene = bench_scene(&opts.scenes_dir, dim, n)?;
+            let mut t = time_scene(&scene, threads)?;
+            for _ in 0..2 {
+                let again = time_scene(&scene, threads)?;
+                if again.seconds_per_step < t.seconds_per_step {
+                    t = again;
+                }
+            }
             say(&format!(
                 "threads: {dim}D {n}^{dim}, {threads} thread(s): {:.2} ms/step, {:.2} M marker-steps/s",
                 t.seconds_per_step * 1e3,
