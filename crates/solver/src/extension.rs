@@ -12,7 +12,9 @@
 //! each `EXTEND` cell takes the mean velocity of its face neighbours set in earlier layers: a
 //! Jacobi sweep that does not depend on the order cells are visited in.
 
-use crate::mesh::{Mesh, Vector};
+use rayon::prelude::*;
+
+use crate::mesh::{Mesh, Vector, GHOST};
 
 /// A cell with φ below the threshold beyond the band.
 pub const VOID: u8 = 0;
@@ -27,29 +29,40 @@ pub const OCCUPIED: u8 = 3;
 pub const BAND_LAYERS: usize = 2;
 
 /// Turns a status array of `SOLID` / `OCCUPIED` (0 < φ < threshold) / `VOID` into `SOLID` /
-/// `EXTEND` / `VOID` (in place on the padded array; ghosts are read as they are). Serial: the
-/// scan is a byte compare per cell, and it allocates nothing once `scratch` has grown.
+/// `EXTEND` / `VOID` (in place on the padded array; ghosts are read as they are). Row by row in
+/// parallel; it allocates nothing once `scratch` has grown.
 pub fn classify_band<const D: usize>(mesh: &Mesh<D>, status: &mut [u8], scratch: &mut Vec<u8>) {
-    for &p in &mesh.interior {
-        if status[p] == OCCUPIED {
-            status[p] = EXTEND;
+    let (n0, np0) = (mesh.n[0], mesh.n_pad[0]);
+    status.par_chunks_mut(np0).enumerate().for_each(|(r, row)| {
+        if mesh.interior_row(r).is_some() {
+            for st in &mut row[GHOST..GHOST + n0] {
+                if *st == OCCUPIED {
+                    *st = EXTEND;
+                }
+            }
         }
-    }
+    });
     // `holds solid` = SOLID or EXTEND at this point; grow the band from those.
     for _ in 0..BAND_LAYERS {
         scratch.clear();
         scratch.extend_from_slice(status);
         let snapshot = &*scratch;
-        for &p in &mesh.interior {
-            if snapshot[p] == VOID
-                && (0..D).any(|a| {
-                    let s = mesh.stride[a];
-                    snapshot[p - s] != VOID || snapshot[p + s] != VOID
-                })
-            {
-                status[p] = EXTEND;
+        status.par_chunks_mut(np0).enumerate().for_each(|(r, row)| {
+            if mesh.interior_row(r).is_none() {
+                return;
             }
-        }
+            for q in GHOST..GHOST + n0 {
+                let p = r * np0 + q;
+                if snapshot[p] == VOID
+                    && (0..D).any(|a| {
+                        let s = mesh.stride[a];
+                        snapshot[p - s] != VOID || snapshot[p + s] != VOID
+                    })
+                {
+                    row[q] = EXTEND;
+                }
+            }
+        });
     }
 }
 
@@ -96,8 +109,11 @@ pub fn extend_field<const D: usize, T>(
     T: Copy + Send + Sync + std::ops::Add<Output = T> + std::ops::Mul<f64, Output = T>,
 {
     let ExtensionScratch { layer, pending } = scratch;
-    layer.clear();
-    layer.extend(status.iter().map(|&s| if s == SOLID { 0 } else { UNSET }));
+    layer.resize(status.len(), UNSET);
+    layer
+        .par_iter_mut()
+        .zip(status.par_iter())
+        .for_each(|(l, &s)| *l = if s == SOLID { 0 } else { UNSET });
     pending.clear();
     pending.extend(
         mesh.interior
@@ -134,9 +150,16 @@ pub fn extend_field<const D: usize, T>(
         }
         l += 1;
     }
-    for &p in &mesh.interior {
-        if layer[p] == UNSET {
-            f[p] = zero;
+    let (n0, np0) = (mesh.n[0], mesh.n_pad[0]);
+    let layer = &*layer;
+    f.par_chunks_mut(np0).enumerate().for_each(|(r, row)| {
+        if mesh.interior_row(r).is_none() {
+            return;
         }
-    }
+        for q in GHOST..GHOST + n0 {
+            if layer[r * np0 + q] == UNSET {
+                row[q] = zero;
+            }
+        }
+    });
 }

@@ -94,6 +94,28 @@ impl<const D: usize> Mesh<D> {
         out
     }
 
+    /// Padded storage splits into rows of `n_pad[0]` cells along axis 0. For padded row `r`
+    /// that holds interior cells, the compact index of its first interior cell (at padded
+    /// position `GHOST` in the row); `None` for rows in the ghost layers. Loops over the padded
+    /// arrays row by row in parallel (`par_chunks_mut(n_pad[0])`) use it to find the compact
+    /// index of each interior cell without a division per cell.
+    #[inline]
+    pub fn interior_row(&self, r: usize) -> Option<usize> {
+        let mut rem = r;
+        let mut k = 0;
+        let mut s = self.n[0];
+        for d in 1..D {
+            let j = rem % self.n_pad[d];
+            rem /= self.n_pad[d];
+            if j < GHOST || j >= self.n[d] + GHOST {
+                return None;
+            }
+            k += (j - GHOST) * s;
+            s *= self.n[d];
+        }
+        Some(k)
+    }
+
     /// Whether padded cell `p` is in the outermost ghost layer (no neighbour beyond it).
     #[inline]
     pub fn in_outer_layer(&self, p: usize) -> bool {
@@ -151,3 +173,30 @@ impl<const D: usize> Mesh<D> {
 pub type Vector<const D: usize> = SVector<f64, D>;
 /// D×D matrix alias.
 pub type Tensor<const D: usize> = nalgebra::SMatrix<f64, D, D>;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `interior_row` gives the compact index of every interior cell from its padded row, in 1D,
+    /// 2D and 3D, and `None` exactly for the rows without interior cells.
+    #[test]
+    fn interior_rows_map_to_compact_indices() {
+        fn check<const D: usize>(n: [usize; D]) {
+            let mesh = Mesh::<D>::new(n, SVector::zeros(), SVector::repeat(0.1));
+            let np0 = mesh.n_pad[0];
+            let mut rows_with_interior = vec![false; mesh.len_pad / np0];
+            for (k, &p) in mesh.interior.iter().enumerate() {
+                let (r, i) = (p / np0, p % np0 - GHOST);
+                assert_eq!(mesh.interior_row(r), Some(k - i), "{D}D cell {k}");
+                rows_with_interior[r] = true;
+            }
+            for (r, has) in rows_with_interior.iter().enumerate() {
+                assert_eq!(mesh.interior_row(r).is_some(), *has, "{D}D row {r}");
+            }
+        }
+        check::<1>([7]);
+        check::<2>([5, 3]);
+        check::<3>([4, 3, 2]);
+    }
+}

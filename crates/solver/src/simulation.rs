@@ -21,7 +21,7 @@ use crate::inflow::InflowFace;
 use crate::marker_update::{update_markers, velocity_gradient, MarkerUpdateInput};
 use crate::markers::{block, unravel_compact, Markers};
 use crate::material::Material;
-use crate::mesh::{Mesh, Tensor, Vector};
+use crate::mesh::{Mesh, Tensor, Vector, GHOST};
 use crate::par;
 use crate::scene::{
     BodyForce, DensityHandling, Face, StressForce, ValidScene, ValidShape, FACE_NAMES,
@@ -324,15 +324,27 @@ impl<const D: usize> Simulation<D> {
         self.transfer();
         let t2 = Instant::now();
         let void_fraction = self.scene.scheme.void_fraction;
-        for (k, &p) in self.mesh.interior.iter().enumerate() {
-            let s = &self.samples[k];
-            self.status[p] = if s.phi >= void_fraction {
-                SOLID
-            } else if s.phi > 0.0 {
-                OCCUPIED
-            } else {
-                VOID
-            };
+        {
+            let (mesh, samples) = (&self.mesh, &self.samples);
+            let (n0, np0) = (mesh.n[0], mesh.n_pad[0]);
+            self.status
+                .par_chunks_mut(np0)
+                .enumerate()
+                .for_each(|(r, row)| {
+                    let Some(k0) = mesh.interior_row(r) else {
+                        return;
+                    };
+                    for i in 0..n0 {
+                        let phi = samples[k0 + i].phi;
+                        row[GHOST + i] = if phi >= void_fraction {
+                            SOLID
+                        } else if phi > 0.0 {
+                            OCCUPIED
+                        } else {
+                            VOID
+                        };
+                    }
+                });
         }
         // Ghost status: copied across periodic faces, void elsewhere.
         self.ghosts.fill(
@@ -378,8 +390,14 @@ impl<const D: usize> Simulation<D> {
         let tu = Instant::now();
         self.time_update(t, dt);
         std::mem::swap(&mut self.residual, &mut self.residual_prev);
-        for (k, &p) in self.mesh.interior.iter().enumerate() {
-            self.v[p] = self.v_new[k];
+        {
+            let (mesh, v_new) = (&self.mesh, &self.v_new);
+            let (n0, np0) = (mesh.n[0], mesh.n_pad[0]);
+            self.v.par_chunks_mut(np0).enumerate().for_each(|(r, row)| {
+                if let Some(k0) = mesh.interior_row(r) {
+                    row[GHOST..GHOST + n0].copy_from_slice(&v_new[k0..k0 + n0]);
+                }
+            });
         }
         self.timings.update += tu.elapsed().as_secs_f64();
 
@@ -501,16 +519,32 @@ impl<const D: usize> Simulation<D> {
     /// Step 1's mesh fields from the transfer: ρ, σ (zero outside solid), c, and their ghosts.
     fn load_mesh_fields(&mut self, t: f64) {
         let handling = self.scene.scheme.density;
-        for (k, &p) in self.mesh.interior.iter().enumerate() {
-            let s = &self.samples[k];
-            self.rho[p] = start_density(handling, s, self.rho_carried[k]);
-            // Void (φ below the void fraction) carries no stress (DESIGN.md §3).
-            self.sigma[p] = if self.status[p] == SOLID {
-                s.sigma_bar * s.phi
-            } else {
-                Tensor::<D>::zeros()
-            };
-            self.c[p] = s.c_bar;
+        {
+            let (mesh, samples, carried) = (&self.mesh, &self.samples, &self.rho_carried);
+            let (n0, np0) = (mesh.n[0], mesh.n_pad[0]);
+            let status = &self.status;
+            self.rho
+                .par_chunks_mut(np0)
+                .zip(self.sigma.par_chunks_mut(np0))
+                .zip(self.c.par_chunks_mut(np0))
+                .enumerate()
+                .for_each(|(r, ((rho, sigma), c))| {
+                    let Some(k0) = mesh.interior_row(r) else {
+                        return;
+                    };
+                    for i in 0..n0 {
+                        let (k, q) = (k0 + i, GHOST + i);
+                        let s = &samples[k];
+                        rho[q] = start_density(handling, s, carried[k]);
+                        // Void (φ below the void fraction) carries no stress (DESIGN.md §3).
+                        sigma[q] = if status[r * np0 + q] == SOLID {
+                            s.sigma_bar * s.phi
+                        } else {
+                            Tensor::<D>::zeros()
+                        };
+                        c[q] = s.c_bar;
+                    }
+                });
         }
         let mat = self.face_material;
         let (mesh, faces) = (&self.mesh, &self.scene.faces);
@@ -625,8 +659,10 @@ impl<const D: usize> Simulation<D> {
             &mut self.extension_scratch,
         );
         self.fill_velocity_ghosts(t + dt);
-        if let Some(k) = (0..self.mesh.num_cells())
-            .find(|&k| !self.v[self.mesh.interior[k]].iter().all(|x| x.is_finite()))
+        let (mesh, v) = (&self.mesh, &self.v);
+        if let Some(k) = (0..mesh.num_cells())
+            .into_par_iter()
+            .find_first(|&k| !v[mesh.interior[k]].iter().all(|x| x.is_finite()))
         {
             let p = self.mesh.interior[k];
             return Err(SolverError::NonFiniteCell {
@@ -670,6 +706,10 @@ impl<const D: usize> Simulation<D> {
     /// Markers past a face: wrapped (periodic), removed (outflow, prescribed) or an error (walls).
     fn cross_faces(&mut self, t: f64) -> Result<(), SolverError> {
         let (lo, hi) = (self.scene.domain_min, self.scene.domain_max);
+        let outside = |x: &Vector<D>| (0..D).any(|a| x[a] < lo[a] || x[a] >= hi[a]);
+        if !self.markers.x.par_iter().any(outside) {
+            return Ok(());
+        }
         let n = self.markers.len();
         self.remove.clear();
         self.remove.resize(n, false);

@@ -6,8 +6,11 @@
 //! 2. Scaling: time per step of the benchmark block (`verification/scenes/bench_block_2d.json`,
 //!    `bench_block_3d.json`) from 64² to 1024² cells in 2D and 32³ to 128³ in 3D (quick: up to
 //!    256² and 32³), with the cost per cell-step and per marker-step.
-//! 3. Threads: the 2D 256² block (and 3D 32³) on 1 and on `threads` threads, the fastest of
-//!    three runs each.
+//! 3. Threads: the 2D 256² block (and 3D 32³) on 1 and on `threads` threads.
+//!
+//! Every timing is the fastest of three blocks of steps (after two warm-up steps), each block
+//! about three million marker-steps (3 to 50 steps): timings on a shared 2-core machine vary by
+//! 10–20% from run to run.
 //! 4. Memory: the structures' own sizes (capacities, per marker and per cell) and the peak
 //!    resident set over each scaling run (its growth over the resident set before the run).
 //!
@@ -73,7 +76,7 @@ pub struct Timing {
     pub markers: usize,
     /// Threads.
     pub threads: usize,
-    /// Steps timed (after two warm-up steps).
+    /// Steps per timed block (three blocks after two warm-up steps; the fastest is kept).
     pub steps: u64,
     /// Wall time per step (s).
     pub seconds_per_step: f64,
@@ -147,8 +150,8 @@ pub fn bench_scene(dir: &Path, dim: usize, n: usize) -> Result<Scene, String> {
     Scene::from_json(&j.to_string()).map_err(|e| format!("{}: {e}", path.display()))
 }
 
-/// Builds the scene on `threads` threads, takes two warm-up steps, then times enough steps for
-/// about three million marker-steps (at least 3, at most 50).
+/// Builds the scene on `threads` threads, takes two warm-up steps, then times three blocks of
+/// about three million marker-steps each (at least 3, at most 50 steps) and keeps the fastest.
 pub fn time_scene(scene: &Scene, threads: usize) -> Result<Timing, String> {
     let pool = crate::pool(threads)?;
     pool.install(|| {
@@ -166,11 +169,15 @@ pub fn time_scene(scene: &Scene, threads: usize) -> Result<Timing, String> {
         step(&mut sim)?;
         step(&mut sim)?;
         let steps = (3.0e6 / markers.max(1) as f64).ceil().clamp(3.0, 50.0) as u64;
-        let t0 = Instant::now();
-        for _ in 0..steps {
-            step(&mut sim)?;
+        // Three blocks of steps, the fastest kept: this machine's timings vary by 10–20%.
+        let mut per = f64::INFINITY;
+        for _ in 0..3 {
+            let t0 = Instant::now();
+            for _ in 0..steps {
+                step(&mut sim)?;
+            }
+            per = per.min(t0.elapsed().as_secs_f64() / steps as f64);
         }
-        let per = t0.elapsed().as_secs_f64() / steps as f64;
         let memory = sim.memory();
         let peak = crate::study::peak_memory();
         Ok(Timing {
@@ -230,22 +237,13 @@ pub fn run_bench(opts: &BenchOptions) -> Result<BenchReport, String> {
             .map_err(|e| format!("writing bench.json: {e}"))
     };
 
-    // 3. Threads first (the headline numbers), then 2. scaling, then 1. the suite. The
-    //    thread comparison times each thread count three times and keeps the fastest run:
-    //    this machine's timings vary by 10–20% from run to run.
+    // 3. Threads first (the headline numbers), then 2. scaling, then 1. the suite.
     for (dim, n) in [(2, 256), (3, 32)] {
         for threads in [1, opts.threads] {
             if cancel.load(Ordering::Relaxed) {
                 break;
             }
-            let scene = bench_scene(&opts.scenes_dir, dim, n)?;
-            let mut t = time_scene(&scene, threads)?;
-            for _ in 0..2 {
-                let again = time_scene(&scene, threads)?;
-                if again.seconds_per_step < t.seconds_per_step {
-                    t = again;
-                }
-            }
+            let t = time_scene(&bench_scene(&opts.scenes_dir, dim, n)?, threads)?;
             say(&format!(
                 "threads: {dim}D {n}^{dim}, {threads} thread(s): {:.2} ms/step, {:.2} M marker-steps/s",
                 t.seconds_per_step * 1e3,
