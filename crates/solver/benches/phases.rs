@@ -1,7 +1,9 @@
 //! Per-phase throughput (issue 5): each phase of the step run alone on the state of a running
 //! simulation (`Simulation::run_phase`), in 1D, 2D and 3D, on 1 and 2 threads. Criterion reports
 //! marker-steps per second (elements = markers); after each phase the cell-steps per second are
-//! printed from the same kind of timing.
+//! printed from the same kind of timing. `sort` re-sorts markers that are already sorted (the
+//! common case between cell crossings: the reorder is skipped); in a step it also reorders the
+//! markers that changed cell.
 //!
 //! `cargo bench -p mpfv-solver --bench phases`
 

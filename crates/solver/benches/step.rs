@@ -9,7 +9,9 @@
 //! on 2 at first, the marker → mesh transfer 51–57% of the step (74–78% in 3D); with the IDW
 //! weight's `powf(2)` as a product, 2.14 M and 3.63 M; with the transfer visiting only the
 //! neighbour cells within R, the marker update's D×D Cayley inverse and shared invariants, and
-//! the sort in parallel: 4.30 M and 6.14 M (target 25 M: not met). Per-phase figures:
+//! the sort in parallel: 4.30 M and 6.14 M; with the per-cell passes in parallel by rows, the
+//! markers' current volume stored and the sort reordering in place: 4.77 M (35.2 ms) and 8.60 M
+//! (19.5 ms), 1.80× (target 25 M: not met). Per-phase figures:
 //! `cargo bench -p mpfv-solver --bench phases`.
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
