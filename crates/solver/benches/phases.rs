@@ -10,10 +10,10 @@
 use std::time::Instant;
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use mpfv_solver::{AnySimulation, NoFields, Phase};
+use mpfv_solver::Phase;
 
 mod common;
-use common::scene;
+use common::{scene, warmed};
 
 const PHASES: [(Phase, &str); 6] = [
     (Phase::Sort, "sort"),
@@ -27,17 +27,8 @@ const PHASES: [(Phase, &str); 6] = [
 fn bench_phases(c: &mut Criterion, dim: usize, n: usize) {
     let scene = scene(dim, n);
     for threads in [1, 2] {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        let mut sim = pool.install(|| AnySimulation::new(&scene, &NoFields).unwrap());
+        let (pool, mut sim) = warmed(&scene, threads);
         let (cells, markers) = sim.sizes();
-        pool.install(|| {
-            for _ in 0..3 {
-                sim.step_toward(1.0, &mut |_| {}).unwrap();
-            }
-        });
         // A small step for the marker update, so that repeated calls barely move the markers.
         let dt = 1e-3 * sim.stable_dt();
         let mut group = c.benchmark_group(format!("phase_{dim}d_{n}^{dim}_{threads}_threads"));

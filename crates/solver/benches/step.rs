@@ -15,26 +15,15 @@
 //! `cargo bench -p mpfv-solver --bench phases`.
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use mpfv_solver::{AnySimulation, NoFields};
 
 mod common;
-use common::scene;
+use common::{scene, warmed};
 
 fn bench_step(c: &mut Criterion, dim: usize, n: usize) {
     let scene = scene(dim, n);
     for threads in [1, 2] {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        let mut sim = pool.install(|| AnySimulation::new(&scene, &NoFields).unwrap());
+        let (pool, mut sim) = warmed(&scene, threads);
         let (cells, markers) = sim.sizes();
-        // A few steps first: the void band and history buffers settle.
-        pool.install(|| {
-            for _ in 0..3 {
-                sim.step_toward(1.0, &mut |_| {}).unwrap();
-            }
-        });
         let mut group = c.benchmark_group(format!("step_{dim}d_{n}^{dim}"));
         group.sample_size(10);
         group.throughput(Throughput::Elements(markers as u64));

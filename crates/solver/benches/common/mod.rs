@@ -1,5 +1,7 @@
 //! The benchmark scene, shared by the full-step and per-phase benchmarks and `cargo xtask
 //! bench`: `verification/scenes/bench_block_{1,2,3}d.json` with the cell count set here.
+// Each benchmark binary uses part of this module.
+#![allow(dead_code)]
 
 use mpfv_solver::Scene;
 
@@ -15,4 +17,21 @@ pub fn scene(dim: usize, n: usize) -> Scene {
     let mut j: serde_json::Value = serde_json::from_str(&text).expect("bench scene JSON");
     j["domain"]["cells"] = serde_json::json!(vec![n; dim]);
     Scene::from_json(&j.to_string()).expect("bench scene")
+}
+
+/// A rayon pool of `threads` threads and a simulation of `scene` built in it, three steps in
+/// (the void band and the AB2 history settle). Run the simulation inside the pool.
+pub fn warmed(scene: &Scene, threads: usize) -> (rayon::ThreadPool, mpfv_solver::AnySimulation) {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    let mut sim =
+        pool.install(|| mpfv_solver::AnySimulation::new(scene, &mpfv_solver::NoFields).unwrap());
+    pool.install(|| {
+        for _ in 0..3 {
+            sim.step_toward(1.0, &mut |_| {}).unwrap();
+        }
+    });
+    (pool, sim)
 }
