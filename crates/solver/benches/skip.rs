@@ -11,7 +11,13 @@
 //! Measured (1 thread): time update 497 µs with gravity, 460 µs without (within the noise);
 //! sparse: 1.79, 2.11, 6.50, 27.1 ms per step for 64²…512², 98 ns per added empty cell-step at
 //! 512² (an occupied cell-step costs about 600 ns): there is no active-cell set yet, only
-//! per-cell early-outs.
+//! per-cell early-outs. Void band, filled 256² box, 1 thread: boundaries 2.27 against 2.71 ms
+//! per step and the marker phase 25.8 against 26.6 ms (the gradient's extension) with and
+//! without skipping, about 1.2 ms of a 55 ms step.
+//!
+//! - `void_band`: a full step of a periodic 256² box filled with solid, with the void band's
+//!   classification and the velocity and gradient extensions skipped (the default) and run
+//!   (`set_skip_unneeded(false)`; the results are identical, `tests/skip.rs`).
 //!
 //! `cargo bench -p mpfv-solver --bench skip`
 
@@ -105,5 +111,41 @@ fn sparse(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, body_force, sparse);
+/// A periodic 256² box filled with solid, moving diagonally: no void anywhere.
+fn filled_scene() -> Scene {
+    let mut j: serde_json::Value = serde_json::to_value(common::scene(2, 256)).unwrap();
+    j["bodies"][0]["shape"]["box"]["min"] = serde_json::json!([0.0, 0.0]);
+    j["bodies"][0]["shape"]["box"]["max"] = serde_json::json!([1.0, 1.0]);
+    for face in ["x_min", "x_max", "y_min", "y_max"] {
+        j["boundaries"][face] = serde_json::json!("periodic");
+    }
+    j.as_object_mut().unwrap().remove("body_force");
+    Scene::from_json(&j.to_string()).unwrap()
+}
+
+fn void_band(c: &mut Criterion) {
+    let scene = filled_scene();
+    let mut group = c.benchmark_group("skip_void_band_2d_256^2_filled_step");
+    group.sample_size(10);
+    let pool = pool();
+    for (name, skip) in [("skipped", true), ("every_pass", false)] {
+        let mut sim = pool.install(|| AnySimulation::new(&scene, &NoFields).unwrap());
+        sim.set_skip_unneeded(skip);
+        for _ in 0..3 {
+            pool.install(|| sim.step_toward(1.0, &mut |_| {}).unwrap());
+        }
+        group.bench_function(name, |b| {
+            b.iter(|| pool.install(|| sim.step_toward(1.0, &mut |_| {}).unwrap()))
+        });
+        let steps = sim.steps() as f64;
+        eprintln!(
+            "void band, filled 256², {name}: boundaries {:.3} ms per step, markers {:.3} ms per step",
+            sim.timings().boundaries / steps * 1e3,
+            sim.timings().markers / steps * 1e3
+        );
+    }
+    group.finish();
+}
+
+criterion_group!(benches, body_force, sparse, void_band);
 criterion_main!(benches);

@@ -72,6 +72,9 @@ pub fn classify_band<const D: usize>(mesh: &Mesh<D>, status: &mut [u8], scratch:
 pub struct ExtensionScratch {
     layer: Vec<u16>,
     pending: Vec<usize>,
+    /// Set by the caller when every interior cell is `SOLID` (no void, no band): the extension
+    /// is then the identity, and [`extend_field`] returns at once.
+    pub all_solid: bool,
 }
 
 impl ExtensionScratch {
@@ -108,7 +111,10 @@ pub fn extend_field<const D: usize, T>(
 ) where
     T: Copy + Send + Sync + std::ops::Add<Output = T> + std::ops::Mul<f64, Output = T>,
 {
-    let ExtensionScratch { layer, pending } = scratch;
+    if scratch.all_solid {
+        return;
+    }
+    let ExtensionScratch { layer, pending, .. } = scratch;
     layer.resize(status.len(), UNSET);
     layer
         .par_iter_mut()

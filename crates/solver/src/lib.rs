@@ -126,6 +126,11 @@ impl AnySimulation {
         with_sim!(self, s => s.memory())
     }
 
+    /// Whether to skip the passes a scene does not need (see [`Simulation::set_skip_unneeded`]).
+    pub fn set_skip_unneeded(&mut self, on: bool) {
+        with_sim!(self, s => s.set_skip_unneeded(on))
+    }
+
     /// The next stable time step (s).
     pub fn stable_dt(&self) -> f64 {
         with_sim!(self, s => s.stable_dt())

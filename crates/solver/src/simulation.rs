@@ -188,6 +188,8 @@ pub struct Simulation<const D: usize> {
     outflow_mass: f64,
     timings: PhaseTimes,
     history: Vec<Diagnostics>,
+    /// Skip the passes a scene does not need (default); off only to measure what it saves.
+    skip_unneeded: bool,
 }
 
 impl<const D: usize> Simulation<D> {
@@ -260,6 +262,7 @@ impl<const D: usize> Simulation<D> {
             outflow_mass: 0.0,
             timings: PhaseTimes::default(),
             history: Vec::new(),
+            skip_unneeded: true,
             scene,
         };
         for &p in &sim.mesh.interior {
@@ -324,16 +327,17 @@ impl<const D: usize> Simulation<D> {
         self.transfer();
         let t2 = Instant::now();
         let void_fraction = self.scene.scheme.void_fraction;
-        {
+        let all_solid = {
             let (mesh, samples) = (&self.mesh, &self.samples);
             let (n0, np0) = (mesh.n[0], mesh.n_pad[0]);
             self.status
                 .par_chunks_mut(np0)
                 .enumerate()
-                .for_each(|(r, row)| {
+                .map(|(r, row)| {
                     let Some(k0) = mesh.interior_row(r) else {
-                        return;
+                        return true;
                     };
+                    let mut all_solid = true;
                     for i in 0..n0 {
                         let phi = samples[k0 + i].phi;
                         row[GHOST + i] = if phi >= void_fraction {
@@ -343,9 +347,15 @@ impl<const D: usize> Simulation<D> {
                         } else {
                             VOID
                         };
+                        all_solid &= phi >= void_fraction;
                     }
-                });
-        }
+                    all_solid
+                })
+                .reduce(|| true, |a, b| a && b)
+        };
+        // No void: no band to classify and nothing to extend (both would be the identity).
+        let skip_band = all_solid && self.skip_unneeded;
+        self.extension_scratch.all_solid = skip_band;
         // Ghost status: copied across periodic faces, void elsewhere.
         self.ghosts.fill(
             &self.mesh,
@@ -354,7 +364,9 @@ impl<const D: usize> Simulation<D> {
             |_, _, _| VOID,
             |_, _| VOID,
         );
-        classify_band(&self.mesh, &mut self.status, &mut self.status_scratch);
+        if !skip_band {
+            classify_band(&self.mesh, &mut self.status, &mut self.status_scratch);
+        }
         self.timings.sort += (t1 - t0).as_secs_f64();
         self.timings.transfer += (t2 - t1).as_secs_f64();
         self.timings.boundaries += t2.elapsed().as_secs_f64();
@@ -444,6 +456,14 @@ impl<const D: usize> Simulation<D> {
         self.step += 1;
         self.dt_prev = Some(dt);
         Ok(())
+    }
+
+    /// Whether to skip the passes a scene does not need (on by default): the void band's
+    /// classification and the velocity and gradient extensions when every cell is solid. Off
+    /// only to measure what skipping saves (`cargo bench --bench skip`); the results are the same
+    /// bit for bit either way (`tests/skip.rs`).
+    pub fn set_skip_unneeded(&mut self, on: bool) {
+        self.skip_unneeded = on;
     }
 
     /// Heap bytes of the simulation's structures, by what they scale with (capacities).
