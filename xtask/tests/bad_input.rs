@@ -415,6 +415,7 @@ fn bad_command_lines_fail_without_panic() {
         &["run"],
         &["bench-nothing"],
         &["verify", "--readme", "sideways"],
+        &["bench", "--threads", "0"],
     ] {
         let (code, err) = xtask(args);
         assert_ne!(code, 0, "{args:?} accepted");
@@ -428,5 +429,20 @@ fn bad_command_lines_fail_without_panic() {
     assert!(
         err.contains("--study nope: no such study; known: cfl_sweep"),
         "{err}"
+    );
+    let out = scratch("bench");
+    let r = xtask(&[
+        "bench",
+        "--no-suite",
+        "--quiet",
+        "--scenes",
+        "no/such/folder",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_clean_error(
+        "bench without its scenes",
+        r,
+        &["no/such/folder/bench_block_2d.json"],
     );
 }
