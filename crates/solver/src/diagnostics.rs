@@ -79,7 +79,7 @@ pub struct MemoryUse {
     /// Per-cell arrays: padded fields, transfer samples, residuals, status, scratch, the
     /// per-cell marker index and the ghost map.
     pub cells: usize,
-    /// Everything else (region cells, inflow columns, diagnostics history).
+    /// Everything else (region cells, removal flags, transfer offsets, diagnostics history).
     pub other: usize,
 }
 

@@ -466,6 +466,12 @@ impl<const D: usize> Simulation<D> {
         self.skip_unneeded = on;
     }
 
+    /// Whether the last transfer found every cell solid and so skipped the void band's
+    /// classification and the extensions (see [`Simulation::set_skip_unneeded`]).
+    pub fn band_skipped(&self) -> bool {
+        self.extension_scratch.all_solid
+    }
+
     /// Heap bytes of the simulation's structures, by what they scale with (capacities).
     pub fn memory(&self) -> MemoryUse {
         fn b<T>(v: &Vec<T>) -> usize {

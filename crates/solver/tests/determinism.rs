@@ -2,6 +2,9 @@
 //! marker positions and deformation gradients, and the last diagnostics.
 use mpfv_solver::{with_sim, AnySimulation, NoFields, Scene};
 
+mod common;
+use common::marker_bits;
+
 /// 1D: a bar hitting a wall (a shock runs back through it).
 const IMPACT_1D: &str = r#"{
     "dimension": 1,
@@ -31,13 +34,8 @@ fn run(file: &str, end_time: f64, threads: usize) -> Vec<u64> {
     pool.install(|| {
         let mut sim = AnySimulation::new(&scene, &NoFields).unwrap();
         sim.run(&mut |_| {}).unwrap();
+        let mut bits = marker_bits(&sim);
         with_sim!(&sim, s => {
-            let m = s.markers();
-            let mut bits: Vec<u64> = Vec::new();
-            for i in 0..m.len() {
-                bits.extend(m.x[i].iter().map(|v| v.to_bits()));
-                bits.extend(m.F[i].iter().map(|v| v.to_bits()));
-            }
             let d = s.history().last().unwrap();
             bits.extend([d.kinetic_energy, d.strain_energy, d.mesh_mass, d.momentum[0]].map(f64::to_bits));
             bits

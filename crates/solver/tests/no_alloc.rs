@@ -8,6 +8,9 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use mpfv_solver::{with_sim, AnySimulation, NoFields, Scene};
 
+mod common;
+use common::{filled_periodic_2d, scene_file};
+
 struct Counting;
 
 static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
@@ -29,32 +32,6 @@ unsafe impl GlobalAlloc for Counting {
 
 #[global_allocator]
 static GLOBAL: Counting = Counting;
-
-/// A periodic box filled with solid, moving diagonally (markers wrap across the faces).
-const PERIODIC_2D: &str = r#"{
-    "dimension": 2,
-    "domain": { "min": [0.0, 0.0], "max": [1.0, 1.0], "cells": [16, 16] },
-    "boundaries": { "x_min": "periodic", "x_max": "periodic",
-                    "y_min": "periodic", "y_max": "periodic" },
-    "bodies": [{ "shape": { "box": { "min": [0.0, 0.0], "max": [1.0, 1.0] } },
-                 "material": { "E": 1.0e6, "nu": 0.3, "rho0": 1000.0 },
-                 "velocity": [20.0, 10.0] }],
-    "end_time": 1.0
-}"#;
-
-fn scene(file: &str, cells: Option<usize>) -> Scene {
-    let path = format!(
-        "{}/../../verification/scenes/{file}",
-        env!("CARGO_MANIFEST_DIR")
-    );
-    let mut j: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
-    if let Some(n) = cells {
-        let dim = j["dimension"].as_u64().unwrap() as usize;
-        j["domain"]["cells"] = serde_json::json!(vec![n; dim]);
-    }
-    Scene::from_json(&j.to_string()).unwrap()
-}
 
 /// Allocations during `steps` steps after `warm` warm-up steps.
 fn allocations_in_steps(
@@ -85,21 +62,24 @@ fn a_step_does_not_allocate() {
     let scenes = [
         (
             "bench_block_1d.json",
-            scene("bench_block_1d.json", Some(64)),
+            scene_file("bench_block_1d.json", Some(64), None),
         ),
         (
             "bench_block_2d.json",
-            scene("bench_block_2d.json", Some(24)),
+            scene_file("bench_block_2d.json", Some(24), None),
         ),
         (
             "bench_block_3d.json",
-            scene("bench_block_3d.json", Some(10)),
+            scene_file("bench_block_3d.json", Some(10), None),
         ),
-        ("periodic 2D", Scene::from_json(PERIODIC_2D).unwrap()),
-        ("cantilever_2d.json", scene("cantilever_2d.json", None)),
+        ("periodic 2D", filled_periodic_2d(1.0)),
+        (
+            "cantilever_2d.json",
+            scene_file("cantilever_2d.json", None, None),
+        ),
     ];
-    // The pools live through the whole test: a pool's threads shutting down allocate, and the
-    // counter sees every thread.
+    // The pools live through the whole test: a pool's threads starting or shutting down
+    // allocate, and the counter sees every thread.
     let pools: Vec<rayon::ThreadPool> = [1, 2]
         .iter()
         .map(|&t| {
@@ -109,6 +89,10 @@ fn a_step_does_not_allocate() {
                 .unwrap()
         })
         .collect();
+    // Every worker started (a starting thread allocates) before anything is counted.
+    for pool in &pools {
+        pool.broadcast(|_| ());
+    }
     let mut failures = Vec::new();
     for (name, s) in &scenes {
         for pool in &pools {

@@ -327,22 +327,21 @@ pub fn run_bench(opts: &BenchOptions) -> Result<BenchReport, String> {
 
 fn scaling_plot(out: &Path, scaling: &[Timing]) -> Result<(), String> {
     let mut curves = Vec::new();
+    let per_cell = |t: &Timing| t.ns_per_cell_step;
+    let per_marker = |t: &Timing| t.ns_per_marker_step;
     for dim in [2, 3] {
-        let pts: Vec<(f64, f64)> = scaling
-            .iter()
-            .filter(|t| t.dimension == dim)
-            .map(|t| (t.cells as f64, t.ns_per_cell_step))
-            .collect();
-        if !pts.is_empty() {
-            curves.push((format!("{dim}D, ns per cell-step"), pts));
-        }
-        let pts: Vec<(f64, f64)> = scaling
-            .iter()
-            .filter(|t| t.dimension == dim)
-            .map(|t| (t.cells as f64, t.ns_per_marker_step))
-            .collect();
-        if !pts.is_empty() {
-            curves.push((format!("{dim}D, ns per marker-step"), pts));
+        for (what, cost) in [
+            ("cell", &per_cell as &dyn Fn(&Timing) -> f64),
+            ("marker", &per_marker),
+        ] {
+            let pts: Vec<(f64, f64)> = scaling
+                .iter()
+                .filter(|t| t.dimension == dim)
+                .map(|t| (t.cells as f64, cost(t)))
+                .collect();
+            if !pts.is_empty() {
+                curves.push((format!("{dim}D, ns per {what}-step"), pts));
+            }
         }
     }
     let threads = scaling.first().map(|t| t.threads).unwrap_or(0);

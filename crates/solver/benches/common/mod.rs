@@ -5,18 +5,14 @@
 
 use mpfv_solver::Scene;
 
+#[path = "../../tests/common/mod.rs"]
+mod shared;
+
 /// The benchmark block of `verification/scenes/bench_block_<dim>d.json` (a neo-Hookean block
 /// filling most of the domain, moving and under gravity, so every phase works) with `n` cells
 /// per axis, 2 markers per cell per axis.
 pub fn scene(dim: usize, n: usize) -> Scene {
-    let path = format!(
-        "{}/../../verification/scenes/bench_block_{dim}d.json",
-        env!("CARGO_MANIFEST_DIR")
-    );
-    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
-    let mut j: serde_json::Value = serde_json::from_str(&text).expect("bench scene JSON");
-    j["domain"]["cells"] = serde_json::json!(vec![n; dim]);
-    Scene::from_json(&j.to_string()).expect("bench scene")
+    shared::scene_file(&format!("bench_block_{dim}d.json"), Some(n), None)
 }
 
 /// A rayon pool of `threads` threads and a simulation of `scene` built in it, three steps in

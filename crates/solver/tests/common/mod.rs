@@ -1,9 +1,11 @@
-//! Shared helpers for the solver's integration tests: scenes built in Rust.
+//! Shared helpers for the solver's integration tests (and, by path, its benchmarks): scenes
+//! built in Rust or read from `verification/scenes/`, and state fingerprints.
 #![allow(dead_code)]
 
 use std::sync::Arc;
 
 use mpfv_solver::scene::*;
+use mpfv_solver::{with_sim, AnySimulation};
 use nalgebra::{Matrix3, SVector};
 
 /// A 1D periodic bar of `n` cells on [0, 1] with a given material model.
@@ -59,4 +61,52 @@ pub fn sine_fields(amplitude: f64) -> FieldMap<1> {
         }),
     );
     f
+}
+
+/// `verification/scenes/<file>` as JSON, with `cells` cells per axis when given and the end
+/// time when given.
+pub fn scene_file(file: &str, cells: Option<usize>, end_time: Option<f64>) -> Scene {
+    let path = format!(
+        "{}/../../verification/scenes/{file}",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
+    let mut j: serde_json::Value = serde_json::from_str(&text).expect("scene JSON");
+    if let Some(n) = cells {
+        let dim = j["dimension"].as_u64().expect("dimension") as usize;
+        j["domain"]["cells"] = serde_json::json!(vec![n; dim]);
+    }
+    if let Some(t) = end_time {
+        j["end_time"] = serde_json::json!(t);
+    }
+    Scene::from_json(&j.to_string()).expect("scene")
+}
+
+/// A periodic 16² box filled with solid, moving diagonally: markers wrap across the faces and
+/// every cell stays solid (no void anywhere).
+pub fn filled_periodic_2d(end_time: f64) -> Scene {
+    let j = serde_json::json!({
+        "dimension": 2,
+        "domain": { "min": [0.0, 0.0], "max": [1.0, 1.0], "cells": [16, 16] },
+        "boundaries": { "x_min": "periodic", "x_max": "periodic",
+                        "y_min": "periodic", "y_max": "periodic" },
+        "bodies": [{ "shape": { "box": { "min": [0.0, 0.0], "max": [1.0, 1.0] } },
+                     "material": { "E": 1.0e6, "nu": 0.3, "rho0": 1000.0 },
+                     "velocity": [20.0, 10.0] }],
+        "end_time": end_time
+    });
+    Scene::from_json(&j.to_string()).expect("filled periodic scene")
+}
+
+/// The bits of every marker's position and deformation gradient.
+pub fn marker_bits(sim: &AnySimulation) -> Vec<u64> {
+    with_sim!(sim, s => {
+        let m = s.markers();
+        let mut bits: Vec<u64> = Vec::new();
+        for i in 0..m.len() {
+            bits.extend(m.x[i].iter().map(|v| v.to_bits()));
+            bits.extend(m.F[i].iter().map(|v| v.to_bits()));
+        }
+        bits
+    })
 }
