@@ -4,9 +4,14 @@
 //! For `U = (ρ, ρv)` and `F_a(U) = (ρ v_a, ρ v_a v)` the face flux between left state L and right
 //! state R along axis a is `F̂ = ½(F_a(U_L) + F_a(U_R)) − ½ s (U_R − U_L)` with the signal speed
 //! `s = max(|v_L,a|, |v_R,a|)` (default) or `max(|v_L,a| + c_L, |v_R,a| + c_R)`.
+//!
+//! Option (ours, `reconstruction`): L and R from piecewise-linear (MUSCL) reconstruction of ρ and
+//! each velocity component, `u_L = u_i + ½ δ_i`, `u_R = u_{i+1} − ½ δ_{i+1}`, with the slope δ
+//! limited by Van Leer's harmonic limiter `δ = 2ab/(a+b)` for `ab > 0` (else 0), or the unlimited
+//! central slope `δ = (a+b)/2`, where `a = u_i − u_{i−1}`, `b = u_{i+1} − u_i`.
 
 use crate::mesh::{Mesh, Vector};
-use crate::scene::RusanovSpeed;
+use crate::scene::{Reconstruction, RusanovSpeed};
 
 /// A cell state seen by the flux: density ρ (kg/m³), velocity v (m/s), P-wave speed c (m/s).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -46,13 +51,55 @@ pub fn rusanov<const D: usize>(
     )
 }
 
+/// The slope of a cell from its neighbours' differences `a = u_i − u_{i−1}`, `b = u_{i+1} − u_i`.
+#[inline]
+pub fn slope(recon: Reconstruction, a: f64, b: f64) -> f64 {
+    match recon {
+        Reconstruction::Constant => 0.0,
+        Reconstruction::VanLeer => {
+            if a * b > 0.0 {
+                2.0 * a * b / (a + b)
+            } else {
+                0.0
+            }
+        }
+        Reconstruction::Unlimited => 0.5 * (a + b),
+    }
+}
+
+/// The state of cell `q` extrapolated by `side` (±½) times its slope along the axis of stride
+/// `s`: ρ and each velocity component reconstructed, c the cell's.
+#[inline]
+fn face_state<const D: usize>(
+    recon: Reconstruction,
+    q: usize,
+    s: usize,
+    side: f64,
+    rho: &[f64],
+    v: &[Vector<D>],
+    c: &[f64],
+) -> FluxState<D> {
+    let (lo, hi) = (q - s, q + s);
+    let r = rho[q] + side * slope(recon, rho[q] - rho[lo], rho[hi] - rho[q]);
+    let vel = Vector::<D>::from_fn(|i, _| {
+        v[q][i] + side * slope(recon, v[q][i] - v[lo][i], v[hi][i] - v[q][i])
+    });
+    FluxState {
+        rho: r,
+        v: vel,
+        c: c[q],
+    }
+}
+
 /// The advection part of the residual at padded cell `p`: `−Σ_a (F̂_{a,+½} − F̂_{a,−½}) / h_a`,
-/// for mass and momentum. `rho`, `v`, `c` are padded fields with ghosts filled.
+/// for mass and momentum. `rho`, `v`, `c` are padded fields with ghosts filled (two layers: the
+/// linear reconstruction reads `p ± 2` along each axis).
 #[inline]
 pub fn advection_residual<const D: usize>(
     mesh: &Mesh<D>,
     p: usize,
     speed: RusanovSpeed,
+    recon: Reconstruction,
     rho: &[f64],
     v: &[Vector<D>],
     c: &[f64],
@@ -67,8 +114,19 @@ pub fn advection_residual<const D: usize>(
     let mut r_mom = Vector::<D>::zeros();
     for a in 0..D {
         let s = mesh.stride[a];
-        let (m_lo, p_lo) = rusanov(a, speed, &state(p - s), &centre);
-        let (m_hi, p_hi) = rusanov(a, speed, &centre, &state(p + s));
+        let ((m_lo, p_lo), (m_hi, p_hi)) = if recon == Reconstruction::Constant {
+            (
+                rusanov(a, speed, &state(p - s), &centre),
+                rusanov(a, speed, &centre, &state(p + s)),
+            )
+        } else {
+            let f = |q: usize, side: f64| face_state(recon, q, s, side, rho, v, c);
+            let (minus, plus) = (f(p, -0.5), f(p, 0.5));
+            (
+                rusanov(a, speed, &f(p - s, 0.5), &minus),
+                rusanov(a, speed, &plus, &f(p + s, -0.5)),
+            )
+        };
         let inv_h = 1.0 / mesh.h[a];
         r_mass -= (m_hi - m_lo) * inv_h;
         r_mom -= (p_hi - p_lo) * inv_h;
@@ -114,5 +172,78 @@ mod tests {
         };
         let (m, _) = rusanov(0, RusanovSpeed::Advective, &l, &r);
         assert_eq!(m, 2.0);
+    }
+
+    /// Van Leer: no slope at an extremum or a flat side, the harmonic mean otherwise (between the
+    /// one-sided differences and at most twice the smaller); unlimited: the central slope.
+    #[test]
+    fn slopes() {
+        for (a, b) in [(1.0, -2.0), (0.0, 3.0), (-1.0, 0.0)] {
+            assert_eq!(slope(Reconstruction::VanLeer, a, b), 0.0);
+        }
+        for (a, b) in [(1.0, 3.0), (-0.5, -4.0), (2.0, 2.0)] {
+            let s = slope(Reconstruction::VanLeer, a, b);
+            assert!((s - 2.0 * a * b / (a + b)).abs() < 1e-15);
+            assert!(
+                s.abs() >= a.abs().min(b.abs()) - 1e-15 && s.abs() <= 2.0 * a.abs().min(b.abs())
+            );
+            assert_eq!(slope(Reconstruction::Unlimited, a, b), 0.5 * (a + b));
+            assert_eq!(slope(Reconstruction::Constant, a, b), 0.0);
+        }
+    }
+
+    /// The mass residual `−∂(ρv)/∂x` of a smooth periodic density at a uniform velocity, against
+    /// the exact one: first order (max norm) with piecewise-constant states, second with
+    /// Van Leer (L1 norm: the limiter clips the smooth extrema) and unlimited slopes (max norm).
+    #[test]
+    fn linear_reconstruction_is_second_order() {
+        let tau = 2.0 * std::f64::consts::PI;
+        let rho = |x: f64| 2.0 + (tau * x).sin();
+        let errors = |recon: Reconstruction| -> Vec<(f64, f64)> {
+            [32usize, 64, 128]
+                .iter()
+                .map(|&n| {
+                    let h = 1.0 / n as f64;
+                    let mesh = Mesh::<1>::new([n], Vector::<1>::zeros(), Vector::<1>::new(h));
+                    let centre = |p: usize| (p as f64 - crate::mesh::GHOST as f64 + 0.5) * h;
+                    let r: Vec<f64> = (0..mesh.len_pad).map(|p| rho(centre(p))).collect();
+                    let v = vec![Vector::<1>::new(1.0); mesh.len_pad];
+                    let c = vec![0.0; mesh.len_pad];
+                    let (mut l1, mut linf) = (0.0, 0.0f64);
+                    for &p in &mesh.interior {
+                        let (m, _) = advection_residual(
+                            &mesh,
+                            p,
+                            RusanovSpeed::Advective,
+                            recon,
+                            &r,
+                            &v,
+                            &c,
+                        );
+                        let e = (m + tau * (tau * centre(p)).cos()).abs();
+                        l1 += e * h;
+                        linf = linf.max(e);
+                    }
+                    (l1, linf)
+                })
+                .collect()
+        };
+        let order =
+            |e: &[(f64, f64)], pick: fn(&(f64, f64)) -> f64| (pick(&e[1]) / pick(&e[2])).log2();
+        let constant = errors(Reconstruction::Constant);
+        let o = order(&constant, |e| e.1);
+        assert!(
+            (0.9..1.2).contains(&o),
+            "constant: {o:.3} from {constant:?}"
+        );
+        let van_leer = errors(Reconstruction::VanLeer);
+        let o = order(&van_leer, |e| e.0);
+        assert!(o > 1.8, "van Leer: {o:.3} from {van_leer:?}");
+        let unlimited = errors(Reconstruction::Unlimited);
+        let o = order(&unlimited, |e| e.1);
+        assert!(
+            (1.9..2.2).contains(&o),
+            "unlimited: {o:.3} from {unlimited:?}"
+        );
     }
 }

@@ -166,6 +166,9 @@ pub struct MarkerUpdateInput<'a, const D: usize> {
     pub f_update: FUpdate,
     /// Position update.
     pub advection: MarkerAdvection,
+    /// Take v and L at the midpoint of the marker's path, `x + Δt/2 v(x)`, for both the position
+    /// and F (the `verlet` integrator's drift with the half-step velocity; overrides `advection`).
+    pub midpoint_path: bool,
     /// Density handling (incompressible keeps ρ = ρ0).
     pub density: DensityHandling,
     /// Step number and start time, for error reports.
@@ -250,7 +253,11 @@ fn update_one<const D: usize>(
     F: &Matrix3<f64>,
 ) -> Result<NewState<D>, Failure> {
     let region = inp.regions.iter().find(|(s, _)| s.contains(x));
-    let at = Stencil::at(inp.mesh, x);
+    let mut at = Stencil::at(inp.mesh, x);
+    if inp.midpoint_path && region.is_none() {
+        let mid = *x + at.apply::<D, _>(inp.v) * (0.5 * inp.dt);
+        at = Stencil::at(inp.mesh, &mid);
+    }
     let L = at.apply::<D, _>(inp.grad_v);
     let v = match region {
         // Clamped markers keep their place but strain with the mesh gradient (zero inside the
@@ -263,6 +270,7 @@ fn update_one<const D: usize>(
     let F_new = update_F_block(inp.f_update, &L, F, inp.dt);
     let x_new = match (inp.advection, region) {
         (_, Some(_)) | (MarkerAdvection::Euler, None) => *x + v * inp.dt,
+        (_, None) if inp.midpoint_path => *x + v * inp.dt,
         (MarkerAdvection::Midpoint, None) => {
             let mid = *x + v * (0.5 * inp.dt);
             *x + interpolate(inp.mesh, inp.v, &mid) * inp.dt

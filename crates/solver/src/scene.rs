@@ -261,12 +261,30 @@ pub enum IdwWeight {
     Shepard,
 }
 
+/// What the transfer fits to the weighted markers around a cell centre.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TransferFit {
+    /// A constant: the IDW average `Σ w f / Σ w` (the paper's; default). Exact for constant
+    /// fields only, first order where the markers are not symmetric about the centre.
+    #[default]
+    Constant,
+    /// A linear function, by weighted least squares over the same radius R with the smooth
+    /// kernel `(1 − (d/R)²)²` (moving least squares; ours): exact for linear fields, second
+    /// order. Falls back to the IDW average where the markers do not span the cell's
+    /// neighbourhood (a weighted spread below about h/5 along some axis given the others: too
+    /// few markers, or all on one line) or the fitted density is not positive.
+    Linear,
+}
+
 /// Marker → mesh transfer options.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TransferOptions {
     /// Weight function.
     pub weight: IdwWeight,
+    /// Constant (IDW average, default) or linear (moving least squares) fit.
+    pub fit: TransferFit,
     /// Search radius R in units of the cell size h (default 1.5).
     pub radius: f64,
     /// Exponent p (default 2).
@@ -277,6 +295,7 @@ impl Default for TransferOptions {
     fn default() -> Self {
         Self {
             weight: IdwWeight::Franke,
+            fit: TransferFit::Constant,
             radius: 1.5,
             exponent: 2.0,
         }
@@ -341,6 +360,39 @@ pub enum MarkerAdvection {
     Midpoint,
 }
 
+/// Time integration of the coupled mesh–marker system.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TimeIntegrator {
+    /// The paper's: Adams–Bashforth 2 on the mesh residual (variable-step coefficients, Euler on
+    /// the first step), Euler on the body force, then the markers move with `v^{n+1}` (default).
+    #[default]
+    Ab2,
+    /// Ours, second order for the coupled system: velocity Verlet (kick–drift–kick) for the
+    /// stress force and the body force, Heun for advection. Half kick with the residual at
+    /// `t^n`, markers drift over Δt with the half-step velocity taken at the midpoint of their
+    /// path (x and L = ∇v; Cayley or Euler for F as chosen), transfer, then the second half kick
+    /// with the stress of the moved markers and the advection of the Euler-predicted velocity.
+    /// One transfer per step as with AB2 (the end-of-step transfer serves the next step), two
+    /// residuals, no history.
+    Verlet,
+}
+
+/// Reconstruction of the face states in the Rusanov flux.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Reconstruction {
+    /// Piecewise constant: the cell values (the paper's; default).
+    #[default]
+    Constant,
+    /// Piecewise linear (MUSCL) in ρ and each velocity component, slopes limited by Van Leer's
+    /// harmonic limiter (second order where smooth, no new extrema).
+    VanLeer,
+    /// Piecewise linear with the unlimited central slope (Fromm's scheme: second order, may
+    /// overshoot at jumps).
+    Unlimited,
+}
+
 /// Scheme options (DESIGN.md §3). Defaults are the paper's choices where it makes one and ours,
 /// documented, where it is silent.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -360,6 +412,10 @@ pub struct SchemeOptions {
     pub f_update: FUpdate,
     /// Marker advection.
     pub advection: MarkerAdvection,
+    /// Time integrator (default `ab2`, the paper's).
+    pub time_integrator: TimeIntegrator,
+    /// Face reconstruction in the Rusanov flux (default `constant`, the paper's).
+    pub reconstruction: Reconstruction,
     /// Courant number C in `Δt = C h / max(|v| + c_p)` (default 0.3).
     pub cfl: f64,
     /// Fixed time step (s); the CFL step is never larger than it.
@@ -380,6 +436,8 @@ impl Default for SchemeOptions {
             stress_force: StressForce::default(),
             f_update: FUpdate::default(),
             advection: MarkerAdvection::default(),
+            time_integrator: TimeIntegrator::default(),
+            reconstruction: Reconstruction::default(),
             cfl: 0.3,
             dt: None,
             void_fraction: 0.1,

@@ -5,6 +5,12 @@
 //! velocity v^n, the previous residual R^{n−1} for AB2 and, for `mesh_density`, the mesh density.
 //! Our reading of the paper §3(1): the mesh density at the start of a step comes from the markers,
 //! so `U^n = (ρ^n, ρ^n v^n)` is rebuilt every step from ρ^n (markers) and v^n (mesh).
+//!
+//! With `time_integrator: verlet` (ours) a step is kick–drift–kick: half a step of the mesh
+//! residual and body force at `t^n`, the markers over the whole step with the half-step velocity,
+//! the transfer of the moved markers, then the second half kick with their stress (trapezoidal in
+//! the force, velocity Verlet) and the advection of the Euler-predicted velocity (Heun). The
+//! closing transfer serves the next step, so a step still transfers once; no history is carried.
 
 use std::time::Instant;
 
@@ -24,7 +30,8 @@ use crate::material::Material;
 use crate::mesh::{Mesh, Tensor, Vector, GHOST};
 use crate::par;
 use crate::scene::{
-    BodyForce, DensityHandling, Face, StressForce, ValidScene, ValidShape, FACE_NAMES,
+    BodyForce, DensityHandling, Face, StressForce, TimeIntegrator, ValidScene, ValidShape,
+    FACE_NAMES,
 };
 use crate::stress_divergence::stress_divergence;
 use crate::stress_force::{adjoint_force, AdjointScratch};
@@ -32,6 +39,22 @@ use crate::time_integration::Ab2;
 use crate::transfer::{
     markers_to_mesh, neighbour_blocks, CellSample, NeighbourBlock, TransferContext,
 };
+
+/// Copies a compact per-cell velocity into the interior of the padded velocity field.
+fn commit_velocity<const D: usize>(
+    mesh: &Mesh<D>,
+    v: &mut [Vector<D>],
+    src: impl Fn(usize) -> Vector<D> + Sync,
+) {
+    let (n0, np0) = (mesh.n[0], mesh.n_pad[0]);
+    v.par_chunks_mut(np0).enumerate().for_each(|(r, row)| {
+        if let Some(k0) = mesh.interior_row(r) {
+            for (i, x) in row[GHOST..GHOST + n0].iter_mut().enumerate() {
+                *x = src(k0 + i);
+            }
+        }
+    });
+}
 
 /// Progress of a running simulation, handed to the caller's callback after every step.
 #[derive(Clone, Copy, Debug)]
@@ -190,6 +213,9 @@ pub struct Simulation<const D: usize> {
     history: Vec<Diagnostics>,
     /// Skip the passes a scene does not need (default); off only to measure what it saves.
     skip_unneeded: bool,
+    /// Whether the mesh fields (ρ, σ, c, status, samples) are those of the current markers
+    /// (after a `verlet` step, whose closing transfer then starts the next step).
+    mesh_current: bool,
 }
 
 impl<const D: usize> Simulation<D> {
@@ -263,6 +289,7 @@ impl<const D: usize> Simulation<D> {
             timings: PhaseTimes::default(),
             history: Vec::new(),
             skip_unneeded: true,
+            mesh_current: false,
             scene,
         };
         for &p in &sim.mesh.interior {
@@ -382,10 +409,19 @@ impl<const D: usize> Simulation<D> {
         );
     }
 
-    /// One step of size `dt` (s): DESIGN.md §3 steps 1–6 in order.
+    /// One step of size `dt` (s) with the scene's time integrator: DESIGN.md §3 steps 1–6 in
+    /// order (`ab2`, the paper's), or kick–drift–kick (`verlet`, see [`TimeIntegrator`]).
     pub fn step(&mut self, dt: f64) -> Result<(), SolverError> {
         let t = self.time;
+        let speed = match self.scene.scheme.time_integrator {
+            TimeIntegrator::Ab2 => self.step_ab2(t, dt)?,
+            TimeIntegrator::Verlet => self.step_verlet(t, dt)?,
+        };
+        self.finish_step(t, dt, speed)
+    }
 
+    /// The paper's step; returns the markers' largest signal speed.
+    fn step_ab2(&mut self, t: f64, dt: f64) -> Result<f64, SolverError> {
         // 1. Markers → mesh: σ_c = φ σ̄, ρ_c = φ ρ̄ (or the handling's density), status.
         self.transfer_and_classify();
         let tb = Instant::now();
@@ -402,15 +438,7 @@ impl<const D: usize> Simulation<D> {
         let tu = Instant::now();
         self.time_update(t, dt);
         std::mem::swap(&mut self.residual, &mut self.residual_prev);
-        {
-            let (mesh, v_new) = (&self.mesh, &self.v_new);
-            let (n0, np0) = (mesh.n[0], mesh.n_pad[0]);
-            self.v.par_chunks_mut(np0).enumerate().for_each(|(r, row)| {
-                if let Some(k0) = mesh.interior_row(r) {
-                    row[GHOST..GHOST + n0].copy_from_slice(&v_new[k0..k0 + n0]);
-                }
-            });
-        }
+        commit_velocity(&self.mesh, &mut self.v, |k| self.v_new[k]);
         self.timings.update += tu.elapsed().as_secs_f64();
 
         // 5. Boundaries on the new velocity: fixed regions, extension into the void band, ghosts.
@@ -419,6 +447,180 @@ impl<const D: usize> Simulation<D> {
         self.timings.boundaries += tb.elapsed().as_secs_f64();
 
         // 6. Markers: interpolate v^{n+1} and ∇v^{n+1}, update F and x, then J, ρ, σ.
+        self.mesh_current = false;
+        self.move_markers(t, dt)
+    }
+
+    /// The `verlet` step (kick–drift–kick); returns the markers' largest signal speed. The mesh
+    /// fields at the start are those the previous step's closing transfer left (or a fresh
+    /// transfer on the first step and after an `ab2` step).
+    fn step_verlet(&mut self, t: f64, dt: f64) -> Result<f64, SolverError> {
+        if !self.mesh_current {
+            self.transfer_and_classify();
+            let tb = Instant::now();
+            self.load_mesh_fields(t);
+            self.timings.boundaries += tb.elapsed().as_secs_f64();
+        }
+        // Kick: R^n, then the half-step velocity (to drift with), the half-step state (kept in
+        // `residual_prev`, which has no other use here) and the Euler-predicted velocity (kept in
+        // `residual`, for the second advection residual).
+        let tr = Instant::now();
+        self.compute_residual(true, true);
+        self.timings.residual += tr.elapsed().as_secs_f64();
+        let tu = Instant::now();
+        self.half_kick(t, dt);
+        commit_velocity(&self.mesh, &mut self.v, |k| self.v_new[k]);
+        self.timings.update += tu.elapsed().as_secs_f64();
+        let tb = Instant::now();
+        self.velocity_boundaries(t, 0.5 * dt)?;
+        self.timings.boundaries += tb.elapsed().as_secs_f64();
+
+        // Drift: the markers move over Δt with the half-step velocity at their path's midpoint.
+        let speed = self.move_markers(t, dt)?;
+
+        // The moved markers on the mesh (this transfer also starts the next step).
+        self.transfer_and_classify();
+        let tb = Instant::now();
+        self.load_mesh_fields(t + dt);
+        commit_velocity(&self.mesh, &mut self.v, |k| self.residual[k].1);
+        self.velocity_boundaries(t, dt)?;
+        self.timings.boundaries += tb.elapsed().as_secs_f64();
+
+        // Kick: the residual with the new stress and the predicted velocity's advection.
+        let tr = Instant::now();
+        self.compute_residual(true, true);
+        self.timings.residual += tr.elapsed().as_secs_f64();
+        let tu = Instant::now();
+        self.second_kick(t + dt, dt);
+        commit_velocity(&self.mesh, &mut self.v, |k| self.v_new[k]);
+        self.timings.update += tu.elapsed().as_secs_f64();
+        let tb = Instant::now();
+        if self.scene.scheme.density == DensityHandling::MeshDensity {
+            // The mesh density was the predictor's for the second residual; now the new one.
+            self.load_mesh_fields(t + dt);
+        }
+        self.velocity_boundaries(t, dt)?;
+        self.timings.boundaries += tb.elapsed().as_secs_f64();
+        self.mesh_current = true;
+        Ok(speed)
+    }
+
+    /// `ρ b` at padded cell `p` and time `t`.
+    #[inline]
+    fn body_force_at(&self, p: usize, rho: f64, t: f64) -> Vector<D> {
+        match &self.scene.body_force {
+            BodyForce::None => Vector::<D>::zeros(),
+            BodyForce::Uniform(b) => b * rho,
+            BodyForce::Field(f) => f(&self.mesh.centre_of(p), t) * rho,
+        }
+    }
+
+    /// The `verlet` first half kick from `R^n` (in `residual`) in SOLID cells: `v_new` ← the
+    /// half-step velocity, `residual_prev` ← the half-step state (ρ, and ρv for the
+    /// conservative handlings or v for the velocity-form ones; ρ = 0 marks a cell that was not
+    /// updated), `residual` ← (·, the Euler-predicted velocity); elsewhere both velocities stay
+    /// v^n. For `mesh_density` the carried density becomes the predicted one.
+    fn half_kick(&mut self, t: f64, dt: f64) {
+        let handling = self.scene.scheme.density;
+        let conservative = matches!(
+            handling,
+            DensityHandling::Compressible | DensityHandling::MeshDensity
+        );
+        let mut residual = std::mem::take(&mut self.residual);
+        let mut half = std::mem::take(&mut self.residual_prev);
+        let mut v_half = std::mem::take(&mut self.v_new);
+        let mut carried = std::mem::take(&mut self.rho_carried);
+        let this = &*self;
+        let (mesh, rho, v, status) = (&this.mesh, &this.rho, &this.v, &this.status);
+        residual
+            .par_iter_mut()
+            .zip(half.par_iter_mut())
+            .zip(v_half.par_iter_mut())
+            .zip(carried.par_iter_mut())
+            .enumerate()
+            .for_each(|(k, (((r, h), vh), rc))| {
+                let p = mesh.interior[k];
+                let (rho_n, v_n) = (rho[p], v[p]);
+                let r_m = r.1 + this.body_force_at(p, rho_n, t);
+                let r_rho = r.0;
+                *h = (0.0, v_n);
+                *vh = v_n;
+                *r = (0.0, v_n);
+                if status[p] != SOLID || rho_n <= 0.0 {
+                    return;
+                }
+                if conservative {
+                    let (rho_h, rho_p) = (rho_n + 0.5 * dt * r_rho, rho_n + dt * r_rho);
+                    if rho_h <= 0.0 || rho_p <= 0.0 {
+                        return;
+                    }
+                    let m_h = v_n * rho_n + r_m * (0.5 * dt);
+                    *h = (rho_h, m_h);
+                    *vh = m_h / rho_h;
+                    *r = (0.0, (v_n * rho_n + r_m * dt) / rho_p);
+                    if handling == DensityHandling::MeshDensity {
+                        *rc = rho_p;
+                    }
+                } else {
+                    let a = r_m / rho_n;
+                    *h = (rho_n, v_n + a * (0.5 * dt));
+                    *vh = h.1;
+                    *r = (0.0, v_n + a * dt);
+                }
+            });
+        self.residual = residual;
+        self.residual_prev = half;
+        self.v_new = v_half;
+        self.rho_carried = carried;
+    }
+
+    /// The `verlet` second half kick from the half-step state (`residual_prev`) and the residual
+    /// after the drift (`residual`), into `v_new` (and the carried density for `mesh_density`);
+    /// cells not updated in the first kick or not SOLID now keep their current velocity.
+    fn second_kick(&mut self, t: f64, dt: f64) {
+        let handling = self.scene.scheme.density;
+        let conservative = matches!(
+            handling,
+            DensityHandling::Compressible | DensityHandling::MeshDensity
+        );
+        let mut v_new = std::mem::take(&mut self.v_new);
+        let mut carried = std::mem::take(&mut self.rho_carried);
+        let this = &*self;
+        let (mesh, rho, v, status) = (&this.mesh, &this.rho, &this.v, &this.status);
+        let (res, half) = (&this.residual, &this.residual_prev);
+        v_new
+            .par_iter_mut()
+            .zip(carried.par_iter_mut())
+            .enumerate()
+            .for_each(|(k, (vn, rc))| {
+                let p = mesh.interior[k];
+                let (r, h) = (&res[k], &half[k]);
+                *vn = v[p];
+                let rho_1 = rho[p];
+                if status[p] != SOLID || h.0 <= 0.0 || rho_1 <= 0.0 {
+                    return;
+                }
+                let r_m = r.1 + this.body_force_at(p, rho_1, t);
+                if conservative {
+                    let rho_new = h.0 + 0.5 * dt * r.0;
+                    if rho_new <= 0.0 {
+                        return;
+                    }
+                    *vn = (h.1 + r_m * (0.5 * dt)) / rho_new;
+                    if handling == DensityHandling::MeshDensity {
+                        *rc = rho_new;
+                    }
+                } else {
+                    *vn = h.1 + r_m * (0.5 * dt / rho_1);
+                }
+            });
+        self.v_new = v_new;
+        self.rho_carried = carried;
+    }
+
+    /// Step 6's marker part, shared by the integrators: ∇v and the marker update, face
+    /// crossings, inflow seeding. Returns the markers' largest signal speed.
+    fn move_markers(&mut self, t: f64, dt: f64) -> Result<f64, SolverError> {
         let tm = Instant::now();
         let speed = self.update_markers(t, dt)?;
         self.cross_faces(t)?;
@@ -427,8 +629,11 @@ impl<const D: usize> Simulation<D> {
             self.inflow_mass += face.seed(t, dt, &mut self.markers, &self.materials, handling);
         }
         self.timings.markers += tm.elapsed().as_secs_f64();
+        Ok(speed)
+    }
 
-        // 7. Bookkeeping; the next step's CFL bound uses the new signal speed.
+    /// 7. Bookkeeping; the next step's CFL bound uses the new signal speed.
+    fn finish_step(&mut self, t: f64, dt: f64, speed: f64) -> Result<(), SolverError> {
         let max_v = par::max(self.mesh.num_cells(), |k| {
             self.v[self.mesh.interior[k]].norm()
         });
@@ -617,6 +822,7 @@ impl<const D: usize> Simulation<D> {
             &self.samples,
         );
         let speed = self.scene.scheme.rusanov_speed;
+        let recon = self.scene.scheme.reconstruction;
         self.residual.par_iter_mut().enumerate().for_each(|(k, r)| {
             let p = mesh.interior[k];
             if status[p] == VOID && !samples[k].near {
@@ -624,7 +830,7 @@ impl<const D: usize> Simulation<D> {
                 return;
             }
             let (r_mass, r_adv) = if advection {
-                advection_residual(mesh, p, speed, rho, v, c)
+                advection_residual(mesh, p, speed, recon, rho, v, c)
             } else {
                 (0.0, Vector::<D>::zeros())
             };
@@ -722,6 +928,7 @@ impl<const D: usize> Simulation<D> {
             dt,
             f_update: self.scene.scheme.f_update,
             advection: self.scene.scheme.advection,
+            midpoint_path: self.scene.scheme.time_integrator == TimeIntegrator::Verlet,
             density: self.scene.scheme.density,
             step: self.step + 1,
             time: t,

@@ -7,6 +7,16 @@
 //! multilinear hat `N_c` and `V_p = J_p V0_p` (or the marker count option). Mixture values:
 //! `ρ_c = φ_c ρ̄_c`, `σ_c = φ_c σ̄_c`.
 //!
+//! Option `fit: linear` (ours): the value at the centre of the weighted least-squares linear fit
+//! `f ≈ a + b·(x − x_c)` (moving least squares), exact for linear fields, with the smooth kernel
+//! `w = (1 − (d/R)²)²` over the same radius R. Not the IDW weight: that is singular at d = 0, so
+//! the fit would interpolate the nearest marker and its conditioning would depend on how close
+//! that marker is (the IDW average's flat spots at the markers are what makes it first order
+//! where the markers are not symmetric about the centre).
+//! With the zeroth and first moments `s = Σw`, `m = Σw dx`, `Q = Σw dx dxᵀ`, `F0 = Σw f`,
+//! `F1 = Σw f dx` and `u = Q⁻¹ m`, the fit's value is `a = (F0 − u·F1) / (s − m·u)` (the Schur
+//! complement of the normal equations); it reduces to `F0/s` when the markers are symmetric.
+//!
 //! Every cell gathers from the cell-sorted marker index; nothing is scattered, so the result does
 //! not depend on the thread count.
 //!
@@ -26,8 +36,8 @@ use rayon::prelude::*;
 
 use crate::markers::{unravel_compact, Markers};
 use crate::material::Material;
-use crate::mesh::{Mesh, Tensor};
-use crate::scene::{IdwWeight, TransferOptions, VolumeFraction};
+use crate::mesh::{Mesh, Tensor, Vector};
+use crate::scene::{IdwWeight, TransferFit, TransferOptions, VolumeFraction};
 
 /// Per-cell results of the transfer (compact ordering).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -136,6 +146,85 @@ pub fn neighbour_blocks<const D: usize>(
         .collect()
 }
 
+/// The moments of the markers for the linear fit (distances in units of `R`), kernel weights.
+#[derive(Clone, Copy)]
+struct LinearMoments<const D: usize> {
+    s: f64,
+    m: Vector<D>,
+    q: Tensor<D>,
+    rho: (f64, Vector<D>),
+    rho0: (f64, Vector<D>),
+    c: (f64, Vector<D>),
+    sigma: (Tensor<D>, [Tensor<D>; D]),
+}
+
+/// The linear fit's kernel `w = (1 − (d/R)²)²` of the distance in units of R (`None` outside).
+#[inline]
+fn fit_kernel(d_over_r: f64) -> Option<f64> {
+    let q = 1.0 - d_over_r * d_over_r;
+    (q > 0.0).then_some(q * q)
+}
+
+impl<const D: usize> LinearMoments<D> {
+    fn zero() -> Self {
+        let z = (0.0, Vector::<D>::zeros());
+        Self {
+            s: 0.0,
+            m: Vector::<D>::zeros(),
+            q: Tensor::<D>::zeros(),
+            rho: z,
+            rho0: z,
+            c: z,
+            sigma: (Tensor::<D>::zeros(), [Tensor::<D>::zeros(); D]),
+        }
+    }
+
+    #[inline]
+    fn add(&mut self, w: f64, dx: &Vector<D>, rho: f64, rho0: f64, c: f64, sigma: &Tensor<D>) {
+        let wdx = dx * w;
+        self.s += w;
+        self.m += wdx;
+        self.q += wdx * dx.transpose();
+        for (acc, f) in [
+            (&mut self.rho, rho),
+            (&mut self.rho0, rho0),
+            (&mut self.c, c),
+        ] {
+            acc.0 += w * f;
+            acc.1 += wdx * f;
+        }
+        self.sigma.0 += sigma * w;
+        for d in 0..D {
+            self.sigma.1[d] += sigma * wdx[d];
+        }
+    }
+
+    /// The fit's value `(F0 − u·F1) / (s − m·u)` of one field's moments.
+    #[inline]
+    fn value(f: &(f64, Vector<D>), u: &Vector<D>, denom: f64) -> f64 {
+        (f.0 - u.dot(&f.1)) / denom
+    }
+
+    /// `u = Q⁻¹ m` and `s − m·u`, or `None` where the markers do not span the neighbourhood
+    /// (along some axis their weighted spread given the other axes, `1/√(C⁻¹)_ii` with the
+    /// covariance C, is below `spread`).
+    fn solve(&self, spread: f64) -> Option<(Vector<D>, f64)> {
+        if self.s <= 0.0 {
+            return None;
+        }
+        let mean = self.m / self.s;
+        let cov = self.q / self.s - mean * mean.transpose();
+        // The conditional variance along each axis given the others is 1 / (C⁻¹)_ii.
+        let precision = cov.try_inverse()?;
+        if !(0..D).all(|d| precision[(d, d)] > 0.0 && precision[(d, d)] * spread * spread < 1.0) {
+            return None;
+        }
+        let u = self.q.try_inverse()? * self.m;
+        let denom = self.s - self.m.dot(&u);
+        (denom > 1e-9 * self.s).then_some((u, denom))
+    }
+}
+
 /// Gathers the transfer for every cell into `out` (compact ordering, length = cells).
 pub fn markers_to_mesh<const D: usize>(
     ctx: &TransferContext<'_, D>,
@@ -153,6 +242,10 @@ pub fn markers_to_mesh<const D: usize>(
             mesh.n[d] as f64
         }));
     let eps = 1e-12 * mesh.h_min();
+    let linear = ctx.options.fit == TransferFit::Linear;
+    // Distances in the fit in units of R; the spread threshold h/5 in the same units.
+    let inv_r = 1.0 / r;
+    let spread = 0.2 * mesh.h_min() * inv_r;
     let max_offset = ctx
         .blocks
         .iter()
@@ -186,6 +279,7 @@ pub fn markers_to_mesh<const D: usize>(
                 let mut exact: Option<usize> = None;
                 let mut vol = 0.0;
                 let mut near = false;
+                let mut lin = LinearMoments::<D>::zero();
                 // Whether every cell of the hat support (3^D block, mirrored or wrapped) holds markers.
                 let mut support_full = true;
                 // Iterate the neighbour cells that can hold a marker within R or the hat support.
@@ -262,6 +356,20 @@ pub fn markers_to_mesh<const D: usize>(
                             continue;
                         }
                         let dist = dx.norm();
+                        if linear {
+                            if let Some(w) = fit_kernel(dist * inv_r) {
+                                near = true;
+                                let rho0_p = materials[markers.material[p] as usize].rho0;
+                                lin.add(
+                                    w,
+                                    &(dx * inv_r),
+                                    markers.rho[p],
+                                    rho0_p,
+                                    markers.c[p],
+                                    &markers.sigma[p],
+                                );
+                            }
+                        }
                         if dist < eps {
                             exact.get_or_insert(p);
                             continue;
@@ -287,7 +395,24 @@ pub fn markers_to_mesh<const D: usize>(
                         ((e - s) as f64 / per_cell).min(1.0)
                     }
                 };
-                *out = if let Some(p) = exact {
+                let fit = linear
+                    .then(|| lin.solve(spread))
+                    .flatten()
+                    .filter(|(u, denom)| LinearMoments::value(&lin.rho, u, *denom) > 0.0);
+                *out = if let Some((u, denom)) = fit {
+                    let mut sigma_fit = lin.sigma.0;
+                    for d in 0..D {
+                        sigma_fit -= lin.sigma.1[d] * u[d];
+                    }
+                    CellSample {
+                        phi,
+                        rho_bar: LinearMoments::value(&lin.rho, &u, denom),
+                        rho0_bar: LinearMoments::value(&lin.rho0, &u, denom),
+                        sigma_bar: sigma_fit / denom,
+                        c_bar: LinearMoments::value(&lin.c, &u, denom).max(0.0),
+                        near,
+                    }
+                } else if let Some(p) = exact {
                     CellSample {
                         phi,
                         rho_bar: markers.rho[p],

@@ -36,6 +36,9 @@ fn bad_scenes_name_the_path_and_the_allowed_range() {
         ("\"dimension\": 1", "\"dimension\": 4", "dimension: 4 is not one of 1, 2, 3"),
         ("\"x_max\": \"traction_free\"", "\"x_max\": \"periodic\"", "boundaries.x_min: must be periodic because boundaries.x_max is"),
         ("\"end_time\": 0.001", "\"end_time\": 0.001, \"output\": { \"vtk\": \" \" }", "output.vtk: is empty; expected a folder path"),
+        ("\"end_time\": 0.001", "\"end_time\": 0.001, \"scheme\": { \"time_integrator\": \"rk4\" }", "scheme.time_integrator: unknown variant `rk4`, expected `ab2` or `verlet`"),
+        ("\"end_time\": 0.001", "\"end_time\": 0.001, \"scheme\": { \"reconstruction\": \"minmod\" }", "scheme.reconstruction: unknown variant `minmod`, expected one of `constant`, `van_leer`, `unlimited`"),
+        ("\"end_time\": 0.001", "\"end_time\": 0.001, \"scheme\": { \"transfer\": { \"fit\": \"quadratic\" } }", "scheme.transfer.fit: unknown variant `quadratic`, expected `constant` or `linear`"),
         ("\"max\": [1.0] } }", "\"max\": [1.5] } }", "bodies[0].shape: extends over [0, 1.5] on axis 0, outside the domain [0, 1]"),
     ];
     for (from, to, expected) in cases {

@@ -15,7 +15,12 @@ const IMPACT_1D: &str = r#"{
     "end_time": 1.0
 }"#;
 
-fn run(file: &str, end_time: f64, threads: usize) -> Vec<u64> {
+/// The second-order options together (DESIGN.md §3, ours): Verlet, Van Leer MUSCL with the
+/// sound speed in the Rusanov flux, the linear-fit transfer.
+const IMPROVED: &str = r#"{ "time_integrator": "verlet", "reconstruction": "van_leer",
+    "rusanov_speed": "advective_plus_sound", "transfer": { "fit": "linear" } }"#;
+
+fn run_with(file: &str, end_time: f64, threads: usize, scheme: Option<&str>) -> Vec<u64> {
     let text = if file.ends_with(".json") {
         std::fs::read_to_string(format!(
             "{}/../../verification/scenes/{file}",
@@ -25,7 +30,14 @@ fn run(file: &str, end_time: f64, threads: usize) -> Vec<u64> {
     } else {
         file.to_string()
     };
-    let mut scene = Scene::from_json(&text).unwrap();
+    let mut j: serde_json::Value = serde_json::from_str(&text).unwrap();
+    if let Some(scheme) = scheme {
+        let over: serde_json::Value = serde_json::from_str(scheme).unwrap();
+        for (k, v) in over.as_object().unwrap() {
+            j["scheme"][k] = v.clone();
+        }
+    }
+    let mut scene = Scene::from_json(&j.to_string()).unwrap();
     scene.end_time = end_time;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
@@ -45,6 +57,13 @@ fn run(file: &str, end_time: f64, threads: usize) -> Vec<u64> {
 
 #[test]
 fn one_and_two_threads_are_bitwise_identical() {
+    for scheme in [None, Some(IMPROVED)] {
+        identical_for(scheme);
+    }
+}
+
+fn identical_for(scheme: Option<&str>) {
+    let run = |file: &str, end: f64, threads: usize| run_with(file, end, threads, scheme);
     for (file, end) in [
         (IMPACT_1D, 0.01),
         ("cantilever_2d.json", 0.004),
@@ -59,7 +78,7 @@ fn one_and_two_threads_are_bitwise_identical() {
             "1D impact"
         };
         assert!(one.len() > 8, "{name}: nothing ran");
-        assert!(one == two, "{name}: 1 and 2 threads differ");
-        assert!(two == again, "{name}: two runs differ");
+        assert!(one == two, "{name} ({scheme:?}): 1 and 2 threads differ");
+        assert!(two == again, "{name} ({scheme:?}): two runs differ");
     }
 }

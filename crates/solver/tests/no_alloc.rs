@@ -6,6 +6,7 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
+use mpfv_solver::scene::{Reconstruction, TimeIntegrator, TransferFit};
 use mpfv_solver::{with_sim, AnySimulation, NoFields, Scene};
 
 mod common;
@@ -77,6 +78,13 @@ fn a_step_does_not_allocate() {
             "cantilever_2d.json",
             scene_file("cantilever_2d.json", None, None),
         ),
+        ("bench_block_2d.json, second-order options", {
+            let mut s = scene_file("bench_block_2d.json", Some(24), None);
+            s.scheme.time_integrator = TimeIntegrator::Verlet;
+            s.scheme.reconstruction = Reconstruction::VanLeer;
+            s.scheme.transfer.fit = TransferFit::Linear;
+            s
+        }),
     ];
     // The pools live through the whole test: a pool's threads starting or shutting down
     // allocate, and the counter sees every thread.

@@ -76,6 +76,7 @@ fn spin(f_update: FUpdate) -> (f64, f64) {
             dt,
             f_update,
             advection: MarkerAdvection::Midpoint,
+            midpoint_path: false,
             density: DensityHandling::Compressible,
             step: k,
             time: k as f64 * dt,

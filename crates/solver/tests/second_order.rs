@@ -1,0 +1,72 @@
+//! The time integrators' order on the coupled mesh–marker system, on a fixed mesh: the 1D
+//! travelling wave (Hookean, linear in 1D) with fixed steps Δt, Δt/2, Δt/4 against a run with
+//! Δt/32. `verlet` (kick–drift–kick) is second order; the paper's `ab2`, whose markers move with
+//! v^{n+1} after the mesh update, is first order.
+mod common;
+
+use common::*;
+use mpfv_solver::scene::TimeIntegrator;
+use mpfv_solver::Simulation;
+
+/// Marker positions and mesh velocities after 16 steps of `dt0`, taken in steps of `dt0 / r`.
+fn state_after(integrator: TimeIntegrator, r: u32) -> (Vec<f64>, Vec<f64>) {
+    let dt0 = 4e-4; // C ≈ 0.47 at 32 cells
+    let mut scene = periodic_bar(32, "hookean", 16.0 * dt0);
+    scene.scheme.time_integrator = integrator;
+    scene.scheme.cfl = 1.0;
+    scene.scheme.dt = Some(dt0 / r as f64);
+    let mut sim = Simulation::new(scene.validate::<1>(&sine_fields(1e-5)).unwrap());
+    sim.run(&mut |_| {}).unwrap();
+    assert_eq!(
+        sim.steps(),
+        16 * r as u64,
+        "the steps were not all dt0 / {r}"
+    );
+    let x = sim.markers().x.iter().map(|x| x[0]).collect();
+    let v = sim.cell_fields().v.iter().map(|v| v[0]).collect();
+    (x, v)
+}
+
+fn max_diff(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max)
+}
+
+/// Observed orders in time of the marker positions and the mesh velocity, from Δt, Δt/2, Δt/4.
+fn orders(integrator: TimeIntegrator) -> [[f64; 2]; 2] {
+    let (x_ref, v_ref) = state_after(integrator, 32);
+    let errs: Vec<(f64, f64)> = [1, 2, 4]
+        .iter()
+        .map(|&r| {
+            let (x, v) = state_after(integrator, r);
+            (max_diff(&x, &x_ref), max_diff(&v, &v_ref))
+        })
+        .collect();
+    eprintln!("{integrator:?}: errors (x, v) at dt0, dt0/2, dt0/4: {errs:?}");
+    let o = |a: f64, b: f64| (a / b).log2();
+    [
+        [o(errs[0].0, errs[1].0), o(errs[1].0, errs[2].0)],
+        [o(errs[0].1, errs[1].1), o(errs[1].1, errs[2].1)],
+    ]
+}
+
+#[test]
+fn verlet_is_second_order_in_time() {
+    let [x, v] = orders(TimeIntegrator::Verlet);
+    for o in x.iter().chain(&v) {
+        assert!(
+            (1.8..2.3).contains(o),
+            "verlet: orders x {x:.3?}, v {v:.3?}"
+        );
+    }
+}
+
+#[test]
+fn ab2_with_markers_moved_by_the_new_velocity_is_first_order_in_time() {
+    let [x, v] = orders(TimeIntegrator::Ab2);
+    for o in x.iter().chain(&v) {
+        assert!((0.8..1.3).contains(o), "ab2: orders x {x:.3?}, v {v:.3?}");
+    }
+}
