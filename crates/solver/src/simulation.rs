@@ -423,16 +423,11 @@ impl<const D: usize> Simulation<D> {
     /// The paper's step; returns the markers' largest signal speed.
     fn step_ab2(&mut self, t: f64, dt: f64) -> Result<f64, SolverError> {
         // 1. Markers → mesh: σ_c = φ σ̄, ρ_c = φ ρ̄ (or the handling's density), status.
-        self.transfer_and_classify();
-        let tb = Instant::now();
-        self.load_mesh_fields(t);
-        self.timings.boundaries += tb.elapsed().as_secs_f64();
+        self.markers_to_mesh_fields(t);
 
         // 2. Mesh residual R = −∇·F (Rusanov, piecewise constant) + ∇·D (central), where
         //    there is solid or band; cells far from every marker are skipped.
-        let tr = Instant::now();
-        self.compute_residual(true, true);
-        self.timings.residual += tr.elapsed().as_secs_f64();
+        self.timed_residual();
 
         // 3.–4. AB2 on the residual, Euler on ρb; the density handling recovers v^{n+1}.
         let tu = Instant::now();
@@ -456,17 +451,12 @@ impl<const D: usize> Simulation<D> {
     /// transfer on the first step and after an `ab2` step).
     fn step_verlet(&mut self, t: f64, dt: f64) -> Result<f64, SolverError> {
         if !self.mesh_current {
-            self.transfer_and_classify();
-            let tb = Instant::now();
-            self.load_mesh_fields(t);
-            self.timings.boundaries += tb.elapsed().as_secs_f64();
+            self.markers_to_mesh_fields(t);
         }
         // Kick: R^n, then the half-step velocity (to drift with), the half-step state (kept in
         // `residual_prev`, which has no other use here) and the Euler-predicted velocity (kept in
         // `residual`, for the second advection residual).
-        let tr = Instant::now();
-        self.compute_residual(true, true);
-        self.timings.residual += tr.elapsed().as_secs_f64();
+        self.timed_residual();
         let tu = Instant::now();
         self.half_kick(t, dt);
         commit_velocity(&self.mesh, &mut self.v, |k| self.v_new[k]);
@@ -487,9 +477,7 @@ impl<const D: usize> Simulation<D> {
         self.timings.boundaries += tb.elapsed().as_secs_f64();
 
         // Kick: the residual with the new stress and the predicted velocity's advection.
-        let tr = Instant::now();
-        self.compute_residual(true, true);
-        self.timings.residual += tr.elapsed().as_secs_f64();
+        self.timed_residual();
         let tu = Instant::now();
         self.second_kick(t + dt, dt);
         commit_velocity(&self.mesh, &mut self.v, |k| self.v_new[k]);
@@ -616,6 +604,21 @@ impl<const D: usize> Simulation<D> {
             });
         self.v_new = v_new;
         self.rho_carried = carried;
+    }
+
+    /// Step 1 for a step at time `t`: sort, transfer, classify, and the mesh fields with ghosts.
+    fn markers_to_mesh_fields(&mut self, t: f64) {
+        self.transfer_and_classify();
+        let tb = Instant::now();
+        self.load_mesh_fields(t);
+        self.timings.boundaries += tb.elapsed().as_secs_f64();
+    }
+
+    /// Step 2, timed.
+    fn timed_residual(&mut self) {
+        let tr = Instant::now();
+        self.compute_residual(true, true);
+        self.timings.residual += tr.elapsed().as_secs_f64();
     }
 
     /// Step 6's marker part, shared by the integrators: ∇v and the marker update, face
