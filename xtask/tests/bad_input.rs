@@ -326,6 +326,16 @@ fn bad_case_files_fail_cleanly_naming_path_and_allowed() {
             &["gates[0].variant: 'foo' is not one of the case's variants"],
         ),
         (
+            "comparison of an unknown variant",
+            |c| c["comparison"]["improved"] = json!("better"),
+            &["comparison.improved: 'better' is not one of the case's variants"],
+        ),
+        (
+            "comparison with an unknown key",
+            |c| c["comparison"]["baseline"] = json!("compressible"),
+            &["comparison.baseline: unknown field `baseline`, expected `paper` or `improved`"],
+        ),
+        (
             "wrong type",
             |c| c["gates"][0]["min_order"] = json!("high"),
             &["gates[0].min_order: invalid type: string \"high\""],

@@ -39,6 +39,20 @@ pub struct Case {
     /// Output samples over the run for time-integrated norms (default 8).
     #[serde(default = "default_samples")]
     pub time_samples: usize,
+    /// The paper's scheme against the improved options, side by side in the report.
+    #[serde(default)]
+    pub comparison: Option<Comparison>,
+}
+
+/// Two of the case's variants compared in the report's "paper vs improved" section:
+/// convergence, observed orders, error against run time and the largest stable Courant number.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Comparison {
+    /// The paper's scheme (a variant with the default options).
+    pub paper: String,
+    /// The improved options together.
+    pub improved: String,
 }
 
 fn default_samples() -> usize {
@@ -394,6 +408,26 @@ impl Case {
                     &format!("gates[{i}]"),
                     "needs min_order or max_error".into(),
                 ));
+            }
+        }
+        if let Some(c) = &case.comparison {
+            for (key, name) in [("paper", &c.paper), ("improved", &c.improved)] {
+                let v = case
+                    .variants
+                    .iter()
+                    .find(|v| &v.name == name)
+                    .ok_or_else(|| {
+                        err(
+                            &format!("comparison.{key}"),
+                            format!("'{name}' is not one of the case's variants"),
+                        )
+                    })?;
+                if v.solver != SolverKind::EulerianMarker {
+                    return Err(err(
+                        &format!("comparison.{key}"),
+                        format!("'{name}' is not a variant of the marker scheme"),
+                    ));
+                }
             }
         }
         // The scene template itself must validate (with the analytic names resolved), and so

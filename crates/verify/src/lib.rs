@@ -8,6 +8,7 @@
 pub mod analysis;
 pub mod bench;
 pub mod case;
+pub mod compare;
 pub mod fields;
 pub mod guard;
 pub mod plot;

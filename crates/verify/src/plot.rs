@@ -118,19 +118,36 @@ pub fn register_font() {
     });
 }
 
-const COLOURS: [RGBColor; 6] = [
+const COLOURS: [RGBColor; 10] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
     RGBColor(44, 160, 44),
     RGBColor(148, 103, 189),
     RGBColor(255, 127, 14),
     RGBColor(23, 190, 207),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+    RGBColor(188, 189, 34),
 ];
 
-/// A line on a log-log plot.
+/// A line on a log-log plot: solid or dashed, in the next colour of the palette or a given one.
 struct Series {
     label: String,
     points: Vec<(f64, f64)>,
+    dashed: bool,
+    colour: Option<usize>,
+}
+
+impl Series {
+    fn solid(label: String, points: Vec<(f64, f64)>) -> Self {
+        Self {
+            label,
+            points,
+            dashed: false,
+            colour: None,
+        }
+    }
 }
 
 fn loglog<DB: DrawingBackend>(
@@ -182,18 +199,30 @@ where
         .y_label_formatter(&|v| format!("{v:.0e}"))
         .draw()?;
     for (i, s) in series.iter().enumerate() {
-        let c = COLOURS[i % COLOURS.len()];
+        let c = COLOURS[s.colour.unwrap_or(i) % COLOURS.len()];
         let pts: Vec<(f64, f64)> = s
             .points
             .iter()
             .copied()
             .filter(|p| p.0 > 0.0 && p.1 > 0.0 && p.1.is_finite())
             .collect();
-        chart
-            .draw_series(LineSeries::new(pts.clone(), c.stroke_width(2)))?
-            .label(s.label.clone())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
-        chart.draw_series(pts.iter().map(|p| Circle::new(*p, 4, c.filled())))?;
+        if s.dashed {
+            chart
+                .draw_series(DashedLineSeries::new(pts.clone(), 8, 5, c.stroke_width(2)))?
+                .label(s.label.clone())
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 8, y)], c.stroke_width(2))
+                });
+            chart.draw_series(pts.iter().map(|p| TriangleMarker::new(*p, 5, c.filled())))?;
+        } else {
+            chart
+                .draw_series(LineSeries::new(pts.clone(), c.stroke_width(2)))?
+                .label(s.label.clone())
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
+                });
+            chart.draw_series(pts.iter().map(|p| Circle::new(*p, 4, c.filled())))?;
+        }
     }
     if slopes {
         // Reference slopes through the finest point of the first series.
@@ -218,7 +247,19 @@ where
             }
         }
     }
-    legend(&mut chart, SeriesLabelPosition::LowerRight, 14)?;
+    // Errors falling with x (against run time) leave the upper right free, rising (against h)
+    // the lower right.
+    let (n, sx, sy, sxy, sxx) = all.iter().fold((0.0, 0.0, 0.0, 0.0, 0.0), |a, p| {
+        let (x, y) = (p.0.ln(), p.1.ln());
+        (a.0 + 1.0, a.1 + x, a.2 + y, a.3 + x * y, a.4 + x * x)
+    });
+    let falling = n * sxy - sx * sy < 0.0 && n * sxx - sx * sx > 0.0;
+    let position = if falling {
+        SeriesLabelPosition::UpperRight
+    } else {
+        SeriesLabelPosition::LowerRight
+    };
+    legend(&mut chart, position, 14)?;
     root.present()?;
     Ok(())
 }
@@ -526,17 +567,17 @@ pub fn case_plots(dir: &Path, c: &CaseResult) -> Result<(), Box<dyn Error>> {
     let conv: Vec<Series> = (0..c.variants.len())
         .map(|i| {
             let (h, e) = measure_series(c, i, &measure);
-            Series {
-                label: c.variants[i].name.clone(),
-                points: h.into_iter().zip(e).map(|(h, e)| (h, rel(e))).collect(),
-            }
+            Series::solid(
+                c.variants[i].name.clone(),
+                h.into_iter().zip(e).map(|(h, e)| (h, rel(e))).collect(),
+            )
         })
         .collect();
     let work: Vec<Series> = work_series(c)
         .map(|(_, _, curves)| curves)
         .unwrap_or_default()
         .into_iter()
-        .map(|(label, points)| Series { label, points })
+        .map(|(label, points)| Series::solid(label, points))
         .collect();
     let ylab = if reference.is_some() {
         format!("relative error of {measure}")
@@ -617,6 +658,9 @@ pub fn case_plots(dir: &Path, c: &CaseResult) -> Result<(), Box<dyn Error>> {
             &density
         ));
     }
+    if let Some(cmp) = &c.comparison {
+        comparison_plots(dir, c, cmp, xlab)?;
+    }
     if let Some((variant, (t, pts))) = c.shapes.iter().next() {
         let stitle = format!("{}: markers at t = {t:.3} s ({variant}, finest)", c.name);
         svg_and_png!(dir, "shape", |root| shape(
@@ -627,6 +671,75 @@ pub fn case_plots(dir: &Path, c: &CaseResult) -> Result<(), Box<dyn Error>> {
             "2 x FE static tip, Euler-Bernoulli shape"
         ));
     }
+    Ok(())
+}
+
+/// `paper_vs_improved` (every measure's error against h or Δt, the paper's solid, the improved
+/// dashed, one colour per measure) and `paper_vs_improved_time` (the same against run time).
+fn comparison_plots(
+    dir: &Path,
+    c: &CaseResult,
+    cmp: &crate::compare::ComparisonResult,
+    xlab: &str,
+) -> Result<(), Box<dyn Error>> {
+    let index = |name: &str| c.variants.iter().position(|v| v.name == name);
+    let (Some(p), Some(i)) = (index(&cmp.variants[0]), index(&cmp.variants[1])) else {
+        return Ok(());
+    };
+    let mut conv = Vec::new();
+    let mut work = Vec::new();
+    for (k, m) in cmp.measures.iter().enumerate() {
+        let reference = c.functional_references.get(&m.measure).map(|r| r.0);
+        let rel = |v: f64| match reference {
+            Some(r) => ((v - r) / r).abs(),
+            None => v,
+        };
+        for (j, v) in [p, i].into_iter().enumerate() {
+            let (h, e) = measure_series(c, v, &m.measure);
+            let t = c.variants[v]
+                .levels
+                .iter()
+                .filter(|l| l.error.is_none())
+                .filter(|l| {
+                    l.errors
+                        .get(&m.measure)
+                        .or(l.functionals.get(&m.measure))
+                        .is_some_and(|e| e.is_finite())
+                })
+                .map(|l| l.run_time);
+            let label = format!("{} {}", c.variants[v].name, m.measure);
+            let e: Vec<f64> = e.into_iter().map(rel).collect();
+            let series = |points| Series {
+                label: label.clone(),
+                points,
+                dashed: j == 1,
+                colour: Some(k),
+            };
+            conv.push(series(h.into_iter().zip(e.iter().copied()).collect()));
+            work.push(series(t.zip(e).collect()));
+        }
+    }
+    let title = format!(
+        "{}: {} (solid) vs {} (dashed)",
+        c.name, cmp.variants[0], cmp.variants[1]
+    );
+    svg_and_png!(dir, "paper_vs_improved", |root| loglog(
+        root,
+        &title,
+        xlab,
+        "relative error",
+        &conv,
+        false
+    ));
+    let wtitle = format!("{}: error against run time", c.name);
+    svg_and_png!(dir, "paper_vs_improved_time", |root| loglog(
+        root,
+        &wtitle,
+        "wall time (s)",
+        "relative error",
+        &work,
+        false
+    ));
     Ok(())
 }
 
@@ -780,10 +893,7 @@ pub fn loglog_plot(
     std::fs::create_dir_all(dir)?;
     let series: Vec<Series> = curves
         .iter()
-        .map(|(label, points)| Series {
-            label: label.clone(),
-            points: points.clone(),
-        })
+        .map(|(label, points)| Series::solid(label.clone(), points.clone()))
         .collect();
     let svg = dir.join(format!("{stem}.svg"));
     loglog(

@@ -175,6 +175,7 @@ pub fn index_md(s: &Summary) -> String {
                 c.name
             ));
         }
+        out.push_str(&comparison_md(c));
         for (name, (value, source)) in &c.functional_references {
             out.push_str(&format!("- Reference `{name}` = {value:.5e}: {source}\n"));
         }
@@ -199,6 +200,79 @@ pub fn index_md(s: &Summary) -> String {
         }
     }
     out
+}
+
+/// A case's "paper vs improved" section (empty when it has none).
+pub fn comparison_md(c: &CaseResult) -> String {
+    let Some(cmp) = &c.comparison else {
+        return String::new();
+    };
+    let [paper, improved] = &cmp.variants;
+    let mut out = format!(
+        "### Paper vs improved: `{paper}` against `{improved}`\n\n![paper vs improved]({0}/paper_vs_improved.svg) ![error against run time]({0}/paper_vs_improved_time.svg)\n\n",
+        c.name
+    );
+    out.push_str(&format!(
+        "| measure | order {paper} | order {improved} | finest error {paper} | finest error {improved} | at least as fast below {:.0e} |\n|---|---|---|---|---|---|\n",
+        crate::compare::SPEED_ERRORS_BELOW
+    ));
+    for m in &cmp.measures {
+        let speed = match m.as_fast() {
+            None => "– (no error that low)".to_string(),
+            Some((verdict, worst)) => {
+                let how = |t: crate::compare::TimeToError| match t {
+                    crate::compare::TimeToError::Interpolated => "",
+                    crate::compare::TimeToError::Extrapolated => " extrapolated",
+                    crate::compare::TimeToError::AtMost => " at most, its coarsest level",
+                };
+                format!(
+                    "{} ({} point{}; largest time ratio {:.2} at {:.1e}: {:.3} s{} against {:.3} s{})",
+                    match verdict {
+                        crate::compare::Faster::Yes => "yes",
+                        crate::compare::Faster::No => "**no**",
+                        crate::compare::Faster::Inconclusive => "inconclusive",
+                    },
+                    m.speed.len(),
+                    if m.speed.len() == 1 { "" } else { "s" },
+                    worst.ratio(),
+                    worst.error,
+                    worst.times[1].0,
+                    how(worst.times[1].1),
+                    worst.times[0].0,
+                    how(worst.times[0].1),
+                )
+            }
+        };
+        out.push_str(&format!(
+            "| {} | {} | {} | {} | {} | {} |\n",
+            m.measure,
+            fmt(m.orders[0]),
+            fmt(m.orders[1]),
+            fmt_err(m.finest_errors[0]),
+            fmt_err(m.finest_errors[1]),
+            speed
+        ));
+    }
+    match &cmp.cfl {
+        Some([a, b]) => out.push_str(&format!(
+            "\nLargest stable Courant number: `{paper}` {}, `{improved}` {} ({}).\n\n",
+            crate::compare::fmt_cfl(a),
+            crate::compare::fmt_cfl(b),
+            cmp.cfl_criterion
+        )),
+        None => out.push_str(
+            "\nLargest stable Courant number: not measured here (a time study fixes Δt, the coarsest level of a variant failed, or it took more than 2 s, so that a bisection down to C = 0.05 would take minutes); see the stress study `cfl_sweep`, which bisects the paper's and the improved scheme on the standing wave and the cantilever.\n\n",
+        ),
+    }
+    out
+}
+
+fn fmt_err(x: f64) -> String {
+    if x.is_finite() {
+        format!("{x:.2e}")
+    } else {
+        "–".into()
+    }
 }
 
 /// `index.html`: the same table, with links to each case's plots.

@@ -146,6 +146,8 @@ pub struct CaseResult {
     pub missing_levels: Vec<String>,
     #[serde(skip)]
     pub last_good: Vec<(String, serde_json::Value)>,
+    /// The "paper vs improved" section, when the case names the two variants.
+    pub comparison: Option<crate::compare::ComparisonResult>,
 }
 
 /// What a level gives the plots besides its numbers.
@@ -698,6 +700,7 @@ fn run_case_d<const D: usize>(
         run_time: 0.0,
         missing_levels: Vec::new(),
         last_good: Vec::new(),
+        comparison: None,
     };
     let total = (variants.len() * refinements.len()) as f64;
     let mut done = 0.0;
@@ -786,8 +789,101 @@ fn run_case_d<const D: usize>(
         result.variants.push(vr);
     }
     result.gates = gates(case, &result);
+    result.comparison = comparison::<D>(case, &result, &variants, cancel, progress);
     result.run_time = start.elapsed().as_secs_f64();
     result
+}
+
+/// The "paper vs improved" section: orders, errors and run times from the study, and the
+/// largest stable C of both variants on the coarsest level (not for time studies, whose Δt is
+/// fixed). None when the case names no comparison or either variant was not run.
+fn comparison<const D: usize>(
+    case: &Case,
+    result: &CaseResult,
+    variants: &[&crate::case::Variant],
+    cancel: &AtomicBool,
+    progress: &mut dyn FnMut(&str, f64),
+) -> Option<crate::compare::ComparisonResult> {
+    let spec = case.comparison.as_ref()?;
+    let index = |name: &str| result.variants.iter().position(|v| v.name == name);
+    let (p, i) = (index(&spec.paper)?, index(&spec.improved)?);
+    let measures = crate::compare::measures(case, result, p, i);
+    let first = case
+        .measures
+        .first()
+        .cloned()
+        .or_else(|| case.functionals.first().map(|f| f.name.clone()))?;
+    let r0 = *case.study.refinements.first()?;
+    let mut limit = |k: usize| -> Option<crate::compare::CflLimit> {
+        let variant = *variants
+            .iter()
+            .find(|v| v.name == result.variants[k].name)?;
+        let base = result.variants[k]
+            .levels
+            .first()
+            .filter(|l| l.error.is_none())
+            .filter(|l| l.run_time <= crate::compare::MAX_BISECTION_LEVEL_TIME)?;
+        let label = format!("{} / {} / largest stable C", case.name, variant.name);
+        let own_cfl = level_scene(case, variant, r0).ok()?.scheme.cfl;
+        let mut run = |c: f64| -> Option<LevelResult> {
+            progress(&label, 1.0);
+            let mut v = variant.clone();
+            v.scheme.insert("cfl".into(), serde_json::Value::from(c));
+            let scene = level_scene(case, &v, r0).ok()?;
+            let mut solver = build(v.solver, &scene).ok()?;
+            let exact = exact_for::<D>(case, &scene).ok()?;
+            // An unstable run's speed grows and its CFL step shrinks: stop it once it has taken
+            // four times the steps a stable run at this C takes.
+            let budget = (4.0 * base.steps as f64 * own_cfl / c) as u64 + 100;
+            let stop = AtomicBool::new(false);
+            let mut steps = 0u64;
+            let (mut level, _) = run_level::<D>(
+                case,
+                &stop,
+                solver.as_mut(),
+                exact.as_deref(),
+                &scene,
+                r0,
+                &mut |_| {
+                    steps += 1;
+                    if steps > budget || cancel.load(Ordering::Relaxed) {
+                        stop.store(true, Ordering::Relaxed);
+                    }
+                },
+            );
+            if cancel.load(Ordering::Relaxed) {
+                return None;
+            }
+            if level.interrupted {
+                level.error = Some(format!(
+                    "the time step collapsed: more than {budget} steps, four times a stable run's"
+                ));
+            }
+            Some(level)
+        };
+        let reference = result.functional_references.get(&first).map(|r| r.0);
+        let rel = |v: f64| match reference {
+            Some(r) => ((v - r) / r).abs(),
+            None => v,
+        };
+        Some(crate::compare::cfl_limit(
+            variant, base, &first, &rel, cancel, &mut run,
+        ))
+    };
+    let cfl = if case.study.kind == StudyKind::Time {
+        None
+    } else {
+        match (limit(p), limit(i)) {
+            (Some(a), Some(b)) => Some([a, b]),
+            _ => None,
+        }
+    };
+    Some(crate::compare::ComparisonResult {
+        variants: [spec.paper.clone(), spec.improved.clone()],
+        measures,
+        cfl,
+        cfl_criterion: crate::compare::cfl_criterion(&first),
+    })
 }
 
 /// Series (h, value) of a measure or functional over the levels that succeeded.

@@ -35,8 +35,23 @@ fn variant(density: &str, rusanov: &str, f_update: &str, extra: Option<(&str, &s
     Variant { name, scheme }
 }
 
-/// The swept variants: density handling × Rusanov speed × F update (the time integrator is AB2
-/// only), plus the other stress force where the scene's default is one of them.
+/// The second-order options together (issue 8): Verlet, Van Leer MUSCL, the sound speed in the
+/// Rusanov flux, the linear-fit transfer; and the same with the advective Rusanov speed.
+fn improved(rusanov: &str) -> Variant {
+    Variant {
+        name: format!("improved / {rusanov}"),
+        scheme: json!({ "density": "compressible", "time_integrator": "verlet",
+                        "reconstruction": "van_leer", "rusanov_speed": rusanov,
+                        "transfer": { "fit": "linear" } }),
+    }
+}
+
+/// Name prefix of the improved variants (no von Neumann prediction: the analysis is AB2's).
+const IMPROVED_PREFIX: &str = "improved";
+
+/// The swept variants: density handling × Rusanov speed × F update with the paper's AB2, plus
+/// the other stress force where the scene's default is one of them, plus the improved options
+/// (with either Rusanov speed).
 fn variants(quick: bool, other_force: &str) -> Vec<Variant> {
     let densities = [
         "compressible",
@@ -56,6 +71,7 @@ fn variants(quick: bool, other_force: &str) -> Vec<Variant> {
             None,
         ));
         out.push(variant("compressible", "advective", "explicit_euler", None));
+        out.push(improved("advective_plus_sound"));
         return out;
     }
     for d in densities {
@@ -73,6 +89,8 @@ fn variants(quick: bool, other_force: &str) -> Vec<Variant> {
             Some(("stress_force", other_force)),
         ));
     }
+    out.push(improved("advective_plus_sound"));
+    out.push(improved("advective"));
     out
 }
 
@@ -286,13 +304,17 @@ pub fn run(ctx: &Ctx) -> Result<StudyReport, String> {
                 kappa: if rusanov { 1.0 } else { 0.0 },
                 ..s.operator
             };
-            let predicted = max_stable_courant(&op, 1e-6, 3.0);
+            let predicted = if sw.variant.starts_with(IMPROVED_PREFIX) {
+                "– (the analysis is of AB2)".to_string()
+            } else {
+                format!("{:.3}", max_stable_courant(&op, 1e-6, 3.0))
+            };
             table.push(vec![
                 s.label.into(),
                 sw.variant.clone(),
                 fmt_c(sw.max_stable, true),
                 fmt_c(sw.min_unstable, false),
-                format!("{predicted:.3}"),
+                predicted,
                 sw.probes.len().to_string(),
             ]);
             if sw.variant == DEFAULT_VARIANT {
@@ -330,7 +352,7 @@ pub fn run(ctx: &Ctx) -> Result<StudyReport, String> {
 /// The scene's own scheme: compressible / advective / cayley with the scene's stress force.
 const DEFAULT_VARIANT: &str = "compressible / advective / cayley";
 
-/// Energy ratio against C on a grid for four variants of the wave, with the prediction for the
+/// Energy ratio against C on a grid for five variants of the wave (the improved one among them), with the prediction for the
 /// wave's own mode and for the worst mode.
 fn plots(ctx: &Ctx, s: &Setup) -> Result<Vec<String>, String> {
     let grid: Vec<f64> = (1..=if ctx.quick { 10 } else { 20 })
@@ -341,6 +363,7 @@ fn plots(ctx: &Ctx, s: &Setup) -> Result<Vec<String>, String> {
         variant("compressible", "advective_plus_sound", "cayley", None),
         variant("compressible", "advective", "explicit_euler", None),
         variant("mesh_density", "advective", "cayley", None),
+        improved("advective_plus_sound"),
     ];
     let every = s.period / s.samples_per_period;
     let runs: Vec<Result<Curve, String>> = chosen

@@ -1,0 +1,462 @@
+//! "Paper vs improved" (issue 8): two variants of a case side by side. Observed orders and
+//! finest errors per measure, error against run time (is the improved scheme at least as fast to
+//! every error below [`SPEED_ERRORS_BELOW`]?), and the largest stable Courant number of each on
+//! the coarsest level, by bisection.
+//!
+//! Stability on a case (our criterion; the cases are forced, dissipative or both, so energy is no
+//! test here): a run at Courant number C is stable when it reaches the end time without a solver
+//! error (non-finite value, J ≤ 0, speed runaway, ...) and its first measure's relative error is
+//! at most [`STABLE_ERROR_FACTOR`] times the error at the case's own C. The time error grows with
+//! C, but by a factor of a few up to C = 2; an instability grows without bound. The energy test
+//! on conservative scenes is the stress study `cfl_sweep`.
+
+use std::sync::atomic::AtomicBool;
+
+use serde::Serialize;
+
+use crate::case::{Case, StudyKind, Variant};
+use crate::study::{series, CaseResult, LevelResult, VariantResult};
+
+/// Errors below this (relative) are where the improved scheme must be at least as fast.
+pub const SPEED_ERRORS_BELOW: f64 = 1e-3;
+/// A run is stable while its error stays within this factor of the error at the case's C.
+pub const STABLE_ERROR_FACTOR: f64 = 10.0;
+/// Bisection bracket and steps for the largest stable C.
+const C_LO: f64 = 0.05;
+const C_HI: f64 = 2.0;
+const BISECTIONS: usize = 6;
+/// The bisection runs only where the coarsest level took at most this long (s) at the case's C:
+/// its runs at small C take up to C_own / C_LO times as long.
+pub const MAX_BISECTION_LEVEL_TIME: f64 = 2.0;
+
+/// One measure of both variants.
+#[derive(Clone, Debug, Serialize)]
+pub struct MeasureComparison {
+    /// Measure or functional name.
+    pub measure: String,
+    /// Fitted observed orders (paper, improved).
+    pub orders: [f64; 2],
+    /// Relative errors on the finest level (paper, improved).
+    pub finest_errors: [f64; 2],
+    /// The run-time comparison at errors below [`SPEED_ERRORS_BELOW`].
+    pub speed: Vec<SpeedPoint>,
+}
+
+/// How a variant's run time to a given error was obtained from its levels.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TimeToError {
+    /// Interpolated (log–log) between the two levels whose errors bracket it.
+    Interpolated,
+    /// Beyond the finest level: extrapolated (log–log) from the finest two.
+    Extrapolated,
+    /// Already reached on the coarsest level: at most its run time.
+    AtMost,
+}
+
+/// The two run times to one error.
+#[derive(Clone, Debug, Serialize)]
+pub struct SpeedPoint {
+    /// Relative error.
+    pub error: f64,
+    /// Run time (s) of the paper's scheme and of the improved one, and how each was obtained.
+    pub times: [(f64, TimeToError); 2],
+}
+
+impl SpeedPoint {
+    /// The improved scheme's time over the paper's.
+    pub fn ratio(&self) -> f64 {
+        self.times[1].0 / self.times[0].0
+    }
+}
+
+/// One run of the stability bisection.
+#[derive(Clone, Debug, Serialize)]
+pub struct CflRun {
+    /// Courant number.
+    pub cfl: f64,
+    /// First measure's relative error (NaN when the run failed).
+    pub error: f64,
+    /// The solver error, if the run stopped.
+    pub failure: Option<String>,
+    /// Stable by the criterion.
+    pub stable: bool,
+}
+
+/// The largest stable Courant number of one variant.
+#[derive(Clone, Debug, Serialize)]
+pub struct CflLimit {
+    /// Variant name.
+    pub variant: String,
+    /// Largest stable C found (None: unstable at the bracket's low end).
+    pub max_stable: Option<f64>,
+    /// Smallest unstable C tried (None: stable at the top of the bracket).
+    pub min_unstable: Option<f64>,
+    /// The runs, in order.
+    pub runs: Vec<CflRun>,
+}
+
+/// The comparison section of a case.
+#[derive(Clone, Debug, Serialize)]
+pub struct ComparisonResult {
+    /// The paper's variant and the improved one.
+    pub variants: [String; 2],
+    /// Per measure.
+    pub measures: Vec<MeasureComparison>,
+    /// Largest stable C of each (None for time studies, whose Δt is fixed).
+    pub cfl: Option<[CflLimit; 2]>,
+    /// The criterion, in words.
+    pub cfl_criterion: String,
+}
+
+/// Whether the improved scheme is at least as fast to an error.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Faster {
+    /// At least as fast.
+    Yes,
+    /// Slower.
+    No,
+    /// Cannot tell: a time is only an upper bound (the error is above that variant's coarsest
+    /// level's) and the bounds do not decide it.
+    Inconclusive,
+}
+
+impl SpeedPoint {
+    /// The verdict at this error.
+    pub fn faster(&self) -> Faster {
+        let [(_, paper), (_, improved)] = self.times;
+        let r = self.ratio();
+        match (paper, improved) {
+            (TimeToError::AtMost, TimeToError::AtMost) => Faster::Inconclusive,
+            (TimeToError::AtMost, _) if r > 1.0 => Faster::No,
+            (TimeToError::AtMost, _) => Faster::Inconclusive,
+            (_, TimeToError::AtMost) if r <= 1.0 => Faster::Yes,
+            (_, TimeToError::AtMost) => Faster::Inconclusive,
+            _ if r <= 1.0 => Faster::Yes,
+            _ => Faster::No,
+        }
+    }
+}
+
+impl MeasureComparison {
+    /// At least as fast at every compared error: `No` if slower at any, else `Inconclusive` if
+    /// undecided at any, else `Yes`; with the point of the largest time ratio (None: no error
+    /// below the threshold).
+    pub fn as_fast(&self) -> Option<(Faster, &SpeedPoint)> {
+        let worst = self
+            .speed
+            .iter()
+            .max_by(|a, b| a.ratio().total_cmp(&b.ratio()))?;
+        let verdicts: Vec<Faster> = self.speed.iter().map(SpeedPoint::faster).collect();
+        let v = if verdicts.contains(&Faster::No) {
+            Faster::No
+        } else if verdicts.contains(&Faster::Inconclusive) {
+            Faster::Inconclusive
+        } else {
+            Faster::Yes
+        };
+        Some((v, worst))
+    }
+}
+
+/// (run time, error) of the successful levels, coarse to fine.
+fn work(
+    v: &VariantResult,
+    kind: StudyKind,
+    measure: &str,
+    rel: &dyn Fn(f64) -> f64,
+) -> Vec<(f64, f64)> {
+    let (_, e) = series(v, kind, measure);
+    let t = v
+        .levels
+        .iter()
+        .filter(|l| l.error.is_none())
+        .filter(|l| {
+            l.errors
+                .get(measure)
+                .or(l.functionals.get(measure))
+                .is_some_and(|e| e.is_finite())
+        })
+        .map(|l| l.run_time);
+    t.zip(e).map(|(t, e)| (t, rel(e))).collect()
+}
+
+/// Run time to reach `error` from (time, error) points, coarse to fine.
+fn time_to(points: &[(f64, f64)], error: f64) -> Option<(f64, TimeToError)> {
+    let ok: Vec<(f64, f64)> = points
+        .iter()
+        .copied()
+        .filter(|p| p.0 > 0.0 && p.1 > 0.0)
+        .collect();
+    let first = ok.first()?;
+    if error >= first.1 {
+        return Some((first.0, TimeToError::AtMost));
+    }
+    let loglog = |a: (f64, f64), b: (f64, f64)| {
+        let s = (b.0.ln() - a.0.ln()) / (b.1.ln() - a.1.ln());
+        (a.0.ln() + s * (error.ln() - a.1.ln())).exp()
+    };
+    for w in ok.windows(2) {
+        if error >= w[1].1 && error <= w[0].1 {
+            return Some((loglog(w[0], w[1]), TimeToError::Interpolated));
+        }
+    }
+    let n = ok.len();
+    if n < 2 || ok[n - 1].1 >= ok[n - 2].1 {
+        return None; // not converging: no extrapolation
+    }
+    Some((loglog(ok[n - 2], ok[n - 1]), TimeToError::Extrapolated))
+}
+
+/// Orders, finest errors and the run-time comparison for every measure of the case.
+pub fn measures(
+    case: &Case,
+    result: &CaseResult,
+    paper: usize,
+    improved: usize,
+) -> Vec<MeasureComparison> {
+    let names = case
+        .measures
+        .iter()
+        .cloned()
+        .chain(case.functionals.iter().map(|f| f.name.clone()));
+    let (p, i) = (&result.variants[paper], &result.variants[improved]);
+    names
+        .map(|m| {
+            let reference = result.functional_references.get(&m).map(|r| r.0);
+            let rel = move |v: f64| match reference {
+                Some(r) => ((v - r) / r).abs(),
+                None => v,
+            };
+            let order = |v: &VariantResult| {
+                v.analyses
+                    .iter()
+                    .find(|a| a.measure == m)
+                    .map(|a| a.fitted)
+                    .unwrap_or(f64::NAN)
+            };
+            let (wp, wi) = (
+                work(p, result.study, &m, &rel),
+                work(i, result.study, &m, &rel),
+            );
+            let finest = |w: &[(f64, f64)]| w.last().map(|x| x.1).unwrap_or(f64::NAN);
+            let mut targets: Vec<f64> = wp
+                .iter()
+                .chain(&wi)
+                .map(|x| x.1)
+                .filter(|&e| e < SPEED_ERRORS_BELOW)
+                .collect();
+            targets.sort_by(|a, b| b.total_cmp(a));
+            targets.dedup();
+            let speed = targets
+                .into_iter()
+                .filter_map(|e| {
+                    Some(SpeedPoint {
+                        error: e,
+                        times: [time_to(&wp, e)?, time_to(&wi, e)?],
+                    })
+                })
+                .collect();
+            MeasureComparison {
+                measure: m.clone(),
+                orders: [order(p), order(i)],
+                finest_errors: [finest(&wp), finest(&wi)],
+                speed,
+            }
+        })
+        .collect()
+}
+
+/// The largest stable C of `variant` on the coarsest level, given that level's result at the
+/// case's own C, by bisection in [C_LO, C_HI]; `run` runs the level at a C, `rel` turns a
+/// measure's value into a relative error (a functional's against its reference).
+pub fn cfl_limit(
+    variant: &Variant,
+    base: &LevelResult,
+    first_measure: &str,
+    rel: &dyn Fn(f64) -> f64,
+    cancel: &AtomicBool,
+    run: &mut dyn FnMut(f64) -> Option<LevelResult>,
+) -> CflLimit {
+    let error_of = |l: &LevelResult| {
+        l.errors
+            .get(first_measure)
+            .or(l.functionals.get(first_measure))
+            .map(|&e| rel(e))
+    };
+    let base_error = error_of(base);
+    let mut runs = Vec::new();
+    let mut probe = |c: f64, runs: &mut Vec<CflRun>| -> Option<bool> {
+        if cancel.load(std::sync::atomic::Ordering::Relaxed) {
+            return None;
+        }
+        let level = run(c)?;
+        let error = error_of(&level).unwrap_or(f64::NAN);
+        let stable = level.error.is_none()
+            && error.is_finite()
+            && base_error.is_some_and(|b| error <= STABLE_ERROR_FACTOR * b.abs().max(1e-300));
+        runs.push(CflRun {
+            cfl: c,
+            error,
+            failure: level.error.clone(),
+            stable,
+        });
+        Some(stable)
+    };
+    let mut limit = CflLimit {
+        variant: variant.name.clone(),
+        max_stable: None,
+        min_unstable: None,
+        runs: Vec::new(),
+    };
+    match probe(C_HI, &mut runs) {
+        None => {}
+        Some(true) => limit.max_stable = Some(C_HI),
+        Some(false) => {
+            let (mut lo, mut hi) = (C_LO, C_HI);
+            let mut found = None;
+            for _ in 0..BISECTIONS {
+                let mid = 0.5 * (lo + hi);
+                match probe(mid, &mut runs) {
+                    None => break,
+                    Some(true) => {
+                        lo = mid;
+                        found = Some(mid);
+                    }
+                    Some(false) => hi = mid,
+                }
+            }
+            if found.is_none() && probe(C_LO, &mut runs) == Some(true) {
+                found = Some(C_LO);
+            }
+            limit.max_stable = found;
+            limit.min_unstable = Some(hi);
+        }
+    }
+    limit.runs = runs;
+    limit
+}
+
+/// The criterion as the report states it.
+pub fn cfl_criterion(first_measure: &str) -> String {
+    format!(
+        "largest stable Courant number on the coarsest level, by bisection in [{C_LO}, {C_HI}] ({BISECTIONS} steps): stable = runs to the end time without a solver error, with the relative {first_measure} error at most {STABLE_ERROR_FACTOR:.0} times its value at the case's own C"
+    )
+}
+
+/// `C` as the report writes it.
+pub fn fmt_cfl(limit: &CflLimit) -> String {
+    match (limit.max_stable, limit.min_unstable) {
+        (Some(c), None) => format!(">= {c:.2} (the top of the bracket)"),
+        (Some(c), Some(u)) => format!("{c:.2} (unstable at {u:.2})"),
+        (None, Some(u)) => format!("< {C_LO} (unstable at {u:.2})"),
+        (None, None) => "not measured (interrupted)".into(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Levels at errors 1e-2, 2.5e-3, 6.25e-4 (order 2) taking 1, 8, 64 s (time ∝ h⁻³, as in
+    /// 2D): log t is linear in log e with slope −1.5.
+    fn levels() -> Vec<(f64, f64)> {
+        vec![(1.0, 1e-2), (8.0, 2.5e-3), (64.0, 6.25e-4)]
+    }
+
+    #[test]
+    fn time_to_error_interpolates_extrapolates_and_bounds() {
+        let p = levels();
+        let (t, how) = time_to(&p, 5e-3).unwrap();
+        assert_eq!(how, TimeToError::Interpolated);
+        // Slope −1.5 in log–log: half the error, 2^1.5 the time.
+        assert!((t - 2f64.powf(1.5)).abs() < 1e-9, "{t}");
+        let (t, how) = time_to(&p, 6.25e-4 / 4.0).unwrap();
+        assert_eq!(how, TimeToError::Extrapolated);
+        assert!((t - 64.0 * 8.0).abs() < 1e-6, "{t}");
+        assert_eq!(time_to(&p, 0.1).unwrap(), (1.0, TimeToError::AtMost));
+        // Not converging at the fine end: no extrapolation.
+        assert!(time_to(&[(1.0, 1e-2), (8.0, 2e-2)], 1e-3).is_none());
+    }
+
+    #[test]
+    fn verdicts_respect_upper_bounds() {
+        let point = |paper: (f64, TimeToError), improved: (f64, TimeToError)| SpeedPoint {
+            error: 1e-4,
+            times: [paper, improved],
+        };
+        use TimeToError::*;
+        let cases = [
+            ((2.0, Interpolated), (1.0, Extrapolated), Faster::Yes),
+            ((1.0, Interpolated), (2.0, Interpolated), Faster::No),
+            // The improved time is at most 2 s: it may still beat the paper's 1 s.
+            ((1.0, Interpolated), (2.0, AtMost), Faster::Inconclusive),
+            ((3.0, Interpolated), (2.0, AtMost), Faster::Yes),
+            // The paper's time is at most 1 s: 2 s is slower for sure.
+            ((1.0, AtMost), (2.0, Interpolated), Faster::No),
+            ((1.0, AtMost), (0.5, AtMost), Faster::Inconclusive),
+        ];
+        for (paper, improved, expected) in cases {
+            assert_eq!(
+                point(paper, improved).faster(),
+                expected,
+                "{paper:?} {improved:?}"
+            );
+        }
+    }
+
+    fn level(error: f64, failure: Option<&str>) -> LevelResult {
+        LevelResult {
+            refinement: 1,
+            h: 0.1,
+            dt: 0.01,
+            steps: 10,
+            errors: [("velocity_l2".to_string(), error)].into_iter().collect(),
+            functionals: Default::default(),
+            run_time: 0.0,
+            peak_memory: None,
+            size: (10, 20),
+            error: failure.map(str::to_string),
+            diverged: failure.is_some(),
+            last_good_file: None,
+            interrupted: false,
+        }
+    }
+
+    /// A scheme stable up to C = 0.8 (error 1e-3 there, 1e3 above): the bisection brackets it
+    /// within the bracket's resolution, and a failing run counts as unstable.
+    #[test]
+    fn bisection_brackets_the_stability_limit() {
+        let variant = Variant {
+            name: "x".into(),
+            solver: Default::default(),
+            scheme: Default::default(),
+            quick: true,
+        };
+        let cancel = AtomicBool::new(false);
+        let limit = cfl_limit(
+            &variant,
+            &level(1e-3, None),
+            "velocity_l2",
+            &|e| e,
+            &cancel,
+            &mut |c| {
+                Some(if c <= 0.8 {
+                    level(1e-3 * (1.0 + c), None)
+                } else if c < 1.5 {
+                    level(1e3, None)
+                } else {
+                    level(f64::NAN, Some("J <= 0"))
+                })
+            },
+        );
+        let (lo, hi) = (limit.max_stable.unwrap(), limit.min_unstable.unwrap());
+        assert!(
+            lo <= 0.8
+                && hi > 0.8
+                && hi - lo <= (C_HI - C_LO) / 2f64.powi(BISECTIONS as i32) + 1e-12
+        );
+        assert!(!limit.runs[0].stable && limit.runs[0].failure.is_some());
+    }
+}
