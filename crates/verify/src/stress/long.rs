@@ -1,4 +1,5 @@
-//! Long runs: the 1D standing wave for 100 periods and the cantilever for 20, with energy drift,
+//! Long runs: the 1D standing wave for 100 periods (with the paper's scheme and with the improved
+//! options) and the cantilever for 20, with energy drift,
 //! amplitude decay and phase error against the exact solution (wave) or the FE reference
 //! (cantilever), and for the wave against the von Neumann prediction for its own mode.
 
@@ -172,6 +173,72 @@ pub fn run(ctx: &Ctx) -> Result<StudyReport, String> {
         notes.push(format!("standing wave stopped: {e}"));
     }
 
+    // --- The same wave with the second-order options together (issue 8; Verlet does not damp).
+    let mut wave_imp = wave.clone();
+    for (k, v) in [
+        ("time_integrator", json!("verlet")),
+        ("reconstruction", json!("van_leer")),
+        ("rusanov_speed", json!("advective_plus_sound")),
+        ("transfer", json!({ "fit": "linear" })),
+    ] {
+        wave_imp["scheme"][k] = v;
+    }
+    ctx.keep_scene("long_runs", "standing_wave_long_improved", &wave_imp)?;
+    let it = simulate(
+        &scene_from(&wave_imp)?,
+        period / SAMPLES,
+        Some([0.25, 0.0, 0.0]),
+        &run_through,
+    )?;
+    ctx.say(&format!(
+        "  long_runs: improved wave {n_wave} periods in {:.1} s",
+        it.wall
+    ));
+    let iw = windows(&it, 0, period, 0.0);
+    let ie_first = it.samples.first().map(|s| s.energy()).unwrap_or(f64::NAN);
+    let ie_ratio: Vec<(f64, f64)> = it
+        .samples
+        .iter()
+        .map(|s| (s.t / period, s.energy() / ie_first))
+        .collect();
+    let ie_end = ie_ratio.last().map(|p| p.1).unwrap_or(f64::NAN);
+    let i_growth = ie_ratio.iter().map(|p| p.1).fold(f64::NAN, f64::max) - 1.0;
+    let imp_ok = it.error.is_none() && i_growth <= GROWTH_TOL;
+    passed &= imp_ok;
+    table.push(vec![
+        format!("standing wave, improved options, {n_wave} periods"),
+        "energy at the end / first sample".into(),
+        format!("{ie_end:.3e}"),
+        "1 (the exact wave keeps its energy)".into(),
+    ]);
+    table.push(vec![
+        String::new(),
+        "largest energy growth".into(),
+        format!("{:+.2e}", i_growth),
+        format!("<= {GROWTH_TOL}"),
+    ]);
+    if let Some(l) = iw.last() {
+        table.push(vec![
+            String::new(),
+            "amplitude in the last period / exact A".into(),
+            format!("{:.3e}", l.amplitude / amplitude),
+            "1".into(),
+        ]);
+        table.push(vec![
+            String::new(),
+            format!("phase error after {:.0} periods (deg)", l.periods),
+            format!("{:+.1}", l.phase_deg),
+            "0".into(),
+        ]);
+    }
+    notes.push(format!(
+        "standing wave with the improved options (verlet, van_leer, advective_plus_sound, linear fit): no energy growth beyond {GROWTH_TOL}: {}",
+        if imp_ok { "met" } else { "FAILED" }
+    ));
+    if let Some(e) = &it.error {
+        notes.push(format!("improved standing wave stopped: {e}"));
+    }
+
     // --- The cantilever under gravity (as in the verification case), coarse.
     let mut cant = ctx.base_scene("cantilever_2d.json")?;
     // 3 cells through the beam's height in the quick run, 5 in the full one (the verification
@@ -296,6 +363,11 @@ pub fn run(ctx: &Ctx) -> Result<StudyReport, String> {
                     style: CurveStyle::Dashed,
                 },
                 Curve {
+                    label: "standing wave, improved options".into(),
+                    points: ie_ratio,
+                    style: CurveStyle::Line,
+                },
+                Curve {
                     label: label.clone(),
                     points: drift.iter().map(|&(p, d)| (p, 1.0 + d)).collect(),
                     style: CurveStyle::Line,
@@ -337,6 +409,11 @@ pub fn run(ctx: &Ctx) -> Result<StudyReport, String> {
                     style: CurveStyle::Dashed,
                 },
                 Curve {
+                    label: "standing wave, improved options".into(),
+                    points: amp(&iw, amplitude),
+                    style: CurveStyle::LineDots,
+                },
+                Curve {
                     label: label.clone(),
                     points: amp(&cw, static_tip),
                     style: CurveStyle::LineDots,
@@ -369,6 +446,11 @@ pub fn run(ctx: &Ctx) -> Result<StudyReport, String> {
                     style: CurveStyle::Dashed,
                 },
                 Curve {
+                    label: "standing wave, improved options".into(),
+                    points: iw.iter().map(|x| (x.periods + 0.5, x.phase_deg)).collect(),
+                    style: CurveStyle::LineDots,
+                },
+                Curve {
                     label: format!("{label} (against FE period, from its first period)"),
                     points: cw
                         .iter()
@@ -384,7 +466,7 @@ pub fn run(ctx: &Ctx) -> Result<StudyReport, String> {
         name: "long_runs".into(),
         title: "Long runs: energy drift, amplitude decay, phase error".into(),
         criterion: format!(
-            "both runs finish; the energy never grows by more than {GROWTH_TOL} (wave: of its first sample; beam: total with gravity's potential, of the largest mechanical energy); the wave's energy decay rate is within {:.0}% of the von Neumann prediction for its mode",
+            "all runs finish; the energy never grows by more than {GROWTH_TOL} (wave: of its first sample; beam: total with gravity's potential, of the largest mechanical energy); the wave's energy decay rate is within {:.0}% of the von Neumann prediction for its mode",
             100.0 * DECAY_TOL
         ),
         passed,
@@ -393,6 +475,7 @@ pub fn run(ctx: &Ctx) -> Result<StudyReport, String> {
         notes,
         plots: vec!["energy".into(), "amplitude".into(), "phase".into()],
         data: json!({
+            "wave_improved": { "windows": iw, "energy_end": ie_end, "largest_growth": i_growth },
             "wave": { "windows": ww, "courant": courant, "period": period, "energy_end": e_end, "predicted_energy_end": pred_e_end },
             "cantilever": { "windows": cw, "fe_period": t_fe, "fe_static_tip": static_tip, "energy_change_end": c_end },
         }),
