@@ -40,9 +40,7 @@ fn variant(density: &str, rusanov: &str, f_update: &str, extra: Option<(&str, &s
 fn improved(rusanov: &str) -> Variant {
     Variant {
         name: format!("improved / {rusanov}"),
-        scheme: json!({ "density": "compressible", "time_integrator": "verlet",
-                        "reconstruction": "van_leer", "rusanov_speed": rusanov,
-                        "transfer": { "fit": "linear" } }),
+        scheme: super::improved_options(rusanov),
     }
 }
 

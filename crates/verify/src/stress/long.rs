@@ -97,18 +97,24 @@ pub fn run(ctx: &Ctx) -> Result<StudyReport, String> {
     let n_wave = if quick { 20.0 } else { 100.0 };
     wave["end_time"] = json!(n_wave * period);
     wave["output"] = json!({ "interval": period });
-    ctx.keep_scene("long_runs", "standing_wave_long", &wave)?;
-    let wt = simulate(
-        &scene_from(&wave)?,
-        period / SAMPLES,
-        Some([0.25, 0.0, 0.0]),
-        &run_through,
-    )?;
-    ctx.say(&format!(
-        "  long_runs: wave {n_wave} periods in {:.1} s",
-        wt.wall
-    ));
-    let ww = windows(&wt, 0, period, 0.0);
+    // One wave run: the scene kept, run with a probe at X = 0.25, and its per-period windows.
+    let run_wave =
+        |scene: &serde_json::Value, name: &str| -> Result<(Trace, Vec<Window>), String> {
+            ctx.keep_scene("long_runs", name, scene)?;
+            let t = simulate(
+                &scene_from(scene)?,
+                period / SAMPLES,
+                Some([0.25, 0.0, 0.0]),
+                &run_through,
+            )?;
+            ctx.say(&format!(
+                "  long_runs: {name}, {n_wave} periods in {:.1} s",
+                t.wall
+            ));
+            let w = windows(&t, 0, period, 0.0);
+            Ok((t, w))
+        };
+    let (wt, ww) = run_wave(&wave, "standing_wave_long")?;
     let h = 1.0 / cells;
     let dt = wt.samples.last().map(|s| s.t).unwrap_or(0.0) / wt.steps.max(1) as f64;
     let courant = c * dt / h;
@@ -175,26 +181,14 @@ pub fn run(ctx: &Ctx) -> Result<StudyReport, String> {
 
     // --- The same wave with the second-order options together (issue 8; Verlet does not damp).
     let mut wave_imp = wave.clone();
-    for (k, v) in [
-        ("time_integrator", json!("verlet")),
-        ("reconstruction", json!("van_leer")),
-        ("rusanov_speed", json!("advective_plus_sound")),
-        ("transfer", json!({ "fit": "linear" })),
-    ] {
-        wave_imp["scheme"][k] = v;
+    for (k, v) in super::improved_options("advective_plus_sound")
+        .as_object()
+        .into_iter()
+        .flatten()
+    {
+        wave_imp["scheme"][k] = v.clone();
     }
-    ctx.keep_scene("long_runs", "standing_wave_long_improved", &wave_imp)?;
-    let it = simulate(
-        &scene_from(&wave_imp)?,
-        period / SAMPLES,
-        Some([0.25, 0.0, 0.0]),
-        &run_through,
-    )?;
-    ctx.say(&format!(
-        "  long_runs: improved wave {n_wave} periods in {:.1} s",
-        it.wall
-    ));
-    let iw = windows(&it, 0, period, 0.0);
+    let (it, iw) = run_wave(&wave_imp, "standing_wave_long_improved")?;
     let ie_first = it.samples.first().map(|s| s.energy()).unwrap_or(f64::NAN);
     let ie_ratio: Vec<(f64, f64)> = it
         .samples

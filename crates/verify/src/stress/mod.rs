@@ -185,6 +185,15 @@ pub const STUDIES: &[(&str, StudyFn)] = &[
 ];
 
 /// Scene from JSON, errors as text.
+/// The second-order options together (issue 8), as scheme fields: Verlet, Van Leer MUSCL, the
+/// linear-fit transfer, and the given Rusanov speed (the suite's `improved` variant uses
+/// `advective_plus_sound`).
+pub fn improved_options(rusanov: &str) -> Value {
+    serde_json::json!({ "density": "compressible", "time_integrator": "verlet",
+                        "reconstruction": "van_leer", "rusanov_speed": rusanov,
+                        "transfer": { "fit": "linear" } })
+}
+
 pub fn scene_from(j: &Value) -> Result<Scene, String> {
     Scene::from_json(&j.to_string()).map_err(|e| e.to_string())
 }
