@@ -38,8 +38,9 @@ pub fn new_velocity<const D: usize>(
     rho_star: f64,
     m_star: &Vector<D>,
 ) -> Vector<D> {
-    match handling {
-        DensityHandling::Compressible | DensityHandling::MeshDensity => m_star / rho_star,
-        DensityHandling::Nonconservative | DensityHandling::Incompressible => m_star / rho_n,
+    if handling.is_conservative() {
+        m_star / rho_star
+    } else {
+        m_star / rho_n
     }
 }

@@ -239,6 +239,15 @@ impl DensityHandling {
         DensityHandling::MeshDensity,
     ];
 
+    /// Whether the mesh solves mass and momentum conservatively and recovers `v = (ρv)/ρ*`
+    /// (`compressible`, `mesh_density`), rather than the velocity form with ρ^n.
+    pub fn is_conservative(self) -> bool {
+        matches!(
+            self,
+            DensityHandling::Compressible | DensityHandling::MeshDensity
+        )
+    }
+
     /// The snake_case name used in scenes and reports.
     pub fn name(self) -> &'static str {
         match self {

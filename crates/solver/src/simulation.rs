@@ -510,10 +510,7 @@ impl<const D: usize> Simulation<D> {
     /// v^n. For `mesh_density` the carried density becomes the predicted one.
     fn half_kick(&mut self, t: f64, dt: f64) {
         let handling = self.scene.scheme.density;
-        let conservative = matches!(
-            handling,
-            DensityHandling::Compressible | DensityHandling::MeshDensity
-        );
+        let conservative = handling.is_conservative();
         let mut residual = std::mem::take(&mut self.residual);
         let mut half = std::mem::take(&mut self.residual_prev);
         let mut v_half = std::mem::take(&mut self.v_new);
@@ -567,10 +564,7 @@ impl<const D: usize> Simulation<D> {
     /// cells not updated in the first kick or not SOLID now keep their current velocity.
     fn second_kick(&mut self, t: f64, dt: f64) {
         let handling = self.scene.scheme.density;
-        let conservative = matches!(
-            handling,
-            DensityHandling::Compressible | DensityHandling::MeshDensity
-        );
+        let conservative = handling.is_conservative();
         let mut v_new = std::mem::take(&mut self.v_new);
         let mut carried = std::mem::take(&mut self.rho_carried);
         let this = &*self;

@@ -160,8 +160,8 @@ impl MeasureComparison {
     }
 }
 
-/// (run time, error) of the successful levels, coarse to fine.
-fn work(
+/// (run time, relative error) of the successful levels, coarse to fine.
+pub(crate) fn work(
     v: &VariantResult,
     kind: StudyKind,
     measure: &str,

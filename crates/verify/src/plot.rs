@@ -696,27 +696,20 @@ fn comparison_plots(
         };
         for (j, v) in [p, i].into_iter().enumerate() {
             let (h, e) = measure_series(c, v, &m.measure);
-            let t = c.variants[v]
-                .levels
-                .iter()
-                .filter(|l| l.error.is_none())
-                .filter(|l| {
-                    l.errors
-                        .get(&m.measure)
-                        .or(l.functionals.get(&m.measure))
-                        .is_some_and(|e| e.is_finite())
-                })
-                .map(|l| l.run_time);
             let label = format!("{} {}", c.variants[v].name, m.measure);
-            let e: Vec<f64> = e.into_iter().map(rel).collect();
             let series = |points| Series {
                 label: label.clone(),
                 points,
                 dashed: j == 1,
                 colour: Some(k),
             };
-            conv.push(series(h.into_iter().zip(e.iter().copied()).collect()));
-            work.push(series(t.zip(e).collect()));
+            conv.push(series(h.into_iter().zip(e.into_iter().map(rel)).collect()));
+            work.push(series(crate::compare::work(
+                &c.variants[v],
+                c.study,
+                &m.measure,
+                &rel,
+            )));
         }
     }
     let title = format!(
