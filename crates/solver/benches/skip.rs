@@ -3,17 +3,18 @@
 //! - `body_force`: the time update of the 2D 256² benchmark block with gravity and without (the
 //!   body-force term is a branch per cell, not a pass).
 //! - `sparse`: a full step of the same 32 × 32-cell solid block (1,024 cells holding solid,
-//!   4,096 markers) in domains of 64², 128², 256² and 512² cells. With an active-cell set the
-//!   time would not grow with the domain; the growth is what the passes over every cell still
-//!   cost (transfer lookups of empty neighbours, classification, the time update, ghosts, the
-//!   velocity checks), printed per added empty cell.
+//!   4,096 markers) in domains of 64², 128², 256² and 512² cells, with the active-cell set
+//!   (`crate::active`, the default) and with every pass over every cell
+//!   (`set_skip_unneeded(false)`; bit-identical results, `tests/skip.rs`). With the set the time
+//!   hardly grows with the domain; what is left per empty cell is the sort's per-cell count and
+//!   prefix sum, the per-row loop heads and the ghosts.
 //!
-//! Measured (1 thread): time update 497 µs with gravity, 460 µs without (within the noise);
-//! sparse: 1.79, 2.11, 6.50, 27.1 ms per step for 64²…512², 98 ns per added empty cell-step at
-//! 512² (an occupied cell-step costs about 600 ns): there is no active-cell set yet, only
-//! per-cell early-outs. Void band, filled 256² box, 1 thread: boundaries 2.27 against 2.71 ms
-//! per step and the marker phase 25.8 against 26.6 ms (the gradient's extension) with and
-//! without skipping, about 1.2 ms of a 55 ms step.
+//! Measured (1 thread): time update 497 µs with gravity, 460 µs without (within the noise).
+//! Sparse, active set: 1.59, 1.76, 1.89, 2.84 ms per step for 64²…512² (1,444 active cells in
+//! each), 4.8 ns per added empty cell-step at 512²; every cell: 2.05, 4.70, 15.0, 65.1 ms per step,
+//! 210–245 ns per added empty cell-step (an occupied cell-step costs about 600 ns): 23× at 512².
+//! Void band, filled 256² box, 1 thread: boundaries 2.25 against 2.99 ms per step with and
+//! without skipping.
 //!
 //! - `void_band`: a full step of a periodic 256² box filled with solid, with the void band's
 //!   classification and the velocity and gradient extensions skipped (the default) and run
@@ -24,7 +25,7 @@
 use std::time::Instant;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use mpfv_solver::{AnySimulation, NoFields, Phase, Scene};
+use mpfv_solver::{with_sim, AnySimulation, NoFields, Phase, Scene};
 
 mod common;
 
@@ -66,47 +67,53 @@ fn sparse_scene(n: usize) -> Scene {
 fn sparse(c: &mut Criterion) {
     let mut group = c.benchmark_group("skip_sparse_2d_32^2_body_step");
     group.sample_size(10);
-    let mut base: Option<(f64, usize)> = None;
     let pool = pool();
     let step = |sim: &mut AnySimulation| {
         pool.install(|| sim.step_toward(1.0, &mut |_| {}).unwrap());
     };
-    for n in [64, 128, 256, 512] {
-        let scene = sparse_scene(n);
-        let mut sim = pool.install(|| AnySimulation::new(&scene, &NoFields).unwrap());
-        let (cells, markers) = sim.sizes();
-        for _ in 0..3 {
-            step(&mut sim);
+    for (mode, skip) in [("active_set", true), ("every_cell", false)] {
+        let mut base: Option<(f64, usize)> = None;
+        for n in [64, 128, 256, 512] {
+            let scene = sparse_scene(n);
+            let mut sim = pool.install(|| AnySimulation::new(&scene, &NoFields).unwrap());
+            sim.set_skip_unneeded(skip);
+            let (cells, markers) = sim.sizes();
+            for _ in 0..3 {
+                step(&mut sim);
+            }
+            group.bench_function(format!("{mode}/{n}^2_domain"), |b| {
+                b.iter(|| step(&mut sim))
+            });
+            let reps = 20;
+            let t0 = Instant::now();
+            for _ in 0..reps {
+                step(&mut sim);
+            }
+            let per = t0.elapsed().as_secs_f64() / reps as f64;
+            let extra = match base {
+                Some((t, c0)) => format!(
+                    ", {:.1} ns per added empty cell",
+                    (per - t) * 1e9 / (cells - c0) as f64
+                ),
+                None => String::new(),
+            };
+            let active = with_sim!(&sim, s => s.active_cells());
+            eprintln!(
+                "sparse, {mode}: {n}^2 domain, {cells} cells ({active} active), {markers} markers, 1 thread: {:.3} ms/step{extra}",
+                per * 1e3
+            );
+            let (t, steps) = (sim.timings(), sim.steps() as f64);
+            eprintln!(
+                "  per step: sort {:.3} ms, transfer {:.3}, boundaries {:.3}, residual {:.3}, update {:.3}, markers {:.3}",
+                t.sort / steps * 1e3,
+                t.transfer / steps * 1e3,
+                t.boundaries / steps * 1e3,
+                t.residual / steps * 1e3,
+                t.update / steps * 1e3,
+                t.markers / steps * 1e3
+            );
+            base.get_or_insert((per, cells));
         }
-        group.bench_function(format!("{n}^2_domain"), |b| b.iter(|| step(&mut sim)));
-        let reps = 20;
-        let t0 = Instant::now();
-        for _ in 0..reps {
-            step(&mut sim);
-        }
-        let per = t0.elapsed().as_secs_f64() / reps as f64;
-        let extra = match base {
-            Some((t, c0)) => format!(
-                ", {:.1} ns per added empty cell",
-                (per - t) * 1e9 / (cells - c0) as f64
-            ),
-            None => String::new(),
-        };
-        eprintln!(
-            "sparse: {n}^2 domain, {cells} cells, {markers} markers, 1 thread: {:.3} ms/step{extra}",
-            per * 1e3
-        );
-        let (t, steps) = (sim.timings(), sim.steps() as f64);
-        eprintln!(
-            "  per step: sort {:.3} ms, transfer {:.3}, boundaries {:.3}, residual {:.3}, update {:.3}, markers {:.3}",
-            t.sort / steps * 1e3,
-            t.transfer / steps * 1e3,
-            t.boundaries / steps * 1e3,
-            t.residual / steps * 1e3,
-            t.update / steps * 1e3,
-            t.markers / steps * 1e3
-        );
-        base.get_or_insert((per, cells));
     }
     group.finish();
 }

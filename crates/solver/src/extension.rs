@@ -14,6 +14,7 @@
 
 use rayon::prelude::*;
 
+use crate::active::ActiveCells;
 use crate::mesh::{Mesh, Vector, GHOST};
 
 /// A cell with φ below the threshold beyond the band.
@@ -29,13 +30,20 @@ pub const OCCUPIED: u8 = 3;
 pub const BAND_LAYERS: usize = 2;
 
 /// Turns a status array of `SOLID` / `OCCUPIED` (0 < φ < threshold) / `VOID` into `SOLID` /
-/// `EXTEND` / `VOID` (in place on the padded array; ghosts are read as they are). Row by row in
-/// parallel; it allocates nothing once `scratch` has grown.
-pub fn classify_band<const D: usize>(mesh: &Mesh<D>, status: &mut [u8], scratch: &mut Vec<u8>) {
+/// `EXTEND` / `VOID` (in place on the padded array; ghosts are read as they are), in the
+/// `active` cells (the others are `VOID` and stay so). Row by row in parallel; it allocates
+/// nothing once `scratch` has grown.
+pub fn classify_band<const D: usize>(
+    mesh: &Mesh<D>,
+    active: &ActiveCells,
+    status: &mut [u8],
+    scratch: &mut Vec<u8>,
+) {
     let (n0, np0) = (mesh.n[0], mesh.n_pad[0]);
     status.par_chunks_mut(np0).enumerate().for_each(|(r, row)| {
-        if mesh.interior_row(r).is_some() {
-            for st in &mut row[GHOST..GHOST + n0] {
+        if let Some(k0) = mesh.interior_row(r) {
+            for i in active.cols(k0 / n0, n0) {
+                let st = &mut row[GHOST + i];
                 if *st == OCCUPIED {
                     *st = EXTEND;
                 }
@@ -48,10 +56,11 @@ pub fn classify_band<const D: usize>(mesh: &Mesh<D>, status: &mut [u8], scratch:
         scratch.extend_from_slice(status);
         let snapshot = &*scratch;
         status.par_chunks_mut(np0).enumerate().for_each(|(r, row)| {
-            if mesh.interior_row(r).is_none() {
+            let Some(k0) = mesh.interior_row(r) else {
                 return;
-            }
-            for q in GHOST..GHOST + n0 {
+            };
+            for i in active.cols(k0 / n0, n0) {
+                let q = GHOST + i;
                 let p = r * np0 + q;
                 if snapshot[p] == VOID
                     && (0..D).any(|a| {
@@ -75,12 +84,16 @@ pub struct ExtensionScratch {
     /// Set by the caller when every interior cell is `SOLID` (no void, no band): the extension
     /// is then the identity, and [`extend_field`] returns at once.
     pub all_solid: bool,
+    /// The cells the simulation's passes visit (every cell by default; see [`ActiveCells`]).
+    pub active: ActiveCells,
 }
 
 impl ExtensionScratch {
     /// Heap bytes.
     pub fn heap_bytes(&self) -> usize {
-        self.layer.capacity() * 2 + self.pending.capacity() * std::mem::size_of::<usize>()
+        self.layer.capacity() * 2
+            + self.pending.capacity() * std::mem::size_of::<usize>()
+            + self.active.heap_bytes()
     }
 }
 
@@ -114,19 +127,40 @@ pub fn extend_field<const D: usize, T>(
     if scratch.all_solid {
         return;
     }
-    let ExtensionScratch { layer, pending, .. } = scratch;
+    let ExtensionScratch {
+        layer,
+        pending,
+        active,
+        ..
+    } = scratch;
+    let (n0, np0) = (mesh.n[0], mesh.n_pad[0]);
+    // Ghosts and active cells; an inactive cell is VOID and kept its UNSET.
     layer.resize(status.len(), UNSET);
     layer
-        .par_iter_mut()
-        .zip(status.par_iter())
-        .for_each(|(l, &s)| *l = if s == SOLID { 0 } else { UNSET });
+        .par_chunks_mut(np0)
+        .zip(status.par_chunks(np0))
+        .enumerate()
+        .for_each(|(r, (l, s))| {
+            let cols = match mesh.interior_row(r) {
+                Some(k0) => {
+                    let c = active.cols(k0 / n0, n0);
+                    [0..GHOST, GHOST + c.start..GHOST + c.end, GHOST + n0..np0]
+                }
+                None => [0..np0, 0..0, 0..0],
+            };
+            for q in cols.into_iter().flatten() {
+                l[q] = if s[q] == SOLID { 0 } else { UNSET };
+            }
+        });
     pending.clear();
-    pending.extend(
-        mesh.interior
-            .iter()
-            .copied()
-            .filter(|&p| status[p] == EXTEND),
-    );
+    for (r, p0) in (0..mesh.num_cells() / n0).map(|r| (r, mesh.interior[r * n0])) {
+        pending.extend(
+            active
+                .cols(r, n0)
+                .map(|i| p0 + i)
+                .filter(|&p| status[p] == EXTEND),
+        );
+    }
     let mut l: u16 = 1;
     while l < UNSET {
         let mut any = false;
@@ -156,13 +190,13 @@ pub fn extend_field<const D: usize, T>(
         }
         l += 1;
     }
-    let (n0, np0) = (mesh.n[0], mesh.n_pad[0]);
-    let layer = &*layer;
+    let (layer, active) = (&*layer, &*active);
     f.par_chunks_mut(np0).enumerate().for_each(|(r, row)| {
-        if mesh.interior_row(r).is_none() {
+        let Some(k0) = mesh.interior_row(r) else {
             return;
-        }
-        for q in GHOST..GHOST + n0 {
+        };
+        for i in active.cols(k0 / n0, n0) {
+            let q = GHOST + i;
             if layer[r * np0 + q] == UNSET {
                 row[q] = zero;
             }

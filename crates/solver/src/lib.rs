@@ -17,6 +17,7 @@
 //! This crate knows nothing of exact solutions, cases or plots: named fields in a scene are
 //! resolved by the caller through [`scene::Resolver`].
 
+pub mod active;
 pub mod boundary;
 pub mod density;
 pub mod diagnostics;

@@ -39,40 +39,54 @@ pub fn velocity_gradient<const D: usize>(
     set: &mut ExtensionScratch,
 ) {
     let carries = |q: usize| status[q] == SOLID || is_ghost[q];
-    out.par_iter_mut().enumerate().for_each(|(p, l)| {
-        *l = Tensor::<D>::zeros();
-        if is_ghost[p] || status[p] != SOLID {
+    let (n0, np0) = (mesh.n[0], mesh.n_pad[0]);
+    // Interior cells (the active ones: the others keep their zero).
+    let active = &set.active;
+    out.par_chunks_mut(np0).enumerate().for_each(|(r, row)| {
+        let Some(k0) = mesh.interior_row(r) else {
             return;
-        }
-        for j in 0..D {
-            let s = mesh.stride[j];
-            let (lo, hi) = (p - s, p + s);
-            let (a, b, scale) = match (carries(lo), carries(hi)) {
-                (true, true) => (lo, hi, 0.5 / mesh.h[j]),
-                (false, true) => (p, hi, 1.0 / mesh.h[j]),
-                (true, false) => (lo, p, 1.0 / mesh.h[j]),
-                (false, false) => continue,
-            };
-            for i in 0..D {
-                l[(i, j)] = (v[b][i] - v[a][i]) * scale;
+        };
+        for q in active.cols(k0 / n0, n0) {
+            let q = q + GHOST;
+            let (p, l) = (r * np0 + q, &mut row[q]);
+            *l = Tensor::<D>::zeros();
+            if status[p] != SOLID {
+                continue;
+            }
+            for j in 0..D {
+                let s = mesh.stride[j];
+                let (lo, hi) = (p - s, p + s);
+                let (a, b, scale) = match (carries(lo), carries(hi)) {
+                    (true, true) => (lo, hi, 0.5 / mesh.h[j]),
+                    (false, true) => (p, hi, 1.0 / mesh.h[j]),
+                    (true, false) => (lo, p, 1.0 / mesh.h[j]),
+                    (false, false) => continue,
+                };
+                for i in 0..D {
+                    l[(i, j)] = (v[b][i] - v[a][i]) * scale;
+                }
             }
         }
     });
     extend_field(mesh, status, out, set, Tensor::<D>::zeros());
     // Ghost layers (all but the outermost): central differences of the boundary values, so that
     // markers next to a domain face interpolate a gradient on both sides.
-    out.par_iter_mut().enumerate().for_each(|(p, l)| {
-        if !is_ghost[p] {
-            return;
+    out.par_chunks_mut(np0).enumerate().for_each(|(r, row)| {
+        let ghost_cols = match mesh.interior_row(r) {
+            Some(_) => [0..GHOST, GHOST + n0..np0],
+            None => [0..np0, 0..0],
+        };
+        for q in ghost_cols.into_iter().flatten() {
+            let (p, l) = (r * np0 + q, &mut row[q]);
+            if mesh.in_outer_layer(p) {
+                *l = Tensor::<D>::zeros();
+                continue;
+            }
+            *l = Tensor::<D>::from_fn(|i, j| {
+                let s = mesh.stride[j];
+                (v[p + s][i] - v[p - s][i]) * (0.5 / mesh.h[j])
+            });
         }
-        if mesh.in_outer_layer(p) {
-            *l = Tensor::<D>::zeros();
-            return;
-        }
-        *l = Tensor::<D>::from_fn(|i, j| {
-            let s = mesh.stride[j];
-            (v[p + s][i] - v[p - s][i]) * (0.5 / mesh.h[j])
-        });
     });
 }
 

@@ -17,11 +17,14 @@ use std::time::Instant;
 use nalgebra::Matrix3;
 use rayon::prelude::*;
 
+use crate::active::ActiveCells;
 use crate::boundary::{mirror_scalar, mirror_stress, mirror_velocity, GhostMap, RegionCells};
 use crate::density::{new_velocity, start_density};
 use crate::diagnostics::{Diagnostics, MemoryUse, PhaseTimes};
 use crate::error::{SolverError, RUNAWAY_FACTOR};
-use crate::extension::{classify_band, extend_velocity, ExtensionScratch, OCCUPIED, SOLID, VOID};
+use crate::extension::{
+    classify_band, extend_velocity, ExtensionScratch, BAND_LAYERS, OCCUPIED, SOLID, VOID,
+};
 use crate::flux::advection_residual;
 use crate::inflow::InflowFace;
 use crate::marker_update::{update_markers, velocity_gradient, MarkerUpdateInput};
@@ -40,18 +43,34 @@ use crate::transfer::{
     markers_to_mesh, neighbour_blocks, CellSample, NeighbourBlock, TransferContext,
 };
 
-/// Copies a compact per-cell velocity into the interior of the padded velocity field.
+/// Copies a compact per-cell velocity into the active interior of the padded velocity field.
 fn commit_velocity<const D: usize>(
     mesh: &Mesh<D>,
+    active: &ActiveCells,
     v: &mut [Vector<D>],
     src: impl Fn(usize) -> Vector<D> + Sync,
 ) {
     let (n0, np0) = (mesh.n[0], mesh.n_pad[0]);
     v.par_chunks_mut(np0).enumerate().for_each(|(r, row)| {
         if let Some(k0) = mesh.interior_row(r) {
-            for (i, x) in row[GHOST..GHOST + n0].iter_mut().enumerate() {
-                *x = src(k0 + i);
+            for i in active.cols(k0 / n0, n0) {
+                row[GHOST + i] = src(k0 + i);
             }
+        }
+    });
+}
+
+/// Runs `f(k, cell)` for every active cell `k` of a compact per-cell field, row by row in
+/// parallel.
+fn for_active_cells<T: Send>(
+    active: &ActiveCells,
+    n0: usize,
+    field: &mut [T],
+    f: impl Fn(usize, &mut T) + Sync,
+) {
+    field.par_chunks_mut(n0).enumerate().for_each(|(r, row)| {
+        for i in active.cols(r, n0) {
+            f(r * n0 + i, &mut row[i]);
         }
     });
 }
@@ -92,6 +111,7 @@ fn transfer_context<'a, const D: usize>(
     mesh: &'a Mesh<D>,
     scene: &ValidScene<D>,
     blocks: &'a [NeighbourBlock<D>],
+    active: Option<&'a ActiveCells>,
 ) -> TransferContext<'a, D> {
     TransferContext {
         mesh,
@@ -100,6 +120,7 @@ fn transfer_context<'a, const D: usize>(
         volume_fraction: scene.scheme.volume_fraction,
         markers_per_cell: scene.markers_per_cell,
         blocks,
+        active,
     }
 }
 
@@ -200,6 +221,10 @@ pub struct Simulation<const D: usize> {
     force: Vec<Vector<D>>,
     adjoint_scratch: AdjointScratch<D>,
     remove: Vec<bool>,
+    /// Compact cells always in the active set (fixed-velocity regions).
+    fixed_cells: Vec<usize>,
+    /// Cells of reach of the active set around a marker's cell (transfer blocks, void band).
+    active_reach: usize,
     // Time.
     time: f64,
     step: u64,
@@ -250,6 +275,27 @@ impl<const D: usize> Simulation<D> {
         }
         markers.sort_by_cell(&mesh);
         let transfer_blocks = neighbour_blocks(&mesh, &scene.scheme.transfer);
+        let block_reach = transfer_blocks
+            .iter()
+            .flat_map(|(o, _)| o.iter().map(|x| x.unsigned_abs()))
+            .max()
+            .unwrap_or(0);
+        // A marker makes cells within the transfer's blocks near, its hat's 3^D block hold
+        // solid, and the void band BAND_LAYERS beyond those.
+        let active_reach = block_reach.max(1 + BAND_LAYERS);
+        let fixed_cells: Vec<usize> = {
+            let compact_of: std::collections::HashMap<usize, usize> = mesh
+                .interior
+                .iter()
+                .enumerate()
+                .map(|(k, &p)| (p, k))
+                .collect();
+            region_cells
+                .cells
+                .iter()
+                .filter_map(|(p, _)| compact_of.get(p).copied())
+                .collect()
+        };
         let n = mesh.num_cells();
         let len = mesh.len_pad;
         let mut sim = Self {
@@ -279,6 +325,8 @@ impl<const D: usize> Simulation<D> {
             force: Vec::new(),
             adjoint_scratch: AdjointScratch::default(),
             remove: Vec::new(),
+            fixed_cells,
+            active_reach,
             time: 0.0,
             step: 0,
             dt_prev: None,
@@ -350,12 +398,14 @@ impl<const D: usize> Simulation<D> {
     fn transfer_and_classify(&mut self) {
         let t0 = Instant::now();
         self.markers.sort_by_cell(&self.mesh);
+        self.update_active();
         let t1 = Instant::now();
         self.transfer();
         let t2 = Instant::now();
         let void_fraction = self.scene.scheme.void_fraction;
         let all_solid = {
             let (mesh, samples) = (&self.mesh, &self.samples);
+            let active = &self.extension_scratch.active;
             let (n0, np0) = (mesh.n[0], mesh.n_pad[0]);
             self.status
                 .par_chunks_mut(np0)
@@ -364,8 +414,9 @@ impl<const D: usize> Simulation<D> {
                     let Some(k0) = mesh.interior_row(r) else {
                         return true;
                     };
-                    let mut all_solid = true;
-                    for i in 0..n0 {
+                    let cols = active.cols(k0 / n0, n0);
+                    let mut all_solid = cols.len() == n0;
+                    for i in cols {
                         let phi = samples[k0 + i].phi;
                         row[GHOST + i] = if phi >= void_fraction {
                             SOLID
@@ -392,11 +443,40 @@ impl<const D: usize> Simulation<D> {
             |_, _| VOID,
         );
         if !skip_band {
-            classify_band(&self.mesh, &mut self.status, &mut self.status_scratch);
+            classify_band(
+                &self.mesh,
+                &self.extension_scratch.active,
+                &mut self.status,
+                &mut self.status_scratch,
+            );
         }
         self.timings.sort += (t1 - t0).as_secs_f64();
         self.timings.transfer += (t2 - t1).as_secs_f64();
         self.timings.boundaries += t2.elapsed().as_secs_f64();
+    }
+
+    /// The active-cell set for the markers as sorted now; the compact scratch of the cells that
+    /// enter it gets its inert values (see [`crate::active`]).
+    fn update_active(&mut self) {
+        let periodic = std::array::from_fn(|a| matches!(self.scene.faces[a][0], Face::Periodic));
+        let n0 = self.mesh.n[0];
+        let (residual, residual_prev, v_new) =
+            (&mut self.residual, &mut self.residual_prev, &mut self.v_new);
+        self.extension_scratch.active.update(
+            &self.mesh,
+            &self.markers,
+            &self.fixed_cells,
+            self.active_reach,
+            periodic,
+            self.skip_unneeded,
+            |r, cols| {
+                for k in r * n0 + cols.start..r * n0 + cols.end {
+                    residual[k] = (0.0, Vector::<D>::zeros());
+                    residual_prev[k] = (0.0, Vector::<D>::zeros());
+                    v_new[k] = Vector::<D>::zeros();
+                }
+            },
+        );
     }
 
     fn fill_velocity_ghosts(&mut self, t: f64) {
@@ -433,7 +513,12 @@ impl<const D: usize> Simulation<D> {
         let tu = Instant::now();
         self.time_update(t, dt);
         std::mem::swap(&mut self.residual, &mut self.residual_prev);
-        commit_velocity(&self.mesh, &mut self.v, |k| self.v_new[k]);
+        commit_velocity(
+            &self.mesh,
+            &self.extension_scratch.active,
+            &mut self.v,
+            |k| self.v_new[k],
+        );
         self.timings.update += tu.elapsed().as_secs_f64();
 
         // 5. Boundaries on the new velocity: fixed regions, extension into the void band, ghosts.
@@ -459,7 +544,12 @@ impl<const D: usize> Simulation<D> {
         self.timed_residual();
         let tu = Instant::now();
         self.half_kick(t, dt);
-        commit_velocity(&self.mesh, &mut self.v, |k| self.v_new[k]);
+        commit_velocity(
+            &self.mesh,
+            &self.extension_scratch.active,
+            &mut self.v,
+            |k| self.v_new[k],
+        );
         self.timings.update += tu.elapsed().as_secs_f64();
         let tb = Instant::now();
         self.velocity_boundaries(t, 0.5 * dt)?;
@@ -472,7 +562,12 @@ impl<const D: usize> Simulation<D> {
         self.transfer_and_classify();
         let tb = Instant::now();
         self.load_mesh_fields(t + dt);
-        commit_velocity(&self.mesh, &mut self.v, |k| self.residual[k].1);
+        commit_velocity(
+            &self.mesh,
+            &self.extension_scratch.active,
+            &mut self.v,
+            |k| self.residual[k].1,
+        );
         self.velocity_boundaries(t, dt)?;
         self.timings.boundaries += tb.elapsed().as_secs_f64();
 
@@ -480,7 +575,12 @@ impl<const D: usize> Simulation<D> {
         self.timed_residual();
         let tu = Instant::now();
         self.second_kick(t + dt, dt);
-        commit_velocity(&self.mesh, &mut self.v, |k| self.v_new[k]);
+        commit_velocity(
+            &self.mesh,
+            &self.extension_scratch.active,
+            &mut self.v,
+            |k| self.v_new[k],
+        );
         self.timings.update += tu.elapsed().as_secs_f64();
         let tb = Instant::now();
         if self.scene.scheme.density == DensityHandling::MeshDensity {
@@ -517,40 +617,46 @@ impl<const D: usize> Simulation<D> {
         let mut carried = std::mem::take(&mut self.rho_carried);
         let this = &*self;
         let (mesh, rho, v, status) = (&this.mesh, &this.rho, &this.v, &this.status);
+        let (active, n0) = (&this.extension_scratch.active, mesh.n[0]);
         residual
-            .par_iter_mut()
-            .zip(half.par_iter_mut())
-            .zip(v_half.par_iter_mut())
-            .zip(carried.par_iter_mut())
+            .par_chunks_mut(n0)
+            .zip(half.par_chunks_mut(n0))
+            .zip(v_half.par_chunks_mut(n0))
+            .zip(carried.par_chunks_mut(n0))
             .enumerate()
-            .for_each(|(k, (((r, h), vh), rc))| {
-                let p = mesh.interior[k];
-                let (rho_n, v_n) = (rho[p], v[p]);
-                let r_m = r.1 + this.body_force_at(p, rho_n, t);
-                let r_rho = r.0;
-                *h = (0.0, v_n);
-                *vh = v_n;
-                *r = (0.0, v_n);
-                if status[p] != SOLID || rho_n <= 0.0 {
-                    return;
-                }
-                if conservative {
-                    let (rho_h, rho_p) = (rho_n + 0.5 * dt * r_rho, rho_n + dt * r_rho);
-                    if rho_h <= 0.0 || rho_p <= 0.0 {
-                        return;
+            .for_each(|(row, (((r_row, h_row), vh_row), rc_row))| {
+                for i in active.cols(row, n0) {
+                    let k = row * n0 + i;
+                    let (r, h, vh, rc) =
+                        (&mut r_row[i], &mut h_row[i], &mut vh_row[i], &mut rc_row[i]);
+                    let p = mesh.interior[k];
+                    let (rho_n, v_n) = (rho[p], v[p]);
+                    let r_m = r.1 + this.body_force_at(p, rho_n, t);
+                    let r_rho = r.0;
+                    *h = (0.0, v_n);
+                    *vh = v_n;
+                    *r = (0.0, v_n);
+                    if status[p] != SOLID || rho_n <= 0.0 {
+                        continue;
                     }
-                    let m_h = v_n * rho_n + r_m * (0.5 * dt);
-                    *h = (rho_h, m_h);
-                    *vh = m_h / rho_h;
-                    *r = (0.0, (v_n * rho_n + r_m * dt) / rho_p);
-                    if handling == DensityHandling::MeshDensity {
-                        *rc = rho_p;
+                    if conservative {
+                        let (rho_h, rho_p) = (rho_n + 0.5 * dt * r_rho, rho_n + dt * r_rho);
+                        if rho_h <= 0.0 || rho_p <= 0.0 {
+                            continue;
+                        }
+                        let m_h = v_n * rho_n + r_m * (0.5 * dt);
+                        *h = (rho_h, m_h);
+                        *vh = m_h / rho_h;
+                        *r = (0.0, (v_n * rho_n + r_m * dt) / rho_p);
+                        if handling == DensityHandling::MeshDensity {
+                            *rc = rho_p;
+                        }
+                    } else {
+                        let a = r_m / rho_n;
+                        *h = (rho_n, v_n + a * (0.5 * dt));
+                        *vh = h.1;
+                        *r = (0.0, v_n + a * dt);
                     }
-                } else {
-                    let a = r_m / rho_n;
-                    *h = (rho_n, v_n + a * (0.5 * dt));
-                    *vh = h.1;
-                    *r = (0.0, v_n + a * dt);
                 }
             });
         self.residual = residual;
@@ -570,30 +676,34 @@ impl<const D: usize> Simulation<D> {
         let this = &*self;
         let (mesh, rho, v, status) = (&this.mesh, &this.rho, &this.v, &this.status);
         let (res, half) = (&this.residual, &this.residual_prev);
+        let (active, n0) = (&this.extension_scratch.active, mesh.n[0]);
         v_new
-            .par_iter_mut()
-            .zip(carried.par_iter_mut())
+            .par_chunks_mut(n0)
+            .zip(carried.par_chunks_mut(n0))
             .enumerate()
-            .for_each(|(k, (vn, rc))| {
-                let p = mesh.interior[k];
-                let (r, h) = (&res[k], &half[k]);
-                *vn = v[p];
-                let rho_1 = rho[p];
-                if status[p] != SOLID || h.0 <= 0.0 || rho_1 <= 0.0 {
-                    return;
-                }
-                let r_m = r.1 + this.body_force_at(p, rho_1, t);
-                if conservative {
-                    let rho_new = h.0 + 0.5 * dt * r.0;
-                    if rho_new <= 0.0 {
-                        return;
+            .for_each(|(row, (vn_row, rc_row))| {
+                for i in active.cols(row, n0) {
+                    let (k, vn, rc) = (row * n0 + i, &mut vn_row[i], &mut rc_row[i]);
+                    let p = mesh.interior[k];
+                    let (r, h) = (&res[k], &half[k]);
+                    *vn = v[p];
+                    let rho_1 = rho[p];
+                    if status[p] != SOLID || h.0 <= 0.0 || rho_1 <= 0.0 {
+                        continue;
                     }
-                    *vn = (h.1 + r_m * (0.5 * dt)) / rho_new;
-                    if handling == DensityHandling::MeshDensity {
-                        *rc = rho_new;
+                    let r_m = r.1 + this.body_force_at(p, rho_1, t);
+                    if conservative {
+                        let rho_new = h.0 + 0.5 * dt * r.0;
+                        if rho_new <= 0.0 {
+                            continue;
+                        }
+                        *vn = (h.1 + r_m * (0.5 * dt)) / rho_new;
+                        if handling == DensityHandling::MeshDensity {
+                            *rc = rho_new;
+                        }
+                    } else {
+                        *vn = h.1 + r_m * (0.5 * dt / rho_1);
                     }
-                } else {
-                    *vn = h.1 + r_m * (0.5 * dt / rho_1);
                 }
             });
         self.v_new = v_new;
@@ -631,9 +741,17 @@ impl<const D: usize> Simulation<D> {
 
     /// 7. Bookkeeping; the next step's CFL bound uses the new signal speed.
     fn finish_step(&mut self, t: f64, dt: f64, speed: f64) -> Result<(), SolverError> {
-        let max_v = par::max(self.mesh.num_cells(), |k| {
-            self.v[self.mesh.interior[k]].norm()
-        });
+        // Inert cells have no velocity: the active ones hold the largest.
+        let (mesh, active, n0) = (&self.mesh, &self.extension_scratch.active, self.mesh.n[0]);
+        let max_v = (0..mesh.num_cells() / n0)
+            .into_par_iter()
+            .map(|r| {
+                active
+                    .cols(r, n0)
+                    .map(|i| self.v[mesh.interior[r * n0 + i]].norm())
+                    .fold(0.0_f64, f64::max)
+            })
+            .reduce(|| 0.0, f64::max);
         self.signal_speed = speed.max(max_v);
         if self.signal_speed > RUNAWAY_FACTOR * self.initial_signal_speed
             && self.initial_signal_speed > 0.0
@@ -660,8 +778,9 @@ impl<const D: usize> Simulation<D> {
         Ok(())
     }
 
-    /// Whether to skip the passes a scene does not need (on by default): the void band's
-    /// classification and the velocity and gradient extensions when every cell is solid. Off
+    /// Whether to skip the passes a scene does not need (on by default): the cells outside the
+    /// active set (far from every marker, [`crate::active`]) in every per-cell pass, and the void
+    /// band's classification and the velocity and gradient extensions when every cell is solid. Off
     /// only to measure what skipping saves (`cargo bench --bench skip`); the results are the same
     /// bit for bit either way (`tests/skip.rs`).
     pub fn set_skip_unneeded(&mut self, on: bool) {
@@ -672,6 +791,12 @@ impl<const D: usize> Simulation<D> {
     /// classification and the extensions (see [`Simulation::set_skip_unneeded`]).
     pub fn band_skipped(&self) -> bool {
         self.extension_scratch.all_solid
+    }
+
+    /// Cells in the active set of the last transfer (every cell with
+    /// [`Simulation::set_skip_unneeded`] off; see [`crate::active`]).
+    pub fn active_cells(&self) -> usize {
+        self.extension_scratch.active.count()
     }
 
     /// Heap bytes of the simulation's structures, by what they scale with (capacities).
@@ -735,12 +860,17 @@ impl<const D: usize> Simulation<D> {
     }
 
     fn transfer_context(&self) -> TransferContext<'_, D> {
-        transfer_context(&self.mesh, &self.scene, &self.transfer_blocks)
+        transfer_context(&self.mesh, &self.scene, &self.transfer_blocks, None)
     }
 
-    /// The markers → mesh transfer into `samples` (markers sorted).
+    /// The markers → mesh transfer into `samples` (markers sorted; the active cells).
     fn transfer(&mut self) {
-        let ctx = transfer_context(&self.mesh, &self.scene, &self.transfer_blocks);
+        let ctx = transfer_context(
+            &self.mesh,
+            &self.scene,
+            &self.transfer_blocks,
+            Some(&self.extension_scratch.active),
+        );
         markers_to_mesh(&ctx, &self.markers, &self.materials, &mut self.samples);
     }
 
@@ -751,6 +881,7 @@ impl<const D: usize> Simulation<D> {
             let (mesh, samples, carried) = (&self.mesh, &self.samples, &self.rho_carried);
             let (n0, np0) = (mesh.n[0], mesh.n_pad[0]);
             let status = &self.status;
+            let active = &self.extension_scratch.active;
             self.rho
                 .par_chunks_mut(np0)
                 .zip(self.sigma.par_chunks_mut(np0))
@@ -760,7 +891,7 @@ impl<const D: usize> Simulation<D> {
                     let Some(k0) = mesh.interior_row(r) else {
                         return;
                     };
-                    for i in 0..n0 {
+                    for i in active.cols(k0 / n0, n0) {
                         let (k, q) = (k0 + i, GHOST + i);
                         let s = &samples[k];
                         rho[q] = start_density(handling, s, carried[k]);
@@ -820,7 +951,8 @@ impl<const D: usize> Simulation<D> {
         );
         let speed = self.scene.scheme.rusanov_speed;
         let recon = self.scene.scheme.reconstruction;
-        self.residual.par_iter_mut().enumerate().for_each(|(k, r)| {
+        let active = &self.extension_scratch.active;
+        for_active_cells(active, mesh.n[0], &mut self.residual, |k, r| {
             let p = mesh.interior[k];
             if status[p] == VOID && !samples[k].near {
                 *r = (0.0, Vector::<D>::zeros());
@@ -848,30 +980,34 @@ impl<const D: usize> Simulation<D> {
         let (mesh, rho, v, status) = (&self.mesh, &self.rho, &self.v, &self.status);
         let (res, res_prev) = (&self.residual, &self.residual_prev);
         let body_force = &self.scene.body_force;
+        let (active, n0) = (&self.extension_scratch.active, mesh.n[0]);
         self.v_new
-            .par_iter_mut()
-            .zip(self.rho_carried.par_iter_mut())
+            .par_chunks_mut(n0)
+            .zip(self.rho_carried.par_chunks_mut(n0))
             .enumerate()
-            .for_each(|(k, (v_out, rho_out))| {
-                let p = mesh.interior[k];
-                let (r, rp) = (&res[k], &res_prev[k]);
-                let rho_n = rho[p];
-                let rho_star = rho_n + dt * (ab.now * r.0 + ab.prev * rp.0);
-                let mut m_star = v[p] * rho_n + (r.1 * ab.now + rp.1 * ab.prev) * dt;
-                match body_force {
-                    BodyForce::None => {}
-                    BodyForce::Uniform(b) => m_star += b * (rho_n * dt),
-                    BodyForce::Field(f) => m_star += f(&mesh.centre_of(p), t) * (rho_n * dt),
+            .for_each(|(row, (v_row, rho_row))| {
+                for i in active.cols(row, n0) {
+                    let (k, v_out, rho_out) = (row * n0 + i, &mut v_row[i], &mut rho_row[i]);
+                    let p = mesh.interior[k];
+                    let (r, rp) = (&res[k], &res_prev[k]);
+                    let rho_n = rho[p];
+                    let rho_star = rho_n + dt * (ab.now * r.0 + ab.prev * rp.0);
+                    let mut m_star = v[p] * rho_n + (r.1 * ab.now + rp.1 * ab.prev) * dt;
+                    match body_force {
+                        BodyForce::None => {}
+                        BodyForce::Uniform(b) => m_star += b * (rho_n * dt),
+                        BodyForce::Field(f) => m_star += f(&mesh.centre_of(p), t) * (rho_n * dt),
+                    }
+                    if handling == DensityHandling::MeshDensity {
+                        *rho_out = rho_star;
+                    }
+                    let divisor_ok = rho_n > 0.0 && rho_star > 0.0;
+                    *v_out = if status[p] == SOLID && divisor_ok {
+                        new_velocity(handling, rho_n, rho_star, &m_star)
+                    } else {
+                        v[p]
+                    };
                 }
-                if handling == DensityHandling::MeshDensity {
-                    *rho_out = rho_star;
-                }
-                let divisor_ok = rho_n > 0.0 && rho_star > 0.0;
-                *v_out = if status[p] == SOLID && divisor_ok {
-                    new_velocity(handling, rho_n, rho_star, &m_star)
-                } else {
-                    v[p]
-                };
             });
     }
 
@@ -889,9 +1025,15 @@ impl<const D: usize> Simulation<D> {
         );
         self.fill_velocity_ghosts(t + dt);
         let (mesh, v) = (&self.mesh, &self.v);
-        if let Some(k) = (0..mesh.num_cells())
+        let (active, n0) = (&self.extension_scratch.active, mesh.n[0]);
+        if let Some(k) = (0..mesh.num_cells() / n0)
             .into_par_iter()
-            .find_first(|&k| !v[mesh.interior[k]].iter().all(|x| x.is_finite()))
+            .find_map_first(|r| {
+                active
+                    .cols(r, n0)
+                    .map(|i| r * n0 + i)
+                    .find(|&k| !v[mesh.interior[k]].iter().all(|x| x.is_finite()))
+            })
         {
             let p = self.mesh.interior[k];
             return Err(SolverError::NonFiniteCell {

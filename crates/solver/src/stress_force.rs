@@ -204,6 +204,7 @@ pub fn adjoint_force<const D: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::active::ActiveCells;
     use crate::boundary::mirror_velocity;
     use crate::extension::{classify_band, OCCUPIED, VOID};
     use crate::marker_update::{interpolate, velocity_gradient};
@@ -280,7 +281,7 @@ mod tests {
         let ghosts = GhostMap::new(&mesh, &faces);
         ghosts.fill(&mesh, &faces, &mut status, |_, _, _| VOID, |_, _| VOID);
         let mut scratch = Vec::new();
-        classify_band(&mesh, &mut status, &mut scratch);
+        classify_band(&mesh, &ActiveCells::default(), &mut status, &mut scratch);
         assert!(status.contains(&EXTEND) && status.contains(&SOLID));
 
         let mut v = vec![Vector::<D>::zeros(); mesh.len_pad];

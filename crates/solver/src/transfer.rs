@@ -34,6 +34,7 @@
 
 use rayon::prelude::*;
 
+use crate::active::ActiveCells;
 use crate::markers::{unravel_compact, Markers};
 use crate::material::Material;
 use crate::mesh::{Mesh, Tensor, Vector};
@@ -102,6 +103,9 @@ pub struct TransferContext<'a, const D: usize> {
     /// centre outside the hat's 3^D block. For the default R = 1.5 h only the 3^D block is left
     /// (25 → 9 cells in 2D, 125 → 27 in 3D).
     pub blocks: &'a [NeighbourBlock<D>],
+    /// The cells to gather (the others keep their samples: inert cells' are empty), or `None`
+    /// for every cell.
+    pub active: Option<&'a ActiveCells>,
 }
 
 /// A neighbour cell offset the gather visits, and whether it lies in the hat's 3^D block.
@@ -225,12 +229,27 @@ impl<const D: usize> LinearMoments<D> {
     }
 }
 
-/// Gathers the transfer for every cell into `out` (compact ordering, length = cells).
+/// Gathers the transfer for every (active) cell into `out` (compact ordering, length = cells).
 pub fn markers_to_mesh<const D: usize>(
     ctx: &TransferContext<'_, D>,
     markers: &Markers<D>,
     materials: &[Material],
     out: &mut [CellSample<D>],
+) {
+    let rows = out.par_chunks_mut(ctx.mesh.n[0]).enumerate();
+    markers_to_mesh_rows(ctx, markers, materials, rows, |row, i, _, s| row[i] = s);
+}
+
+/// The transfer of every (active) cell, handed to `write(row_item, column, k, sample)` row by
+/// row in parallel: `rows` yields each compact row's index (`k / n[0]`) with whatever the caller
+/// writes that row's samples into (for the simulation, the rows of its padded fields, so that no
+/// per-cell sample is stored).
+pub fn markers_to_mesh_rows<const D: usize, R: Send>(
+    ctx: &TransferContext<'_, D>,
+    markers: &Markers<D>,
+    materials: &[Material],
+    rows: impl ParallelIterator<Item = (usize, R)>,
+    write: impl Fn(&mut R, usize, usize, CellSample<D>) + Sync,
 ) {
     let mesh = ctx.mesh;
     let (_, r) = reach(mesh, &ctx.options);
@@ -256,187 +275,187 @@ pub fn markers_to_mesh<const D: usize>(
         std::array::from_fn(|d| mesh.n[..d].iter().product::<usize>() as isize);
     // Row by row (axis 0 fastest): one index division per row, not per cell.
     let row = mesh.n[0];
-    out.par_chunks_mut(row)
-        .enumerate()
-        .for_each(|(row_index, out_row)| {
-            let row_idx = unravel_compact(mesh, row_index * row);
-            for (i, out) in out_row.iter_mut().enumerate() {
-                let k = row_index * row + i;
-                let mut idx = row_idx;
-                idx[0] = i;
-                let xc = {
-                    let mut x = mesh.origin;
+    rows.for_each(|(row_index, mut out_row)| {
+        let row_idx = unravel_compact(mesh, row_index * row);
+        let cols = match ctx.active {
+            Some(a) => a.cols(row_index, row),
+            None => 0..row,
+        };
+        for i in cols {
+            let k = row_index * row + i;
+            let mut idx = row_idx;
+            idx[0] = i;
+            let xc = {
+                let mut x = mesh.origin;
+                for d in 0..D {
+                    x[d] += (idx[d] as f64 + 0.5) * mesh.h[d];
+                }
+                x
+            };
+            let mut wsum = 0.0;
+            let mut rho = 0.0;
+            let mut rho0 = 0.0;
+            let mut sigma = Tensor::<D>::zeros();
+            let mut c = 0.0;
+            let mut exact: Option<usize> = None;
+            let mut vol = 0.0;
+            let mut near = false;
+            let mut lin = LinearMoments::<D>::zero();
+            // Whether every cell of the hat support (3^D block, mirrored or wrapped) holds markers.
+            let mut support_full = true;
+            // Iterate the neighbour cells that can hold a marker within R or the hat support.
+            // Cells at least `max_offset` from every face see no wrap and no mirror: their
+            // neighbours are plain compact-index offsets (the fast path; empty cells cost little).
+            let inside = (0..D).all(|d| idx[d] >= max_offset && idx[d] + max_offset < mesh.n[d]);
+            'blocks: for &(offset, hat_block) in ctx.blocks {
+                let mut shift = nalgebra::SVector::<f64, D>::zeros();
+                let mut mirror: [Option<f64>; D] = [None; D];
+                let kc = if inside {
+                    let mut kc = k as isize;
                     for d in 0..D {
-                        x[d] += (idx[d] as f64 + 0.5) * mesh.h[d];
+                        kc += offset[d] * compact_stride[d];
                     }
-                    x
-                };
-                let mut wsum = 0.0;
-                let mut rho = 0.0;
-                let mut rho0 = 0.0;
-                let mut sigma = Tensor::<D>::zeros();
-                let mut c = 0.0;
-                let mut exact: Option<usize> = None;
-                let mut vol = 0.0;
-                let mut near = false;
-                let mut lin = LinearMoments::<D>::zero();
-                // Whether every cell of the hat support (3^D block, mirrored or wrapped) holds markers.
-                let mut support_full = true;
-                // Iterate the neighbour cells that can hold a marker within R or the hat support.
-                // Cells at least `max_offset` from every face see no wrap and no mirror: their
-                // neighbours are plain compact-index offsets (the fast path; empty cells cost little).
-                let inside =
-                    (0..D).all(|d| idx[d] >= max_offset && idx[d] + max_offset < mesh.n[d]);
-                'blocks: for &(offset, hat_block) in ctx.blocks {
-                    let mut shift = nalgebra::SVector::<f64, D>::zeros();
-                    let mut mirror: [Option<f64>; D] = [None; D];
-                    let kc = if inside {
-                        let mut kc = k as isize;
-                        for d in 0..D {
-                            kc += offset[d] * compact_stride[d];
-                        }
-                        kc as usize
-                    } else {
-                        let mut nb = [0usize; D];
-                        for d in 0..D {
-                            let o = offset[d];
-                            let mut j = idx[d] as isize + o;
-                            let n = mesh.n[d] as isize;
-                            if j < 0 || j >= n {
-                                if !ctx.periodic[d] {
-                                    if o.abs() > 1 {
-                                        continue 'blocks;
-                                    }
-                                    // Beyond a non-periodic face, the hat sees the mirror images of the
-                                    // markers next to the face (volume fraction only; see the module doc).
-                                    j = if j < 0 { -1 - j } else { 2 * n - 1 - j };
-                                    mirror[d] = Some(if o < 0 {
-                                        mesh.origin[d]
-                                    } else {
-                                        mesh.origin[d] + extent[d]
-                                    });
-                                } else {
-                                    // A marker in the wrapped cell sits one period away from this centre.
-                                    let wraps = j.div_euclid(n);
-                                    j = j.rem_euclid(n);
-                                    shift[d] = wraps as f64 * extent[d];
+                    kc as usize
+                } else {
+                    let mut nb = [0usize; D];
+                    for d in 0..D {
+                        let o = offset[d];
+                        let mut j = idx[d] as isize + o;
+                        let n = mesh.n[d] as isize;
+                        if j < 0 || j >= n {
+                            if !ctx.periodic[d] {
+                                if o.abs() > 1 {
+                                    continue 'blocks;
                                 }
+                                // Beyond a non-periodic face, the hat sees the mirror images of the
+                                // markers next to the face (volume fraction only; see the module doc).
+                                j = if j < 0 { -1 - j } else { 2 * n - 1 - j };
+                                mirror[d] = Some(if o < 0 {
+                                    mesh.origin[d]
+                                } else {
+                                    mesh.origin[d] + extent[d]
+                                });
+                            } else {
+                                // A marker in the wrapped cell sits one period away from this centre.
+                                let wraps = j.div_euclid(n);
+                                j = j.rem_euclid(n);
+                                shift[d] = wraps as f64 * extent[d];
                             }
-                            nb[d] = j as usize;
                         }
-                        mesh.compact(nb)
-                    };
-                    let (s, e) = (
-                        markers.cell_start[kc] as usize,
-                        markers.cell_start[kc + 1] as usize,
-                    );
-                    if hat_block && s == e {
-                        support_full = false;
+                        nb[d] = j as usize;
                     }
-                    let mirrored = mirror.iter().any(Option::is_some);
-                    for p in s..e {
-                        let mut xp = markers.x[p] + shift;
+                    mesh.compact(nb)
+                };
+                let (s, e) = (
+                    markers.cell_start[kc] as usize,
+                    markers.cell_start[kc + 1] as usize,
+                );
+                if hat_block && s == e {
+                    support_full = false;
+                }
+                let mirrored = mirror.iter().any(Option::is_some);
+                for p in s..e {
+                    let mut xp = markers.x[p] + shift;
+                    for d in 0..D {
+                        if let Some(face) = mirror[d] {
+                            xp[d] = 2.0 * face - xp[d];
+                        }
+                    }
+                    let dx = xp - xc;
+                    if hat_block {
+                        let mut hat = 1.0;
                         for d in 0..D {
-                            if let Some(face) = mirror[d] {
-                                xp[d] = 2.0 * face - xp[d];
-                            }
+                            hat *= (1.0 - dx[d].abs() / mesh.h[d]).max(0.0);
                         }
-                        let dx = xp - xc;
-                        if hat_block {
-                            let mut hat = 1.0;
-                            for d in 0..D {
-                                hat *= (1.0 - dx[d].abs() / mesh.h[d]).max(0.0);
-                            }
-                            if hat > 0.0 {
-                                near = true;
-                                vol += markers.volume[p] * hat;
-                            }
-                        }
-                        if mirrored {
-                            continue;
-                        }
-                        let dist = dx.norm();
-                        if linear {
-                            if let Some(w) = fit_kernel(dist * inv_r) {
-                                near = true;
-                                let rho0_p = materials[markers.material[p] as usize].rho0;
-                                lin.add(
-                                    w,
-                                    &(dx * inv_r),
-                                    markers.rho[p],
-                                    rho0_p,
-                                    markers.c[p],
-                                    &markers.sigma[p],
-                                );
-                            }
-                        }
-                        if dist < eps {
-                            exact.get_or_insert(p);
-                            continue;
-                        }
-                        if let Some(w) =
-                            idw_weight(ctx.options.weight, dist, r, ctx.options.exponent)
-                        {
+                        if hat > 0.0 {
                             near = true;
-                            wsum += w;
-                            rho += w * markers.rho[p];
-                            rho0 += w * materials[markers.material[p] as usize].rho0;
-                            sigma += markers.sigma[p] * w;
-                            c += w * markers.c[p];
+                            vol += markers.volume[p] * hat;
                         }
+                    }
+                    if mirrored {
+                        continue;
+                    }
+                    let dist = dx.norm();
+                    if linear {
+                        if let Some(w) = fit_kernel(dist * inv_r) {
+                            near = true;
+                            let rho0_p = materials[markers.material[p] as usize].rho0;
+                            lin.add(
+                                w,
+                                &(dx * inv_r),
+                                markers.rho[p],
+                                rho0_p,
+                                markers.c[p],
+                                &markers.sigma[p],
+                            );
+                        }
+                    }
+                    if dist < eps {
+                        exact.get_or_insert(p);
+                        continue;
+                    }
+                    if let Some(w) = idw_weight(ctx.options.weight, dist, r, ctx.options.exponent) {
+                        near = true;
+                        wsum += w;
+                        rho += w * markers.rho[p];
+                        rho0 += w * materials[markers.material[p] as usize].rho0;
+                        sigma += markers.sigma[p] * w;
+                        c += w * markers.c[p];
                     }
                 }
-                let phi = match ctx.volume_fraction {
-                    VolumeFraction::Volume if support_full => 1.0,
-                    VolumeFraction::Volume => (vol / vc).min(1.0),
-                    VolumeFraction::Count => {
-                        let s = markers.cell_start[k] as usize;
-                        let e = markers.cell_start[k + 1] as usize;
-                        ((e - s) as f64 / per_cell).min(1.0)
-                    }
-                };
-                let fit = linear
-                    .then(|| lin.solve(spread))
-                    .flatten()
-                    .filter(|(u, denom)| LinearMoments::value(&lin.rho, u, *denom) > 0.0);
-                *out = if let Some((u, denom)) = fit {
-                    let mut sigma_fit = lin.sigma.0;
-                    for d in 0..D {
-                        sigma_fit -= lin.sigma.1[d] * u[d];
-                    }
-                    CellSample {
-                        phi,
-                        rho_bar: LinearMoments::value(&lin.rho, &u, denom),
-                        rho0_bar: LinearMoments::value(&lin.rho0, &u, denom),
-                        sigma_bar: sigma_fit / denom,
-                        c_bar: LinearMoments::value(&lin.c, &u, denom).max(0.0),
-                        near,
-                    }
-                } else if let Some(p) = exact {
-                    CellSample {
-                        phi,
-                        rho_bar: markers.rho[p],
-                        rho0_bar: materials[markers.material[p] as usize].rho0,
-                        sigma_bar: markers.sigma[p],
-                        c_bar: markers.c[p],
-                        near: true,
-                    }
-                } else if wsum > 0.0 {
-                    CellSample {
-                        phi,
-                        rho_bar: rho / wsum,
-                        rho0_bar: rho0 / wsum,
-                        sigma_bar: sigma / wsum,
-                        c_bar: c / wsum,
-                        near,
-                    }
-                } else {
-                    CellSample {
-                        phi,
-                        near,
-                        ..Default::default()
-                    }
-                };
             }
-        });
+            let phi = match ctx.volume_fraction {
+                VolumeFraction::Volume if support_full => 1.0,
+                VolumeFraction::Volume => (vol / vc).min(1.0),
+                VolumeFraction::Count => {
+                    let s = markers.cell_start[k] as usize;
+                    let e = markers.cell_start[k + 1] as usize;
+                    ((e - s) as f64 / per_cell).min(1.0)
+                }
+            };
+            let fit = linear
+                .then(|| lin.solve(spread))
+                .flatten()
+                .filter(|(u, denom)| LinearMoments::value(&lin.rho, u, *denom) > 0.0);
+            let sample = if let Some((u, denom)) = fit {
+                let mut sigma_fit = lin.sigma.0;
+                for d in 0..D {
+                    sigma_fit -= lin.sigma.1[d] * u[d];
+                }
+                CellSample {
+                    phi,
+                    rho_bar: LinearMoments::value(&lin.rho, &u, denom),
+                    rho0_bar: LinearMoments::value(&lin.rho0, &u, denom),
+                    sigma_bar: sigma_fit / denom,
+                    c_bar: LinearMoments::value(&lin.c, &u, denom).max(0.0),
+                    near,
+                }
+            } else if let Some(p) = exact {
+                CellSample {
+                    phi,
+                    rho_bar: markers.rho[p],
+                    rho0_bar: materials[markers.material[p] as usize].rho0,
+                    sigma_bar: markers.sigma[p],
+                    c_bar: markers.c[p],
+                    near: true,
+                }
+            } else if wsum > 0.0 {
+                CellSample {
+                    phi,
+                    rho_bar: rho / wsum,
+                    rho0_bar: rho0 / wsum,
+                    sigma_bar: sigma / wsum,
+                    c_bar: c / wsum,
+                    near,
+                }
+            } else {
+                CellSample {
+                    phi,
+                    near,
+                    ..Default::default()
+                }
+            };
+            write(&mut out_row, i, k, sample);
+        }
+    });
 }

@@ -1,31 +1,71 @@
 //! Skipping what a scene does not need changes nothing: the same run with
 //! `set_skip_unneeded(false)` (every pass runs) and with the default gives bitwise identical
-//! markers and velocities, for a domain filled with solid (the band and the extensions are
-//! skipped) and for a body in void (nothing is skipped), in 2D and 3D.
+//! markers, mesh velocities and diagnostics, for a domain filled with solid (the band and the
+//! extensions are skipped) and for bodies in void (the cells far from the body are left out of
+//! the active set): blocks in 2D and 3D, a clamped cantilever, and a ball flying across a
+//! periodic domain (cells enter and leave the set, the set wraps) with the paper's scheme, the
+//! improved options and every density handling.
 
 use mpfv_solver::{with_sim, AnySimulation, NoFields, Scene};
 
 mod common;
 use common::{filled_periodic_2d, marker_bits, scene_file};
 
-fn state(scene: &Scene, skip: bool) -> (Vec<u64>, bool) {
+/// A ball flying across a periodic 2D domain (wrapping on both axes: 1.2 domain lengths in x),
+/// so that cells enter and leave the active set every few steps and enter it again after the
+/// wrap, with the given scheme options.
+fn flying_ball(scheme: serde_json::Value) -> Scene {
+    let j = serde_json::json!({
+        "dimension": 2,
+        "domain": { "min": [0.0, 0.0], "max": [1.0, 0.75], "cells": [40, 30] },
+        "boundaries": { "x_min": "periodic", "x_max": "periodic",
+                        "y_min": "periodic", "y_max": "periodic" },
+        "bodies": [{ "shape": { "ball": { "centre": [0.8, 0.6], "radius": 0.12 } },
+                     "material": { "E": 1.0e6, "nu": 0.3, "rho0": 1000.0 },
+                     "velocity": [30.0, 12.0] }],
+        "scheme": scheme,
+        "end_time": 0.04
+    });
+    Scene::from_json(&j.to_string()).expect("flying ball scene")
+}
+
+/// Everything a run leaves: markers (x, F), the mesh velocity of every cell, the step count and
+/// the diagnostics history, as bits.
+fn state(scene: &Scene, skip: bool) -> (Vec<u64>, bool, usize, usize) {
     let mut sim = AnySimulation::new(scene, &NoFields).unwrap();
     sim.set_skip_unneeded(skip);
     sim.run(&mut |_| {}).unwrap();
+    let cells = sim.sizes().0;
     let mut bits = marker_bits(&sim);
     with_sim!(&sim, s => {
         for v in s.marker_velocities() {
             bits.extend(v.iter().map(|x| x.to_bits()));
         }
+        for v in s.cell_fields().v {
+            bits.extend(v.iter().map(|x| x.to_bits()));
+        }
+        for d in s.history() {
+            bits.extend(
+                [d.mesh_mass, d.kinetic_energy, d.max_speed, d.dt]
+                    .iter()
+                    .chain(&d.momentum)
+                    .map(|x| x.to_bits()),
+            );
+        }
         bits.push(s.steps());
-        (bits, s.band_skipped())
+        (bits, s.band_skipped(), s.active_cells(), cells)
     })
 }
 
 #[test]
 fn skipping_unneeded_passes_changes_no_bit() {
-    for (name, scene, filled) in [
+    let improved = serde_json::json!({
+        "time_integrator": "verlet", "reconstruction": "van_leer",
+        "rusanov_speed": "advective_plus_sound", "transfer": { "fit": "linear" }
+    });
+    let mut cases = vec![
         ("filled periodic 2D", filled_periodic_2d(0.02), true),
+        // Bodies within the active set's reach of every face: every cell is active.
         (
             "2D block in void",
             scene_file("bench_block_2d.json", Some(24), Some(0.002)),
@@ -36,14 +76,53 @@ fn skipping_unneeded_passes_changes_no_bit() {
             scene_file("bench_block_3d.json", Some(10), Some(0.002)),
             false,
         ),
-    ] {
-        let ((on, skipped), (off, skipped_off)) = (state(&scene, true), state(&scene, false));
+    ];
+    // Bodies far from some face: the active set leaves cells out.
+    let sparse_from = cases.len();
+    cases.extend([
+        (
+            "2D cantilever (clamp region)",
+            scene_file("cantilever_2d.json", Some(40), Some(0.002)),
+            false,
+        ),
+        ("flying ball", flying_ball(serde_json::json!({})), false),
+        ("flying ball, improved", flying_ball(improved), false),
+    ]);
+    for density in ["nonconservative", "incompressible", "mesh_density"] {
+        cases.push((
+            "flying ball, density handling",
+            flying_ball(serde_json::json!({ "density": density })),
+            false,
+        ));
+    }
+    for (c, (name, scene, filled)) in cases.into_iter().enumerate() {
+        let ((on, skipped, active_on, cells), (off, skipped_off, active_off, _)) =
+            (state(&scene, true), state(&scene, false));
         assert!(on.len() > 10, "{name}: the run did something");
         assert_eq!(
             skipped, filled,
             "{name}: the band was skipped exactly when there is no void"
         );
         assert!(!skipped_off, "{name}: skipping off skips nothing");
-        assert_eq!(on, off, "{name}: skipping changed the result");
+        assert_eq!(active_off, cells, "{name}: skipping off visits every cell");
+        if c >= sparse_from {
+            assert!(
+                active_on < cells,
+                "{name}: the active set left out the cells far from the body ({active_on} of {cells})"
+            );
+        }
+        assert_eq!(
+            on.len(),
+            off.len(),
+            "{name}: skipping changed the state's size"
+        );
+        if let Some(i) = (0..on.len()).find(|&i| on[i] != off[i]) {
+            panic!(
+                "{name}: skipping changed the result, first at entry {i} of {} ({:e} against {:e})",
+                on.len(),
+                f64::from_bits(on[i]),
+                f64::from_bits(off[i])
+            );
+        }
     }
 }

@@ -3,6 +3,7 @@
 //! at every solid and band cell is the exact rotation rate. (Regression: central differences
 //! across the surface read the constant extension and halved ∂v_x/∂y there, a spurious shear rate
 //! that made a cantilever 6.6 times too stiff.)
+use mpfv_solver::active::ActiveCells;
 use mpfv_solver::extension::{
     classify_band, extend_velocity, ExtensionScratch, EXTEND, OCCUPIED, SOLID, VOID,
 };
@@ -31,7 +32,7 @@ fn rigid_rotation_gradient_is_exact_up_to_the_surface() {
             status[p] = OCCUPIED;
         }
     }
-    classify_band(&mesh, &mut status, &mut Vec::new());
+    classify_band(&mesh, &ActiveCells::default(), &mut status, &mut Vec::new());
     extend_velocity(&mesh, &status, &mut v, &mut ExtensionScratch::default());
     let mut grad = vec![Tensor::<2>::zeros(); mesh.len_pad];
     velocity_gradient(

@@ -91,6 +91,7 @@ fn transfer_with(
         volume_fraction: VolumeFraction::Volume,
         markers_per_cell: 2,
         blocks: &blocks,
+        active: None,
     };
     let mut out = vec![CellSample::default(); mesh.num_cells()];
     markers_to_mesh(&ctx, m, mats, &mut out);
