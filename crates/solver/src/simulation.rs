@@ -40,7 +40,8 @@ use crate::stress_divergence::stress_divergence;
 use crate::stress_force::{adjoint_force, AdjointScratch};
 use crate::time_integration::Ab2;
 use crate::transfer::{
-    markers_to_mesh, neighbour_blocks, CellSample, NeighbourBlock, TransferContext,
+    markers_to_mesh, markers_to_mesh_rows, neighbour_blocks, CellSample, NeighbourBlock,
+    TransferContext,
 };
 
 /// Copies a compact per-cell velocity into the active interior of the padded velocity field.
@@ -208,8 +209,9 @@ pub struct Simulation<const D: usize> {
     c: Vec<f64>,
     status: Vec<u8>,
     grad_v: Vec<Tensor<D>>,
+    /// Whether a marker is within the transfer's reach of the cell.
+    near: Vec<bool>,
     // Compact scratch and history.
-    samples: Vec<CellSample<D>>,
     residual: Vec<(f64, Vector<D>)>,
     residual_prev: Vec<(f64, Vector<D>)>,
     v_new: Vec<Vector<D>>,
@@ -314,7 +316,7 @@ impl<const D: usize> Simulation<D> {
             c: vec![0.0; len],
             status: vec![VOID; len],
             grad_v: vec![Tensor::<D>::zeros(); len],
-            samples: vec![CellSample::default(); n],
+            near: vec![false; len],
             residual: vec![(0.0, Vector::<D>::zeros()); n],
             residual_prev: vec![(0.0, Vector::<D>::zeros()); n],
             v_new: vec![Vector::<D>::zeros(); n],
@@ -350,14 +352,17 @@ impl<const D: usize> Simulation<D> {
     /// Initial mesh state: transfer, solid status, velocity from the initial condition (or the
     /// body of the nearest marker), mesh density for `mesh_density`.
     fn initialise_mesh(&mut self) {
-        self.transfer_and_classify();
+        self.markers.sort_by_cell(&self.mesh);
+        self.update_active();
+        // The carried density starts as the markers' (φ ρ̄, or φ ρ̄0 when incompressible).
         let handling = self.scene.scheme.density;
-        for k in 0..self.mesh.num_cells() {
-            let s = &self.samples[k];
-            self.rho_carried[k] = match handling {
-                DensityHandling::Incompressible => s.phi * s.rho0_bar,
-                _ => s.phi * s.rho_bar,
-            };
+        self.transfer(match handling {
+            DensityHandling::MeshDensity => DensityHandling::Compressible,
+            h => h,
+        });
+        self.classify();
+        for (k, &p) in self.mesh.interior.iter().enumerate() {
+            self.rho_carried[k] = self.rho[p];
         }
         let mesh = &self.mesh;
         for (k, &p) in mesh.interior.iter().enumerate() {
@@ -394,42 +399,30 @@ impl<const D: usize> Simulation<D> {
         self.history.push(self.diagnostics_now(0.0));
     }
 
-    /// Sorts the markers, transfers them to the mesh, and classifies solid, band and void cells.
+    /// Sorts the markers, transfers them to the mesh (the active cells' status, ρ, σ, c), and
+    /// classifies solid, band and void cells.
     fn transfer_and_classify(&mut self) {
         let t0 = Instant::now();
         self.markers.sort_by_cell(&self.mesh);
         self.update_active();
         let t1 = Instant::now();
-        self.transfer();
+        self.transfer(self.scene.scheme.density);
         let t2 = Instant::now();
-        let void_fraction = self.scene.scheme.void_fraction;
+        self.classify();
+        self.timings.sort += (t1 - t0).as_secs_f64();
+        self.timings.transfer += (t2 - t1).as_secs_f64();
+        self.timings.boundaries += t2.elapsed().as_secs_f64();
+    }
+
+    /// After the transfer: the ghosts' status and the void band (nothing to classify when every
+    /// cell is solid).
+    fn classify(&mut self) {
         let all_solid = {
-            let (mesh, samples) = (&self.mesh, &self.samples);
-            let active = &self.extension_scratch.active;
-            let (n0, np0) = (mesh.n[0], mesh.n_pad[0]);
-            self.status
-                .par_chunks_mut(np0)
-                .enumerate()
-                .map(|(r, row)| {
-                    let Some(k0) = mesh.interior_row(r) else {
-                        return true;
-                    };
-                    let cols = active.cols(k0 / n0, n0);
-                    let mut all_solid = cols.len() == n0;
-                    for i in cols {
-                        let phi = samples[k0 + i].phi;
-                        row[GHOST + i] = if phi >= void_fraction {
-                            SOLID
-                        } else if phi > 0.0 {
-                            OCCUPIED
-                        } else {
-                            VOID
-                        };
-                        all_solid &= phi >= void_fraction;
-                    }
-                    all_solid
-                })
-                .reduce(|| true, |a, b| a && b)
+            let (mesh, status) = (&self.mesh, &self.status);
+            self.extension_scratch.active.is_full()
+                && (0..mesh.num_cells())
+                    .into_par_iter()
+                    .all(|k| status[mesh.interior[k]] == SOLID)
         };
         // No void: no band to classify and nothing to extend (both would be the identity).
         let skip_band = all_solid && self.skip_unneeded;
@@ -450,9 +443,6 @@ impl<const D: usize> Simulation<D> {
                 &mut self.status_scratch,
             );
         }
-        self.timings.sort += (t1 - t0).as_secs_f64();
-        self.timings.transfer += (t2 - t1).as_secs_f64();
-        self.timings.boundaries += t2.elapsed().as_secs_f64();
     }
 
     /// The active-cell set for the markers as sorted now; the compact scratch of the cells that
@@ -561,7 +551,7 @@ impl<const D: usize> Simulation<D> {
         // The moved markers on the mesh (this transfer also starts the next step).
         self.transfer_and_classify();
         let tb = Instant::now();
-        self.load_mesh_fields(t + dt);
+        self.fill_mesh_ghosts(t + dt);
         commit_velocity(
             &self.mesh,
             &self.extension_scratch.active,
@@ -585,7 +575,8 @@ impl<const D: usize> Simulation<D> {
         let tb = Instant::now();
         if self.scene.scheme.density == DensityHandling::MeshDensity {
             // The mesh density was the predictor's for the second residual; now the new one.
-            self.load_mesh_fields(t + dt);
+            self.reload_carried_density();
+            self.fill_mesh_ghosts(t + dt);
         }
         self.velocity_boundaries(t, dt)?;
         self.timings.boundaries += tb.elapsed().as_secs_f64();
@@ -714,7 +705,7 @@ impl<const D: usize> Simulation<D> {
     fn markers_to_mesh_fields(&mut self, t: f64) {
         self.transfer_and_classify();
         let tb = Instant::now();
-        self.load_mesh_fields(t);
+        self.fill_mesh_ghosts(t);
         self.timings.boundaries += tb.elapsed().as_secs_f64();
     }
 
@@ -811,7 +802,7 @@ impl<const D: usize> Simulation<D> {
             + b(&self.c)
             + b(&self.status)
             + b(&self.grad_v)
-            + b(&self.samples)
+            + b(&self.near)
             + b(&self.residual)
             + b(&self.residual_prev)
             + b(&self.v_new)
@@ -846,9 +837,7 @@ impl<const D: usize> Simulation<D> {
         let t = self.time;
         match phase {
             Phase::Sort => self.markers.sort_by_cell(&self.mesh),
-            Phase::Transfer => {
-                self.transfer();
-            }
+            Phase::Transfer => self.transfer(self.scene.scheme.density),
             Phase::Advection => self.compute_residual(true, false),
             Phase::StressDivergence => self.compute_residual(false, true),
             Phase::TimeUpdate => self.time_update(t, dt),
@@ -863,48 +852,59 @@ impl<const D: usize> Simulation<D> {
         transfer_context(&self.mesh, &self.scene, &self.transfer_blocks, None)
     }
 
-    /// The markers → mesh transfer into `samples` (markers sorted; the active cells).
-    fn transfer(&mut self) {
+    /// The markers → mesh transfer (markers sorted) straight into the active cells of the padded
+    /// fields, no sample stored: status from φ (`SOLID` at φ ≥ the void fraction, `OCCUPIED`
+    /// below, `VOID` at 0), whether a marker is within reach, ρ (the start density of `rule`),
+    /// σ = φ σ̄ (zero outside solid: void carries no stress, DESIGN.md §3) and c.
+    fn transfer(&mut self, rule: DensityHandling) {
         let ctx = transfer_context(
             &self.mesh,
             &self.scene,
             &self.transfer_blocks,
             Some(&self.extension_scratch.active),
         );
-        markers_to_mesh(&ctx, &self.markers, &self.materials, &mut self.samples);
+        let (mesh, carried) = (&self.mesh, &self.rho_carried);
+        let vf = self.scene.scheme.void_fraction;
+        let (n0, np0) = (mesh.n[0], mesh.n_pad[0]);
+        let rows = self
+            .rho
+            .par_chunks_mut(np0)
+            .zip(self.sigma.par_chunks_mut(np0))
+            .zip(self.c.par_chunks_mut(np0))
+            .zip(self.status.par_chunks_mut(np0))
+            .zip(self.near.par_chunks_mut(np0))
+            .enumerate()
+            .filter_map(|(r, rows)| mesh.interior_row(r).map(|k0| (k0 / n0, rows)));
+        markers_to_mesh_rows(
+            &ctx,
+            &self.markers,
+            &self.materials,
+            rows,
+            |rows, i, k, s| {
+                let ((((rho, sigma), c), status), near) = rows;
+                let q = GHOST + i;
+                let solid = s.phi >= vf;
+                status[q] = if solid {
+                    SOLID
+                } else if s.phi > 0.0 {
+                    OCCUPIED
+                } else {
+                    VOID
+                };
+                near[q] = s.near;
+                rho[q] = start_density(rule, &s, carried[k]);
+                sigma[q] = if solid {
+                    s.sigma_bar * s.phi
+                } else {
+                    Tensor::<D>::zeros()
+                };
+                c[q] = s.c_bar;
+            },
+        );
     }
 
-    /// Step 1's mesh fields from the transfer: ρ, σ (zero outside solid), c, and their ghosts.
-    fn load_mesh_fields(&mut self, t: f64) {
-        let handling = self.scene.scheme.density;
-        {
-            let (mesh, samples, carried) = (&self.mesh, &self.samples, &self.rho_carried);
-            let (n0, np0) = (mesh.n[0], mesh.n_pad[0]);
-            let status = &self.status;
-            let active = &self.extension_scratch.active;
-            self.rho
-                .par_chunks_mut(np0)
-                .zip(self.sigma.par_chunks_mut(np0))
-                .zip(self.c.par_chunks_mut(np0))
-                .enumerate()
-                .for_each(|(r, ((rho, sigma), c))| {
-                    let Some(k0) = mesh.interior_row(r) else {
-                        return;
-                    };
-                    for i in active.cols(k0 / n0, n0) {
-                        let (k, q) = (k0 + i, GHOST + i);
-                        let s = &samples[k];
-                        rho[q] = start_density(handling, s, carried[k]);
-                        // Void (φ below the void fraction) carries no stress (DESIGN.md §3).
-                        sigma[q] = if status[r * np0 + q] == SOLID {
-                            s.sigma_bar * s.phi
-                        } else {
-                            Tensor::<D>::zeros()
-                        };
-                        c[q] = s.c_bar;
-                    }
-                });
-        }
+    /// Step 1's ghosts of ρ, σ, c and v at time `t` (the interior is the transfer's).
+    fn fill_mesh_ghosts(&mut self, t: f64) {
         let mat = self.face_material;
         let (mesh, faces) = (&self.mesh, &self.scene.faces);
         self.ghosts
@@ -920,6 +920,26 @@ impl<const D: usize> Simulation<D> {
                 mat.wave_speed_bound(&f(x, t).F)
             });
         self.fill_velocity_ghosts(t);
+    }
+
+    /// `mesh_density`: the mesh density ← the carried one (after the `verlet` second kick).
+    fn reload_carried_density(&mut self) {
+        let (mesh, carried, active) = (
+            &self.mesh,
+            &self.rho_carried,
+            &self.extension_scratch.active,
+        );
+        let (n0, np0) = (mesh.n[0], mesh.n_pad[0]);
+        self.rho
+            .par_chunks_mut(np0)
+            .enumerate()
+            .for_each(|(r, row)| {
+                if let Some(k0) = mesh.interior_row(r) {
+                    for i in active.cols(k0 / n0, n0) {
+                        row[GHOST + i] = carried[k0 + i];
+                    }
+                }
+            });
     }
 
     /// Step 2, the residual of every cell with solid or band (zero far from every marker): the
@@ -940,21 +960,21 @@ impl<const D: usize> Simulation<D> {
             );
         }
         let (force, inv_vc) = (&self.force, 1.0 / self.mesh.cell_volume());
-        let (mesh, rho, v, c, sigma, status, samples) = (
+        let (mesh, rho, v, c, sigma, status, near) = (
             &self.mesh,
             &self.rho,
             &self.v,
             &self.c,
             &self.sigma,
             &self.status,
-            &self.samples,
+            &self.near,
         );
         let speed = self.scene.scheme.rusanov_speed;
         let recon = self.scene.scheme.reconstruction;
         let active = &self.extension_scratch.active;
         for_active_cells(active, mesh.n[0], &mut self.residual, |k, r| {
             let p = mesh.interior[k];
-            if status[p] == VOID && !samples[k].near {
+            if status[p] == VOID && !near[p] {
                 *r = (0.0, Vector::<D>::zeros());
                 return;
             }
@@ -1213,7 +1233,11 @@ impl<const D: usize> Simulation<D> {
         let vc = mesh.cell_volume();
         let m = &self.markers;
         let handling = self.scene.scheme.density;
-        let rho_cell = |k: usize| start_density(handling, &self.samples[k], self.rho_carried[k]);
+        // The start density of the last transfer (the carried one for `mesh_density`).
+        let rho_cell = |k: usize| match handling {
+            DensityHandling::MeshDensity => self.rho_carried[k],
+            _ => self.rho[mesh.interior[k]],
+        };
         let nc = mesh.num_cells();
         let momentum: Vec<f64> = (0..D)
             .map(|d| par::sum(nc, |k| rho_cell(k) * self.v[mesh.interior[k]][d]) * vc)
