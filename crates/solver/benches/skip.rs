@@ -14,11 +14,16 @@
 //! each), 4.8 ns per added empty cell-step at 512²; every cell: 2.05, 4.70, 15.0, 65.1 ms per step,
 //! 210–245 ns per added empty cell-step (an occupied cell-step costs about 600 ns): 23× at 512².
 //! Void band, filled 256² box, 1 thread: boundaries 2.25 against 2.99 ms per step with and
-//! without skipping.
+//! without skipping. Mass history: 195.6 bytes per cell with it (`compressible`), 187.6 without
+//! (`nonconservative`); the time update 766 against 582 µs.
 //!
 //! - `void_band`: a full step of a periodic 256² box filled with solid, with the void band's
 //!   classification and the velocity and gradient extensions skipped (the default) and run
 //!   (`set_skip_unneeded(false)`; the results are identical, `tests/skip.rs`).
+//!
+//! - `history`: the time update of the 2D 256² block with the AB2 history of `compressible`
+//!   (mass and momentum residuals) and of `nonconservative` (momentum only: no mesh mass
+//!   equation), and the bytes per cell of each.
 //!
 //! `cargo bench -p mpfv-solver --bench skip`
 
@@ -154,5 +159,31 @@ fn void_band(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, body_force, sparse, void_band);
+/// The AB2 history with and without the mass residual: the time update of the 2D 256² block
+/// under `compressible` (mass and momentum history) and `nonconservative` (momentum only),
+/// with the bytes per cell of each.
+fn history(c: &mut Criterion) {
+    let mut group = c.benchmark_group("skip_mass_history_2d_256^2_time_update");
+    group.sample_size(20);
+    let pool = pool();
+    for density in ["compressible", "nonconservative"] {
+        let mut j: serde_json::Value = serde_json::to_value(common::scene(2, 256)).unwrap();
+        j["scheme"] = serde_json::json!({ "density": density });
+        let scene = Scene::from_json(&j.to_string()).unwrap();
+        let mut sim = pool.install(|| AnySimulation::new(&scene, &NoFields).unwrap());
+        pool.install(|| sim.step_toward(1.0, &mut |_| {}).unwrap());
+        let dt = sim.stable_dt();
+        group.bench_function(density, |b| {
+            b.iter(|| pool.install(|| sim.run_phase(Phase::TimeUpdate, dt).unwrap()))
+        });
+        let (cells, _) = sim.sizes();
+        eprintln!(
+            "history, {density}: {:.1} bytes per cell",
+            sim.memory().cells as f64 / cells as f64
+        );
+    }
+    group.finish();
+}
+
+criterion_group!(benches, body_force, sparse, void_band, history);
 criterion_main!(benches);

@@ -76,7 +76,7 @@ pub struct MemoryUse {
     pub marker_state: usize,
     /// The marker sort's scratch (permutation and one reorder buffer per field type).
     pub marker_scratch: usize,
-    /// Per-cell arrays: padded fields, transfer samples, residuals, status, scratch, the
+    /// Per-cell arrays: padded fields, residual and AB2 history (or the `verlet` half step), status, scratch, the
     /// per-cell marker index and the ghost map.
     pub cells: usize,
     /// Everything else (region cells, removal flags, transfer offsets, diagnostics history).

@@ -38,7 +38,7 @@ use crate::scene::{
 };
 use crate::stress_divergence::stress_divergence;
 use crate::stress_force::{adjoint_force, AdjointScratch};
-use crate::time_integration::Ab2;
+use crate::time_integration::{Ab2, Ab2History, HistoryCell};
 use crate::transfer::{
     markers_to_mesh, markers_to_mesh_rows, neighbour_blocks, CellSample, NeighbourBlock,
     TransferContext,
@@ -213,7 +213,10 @@ pub struct Simulation<const D: usize> {
     near: Vec<bool>,
     // Compact scratch and history.
     residual: Vec<(f64, Vector<D>)>,
-    residual_prev: Vec<(f64, Vector<D>)>,
+    /// The previous residual for AB2, only what the handling reads (none for `verlet`).
+    ab2_history: Ab2History<D>,
+    /// The `verlet` half-step state (empty for `ab2`).
+    half: Vec<(f64, Vector<D>)>,
     v_new: Vec<Vector<D>>,
     rho_carried: Vec<f64>,
     status_scratch: Vec<u8>,
@@ -318,7 +321,11 @@ impl<const D: usize> Simulation<D> {
             grad_v: vec![Tensor::<D>::zeros(); len],
             near: vec![false; len],
             residual: vec![(0.0, Vector::<D>::zeros()); n],
-            residual_prev: vec![(0.0, Vector::<D>::zeros()); n],
+            ab2_history: Ab2History::new(n, scene.scheme.time_integrator, scene.scheme.density),
+            half: match scene.scheme.time_integrator {
+                TimeIntegrator::Verlet => vec![(0.0, Vector::<D>::zeros()); n],
+                TimeIntegrator::Ab2 => Vec::new(),
+            },
             v_new: vec![Vector::<D>::zeros(); n],
             rho_carried: vec![0.0; n],
             status_scratch: Vec::new(),
@@ -450,8 +457,12 @@ impl<const D: usize> Simulation<D> {
     fn update_active(&mut self) {
         let periodic = std::array::from_fn(|a| matches!(self.scene.faces[a][0], Face::Periodic));
         let n0 = self.mesh.n[0];
-        let (residual, residual_prev, v_new) =
-            (&mut self.residual, &mut self.residual_prev, &mut self.v_new);
+        let (residual, history, half, v_new) = (
+            &mut self.residual,
+            &mut self.ab2_history,
+            &mut self.half,
+            &mut self.v_new,
+        );
         self.extension_scratch.active.update(
             &self.mesh,
             &self.markers,
@@ -462,7 +473,10 @@ impl<const D: usize> Simulation<D> {
             |r, cols| {
                 for k in r * n0 + cols.start..r * n0 + cols.end {
                     residual[k] = (0.0, Vector::<D>::zeros());
-                    residual_prev[k] = (0.0, Vector::<D>::zeros());
+                    history.clear(k);
+                    if let Some(h) = half.get_mut(k) {
+                        *h = (0.0, Vector::<D>::zeros());
+                    }
                     v_new[k] = Vector::<D>::zeros();
                 }
             },
@@ -502,7 +516,6 @@ impl<const D: usize> Simulation<D> {
         // 3.–4. AB2 on the residual, Euler on ρb; the density handling recovers v^{n+1}.
         let tu = Instant::now();
         self.time_update(t, dt);
-        std::mem::swap(&mut self.residual, &mut self.residual_prev);
         commit_velocity(
             &self.mesh,
             &self.extension_scratch.active,
@@ -529,8 +542,8 @@ impl<const D: usize> Simulation<D> {
             self.markers_to_mesh_fields(t);
         }
         // Kick: R^n, then the half-step velocity (to drift with), the half-step state (kept in
-        // `residual_prev`, which has no other use here) and the Euler-predicted velocity (kept in
-        // `residual`, for the second advection residual).
+        // `half`) and the Euler-predicted velocity (kept in `residual`, for the second advection
+        // residual).
         self.timed_residual();
         let tu = Instant::now();
         self.half_kick(t, dt);
@@ -595,7 +608,7 @@ impl<const D: usize> Simulation<D> {
     }
 
     /// The `verlet` first half kick from `R^n` (in `residual`) in SOLID cells: `v_new` ← the
-    /// half-step velocity, `residual_prev` ← the half-step state (ρ, and ρv for the
+    /// half-step velocity, `half` ← the half-step state (ρ, and ρv for the
     /// conservative handlings or v for the velocity-form ones; ρ = 0 marks a cell that was not
     /// updated), `residual` ← (·, the Euler-predicted velocity); elsewhere both velocities stay
     /// v^n. For `mesh_density` the carried density becomes the predicted one.
@@ -603,7 +616,7 @@ impl<const D: usize> Simulation<D> {
         let handling = self.scene.scheme.density;
         let conservative = handling.is_conservative();
         let mut residual = std::mem::take(&mut self.residual);
-        let mut half = std::mem::take(&mut self.residual_prev);
+        let mut half = std::mem::take(&mut self.half);
         let mut v_half = std::mem::take(&mut self.v_new);
         let mut carried = std::mem::take(&mut self.rho_carried);
         let this = &*self;
@@ -651,12 +664,12 @@ impl<const D: usize> Simulation<D> {
                 }
             });
         self.residual = residual;
-        self.residual_prev = half;
+        self.half = half;
         self.v_new = v_half;
         self.rho_carried = carried;
     }
 
-    /// The `verlet` second half kick from the half-step state (`residual_prev`) and the residual
+    /// The `verlet` second half kick from the half-step state (`half`) and the residual
     /// after the drift (`residual`), into `v_new` (and the carried density for `mesh_density`);
     /// cells not updated in the first kick or not SOLID now keep their current velocity.
     fn second_kick(&mut self, t: f64, dt: f64) {
@@ -666,7 +679,7 @@ impl<const D: usize> Simulation<D> {
         let mut carried = std::mem::take(&mut self.rho_carried);
         let this = &*self;
         let (mesh, rho, v, status) = (&this.mesh, &this.rho, &this.v, &this.status);
-        let (res, half) = (&this.residual, &this.residual_prev);
+        let (res, half) = (&this.residual, &this.half);
         let (active, n0) = (&this.extension_scratch.active, mesh.n[0]);
         v_new
             .par_chunks_mut(n0)
@@ -804,7 +817,8 @@ impl<const D: usize> Simulation<D> {
             + b(&self.grad_v)
             + b(&self.near)
             + b(&self.residual)
-            + b(&self.residual_prev)
+            + self.ab2_history.heap_bytes()
+            + b(&self.half)
             + b(&self.v_new)
             + b(&self.rho_carried)
             + b(&self.status_scratch)
@@ -830,7 +844,7 @@ impl<const D: usize> Simulation<D> {
     /// Runs one phase of a step again on the current state, for the per-phase benchmarks: the
     /// phases the step runs, in isolation (`Sort` and `Transfer` as in step 1, `Advection` and
     /// `StressDivergence` each alone into the residual that step 2 computes fused, `TimeUpdate`
-    /// as steps 3–4 without committing the new velocity, `MarkerUpdate` as step 6 without the
+    /// as steps 3–4 without committing the new velocity (the AB2 history does move on), `MarkerUpdate` as step 6 without the
     /// face crossings). Only the marker update changes the physical state (it moves the markers
     /// by `dt`); call [`Simulation::step`] for a step.
     pub fn run_phase(&mut self, phase: Phase, dt: f64) -> Result<(), SolverError> {
@@ -993,35 +1007,80 @@ impl<const D: usize> Simulation<D> {
     }
 
     /// Steps 3–4: AB2 on the residual, Euler on the body force, the density handling's new
-    /// velocity into `v_new` and carried density into `rho_carried` (not yet committed).
+    /// velocity into `v_new` and carried density into `rho_carried` (not yet committed); the
+    /// history takes the current residual.
     fn time_update(&mut self, t: f64, dt: f64) {
+        let mut history = std::mem::replace(&mut self.ab2_history, Ab2History::None);
+        match &mut history {
+            Ab2History::Full(h) => self.time_update_with(t, dt, h),
+            Ab2History::Momentum(h) => self.time_update_with(t, dt, h),
+            // `verlet` steps never come here; `run_phase(TimeUpdate)` does: Euler, no history
+            // (and a per-row dummy allocated for it).
+            Ab2History::None => {
+                let mut none: Vec<Vector<D>> = Vec::new();
+                self.time_update_with(t, dt, &mut none)
+            }
+        }
+        self.ab2_history = history;
+    }
+
+    /// [`Simulation::time_update`] over a history of either kind (empty: Euler, nothing kept).
+    /// Without a mesh mass equation (the velocity-form handlings) ρ* is not formed: only ρ^n
+    /// divides.
+    fn time_update_with<H: HistoryCell<D>>(&mut self, t: f64, dt: f64, history: &mut [H]) {
         let handling = self.scene.scheme.density;
-        let ab = Ab2::new(dt, self.dt_prev);
+        let conservative = handling.is_conservative();
+        let keep = !history.is_empty();
+        let ab = if keep {
+            Ab2::new(dt, self.dt_prev)
+        } else {
+            Ab2::new(dt, None)
+        };
         let (mesh, rho, v, status) = (&self.mesh, &self.rho, &self.v, &self.status);
-        let (res, res_prev) = (&self.residual, &self.residual_prev);
+        let res = &self.residual;
         let body_force = &self.scene.body_force;
         let (active, n0) = (&self.extension_scratch.active, mesh.n[0]);
+        // One history chunk per row either way (an empty history: chunks of a dummy cell).
+        let mut dummy: Vec<H> = Vec::new();
+        let (hist, hist_chunk) = if keep {
+            (history, n0)
+        } else {
+            dummy.resize(mesh.num_cells() / n0, H::zero());
+            (&mut dummy[..], 1)
+        };
         self.v_new
             .par_chunks_mut(n0)
             .zip(self.rho_carried.par_chunks_mut(n0))
+            .zip(hist.par_chunks_mut(hist_chunk))
             .enumerate()
-            .for_each(|(row, (v_row, rho_row))| {
+            .for_each(|(row, ((v_row, rho_row), h_row))| {
                 for i in active.cols(row, n0) {
                     let (k, v_out, rho_out) = (row * n0 + i, &mut v_row[i], &mut rho_row[i]);
                     let p = mesh.interior[k];
-                    let (r, rp) = (&res[k], &res_prev[k]);
+                    let r = &res[k];
+                    let rp = if keep {
+                        let rp = h_row[i].get();
+                        h_row[i].set(r);
+                        rp
+                    } else {
+                        (0.0, Vector::<D>::zeros())
+                    };
                     let rho_n = rho[p];
-                    let rho_star = rho_n + dt * (ab.now * r.0 + ab.prev * rp.0);
                     let mut m_star = v[p] * rho_n + (r.1 * ab.now + rp.1 * ab.prev) * dt;
                     match body_force {
                         BodyForce::None => {}
                         BodyForce::Uniform(b) => m_star += b * (rho_n * dt),
                         BodyForce::Field(f) => m_star += f(&mesh.centre_of(p), t) * (rho_n * dt),
                     }
+                    let (rho_star, divisor_ok) = if conservative {
+                        let rho_star = rho_n + dt * (ab.now * r.0 + ab.prev * rp.0);
+                        (rho_star, rho_n > 0.0 && rho_star > 0.0)
+                    } else {
+                        (rho_n, rho_n > 0.0)
+                    };
                     if handling == DensityHandling::MeshDensity {
                         *rho_out = rho_star;
                     }
-                    let divisor_ok = rho_n > 0.0 && rho_star > 0.0;
                     *v_out = if status[p] == SOLID && divisor_ok {
                         new_velocity(handling, rho_n, rho_star, &m_star)
                     } else {

@@ -5,6 +5,9 @@
 //! `β0 = 1 + r/2`, `β1 = −r/2`, `r = Δt_n / Δt_{n−1}`; forward Euler (`β0 = 1`, `β1 = 0`) on the
 //! first step.
 
+use crate::mesh::Vector;
+use crate::scene::{DensityHandling, TimeIntegrator};
+
 /// Adams–Bashforth weights of the current and the previous residual.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Ab2 {
@@ -29,6 +32,88 @@ impl Ab2 {
                     prev: -0.5 * r,
                 }
             }
+        }
+    }
+}
+
+/// What a cell's AB2 history holds: the previous residual `R^{n−1}` as (mass, momentum), or
+/// its momentum alone for the handlings with no mesh mass equation (`nonconservative`,
+/// `incompressible`: `v^{n+1} = (ρv)^{n+1} / ρ^n`, no ρ* to update), which then store no
+/// mass history.
+pub trait HistoryCell<const D: usize>: Copy + Send + Sync {
+    /// The stored residual (a momentum-only cell reads mass 0).
+    fn get(&self) -> (f64, Vector<D>);
+    /// Stores `r`.
+    fn set(&mut self, r: &(f64, Vector<D>));
+    /// An empty history cell.
+    fn zero() -> Self;
+}
+
+impl<const D: usize> HistoryCell<D> for (f64, Vector<D>) {
+    #[inline]
+    fn get(&self) -> (f64, Vector<D>) {
+        *self
+    }
+    #[inline]
+    fn set(&mut self, r: &(f64, Vector<D>)) {
+        *self = *r;
+    }
+    fn zero() -> Self {
+        (0.0, Vector::<D>::zeros())
+    }
+}
+
+impl<const D: usize> HistoryCell<D> for Vector<D> {
+    #[inline]
+    fn get(&self) -> (f64, Vector<D>) {
+        (0.0, *self)
+    }
+    #[inline]
+    fn set(&mut self, r: &(f64, Vector<D>)) {
+        *self = r.1;
+    }
+    fn zero() -> Self {
+        Vector::<D>::zeros()
+    }
+}
+
+/// The AB2 history per compact cell: only what the density handling reads, and nothing for the
+/// `verlet` integrator (which carries no history).
+#[derive(Clone, Debug)]
+pub enum Ab2History<const D: usize> {
+    /// Mass and momentum residuals (`compressible`, `mesh_density`).
+    Full(Vec<(f64, Vector<D>)>),
+    /// Momentum residuals only (`nonconservative`, `incompressible`).
+    Momentum(Vec<Vector<D>>),
+    /// No history (`verlet`).
+    None,
+}
+
+impl<const D: usize> Ab2History<D> {
+    /// The history `ab2` with `handling` needs for `n` cells, zero (none for `verlet`).
+    pub fn new(n: usize, integrator: TimeIntegrator, handling: DensityHandling) -> Self {
+        match (integrator, handling.is_conservative()) {
+            (TimeIntegrator::Verlet, _) => Self::None,
+            (TimeIntegrator::Ab2, true) => Self::Full(vec![(0.0, Vector::<D>::zeros()); n]),
+            (TimeIntegrator::Ab2, false) => Self::Momentum(vec![Vector::<D>::zeros(); n]),
+        }
+    }
+
+    /// Zeroes cell `k`'s history.
+    pub fn clear(&mut self, k: usize) {
+        match self {
+            Self::Full(h) => h[k] = (0.0, Vector::<D>::zeros()),
+            Self::Momentum(h) => h[k] = Vector::<D>::zeros(),
+            Self::None => {}
+        }
+    }
+
+    /// Heap bytes.
+    pub fn heap_bytes(&self) -> usize {
+        match self {
+            Self::Full(h) => h.capacity() * std::mem::size_of::<(f64, Vector<D>)>(),
+            Self::Momentum(h) => h.capacity() * std::mem::size_of::<Vector<D>>(),
+            Self::None => 0,
         }
     }
 }

@@ -126,3 +126,25 @@ fn skipping_unneeded_passes_changes_no_bit() {
         }
     }
 }
+
+/// The AB2 history holds only what the density handling reads: mass and momentum for the
+/// conservative handlings, momentum alone (8 bytes a cell less in 2D) for the velocity forms,
+/// none for `verlet` (whose half-step state takes its place).
+#[test]
+fn ab2_history_holds_only_what_the_handling_reads() {
+    let cells_bytes = |density: &str, integrator: &str| {
+        let scene = flying_ball(serde_json::json!({
+            "density": density, "time_integrator": integrator
+        }));
+        let sim = AnySimulation::new(&scene, &NoFields).unwrap();
+        (sim.memory().cells, sim.sizes().0)
+    };
+    let (full, n) = cells_bytes("compressible", "ab2");
+    for density in ["nonconservative", "incompressible"] {
+        let (momentum, _) = cells_bytes(density, "ab2");
+        assert_eq!(full - momentum, 8 * n, "{density}: no mass history");
+    }
+    assert_eq!(cells_bytes("mesh_density", "ab2").0, full);
+    // verlet: no history, a half-step state of the same size as the full history.
+    assert_eq!(cells_bytes("compressible", "verlet").0, full);
+}
