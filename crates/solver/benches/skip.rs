@@ -10,8 +10,8 @@
 //!   prefix sum, the per-row loop heads and the ghosts.
 //!
 //! Measured (1 thread): time update 497 µs with gravity, 460 µs without (within the noise).
-//! Sparse, active set: 1.59, 1.76, 1.89, 2.84 ms per step for 64²…512² (1,444 active cells in
-//! each), 4.8 ns per added empty cell-step at 512²; every cell: 2.05, 4.70, 15.0, 65.1 ms per step,
+//! Sparse, active set: 1.15, 1.32, 1.48, 2.51 ms per step for 64²…512² (1,444 active cells in
+//! each), 5.3 ns per added empty cell-step at 512², mostly the sort's per-cell count; every cell: 2.05, 4.70, 15.0, 65.1 ms per step,
 //! 210–245 ns per added empty cell-step (an occupied cell-step costs about 600 ns): 23× at 512².
 //! Void band, filled 256² box, 1 thread: boundaries 2.25 against 2.99 ms per step with and
 //! without skipping. Mass history: 195.6 bytes per cell with it (`compressible`), 187.6 without
