@@ -156,6 +156,20 @@ impl<const D: usize> Mesh<D> {
         out
     }
 
+    /// Compact index of padded cell `p`, `None` for a ghost.
+    pub fn compact_of_padded(&self, p: usize) -> Option<usize> {
+        let (mut k, mut s) = (0, 1);
+        for d in 0..D {
+            let i = (p / self.stride[d]) % self.n_pad[d];
+            if i < GHOST || i >= self.n[d] + GHOST {
+                return None;
+            }
+            k += (i - GHOST) * s;
+            s *= self.n[d];
+        }
+        Some(k)
+    }
+
     /// Compact (interior) linear index of an interior multi-index.
     #[inline]
     pub fn compact(&self, idx: [usize; D]) -> usize {
@@ -179,7 +193,8 @@ mod tests {
     use super::*;
 
     /// `interior_row` gives the compact index of every interior cell from its padded row, in 1D,
-    /// 2D and 3D, and `None` exactly for the rows without interior cells.
+    /// 2D and 3D, and `None` exactly for the rows without interior cells; `compact_of_padded`
+    /// inverts `interior` and gives `None` for every ghost.
     #[test]
     fn interior_rows_map_to_compact_indices() {
         fn check<const D: usize>(n: [usize; D]) {
@@ -187,6 +202,7 @@ mod tests {
             let np0 = mesh.n_pad[0];
             let mut rows_with_interior = vec![false; mesh.len_pad / np0];
             for (k, &p) in mesh.interior.iter().enumerate() {
+                assert_eq!(mesh.compact_of_padded(p), Some(k), "{D}D cell {k}");
                 let (r, i) = (p / np0, p % np0 - GHOST);
                 assert_eq!(mesh.interior_row(r), Some(k - i), "{D}D cell {k}");
                 rows_with_interior[r] = true;
@@ -194,6 +210,14 @@ mod tests {
             for (r, has) in rows_with_interior.iter().enumerate() {
                 assert_eq!(mesh.interior_row(r).is_some(), *has, "{D}D row {r}");
             }
+            let interior = (0..mesh.len_pad)
+                .filter(|&p| mesh.compact_of_padded(p).is_some())
+                .count();
+            assert_eq!(
+                interior,
+                mesh.num_cells(),
+                "{D}D: ghosts have no compact index"
+            );
         }
         check::<1>([7]);
         check::<2>([5, 3]);

@@ -288,19 +288,11 @@ impl<const D: usize> Simulation<D> {
         // A marker makes cells within the transfer's blocks near, its hat's 3^D block hold
         // solid, and the void band BAND_LAYERS beyond those.
         let active_reach = block_reach.max(1 + BAND_LAYERS);
-        let fixed_cells: Vec<usize> = {
-            let compact_of: std::collections::HashMap<usize, usize> = mesh
-                .interior
-                .iter()
-                .enumerate()
-                .map(|(k, &p)| (p, k))
-                .collect();
-            region_cells
-                .cells
-                .iter()
-                .filter_map(|(p, _)| compact_of.get(p).copied())
-                .collect()
-        };
+        let fixed_cells: Vec<usize> = region_cells
+            .cells
+            .iter()
+            .filter_map(|(p, _)| mesh.compact_of_padded(*p))
+            .collect();
         let n = mesh.num_cells();
         let len = mesh.len_pad;
         let mut sim = Self {
