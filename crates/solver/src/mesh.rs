@@ -156,6 +156,35 @@ impl<const D: usize> Mesh<D> {
         out
     }
 
+    /// How the interior splits into units along the slowest axis, so that a padded field's
+    /// units zip with a compact field's in parallel (see [`InteriorUnits`]).
+    pub fn interior_units(&self) -> InteriorUnits {
+        let np0 = self.n_pad[0];
+        match D {
+            1 => InteriorUnits {
+                padded: self.len_pad,
+                skip: 0,
+                count: 1,
+                rows: 1,
+                row_stride: 0,
+            },
+            2 => InteriorUnits {
+                padded: np0,
+                skip: GHOST,
+                count: self.n[1],
+                rows: 1,
+                row_stride: 0,
+            },
+            _ => InteriorUnits {
+                padded: self.stride[D - 1],
+                skip: GHOST,
+                count: self.n[D - 1],
+                rows: self.n[1..D - 1].iter().product(),
+                row_stride: np0,
+            },
+        }
+    }
+
     /// Compact index of padded cell `p`, `None` for a ghost.
     pub fn compact_of_padded(&self, p: usize) -> Option<usize> {
         let (mut k, mut s) = (0, 1);
@@ -180,6 +209,37 @@ impl<const D: usize> Mesh<D> {
             s *= self.n[d];
         }
         k
+    }
+}
+
+/// The interior by units along the slowest axis (1D: one unit, the whole field; 2D: rows; 3D:
+/// planes): the padded storage in chunks of `padded` cells, of which the `skip` first and all
+/// after `skip + count` are ghost units; unit `u` holds the compact rows `u rows .. (u + 1) rows`
+/// (`rows n[0]` compact cells), its row `rr` at padded offset [`InteriorUnits::row_offset`].
+#[derive(Clone, Copy, Debug)]
+pub struct InteriorUnits {
+    /// Padded cells per unit.
+    pub padded: usize,
+    /// Ghost units before the first interior one.
+    pub skip: usize,
+    /// Interior units.
+    pub count: usize,
+    /// Compact rows per unit.
+    pub rows: usize,
+    row_stride: usize,
+}
+
+impl InteriorUnits {
+    /// The padded storage of the interior units.
+    #[inline]
+    pub fn interior_range(&self) -> std::ops::Range<usize> {
+        self.skip * self.padded..(self.skip + self.count) * self.padded
+    }
+
+    /// Padded offset, within its unit, of the first interior cell of the unit's row `rr`.
+    #[inline]
+    pub fn row_offset(&self, rr: usize) -> usize {
+        (GHOST * usize::from(self.row_stride > 0) + rr) * self.row_stride + GHOST
     }
 }
 
@@ -213,6 +273,19 @@ mod tests {
             let interior = (0..mesh.len_pad)
                 .filter(|&p| mesh.compact_of_padded(p).is_some())
                 .count();
+            // The units cover the interior in compact order.
+            let u = mesh.interior_units();
+            let mut k = 0;
+            for unit in u.skip..u.skip + u.count {
+                for rr in 0..u.rows {
+                    for i in 0..mesh.n[0] {
+                        let p = unit * u.padded + u.row_offset(rr) + i;
+                        assert_eq!(mesh.interior[k], p, "{D}D unit {unit} row {rr} cell {i}");
+                        k += 1;
+                    }
+                }
+            }
+            assert_eq!(k, mesh.num_cells());
             assert_eq!(
                 interior,
                 mesh.num_cells(),

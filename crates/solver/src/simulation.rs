@@ -217,7 +217,6 @@ pub struct Simulation<const D: usize> {
     ab2_history: Ab2History<D>,
     /// The `verlet` half-step state (empty for `ab2`).
     half: Vec<(f64, Vector<D>)>,
-    v_new: Vec<Vector<D>>,
     rho_carried: Vec<f64>,
     status_scratch: Vec<u8>,
     extension_scratch: ExtensionScratch,
@@ -318,7 +317,6 @@ impl<const D: usize> Simulation<D> {
                 TimeIntegrator::Verlet => vec![(0.0, Vector::<D>::zeros()); n],
                 TimeIntegrator::Ab2 => Vec::new(),
             },
-            v_new: vec![Vector::<D>::zeros(); n],
             rho_carried: vec![0.0; n],
             status_scratch: Vec::new(),
             extension_scratch: ExtensionScratch::default(),
@@ -449,12 +447,7 @@ impl<const D: usize> Simulation<D> {
     fn update_active(&mut self) {
         let periodic = std::array::from_fn(|a| matches!(self.scene.faces[a][0], Face::Periodic));
         let n0 = self.mesh.n[0];
-        let (residual, history, half, v_new) = (
-            &mut self.residual,
-            &mut self.ab2_history,
-            &mut self.half,
-            &mut self.v_new,
-        );
+        let (residual, history, half) = (&mut self.residual, &mut self.ab2_history, &mut self.half);
         self.extension_scratch.active.update(
             &self.mesh,
             &self.markers,
@@ -469,7 +462,6 @@ impl<const D: usize> Simulation<D> {
                     if let Some(h) = half.get_mut(k) {
                         *h = (0.0, Vector::<D>::zeros());
                     }
-                    v_new[k] = Vector::<D>::zeros();
                 }
             },
         );
@@ -508,12 +500,6 @@ impl<const D: usize> Simulation<D> {
         // 3.–4. AB2 on the residual, Euler on ρb; the density handling recovers v^{n+1}.
         let tu = Instant::now();
         self.time_update(t, dt);
-        commit_velocity(
-            &self.mesh,
-            &self.extension_scratch.active,
-            &mut self.v,
-            |k| self.v_new[k],
-        );
         self.timings.update += tu.elapsed().as_secs_f64();
 
         // 5. Boundaries on the new velocity: fixed regions, extension into the void band, ghosts.
@@ -539,12 +525,6 @@ impl<const D: usize> Simulation<D> {
         self.timed_residual();
         let tu = Instant::now();
         self.half_kick(t, dt);
-        commit_velocity(
-            &self.mesh,
-            &self.extension_scratch.active,
-            &mut self.v,
-            |k| self.v_new[k],
-        );
         self.timings.update += tu.elapsed().as_secs_f64();
         let tb = Instant::now();
         self.velocity_boundaries(t, 0.5 * dt)?;
@@ -570,12 +550,6 @@ impl<const D: usize> Simulation<D> {
         self.timed_residual();
         let tu = Instant::now();
         self.second_kick(t + dt, dt);
-        commit_velocity(
-            &self.mesh,
-            &self.extension_scratch.active,
-            &mut self.v,
-            |k| self.v_new[k],
-        );
         self.timings.update += tu.elapsed().as_secs_f64();
         let tb = Instant::now();
         if self.scene.scheme.density == DensityHandling::MeshDensity {
@@ -599,8 +573,8 @@ impl<const D: usize> Simulation<D> {
         }
     }
 
-    /// The `verlet` first half kick from `R^n` (in `residual`) in SOLID cells: `v_new` ← the
-    /// half-step velocity, `half` ← the half-step state (ρ, and ρv for the
+    /// The `verlet` first half kick from `R^n` (in `residual`) in SOLID cells: `v` ← the
+    /// half-step velocity (in place), `half` ← the half-step state (ρ, and ρv for the
     /// conservative handlings or v for the velocity-form ones; ρ = 0 marks a cell that was not
     /// updated), `residual` ← (·, the Euler-predicted velocity); elsewhere both velocities stay
     /// v^n. For `mesh_density` the carried density becomes the predicted one.
@@ -609,100 +583,119 @@ impl<const D: usize> Simulation<D> {
         let conservative = handling.is_conservative();
         let mut residual = std::mem::take(&mut self.residual);
         let mut half = std::mem::take(&mut self.half);
-        let mut v_half = std::mem::take(&mut self.v_new);
+        let mut v = std::mem::take(&mut self.v);
         let mut carried = std::mem::take(&mut self.rho_carried);
         let this = &*self;
-        let (mesh, rho, v, status) = (&this.mesh, &this.rho, &this.v, &this.status);
-        let (active, n0) = (&this.extension_scratch.active, mesh.n[0]);
-        residual
-            .par_chunks_mut(n0)
-            .zip(half.par_chunks_mut(n0))
-            .zip(v_half.par_chunks_mut(n0))
-            .zip(carried.par_chunks_mut(n0))
+        let (mesh, rho, status) = (&this.mesh, &this.rho, &this.status);
+        let (active, n0, u) = (
+            &this.extension_scratch.active,
+            mesh.n[0],
+            mesh.interior_units(),
+        );
+        let cu = u.rows * n0;
+        v[u.interior_range()]
+            .par_chunks_mut(u.padded)
+            .zip(residual.par_chunks_mut(cu))
+            .zip(half.par_chunks_mut(cu))
+            .zip(carried.par_chunks_mut(cu))
             .enumerate()
-            .for_each(|(row, (((r_row, h_row), vh_row), rc_row))| {
-                for i in active.cols(row, n0) {
-                    let k = row * n0 + i;
-                    let (r, h, vh, rc) =
-                        (&mut r_row[i], &mut h_row[i], &mut vh_row[i], &mut rc_row[i]);
-                    let p = mesh.interior[k];
-                    let (rho_n, v_n) = (rho[p], v[p]);
-                    let r_m = r.1 + this.body_force_at(p, rho_n, t);
-                    let r_rho = r.0;
-                    *h = (0.0, v_n);
-                    *vh = v_n;
-                    *r = (0.0, v_n);
-                    if status[p] != SOLID || rho_n <= 0.0 {
-                        continue;
-                    }
-                    if conservative {
-                        let (rho_h, rho_p) = (rho_n + 0.5 * dt * r_rho, rho_n + dt * r_rho);
-                        if rho_h <= 0.0 || rho_p <= 0.0 {
+            .for_each(|(unit, (((v_unit, r_unit), h_unit), rc_unit))| {
+                for rr in 0..u.rows {
+                    let (row, off) = (unit * u.rows + rr, u.row_offset(rr));
+                    for i in active.cols(row, n0) {
+                        let (k, kc) = (row * n0 + i, rr * n0 + i);
+                        let (r, h, vh, rc) = (
+                            &mut r_unit[kc],
+                            &mut h_unit[kc],
+                            &mut v_unit[off + i],
+                            &mut rc_unit[kc],
+                        );
+                        let p = mesh.interior[k];
+                        let (rho_n, v_n) = (rho[p], *vh);
+                        let r_m = r.1 + this.body_force_at(p, rho_n, t);
+                        let r_rho = r.0;
+                        *h = (0.0, v_n);
+                        *r = (0.0, v_n);
+                        if status[p] != SOLID || rho_n <= 0.0 {
                             continue;
                         }
-                        let m_h = v_n * rho_n + r_m * (0.5 * dt);
-                        *h = (rho_h, m_h);
-                        *vh = m_h / rho_h;
-                        *r = (0.0, (v_n * rho_n + r_m * dt) / rho_p);
-                        if handling == DensityHandling::MeshDensity {
-                            *rc = rho_p;
+                        if conservative {
+                            let (rho_h, rho_p) = (rho_n + 0.5 * dt * r_rho, rho_n + dt * r_rho);
+                            if rho_h <= 0.0 || rho_p <= 0.0 {
+                                continue;
+                            }
+                            let m_h = v_n * rho_n + r_m * (0.5 * dt);
+                            *h = (rho_h, m_h);
+                            *vh = m_h / rho_h;
+                            *r = (0.0, (v_n * rho_n + r_m * dt) / rho_p);
+                            if handling == DensityHandling::MeshDensity {
+                                *rc = rho_p;
+                            }
+                        } else {
+                            let a = r_m / rho_n;
+                            *h = (rho_n, v_n + a * (0.5 * dt));
+                            *vh = h.1;
+                            *r = (0.0, v_n + a * dt);
                         }
-                    } else {
-                        let a = r_m / rho_n;
-                        *h = (rho_n, v_n + a * (0.5 * dt));
-                        *vh = h.1;
-                        *r = (0.0, v_n + a * dt);
                     }
                 }
             });
         self.residual = residual;
         self.half = half;
-        self.v_new = v_half;
+        self.v = v;
         self.rho_carried = carried;
     }
 
-    /// The `verlet` second half kick from the half-step state (`half`) and the residual
-    /// after the drift (`residual`), into `v_new` (and the carried density for `mesh_density`);
-    /// cells not updated in the first kick or not SOLID now keep their current velocity.
+    /// The `verlet` second half kick from the half-step state (`half`) and the residual after
+    /// the drift (`residual`), into `v` in place (and the carried density for `mesh_density`);
+    /// cells not updated in the first kick or not SOLID keep their current velocity.
     fn second_kick(&mut self, t: f64, dt: f64) {
         let handling = self.scene.scheme.density;
         let conservative = handling.is_conservative();
-        let mut v_new = std::mem::take(&mut self.v_new);
+        let mut v = std::mem::take(&mut self.v);
         let mut carried = std::mem::take(&mut self.rho_carried);
         let this = &*self;
-        let (mesh, rho, v, status) = (&this.mesh, &this.rho, &this.v, &this.status);
+        let (mesh, rho, status) = (&this.mesh, &this.rho, &this.status);
         let (res, half) = (&this.residual, &this.half);
-        let (active, n0) = (&this.extension_scratch.active, mesh.n[0]);
-        v_new
-            .par_chunks_mut(n0)
-            .zip(carried.par_chunks_mut(n0))
+        let (active, n0, u) = (
+            &this.extension_scratch.active,
+            mesh.n[0],
+            mesh.interior_units(),
+        );
+        let cu = u.rows * n0;
+        v[u.interior_range()]
+            .par_chunks_mut(u.padded)
+            .zip(carried.par_chunks_mut(cu))
             .enumerate()
-            .for_each(|(row, (vn_row, rc_row))| {
-                for i in active.cols(row, n0) {
-                    let (k, vn, rc) = (row * n0 + i, &mut vn_row[i], &mut rc_row[i]);
-                    let p = mesh.interior[k];
-                    let (r, h) = (&res[k], &half[k]);
-                    *vn = v[p];
-                    let rho_1 = rho[p];
-                    if status[p] != SOLID || h.0 <= 0.0 || rho_1 <= 0.0 {
-                        continue;
-                    }
-                    let r_m = r.1 + this.body_force_at(p, rho_1, t);
-                    if conservative {
-                        let rho_new = h.0 + 0.5 * dt * r.0;
-                        if rho_new <= 0.0 {
+            .for_each(|(unit, (v_unit, rc_unit))| {
+                for rr in 0..u.rows {
+                    let (row, off) = (unit * u.rows + rr, u.row_offset(rr));
+                    for i in active.cols(row, n0) {
+                        let k = row * n0 + i;
+                        let (vn, rc) = (&mut v_unit[off + i], &mut rc_unit[rr * n0 + i]);
+                        let p = mesh.interior[k];
+                        let (r, h) = (&res[k], &half[k]);
+                        let rho_1 = rho[p];
+                        if status[p] != SOLID || h.0 <= 0.0 || rho_1 <= 0.0 {
                             continue;
                         }
-                        *vn = (h.1 + r_m * (0.5 * dt)) / rho_new;
-                        if handling == DensityHandling::MeshDensity {
-                            *rc = rho_new;
+                        let r_m = r.1 + this.body_force_at(p, rho_1, t);
+                        if conservative {
+                            let rho_new = h.0 + 0.5 * dt * r.0;
+                            if rho_new <= 0.0 {
+                                continue;
+                            }
+                            *vn = (h.1 + r_m * (0.5 * dt)) / rho_new;
+                            if handling == DensityHandling::MeshDensity {
+                                *rc = rho_new;
+                            }
+                        } else {
+                            *vn = h.1 + r_m * (0.5 * dt / rho_1);
                         }
-                    } else {
-                        *vn = h.1 + r_m * (0.5 * dt / rho_1);
                     }
                 }
             });
-        self.v_new = v_new;
+        self.v = v;
         self.rho_carried = carried;
     }
 
@@ -811,7 +804,6 @@ impl<const D: usize> Simulation<D> {
             + b(&self.residual)
             + self.ab2_history.heap_bytes()
             + b(&self.half)
-            + b(&self.v_new)
             + b(&self.rho_carried)
             + b(&self.status_scratch)
             + self.extension_scratch.heap_bytes()
@@ -836,9 +828,9 @@ impl<const D: usize> Simulation<D> {
     /// Runs one phase of a step again on the current state, for the per-phase benchmarks: the
     /// phases the step runs, in isolation (`Sort` and `Transfer` as in step 1, `Advection` and
     /// `StressDivergence` each alone into the residual that step 2 computes fused, `TimeUpdate`
-    /// as steps 3–4 without committing the new velocity (the AB2 history does move on), `MarkerUpdate` as step 6 without the
-    /// face crossings). Only the marker update changes the physical state (it moves the markers
-    /// by `dt`); call [`Simulation::step`] for a step.
+    /// as steps 3–4, `MarkerUpdate` as step 6 without the face crossings). The time update
+    /// changes the mesh velocity and the AB2 history, the marker update moves the markers by
+    /// `dt`; the others leave the physical state as it is. Call [`Simulation::step`] for a step.
     pub fn run_phase(&mut self, phase: Phase, dt: f64) -> Result<(), SolverError> {
         let t = self.time;
         match phase {
@@ -999,8 +991,8 @@ impl<const D: usize> Simulation<D> {
     }
 
     /// Steps 3–4: AB2 on the residual, Euler on the body force, the density handling's new
-    /// velocity into `v_new` and carried density into `rho_carried` (not yet committed); the
-    /// history takes the current residual.
+    /// velocity into `v` in place (every cell reads only its own velocity) and the carried
+    /// density into `rho_carried`; the history takes the current residual.
     fn time_update(&mut self, t: f64, dt: f64) {
         let mut history = std::mem::replace(&mut self.ab2_history, Ab2History::None);
         match &mut history {
@@ -1028,58 +1020,71 @@ impl<const D: usize> Simulation<D> {
         } else {
             Ab2::new(dt, None)
         };
-        let (mesh, rho, v, status) = (&self.mesh, &self.rho, &self.v, &self.status);
+        let mut v = std::mem::take(&mut self.v);
+        let mut carried = std::mem::take(&mut self.rho_carried);
+        let (mesh, rho, status) = (&self.mesh, &self.rho, &self.status);
         let res = &self.residual;
         let body_force = &self.scene.body_force;
-        let (active, n0) = (&self.extension_scratch.active, mesh.n[0]);
-        // One history chunk per row either way (an empty history: chunks of a dummy cell).
+        let (active, n0, u) = (
+            &self.extension_scratch.active,
+            mesh.n[0],
+            mesh.interior_units(),
+        );
+        let cu = u.rows * n0;
+        // One history chunk per unit either way (an empty history: chunks of a dummy cell).
         let mut dummy: Vec<H> = Vec::new();
         let (hist, hist_chunk) = if keep {
-            (history, n0)
+            (history, cu)
         } else {
-            dummy.resize(mesh.num_cells() / n0, H::zero());
+            dummy.resize(u.count, H::zero());
             (&mut dummy[..], 1)
         };
-        self.v_new
-            .par_chunks_mut(n0)
-            .zip(self.rho_carried.par_chunks_mut(n0))
+        v[u.interior_range()]
+            .par_chunks_mut(u.padded)
+            .zip(carried.par_chunks_mut(cu))
             .zip(hist.par_chunks_mut(hist_chunk))
             .enumerate()
-            .for_each(|(row, ((v_row, rho_row), h_row))| {
-                for i in active.cols(row, n0) {
-                    let (k, v_out, rho_out) = (row * n0 + i, &mut v_row[i], &mut rho_row[i]);
-                    let p = mesh.interior[k];
-                    let r = &res[k];
-                    let rp = if keep {
-                        let rp = h_row[i].get();
-                        h_row[i].set(r);
-                        rp
-                    } else {
-                        (0.0, Vector::<D>::zeros())
-                    };
-                    let rho_n = rho[p];
-                    let mut m_star = v[p] * rho_n + (r.1 * ab.now + rp.1 * ab.prev) * dt;
-                    match body_force {
-                        BodyForce::None => {}
-                        BodyForce::Uniform(b) => m_star += b * (rho_n * dt),
-                        BodyForce::Field(f) => m_star += f(&mesh.centre_of(p), t) * (rho_n * dt),
+            .for_each(|(unit, ((v_unit, rho_unit), h_unit))| {
+                for rr in 0..u.rows {
+                    let (row, off) = (unit * u.rows + rr, u.row_offset(rr));
+                    for i in active.cols(row, n0) {
+                        let (k, kc) = (row * n0 + i, rr * n0 + i);
+                        let (v_cell, rho_out) = (&mut v_unit[off + i], &mut rho_unit[kc]);
+                        let p = mesh.interior[k];
+                        let r = &res[k];
+                        let rp = if keep {
+                            let rp = h_unit[kc].get();
+                            h_unit[kc].set(r);
+                            rp
+                        } else {
+                            (0.0, Vector::<D>::zeros())
+                        };
+                        let rho_n = rho[p];
+                        let mut m_star = *v_cell * rho_n + (r.1 * ab.now + rp.1 * ab.prev) * dt;
+                        match body_force {
+                            BodyForce::None => {}
+                            BodyForce::Uniform(b) => m_star += b * (rho_n * dt),
+                            BodyForce::Field(f) => {
+                                m_star += f(&mesh.centre_of(p), t) * (rho_n * dt)
+                            }
+                        }
+                        let (rho_star, divisor_ok) = if conservative {
+                            let rho_star = rho_n + dt * (ab.now * r.0 + ab.prev * rp.0);
+                            (rho_star, rho_n > 0.0 && rho_star > 0.0)
+                        } else {
+                            (rho_n, rho_n > 0.0)
+                        };
+                        if handling == DensityHandling::MeshDensity {
+                            *rho_out = rho_star;
+                        }
+                        if status[p] == SOLID && divisor_ok {
+                            *v_cell = new_velocity(handling, rho_n, rho_star, &m_star);
+                        }
                     }
-                    let (rho_star, divisor_ok) = if conservative {
-                        let rho_star = rho_n + dt * (ab.now * r.0 + ab.prev * rp.0);
-                        (rho_star, rho_n > 0.0 && rho_star > 0.0)
-                    } else {
-                        (rho_n, rho_n > 0.0)
-                    };
-                    if handling == DensityHandling::MeshDensity {
-                        *rho_out = rho_star;
-                    }
-                    *v_out = if status[p] == SOLID && divisor_ok {
-                        new_velocity(handling, rho_n, rho_star, &m_star)
-                    } else {
-                        v[p]
-                    };
                 }
             });
+        self.v = v;
+        self.rho_carried = carried;
     }
 
     /// Step 5: fixed regions, extension into the void band, ghosts; a non-finite velocity is an
