@@ -76,6 +76,53 @@ fn for_active_cells<T: Send>(
     });
 }
 
+/// Compact cells per unit of [`Mesh::interior_units`].
+fn unit_cells<const D: usize>(mesh: &Mesh<D>) -> usize {
+    mesh.interior_units().rows * mesh.n[0]
+}
+
+/// An active cell inside a unit of [`InteriorUnits`]: its compact index `k`, its index `kc` in
+/// the unit's compact chunk and `q` in the unit's padded chunk.
+#[derive(Clone, Copy)]
+struct UnitCell {
+    k: usize,
+    kc: usize,
+    q: usize,
+}
+
+/// Runs `f(padded_unit, compact_chunks, cell)` for every active cell, unit by unit in parallel:
+/// the interior units of the padded field `v` zipped with `compact`, one item per unit (chunks
+/// of [`unit_cells`] compact cells).
+fn for_active_in_units<const D: usize, T, C>(
+    mesh: &Mesh<D>,
+    active: &ActiveCells,
+    v: &mut [T],
+    compact: C,
+    f: impl Fn(&mut [T], &mut C::Item, UnitCell) + Sync,
+) where
+    T: Send,
+    C: IndexedParallelIterator,
+{
+    let (n0, u) = (mesh.n[0], mesh.interior_units());
+    v[u.interior_range()]
+        .par_chunks_mut(u.padded)
+        .zip(compact)
+        .enumerate()
+        .for_each(|(unit, (v_unit, mut chunks))| {
+            for rr in 0..u.rows {
+                let (row, off) = (unit * u.rows + rr, u.row_offset(rr));
+                for i in active.cols(row, n0) {
+                    let cell = UnitCell {
+                        k: row * n0 + i,
+                        kc: rr * n0 + i,
+                        q: off + i,
+                    };
+                    f(v_unit, &mut chunks, cell);
+                }
+            }
+        });
+}
+
 /// Progress of a running simulation, handed to the caller's callback after every step.
 #[derive(Clone, Copy, Debug)]
 pub struct Progress {
@@ -587,59 +634,48 @@ impl<const D: usize> Simulation<D> {
         let mut carried = std::mem::take(&mut self.rho_carried);
         let this = &*self;
         let (mesh, rho, status) = (&this.mesh, &this.rho, &this.status);
-        let (active, n0, u) = (
-            &this.extension_scratch.active,
-            mesh.n[0],
-            mesh.interior_units(),
-        );
-        let cu = u.rows * n0;
-        v[u.interior_range()]
-            .par_chunks_mut(u.padded)
-            .zip(residual.par_chunks_mut(cu))
+        let cu = unit_cells(mesh);
+        let compact = residual
+            .par_chunks_mut(cu)
             .zip(half.par_chunks_mut(cu))
-            .zip(carried.par_chunks_mut(cu))
-            .enumerate()
-            .for_each(|(unit, (((v_unit, r_unit), h_unit), rc_unit))| {
-                for rr in 0..u.rows {
-                    let (row, off) = (unit * u.rows + rr, u.row_offset(rr));
-                    for i in active.cols(row, n0) {
-                        let (k, kc) = (row * n0 + i, rr * n0 + i);
-                        let (r, h, vh, rc) = (
-                            &mut r_unit[kc],
-                            &mut h_unit[kc],
-                            &mut v_unit[off + i],
-                            &mut rc_unit[kc],
-                        );
-                        let p = mesh.interior[k];
-                        let (rho_n, v_n) = (rho[p], *vh);
-                        let r_m = r.1 + this.body_force_at(p, rho_n, t);
-                        let r_rho = r.0;
-                        *h = (0.0, v_n);
-                        *r = (0.0, v_n);
-                        if status[p] != SOLID || rho_n <= 0.0 {
-                            continue;
-                        }
-                        if conservative {
-                            let (rho_h, rho_p) = (rho_n + 0.5 * dt * r_rho, rho_n + dt * r_rho);
-                            if rho_h <= 0.0 || rho_p <= 0.0 {
-                                continue;
-                            }
-                            let m_h = v_n * rho_n + r_m * (0.5 * dt);
-                            *h = (rho_h, m_h);
-                            *vh = m_h / rho_h;
-                            *r = (0.0, (v_n * rho_n + r_m * dt) / rho_p);
-                            if handling == DensityHandling::MeshDensity {
-                                *rc = rho_p;
-                            }
-                        } else {
-                            let a = r_m / rho_n;
-                            *h = (rho_n, v_n + a * (0.5 * dt));
-                            *vh = h.1;
-                            *r = (0.0, v_n + a * dt);
-                        }
-                    }
+            .zip(carried.par_chunks_mut(cu));
+        let active = &this.extension_scratch.active;
+        for_active_in_units(mesh, active, &mut v, compact, |v_unit, chunks, c| {
+            let ((r_unit, h_unit), rc_unit) = chunks;
+            let (r, h, vh, rc) = (
+                &mut r_unit[c.kc],
+                &mut h_unit[c.kc],
+                &mut v_unit[c.q],
+                &mut rc_unit[c.kc],
+            );
+            let p = mesh.interior[c.k];
+            let (rho_n, v_n) = (rho[p], *vh);
+            let r_m = r.1 + this.body_force_at(p, rho_n, t);
+            let r_rho = r.0;
+            *h = (0.0, v_n);
+            *r = (0.0, v_n);
+            if status[p] != SOLID || rho_n <= 0.0 {
+                return;
+            }
+            if conservative {
+                let (rho_h, rho_p) = (rho_n + 0.5 * dt * r_rho, rho_n + dt * r_rho);
+                if rho_h <= 0.0 || rho_p <= 0.0 {
+                    return;
                 }
-            });
+                let m_h = v_n * rho_n + r_m * (0.5 * dt);
+                *h = (rho_h, m_h);
+                *vh = m_h / rho_h;
+                *r = (0.0, (v_n * rho_n + r_m * dt) / rho_p);
+                if handling == DensityHandling::MeshDensity {
+                    *rc = rho_p;
+                }
+            } else {
+                let a = r_m / rho_n;
+                *h = (rho_n, v_n + a * (0.5 * dt));
+                *vh = h.1;
+                *r = (0.0, v_n + a * dt);
+            }
+        });
         self.residual = residual;
         self.half = half;
         self.v = v;
@@ -657,44 +693,30 @@ impl<const D: usize> Simulation<D> {
         let this = &*self;
         let (mesh, rho, status) = (&this.mesh, &this.rho, &this.status);
         let (res, half) = (&this.residual, &this.half);
-        let (active, n0, u) = (
-            &this.extension_scratch.active,
-            mesh.n[0],
-            mesh.interior_units(),
-        );
-        let cu = u.rows * n0;
-        v[u.interior_range()]
-            .par_chunks_mut(u.padded)
-            .zip(carried.par_chunks_mut(cu))
-            .enumerate()
-            .for_each(|(unit, (v_unit, rc_unit))| {
-                for rr in 0..u.rows {
-                    let (row, off) = (unit * u.rows + rr, u.row_offset(rr));
-                    for i in active.cols(row, n0) {
-                        let k = row * n0 + i;
-                        let (vn, rc) = (&mut v_unit[off + i], &mut rc_unit[rr * n0 + i]);
-                        let p = mesh.interior[k];
-                        let (r, h) = (&res[k], &half[k]);
-                        let rho_1 = rho[p];
-                        if status[p] != SOLID || h.0 <= 0.0 || rho_1 <= 0.0 {
-                            continue;
-                        }
-                        let r_m = r.1 + this.body_force_at(p, rho_1, t);
-                        if conservative {
-                            let rho_new = h.0 + 0.5 * dt * r.0;
-                            if rho_new <= 0.0 {
-                                continue;
-                            }
-                            *vn = (h.1 + r_m * (0.5 * dt)) / rho_new;
-                            if handling == DensityHandling::MeshDensity {
-                                *rc = rho_new;
-                            }
-                        } else {
-                            *vn = h.1 + r_m * (0.5 * dt / rho_1);
-                        }
-                    }
+        let active = &this.extension_scratch.active;
+        let compact = carried.par_chunks_mut(unit_cells(mesh));
+        for_active_in_units(mesh, active, &mut v, compact, |v_unit, rc_unit, c| {
+            let (vn, rc) = (&mut v_unit[c.q], &mut rc_unit[c.kc]);
+            let p = mesh.interior[c.k];
+            let (r, h) = (&res[c.k], &half[c.k]);
+            let rho_1 = rho[p];
+            if status[p] != SOLID || h.0 <= 0.0 || rho_1 <= 0.0 {
+                return;
+            }
+            let r_m = r.1 + this.body_force_at(p, rho_1, t);
+            if conservative {
+                let rho_new = h.0 + 0.5 * dt * r.0;
+                if rho_new <= 0.0 {
+                    return;
                 }
-            });
+                *vn = (h.1 + r_m * (0.5 * dt)) / rho_new;
+                if handling == DensityHandling::MeshDensity {
+                    *rc = rho_new;
+                }
+            } else {
+                *vn = h.1 + r_m * (0.5 * dt / rho_1);
+            }
+        });
         self.v = v;
         self.rho_carried = carried;
     }
@@ -1025,64 +1047,52 @@ impl<const D: usize> Simulation<D> {
         let (mesh, rho, status) = (&self.mesh, &self.rho, &self.status);
         let res = &self.residual;
         let body_force = &self.scene.body_force;
-        let (active, n0, u) = (
-            &self.extension_scratch.active,
-            mesh.n[0],
-            mesh.interior_units(),
-        );
-        let cu = u.rows * n0;
+        let active = &self.extension_scratch.active;
         // One history chunk per unit either way (an empty history: chunks of a dummy cell).
         let mut dummy: Vec<H> = Vec::new();
-        let (hist, hist_chunk) = if keep {
-            (history, cu)
+        let hist: &mut [H] = if keep {
+            history
         } else {
-            dummy.resize(u.count, H::zero());
-            (&mut dummy[..], 1)
+            dummy.resize(mesh.interior_units().count, H::zero());
+            &mut dummy
         };
-        v[u.interior_range()]
-            .par_chunks_mut(u.padded)
-            .zip(carried.par_chunks_mut(cu))
-            .zip(hist.par_chunks_mut(hist_chunk))
-            .enumerate()
-            .for_each(|(unit, ((v_unit, rho_unit), h_unit))| {
-                for rr in 0..u.rows {
-                    let (row, off) = (unit * u.rows + rr, u.row_offset(rr));
-                    for i in active.cols(row, n0) {
-                        let (k, kc) = (row * n0 + i, rr * n0 + i);
-                        let (v_cell, rho_out) = (&mut v_unit[off + i], &mut rho_unit[kc]);
-                        let p = mesh.interior[k];
-                        let r = &res[k];
-                        let rp = if keep {
-                            let rp = h_unit[kc].get();
-                            h_unit[kc].set(r);
-                            rp
-                        } else {
-                            (0.0, Vector::<D>::zeros())
-                        };
-                        let rho_n = rho[p];
-                        let mut m_star = *v_cell * rho_n + (r.1 * ab.now + rp.1 * ab.prev) * dt;
-                        match body_force {
-                            BodyForce::None => {}
-                            BodyForce::Uniform(b) => m_star += b * (rho_n * dt),
-                            BodyForce::Field(f) => {
-                                m_star += f(&mesh.centre_of(p), t) * (rho_n * dt)
-                            }
-                        }
-                        let (rho_star, divisor_ok) = if conservative {
-                            let rho_star = rho_n + dt * (ab.now * r.0 + ab.prev * rp.0);
-                            (rho_star, rho_n > 0.0 && rho_star > 0.0)
-                        } else {
-                            (rho_n, rho_n > 0.0)
-                        };
-                        if handling == DensityHandling::MeshDensity {
-                            *rho_out = rho_star;
-                        }
-                        if status[p] == SOLID && divisor_ok {
-                            *v_cell = new_velocity(handling, rho_n, rho_star, &m_star);
-                        }
-                    }
-                }
-            });
+        let cu = unit_cells(mesh);
+        let compact =
+            carried
+                .par_chunks_mut(cu)
+                .zip(hist.par_chunks_mut(if keep { cu } else { 1 }));
+        for_active_in_units(mesh, active, &mut v, compact, |v_unit, chunks, c| {
+            let (rho_unit, h_unit) = chunks;
+            let (v_cell, rho_out) = (&mut v_unit[c.q], &mut rho_unit[c.kc]);
+            let p = mesh.interior[c.k];
+            let r = &res[c.k];
+            let rp = if keep {
+                let rp = h_unit[c.kc].get();
+                h_unit[c.kc].set(r);
+                rp
+            } else {
+                (0.0, Vector::<D>::zeros())
+            };
+            let rho_n = rho[p];
+            let mut m_star = *v_cell * rho_n + (r.1 * ab.now + rp.1 * ab.prev) * dt;
+            match body_force {
+                BodyForce::None => {}
+                BodyForce::Uniform(b) => m_star += b * (rho_n * dt),
+                BodyForce::Field(f) => m_star += f(&mesh.centre_of(p), t) * (rho_n * dt),
+            }
+            let (rho_star, divisor_ok) = if conservative {
+                let rho_star = rho_n + dt * (ab.now * r.0 + ab.prev * rp.0);
+                (rho_star, rho_n > 0.0 && rho_star > 0.0)
+            } else {
+                (rho_n, rho_n > 0.0)
+            };
+            if handling == DensityHandling::MeshDensity {
+                *rho_out = rho_star;
+            }
+            if status[p] == SOLID && divisor_ok {
+                *v_cell = new_velocity(handling, rho_n, rho_star, &m_star);
+            }
+        });
         self.v = v;
         self.rho_carried = carried;
     }
