@@ -22,8 +22,8 @@ pub const SPEED_ERRORS_BELOW: f64 = 1e-3;
 /// A run is stable while its error stays within this factor of the error at the case's C.
 pub const STABLE_ERROR_FACTOR: f64 = 10.0;
 /// Bisection bracket and steps for the largest stable C.
-const C_LO: f64 = 0.05;
-const C_HI: f64 = 2.0;
+pub(crate) const C_LO: f64 = 0.05;
+pub(crate) const C_HI: f64 = 2.0;
 const BISECTIONS: usize = 6;
 /// The bisection runs only where the coarsest level took at most this long (s) at the case's C:
 /// its runs at small C take up to C_own / C_LO times as long.
@@ -304,21 +304,32 @@ pub fn cfl_limit(
         });
         Some(stable)
     };
-    let mut limit = CflLimit {
+    let (max_stable, min_unstable) = bisect_stable_c(BISECTIONS, |c| probe(c, &mut runs));
+    CflLimit {
         variant: variant.name.clone(),
-        max_stable: None,
-        min_unstable: None,
-        runs: Vec::new(),
-    };
-    match probe(C_HI, &mut runs) {
-        None => {}
-        Some(true) => limit.max_stable = Some(C_HI),
+        max_stable,
+        min_unstable,
+        runs,
+    }
+}
+
+/// The largest stable Courant number in [C_LO, C_HI] by bisection: `probe(c)` runs at `c` and
+/// says whether it was stable, or `None` to stop (what was found so far stands). C_HI first
+/// (stable: done, no unstable C known), then `iters` bisection steps, then C_LO if no stable C
+/// was found. Returns (largest stable C found, smallest unstable C tried).
+pub(crate) fn bisect_stable_c(
+    iters: usize,
+    mut probe: impl FnMut(f64) -> Option<bool>,
+) -> (Option<f64>, Option<f64>) {
+    match probe(C_HI) {
+        None => (None, None),
+        Some(true) => (Some(C_HI), None),
         Some(false) => {
             let (mut lo, mut hi) = (C_LO, C_HI);
             let mut found = None;
-            for _ in 0..BISECTIONS {
+            for _ in 0..iters {
                 let mid = 0.5 * (lo + hi);
-                match probe(mid, &mut runs) {
+                match probe(mid) {
                     None => break,
                     Some(true) => {
                         lo = mid;
@@ -327,15 +338,12 @@ pub fn cfl_limit(
                     Some(false) => hi = mid,
                 }
             }
-            if found.is_none() && probe(C_LO, &mut runs) == Some(true) {
+            if found.is_none() && probe(C_LO) == Some(true) {
                 found = Some(C_LO);
             }
-            limit.max_stable = found;
-            limit.min_unstable = Some(hi);
+            (found, Some(hi))
         }
     }
-    limit.runs = runs;
-    limit
 }
 
 /// The criterion as the report states it.

@@ -8,14 +8,11 @@ use serde_json::{json, Value};
 use super::driver::{energy_above, simulate, Trace};
 use super::von_neumann::{growth, max_growth, max_stable_courant, Operator};
 use super::{scene_from, Ctx, StudyReport, Table};
+use crate::compare::{bisect_stable_c, C_HI, C_LO};
 use crate::plot::{Curve, CurveStyle, XyPlot};
 
 /// Stable: no error and energy at most this factor above the first sample over the run.
 const GROWTH_TOL: f64 = 0.01;
-/// Bisection bracket.
-const C_LO: f64 = 0.05;
-const C_HI: f64 = 2.0;
-
 /// One scheme variant: a name and the `scheme` fields it sets.
 #[derive(Clone, Debug, Serialize)]
 pub struct Variant {
@@ -137,41 +134,30 @@ fn probe_of(cfl: f64, t: &Trace) -> Probe {
 
 fn bisect(run: &dyn Fn(f64) -> Result<Probe, String>, iters: usize) -> Result<Sweep, String> {
     let mut probes = Vec::new();
-    let top = run(C_HI)?;
-    let top_stable = top.stable;
-    probes.push(top);
-    if top_stable {
-        return Ok(Sweep {
-            variant: String::new(),
-            max_stable: Some(C_HI),
-            min_unstable: None,
-            probes,
-        });
-    }
-    let (mut lo, mut hi) = (C_LO, C_HI);
-    let mut found = None;
-    for _ in 0..iters {
-        let mid = 0.5 * (lo + hi);
-        let p = run(mid)?;
-        if p.stable {
-            lo = mid;
-            found = Some(mid);
-        } else {
-            hi = mid;
+    let mut failed = None;
+    let (max_stable, min_unstable) = bisect_stable_c(iters, |c| {
+        if failed.is_some() {
+            return None;
         }
-        probes.push(p);
-    }
-    if found.is_none() {
-        let p = run(C_LO)?;
-        if p.stable {
-            found = Some(C_LO);
+        match run(c) {
+            Ok(p) => {
+                let stable = p.stable;
+                probes.push(p);
+                Some(stable)
+            }
+            Err(e) => {
+                failed = Some(e);
+                None
+            }
         }
-        probes.push(p);
+    });
+    if let Some(e) = failed {
+        return Err(e);
     }
     Ok(Sweep {
         variant: String::new(),
-        max_stable: found,
-        min_unstable: Some(hi),
+        max_stable,
+        min_unstable,
         probes,
     })
 }
