@@ -121,6 +121,10 @@ enum Command {
         /// folder, at t = 0 and every output interval of the scene.
         #[arg(long, value_name = "DIR")]
         vtk: Option<PathBuf>,
+        /// Also write the final state image here: every cell's velocity and every marker's
+        /// state, the same bytes for the same results on any number of MPI ranks.
+        #[arg(long, value_name = "FILE")]
+        state: Option<PathBuf>,
     },
 }
 
@@ -304,6 +308,7 @@ fn real_main() -> Result<ExitCode> {
             quiet,
             threads: n,
             vtk,
+            state,
         } => {
             let out = out.unwrap_or_else(|| {
                 let stem = scene
@@ -314,8 +319,28 @@ fn real_main() -> Result<ExitCode> {
                     .join("runs")
                     .join(format!("{stem}.json"))
             });
+            let opts = mpfv_verify::run::RunOptions {
+                quiet,
+                vtk: vtk.as_deref(),
+                state: state.as_deref(),
+            };
             let pool = mpfv_verify::pool(n).map_err(anyhow::Error::msg)?;
-            pool.install(|| mpfv_verify::run::run_scene(&scene, &out, quiet, vtk.as_deref()))
+            let ranks = mpfv_verify::run::mpirun_ranks();
+            #[cfg(feature = "mpi")]
+            if ranks.is_some() {
+                pool.install(|| mpfv_verify::run::run_scene_mpi(&scene, &out, &opts))
+                    .map_err(anyhow::Error::msg)?;
+                return Ok(ExitCode::SUCCESS);
+            }
+            if !cfg!(feature = "mpi") && ranks.is_some_and(|r| r > 1) {
+                anyhow::bail!(
+                    "started by mpirun on {} ranks, but this binary was built without MPI: \
+                     build it with `cargo build --release -p xtask --features mpi` (needs an MPI \
+                     library; `scripts/mpi-check` installs Open MPI)",
+                    ranks.unwrap_or(0)
+                );
+            }
+            pool.install(|| mpfv_verify::run::run_scene(&scene, &out, &opts))
                 .map_err(anyhow::Error::msg)?;
             Ok(ExitCode::SUCCESS)
         }

@@ -111,6 +111,14 @@ pub enum SolverError {
         /// Its centre (m).
         position: Vec<f64>,
     },
+    /// Another rank of a distributed run failed (every rank stops at the same step).
+    #[error("rank {rank} stopped: {message}")]
+    Distributed {
+        /// The lowest failing rank.
+        rank: usize,
+        /// Its error.
+        message: String,
+    },
 }
 
 /// A run whose signal speed grows past this factor of its initial value is diverging: material
@@ -128,6 +136,7 @@ impl SolverError {
             SolverError::MarkerLeftDomain { .. } => "marker_left_domain",
             SolverError::TimeStepCollapsed { .. } => "time_step_collapsed",
             SolverError::SpeedRunaway { .. } => "speed_runaway",
+            SolverError::Distributed { .. } => "distributed",
         }
     }
 }

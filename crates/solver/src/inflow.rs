@@ -54,7 +54,7 @@ impl<const D: usize> InflowFace<D> {
             + if side == 0 {
                 0.0
             } else {
-                mesh.n[axis] as f64 * mesh.h[axis]
+                mesh.global_n[axis] as f64 * mesh.h[axis]
             };
         let s0 = mesh.h[axis] / markers_per_cell as f64;
         let mut by_column: std::collections::BTreeMap<Vec<i64>, Column<D>> = Default::default();
@@ -94,7 +94,8 @@ impl<const D: usize> InflowFace<D> {
     }
 
     /// Advances the columns over [t, t + dt] and appends the markers that entered.
-    /// Returns the mass seeded.
+    /// Returns the mass seeded at the positions `counts` accepts (a part of a decomposed mesh
+    /// counts only what lands in its own cells).
     #[allow(non_snake_case)]
     pub fn seed(
         &mut self,
@@ -103,6 +104,7 @@ impl<const D: usize> InflowFace<D> {
         markers: &mut Markers<D>,
         materials: &[Material],
         density: DensityHandling,
+        counts: &dyn Fn(&Vector<D>) -> bool,
     ) -> f64 {
         let mut mass = 0.0;
         let mat = materials[self.material as usize];
@@ -130,7 +132,9 @@ impl<const D: usize> InflowFace<D> {
                 col.reference += self.s0 * self.normal;
                 X[self.axis] = col.reference;
                 markers.push(xn, X, Fn, self.v0, self.material, &mat, density);
-                mass += mat.rho0 * self.v0;
+                if counts(&xn) {
+                    mass += mat.rho0 * self.v0;
+                }
                 col.d = d_new;
             }
         }

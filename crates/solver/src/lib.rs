@@ -21,6 +21,7 @@ pub mod active;
 pub mod boundary;
 pub mod density;
 pub mod diagnostics;
+pub mod distributed;
 pub mod error;
 pub mod extension;
 pub mod flux;
@@ -29,6 +30,8 @@ pub mod marker_update;
 pub mod markers;
 pub mod material;
 pub mod mesh;
+#[cfg(feature = "mpi")]
+pub mod mpi_comm;
 pub mod par;
 pub mod scene;
 pub mod simulation;

@@ -96,7 +96,9 @@ fn locate<const D: usize>(mesh: &Mesh<D>, x: &Vector<D>) -> ([usize; D], [f64; D
     let mut base = [0usize; D];
     let mut frac = [0.0; D];
     for d in 0..D {
-        let s = (x[d] - mesh.origin[d]) / mesh.h[d] - 0.5 + GHOST as f64;
+        // Global index space, then the part's offset (exact: the mesh-part results are bitwise
+        // the whole mesh's).
+        let s = (x[d] - mesh.origin[d]) / mesh.h[d] - 0.5 + GHOST as f64 - mesh.offset[d] as f64;
         let i = s.floor().clamp(1.0, (mesh.n_pad[d] - 3) as f64);
         base[d] = i as usize;
         frac[d] = (s - i).clamp(0.0, 1.0);
@@ -189,6 +191,10 @@ pub struct MarkerUpdateInput<'a, const D: usize> {
     pub step: u64,
     /// Time at the start of the step (s).
     pub time: f64,
+    /// For a part of a decomposed mesh: which compact cells the part owns. Only the markers in
+    /// owned cells (by `Markers::cell`, the last sort's) count towards the signal speed and can
+    /// fail the step; the others are the neighbours' copies, replaced after the step.
+    pub owned: Option<&'a [bool]>,
 }
 
 /// The new F from `dF/dt = L F` over Δt.
@@ -329,9 +335,11 @@ pub fn update_markers<const D: usize>(
         sigma,
         c,
         material,
+        cell,
         ..
     } = m;
-    let (material, V0) = (&*material, &*V0);
+    let (material, V0, cell) = (&*material, &*V0, &*cell);
+    let owned = |i: usize| inp.owned.is_none_or(|o| o[cell[i] as usize]);
     let first_failure = AtomicUsize::new(usize::MAX);
     let speed = x
         .par_iter_mut()
@@ -351,10 +359,16 @@ pub fn update_markers<const D: usize>(
                     *rho = r;
                     *sigma = s;
                     *c = cp;
-                    speed
+                    if owned(i) {
+                        speed
+                    } else {
+                        0.0
+                    }
                 }
                 Err(_) => {
-                    first_failure.fetch_min(i, Ordering::Relaxed);
+                    if owned(i) {
+                        first_failure.fetch_min(i, Ordering::Relaxed);
+                    }
                     0.0
                 }
             }

@@ -132,6 +132,10 @@ impl<const D: usize> Markers<D> {
         let v0 = mesh.cell_volume() / per_cell as f64;
         for k in 0..mesh.num_cells() {
             let idx = unravel_compact(mesh, k);
+            // Hash and place by the global cell, so that a part of a decomposed mesh seeds the
+            // whole mesh's markers bitwise.
+            let kg = mesh.global_compact(idx);
+            let idx: [isize; D] = std::array::from_fn(|d| idx[d] as isize + mesh.offset[d]);
             for s in 0..per_cell {
                 let mut rem = s;
                 let mut X = mesh.origin;
@@ -139,7 +143,7 @@ impl<const D: usize> Markers<D> {
                     let sub = rem % n;
                     rem /= n;
                     let jitter = match &scene.marker_jitter {
-                        Some(j) => j.fraction * unit_hash(j.seed, k, s, d),
+                        Some(j) => j.fraction * unit_hash(j.seed, kg, s, d),
                         None => 0.0,
                     };
                     X[d] += (idx[d] as f64 + (sub as f64 + 0.5 + jitter) / n as f64) * mesh.h[d];

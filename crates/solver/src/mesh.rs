@@ -25,11 +25,31 @@ pub struct Mesh<const D: usize> {
     pub len_pad: usize,
     /// Padded index of every interior cell, in storage order (the compact ordering).
     pub interior: Vec<usize>,
+    /// Global index of this mesh's first interior cell per axis: zero for a whole mesh; for a
+    /// part of a decomposed mesh (`crate::distributed`), where its box starts (below zero for a
+    /// halo across a periodic face). `origin` and `h` stay the whole mesh's, so that every
+    /// coordinate is computed from global indices and comes out bitwise the same as on the whole
+    /// mesh.
+    pub offset: [isize; D],
+    /// Interior cells per axis of the whole mesh (`n` for a whole mesh).
+    pub global_n: [usize; D],
 }
 
 impl<const D: usize> Mesh<D> {
     /// A mesh of `n` cells per axis over `[origin, origin + n h]`.
     pub fn new(n: [usize; D], origin: SVector<f64, D>, h: SVector<f64, D>) -> Self {
+        Self::part(n, origin, h, [0; D], n)
+    }
+
+    /// The box of `n` cells starting at global cell `offset` of the mesh of `global_n` cells per
+    /// axis over `[origin, origin + global_n h]`.
+    pub fn part(
+        global_n: [usize; D],
+        origin: SVector<f64, D>,
+        h: SVector<f64, D>,
+        offset: [isize; D],
+        n: [usize; D],
+    ) -> Self {
         let mut n_pad = [0; D];
         let mut stride = [0; D];
         let mut s = 1;
@@ -59,7 +79,42 @@ impl<const D: usize> Mesh<D> {
             stride,
             len_pad,
             interior,
+            offset,
+            global_n,
         }
+    }
+
+    /// Coordinate of the lower face of this mesh's box on axis `d` (m).
+    #[inline]
+    pub fn face_lo(&self, d: usize) -> f64 {
+        self.origin[d] + self.offset[d] as f64 * self.h[d]
+    }
+
+    /// Coordinate of the upper face of this mesh's box on axis `d` (m).
+    #[inline]
+    pub fn face_hi(&self, d: usize) -> f64 {
+        self.origin[d] + self.h[d] * (self.offset[d] + self.n[d] as isize) as f64
+    }
+
+    /// Global multi-index of this mesh's interior multi-index `idx` (wrapped into the whole
+    /// mesh across periodic faces).
+    #[inline]
+    pub fn global_index(&self, idx: [usize; D]) -> [usize; D] {
+        std::array::from_fn(|d| {
+            (idx[d] as isize + self.offset[d]).rem_euclid(self.global_n[d] as isize) as usize
+        })
+    }
+
+    /// Compact index on the whole mesh of this mesh's interior multi-index `idx`.
+    #[inline]
+    pub fn global_compact(&self, idx: [usize; D]) -> usize {
+        let g = self.global_index(idx);
+        let (mut k, mut s) = (0, 1);
+        for d in 0..D {
+            k += g[d] * s;
+            s *= self.global_n[d];
+        }
+        k
     }
 
     /// Number of interior cells.
@@ -134,7 +189,7 @@ impl<const D: usize> Mesh<D> {
     pub fn centre(&self, idx: [usize; D]) -> SVector<f64, D> {
         let mut x = self.origin;
         for d in 0..D {
-            x[d] += (idx[d] as f64 - GHOST as f64 + 0.5) * self.h[d];
+            x[d] += ((idx[d] as isize + self.offset[d]) as f64 - GHOST as f64 + 0.5) * self.h[d];
         }
         x
     }
@@ -150,7 +205,7 @@ impl<const D: usize> Mesh<D> {
     pub fn cell_of(&self, x: &SVector<f64, D>) -> [usize; D] {
         let mut out = [0; D];
         for d in 0..D {
-            let f = ((x[d] - self.origin[d]) / self.h[d]).floor();
+            let f = ((x[d] - self.origin[d]) / self.h[d]).floor() - self.offset[d] as f64;
             out[d] = f.clamp(0.0, (self.n[d] - 1) as f64) as usize;
         }
         out

@@ -21,6 +21,7 @@ use crate::active::ActiveCells;
 use crate::boundary::{mirror_scalar, mirror_stress, mirror_velocity, GhostMap, RegionCells};
 use crate::density::{new_velocity, start_density};
 use crate::diagnostics::{Diagnostics, MemoryUse, PhaseTimes};
+use crate::distributed::{Wire, WireReader};
 use crate::error::{SolverError, RUNAWAY_FACTOR};
 use crate::extension::{
     classify_band, extend_velocity, ExtensionScratch, BAND_LAYERS, OCCUPIED, SOLID, VOID,
@@ -292,6 +293,13 @@ pub struct Simulation<const D: usize> {
     /// Whether the mesh fields (ρ, σ, c, status, samples) are those of the current markers
     /// (after a `verlet` step, whose closing transfer then starts the next step).
     mesh_current: bool,
+    /// For a part of a decomposed mesh (`crate::distributed`): the compact cells it owns (the
+    /// rest is halo, the neighbours' copy). Only owned cells and the markers in them count in
+    /// the signal speed, the mass through the faces, the checks and the diagnostics.
+    pub(crate) owned: Option<Vec<bool>>,
+    /// Faces of a part that cut the whole mesh (halo edges): markers leave through them
+    /// uncounted.
+    pub(crate) cuts: [[bool; 2]; D],
 }
 
 impl<const D: usize> Simulation<D> {
@@ -299,6 +307,18 @@ impl<const D: usize> Simulation<D> {
     pub fn new(scene: ValidScene<D>) -> Self {
         let h = scene.cell_size();
         let mesh = Mesh::new(scene.cells, scene.domain_min, h);
+        Self::build(scene, mesh, None, [[false; 2]; D])
+    }
+
+    /// A simulation on `mesh`, the whole scene's or (with `owned`, see [`Simulation::owned`])
+    /// a part's; `scene` is then the part's (its domain and faces, `cuts` marking the faces that
+    /// are halo edges).
+    pub(crate) fn build(
+        scene: ValidScene<D>,
+        mesh: Mesh<D>,
+        owned: Option<Vec<bool>>,
+        cuts: [[bool; 2]; D],
+    ) -> Self {
         let ghosts = GhostMap::new(&mesh, &scene.faces);
         let materials: Vec<Material> = scene.bodies.iter().map(|b| b.material).collect();
         let face_material = materials[0];
@@ -312,7 +332,7 @@ impl<const D: usize> Simulation<D> {
         let mut inflow = Vec::new();
         for a in 0..D {
             for side in 0..2 {
-                if let Face::Prescribed(f) = &scene.faces[a][side] {
+                if let (Face::Prescribed(f), false) = (&scene.faces[a][side], cuts[a][side]) {
                     inflow.push(InflowFace::new(
                         &mesh,
                         a,
@@ -382,8 +402,12 @@ impl<const D: usize> Simulation<D> {
             outflow_mass: 0.0,
             timings: PhaseTimes::default(),
             history: Vec::new(),
-            skip_unneeded: true,
+            // A part computes every cell: its active set would differ from the whole mesh's in
+            // the halo (results are the same either way, `tests/skip.rs`).
+            skip_unneeded: owned.is_none(),
             mesh_current: false,
+            owned,
+            cuts,
             scene,
         };
         for &p in &sim.mesh.interior {
@@ -435,12 +459,30 @@ impl<const D: usize> Simulation<D> {
         );
         self.fill_velocity_ghosts(0.0);
         let max_v = par::max(self.mesh.num_cells(), |k| {
-            self.v[self.mesh.interior[k]].norm()
+            if self.owns_cell(k) {
+                self.v[self.mesh.interior[k]].norm()
+            } else {
+                0.0
+            }
         });
-        let max_c = par::max(self.markers.len(), |i| self.markers.c[i]);
+        let max_c = par::max(self.markers.len(), |i| {
+            if self.owns_cell(self.markers.cell[i] as usize) {
+                self.markers.c[i]
+            } else {
+                0.0
+            }
+        });
         self.signal_speed = max_v.max(0.0) + max_c.max(0.0);
         self.initial_signal_speed = self.signal_speed;
-        self.history.push(self.diagnostics_now(0.0));
+        if self.owned.is_none() {
+            self.history.push(self.diagnostics_now(0.0));
+        }
+    }
+
+    /// Whether this simulation owns compact cell `k` (always, unless it is a part).
+    #[inline]
+    pub(crate) fn owns_cell(&self, k: usize) -> bool {
+        self.owned.as_ref().is_none_or(|o| o[k])
     }
 
     /// Sorts the markers, transfers them to the mesh (the active cells' status, ρ, σ, c), and
@@ -743,8 +785,11 @@ impl<const D: usize> Simulation<D> {
         let speed = self.update_markers(t, dt)?;
         self.cross_faces(t)?;
         let handling = self.scene.scheme.density;
+        let (mesh, owned) = (&self.mesh, self.owned.as_deref());
+        let counts = |x: &Vector<D>| owned.is_none_or(|o| o[mesh.compact(mesh.cell_of(x))]);
         for face in &mut self.inflow {
-            self.inflow_mass += face.seed(t, dt, &mut self.markers, &self.materials, handling);
+            self.inflow_mass +=
+                face.seed(t, dt, &mut self.markers, &self.materials, handling, &counts);
         }
         self.timings.markers += tm.elapsed().as_secs_f64();
         Ok(speed)
@@ -759,16 +804,36 @@ impl<const D: usize> Simulation<D> {
             .map(|r| {
                 active
                     .cols(r, n0)
+                    .filter(|i| self.owns_cell(r * n0 + i))
                     .map(|i| self.v[mesh.interior[r * n0 + i]].norm())
                     .fold(0.0_f64, f64::max)
             })
             .reduce(|| 0.0, f64::max);
         self.signal_speed = speed.max(max_v);
+        // A part's speed is its own: the driver checks the whole mesh's after the reduction.
+        if self.owned.is_none() {
+            self.check_runaway(t)?;
+        }
+        self.time = t + dt;
+        self.step += 1;
+        self.dt_prev = Some(dt);
+        Ok(())
+    }
+
+    /// The runaway check on the signal speed of the step from `t` (the largest owned cell speed
+    /// names the place).
+    pub(crate) fn check_runaway(&self, t: f64) -> Result<(), SolverError> {
         if self.signal_speed > RUNAWAY_FACTOR * self.initial_signal_speed
             && self.initial_signal_speed > 0.0
         {
             let nc = self.mesh.num_cells();
-            let speed_of = |k: usize| self.v[self.mesh.interior[k]].norm();
+            let speed_of = |k: usize| {
+                if self.owns_cell(k) {
+                    self.v[self.mesh.interior[k]].norm()
+                } else {
+                    -1.0
+                }
+            };
             let k = (0..nc)
                 .max_by(|&a, &b| speed_of(a).total_cmp(&speed_of(b)).then(b.cmp(&a)))
                 .unwrap_or(0);
@@ -779,14 +844,99 @@ impl<const D: usize> Simulation<D> {
                 speed: self.signal_speed,
                 initial: self.initial_signal_speed,
                 factor: RUNAWAY_FACTOR,
-                cell: unravel_compact(&self.mesh, k).to_vec(),
+                cell: self.global_cell(k),
                 position: self.mesh.centre_of(p).iter().copied().collect(),
             });
         }
-        self.time = t + dt;
-        self.step += 1;
-        self.dt_prev = Some(dt);
         Ok(())
+    }
+
+    /// The whole mesh's multi-index of compact cell `k` (for reports).
+    fn global_cell(&self, k: usize) -> Vec<usize> {
+        self.mesh
+            .global_index(unravel_compact(&self.mesh, k))
+            .to_vec()
+    }
+
+    /// Appends the state a step carries in compact cell `k` to `out` (see
+    /// [`crate::distributed`]): velocity, the last transfer's ρ, σ, c, status and marker
+    /// proximity (a `verlet` step starts from them), the carried density and the AB2 history.
+    pub(crate) fn pack_cell(&self, k: usize, out: &mut Wire) {
+        let p = self.mesh.interior[k];
+        out.put_all(self.v[p].iter());
+        out.put(self.rho[p]);
+        out.put_all(self.sigma[p].iter());
+        out.put(self.c[p]);
+        out.put(f64::from(self.status[p]));
+        out.put(f64::from(u8::from(self.near[p])));
+        out.put(self.rho_carried[k]);
+        match &self.ab2_history {
+            Ab2History::Full(h) => {
+                out.put(h[k].0);
+                out.put_all(h[k].1.iter());
+            }
+            Ab2History::Momentum(h) => out.put_all(h[k].iter()),
+            Ab2History::None => {}
+        }
+    }
+
+    /// Reads what [`Simulation::pack_cell`] wrote into compact cell `k`.
+    pub(crate) fn unpack_cell(&mut self, k: usize, input: &mut WireReader<'_>) {
+        let p = self.mesh.interior[k];
+        input.get_into(self.v[p].iter_mut());
+        self.rho[p] = input.get();
+        input.get_into(self.sigma[p].iter_mut());
+        self.c[p] = input.get();
+        self.status[p] = input.get() as u8;
+        self.near[p] = input.get() != 0.0;
+        self.rho_carried[k] = input.get();
+        match &mut self.ab2_history {
+            Ab2History::Full(h) => {
+                h[k].0 = input.get();
+                input.get_into(h[k].1.iter_mut());
+            }
+            Ab2History::Momentum(h) => input.get_into(h[k].iter_mut()),
+            Ab2History::None => {}
+        }
+    }
+
+    /// The mesh velocity of every interior cell, in compact order (m/s).
+    pub fn cell_velocities(&self) -> Vec<Vector<D>> {
+        self.mesh.interior.iter().map(|&p| self.v[p]).collect()
+    }
+
+    /// The markers, to exchange them (then [`Simulation::resort_markers`]).
+    pub(crate) fn markers_mut(&mut self) -> &mut Markers<D> {
+        &mut self.markers
+    }
+
+    /// Sorts the markers by cell again after an exchange changed the list.
+    pub(crate) fn resort_markers(&mut self) {
+        self.markers.sort_by_cell(&self.mesh);
+    }
+
+    /// The signal speed the next Δt is computed from (m/s).
+    pub(crate) fn signal_speed(&self) -> f64 {
+        self.signal_speed
+    }
+
+    /// Sets the signal speed (a distributed run's largest over all ranks); `initial` also sets
+    /// the start value the runaway check compares with.
+    pub(crate) fn set_signal_speed(&mut self, speed: f64, initial: bool) {
+        self.signal_speed = speed;
+        if initial {
+            self.initial_signal_speed = speed;
+        }
+    }
+
+    /// Records diagnostics (a distributed run's combined ones).
+    pub(crate) fn push_history(&mut self, d: Diagnostics) {
+        self.history.push(d);
+    }
+
+    /// Adds to the diagnostics' wall time (s).
+    pub(crate) fn add_diagnostics_time(&mut self, s: f64) {
+        self.timings.diagnostics += s;
     }
 
     /// Whether to skip the passes a scene does not need (on by default): the cells outside the
@@ -1115,10 +1265,9 @@ impl<const D: usize> Simulation<D> {
         if let Some(k) = (0..mesh.num_cells() / n0)
             .into_par_iter()
             .find_map_first(|r| {
-                active
-                    .cols(r, n0)
-                    .map(|i| r * n0 + i)
-                    .find(|&k| !v[mesh.interior[k]].iter().all(|x| x.is_finite()))
+                active.cols(r, n0).map(|i| r * n0 + i).find(|&k| {
+                    self.owns_cell(k) && !v[mesh.interior[k]].iter().all(|x| x.is_finite())
+                })
             })
         {
             let p = self.mesh.interior[k];
@@ -1126,7 +1275,7 @@ impl<const D: usize> Simulation<D> {
                 step: self.step + 1,
                 time: t,
                 field: "velocity",
-                cell: unravel_compact(&self.mesh, k).to_vec(),
+                cell: self.global_cell(k),
                 position: self.mesh.centre_of(p).iter().copied().collect(),
             });
         }
@@ -1157,6 +1306,7 @@ impl<const D: usize> Simulation<D> {
             density: self.scene.scheme.density,
             step: self.step + 1,
             time: t,
+            owned: self.owned.as_deref(),
         };
         update_markers(&input, &mut self.markers)
     }
@@ -1191,6 +1341,11 @@ impl<const D: usize> Simulation<D> {
                         }
                         self.markers.x[i][a] = w;
                     }
+                    // Through a part's cut: the neighbour has it (if it is still in the domain).
+                    _ if self.cuts[a][side] => {
+                        self.remove[i] = true;
+                        any_removed = true;
+                    }
                     Face::Outflow | Face::Prescribed(_) => {
                         self.remove[i] = true;
                         any_removed = true;
@@ -1209,7 +1364,12 @@ impl<const D: usize> Simulation<D> {
         }
         if any_removed {
             for i in 0..n {
-                if self.remove[i] {
+                // Out through a face of the whole mesh, counted by the owner of its cell.
+                let outflow = (0..D).all(|a| {
+                    let x = self.markers.x[i][a];
+                    !(x < lo[a] && self.cuts[a][0] || x >= hi[a] && self.cuts[a][1])
+                });
+                if self.remove[i] && outflow && self.owns_cell(self.markers.cell[i] as usize) {
                     self.outflow_mass += self.markers.mass(i, &self.materials);
                 }
             }
@@ -1247,8 +1407,35 @@ impl<const D: usize> Simulation<D> {
         target: f64,
         progress: &mut dyn FnMut(&Progress),
     ) -> Result<bool, SolverError> {
-        if target - self.time <= 1e-12 * target.abs().max(1e-300) {
+        let Some((dt, next_output)) = self.plan_step(target)? else {
             return Ok(false);
+        };
+        self.step(dt)?;
+        if self.output_due(target, next_output) {
+            let td = Instant::now();
+            let d = self.diagnostics_now(dt);
+            self.history.push(d);
+            self.timings.diagnostics += td.elapsed().as_secs_f64();
+        }
+        progress(&Progress {
+            step: self.step,
+            time: self.time,
+            target,
+            dt,
+        });
+        Ok(true)
+    }
+
+    /// Whether the step just taken reached the output time `next_output` or `target`.
+    pub(crate) fn output_due(&self, target: f64, next_output: f64) -> bool {
+        self.time >= next_output - 1e-12 * next_output || target - self.time <= 1e-12 * target
+    }
+
+    /// The next step towards `target`: its Δt and the next output time, `None` once `target`
+    /// is reached; an error when the step collapsed.
+    pub(crate) fn plan_step(&self, target: f64) -> Result<Option<(f64, f64)>, SolverError> {
+        if target - self.time <= 1e-12 * target.abs().max(1e-300) {
+            return Ok(None);
         }
         let interval = self.scene.output_interval;
         let mut next_output = (self.history.last().map(|d| d.time).unwrap_or(0.0) + interval)
@@ -1271,20 +1458,7 @@ impl<const D: usize> Simulation<D> {
         } else if remaining < 2.0 * dt {
             dt = 0.5 * remaining;
         }
-        self.step(dt)?;
-        if self.time >= next_output - 1e-12 * next_output || target - self.time <= 1e-12 * target {
-            let td = Instant::now();
-            let d = self.diagnostics_now(dt);
-            self.history.push(d);
-            self.timings.diagnostics += td.elapsed().as_secs_f64();
-        }
-        progress(&Progress {
-            step: self.step,
-            time: self.time,
-            target,
-            dt,
-        });
-        Ok(true)
+        Ok(Some((dt, next_output)))
     }
 
     /// Runs to the scene's end time.
@@ -1305,28 +1479,57 @@ impl<const D: usize> Simulation<D> {
             _ => self.rho[mesh.interior[k]],
         };
         let nc = mesh.num_cells();
+        // A part's own cells and markers (by the cell they are in now); all of a whole mesh's.
+        let (own_cell, own_marker): (Vec<bool>, Vec<bool>) = match &self.owned {
+            None => (Vec::new(), Vec::new()),
+            Some(o) => (
+                o.clone(),
+                m.x.iter()
+                    .map(|x| o[mesh.compact(mesh.cell_of(x))])
+                    .collect(),
+            ),
+        };
+        let cell_in = |k: usize| own_cell.is_empty() || own_cell[k];
+        let marker_in = |i: usize| own_marker.is_empty() || own_marker[i];
+        let cell_sum = |f: &(dyn Fn(usize) -> f64 + Sync)| {
+            par::sum(nc, |k| if cell_in(k) { f(k) } else { 0.0 })
+        };
+        let marker_sum = |f: &(dyn Fn(usize) -> f64 + Sync)| {
+            par::sum(m.len(), |i| if marker_in(i) { f(i) } else { 0.0 })
+        };
+        let j_or = |i: usize, none: f64| {
+            if marker_in(i) {
+                m.F[i].determinant()
+            } else {
+                none
+            }
+        };
         let momentum: Vec<f64> = (0..D)
-            .map(|d| par::sum(nc, |k| rho_cell(k) * self.v[mesh.interior[k]][d]) * vc)
+            .map(|d| cell_sum(&|k| rho_cell(k) * self.v[mesh.interior[k]][d]) * vc)
             .collect();
         Diagnostics {
             step: self.step,
             time: self.time,
             dt,
-            markers: m.len(),
-            marker_mass: par::sum(m.len(), |i| m.mass(i, &self.materials)),
-            mesh_mass: par::sum(nc, rho_cell) * vc,
+            markers: (0..m.len()).filter(|&i| marker_in(i)).count(),
+            marker_mass: marker_sum(&|i| m.mass(i, &self.materials)),
+            mesh_mass: cell_sum(&rho_cell) * vc,
             momentum,
             kinetic_energy: 0.5
                 * vc
-                * par::sum(nc, |k| {
-                    rho_cell(k) * self.v[mesh.interior[k]].norm_squared()
-                }),
-            strain_energy: par::sum(m.len(), |i| {
+                * cell_sum(&|k| rho_cell(k) * self.v[mesh.interior[k]].norm_squared()),
+            strain_energy: marker_sum(&|i| {
                 m.V0[i] * self.materials[m.material[i] as usize].strain_energy_density(&m.F[i])
             }),
-            min_j: par::min(m.len(), |i| m.F[i].determinant()),
-            max_j: par::max(m.len(), |i| m.F[i].determinant()),
-            max_speed: par::max(nc, |k| self.v[mesh.interior[k]].norm()),
+            min_j: par::min(m.len(), |i| j_or(i, f64::INFINITY)),
+            max_j: par::max(m.len(), |i| j_or(i, f64::NEG_INFINITY)),
+            max_speed: par::max(nc, |k| {
+                if cell_in(k) {
+                    self.v[mesh.interior[k]].norm()
+                } else {
+                    0.0
+                }
+            }),
             inflow_mass: self.inflow_mass,
             outflow_mass: self.outflow_mass,
         }

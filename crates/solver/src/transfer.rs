@@ -120,6 +120,16 @@ fn reach<const D: usize>(mesh: &Mesh<D>, options: &TransferOptions) -> ([usize; 
     )
 }
 
+/// The largest neighbour-block offset (cells) the transfer of `scene` visits.
+pub fn block_reach<const D: usize>(scene: &crate::scene::ValidScene<D>) -> usize {
+    let one = Mesh::new([1; D], scene.domain_min, scene.cell_size());
+    reach(&one, &scene.scheme.transfer)
+        .0
+        .into_iter()
+        .max()
+        .unwrap_or(1)
+}
+
 /// The neighbour offsets the gather visits, in lexicographic order (first axis fastest), each
 /// with whether it lies in the hat's 3^D block: the `(2 reach + 1)^D` block less the cells whose
 /// nearest point to the centre cell's centre is at least `r` away.
@@ -288,7 +298,7 @@ pub fn markers_to_mesh_rows<const D: usize, R: Send>(
             let xc = {
                 let mut x = mesh.origin;
                 for d in 0..D {
-                    x[d] += (idx[d] as f64 + 0.5) * mesh.h[d];
+                    x[d] += ((idx[d] as isize + mesh.offset[d]) as f64 + 0.5) * mesh.h[d];
                 }
                 x
             };
@@ -331,9 +341,9 @@ pub fn markers_to_mesh_rows<const D: usize, R: Send>(
                                 // markers next to the face (volume fraction only; see the module doc).
                                 j = if j < 0 { -1 - j } else { 2 * n - 1 - j };
                                 mirror[d] = Some(if o < 0 {
-                                    mesh.origin[d]
+                                    mesh.face_lo(d)
                                 } else {
-                                    mesh.origin[d] + extent[d]
+                                    mesh.face_hi(d)
                                 });
                             } else {
                                 // A marker in the wrapped cell sits one period away from this centre.

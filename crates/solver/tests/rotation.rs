@@ -80,6 +80,7 @@ fn spin(f_update: FUpdate) -> (f64, f64) {
             density: DensityHandling::Compressible,
             step: k,
             time: k as f64 * dt,
+            owned: None,
         };
         update_markers(&input, &mut m).unwrap();
     }

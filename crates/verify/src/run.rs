@@ -33,6 +33,64 @@ pub struct RunResult {
     pub error: Option<String>,
     /// With a failure: the file holding the state after the last good step.
     pub last_good_file: Option<String>,
+    /// A distributed run's decomposition and communication (absent for a single process).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub distributed: Option<DistributedInfo>,
+}
+
+/// How a distributed run split the work, and what rank 0 exchanged.
+#[derive(Debug, Serialize)]
+pub struct DistributedInfo {
+    /// Ranks.
+    pub ranks: usize,
+    /// Ranks along each axis.
+    pub dims: Vec<usize>,
+    /// Halo depth (cells).
+    pub halo: usize,
+    /// Bytes rank 0 sent in halo exchanges: cell state.
+    pub cell_bytes_sent: u64,
+    /// Bytes rank 0 sent in halo exchanges: markers (ghost and migrating).
+    pub marker_bytes_sent: u64,
+    /// Wall time rank 0 spent exchanging and reducing (s).
+    pub comm_time: f64,
+}
+
+/// What `cargo xtask run` writes besides the results JSON.
+#[derive(Clone, Debug, Default)]
+pub struct RunOptions<'a> {
+    /// No progress and no table.
+    pub quiet: bool,
+    /// A VTK time series into this folder.
+    pub vtk: Option<&'a Path>,
+    /// The final state image (every cell's velocity, every marker's state; the same bytes for
+    /// the same results on any number of ranks, see `mpfv_solver::distributed::state_image`).
+    pub state: Option<&'a Path>,
+}
+
+/// Prints the diagnostics table (unless `quiet`) and writes the results JSON.
+fn finish(out: &Path, result: &RunResult, quiet: bool) -> Result<(), String> {
+    if !quiet {
+        println!("{DIAGNOSTICS_HEADER}");
+        for d in &result.diagnostics {
+            println!("{}", diagnostics_row(d));
+        }
+        println!(
+            "{} steps in {:.2} s; results in {}",
+            result.steps,
+            result.wall_time,
+            out.display()
+        );
+    }
+    write_atomic(out, to_json(result).as_bytes()).map_err(|e| format!("{}: {e}", out.display()))
+}
+
+/// Whether this process was started by `mpirun` (Open MPI, MPICH or a PMIx launcher), and with
+/// how many ranks.
+pub fn mpirun_ranks() -> Option<usize> {
+    ["OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_SIZE"]
+        .iter()
+        .find_map(|v| std::env::var(v).ok())
+        .and_then(|s| s.parse().ok())
 }
 
 /// Loads a scene file with errors that name the file and the JSON path.
@@ -62,12 +120,8 @@ pub const DIAGNOSTICS_HEADER: &str = "    step     time (s)     dt (s)   marker 
 /// and writes `out` (JSON). With `vtk`, writes a VTK time series there at t = 0 and every output
 /// interval (see [`crate::vtk`]). A failing run still writes what it had, with the error (and,
 /// with `vtk`, a last frame of the state it stopped in).
-pub fn run_scene(
-    path: &Path,
-    out: &Path,
-    quiet: bool,
-    vtk: Option<&Path>,
-) -> Result<RunResult, String> {
+pub fn run_scene(path: &Path, out: &Path, opts: &RunOptions<'_>) -> Result<RunResult, String> {
+    let (quiet, vtk) = (opts.quiet, opts.vtk);
     let scene = load_scene(path)?;
     let mut guarded = crate::guard::Guarded::new(
         AnySimulation::new(&scene, &AnalyticFields)
@@ -158,21 +212,13 @@ pub fn run_scene(
         diagnostics: sim.history().to_vec(),
         error: err.clone(),
         last_good_file: last_good_file.clone(),
+        distributed: None,
     };
-    if !quiet {
-        println!("{DIAGNOSTICS_HEADER}");
-        for d in &result.diagnostics {
-            println!("{}", diagnostics_row(d));
-        }
-        println!(
-            "{} steps in {:.2} s; results in {}",
-            result.steps,
-            result.wall_time,
-            out.display()
-        );
+    if let Some(f) = opts.state {
+        let image = mpfv_solver::with_sim!(sim, s => mpfv_solver::distributed::state_image(s));
+        write_atomic(f, &image).map_err(|e| format!("{}: {e}", f.display()))?;
     }
-    write_atomic(out, to_json(&result).as_bytes())
-        .map_err(|e| format!("{}: {e}", out.display()))?;
+    finish(out, &result, quiet)?;
     match err {
         Some(e) => Err(format!(
             "the run stopped: {e} (diagnostics up to then are in {}{})",
@@ -180,6 +226,118 @@ pub fn run_scene(
             last_good_file
                 .map(|f| format!(", the last good state in {f}"))
                 .unwrap_or_default()
+        )),
+        None => Ok(result),
+    }
+}
+
+/// `mpirun -np N … run SCENE.json`: the scene split over the N ranks of MPI's world
+/// (`mpfv_solver::distributed`), progress and results from rank 0. The results JSON has the
+/// whole run's diagnostics and the decomposition; `opts.state` gets the final state image, the
+/// same bytes as a single-process run's where the results are bitwise. A failing run stops every
+/// rank at the same step and still writes what it had.
+#[cfg(feature = "mpi")]
+pub fn run_scene_mpi(path: &Path, out: &Path, opts: &RunOptions<'_>) -> Result<RunResult, String> {
+    let comm = mpfv_solver::mpi_comm::MpiComm::init()
+        .ok_or_else(|| "MPI was already initialised in this process".to_string())?;
+    let scene = load_scene(path)?;
+    if opts.vtk.is_some() || scene.output.vtk.is_some() {
+        return Err(format!(
+            "{}: VTK output is not available in distributed runs (drop --vtk and the scene's \
+             output.vtk, or run on one process)",
+            path.display()
+        ));
+    }
+    match scene.dimension {
+        1 => run_mpi_d::<1>(path, out, opts, &scene, comm),
+        2 => run_mpi_d::<2>(path, out, opts, &scene, comm),
+        3 => run_mpi_d::<3>(path, out, opts, &scene, comm),
+        d => Err(format!(
+            "{}: dimension {d} is not one of 1, 2, 3",
+            path.display()
+        )),
+    }
+}
+
+#[cfg(feature = "mpi")]
+fn run_mpi_d<const D: usize>(
+    path: &Path,
+    out: &Path,
+    opts: &RunOptions<'_>,
+    scene: &Scene,
+    comm: mpfv_solver::mpi_comm::MpiComm,
+) -> Result<RunResult, String> {
+    use mpfv_solver::distributed::{Comm, DistributedSimulation};
+    let valid = scene
+        .validate::<D>(&AnalyticFields)
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+    let cells: usize = valid.cells.iter().product();
+    let (ranks, root) = (comm.size(), comm.rank() == 0);
+    let quiet = opts.quiet || !root;
+    let mut sim = DistributedSimulation::new(valid, comm, None)
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+    let layout = sim.decomposition();
+    if !quiet {
+        println!(
+            "{}: {D}D, {cells} cells, {} markers, end time {} s, {ranks} ranks as {:?} (halo {})",
+            path.display(),
+            sim.history()[0].markers,
+            scene.end_time,
+            layout.dims,
+            layout.halo
+        );
+    }
+    let start = Instant::now();
+    let end = scene.end_time;
+    let mut last_print = Instant::now();
+    let res = sim.run(&mut |p| {
+        if !quiet && last_print.elapsed().as_secs_f64() > 0.5 {
+            last_print = Instant::now();
+            eprint!(
+                "\r  t = {:.4e} / {end:.4e} s  ({:5.1}%)  step {}   ",
+                p.time,
+                100.0 * p.time / end,
+                p.step
+            );
+            let _ = std::io::stderr().flush();
+        }
+    });
+    if !quiet {
+        eprintln!();
+    }
+    let err = res.err().map(|e| e.to_string());
+    let (cell_bytes_sent, marker_bytes_sent) = sim.bytes_sent();
+    let result = RunResult {
+        scene: path.display().to_string(),
+        cells,
+        markers: sim.history().last().map(|d| d.markers).unwrap_or(0),
+        steps: sim.steps(),
+        wall_time: start.elapsed().as_secs_f64(),
+        phases: sim.local().timings(),
+        diagnostics: sim.history().to_vec(),
+        error: err.clone(),
+        last_good_file: None,
+        distributed: Some(DistributedInfo {
+            ranks,
+            dims: layout.dims.to_vec(),
+            halo: layout.halo,
+            cell_bytes_sent,
+            marker_bytes_sent,
+            comm_time: sim.comm_time(),
+        }),
+    };
+    // Every rank takes part in assembling the image; rank 0 writes.
+    let image = opts.state.and_then(|_| sim.state_image());
+    if root {
+        if let (Some(f), Some(image)) = (opts.state, image) {
+            write_atomic(f, &image).map_err(|e| format!("{}: {e}", f.display()))?;
+        }
+        finish(out, &result, quiet)?;
+    }
+    match err {
+        Some(e) => Err(format!(
+            "the run stopped: {e} (diagnostics up to then are in {})",
+            out.display()
         )),
         None => Ok(result),
     }

@@ -1,0 +1,807 @@
+//! Distributed runs: the mesh split into blocks, one per rank, each run by an ordinary
+//! [`Simulation`] on its block and a halo, and made whole after every step by one exchange.
+//!
+//! # The decomposition
+//!
+//! The ranks form a Cartesian grid ([`Decomposition`]): each axis is cut into `dims[a]` nearly
+//! equal slabs, so rank `r` owns a box of cells. Its simulation runs on that box widened by
+//! `halo` cells towards every neighbour (a deep halo), with the whole mesh's origin, cell size
+//! and global cell indices ([`Mesh::part`]), so that every coordinate, every seeded marker and
+//! every stencil in the owned cells is computed from the same numbers as on the whole mesh.
+//!
+//! # One exchange per step
+//!
+//! Inside a step the halo is computed like any other cell, but its outer cells miss what lies
+//! beyond the block (the cut faces act as outflow faces, and markers leaving through them are
+//! dropped uncounted). The error this makes travels at most one stencil reach per phase, so it
+//! stays inside the halo for the whole step when the halo is deep enough ([`halo_depth`]: every
+//! phase's reach added up). After the step the owners overwrite it:
+//!
+//! 1. every rank drops the markers outside its owned cells;
+//! 2. axis by axis (so that edges and corners come along in the later axes), each rank sends
+//!    the `halo` layers of cells next to each neighbour — the state a step carries in a cell
+//!    ([`Simulation::pack_cell`]) and the markers in those cells, ghost markers in the
+//!    receiver's halo — and takes the neighbour's into its halo; markers that moved into a
+//!    neighbour's owned cells migrate this way too, since they are in its halo here;
+//! 3. the markers are sorted by cell again.
+//!
+//! Across a periodic face that is cut, the markers are sent shifted by the period.
+//!
+//! # Identical results
+//!
+//! Within a cell the markers keep the order they have on the whole mesh (the list is the whole
+//! list restricted to the block, sorted by the same stable sort), the time step is the largest
+//! signal speed over the owned cells and markers of all ranks (a maximum, exact), and the
+//! owned cells' arithmetic is the whole mesh's, so the state of every cell and marker is the same
+//! bit for bit as the single-process run — except next to a cut periodic face, where the halo's
+//! cells are computed one period away from the cells they copy (the coordinates differ by
+//! rounding, so the results do to about 1e-15 relative); [`Decomposition::new`] cuts non-periodic
+//! axes first. The diagnostics are sums over the owned cells of each rank added in rank order:
+//! the same to rounding (1e-12 relative), not bitwise, since the whole-mesh sums add in fixed
+//! chunks of the global order.
+//!
+//! Parts compute every cell (the active-cell skip of [`crate::active`] is per process and would
+//! differ in the halo; skipping changes no result, `tests/skip.rs`).
+//!
+//! The transport is a [`Comm`]: MPI (`MpiComm`, cargo feature `mpi`) or threads in one process
+//! ([`ThreadComm`], for the tests).
+
+use std::sync::mpsc::{channel, Receiver, Sender};
+use std::time::Instant;
+
+use crate::diagnostics::Diagnostics;
+use crate::error::SolverError;
+use crate::markers::{unravel_compact, Markers};
+use crate::mesh::{Mesh, Vector};
+use crate::scene::{Face, TimeIntegrator, ValidScene};
+use crate::simulation::{Progress, Simulation};
+
+/// What the ranks of a distributed run exchange: point-to-point byte messages and all-gathers.
+/// Every rank makes the same calls in the same order.
+pub trait Comm {
+    /// This rank, `0..size`.
+    fn rank(&self) -> usize;
+    /// Number of ranks.
+    fn size(&self) -> usize;
+    /// Sends `data` to rank `to` and receives the message rank `from` sends this rank (either
+    /// may be absent; both may be the same rank).
+    fn send_receive(&self, to: Option<usize>, data: &[u8], from: Option<usize>) -> Option<Vec<u8>>;
+    /// Every rank's `data`, in rank order, on every rank.
+    fn all_gather(&self, data: &[u8]) -> Vec<Vec<u8>>;
+}
+
+/// The largest `x` over all ranks (exact).
+pub fn all_max(comm: &dyn Comm, x: f64) -> f64 {
+    all_f64(comm, &[x])
+        .iter()
+        .map(|v| v[0])
+        .fold(f64::NEG_INFINITY, f64::max)
+}
+
+/// Every rank's values, in rank order.
+fn all_f64(comm: &dyn Comm, x: &[f64]) -> Vec<Vec<f64>> {
+    let mut w = Wire::default();
+    w.put_all(x.iter());
+    comm.all_gather(&w.0)
+        .iter()
+        .map(|b| {
+            let mut r = WireReader::new(b);
+            (0..x.len()).map(|_| r.get()).collect()
+        })
+        .collect()
+}
+
+/// Ranks as threads of one process, exchanging over channels: the distributed driver without an
+/// MPI library (the tests run it against the single-process run).
+pub struct ThreadComm {
+    rank: usize,
+    to: Vec<Sender<Vec<u8>>>,
+    from: Vec<Receiver<Vec<u8>>>,
+}
+
+impl ThreadComm {
+    /// `n` connected ranks, one per thread to move to.
+    pub fn group(n: usize) -> Vec<ThreadComm> {
+        let mut tx: Vec<Vec<Option<Sender<Vec<u8>>>>> = (0..n).map(|_| Vec::new()).collect();
+        let mut rx: Vec<Vec<Option<Receiver<Vec<u8>>>>> =
+            (0..n).map(|_| (0..n).map(|_| None).collect()).collect();
+        for (i, row) in tx.iter_mut().enumerate() {
+            for (j, rx_j) in rx.iter_mut().enumerate() {
+                let (s, r) = channel();
+                row.push(Some(s));
+                rx_j[i] = Some(r);
+                let _ = j;
+            }
+        }
+        tx.into_iter()
+            .zip(rx)
+            .enumerate()
+            .map(|(rank, (to, from))| ThreadComm {
+                rank,
+                to: to.into_iter().map(Option::unwrap).collect(),
+                from: from.into_iter().map(Option::unwrap).collect(),
+            })
+            .collect()
+    }
+
+    fn recv(&self, from: usize) -> Vec<u8> {
+        self.from[from]
+            .recv()
+            .unwrap_or_else(|_| panic!("rank {} lost rank {from}", self.rank))
+    }
+}
+
+impl Comm for ThreadComm {
+    fn rank(&self) -> usize {
+        self.rank
+    }
+
+    fn size(&self) -> usize {
+        self.to.len()
+    }
+
+    fn send_receive(&self, to: Option<usize>, data: &[u8], from: Option<usize>) -> Option<Vec<u8>> {
+        if let Some(t) = to {
+            // A peer that already stopped (after an error) no longer listens.
+            let _ = self.to[t].send(data.to_vec());
+        }
+        from.map(|f| self.recv(f))
+    }
+
+    fn all_gather(&self, data: &[u8]) -> Vec<Vec<u8>> {
+        for (r, t) in self.to.iter().enumerate() {
+            if r != self.rank {
+                let _ = t.send(data.to_vec());
+            }
+        }
+        (0..self.size())
+            .map(|r| {
+                if r == self.rank {
+                    data.to_vec()
+                } else {
+                    self.recv(r)
+                }
+            })
+            .collect()
+    }
+}
+
+/// A little-endian byte buffer of `f64`s.
+#[derive(Default)]
+pub struct Wire(pub Vec<u8>);
+
+impl Wire {
+    /// Appends one value.
+    #[inline]
+    pub fn put(&mut self, x: f64) {
+        self.0.extend_from_slice(&x.to_le_bytes());
+    }
+
+    /// Appends every value.
+    #[inline]
+    pub fn put_all<'a>(&mut self, xs: impl Iterator<Item = &'a f64>) {
+        for x in xs {
+            self.put(*x);
+        }
+    }
+}
+
+/// Reads a [`Wire`]'s values in order.
+pub struct WireReader<'a> {
+    bytes: &'a [u8],
+    at: usize,
+}
+
+impl<'a> WireReader<'a> {
+    /// A reader at the start of `bytes`.
+    pub fn new(bytes: &'a [u8]) -> Self {
+        Self { bytes, at: 0 }
+    }
+
+    /// The next value.
+    #[inline]
+    pub fn get(&mut self) -> f64 {
+        let b: [u8; 8] = self.bytes[self.at..self.at + 8]
+            .try_into()
+            .expect("8 bytes");
+        self.at += 8;
+        f64::from_le_bytes(b)
+    }
+
+    /// The next values into `xs`.
+    #[inline]
+    pub fn get_into<'b>(&mut self, xs: impl Iterator<Item = &'b mut f64>) {
+        for x in xs {
+            *x = self.get();
+        }
+    }
+
+    /// Whether every value was read.
+    pub fn done(&self) -> bool {
+        self.at == self.bytes.len()
+    }
+}
+
+/// The halo depth (cells) a step needs: the longest chain of stencils a step applies, so that
+/// what the cut faces get wrong (the transfer misses the markers beyond them, the ghosts beyond
+/// them are outflow copies) never reaches an owned cell before the exchange. In cells from the
+/// cut: the transfer's neighbour blocks (`transfer_reach`), the void band's classification (2),
+/// the reconstruction of the residual (2), the velocity extension into the band (2), the
+/// gradient and its extension (1 + 2), the markers' interpolation stencil (1) and their motion
+/// within the step (under one cell at C ≤ 1). `verlet` starts from exchanged mesh fields but adds
+/// a second residual after its drift: residual (2), extension (2), gradient (3), markers (2),
+/// transfer, band (2), residual (2), extension (2). `tests/distributed.rs` finds the results
+/// differ with a shallower halo.
+pub fn halo_depth(integrator: TimeIntegrator, transfer_reach: usize) -> usize {
+    match integrator {
+        TimeIntegrator::Ab2 => transfer_reach + 2 + 2 + 2 + 3 + 2,
+        TimeIntegrator::Verlet => 2 + 2 + 3 + 2 + transfer_reach + 2 + 2 + 2,
+    }
+}
+
+/// How the ranks split the mesh: `dims[a]` slabs along axis `a` (rank `r` at grid coordinates
+/// `r = c0 + dims0 (c1 + dims1 c2)`), with `halo` cells of halo.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Decomposition<const D: usize> {
+    /// Ranks along each axis.
+    pub dims: [usize; D],
+    /// Halo depth (cells).
+    pub halo: usize,
+}
+
+impl<const D: usize> Decomposition<D> {
+    /// The grid for `ranks` ranks: each prime factor of `ranks` (largest first) cuts the axis
+    /// whose parts are then longest, a non-periodic axis whenever one has parts at least as
+    /// long as `2 halo` after the cut (bitwise results, see the module doc), so that every part
+    /// keeps at least `halo` cells along a cut axis. An error when the mesh is too small.
+    pub fn new(
+        cells: [usize; D],
+        periodic: [bool; D],
+        ranks: usize,
+        halo: usize,
+    ) -> Result<Self, String> {
+        if ranks == 0 {
+            return Err("a distributed run needs at least one rank".into());
+        }
+        let mut primes = Vec::new();
+        let mut m = ranks;
+        let mut f = 2;
+        while m > 1 {
+            while m.is_multiple_of(f) {
+                primes.push(f);
+                m /= f;
+            }
+            f += 1;
+        }
+        primes.reverse();
+        let mut dims = [1usize; D];
+        for p in primes {
+            let part = |a: usize| cells[a] / (dims[a] * p);
+            let longest = |pred: &dyn Fn(usize) -> bool| {
+                (0..D)
+                    .filter(|&a| pred(a))
+                    .max_by_key(|&a| (part(a), a))
+                    .filter(|&a| part(a) >= halo.max(1))
+            };
+            let axis = longest(&|a| !periodic[a] && part(a) >= 2 * halo)
+                .or_else(|| longest(&|_| true))
+                .ok_or_else(|| {
+                    format!(
+                        "the mesh ({cells:?} cells) is too small for {ranks} ranks: every part \
+                         needs at least {halo} cells (the halo depth) along a cut axis"
+                    )
+                })?;
+            dims[axis] *= p;
+        }
+        Ok(Self { dims, halo })
+    }
+
+    /// Grid coordinates of `rank`.
+    fn coords(&self, rank: usize) -> [usize; D] {
+        let mut rem = rank;
+        std::array::from_fn(|a| {
+            let c = rem % self.dims[a];
+            rem /= self.dims[a];
+            c
+        })
+    }
+
+    /// Rank at grid coordinates `c`.
+    fn rank_of(&self, c: [usize; D]) -> usize {
+        let (mut r, mut s) = (0, 1);
+        for a in 0..D {
+            r += c[a] * s;
+            s *= self.dims[a];
+        }
+        r
+    }
+}
+
+/// One rank's block: the cells it owns and its neighbours.
+#[derive(Clone, Debug)]
+struct Part<const D: usize> {
+    /// Halo cells below and above the owned ones per axis (0 at a face of the whole mesh).
+    halo: [[usize; 2]; D],
+    /// Owned cells per axis.
+    owned_n: [usize; D],
+    /// The neighbour rank below and above per axis.
+    neighbour: [[Option<usize>; 2]; D],
+    /// Whether that neighbour is across a periodic face (markers sent to it shift by the period).
+    wraps: [[bool; 2]; D],
+}
+
+/// A distributed run: this rank's part of the whole simulation.
+pub struct DistributedSimulation<const D: usize, C: Comm> {
+    sim: Simulation<D>,
+    comm: C,
+    layout: Decomposition<D>,
+    part: Part<D>,
+    /// Cells of the whole mesh per axis.
+    global_n: [usize; D],
+    /// Bytes this rank sent in halo exchanges (cells, markers).
+    sent: (u64, u64),
+    /// Wall time in the exchanges and reductions (s).
+    comm_time: f64,
+}
+
+impl<const D: usize, C: Comm> DistributedSimulation<D, C> {
+    /// This rank's part of `scene`, split over `comm`'s ranks with the halo depth `halo` (the
+    /// scheme's [`halo_depth`] when `None`), seeded and made whole by a first exchange.
+    pub fn new(scene: ValidScene<D>, comm: C, halo: Option<usize>) -> Result<Self, String> {
+        let periodic: [bool; D] =
+            std::array::from_fn(|a| matches!(scene.faces[a][0], Face::Periodic));
+        let reach = crate::transfer::block_reach(&scene);
+        let halo = halo.unwrap_or_else(|| halo_depth(scene.scheme.time_integrator, reach));
+        let layout = Decomposition::new(scene.cells, periodic, comm.size(), halo)?;
+        let c = layout.coords(comm.rank());
+        let n = scene.cells;
+        let mut part = Part {
+            halo: [[0; 2]; D],
+            owned_n: [0; D],
+            neighbour: [[None; 2]; D],
+            wraps: [[false; 2]; D],
+        };
+        let mut owned_lo = [0usize; D];
+        for a in 0..D {
+            let k = layout.dims[a];
+            owned_lo[a] = c[a] * n[a] / k;
+            part.owned_n[a] = (c[a] + 1) * n[a] / k - owned_lo[a];
+            if k == 1 {
+                continue;
+            }
+            for side in 0..2 {
+                let at_face = if side == 0 { c[a] == 0 } else { c[a] + 1 == k };
+                if at_face && !periodic[a] {
+                    continue;
+                }
+                let mut nc = c;
+                nc[a] = if side == 0 {
+                    (c[a] + k - 1) % k
+                } else {
+                    (c[a] + 1) % k
+                };
+                part.neighbour[a][side] = Some(layout.rank_of(nc));
+                part.wraps[a][side] = at_face;
+                part.halo[a][side] = halo;
+            }
+        }
+        let h = scene.cell_size();
+        let offset: [isize; D] =
+            std::array::from_fn(|a| owned_lo[a] as isize - part.halo[a][0] as isize);
+        let local_n: [usize; D] =
+            std::array::from_fn(|a| part.owned_n[a] + part.halo[a][0] + part.halo[a][1]);
+        let mesh = Mesh::part(n, scene.domain_min, h, offset, local_n);
+        let mut local = scene.clone();
+        local.cells = local_n;
+        let mut cuts = [[false; 2]; D];
+        for a in 0..D {
+            for side in 0..2 {
+                if part.neighbour[a][side].is_none() {
+                    continue;
+                }
+                cuts[a][side] = true;
+                local.faces[a][side] = Face::Outflow;
+                if side == 0 {
+                    local.domain_min[a] = mesh.face_lo(a);
+                } else {
+                    local.domain_max[a] = mesh.face_hi(a);
+                }
+            }
+        }
+        let owned: Vec<bool> = (0..mesh.num_cells())
+            .map(|k| {
+                let idx = unravel_compact(&mesh, k);
+                (0..D).all(|a| {
+                    idx[a] >= part.halo[a][0] && idx[a] < part.halo[a][0] + part.owned_n[a]
+                })
+            })
+            .collect();
+        let sim = Simulation::build(local, mesh, Some(owned), cuts);
+        let mut this = Self {
+            sim,
+            comm,
+            layout,
+            part,
+            global_n: n,
+            sent: (0, 0),
+            comm_time: 0.0,
+        };
+        this.exchange();
+        let speed = all_max(&this.comm, this.sim.signal_speed());
+        this.sim.set_signal_speed(speed, true);
+        let d = this.diagnostics(0.0);
+        this.sim.push_history(d);
+        Ok(this)
+    }
+
+    /// This rank's simulation (its part and halo).
+    pub fn local(&self) -> &Simulation<D> {
+        &self.sim
+    }
+
+    /// The decomposition.
+    pub fn decomposition(&self) -> Decomposition<D> {
+        self.layout
+    }
+
+    /// The transport.
+    pub fn comm(&self) -> &C {
+        &self.comm
+    }
+
+    /// Bytes this rank sent in the halo exchanges so far: (cell state, markers).
+    pub fn bytes_sent(&self) -> (u64, u64) {
+        self.sent
+    }
+
+    /// Wall time this rank spent exchanging and reducing (s).
+    pub fn comm_time(&self) -> f64 {
+        self.comm_time
+    }
+
+    /// The whole run's diagnostics history (the same on every rank).
+    pub fn history(&self) -> &[Diagnostics] {
+        self.sim.history()
+    }
+
+    /// Steps taken.
+    pub fn steps(&self) -> u64 {
+        self.sim.steps()
+    }
+
+    /// Simulated time (s).
+    pub fn time(&self) -> f64 {
+        self.sim.time()
+    }
+
+    /// Runs to the scene's end time.
+    pub fn run(&mut self, progress: &mut dyn FnMut(&Progress)) -> Result<(), SolverError> {
+        let end = self.sim.scene().end_time;
+        self.advance_to(end, progress)
+    }
+
+    /// Advances to `target` (s) with the steps [`Simulation::advance_to`] takes. Every rank
+    /// stops at the same step when one fails: that rank returns its error, the others
+    /// [`SolverError::Distributed`] naming it.
+    pub fn advance_to(
+        &mut self,
+        target: f64,
+        progress: &mut dyn FnMut(&Progress),
+    ) -> Result<(), SolverError> {
+        // Δt and the output times follow from the time and the global signal speed, the same on
+        // every rank, so every rank takes the same steps.
+        while let Some((dt, next_output)) = self.sim.plan_step(target)? {
+            let t = self.sim.time();
+            let result = self.sim.step(dt);
+            self.agree(&result)?;
+            self.exchange();
+            let tc = Instant::now();
+            let speed = all_max(&self.comm, self.sim.signal_speed());
+            self.comm_time += tc.elapsed().as_secs_f64();
+            self.sim.set_signal_speed(speed, false);
+            let result = self.sim.check_runaway(t);
+            self.agree(&result)?;
+            if self.sim.output_due(target, next_output) {
+                let td = Instant::now();
+                let d = self.diagnostics(dt);
+                self.sim.push_history(d);
+                self.sim.add_diagnostics_time(td.elapsed().as_secs_f64());
+            }
+            progress(&Progress {
+                step: self.sim.steps(),
+                time: self.sim.time(),
+                target,
+                dt,
+            });
+        }
+        Ok(())
+    }
+
+    /// Whether every rank succeeded; else the lowest failing rank's error on every rank.
+    fn agree(&self, result: &Result<(), SolverError>) -> Result<(), SolverError> {
+        let msg = match result {
+            Ok(()) => Vec::new(),
+            Err(e) => e.to_string().into_bytes(),
+        };
+        let all = self.comm.all_gather(&msg);
+        match all.iter().position(|m| !m.is_empty()) {
+            None => Ok(()),
+            Some(_) if result.is_err() => result.clone(),
+            Some(rank) => Err(SolverError::Distributed {
+                rank,
+                message: String::from_utf8_lossy(&all[rank]).into_owned(),
+            }),
+        }
+    }
+
+    /// The whole mesh's diagnostics: each rank's over its owned cells and markers, combined in
+    /// rank order.
+    fn diagnostics(&mut self, dt: f64) -> Diagnostics {
+        let tc = Instant::now();
+        let mut d = self.sim.diagnostics_now(dt);
+        let mut x = vec![
+            d.markers as f64,
+            d.marker_mass,
+            d.mesh_mass,
+            d.kinetic_energy,
+            d.strain_energy,
+            d.inflow_mass,
+            d.outflow_mass,
+            d.min_j,
+            d.max_j,
+            d.max_speed,
+        ];
+        x.extend(&d.momentum);
+        let all = all_f64(&self.comm, &x);
+        let sum = |i: usize| all.iter().fold(0.0, |acc, v| acc + v[i]);
+        let min = |i: usize| all.iter().fold(f64::INFINITY, |acc, v| acc.min(v[i]));
+        let max = |i: usize| all.iter().fold(f64::NEG_INFINITY, |acc, v| acc.max(v[i]));
+        d.markers = sum(0) as usize;
+        d.marker_mass = sum(1);
+        d.mesh_mass = sum(2);
+        d.kinetic_energy = sum(3);
+        d.strain_energy = sum(4);
+        d.inflow_mass = sum(5);
+        d.outflow_mass = sum(6);
+        d.min_j = min(7);
+        d.max_j = max(8);
+        d.max_speed = max(9);
+        for (a, m) in d.momentum.iter_mut().enumerate() {
+            *m = sum(10 + a);
+        }
+        self.comm_time += tc.elapsed().as_secs_f64();
+        d
+    }
+
+    /// The exchange after a step (see the module doc).
+    fn exchange(&mut self) {
+        let tc = Instant::now();
+        let halo = self.layout.halo;
+        // 1. Only the owned cells' markers stay.
+        {
+            let sim = &mut self.sim;
+            let remove: Vec<bool> = {
+                let (mesh, m) = (sim.mesh(), sim.markers());
+                m.x.iter()
+                    .map(|x| !sim.owns_cell(mesh.compact(mesh.cell_of(x))))
+                    .collect()
+            };
+            sim.markers_mut().remove_flagged(&remove);
+        }
+        // 2. Axis by axis, towards the lower neighbour and then the upper one.
+        for a in 0..D {
+            if self.layout.dims[a] == 1 {
+                continue;
+            }
+            let (lo, n) = (self.part.halo[a][0], self.part.owned_n[a]);
+            for dir in 0..2 {
+                let to = self.part.neighbour[a][dir];
+                let from = self.part.neighbour[a][1 - dir];
+                // The owned layers next to `to`, and the halo layers `from` fills.
+                let send = if dir == 0 {
+                    lo..lo + halo
+                } else {
+                    lo + n - halo..lo + n
+                };
+                let recv = if dir == 0 {
+                    lo + n..lo + n + halo
+                } else {
+                    lo.saturating_sub(halo)..lo
+                };
+                let mut cells = Wire::default();
+                let mut markers = Wire::default();
+                if to.is_some() {
+                    let mesh = self.sim.mesh();
+                    let slab: Vec<usize> = (0..mesh.num_cells())
+                        .filter(|&k| send.contains(&unravel_compact(mesh, k)[a]))
+                        .collect();
+                    for &k in &slab {
+                        self.sim.pack_cell(k, &mut cells);
+                    }
+                    // Sent below across the lower periodic face: the receiver's halo is a
+                    // period up; and the other way round.
+                    let shift = match (self.part.wraps[a][dir], dir) {
+                        (false, _) => 0.0,
+                        (true, 0) => 1.0,
+                        (true, _) => -1.0,
+                    } * mesh.h[a]
+                        * self.global_n[a] as f64;
+                    pack_markers(mesh, self.sim.markers(), a, &send, a, shift, &mut markers);
+                }
+                self.sent.0 += cells.0.len() as u64;
+                self.sent.1 += markers.0.len() as u64;
+                let mut message = (cells.0.len() as u64).to_le_bytes().to_vec();
+                message.extend_from_slice(&cells.0);
+                message.extend_from_slice(&markers.0);
+                if let Some(got) = self.comm.send_receive(to, &message, from) {
+                    let split =
+                        8 + u64::from_le_bytes(got[..8].try_into().expect("8 bytes")) as usize;
+                    let mut r = WireReader::new(&got[8..split]);
+                    let slab: Vec<usize> = {
+                        let mesh = self.sim.mesh();
+                        (0..mesh.num_cells())
+                            .filter(|&k| recv.contains(&unravel_compact(mesh, k)[a]))
+                            .collect()
+                    };
+                    for &k in &slab {
+                        self.sim.unpack_cell(k, &mut r);
+                    }
+                    debug_assert!(r.done(), "halo slab sizes agree");
+                    unpack_markers(self.sim.markers_mut(), &got[split..]);
+                }
+            }
+        }
+        // 3. Cells and cell starts for the new list.
+        self.sim.resort_markers();
+        self.comm_time += tc.elapsed().as_secs_f64();
+    }
+
+    /// The state image of the whole run ([`state_image`]'s bytes), assembled on rank 0 (`None`
+    /// on the others).
+    pub fn state_image(&self) -> Option<Vec<u8>> {
+        let mine = local_records(&self.sim);
+        let all = self.comm.all_gather(&mine);
+        (self.comm.rank() == 0).then(|| assemble_image(&self.sim, self.global_n, &all))
+    }
+}
+
+/// Appends the markers in cells whose index on axis `a` is in `layers` (list order) with their
+/// position on `shift_axis` shifted by `shift`.
+fn pack_markers<const D: usize>(
+    mesh: &Mesh<D>,
+    m: &Markers<D>,
+    a: usize,
+    layers: &std::ops::Range<usize>,
+    shift_axis: usize,
+    shift: f64,
+    out: &mut Wire,
+) {
+    for i in 0..m.len() {
+        if !layers.contains(&mesh.cell_of(&m.x[i])[a]) {
+            continue;
+        }
+        let mut x = m.x[i];
+        if shift != 0.0 {
+            x[shift_axis] += shift;
+        }
+        put_marker(m, i, &x, out);
+    }
+}
+
+/// Marker `i`'s state with position `x`.
+fn put_marker<const D: usize>(m: &Markers<D>, i: usize, x: &Vector<D>, out: &mut Wire) {
+    out.put_all(x.iter());
+    out.put_all(m.X[i].iter());
+    out.put_all(m.F[i].iter());
+    out.put(m.V0[i]);
+    out.put(m.volume[i]);
+    out.put(f64::from(m.material[i]));
+    out.put(m.rho[i]);
+    out.put_all(m.sigma[i].iter());
+    out.put(m.c[i]);
+}
+
+/// Appends the markers [`pack_markers`] wrote (exactly as sent: nothing is recomputed).
+fn unpack_markers<const D: usize>(m: &mut Markers<D>, bytes: &[u8]) {
+    let mut r = WireReader::new(bytes);
+    while !r.done() {
+        let mut x = Vector::<D>::zeros();
+        r.get_into(x.iter_mut());
+        let mut xr = Vector::<D>::zeros();
+        r.get_into(xr.iter_mut());
+        let mut f = nalgebra::Matrix3::<f64>::zeros();
+        r.get_into(f.iter_mut());
+        m.x.push(x);
+        m.X.push(xr);
+        m.F.push(f);
+        m.V0.push(r.get());
+        m.volume.push(r.get());
+        m.material.push(r.get() as u16);
+        m.rho.push(r.get());
+        let mut s = crate::mesh::Tensor::<D>::zeros();
+        r.get_into(s.iter_mut());
+        m.sigma.push(s);
+        m.c.push(r.get());
+        m.cell.push(0);
+    }
+}
+
+/// A simulation's owned state as records: per owned cell its global compact index and velocity,
+/// per marker in an owned cell (by position) its global cell and state, in list order.
+fn local_records<const D: usize>(sim: &Simulation<D>) -> Vec<u8> {
+    let (mesh, m) = (sim.mesh(), sim.markers());
+    let v = sim.cell_velocities();
+    let mut w = Wire::default();
+    let cells: Vec<usize> = (0..mesh.num_cells())
+        .filter(|&k| sim.owns_cell(k))
+        .collect();
+    w.put(cells.len() as f64);
+    for &k in &cells {
+        w.put(mesh.global_compact(unravel_compact(mesh, k)) as f64);
+        w.put_all(v[k].iter());
+    }
+    for i in 0..m.len() {
+        let k = mesh.compact(mesh.cell_of(&m.x[i]));
+        if sim.owns_cell(k) {
+            w.put(mesh.global_compact(unravel_compact(mesh, k)) as f64);
+            put_marker(m, i, &m.x[i], &mut w);
+        }
+    }
+    w.0
+}
+
+/// Values per marker record after its cell index.
+fn marker_record_len<const D: usize>() -> usize {
+    2 * D + 9 + 5 + D * D
+}
+
+/// The state image from every rank's records: a text header line, then every cell's velocity
+/// (global compact order) and every marker's state (by global cell, list order within a cell),
+/// little-endian `f64`s.
+fn assemble_image<const D: usize>(
+    sim: &Simulation<D>,
+    global_n: [usize; D],
+    parts: &[Vec<u8>],
+) -> Vec<u8> {
+    let total: usize = global_n.iter().product();
+    let mut v = vec![0.0; total * D];
+    let mut markers: Vec<(usize, usize, usize, Vec<f64>)> = Vec::new();
+    let rl = marker_record_len::<D>();
+    for (rank, bytes) in parts.iter().enumerate() {
+        let mut r = WireReader::new(bytes);
+        let nc = r.get() as usize;
+        for _ in 0..nc {
+            let g = r.get() as usize;
+            r.get_into(v[g * D..(g + 1) * D].iter_mut());
+        }
+        let mut i = 0;
+        while !r.done() {
+            let g = r.get() as usize;
+            let rec: Vec<f64> = (0..rl).map(|_| r.get()).collect();
+            markers.push((g, rank, i, rec));
+            i += 1;
+        }
+    }
+    markers.sort_by_key(|m| (m.0, m.1, m.2));
+    let mut out = format!(
+        "mpfv-state 1 dimension {D} cells {global_n:?} markers {} step {} time {:?}\n",
+        markers.len(),
+        sim.steps(),
+        sim.time()
+    )
+    .into_bytes();
+    let mut w = Wire::default();
+    w.put_all(v.iter());
+    for (_, _, _, rec) in &markers {
+        w.put_all(rec.iter());
+    }
+    out.extend_from_slice(&w.0);
+    out
+}
+
+/// The state image of a single-process run: the same bytes as
+/// [`DistributedSimulation::state_image`] of the same run on any number of ranks when the
+/// results are bitwise the same.
+pub fn state_image<const D: usize>(sim: &Simulation<D>) -> Vec<u8> {
+    assemble_image(sim, sim.mesh().n, &[local_records(sim)])
+}

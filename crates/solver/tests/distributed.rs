@@ -1,0 +1,294 @@
+//! A distributed run gives the single-process run's results: the same scene on 1, 2 and 4 ranks
+//! (threads exchanging over channels, [`ThreadComm`]: the driver MPI runs, without the MPI
+//! library) against `Simulation::run`. The state image — every cell's velocity and every
+//! marker's full state — is compared byte for byte where no periodic axis is cut, and to 1e-12
+//! relative where one is (the halo then sits a period away from the cells it copies, see
+//! `mpfv_solver::distributed`); the diagnostics to 1e-12 relative (sums in another order).
+//! A halo shallower than the scheme needs is caught: the same comparison then fails.
+
+use mpfv_solver::distributed::{state_image, Decomposition, DistributedSimulation, ThreadComm};
+
+use mpfv_solver::{Diagnostics, NoFields, Scene, Simulation, ValidScene};
+
+mod common;
+use common::scene_file;
+
+/// The serial run's image and history.
+fn serial<const D: usize>(scene: &ValidScene<D>) -> (Vec<u8>, Vec<Diagnostics>) {
+    let mut sim = Simulation::new(scene.clone());
+    sim.run(&mut |_| {}).expect("serial run");
+    (state_image(&sim), sim.history().to_vec())
+}
+
+/// The run on `ranks` threads: rank 0's image, its history and the decomposition.
+fn distributed<const D: usize>(
+    scene: &ValidScene<D>,
+    ranks: usize,
+    halo: Option<usize>,
+) -> (Vec<u8>, Vec<Diagnostics>, Decomposition<D>) {
+    let handles: Vec<_> = ThreadComm::group(ranks)
+        .into_iter()
+        .map(|comm| {
+            let scene = scene.clone();
+            std::thread::spawn(move || {
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(1)
+                    .build()
+                    .unwrap();
+                pool.install(|| {
+                    let mut d = DistributedSimulation::new(scene, comm, halo).expect("parts");
+                    d.run(&mut |_| {}).expect("distributed run");
+                    (d.state_image(), d.history().to_vec(), d.decomposition())
+                })
+            })
+        })
+        .collect();
+    let mut out = None;
+    for h in handles {
+        let (image, history, layout) = h.join().expect("rank thread");
+        if let Some(image) = image {
+            out = Some((image, history, layout));
+        }
+    }
+    out.expect("rank 0 assembles the image")
+}
+
+/// The image's values after the header, as f64.
+fn values(image: &[u8]) -> (&[u8], Vec<f64>) {
+    let end = image.iter().position(|&b| b == b'\n').unwrap() + 1;
+    let v = image[end..]
+        .chunks_exact(8)
+        .map(|c| f64::from_le_bytes(c.try_into().unwrap()))
+        .collect();
+    (&image[..end], v)
+}
+
+/// How the distributed run differs from the serial one: `None` if bitwise, else the largest
+/// relative difference (the images must have the same header: sizes, steps, time).
+fn image_difference(a: &[u8], b: &[u8], name: &str) -> Option<f64> {
+    let ((ha, va), (hb, vb)) = (values(a), values(b));
+    assert_eq!(
+        String::from_utf8_lossy(ha),
+        String::from_utf8_lossy(hb),
+        "{name}: the same cells, markers, steps and time"
+    );
+    if a == b {
+        return None;
+    }
+    let scale = va.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+    Some(
+        va.iter()
+            .zip(&vb)
+            .map(|(x, y)| (x - y).abs() / scale)
+            .fold(0.0, f64::max),
+    )
+}
+
+/// The diagnostics agree: Δt and the extrema bitwise (with `exact`), the sums to 1e-12.
+fn assert_same_diagnostics(a: &[Diagnostics], b: &[Diagnostics], name: &str, exact: bool) {
+    assert_eq!(a.len(), b.len(), "{name}: output times");
+    for (x, y) in a.iter().zip(b) {
+        assert_eq!((x.step, x.markers), (y.step, y.markers), "{name}");
+        let close = |p: f64, q: f64, what: &str| {
+            let s = p.abs().max(q.abs()).max(1e-300);
+            assert!(
+                (p - q).abs() <= 1e-12 * s,
+                "{name}: {what} {p:e} against {q:e} at step {}",
+                x.step
+            );
+        };
+        let extremum = |p: f64, q: f64, what: &str| {
+            if exact {
+                assert_eq!(
+                    p.to_bits(),
+                    q.to_bits(),
+                    "{name}: {what} at step {}",
+                    x.step
+                );
+            } else {
+                close(p, q, what);
+            }
+        };
+        close(x.marker_mass, y.marker_mass, "marker mass");
+        close(x.mesh_mass, y.mesh_mass, "mesh mass");
+        close(x.kinetic_energy, y.kinetic_energy, "kinetic energy");
+        close(x.strain_energy, y.strain_energy, "strain energy");
+        close(x.inflow_mass, y.inflow_mass, "inflow mass");
+        close(x.outflow_mass, y.outflow_mass, "outflow mass");
+        extremum(x.dt, y.dt, "Δt");
+        extremum(x.min_j, y.min_j, "min J");
+        extremum(x.max_j, y.max_j, "max J");
+        extremum(x.max_speed, y.max_speed, "max speed");
+        let pscale = x
+            .momentum
+            .iter()
+            .chain(&y.momentum)
+            .fold(0.0_f64, |m, p| m.max(p.abs()));
+        for (p, q) in x.momentum.iter().zip(&y.momentum) {
+            assert!(
+                (p - q).abs() <= 1e-12 * pscale.max(x.kinetic_energy.abs().sqrt()),
+                "{name}: momentum {p:e} against {q:e}"
+            );
+        }
+    }
+}
+
+/// The image differences on each number of ranks (`None`: bitwise), the diagnostics checked.
+fn check<const D: usize>(name: &str, scene: &Scene, ranks: &[usize]) -> Vec<Option<f64>> {
+    let valid = scene.validate::<D>(&NoFields).expect("scene");
+    let (image, history) = serial(&valid);
+    ranks
+        .iter()
+        .map(|&n| {
+            let (img, hist, layout) = distributed(&valid, n, None);
+            let label = format!("{name} on {n} ranks ({:?})", layout.dims);
+            let diff = image_difference(&image, &img, &label);
+            assert_same_diagnostics(&history, &hist, &label, diff.is_none());
+            eprintln!("{label}: {diff:?}");
+            diff
+        })
+        .collect()
+}
+
+/// A ball flying through a box (2D, slip walls, or periodic on every face), crossing the
+/// middle of both axes, so that its markers migrate between the ranks of a 2×2 grid.
+fn flying_ball(scheme: serde_json::Value, periodic: bool) -> Scene {
+    let face = if periodic { "periodic" } else { "slip" };
+    let j = serde_json::json!({
+        "dimension": 2,
+        "domain": { "min": [0.0, 0.0], "max": [1.0, 0.75], "cells": [64, 48] },
+        "boundaries": { "x_min": face, "x_max": face, "y_min": face, "y_max": face },
+        "bodies": [{ "shape": { "ball": { "centre": [0.32, 0.26], "radius": 0.12 } },
+                     "material": { "E": 1.0e6, "nu": 0.3, "rho0": 1000.0 },
+                     "velocity": [30.0, 12.0] }],
+        "scheme": scheme,
+        "end_time": 0.01
+    });
+    Scene::from_json(&j.to_string()).expect("flying ball scene")
+}
+
+fn improved() -> serde_json::Value {
+    serde_json::json!({
+        "time_integrator": "verlet", "reconstruction": "van_leer",
+        "rusanov_speed": "advective_plus_sound", "transfer": { "fit": "linear" }
+    })
+}
+
+/// Walls, a clamped region, bodies in void, markers migrating between ranks, the paper's scheme
+/// and the improved one, every density handling: bitwise on 1, 2 and 4 ranks.
+#[test]
+fn non_periodic_scenes_are_bitwise_on_1_2_4_ranks() {
+    let mut cases = vec![
+        (
+            "2D block in void",
+            scene_file("bench_block_2d.json", Some(32), Some(0.002)),
+        ),
+        (
+            "2D cantilever",
+            scene_file("cantilever_2d.json", Some(48), Some(0.002)),
+        ),
+        ("flying ball", flying_ball(serde_json::json!({}), false)),
+        ("flying ball, improved", flying_ball(improved(), false)),
+    ];
+    for density in ["nonconservative", "incompressible", "mesh_density"] {
+        cases.push((
+            density,
+            flying_ball(serde_json::json!({ "density": density }), false),
+        ));
+    }
+    for (name, scene) in &cases {
+        let diffs = check::<2>(name, scene, &[1, 2, 4]);
+        assert!(
+            diffs.iter().all(Option::is_none),
+            "{name}: not bitwise: {diffs:?}"
+        );
+    }
+    let block = scene_file("bench_block_3d.json", Some(28), Some(0.002));
+    let diffs = check::<3>("3D block in void", &block, &[2, 4]);
+    assert!(
+        diffs.iter().all(Option::is_none),
+        "3D: not bitwise: {diffs:?}"
+    );
+}
+
+/// Periodic on every face (a cut periodic axis): the same to 1e-12 relative.
+#[test]
+fn periodic_scenes_agree_to_rounding_on_2_4_ranks() {
+    for (name, scene) in [
+        (
+            "periodic flying ball",
+            flying_ball(serde_json::json!({}), true),
+        ),
+        (
+            "periodic flying ball, improved",
+            flying_ball(improved(), true),
+        ),
+    ] {
+        for d in check::<2>(name, &scene, &[2, 4]) {
+            assert!(d.unwrap_or(0.0) < 1e-12, "{name}: {d:?}");
+        }
+    }
+}
+
+/// The comparison can fail: with a halo shallower than the scheme's reach the results differ
+/// (the first depth that gives bitwise results is printed, for the record).
+#[test]
+fn a_shallower_halo_changes_the_results() {
+    for (name, scene) in [
+        ("flying ball", flying_ball(serde_json::json!({}), false)),
+        ("flying ball, improved", flying_ball(improved(), false)),
+    ] {
+        let valid = scene.validate::<2>(&NoFields).expect("scene");
+        let (image, _) = serial(&valid);
+        let differs = |halo: usize| {
+            let (img, _, _) = distributed(&valid, 2, Some(halo));
+            image_difference(&image, &img, name).is_some()
+        };
+        assert!(differs(1), "{name}: a one-cell halo changes the results");
+        let first_bitwise = (2..=32).find(|&h| !differs(h));
+        eprintln!("{name}: bitwise from a halo of {first_bitwise:?} cells");
+    }
+}
+
+/// A run that fails stops every rank at the step the single-process run stops at: the failing
+/// rank with its error (where and when, the cell by its global index), the others naming it.
+#[test]
+fn a_failing_rank_stops_every_rank_at_the_same_step() {
+    let scene = flying_ball(serde_json::json!({ "cfl": 2.0 }), false);
+    let valid = scene.validate::<2>(&NoFields).expect("scene");
+    let mut sim = Simulation::new(valid.clone());
+    let serial = sim.run(&mut |_| {}).expect_err("C = 2 diverges");
+    let when = serial.to_string();
+    let when = &when[..when.find(" s:").expect("step and time")];
+    let handles: Vec<_> = ThreadComm::group(2)
+        .into_iter()
+        .map(|comm| {
+            let valid = valid.clone();
+            std::thread::spawn(move || {
+                let mut d = DistributedSimulation::new(valid, comm, None).expect("parts");
+                let e = d.run(&mut |_| {}).expect_err("diverges on some rank");
+                (d.steps(), e)
+            })
+        })
+        .collect();
+    let results: Vec<_> = handles.into_iter().map(|h| h.join().unwrap()).collect();
+    let mut own = 0;
+    for (rank, (steps, e)) in results.iter().enumerate() {
+        assert_eq!(
+            *steps,
+            sim.steps(),
+            "rank {rank} stopped at the serial run's step"
+        );
+        let text = e.to_string();
+        assert!(
+            text.contains(when),
+            "rank {rank}: {text} (serial: {serial})"
+        );
+        if e.kind() != "distributed" {
+            own += 1;
+            assert_eq!(e.kind(), serial.kind(), "rank {rank}: {e}");
+        }
+    }
+    eprintln!("serial: {serial}\nranks: {results:?}");
+    assert!(own >= 1, "a rank reported its own failure: {results:?}");
+}
