@@ -126,6 +126,23 @@ enum Command {
         #[arg(long, value_name = "FILE")]
         state: Option<PathBuf>,
     },
+    /// Compare two runs of one scene (say one process and `mpirun -np N`): their diagnostics to
+    /// a tolerance and, with --states, their state images (bitwise with --bitwise).
+    CompareRuns {
+        /// Results JSON of the first run.
+        a: PathBuf,
+        /// Results JSON of the second run.
+        b: PathBuf,
+        /// The runs' state images (`run --state`), first and second.
+        #[arg(long, num_args = 2, value_names = ["A_STATE", "B_STATE"])]
+        states: Option<Vec<PathBuf>>,
+        /// The state images must be the same bytes.
+        #[arg(long)]
+        bitwise: bool,
+        /// Relative tolerance (to the largest magnitude of each diagnostic, of each image).
+        #[arg(long, default_value_t = 1e-12)]
+        tolerance: f64,
+    },
 }
 
 /// A flag set by the first Ctrl-C (the run stops within a step and writes what it has); a
@@ -342,6 +359,22 @@ fn real_main() -> Result<ExitCode> {
             }
             pool.install(|| mpfv_verify::run::run_scene(&scene, &out, &opts))
                 .map_err(anyhow::Error::msg)?;
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::CompareRuns {
+            a,
+            b,
+            states,
+            bitwise,
+            tolerance,
+        } => {
+            if tolerance.is_nan() || tolerance < 0.0 {
+                anyhow::bail!("--tolerance {tolerance}: must be a number >= 0");
+            }
+            let states = states.as_ref().map(|s| (s[0].as_path(), s[1].as_path()));
+            let found = mpfv_verify::run::compare_runs(&a, &b, states, tolerance, bitwise)
+                .map_err(anyhow::Error::msg)?;
+            println!("{}", found);
             Ok(ExitCode::SUCCESS)
         }
     }

@@ -33,12 +33,16 @@
 //! list restricted to the block, sorted by the same stable sort), the time step is the largest
 //! signal speed over the owned cells and markers of all ranks (a maximum, exact), and the
 //! owned cells' arithmetic is the whole mesh's, so the state of every cell and marker is the same
-//! bit for bit as the single-process run — except next to a cut periodic face, where the halo's
-//! cells are computed one period away from the cells they copy (the coordinates differ by
-//! rounding, so the results do to about 1e-15 relative); [`Decomposition::new`] cuts non-periodic
-//! axes first. The diagnostics are sums over the owned cells of each rank added in rank order:
-//! the same to rounding (1e-12 relative), not bitwise, since the whole-mesh sums add in fixed
-//! chunks of the global order.
+//! bit for bit as the single-process run — except where a periodic axis is cut. There the halo
+//! holds the cells and markers of the other end of the domain one period away (markers shifted by
+//! the period, so `x − L` where the single process keeps `x` and wraps after the move), and the
+//! markers that cross the periodic face reach their new owner in another order within their cell:
+//! the results differ by rounding, amplified as any rounding is (9.0e-13 relative in
+//! `verification/scenes/distributed/periodic_ball_2d.json`, exactly what a one-ulp change of the
+//! ball's initial velocity makes on one process); `scripts/mpi-check` allows 1e-10.
+//! [`Decomposition::new`] cuts non-periodic axes first. The diagnostics are sums over the owned
+//! cells of each rank added in rank order: the same to rounding (1e-12 relative), not bitwise,
+//! since the whole-mesh sums add in fixed chunks of the global order.
 //!
 //! Parts compute every cell (the active-cell skip of [`crate::active`] is per process and would
 //! differ in the halo; skipping changes no result, `tests/skip.rs`).
@@ -756,8 +760,8 @@ fn marker_record_len<const D: usize>() -> usize {
 }
 
 /// The state image from every rank's records: a text header line, then every cell's velocity
-/// (global compact order) and every marker's state (by global cell, list order within a cell),
-/// little-endian `f64`s.
+/// (global compact order) and every marker's state (by reference position X), little-endian
+/// `f64`s.
 fn assemble_image<const D: usize>(
     sim: &Simulation<D>,
     global_n: [usize; D],
@@ -782,7 +786,18 @@ fn assemble_image<const D: usize>(
             i += 1;
         }
     }
-    markers.sort_by_key(|m| (m.0, m.1, m.2));
+    // By reference position (a marker's label: unique, and the same in every run of the scene),
+    // slowest axis first: the order of the list, which the runs share only where the results
+    // are bitwise, does not enter the image.
+    let label = |rec: &[f64]| -> [f64; D] { std::array::from_fn(|d| rec[D + D - 1 - d]) };
+    markers.sort_by(|a, b| {
+        let (la, lb) = (label(&a.3), label(&b.3));
+        (0..D)
+            .map(|d| la[d].total_cmp(&lb[d]))
+            .find(|o| o.is_ne())
+            .unwrap_or(std::cmp::Ordering::Equal)
+            .then((a.0, a.1, a.2).cmp(&(b.0, b.1, b.2)))
+    });
     let mut out = format!(
         "mpfv-state 1 dimension {D} cells {global_n:?} markers {} step {} time {:?}\n",
         markers.len(),
@@ -804,4 +819,45 @@ fn assemble_image<const D: usize>(
 /// results are bitwise the same.
 pub fn state_image<const D: usize>(sim: &Simulation<D>) -> Vec<u8> {
     assemble_image(sim, sim.mesh().n, &[local_records(sim)])
+}
+
+/// How two state images differ: `Ok(None)` when they are the same bytes, else the largest
+/// difference of a value relative to the largest magnitude in its image (positions, velocities
+/// and stresses alike); an error when they do not describe the same run (header: sizes, step,
+/// time).
+pub fn image_difference(a: &[u8], b: &[u8]) -> Result<Option<f64>, String> {
+    fn split(image: &[u8]) -> Result<(&str, &[u8]), String> {
+        let end = image
+            .iter()
+            .position(|&c| c == b'\n')
+            .ok_or("not a state image (no header line)")?;
+        let header = std::str::from_utf8(&image[..end]).map_err(|_| "not a state image")?;
+        if !header.starts_with("mpfv-state ") || !(image.len() - end - 1).is_multiple_of(8) {
+            return Err("not a state image".into());
+        }
+        Ok((header, &image[end + 1..]))
+    }
+    let ((ha, va), (hb, vb)) = (split(a)?, split(b)?);
+    if ha != hb {
+        return Err(format!("different runs: '{ha}' against '{hb}'"));
+    }
+    if va == vb {
+        return Ok(None);
+    }
+    let values = |v: &[u8]| -> Vec<f64> {
+        v.chunks_exact(8)
+            .map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")))
+            .collect()
+    };
+    let (xa, xb) = (values(va), values(vb));
+    let scale = xa.iter().fold(0.0_f64, |m, x| m.max(x.abs())).max(1e-300);
+    Ok(Some(
+        xa.iter()
+            .zip(&xb)
+            .map(|(x, y)| if x == y { 0.0 } else { (x - y).abs() / scale })
+            .fold(
+                0.0,
+                |m: f64, d| if d.is_nan() { f64::INFINITY } else { m.max(d) },
+            ),
+    ))
 }

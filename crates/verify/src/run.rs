@@ -342,3 +342,145 @@ fn run_mpi_d<const D: usize>(
         None => Ok(result),
     }
 }
+
+/// `d <= tolerance`, false for NaN.
+fn within(d: f64, tolerance: f64) -> bool {
+    d.partial_cmp(&tolerance)
+        .is_some_and(|o| o != std::cmp::Ordering::Greater)
+}
+
+/// `cargo xtask compare-runs`: whether two runs of one scene (say on one process and under
+/// `mpirun`) agree. The diagnostics must have the same rows (steps, marker counts) and every
+/// value the same to `tolerance` relative to the largest magnitude of its column; the state
+/// images (when given) must be the same bytes with `bitwise`, else the same to `tolerance`.
+/// Columns of one kind share their scale (the energies, the masses, the momentum components,
+/// the Jacobians), so that a strain energy of 1e-30 J in a rigid translation is measured against
+/// the kinetic energy, not against itself.
+/// Returns what was found, or an error naming the first disagreement.
+pub fn compare_runs(
+    a: &Path,
+    b: &Path,
+    states: Option<(&Path, &Path)>,
+    tolerance: f64,
+    bitwise: bool,
+) -> Result<String, String> {
+    let load = |p: &Path| -> Result<serde_json::Value, String> {
+        let text = std::fs::read_to_string(p).map_err(|e| format!("{}: {e}", p.display()))?;
+        serde_json::from_str(&text).map_err(|e| format!("{}: {e}", p.display()))
+    };
+    let rows = |v: &serde_json::Value, p: &Path| -> Result<Vec<serde_json::Value>, String> {
+        if let Some(e) = v["error"].as_str() {
+            return Err(format!("{}: the run failed: {e}", p.display()));
+        }
+        v["diagnostics"]
+            .as_array()
+            .cloned()
+            .ok_or_else(|| format!("{}: no diagnostics (not a run's results)", p.display()))
+    };
+    let (ra, rb) = (rows(&load(a)?, a)?, rows(&load(b)?, b)?);
+    if ra.len() != rb.len() {
+        return Err(format!(
+            "{} has {} output rows, {} has {}",
+            a.display(),
+            ra.len(),
+            b.display(),
+            rb.len()
+        ));
+    }
+    // Every numeric entry (momentum components separately), by column.
+    let flat = |row: &serde_json::Value| -> Vec<(String, f64)> {
+        let mut out = Vec::new();
+        if let Some(m) = row.as_object() {
+            for (k, v) in m {
+                match v {
+                    serde_json::Value::Array(xs) => out.extend(
+                        xs.iter()
+                            .enumerate()
+                            .map(|(i, x)| (format!("{k}[{i}]"), x.as_f64().unwrap_or(f64::NAN))),
+                    ),
+                    v => out.push((k.clone(), v.as_f64().unwrap_or(f64::NAN))),
+                }
+            }
+        }
+        out
+    };
+    let (fa, fb): (Vec<_>, Vec<_>) = (ra.iter().map(flat).collect(), rb.iter().map(flat).collect());
+    let mut worst = (0.0_f64, String::new());
+    let columns = fa.first().map(Vec::len).unwrap_or(0);
+    let kind = |name: &str| -> String {
+        match name {
+            "kinetic_energy" | "strain_energy" => "energy".into(),
+            "marker_mass" | "mesh_mass" | "inflow_mass" | "outflow_mass" => "mass".into(),
+            "min_j" | "max_j" => "j".into(),
+            n if n.starts_with("momentum[") => "momentum".into(),
+            n => n.into(),
+        }
+    };
+    let scale_of = |k: &str| {
+        fa.iter()
+            .chain(&fb)
+            .flat_map(|r| r.iter().filter(|e| kind(&e.0) == k).map(|e| e.1.abs()))
+            .fold(0.0, f64::max)
+            .max(1e-300)
+    };
+    for c in 0..columns {
+        let scale = fa.first().map(|r| scale_of(&kind(&r[c].0))).unwrap_or(1.0);
+        for (row, (x, y)) in fa.iter().zip(&fb).enumerate() {
+            let (name, p) = &x[c];
+            let q = y.get(c).filter(|e| &e.0 == name).map(|e| e.1);
+            let Some(q) = q else {
+                return Err(format!("row {row}: {name} is missing in {}", b.display()));
+            };
+            let exact = matches!(name.as_str(), "step" | "markers");
+            let d = if p == &q { 0.0 } else { (p - q).abs() / scale };
+            if (exact && p != &q) || !within(d, tolerance) {
+                return Err(format!(
+                    "row {row} (step {}): {name} is {p:e} against {q:e} (relative {d:.2e}, \
+                     tolerance {tolerance:e})",
+                    x.iter()
+                        .find(|e| e.0 == "step")
+                        .map(|e| e.1)
+                        .unwrap_or(f64::NAN)
+                ));
+            }
+            if d > worst.0 {
+                worst = (d, name.clone());
+            }
+        }
+    }
+    let mut found = if worst.0 == 0.0 {
+        format!("diagnostics: {} rows, identical", ra.len())
+    } else {
+        format!(
+            "diagnostics: {} rows, the same to {:.1e} (largest in {}; tolerance {tolerance:e})",
+            ra.len(),
+            worst.0,
+            worst.1
+        )
+    };
+    if let Some((sa, sb)) = states {
+        let read = |p: &Path| std::fs::read(p).map_err(|e| format!("{}: {e}", p.display()));
+        let diff = mpfv_solver::distributed::image_difference(&read(sa)?, &read(sb)?)
+            .map_err(|e| format!("{} against {}: {e}", sa.display(), sb.display()))?;
+        match diff {
+            None => found += "; state: identical bytes",
+            Some(d) if bitwise => {
+                return Err(format!(
+                    "state: {} and {} differ (largest relative difference {d:.2e}), bitwise \
+                     required",
+                    sa.display(),
+                    sb.display()
+                ))
+            }
+            Some(d) if !within(d, tolerance) => {
+                return Err(format!(
+                    "state: {} and {} differ by {d:.2e} relative (tolerance {tolerance:e})",
+                    sa.display(),
+                    sb.display()
+                ))
+            }
+            Some(d) => found += &format!("; state: the same to {d:.1e} (not bitwise)"),
+        }
+    }
+    Ok(found)
+}
