@@ -126,6 +126,19 @@ enum Command {
         #[arg(long, value_name = "FILE")]
         state: Option<PathBuf>,
     },
+    /// Strong and weak scaling of distributed runs (mpirun -np 1, 2 of this executable, which
+    /// must be built with `--features mpi`) and the communication model: reports/bench/mpi.md.
+    BenchMpi {
+        /// Output folder.
+        #[arg(long, default_value = "reports/bench")]
+        out: PathBuf,
+        /// Folder with the scaling scenes.
+        #[arg(long, default_value = "verification/scenes/distributed/bench")]
+        scenes: PathBuf,
+        /// No progress lines.
+        #[arg(long)]
+        quiet: bool,
+    },
     /// Compare two runs of one scene (say one process and `mpirun -np N`): their diagnostics to
     /// a tolerance and, with --states, their state images (bitwise with --bitwise).
     CompareRuns {
@@ -359,6 +372,25 @@ fn real_main() -> Result<ExitCode> {
             }
             pool.install(|| mpfv_verify::run::run_scene(&scene, &out, &opts))
                 .map_err(anyhow::Error::msg)?;
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::BenchMpi { out, scenes, quiet } => {
+            if !cfg!(feature = "mpi") {
+                anyhow::bail!(
+                    "bench-mpi runs this executable under mpirun: build it with `cargo build \
+                     --release -p xtask --features mpi` and run target/release/xtask bench-mpi"
+                );
+            }
+            let opts = mpfv_verify::bench_mpi::MpiBenchOptions {
+                scenes_dir: scenes,
+                out_dir: out.clone(),
+                exe: std::env::current_exe()?,
+                progress: !quiet,
+            };
+            let (_, md) =
+                mpfv_verify::bench_mpi::run_mpi_bench(&opts).map_err(anyhow::Error::msg)?;
+            println!("{md}");
+            println!("written to {}/mpi.md", out.display());
             Ok(ExitCode::SUCCESS)
         }
         Command::CompareRuns {

@@ -51,6 +51,8 @@
 //! ([`ThreadComm`], for the tests).
 
 use std::sync::mpsc::{channel, Receiver, Sender};
+
+use rayon::prelude::*;
 use std::time::Instant;
 
 use crate::diagnostics::Diagnostics;
@@ -67,8 +69,8 @@ pub trait Comm {
     fn rank(&self) -> usize;
     /// Number of ranks.
     fn size(&self) -> usize;
-    /// Sends `data` to rank `to` and receives the message rank `from` sends this rank (either
-    /// may be absent; both may be the same rank).
+    /// Sends `data` (not empty) to rank `to` and receives the message rank `from` sends this
+    /// rank (either may be absent; both may be the same rank).
     fn send_receive(&self, to: Option<usize>, data: &[u8], from: Option<usize>) -> Option<Vec<u8>>;
     /// Every rank's `data`, in rank order, on every rank.
     fn all_gather(&self, data: &[u8]) -> Vec<Vec<u8>>;
@@ -241,6 +243,25 @@ pub fn halo_depth(integrator: TimeIntegrator, transfer_reach: usize) -> usize {
         TimeIntegrator::Ab2 => transfer_reach + 2 + 2 + 2 + 3 + 2,
         TimeIntegrator::Verlet => 2 + 2 + 3 + 2 + transfer_reach + 2 + 2 + 2,
     }
+}
+
+/// Values (`f64`, 8 bytes each) the exchange sends per halo cell under `scheme`: velocity (D),
+/// ρ, σ (D²), c, status, marker proximity, the carried density and the AB2 history (1 + D for the
+/// conservative handlings, D for the velocity forms, none under `verlet`).
+pub fn cell_values(dimension: usize, scheme: &crate::scene::SchemeOptions) -> usize {
+    let d = dimension;
+    let history = match (scheme.time_integrator, scheme.density.is_conservative()) {
+        (TimeIntegrator::Verlet, _) => 0,
+        (TimeIntegrator::Ab2, true) => 1 + d,
+        (TimeIntegrator::Ab2, false) => d,
+    };
+    d + 1 + d * d + 1 + 1 + 1 + 1 + history
+}
+
+/// Values (`f64`) the exchange sends per ghost or migrating marker: x and X (D each), F (9), V0,
+/// the current volume, the material, ρ, σ (D²) and c.
+pub fn marker_values(dimension: usize) -> usize {
+    2 * dimension + 9 + 5 + dimension * dimension
 }
 
 /// How the ranks split the mesh: `dims[a]` slabs along axis `a` (rank `r` at grid coordinates
@@ -586,11 +607,13 @@ impl<const D: usize, C: Comm> DistributedSimulation<D, C> {
             let sim = &mut self.sim;
             let remove: Vec<bool> = {
                 let (mesh, m) = (sim.mesh(), sim.markers());
-                m.x.iter()
+                m.x.par_iter()
                     .map(|x| !sim.owns_cell(mesh.compact(mesh.cell_of(x))))
                     .collect()
             };
-            sim.markers_mut().remove_flagged(&remove);
+            if remove.iter().any(|&r| r) {
+                sim.markers_mut().remove_flagged(&remove);
+            }
         }
         // 2. Axis by axis, towards the lower neighbour and then the upper one.
         for a in 0..D {
@@ -612,16 +635,15 @@ impl<const D: usize, C: Comm> DistributedSimulation<D, C> {
                 } else {
                     lo.saturating_sub(halo)..lo
                 };
-                let mut cells = Wire::default();
-                let mut markers = Wire::default();
+                // One message: the cell part's length, the cells, the markers.
+                let mut message = Wire(vec![0; 8]);
                 if to.is_some() {
                     let mesh = self.sim.mesh();
-                    let slab: Vec<usize> = (0..mesh.num_cells())
-                        .filter(|&k| send.contains(&unravel_compact(mesh, k)[a]))
-                        .collect();
-                    for &k in &slab {
-                        self.sim.pack_cell(k, &mut cells);
+                    for k in slab_cells(mesh, a, &send) {
+                        self.sim.pack_cell(k, &mut message);
                     }
+                    let cell_bytes = message.0.len() - 8;
+                    message.0[..8].copy_from_slice(&(cell_bytes as u64).to_le_bytes());
                     // Sent below across the lower periodic face: the receiver's halo is a
                     // period up; and the other way round.
                     let shift = match (self.part.wraps[a][dir], dir) {
@@ -630,24 +652,15 @@ impl<const D: usize, C: Comm> DistributedSimulation<D, C> {
                         (true, _) => -1.0,
                     } * mesh.h[a]
                         * self.global_n[a] as f64;
-                    pack_markers(mesh, self.sim.markers(), a, &send, a, shift, &mut markers);
+                    pack_markers(mesh, self.sim.markers(), a, &send, shift, &mut message);
+                    self.sent.0 += cell_bytes as u64;
+                    self.sent.1 += (message.0.len() - 8 - cell_bytes) as u64;
                 }
-                self.sent.0 += cells.0.len() as u64;
-                self.sent.1 += markers.0.len() as u64;
-                let mut message = (cells.0.len() as u64).to_le_bytes().to_vec();
-                message.extend_from_slice(&cells.0);
-                message.extend_from_slice(&markers.0);
-                if let Some(got) = self.comm.send_receive(to, &message, from) {
+                if let Some(got) = self.comm.send_receive(to, &message.0, from) {
                     let split =
                         8 + u64::from_le_bytes(got[..8].try_into().expect("8 bytes")) as usize;
                     let mut r = WireReader::new(&got[8..split]);
-                    let slab: Vec<usize> = {
-                        let mesh = self.sim.mesh();
-                        (0..mesh.num_cells())
-                            .filter(|&k| recv.contains(&unravel_compact(mesh, k)[a]))
-                            .collect()
-                    };
-                    for &k in &slab {
+                    for k in slab_cells(self.sim.mesh(), a, &recv) {
                         self.sim.unpack_cell(k, &mut r);
                     }
                     debug_assert!(r.done(), "halo slab sizes agree");
@@ -655,8 +668,11 @@ impl<const D: usize, C: Comm> DistributedSimulation<D, C> {
                 }
             }
         }
-        // 3. Cells and cell starts for the new list.
-        self.sim.resort_markers();
+        // 3. `verlet` starts its next step from the mesh fields without a sort: the markers'
+        //    cells for the new list now (`ab2` sorts first thing).
+        if self.sim.scene().scheme.time_integrator == TimeIntegrator::Verlet {
+            self.sim.resort_markers();
+        }
         self.comm_time += tc.elapsed().as_secs_f64();
     }
 
@@ -669,24 +685,42 @@ impl<const D: usize, C: Comm> DistributedSimulation<D, C> {
     }
 }
 
-/// Appends the markers in cells whose index on axis `a` is in `layers` (list order) with their
-/// position on `shift_axis` shifted by `shift`.
+/// The compact cells whose index on axis `a` is in `layers`, in compact order.
+fn slab_cells<const D: usize>(
+    mesh: &Mesh<D>,
+    a: usize,
+    layers: &std::ops::Range<usize>,
+) -> impl Iterator<Item = usize> {
+    // Compact index k = inner + stride_a (i_a + n_a outer): whole runs of `stride_a` cells.
+    let stride: usize = mesh.n[..a].iter().product();
+    let outer: usize = mesh.n[a + 1..].iter().product();
+    let (na, layers) = (mesh.n[a], layers.clone());
+    (0..outer).flat_map(move |o| {
+        let base = o * na * stride;
+        (base + layers.start * stride)..(base + layers.end * stride)
+    })
+}
+
+/// Appends the markers in cells whose index on axis `a` is in `layers` (list order), their
+/// position on that axis shifted by `shift`.
 fn pack_markers<const D: usize>(
     mesh: &Mesh<D>,
     m: &Markers<D>,
     a: usize,
     layers: &std::ops::Range<usize>,
-    shift_axis: usize,
     shift: f64,
     out: &mut Wire,
 ) {
-    for i in 0..m.len() {
-        if !layers.contains(&mesh.cell_of(&m.x[i])[a]) {
-            continue;
-        }
+    let picked: Vec<bool> =
+        m.x.par_iter()
+            .map(|x| layers.contains(&mesh.cell_of(x)[a]))
+            .collect();
+    let count = picked.iter().filter(|&&p| p).count();
+    out.0.reserve(count * 8 * marker_values(D));
+    for (i, _) in picked.iter().enumerate().filter(|(_, &p)| p) {
         let mut x = m.x[i];
         if shift != 0.0 {
-            x[shift_axis] += shift;
+            x[a] += shift;
         }
         put_marker(m, i, &x, out);
     }
@@ -707,6 +741,17 @@ fn put_marker<const D: usize>(m: &Markers<D>, i: usize, x: &Vector<D>, out: &mut
 
 /// Appends the markers [`pack_markers`] wrote (exactly as sent: nothing is recomputed).
 fn unpack_markers<const D: usize>(m: &mut Markers<D>, bytes: &[u8]) {
+    let count = bytes.len() / (8 * marker_values(D));
+    m.x.reserve(count);
+    m.X.reserve(count);
+    m.F.reserve(count);
+    m.V0.reserve(count);
+    m.volume.reserve(count);
+    m.material.reserve(count);
+    m.rho.reserve(count);
+    m.sigma.reserve(count);
+    m.c.reserve(count);
+    m.cell.reserve(count);
     let mut r = WireReader::new(bytes);
     while !r.done() {
         let mut x = Vector::<D>::zeros();
@@ -754,11 +799,6 @@ fn local_records<const D: usize>(sim: &Simulation<D>) -> Vec<u8> {
     w.0
 }
 
-/// Values per marker record after its cell index.
-fn marker_record_len<const D: usize>() -> usize {
-    2 * D + 9 + 5 + D * D
-}
-
 /// The state image from every rank's records: a text header line, then every cell's velocity
 /// (global compact order) and every marker's state (by reference position X), little-endian
 /// `f64`s.
@@ -770,7 +810,7 @@ fn assemble_image<const D: usize>(
     let total: usize = global_n.iter().product();
     let mut v = vec![0.0; total * D];
     let mut markers: Vec<(usize, usize, usize, Vec<f64>)> = Vec::new();
-    let rl = marker_record_len::<D>();
+    let rl = marker_values(D);
     for (rank, bytes) in parts.iter().enumerate() {
         let mut r = WireReader::new(bytes);
         let nc = r.get() as usize;
@@ -860,4 +900,52 @@ pub fn image_difference(a: &[u8], b: &[u8]) -> Result<Option<f64>, String> {
                 |m: f64, d| if d.is_nan() { f64::INFINITY } else { m.max(d) },
             ),
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The value counts the communication model uses are what the packers write, for every
+    /// dimension, both integrators and every density handling.
+    #[test]
+    fn value_counts_match_the_packers() {
+        fn check<const D: usize>() {
+            for scheme in [
+                r#"{}"#,
+                r#"{"density": "nonconservative"}"#,
+                r#"{"density": "mesh_density"}"#,
+                r#"{"time_integrator": "verlet"}"#,
+            ] {
+                let j = format!(
+                    r#"{{"dimension": {D}, "domain": {{"min": {min:?}, "max": {max:?}, "cells": {n:?}}},
+                       "bodies": [{{"shape": {{"box": {{"min": {min:?}, "max": {max:?}}}}},
+                                    "material": {{"E": 1e6, "nu": 0.3, "rho0": 1000.0}}}}],
+                       "boundaries": {faces}, "scheme": {scheme}, "end_time": 0.01}}"#,
+                    faces = serde_json::json!(["x", "y", "z"][..D]
+                        .iter()
+                        .flat_map(|a| [(format!("{a}_min"), "slip"), (format!("{a}_max"), "slip")])
+                        .collect::<std::collections::BTreeMap<_, _>>()),
+                    min = vec![0.0; D],
+                    max = vec![1.0; D],
+                    n = vec![4; D]
+                );
+                let scene = crate::Scene::from_json(&j).unwrap();
+                let sim = Simulation::new(scene.validate::<D>(&crate::NoFields).unwrap());
+                let mut w = Wire::default();
+                sim.pack_cell(0, &mut w);
+                assert_eq!(
+                    w.0.len(),
+                    8 * cell_values(D, &sim.scene().scheme),
+                    "{D}D {scheme}"
+                );
+                let mut w = Wire::default();
+                put_marker(sim.markers(), 0, &sim.markers().x[0], &mut w);
+                assert_eq!(w.0.len(), 8 * marker_values(D), "{D}D");
+            }
+        }
+        check::<1>();
+        check::<2>();
+        check::<3>();
+    }
 }

@@ -38,12 +38,8 @@ impl Comm for MpiComm {
     }
 
     fn send_receive(&self, to: Option<usize>, data: &[u8], from: Option<usize>) -> Option<Vec<u8>> {
-        // A leading byte as in `all_gather`.
-        let mut padded = Vec::with_capacity(data.len() + 1);
-        padded.push(0u8);
-        padded.extend_from_slice(data);
-        let data = &padded[..];
-        let mut got = mpi::request::scope(|scope| {
+        assert!(!data.is_empty(), "point-to-point messages are not empty");
+        mpi::request::scope(|scope| {
             let send = to.map(|t| {
                 self.world
                     .process_at_rank(t as i32)
@@ -54,11 +50,7 @@ impl Comm for MpiComm {
                 s.wait();
             }
             got
-        });
-        if let Some(g) = &mut got {
-            g.remove(0);
-        }
-        got
+        })
     }
 
     fn all_gather(&self, data: &[u8]) -> Vec<Vec<u8>> {

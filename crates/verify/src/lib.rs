@@ -7,6 +7,7 @@
 
 pub mod analysis;
 pub mod bench;
+pub mod bench_mpi;
 pub mod case;
 pub mod compare;
 pub mod fields;
