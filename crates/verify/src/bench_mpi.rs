@@ -382,27 +382,45 @@ fn markdown(
         )
     };
     let (e2, e3) = (eff("2d"), eff("3d"));
-    s += &format!(
-        "| strong scaling, 2 ranks: T(1 process, 1 thread) / (2 T(2 ranks)) | {:.2} | {:.2} |\n",
-        e2.0, e3.0
-    );
-    s += &format!(
-        "| weak scaling, 2 ranks: T(half, 1 rank) / T(whole, 2 ranks) | {:.2} | {:.2} |\n",
-        e2.1, e3.1
-    );
-    s += &format!(
-        "| for comparison, 2 threads in one process: T(1 thread) / (2 T(2 threads)) | {:.2} | {:.2} |\n",
-        e2.2, e3.2
-    );
-    s += &format!(
-        "| the distributed driver on 1 rank against the plain run | {:.2} | {:.2} |\n",
-        e2.3, e3.3
-    );
-    s += &format!(
-        "| share of a 2-rank step in the exchange and reductions (rank 0) | {:.0}% | {:.0}% |\n",
-        100.0 * e2.4,
-        100.0 * e3.4
-    );
+    let rows: [(&str, f64, f64, bool); 5] = [
+        (
+            "strong scaling, 2 ranks: T(1 process, 1 thread) / (2 T(2 ranks))",
+            e2.0,
+            e3.0,
+            false,
+        ),
+        (
+            "weak scaling, 2 ranks: T(half, 1 rank) / T(whole, 2 ranks)",
+            e2.1,
+            e3.1,
+            false,
+        ),
+        (
+            "for comparison, 2 threads in one process: T(1 thread) / (2 T(2 threads))",
+            e2.2,
+            e3.2,
+            false,
+        ),
+        (
+            "the distributed driver on 1 rank against the plain run",
+            e2.3,
+            e3.3,
+            false,
+        ),
+        (
+            "share of a 2-rank step in the exchange and reductions (rank 0)",
+            e2.4,
+            e3.4,
+            true,
+        ),
+    ];
+    for (label, x2, x3, percent) in rows {
+        s += &if percent {
+            format!("| {label} | {:.0}% | {:.0}% |\n", 100.0 * x2, 100.0 * x3)
+        } else {
+            format!("| {label} | {x2:.2} | {x3:.2} |\n")
+        };
+    }
     // The model against the measured bytes: the bench block's slab at the cut holds solid over
     // 0.8 of each other axis.
     s += "\n## The model against the measured exchange\n\n";
