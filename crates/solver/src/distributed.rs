@@ -906,6 +906,35 @@ pub fn image_difference(a: &[u8], b: &[u8]) -> Result<Option<f64>, String> {
 mod tests {
     use super::*;
 
+    /// The grid: prime factors largest first onto the longest parts, non-periodic axes first
+    /// while their parts stay at least 2H long, and a clear error when parts would be shorter
+    /// than the halo.
+    #[test]
+    fn decomposition_cuts_long_non_periodic_axes_first() {
+        let grid = |cells, periodic, ranks| Decomposition::<2>::new(cells, periodic, ranks, 13);
+        assert_eq!(grid([64, 48], [false; 2], 2).unwrap().dims, [2, 1]);
+        assert_eq!(grid([64, 64], [false; 2], 4).unwrap().dims, [2, 2]);
+        assert_eq!(grid([64, 64], [false; 2], 1).unwrap().dims, [1, 1]);
+        // x periodic: y is cut though x is longer.
+        assert_eq!(grid([96, 64], [true, false], 2).unwrap().dims, [1, 2]);
+        // y's parts would be shorter than 2H: the periodic x is cut instead.
+        assert_eq!(grid([96, 40], [true, false], 2).unwrap().dims, [2, 1]);
+        assert_eq!(grid([96, 96], [false; 2], 6).unwrap().dims, [2, 3]);
+        let e = grid([20, 20], [false; 2], 4).unwrap_err();
+        assert!(
+            e.contains("too small for 4 ranks") && e.contains("13 cells"),
+            "{e}"
+        );
+        assert!(grid([64, 64], [false; 2], 0).is_err());
+        let d = Decomposition::<3> {
+            dims: [2, 3, 2],
+            halo: 1,
+        };
+        for r in 0..12 {
+            assert_eq!(d.rank_of(d.coords(r)), r);
+        }
+    }
+
     /// The value counts the communication model uses are what the packers write, for every
     /// dimension, both integrators and every density handling.
     #[test]
