@@ -108,25 +108,21 @@ pub struct ThreadComm {
 impl ThreadComm {
     /// `n` connected ranks, one per thread to move to.
     pub fn group(n: usize) -> Vec<ThreadComm> {
-        let mut tx: Vec<Vec<Option<Sender<Vec<u8>>>>> = (0..n).map(|_| Vec::new()).collect();
-        let mut rx: Vec<Vec<Option<Receiver<Vec<u8>>>>> =
-            (0..n).map(|_| (0..n).map(|_| None).collect()).collect();
-        for (i, row) in tx.iter_mut().enumerate() {
-            for (j, rx_j) in rx.iter_mut().enumerate() {
-                let (s, r) = channel();
-                row.push(Some(s));
-                rx_j[i] = Some(r);
-                let _ = j;
+        // channels[i][j] carries rank i's messages to rank j.
+        let (mut to, mut from): (Vec<Vec<_>>, Vec<Vec<_>>) = (0..n)
+            .map(|_| (0..n).map(|_| channel::<Vec<u8>>()).unzip())
+            .unzip();
+        // Rank j receives from every i: column j of the receivers.
+        let mut columns: Vec<Vec<Receiver<Vec<u8>>>> = (0..n).map(|_| Vec::new()).collect();
+        for row in &mut from {
+            for (j, r) in row.drain(..).enumerate() {
+                columns[j].push(r);
             }
         }
-        tx.into_iter()
-            .zip(rx)
+        to.drain(..)
+            .zip(columns)
             .enumerate()
-            .map(|(rank, (to, from))| ThreadComm {
-                rank,
-                to: to.into_iter().map(Option::unwrap).collect(),
-                from: from.into_iter().map(Option::unwrap).collect(),
-            })
+            .map(|(rank, (to, from))| ThreadComm { rank, to, from })
             .collect()
     }
 
@@ -361,8 +357,6 @@ pub struct DistributedSimulation<const D: usize, C: Comm> {
     comm: C,
     layout: Decomposition<D>,
     part: Part<D>,
-    /// Cells of the whole mesh per axis.
-    global_n: [usize; D],
     /// Bytes this rank sent in halo exchanges (cells, markers).
     sent: (u64, u64),
     /// Wall time in the exchanges and reductions (s).
@@ -447,7 +441,6 @@ impl<const D: usize, C: Comm> DistributedSimulation<D, C> {
             comm,
             layout,
             part,
-            global_n: n,
             sent: (0, 0),
             comm_time: 0.0,
         };
@@ -524,8 +517,8 @@ impl<const D: usize, C: Comm> DistributedSimulation<D, C> {
             let speed = all_max(&self.comm, self.sim.signal_speed());
             self.comm_time += tc.elapsed().as_secs_f64();
             self.sim.set_signal_speed(speed, false);
-            let result = self.sim.check_runaway(t);
-            self.agree(&result)?;
+            // The same speeds on every rank: every rank passes or fails this check together.
+            self.sim.check_runaway(t)?;
             if self.sim.output_due(target, next_output) {
                 let td = Instant::now();
                 let d = self.diagnostics(dt);
@@ -651,7 +644,7 @@ impl<const D: usize, C: Comm> DistributedSimulation<D, C> {
                         (true, 0) => 1.0,
                         (true, _) => -1.0,
                     } * mesh.h[a]
-                        * self.global_n[a] as f64;
+                        * mesh.global_n[a] as f64;
                     pack_markers(mesh, self.sim.markers(), a, &send, shift, &mut message);
                     self.sent.0 += cell_bytes as u64;
                     self.sent.1 += (message.0.len() - 8 - cell_bytes) as u64;
@@ -681,7 +674,7 @@ impl<const D: usize, C: Comm> DistributedSimulation<D, C> {
     pub fn state_image(&self) -> Option<Vec<u8>> {
         let mine = local_records(&self.sim);
         let all = self.comm.all_gather(&mine);
-        (self.comm.rank() == 0).then(|| assemble_image(&self.sim, self.global_n, &all))
+        (self.comm.rank() == 0).then(|| assemble_image(&self.sim, self.sim.mesh().global_n, &all))
     }
 }
 

@@ -1480,16 +1480,16 @@ impl<const D: usize> Simulation<D> {
         };
         let nc = mesh.num_cells();
         // A part's own cells and markers (by the cell they are in now); all of a whole mesh's.
-        let (own_cell, own_marker): (Vec<bool>, Vec<bool>) = match &self.owned {
-            None => (Vec::new(), Vec::new()),
-            Some(o) => (
-                o.clone(),
+        let owned = self.owned.as_deref();
+        let own_marker: Vec<bool> = match owned {
+            None => Vec::new(),
+            Some(o) => {
                 m.x.iter()
                     .map(|x| o[mesh.compact(mesh.cell_of(x))])
-                    .collect(),
-            ),
+                    .collect()
+            }
         };
-        let cell_in = |k: usize| own_cell.is_empty() || own_cell[k];
+        let cell_in = |k: usize| owned.is_none_or(|o| o[k]);
         let marker_in = |i: usize| own_marker.is_empty() || own_marker[i];
         let cell_sum = |f: &(dyn Fn(usize) -> f64 + Sync)| {
             par::sum(nc, |k| if cell_in(k) { f(k) } else { 0.0 })

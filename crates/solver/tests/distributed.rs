@@ -104,7 +104,7 @@ fn assert_same_diagnostics(a: &[Diagnostics], b: &[Diagnostics], name: &str, exa
             .fold(0.0_f64, |m, p| m.max(p.abs()));
         for (p, q) in x.momentum.iter().zip(&y.momentum) {
             assert!(
-                (p - q).abs() <= 1e-12 * pscale.max(x.kinetic_energy.abs().sqrt()),
+                (p - q).abs() <= 1e-12 * pscale,
                 "{name}: momentum {p:e} against {q:e}"
             );
         }
@@ -267,6 +267,5 @@ fn a_failing_rank_stops_every_rank_at_the_same_step() {
             assert_eq!(e.kind(), serial.kind(), "rank {rank}: {e}");
         }
     }
-    eprintln!("serial: {serial}\nranks: {results:?}");
     assert!(own >= 1, "a rank reported its own failure: {results:?}");
 }

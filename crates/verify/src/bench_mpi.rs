@@ -98,6 +98,8 @@ pub struct MpiBenchReport {
     pub runs: Vec<MpiRun>,
     /// Single-thread cost per cell-step of the 3D block on one process (s), the model's `t_cell`.
     pub t_cell_3d: f64,
+    /// Markers per filled cell in the estimates (`markers_per_cell^3` of the 3D scene).
+    pub markers_per_cell_3d: f64,
     /// Estimates for 1024³ on 1,000 ranks.
     pub estimates: Vec<ModelEstimate>,
 }
@@ -273,13 +275,7 @@ pub fn run_mpi_bench(opts: &MpiBenchOptions) -> Result<(MpiBenchReport, String),
         runs.push(run_one(opts, &strong, 2, 1)?);
         runs.push(run_one(opts, &weak, 1, 1)?);
     }
-    let find = |scene: &str, ranks: usize, threads: usize| {
-        runs.iter()
-            .find(|r| r.scene == scene && r.ranks == ranks && r.threads == threads)
-            .cloned()
-            .expect("measured")
-    };
-    let s3 = find("strong_3d", 0, 1);
+    let s3 = find(&runs, "strong_3d", 0, 1);
     let t_cell_3d = s3.step_time / s3.cells as f64;
     // 1024³ on 1,000 ranks (10 per axis), the scene's scheme (the paper's: ab2, compressible).
     let scene3 = load_scene(&opts.scenes_dir.join("strong_3d.json"))?;
@@ -294,7 +290,7 @@ pub fn run_mpi_bench(opts: &MpiBenchOptions) -> Result<(MpiBenchReport, String),
     let m3 = (valid3.markers_per_cell as f64).powi(3);
     // The exchange as implemented, measured: bytes over rank 0's exchange time in the 3D 2-rank
     // run (packing, copying, unpacking and waiting for the partner included).
-    let two = find("strong_3d", 2, 1);
+    let two = find(&runs, "strong_3d", 2, 1);
     let measured_rate = (two.cell_bytes + two.marker_bytes) / two.comm_time.max(1e-12);
     let estimates: Vec<ModelEstimate> = [10e9, 1e9, measured_rate]
         .iter()
@@ -303,6 +299,7 @@ pub fn run_mpi_bench(opts: &MpiBenchOptions) -> Result<(MpiBenchReport, String),
     let report = MpiBenchReport {
         runs,
         t_cell_3d,
+        markers_per_cell_3d: m3,
         estimates,
     };
     let md = markdown(&report, opts, h, vc, vm)?;
@@ -324,12 +321,7 @@ fn markdown(
     vm3: usize,
 ) -> Result<String, String> {
     let mut s = String::new();
-    let find = |scene: &str, ranks: usize, threads: usize| {
-        r.runs
-            .iter()
-            .find(|x| x.scene == scene && x.ranks == ranks && x.threads == threads)
-            .expect("measured")
-    };
+    let find = |scene: &str, ranks: usize, threads: usize| find(&r.runs, scene, ranks, threads);
     s += "# Distributed runs: scaling on this machine and the communication model\n\n";
     s += "Written by `target/release/xtask bench-mpi` (built with `--features mpi`; see \
           `crates/verify/src/bench_mpi.rs`). 2 cores: the 2-rank runs use one solver thread \
@@ -433,14 +425,15 @@ fn markdown(
         let scene = load_scene(&opts.scenes_dir.join(format!("strong_{dim}.json")))?;
         let two = find(&format!("strong_{dim}"), 2, 1);
         let cut = two.dims.iter().position(|&k| k > 1).unwrap_or(0);
+        let (cells_per_axis, scheme) = shape(&scene)?;
         let (vc, vm, mpc) = (
-            cell_values(d, &scheme_of(&scene)?),
+            cell_values(d, &scheme),
             marker_values(d),
             scene.markers_per_cell,
         );
         let face: usize = (0..d)
             .filter(|&b| b != cut)
-            .map(|b| cells_of(&scene)[b])
+            .map(|b| cells_per_axis[b])
             .product();
         let cells = (two.halo * face) as f64;
         let markers = cells * (mpc as f64).powi(d as i32) * 0.8_f64.powi(d as i32 - 1);
@@ -460,7 +453,7 @@ fn markdown(
          here, markers included); {:.0} µs latency per message, 6 messages per step.\n\n\
          | bandwidth per rank | compute, owned block | compute with halo | sent per step | \
          communication | efficiency |\n|---:|---:|---:|---:|---:|---:|\n",
-        8.0,
+        r.markers_per_cell_3d,
         1e6 * r.t_cell_3d,
         1e6 * LATENCY
     );
@@ -483,26 +476,24 @@ fn markdown(
     Ok(s)
 }
 
-fn cells_of(scene: &mpfv_solver::Scene) -> Vec<usize> {
-    match scene.dimension {
-        2 => scene
-            .validate::<2>(&mpfv_solver::NoFields)
-            .map(|v| v.cells.to_vec()),
-        _ => scene
-            .validate::<3>(&mpfv_solver::NoFields)
-            .map(|v| v.cells.to_vec()),
-    }
-    .unwrap_or_default()
+/// The run of `scene` on `ranks` ranks (0: one process) with `threads` threads.
+fn find<'a>(runs: &'a [MpiRun], scene: &str, ranks: usize, threads: usize) -> &'a MpiRun {
+    runs.iter()
+        .find(|r| r.scene == scene && r.ranks == ranks && r.threads == threads)
+        .expect("every configuration was measured")
 }
 
-fn scheme_of(scene: &mpfv_solver::Scene) -> Result<mpfv_solver::scene::SchemeOptions, String> {
+/// A 2D or 3D scene's cells per axis and scheme.
+fn shape(
+    scene: &mpfv_solver::Scene,
+) -> Result<(Vec<usize>, mpfv_solver::scene::SchemeOptions), String> {
     match scene.dimension {
         2 => scene
             .validate::<2>(&mpfv_solver::NoFields)
-            .map(|v| v.scheme),
+            .map(|v| (v.cells.to_vec(), v.scheme)),
         _ => scene
             .validate::<3>(&mpfv_solver::NoFields)
-            .map(|v| v.scheme),
+            .map(|v| (v.cells.to_vec(), v.scheme)),
     }
     .map_err(|e| e.to_string())
 }
