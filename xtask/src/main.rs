@@ -28,9 +28,14 @@ enum Command {
         /// The CI-sized suite (fewer levels and cases).
         #[arg(long)]
         quick: bool,
-        /// Exit non-zero if any gate fails, with a table of what failed.
+        /// Exit non-zero if any gate fails or did not run, or no case ran, with a table of
+        /// what failed (known failures do not fail it).
         #[arg(long)]
         gate: bool,
+        /// Like --gate, and also fail on inconclusive verdicts, known failures and unexpected
+        /// passes.
+        #[arg(long)]
+        strict: bool,
         /// Run only the case with this name.
         #[arg(long)]
         case: Option<String>,
@@ -192,6 +197,7 @@ fn real_main() -> Result<ExitCode> {
         Command::Verify {
             quick,
             gate,
+            strict,
             case,
             out,
             cases,
@@ -249,9 +255,23 @@ fn real_main() -> Result<ExitCode> {
                     }
                 }
             }
-            let failed = mpfv_verify::report::failed_gates(&summary);
-            if gate && !failed.is_empty() {
-                eprintln!("\n{} gate(s) failed:", failed.len());
+            let known = mpfv_verify::report::known_failures(&summary);
+            if !known.is_empty() {
+                println!(
+                    "\n{} known failure(s) (fail --strict, not --gate):",
+                    known.len()
+                );
+                for k in &known {
+                    println!("  {k}");
+                }
+            }
+            let failed = mpfv_verify::report::gate_failures(&summary, strict);
+            if (gate || strict) && !failed.is_empty() {
+                eprintln!(
+                    "\n{} gate(s) failed{}:",
+                    failed.len(),
+                    if strict { " (--strict)" } else { "" }
+                );
                 for f in &failed {
                     eprintln!("  {f}");
                 }

@@ -337,8 +337,28 @@ fn bad_case_files_fail_cleanly_naming_path_and_allowed() {
         ),
         (
             "wrong type",
-            |c| c["gates"][0]["min_order"] = json!("high"),
-            &["gates[0].min_order: invalid type: string \"high\""],
+            |c| c["gates"][0]["expected_order"] = json!("high"),
+            &["gates[0].expected_order: invalid type: string \"high\""],
+        ),
+        (
+            "a gate with the old min_order",
+            |c| c["gates"][0]["min_order"] = json!(0.9),
+            &["gates[0].min_order: unknown field `min_order`"],
+        ),
+        (
+            "an error limit without its source",
+            |c| c["gates"][0]["max_error"] = json!(0.01),
+            &["gates[0].max_error_source: missing: a max_error must come from an outside reference"],
+        ),
+        (
+            "a tolerance without its reason",
+            |c| c["gates"][0]["tolerance"] = json!(0.5),
+            &["gates[0].tolerance_reason: missing"],
+        ),
+        (
+            "an empty known-failure reason",
+            |c| c["gates"][0]["known_failure"] = json!(" "),
+            &["gates[0].known_failure: empty"],
         ),
         (
             "variant with a bad option",
@@ -396,6 +416,21 @@ fn bad_case_files_fail_cleanly_naming_path_and_allowed() {
         r,
         &["x.json", "is a directory"],
     );
+    let empty = std::env::temp_dir().join(format!("mpfv-empty-cases-{}", std::process::id()));
+    std::fs::create_dir_all(&empty).unwrap();
+    let r = xtask(&[
+        "verify",
+        "--cases",
+        empty.to_str().unwrap(),
+        "--quiet",
+        "--gate",
+    ]);
+    assert_clean_error(
+        "a case folder with no case files, with --gate",
+        r,
+        &["no case files (*.json)"],
+    );
+    let _ = std::fs::remove_dir_all(&empty);
     let r = xtask(&["verify", "--cases", "no/such/folder", "--quiet"]);
     assert_clean_error(
         "a missing case folder",

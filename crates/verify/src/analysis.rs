@@ -90,35 +90,82 @@ pub enum Verdict {
     Fail,
     /// Cannot be decided: not in the asymptotic range, errors at round-off, or too few levels.
     Inconclusive,
+    /// Not met, as the gate's `known_failure` says (xfail): does not fail `--gate`, fails
+    /// `--strict`.
+    KnownFailure,
+    /// A known failure that now passes (xpass): promote it (remove `known_failure`). Fails
+    /// `--strict`.
+    UnexpectedPass,
+    /// The gated variant or its levels did not run (not in this suite, or interrupted). Fails
+    /// `--gate`.
+    NotRun,
 }
 
-/// Decides an order gate: the fitted order over the finest levels against `min_order − tol`.
+impl Verdict {
+    /// The word in tables.
+    pub fn word(self) -> &'static str {
+        match self {
+            Verdict::Pass => "pass",
+            Verdict::Fail => "FAIL",
+            Verdict::Inconclusive => "inconclusive",
+            Verdict::KnownFailure => "known failure",
+            Verdict::UnexpectedPass => "UNEXPECTED PASS",
+            Verdict::NotRun => "NOT RUN",
+        }
+    }
+
+    /// Whether `--gate` fails on it (`strict`: `--strict`, which also fails on inconclusive
+    /// verdicts, known failures and unexpected passes).
+    pub fn fails_gate(self, strict: bool) -> bool {
+        match self {
+            Verdict::Pass => false,
+            Verdict::Fail | Verdict::NotRun => true,
+            Verdict::Inconclusive | Verdict::KnownFailure | Verdict::UnexpectedPass => strict,
+        }
+    }
+
+    /// The verdict of a gate marked as a known failure, from the verdict its check gave.
+    pub fn as_known_failure(self) -> Verdict {
+        match self {
+            Verdict::Fail => Verdict::KnownFailure,
+            Verdict::Pass => Verdict::UnexpectedPass,
+            other => other,
+        }
+    }
+}
+
+/// Decides an order gate: the fitted order over the finest `k` levels against `threshold`
+/// (the gate's expected order minus its tolerance).
 ///
+/// - a non-finite error: fail;
+/// - fewer than three levels: inconclusive (the asymptotic range cannot be checked);
 /// - errors at round-off (relative error below 1e-12 on the finest level): inconclusive;
-/// - fewer than two levels: inconclusive;
-/// - fitted order ≥ min − tol: pass;
-/// - below, but the last pairwise order ≥ min − tol and rising (the study has not reached the
-///   asymptotic range): inconclusive;
-/// - otherwise: fail.
+/// - every pairwise order within the fit below the threshold: fail (however spread);
+/// - pairwise orders within the fit spread by more than `spread`: inconclusive, the levels are
+///   not in one asymptotic regime and more levels are needed;
+/// - fitted order ≥ threshold: pass; otherwise fail.
 pub fn order_verdict(
     h: &[f64],
     e: &[f64],
     k: usize,
-    min_order: f64,
-    tol: f64,
+    threshold: f64,
+    spread: f64,
 ) -> (Verdict, f64, String) {
-    if e.len() < 2 {
-        return (
-            Verdict::Inconclusive,
-            f64::NAN,
-            "fewer than two levels".into(),
-        );
-    }
     if e.iter().any(|x| !x.is_finite()) {
         return (
             Verdict::Fail,
             f64::NAN,
             "a level has a non-finite error".into(),
+        );
+    }
+    if e.len() < 3 {
+        return (
+            Verdict::Inconclusive,
+            f64::NAN,
+            format!(
+                "{} level(s): at least three are needed to check the asymptotic range",
+                e.len()
+            ),
         );
     }
     if *e.last().unwrap() < 1e-12 {
@@ -128,23 +175,40 @@ pub fn order_verdict(
             "errors at round-off".into(),
         );
     }
+    let k = k.clamp(3, e.len());
     let p = fitted_order(h, e, k);
-    let pw = pairwise_orders(h, e);
-    let last = *pw.last().unwrap();
-    let rising = pw.len() >= 2 && last > pw[pw.len() - 2];
-    if p >= min_order - tol {
+    let n = e.len();
+    let pw = pairwise_orders(&h[n - k..], &e[n - k..]);
+    let (lo, hi) = pw
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+            (a.min(x), b.max(x))
+        });
+    if hi < threshold {
+        (
+            Verdict::Fail,
+            p,
+            format!(
+                "fitted order {p:.2} < {threshold:.2}; every pairwise order below it ({pw:.2?})"
+            ),
+        )
+    } else if hi - lo > spread {
+        (
+            Verdict::Inconclusive,
+            p,
+            format!("pre-asymptotic: pairwise orders {pw:.2?} spread by {:.2} > {spread:.2}; more levels are needed (fitted {p:.2}, threshold {threshold:.2})", hi - lo),
+        )
+    } else if p >= threshold {
         (
             Verdict::Pass,
             p,
-            format!("fitted order {p:.2} >= {min_order:.2} - {tol:.2}"),
+            format!("fitted order {p:.2} >= {threshold:.2} (pairwise {pw:.2?})"),
         )
-    } else if last >= min_order - tol && rising {
-        (Verdict::Inconclusive, p, format!("fitted order {p:.2} below {min_order:.2}, finest pair {last:.2} and rising: not yet asymptotic"))
     } else {
         (
             Verdict::Fail,
             p,
-            format!("fitted order {p:.2} < {min_order:.2} - {tol:.2} (pairwise {pw:.2?})"),
+            format!("fitted order {p:.2} < {threshold:.2} (pairwise {pw:.2?})"),
         )
     }
 }
@@ -179,8 +243,36 @@ mod tests {
             assert!((p - 2.0).abs() < 1e-12);
         }
         assert!((fitted_order(&h, &e, 3) - 2.0).abs() < 1e-12);
-        assert_eq!(order_verdict(&h, &e, 3, 2.0, 0.1).0, Verdict::Pass);
-        assert_eq!(order_verdict(&h, &e, 3, 3.0, 0.1).0, Verdict::Fail);
+        assert_eq!(order_verdict(&h, &e, 3, 1.8, 0.4).0, Verdict::Pass);
+        assert_eq!(order_verdict(&h, &e, 3, 2.8, 0.4).0, Verdict::Fail);
+        // Two levels cannot show the asymptotic range.
+        assert_eq!(
+            order_verdict(&h[2..], &e[2..], 3, 1.8, 0.4).0,
+            Verdict::Inconclusive
+        );
+    }
+
+    /// Pairwise orders 0.4 and 1.6 fit to ~1.0: pre-asymptotic, not a pass of a first-order
+    /// gate; held to second order, both pairs are below the threshold: a failure.
+    #[test]
+    fn spread_orders_are_inconclusive() {
+        let h = [0.1, 0.05, 0.025];
+        let e = [
+            1.0,
+            1.0 / 2f64.powf(0.4),
+            1.0 / 2f64.powf(0.4) / 2f64.powf(1.6),
+        ];
+        let (v, p, d) = order_verdict(&h, &e, 3, 0.8, 0.4);
+        assert!((p - 1.0).abs() < 1e-12);
+        assert_eq!(v, Verdict::Inconclusive, "{d}");
+        assert_eq!(order_verdict(&h, &e, 3, 1.8, 0.4).0, Verdict::Fail);
+        // Known failures: a failing check is expected, a passing one is reported.
+        assert_eq!(Verdict::Fail.as_known_failure(), Verdict::KnownFailure);
+        assert_eq!(Verdict::Pass.as_known_failure(), Verdict::UnexpectedPass);
+        assert!(!Verdict::KnownFailure.fails_gate(false));
+        assert!(Verdict::KnownFailure.fails_gate(true));
+        assert!(Verdict::NotRun.fails_gate(false));
+        assert!(Verdict::Inconclusive.fails_gate(true) && !Verdict::Inconclusive.fails_gate(false));
     }
 
     /// GCI of f = f* + C h^p recovers p and f* exactly, with asymptotic ratio f1/f2 ≈ 1.

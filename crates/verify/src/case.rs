@@ -139,7 +139,21 @@ pub enum FunctionalKind {
     WaveSpeed,
 }
 
-/// A gate on the study's results.
+/// The order tolerance every gate uses unless it states its own (with a reason): the checked
+/// threshold is `expected_order − ORDER_TOLERANCE`. 0.2 is the spread of observed orders we
+/// accept from a least-squares fit over three levels of a smooth solution in its asymptotic
+/// range (the leading error term's neighbours shift a fitted order by O(h) relative, ~0.1 on
+/// these meshes, and the fit over three levels halves the effect of one noisy level).
+pub const ORDER_TOLERANCE: f64 = 0.2;
+
+/// A gate on the study's results (gate policy: `verification/README.md`).
+///
+/// The order check is always made: the least-squares order over the finest `fit_levels` must be
+/// at least `expected_order − tolerance`. `max_error` adds a limit on the finest level's
+/// relative error, which must come from outside this code (`max_error_source`). A gate the code
+/// does not meet today carries `known_failure` with its reason: it is reported as a known
+/// failure, does not fail `--gate`, fails `--strict`, and a known failure that passes is
+/// reported as an unexpected pass.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Gate {
@@ -147,29 +161,51 @@ pub struct Gate {
     pub measure: String,
     /// Variant the gate applies to.
     pub variant: String,
-    /// Observed order required (least squares over the finest `fit_levels`), minus `tolerance`.
-    #[serde(default)]
-    pub min_order: Option<f64>,
-    /// Order expected from analysis, reported beside the observed one.
+    /// Order expected from the analysis of the scheme.
     pub expected_order: f64,
-    /// Why that order is expected.
+    /// Why that order is expected (the analysis).
     pub reason: String,
     /// Levels in the fit (default 3; the quick suite uses what it has).
     #[serde(default = "three")]
     pub fit_levels: usize,
-    /// Tolerance on the order (default 0.1).
-    #[serde(default = "tenth")]
-    pub tolerance: f64,
+    /// A tolerance other than [`ORDER_TOLERANCE`]; needs `tolerance_reason`.
+    #[serde(default)]
+    pub tolerance: Option<f64>,
+    /// Why this gate needs its own tolerance.
+    #[serde(default)]
+    pub tolerance_reason: Option<String>,
     /// Largest allowed relative error (or relative functional error) on the finest level.
     #[serde(default)]
     pub max_error: Option<f64>,
+    /// Where `max_error` comes from: a peer's figure, a paper, the physics. Required with it.
+    #[serde(default)]
+    pub max_error_source: Option<String>,
+    /// The code does not meet this gate today: why (known failure, xfail).
+    #[serde(default)]
+    pub known_failure: Option<String>,
+}
+
+impl Gate {
+    /// The order tolerance in force.
+    pub fn order_tolerance(&self) -> f64 {
+        self.tolerance.unwrap_or(ORDER_TOLERANCE)
+    }
+
+    /// The order the gate checks: expected − tolerance.
+    pub fn threshold(&self) -> f64 {
+        self.expected_order - self.order_tolerance()
+    }
+
+    /// Pairwise orders within the fit that differ by more than this mean the levels are not yet
+    /// in one asymptotic regime: the gate is inconclusive, not pass. Twice the tolerance: two
+    /// pairwise orders each within the tolerance of one true order differ by at most that.
+    pub fn asymptotic_spread(&self) -> f64 {
+        2.0 * self.order_tolerance()
+    }
 }
 
 fn three() -> usize {
     3
-}
-fn tenth() -> f64 {
-    0.1
 }
 
 /// A case file that failed to parse or validate.
@@ -397,16 +433,101 @@ impl Case {
                     ),
                 ));
             }
-            if !case.variants.iter().any(|v| v.name == g.variant) {
+            match case.variants.iter().find(|v| v.name == g.variant) {
+                None => {
+                    return Err(err(
+                        &format!("gates[{i}].variant"),
+                        format!("'{}' is not one of the case's variants", g.variant),
+                    ))
+                }
+                Some(v) if case.quick && !v.quick => {
+                    return Err(err(
+                        &format!("gates[{i}].variant"),
+                        format!("'{}' does not run in the quick suite, which runs this case and would report the gate as not run; make the variant quick or the case full-suite only", g.variant),
+                    ))
+                }
+                Some(_) => {}
+            }
+            let path = |k: &str| format!("gates[{i}].{k}");
+            if !g.expected_order.is_finite() || g.expected_order <= 0.0 {
                 return Err(err(
-                    &format!("gates[{i}].variant"),
-                    format!("'{}' is not one of the case's variants", g.variant),
+                    &path("expected_order"),
+                    format!("{} must be a positive order", g.expected_order),
                 ));
             }
-            if g.min_order.is_none() && g.max_error.is_none() {
+            if g.reason.trim().is_empty() {
+                return Err(err(
+                    &path("reason"),
+                    "empty: say why the analysis expects this order".into(),
+                ));
+            }
+            if g.fit_levels < 2 {
+                return Err(err(
+                    &path("fit_levels"),
+                    format!("{} is below 2 (a fit needs two levels)", g.fit_levels),
+                ));
+            }
+            match (g.tolerance, &g.tolerance_reason) {
+                (Some(t), _) if !(t.is_finite() && t > 0.0 && t < g.expected_order) => {
+                    return Err(err(
+                        &path("tolerance"),
+                        format!("{t} is not in (0, expected_order = {})", g.expected_order),
+                    ))
+                }
+                (Some(_), None) => {
+                    return Err(err(
+                        &path("tolerance_reason"),
+                        format!("missing: a tolerance other than the suite's {ORDER_TOLERANCE} needs its reason"),
+                    ))
+                }
+                (None, Some(_)) => {
+                    return Err(err(
+                        &path("tolerance_reason"),
+                        "given without a tolerance".into(),
+                    ))
+                }
+                _ => {}
+            }
+            match (g.max_error, &g.max_error_source) {
+                (Some(m), _) if !(m.is_finite() && m > 0.0) => {
+                    return Err(err(
+                        &path("max_error"),
+                        format!("{m} must be a positive relative error"),
+                    ))
+                }
+                (Some(_), None) => {
+                    return Err(err(
+                        &path("max_error_source"),
+                        "missing: a max_error must come from an outside reference (a peer, a paper, the physics), named here".into(),
+                    ))
+                }
+                (None, Some(_)) => {
+                    return Err(err(
+                        &path("max_error_source"),
+                        "given without a max_error".into(),
+                    ))
+                }
+                _ => {}
+            }
+            if g.known_failure
+                .as_ref()
+                .is_some_and(|r| r.trim().is_empty())
+            {
+                return Err(err(
+                    &path("known_failure"),
+                    "empty: a known failure needs its reason".into(),
+                ));
+            }
+            let duplicate = case.gates[..i]
+                .iter()
+                .any(|o| o.measure == g.measure && o.variant == g.variant);
+            if duplicate {
                 return Err(err(
                     &format!("gates[{i}]"),
-                    "needs min_order or max_error".into(),
+                    format!(
+                        "a second gate on {} / {}; one gate per variant and measure",
+                        g.variant, g.measure
+                    ),
                 ));
             }
         }

@@ -104,6 +104,19 @@ pub fn run_suite(opts: &SuiteOptions) -> Result<Summary, String> {
             None => !opts.quick || c.quick,
         })
         .collect();
+    if cases.is_empty() {
+        return Err(format!(
+            "{}: no case files (*.json); a suite needs at least one case",
+            opts.cases_dir.display()
+        ));
+    }
+    if selected.is_empty() && opts.case.is_none() {
+        return Err(format!(
+            "{}: no case is marked `\"quick\": true`; the quick suite would run nothing (known: {})",
+            opts.cases_dir.display(),
+            names.join(", ")
+        ));
+    }
     if let Some(n) = &opts.case {
         if selected.is_empty() {
             return Err(format!(

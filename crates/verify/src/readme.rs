@@ -15,14 +15,39 @@ pub const END: &str = "<!-- orders:end -->";
 /// that the table does not change with the last digits of a machine's arithmetic).
 pub fn orders_table(s: &Summary) -> String {
     let mut out = String::from(
-        "| case | variant | measure | observed order | expected | verdict |\n|---|---|---|---|---|---|\n",
+        "| case | variant | measure | observed order | expected | checked | verdict |\n|---|---|---|---|---|---|---|\n",
     );
     for r in table_rows(s).iter().filter(|r| r[4] != "–") {
         let order = order_to_tenth(&r[3]);
         out.push_str(&format!(
-            "| {} | {} | {} | {} | {} | {} |\n",
-            r[0], r[1], r[2], order, r[4], r[5]
+            "| {} | {} | {} | {} | {} | {} | {} |\n",
+            r[0], r[1], r[2], order, r[4], r[5], r[6]
         ));
+    }
+    // Verdicts and reasons only: the numbers are in the table above, to 0.1.
+    let known: Vec<String> = s
+        .cases
+        .iter()
+        .flat_map(|c| {
+            c.gates.iter().filter_map(move |g| {
+                g.known_failure.as_ref().map(|why| {
+                    format!(
+                        "- {} / {} / {}: {}. {why}\n",
+                        c.name,
+                        g.variant,
+                        g.measure,
+                        g.verdict.word()
+                    )
+                })
+            })
+        })
+        .collect();
+    out.push_str("\nKnown failures (gates the code does not meet today; they fail `--strict`):");
+    if known.is_empty() {
+        out.push_str(" none.\n");
+    } else {
+        out.push_str("\n\n");
+        out.extend(known);
     }
     out
 }

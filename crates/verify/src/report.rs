@@ -55,11 +55,7 @@ pub fn to_json<T: Serialize>(v: &T) -> String {
 }
 
 fn verdict_word(v: Verdict) -> &'static str {
-    match v {
-        Verdict::Pass => "pass",
-        Verdict::Fail => "FAIL",
-        Verdict::Inconclusive => "inconclusive",
-    }
+    v.word()
 }
 
 fn fmt(x: f64) -> String {
@@ -70,8 +66,9 @@ fn fmt(x: f64) -> String {
     }
 }
 
-/// Rows of the index table: case, variant, measure, observed order, expected, verdict, run time.
-pub fn table_rows(s: &Summary) -> Vec<[String; 7]> {
+/// Rows of the index table: case, variant, measure, observed order, expected, checked
+/// threshold, verdict, run time.
+pub fn table_rows(s: &Summary) -> Vec<[String; 8]> {
     let mut rows = Vec::new();
     for c in &s.cases {
         for v in &c.variants {
@@ -89,6 +86,8 @@ pub fn table_rows(s: &Summary) -> Vec<[String; 7]> {
                     fmt(a.fitted),
                     gate.map(|g| fmt(g.expected_order))
                         .unwrap_or_else(|| "–".into()),
+                    gate.map(|g| format!("≥ {}", fmt(g.threshold)))
+                        .unwrap_or_else(|| "–".into()),
                     gate.map(|g| verdict_word(g.verdict).to_string())
                         .unwrap_or_else(|| "(no gate)".into()),
                     format!("{time:.1} s"),
@@ -99,6 +98,7 @@ pub fn table_rows(s: &Summary) -> Vec<[String; 7]> {
                     c.name.clone(),
                     v.name.clone(),
                     format!("level x{}", l.refinement),
+                    "–".into(),
                     "–".into(),
                     "–".into(),
                     match (&l.diverged, &l.last_good_file) {
@@ -132,9 +132,17 @@ pub fn index_md(s: &Summary) -> String {
         s.provenance.threads,
         if s.provenance.quick { "quick" } else { "full" }
     ));
-    out.push_str("| case | variant | measure | observed order | expected | verdict | run time |\n|---|---|---|---|---|---|---|\n");
+    out.push_str(&format!("A gate checks the fitted order against its expected order minus a tolerance ({} unless the gate says why it needs another) and is inconclusive when the pairwise orders within the fit spread by more than twice the tolerance (not yet asymptotic). A *known failure* is a gate the code does not meet today, with its reason; `--gate` fails on FAIL and NOT RUN, `--strict` also on inconclusive, known failure and UNEXPECTED PASS.\n\n", crate::case::ORDER_TOLERANCE));
+    out.push_str("| case | variant | measure | observed order | expected | checked | verdict | run time |\n|---|---|---|---|---|---|---|---|\n");
     for r in table_rows(s) {
         out.push_str(&format!("| {} |\n", r.join(" | ")));
+    }
+    let known = known_failures(s);
+    if !known.is_empty() {
+        out.push_str("\n## Known failures\n\nGates the code does not meet today, each with its reason (they fail `--strict`):\n\n");
+        for k in known {
+            out.push_str(&format!("- {k}\n"));
+        }
     }
     if !s.missing.is_empty() {
         out.push_str(&format!(
@@ -189,13 +197,17 @@ pub fn index_md(s: &Summary) -> String {
         }
         for g in &c.gates {
             out.push_str(&format!(
-                "- Gate {} / {}: **{}** — {} (expected order {:.1}: {})\n",
+                "- Gate {} / {}: **{}** — {} (expected order {:.1}: {}){}\n",
                 g.variant,
                 g.measure,
                 verdict_word(g.verdict),
                 g.detail,
                 g.expected_order,
-                g.reason
+                g.reason,
+                g.known_failure
+                    .as_ref()
+                    .map(|k| format!(" Known failure: {k}"))
+                    .unwrap_or_default()
             ));
         }
     }
@@ -356,15 +368,51 @@ pub fn write_summary(dir: &Path, s: &Summary) -> std::io::Result<()> {
     write_atomic(&dir.join("index.html"), index_html(s).as_bytes())
 }
 
-/// The failing gates as a table for the terminal (empty when none failed).
-pub fn failed_gates(s: &Summary) -> Vec<String> {
+/// What fails the gate, one line each (empty when it passes): every gate whose verdict fails
+/// `--gate` (`--strict` when `strict`), and a suite that ran no case at all.
+pub fn gate_failures(s: &Summary, strict: bool) -> Vec<String> {
+    let mut out = Vec::new();
+    if s.cases.is_empty() {
+        out.push("the suite ran no case: nothing was checked".to_string());
+    }
+    for c in &s.cases {
+        for g in &c.gates {
+            if g.verdict.fails_gate(strict) {
+                out.push(format!(
+                    "{:<28} {:<16} {:<22} {:<15} {}",
+                    c.name,
+                    g.variant,
+                    g.measure,
+                    g.verdict.word(),
+                    g.detail
+                ));
+            }
+        }
+    }
+    out
+}
+
+/// The gates marked as known failures, with their verdict and reason, one line each.
+pub fn known_failures(s: &Summary) -> Vec<String> {
     let mut out = Vec::new();
     for c in &s.cases {
         for g in &c.gates {
-            if g.verdict == Verdict::Fail {
+            if let Some(why) = &g.known_failure {
                 out.push(format!(
-                    "{:<28} {:<16} {:<22} {}",
-                    c.name, g.variant, g.measure, g.detail
+                    "{} / {} / {}: {} (observed order {}, checked ≥ {}{}). {why}",
+                    c.name,
+                    g.variant,
+                    g.measure,
+                    g.verdict.word(),
+                    fmt(g.observed_order),
+                    fmt(g.threshold),
+                    g.max_error
+                        .as_ref()
+                        .map(|(m, _)| format!(
+                            "; finest error {:.3e} against {m:.3e}",
+                            g.finest_error
+                        ))
+                        .unwrap_or_default()
                 ));
             }
         }
@@ -384,13 +432,13 @@ pub(crate) fn measure_series(
 /// The index table as fixed-width text for the terminal.
 pub fn index_table_text(s: &Summary) -> String {
     let mut out = format!(
-        "{:<28} {:<16} {:<22} {:>8} {:>8} {:<14} {:>9}\n",
-        "case", "variant", "measure", "order", "expected", "verdict", "time"
+        "{:<28} {:<16} {:<22} {:>8} {:>8} {:>8} {:<15} {:>9}\n",
+        "case", "variant", "measure", "order", "expected", "checked", "verdict", "time"
     );
     for r in table_rows(s) {
         out.push_str(&format!(
-            "{:<28} {:<16} {:<22} {:>8} {:>8} {:<14} {:>9}\n",
-            r[0], r[1], r[2], r[3], r[4], r[5], r[6]
+            "{:<28} {:<16} {:<22} {:>8} {:>8} {:>8} {:<15} {:>9}\n",
+            r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7]
         ));
     }
     out
@@ -412,9 +460,68 @@ pub fn snapshot_table(s: &Summary) -> String {
     for r in table_rows(s) {
         let order = order_to_tenth(&r[3]);
         out.push_str(&format!(
-            "{:<20} {:<16} {:<18} {:>6} {:>6} {}\n",
-            r[0], r[1], r[2], order, r[4], r[5]
+            "{:<20} {:<16} {:<18} {:>6} {:>6} {:>7} {}\n",
+            r[0], r[1], r[2], order, r[4], r[5], r[6]
         ));
+    }
+    out
+}
+
+/// Relative change of a finest-level error that the regression guard allows (5%): larger than
+/// the run-to-run and machine-to-machine spread of these deterministic runs (bitwise equal on one
+/// machine; last-digit differences elsewhere), far smaller than a loss of accuracy worth
+/// catching (a twofold error at the same order).
+pub const REGRESSION_TOLERANCE: f64 = 0.05;
+
+/// The finest level's error of every analysed measure and functional, by
+/// `case/variant/measure` (functionals: their value), for the regression guard.
+pub fn finest_errors(s: &Summary) -> std::collections::BTreeMap<String, f64> {
+    let mut out = std::collections::BTreeMap::new();
+    for c in &s.cases {
+        for (k, v) in c.variants.iter().enumerate() {
+            for a in &v.analyses {
+                let (_, e) = measure_series(c, k, &a.measure);
+                if let Some(&last) = e.last() {
+                    out.insert(format!("{}/{}/{}", c.name, v.name, a.measure), last);
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Compares finest-level errors with stored ones: every stored entry must be present and within
+/// `tol` (relative) of its stored value, and no entry may be new. One line per difference.
+pub fn compare_finest_errors(
+    stored: &std::collections::BTreeMap<String, f64>,
+    now: &std::collections::BTreeMap<String, f64>,
+    tol: f64,
+) -> Vec<String> {
+    let mut out = Vec::new();
+    for (k, &old) in stored {
+        match now.get(k) {
+            None => out.push(format!("{k}: stored {old:.4e}, not measured now")),
+            Some(&new) => {
+                let rel = (new - old).abs() / old.abs().max(f64::MIN_POSITIVE);
+                if rel.is_nan() || rel > tol {
+                    out.push(format!(
+                        "{k}: {new:.4e} against the stored {old:.4e} ({:+.1}%, allowed ±{:.0}%){}",
+                        100.0 * (new / old - 1.0),
+                        100.0 * tol,
+                        if new.abs() > old.abs() {
+                            ": a loss of accuracy"
+                        } else {
+                            ": better; update the stored values if intended"
+                        }
+                    ));
+                }
+            }
+        }
+    }
+    for (k, new) in now {
+        if !stored.contains_key(k) {
+            out.push(format!("{k}: {new:.4e} is not stored yet"));
+        }
     }
     out
 }

@@ -88,14 +88,24 @@ pub struct GateResult {
     pub measure: String,
     /// Variant.
     pub variant: String,
-    /// Expected order and why.
+    /// Expected order from the analysis.
     pub expected_order: f64,
     /// Reason for the expectation.
     pub reason: String,
-    /// Required minimum order.
-    pub min_order: Option<f64>,
+    /// Order tolerance in force.
+    pub tolerance: f64,
+    /// The order checked: expected − tolerance.
+    pub threshold: f64,
     /// Observed (fitted) order.
     pub observed_order: f64,
+    /// Pairwise orders over the fitted levels.
+    pub pairwise: Vec<f64>,
+    /// Finest level's relative error.
+    pub finest_error: f64,
+    /// Limit on the finest relative error, with its outside source.
+    pub max_error: Option<(f64, String)>,
+    /// Why the gate is a known failure, if it is.
+    pub known_failure: Option<String>,
     /// Verdict.
     pub verdict: Verdict,
     /// Why.
@@ -956,66 +966,114 @@ fn analyse(case: &Case, v: &VariantResult) -> Vec<MeasureAnalysis> {
     out
 }
 
+/// The verdict of every gate of the case (gate policy: [`crate::case::Gate`]).
 fn gates(case: &Case, result: &CaseResult) -> Vec<GateResult> {
     case.gates
         .iter()
         .map(|g| {
-            let base = GateResult {
+            let mut out = GateResult {
                 measure: g.measure.clone(),
                 variant: g.variant.clone(),
                 expected_order: g.expected_order,
                 reason: g.reason.clone(),
-                min_order: g.min_order,
+                tolerance: g.order_tolerance(),
+                threshold: g.threshold(),
                 observed_order: f64::NAN,
-                verdict: Verdict::Inconclusive,
+                pairwise: Vec::new(),
+                finest_error: f64::NAN,
+                max_error: g
+                    .max_error
+                    .map(|m| (m, g.max_error_source.clone().unwrap_or_default())),
+                known_failure: g.known_failure.clone(),
+                verdict: Verdict::NotRun,
                 detail: String::new(),
             };
-            let Some(v) = result.variants.iter().find(|v| v.name == g.variant) else {
-                return GateResult {
-                    detail: "variant not run in this suite".into(),
-                    ..base
-                };
+            let (verdict, detail) = gate_check(case, result, g, &mut out);
+            out.verdict = match g.known_failure {
+                Some(_) => verdict.as_known_failure(),
+                None => verdict,
             };
-            if let Some(l) = v.levels.iter().find(|l| l.error.is_some()) {
-                return GateResult {
-                    verdict: Verdict::Fail,
-                    detail: format!(
-                        "level x{} failed: {}",
-                        l.refinement,
-                        l.error.clone().unwrap_or_default()
-                    ),
-                    ..base
-                };
-            }
-            let (h, vals) = series(v, case.study.kind, &g.measure);
-            let errs = functional_error(result, &g.measure, &vals).unwrap_or(vals.clone());
-            let mut verdict = Verdict::Pass;
-            let mut detail = Vec::new();
-            let mut observed = f64::NAN;
-            if let Some(min) = g.min_order {
-                let (vd, p, d) = order_verdict(&h, &errs, g.fit_levels, min, g.tolerance);
-                observed = p;
-                verdict = vd;
-                detail.push(d);
-            }
-            if let Some(max) = g.max_error {
-                let last = errs.last().copied().unwrap_or(f64::NAN);
-                if last.is_nan() || last > max {
-                    verdict = Verdict::Fail;
-                }
-                detail.push(format!(
-                    "finest relative error {last:.3e} {} {max:.3e}",
-                    if last <= max { "<=" } else { ">" }
-                ));
-            }
-            GateResult {
-                observed_order: observed,
-                verdict,
-                detail: detail.join("; "),
-                ..base
-            }
+            out.detail = detail;
+            out
         })
         .collect()
+}
+
+/// The unmarked verdict of one gate and why; fills the observed numbers into `out`.
+fn gate_check(
+    case: &Case,
+    result: &CaseResult,
+    g: &crate::case::Gate,
+    out: &mut GateResult,
+) -> (Verdict, String) {
+    let Some(v) = result.variants.iter().find(|v| v.name == g.variant) else {
+        return (Verdict::NotRun, "the variant did not run".into());
+    };
+    if v.levels.iter().any(|l| l.interrupted)
+        || result
+            .missing_levels
+            .iter()
+            .any(|m| m.starts_with(&format!("{} x", g.variant)))
+    {
+        return (
+            Verdict::NotRun,
+            "not run: interrupted by the user before its levels finished".into(),
+        );
+    }
+    if let Some(l) = v.levels.iter().find(|l| l.error.is_some()) {
+        return (
+            Verdict::Fail,
+            format!(
+                "level x{} failed: {}",
+                l.refinement,
+                l.error.clone().unwrap_or_default()
+            ),
+        );
+    }
+    let (h, vals) = series(v, case.study.kind, &g.measure);
+    let errs = functional_error(result, &g.measure, &vals).unwrap_or(vals.clone());
+    if errs.len() < v.levels.len() {
+        return (
+            Verdict::Fail,
+            format!(
+                "{} of {} levels have no finite value of {}",
+                v.levels.len() - errs.len(),
+                v.levels.len(),
+                g.measure
+            ),
+        );
+    }
+    let (mut verdict, p, order_detail) = order_verdict(
+        &h,
+        &errs,
+        g.fit_levels,
+        g.threshold(),
+        g.asymptotic_spread(),
+    );
+    out.observed_order = p;
+    let k = g.fit_levels.clamp(2, h.len().max(2)).min(h.len());
+    if k >= 2 {
+        out.pairwise = pairwise_orders(&h[h.len() - k..], &errs[errs.len() - k..]);
+    }
+    let mut detail = vec![format!(
+        "order: {order_detail} (expected {:.2} − tolerance {:.2})",
+        g.expected_order,
+        g.order_tolerance()
+    )];
+    let last = errs.last().copied().unwrap_or(f64::NAN);
+    out.finest_error = last;
+    if let Some(max) = g.max_error {
+        let met = last <= max;
+        if !met {
+            verdict = Verdict::Fail;
+        }
+        detail.push(format!(
+            "finest relative error {last:.3e} {} {max:.3e} ({})",
+            if met { "<=" } else { ">" },
+            g.max_error_source.as_deref().unwrap_or("")
+        ));
+    }
+    (verdict, detail.join("; "))
 }
 
 #[cfg(test)]
