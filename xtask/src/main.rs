@@ -208,6 +208,7 @@ fn real_main() -> Result<ExitCode> {
             if readme.is_some() && (!quick || case.is_some()) {
                 anyhow::bail!("--readme needs --quick over the whole suite (no --case): the README table is the quick suite's");
             }
+            let cases_dir = cases.clone();
             let opts = mpfv_verify::SuiteOptions {
                 cases_dir: cases,
                 out_dir: out.clone(),
@@ -238,7 +239,8 @@ fn real_main() -> Result<ExitCode> {
                 out.display()
             );
             if let Some(mode) = readme {
-                let table = mpfv_verify::readme::orders_table(&summary);
+                let all = mpfv_verify::load_cases(&cases_dir).map_err(anyhow::Error::msg)?;
+                let table = mpfv_verify::readme::orders_table(&summary, &all);
                 let path = std::path::Path::new("README.md");
                 match mode {
                     ReadmeMode::Update => {

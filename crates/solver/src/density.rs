@@ -7,7 +7,7 @@ use crate::transfer::CellSample;
 
 /// The mesh density ρ^n used at the start of a step.
 ///
-/// - `compressible`, `nonconservative`: `φ ρ̄` from the markers (ρ = ρ0/J).
+/// - `compressible`, `nonconservative`, `velocity_form`: `φ ρ̄` from the markers (ρ = ρ0/J).
 /// - `incompressible`: `φ ρ̄0`, the reference density.
 /// - `mesh_density`: the density carried on the mesh from the previous step (`carried`); the
 ///   markers set it only at t = 0.
@@ -18,7 +18,9 @@ pub fn start_density<const D: usize>(
     carried: f64,
 ) -> f64 {
     match handling {
-        DensityHandling::Compressible | DensityHandling::Nonconservative => s.phi * s.rho_bar,
+        DensityHandling::Compressible
+        | DensityHandling::Nonconservative
+        | DensityHandling::VelocityForm => s.phi * s.rho_bar,
         DensityHandling::Incompressible => s.phi * s.rho0_bar,
         DensityHandling::MeshDensity => carried,
     }
@@ -29,6 +31,8 @@ pub fn start_density<const D: usize>(
 ///
 /// - `compressible`: `v = m*/ρ*` (the mesh density only recovers v; paper §3(1));
 /// - `nonconservative`: `v = m*/ρ^n` (density change within the step neglected, ref. [5]);
+/// - `velocity_form`: `v = m*/ρ^n` with `m*` built from the convective momentum residual
+///   ([`convective_residual`]);
 /// - `incompressible`: `v = m*/ρ^n` with `ρ^n = φ ρ0`;
 /// - `mesh_density`: `v = m*/ρ*`.
 #[inline]
@@ -42,5 +46,21 @@ pub fn new_velocity<const D: usize>(
         m_star / rho_star
     } else {
         m_star / rho_n
+    }
+}
+
+/// The momentum residual a handling integrates: for `velocity_form` the convective form
+/// `R_m − v R_ρ` (so `ρ(v·∇)v = ∇·(ρv⊗v) − v∇·(ρv)` from the same fluxes), else `R_m` as it is.
+#[inline]
+pub fn convective_residual<const D: usize>(
+    handling: DensityHandling,
+    v: &Vector<D>,
+    r_mass: f64,
+    r_momentum: &Vector<D>,
+) -> Vector<D> {
+    if handling == DensityHandling::VelocityForm {
+        r_momentum - v * r_mass
+    } else {
+        *r_momentum
     }
 }

@@ -221,9 +221,16 @@ pub enum DensityHandling {
     /// recovers `v = (ρv)/ρ`; the next density comes from the markers (`ρ = ρ0/J`).
     #[default]
     Compressible,
-    /// The earlier paper (ref. [5]): velocity form `ρ Dv/Dt = ∇·σ + ρb`, density change within a
-    /// step neglected (our reading: `v^{n+1} = (ρv)^{n+1} / ρ^n`).
+    /// The earlier paper (ref. [5]), first reading: the conservative momentum update with the
+    /// density change within a step neglected, `v^{n+1} = (ρv)^{n+1} / ρ^n`. Where the density
+    /// changes this keeps an O(1) term `v ∂ρ/∂t / ρ` in the acceleration (it does not converge on
+    /// a compression).
     Nonconservative,
+    /// The earlier paper (ref. [5]), second reading: the velocity form
+    /// `ρ^n (v^{n+1} − v^n)/Δt = −ρ(v·∇)v + ∇·σ + ρb`, with the convective term from the same
+    /// Rusanov fluxes, `ρ(v·∇)v = ∇·(ρv⊗v) − v ∇·(ρv)`: the momentum residual less `v` times the
+    /// mass residual, divided by ρ^n. No mesh mass equation; ρ^n from the markers.
+    VelocityForm,
     /// Density held at ρ0 everywhere (mesh and markers); stress still from F.
     Incompressible,
     /// Pure Eulerian baseline: density advected on the mesh and never reset from markers.
@@ -231,10 +238,11 @@ pub enum DensityHandling {
 }
 
 impl DensityHandling {
-    /// All four, in report order.
-    pub const ALL: [DensityHandling; 4] = [
+    /// All five, in report order.
+    pub const ALL: [DensityHandling; 5] = [
         DensityHandling::Compressible,
         DensityHandling::Nonconservative,
+        DensityHandling::VelocityForm,
         DensityHandling::Incompressible,
         DensityHandling::MeshDensity,
     ];
@@ -253,6 +261,7 @@ impl DensityHandling {
         match self {
             DensityHandling::Compressible => "compressible",
             DensityHandling::Nonconservative => "nonconservative",
+            DensityHandling::VelocityForm => "velocity_form",
             DensityHandling::Incompressible => "incompressible",
             DensityHandling::MeshDensity => "mesh_density",
         }

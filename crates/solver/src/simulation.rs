@@ -19,7 +19,7 @@ use rayon::prelude::*;
 
 use crate::active::ActiveCells;
 use crate::boundary::{mirror_scalar, mirror_stress, mirror_velocity, GhostMap, RegionCells};
-use crate::density::{new_velocity, start_density};
+use crate::density::{convective_residual, new_velocity, start_density};
 use crate::diagnostics::{Diagnostics, MemoryUse, PhaseTimes};
 use crate::distributed::{Wire, WireReader};
 use crate::error::{SolverError, RUNAWAY_FACTOR};
@@ -712,7 +712,7 @@ impl<const D: usize> Simulation<D> {
                     *rc = rho_p;
                 }
             } else {
-                let a = r_m / rho_n;
+                let a = convective_residual(handling, &v_n, r_rho, &r_m) / rho_n;
                 *h = (rho_n, v_n + a * (0.5 * dt));
                 *vh = h.1;
                 *r = (0.0, v_n + a * dt);
@@ -756,6 +756,7 @@ impl<const D: usize> Simulation<D> {
                     *rc = rho_new;
                 }
             } else {
+                let r_m = convective_residual(handling, &h.1, r.0, &r_m);
                 *vn = h.1 + r_m * (0.5 * dt / rho_1);
             }
         });
@@ -1215,7 +1216,10 @@ impl<const D: usize> Simulation<D> {
             let (rho_unit, h_unit) = chunks;
             let (v_cell, rho_out) = (&mut v_unit[c.q], &mut rho_unit[c.kc]);
             let p = mesh.interior[c.k];
-            let r = &res[c.k];
+            let r = &(
+                res[c.k].0,
+                convective_residual(handling, v_cell, res[c.k].0, &res[c.k].1),
+            );
             let rp = if keep {
                 let rp = h_unit[c.kc].get();
                 h_unit[c.kc].set(r);

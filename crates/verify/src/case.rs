@@ -20,7 +20,7 @@ pub struct Case {
     pub reference: NamedField,
     /// Refinement study.
     pub study: Study,
-    /// Variants compared (density handling first); default: the four density handlings.
+    /// Variants compared (density handling first); default: the five density handlings.
     #[serde(default)]
     pub variants: Vec<Variant>,
     /// Field error measures, e.g. `velocity_l2`, `stress_linf`, `density_l1`, `displacement_l2`,
@@ -53,6 +53,10 @@ pub struct Comparison {
     pub paper: String,
     /// The improved options together.
     pub improved: String,
+    /// Variants that add one option each to the paper's scheme, shown beside both so that the
+    /// report attributes each gain or loss.
+    #[serde(default)]
+    pub options: Vec<String>,
 }
 
 fn default_samples() -> usize {
@@ -532,7 +536,16 @@ impl Case {
             }
         }
         if let Some(c) = &case.comparison {
-            for (key, name) in [("paper", &c.paper), ("improved", &c.improved)] {
+            let keys = [
+                ("paper".to_string(), &c.paper),
+                ("improved".to_string(), &c.improved),
+            ];
+            let options = c
+                .options
+                .iter()
+                .enumerate()
+                .map(|(k, o)| (format!("options[{k}]"), o));
+            for (key, name) in keys.into_iter().chain(options) {
                 let v = case
                     .variants
                     .iter()

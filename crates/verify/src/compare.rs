@@ -3,12 +3,15 @@
 //! every error below [`SPEED_ERRORS_BELOW`]?), and the largest stable Courant number of each on
 //! the coarsest level, by bisection.
 //!
-//! Stability on a case (our criterion; the cases are forced, dissipative or both, so energy is no
-//! test here): a run at Courant number C is stable when it reaches the end time without a solver
-//! error (non-finite value, J ≤ 0, speed runaway, ...) and its first measure's relative error is
-//! at most [`STABLE_ERROR_FACTOR`] times the error at the case's own C. The time error grows with
-//! C, but by a factor of a few up to C = 2; an instability grows without bound. The energy test
-//! on conservative scenes is the stress study `cfl_sweep`.
+//! Stability, one definition for the whole harness ([`energy_stable`], used here and by the
+//! stress study `cfl_sweep`): a run at Courant number C is stable when it reaches its end time
+//! without a solver error (non-finite value, J ≤ 0, speed runaway, ...) and its total energy
+//! (kinetic + strain, + gravity potential where the study tracks it) never exceeds the reference
+//! energy by more than [`ENERGY_GROWTH_TOL`]. The reference is the energy the exact motion
+//! keeps: its initial value where no body force and no prescribed face does work on the body
+//! (the exact energy is then constant, or falls across a shock), else (manufactured sources,
+//! gravity, prescribed inflow) the largest energy of the same level at the case's own C. The von
+//! Neumann prediction is reported beside it.
 
 use std::sync::atomic::AtomicBool;
 
@@ -19,8 +22,41 @@ use crate::study::{series, CaseResult, LevelResult, VariantResult};
 
 /// Errors below this (relative) are where the improved scheme must be at least as fast.
 pub const SPEED_ERRORS_BELOW: f64 = 1e-3;
-/// A run is stable while its error stays within this factor of the error at the case's C.
-pub const STABLE_ERROR_FACTOR: f64 = 10.0;
+/// A run is stable while its total energy stays within this fraction above the reference
+/// energy (see the module docs): 1%, the growth an instability passes within a few e-foldings
+/// while a stable run's discretisation error in the energy stays below it on the suite's levels.
+pub const ENERGY_GROWTH_TOL: f64 = 0.01;
+
+/// The von Neumann prediction of the largest stable C for a scene
+/// ([`crate::stress::von_neumann`]): the linearised AB2 step with central stress differences and
+/// the Rusanov damping of the scene's speed option, P and S branches in 2D. None where the
+/// analysis does not apply (3D, the `verlet` integrator).
+pub fn von_neumann_prediction(scene: &mpfv_solver::Scene) -> Option<f64> {
+    use crate::stress::von_neumann::{max_stable_courant, Operator};
+    use mpfv_solver::scene::{RusanovSpeed, TimeIntegrator};
+    if scene.dimension > 2 || scene.scheme.time_integrator != TimeIntegrator::Ab2 {
+        return None;
+    }
+    let nu = scene.bodies.first()?.material.nu;
+    let op = Operator {
+        dimension: scene.dimension,
+        kappa: match scene.scheme.rusanov_speed {
+            RusanovSpeed::Advective => 0.0,
+            RusanovSpeed::AdvectivePlusSound => 1.0,
+        },
+        shear_ratio: ((1.0 - 2.0 * nu) / (2.0 * (1.0 - nu))).sqrt(),
+    };
+    Some(max_stable_courant(&op, 1e-6, 3.0))
+}
+
+/// The one stability test: no solver error, and the largest total energy at most
+/// `1 + ENERGY_GROWTH_TOL` times `reference`.
+pub fn energy_stable(failed: bool, max_energy: f64, reference: f64) -> bool {
+    !failed
+        && max_energy.is_finite()
+        && reference.is_finite()
+        && max_energy <= (1.0 + ENERGY_GROWTH_TOL) * reference
+}
 /// Bisection bracket and steps for the largest stable C.
 pub(crate) const C_LO: f64 = 0.05;
 pub(crate) const C_HI: f64 = 2.0;
@@ -77,6 +113,8 @@ pub struct CflRun {
     pub cfl: f64,
     /// First measure's relative error (NaN when the run failed).
     pub error: f64,
+    /// Largest total energy over the reference energy (stable: ≤ 1 + ENERGY_GROWTH_TOL).
+    pub energy_ratio: f64,
     /// The solver error, if the run stopped.
     pub failure: Option<String>,
     /// Stable by the criterion.
@@ -90,6 +128,8 @@ pub struct CflLimit {
     pub variant: String,
     /// Largest stable C found (None: unstable at the bracket's low end).
     pub max_stable: Option<f64>,
+    /// The von Neumann prediction beside it (None where the analysis does not apply).
+    pub predicted: Option<f64>,
     /// Smallest unstable C tried (None: stable at the top of the bracket).
     pub min_unstable: Option<f64>,
     /// The runs, in order.
@@ -101,6 +141,8 @@ pub struct CflLimit {
 pub struct ComparisonResult {
     /// The paper's variant and the improved one.
     pub variants: [String; 2],
+    /// The single-option variants that ran (each one option on top of the paper's scheme).
+    pub options: Vec<String>,
     /// Per measure.
     pub measures: Vec<MeasureComparison>,
     /// Largest stable C of each (None for time studies, whose Δt is fixed).
@@ -269,11 +311,14 @@ pub fn measures(
 }
 
 /// The largest stable C of `variant` on the coarsest level, given that level's result at the
-/// case's own C, by bisection in [C_LO, C_HI]; `run` runs the level at a C, `rel` turns a
-/// measure's value into a relative error (a functional's against its reference).
+/// case's own C, by bisection in [C_LO, C_HI] with [`energy_stable`] (`forced`: a body force or a
+/// prescribed face does work, so the reference energy is the base run's largest, else its first);
+/// `run` runs the level at a C, `rel` turns a measure's value into a relative error (reported).
+#[allow(clippy::too_many_arguments)]
 pub fn cfl_limit(
     variant: &Variant,
     base: &LevelResult,
+    forced: bool,
     first_measure: &str,
     rel: &dyn Fn(f64) -> f64,
     cancel: &AtomicBool,
@@ -285,7 +330,11 @@ pub fn cfl_limit(
             .or(l.functionals.get(first_measure))
             .map(|&e| rel(e))
     };
-    let base_error = error_of(base);
+    let reference = if forced {
+        base.energy[1]
+    } else {
+        base.energy[0]
+    };
     let mut runs = Vec::new();
     let mut probe = |c: f64, runs: &mut Vec<CflRun>| -> Option<bool> {
         if cancel.load(std::sync::atomic::Ordering::Relaxed) {
@@ -293,12 +342,11 @@ pub fn cfl_limit(
         }
         let level = run(c)?;
         let error = error_of(&level).unwrap_or(f64::NAN);
-        let stable = level.error.is_none()
-            && error.is_finite()
-            && base_error.is_some_and(|b| error <= STABLE_ERROR_FACTOR * b.abs().max(1e-300));
+        let stable = energy_stable(level.error.is_some(), level.energy[1], reference);
         runs.push(CflRun {
             cfl: c,
             error,
+            energy_ratio: level.energy[1] / reference,
             failure: level.error.clone(),
             stable,
         });
@@ -307,6 +355,7 @@ pub fn cfl_limit(
     let (max_stable, min_unstable) = bisect_stable_c(BISECTIONS, |c| probe(c, &mut runs));
     CflLimit {
         variant: variant.name.clone(),
+        predicted: None,
         max_stable,
         min_unstable,
         runs,
@@ -349,17 +398,22 @@ pub(crate) fn bisect_stable_c(
 /// The criterion as the report states it.
 pub fn cfl_criterion(first_measure: &str) -> String {
     format!(
-        "largest stable Courant number on the coarsest level, by bisection in [{C_LO}, {C_HI}] ({BISECTIONS} steps): stable = runs to the end time without a solver error, with the relative {first_measure} error at most {STABLE_ERROR_FACTOR:.0} times its value at the case's own C"
+        "largest stable Courant number on the coarsest level, by bisection in [{C_LO}, {C_HI}] ({BISECTIONS} steps): stable = runs to the end time without a solver error and its total energy never more than {:.0}% above the reference energy (the first sample; where a body force or a prescribed face does work, the largest energy of the run at the case's own C); the {first_measure} error at each C is listed",
+        100.0 * ENERGY_GROWTH_TOL
     )
 }
 
-/// `C` as the report writes it.
+/// `C` as the report writes it, with the von Neumann prediction beside it.
 pub fn fmt_cfl(limit: &CflLimit) -> String {
-    match (limit.max_stable, limit.min_unstable) {
+    let measured = match (limit.max_stable, limit.min_unstable) {
         (Some(c), None) => format!(">= {c:.2} (the top of the bracket)"),
         (Some(c), Some(u)) => format!("{c:.2} (unstable at {u:.2})"),
         (None, Some(u)) => format!("< {C_LO} (unstable at {u:.2})"),
         (None, None) => "not measured (interrupted)".into(),
+    };
+    match limit.predicted {
+        Some(p) => format!("{measured}, von Neumann {p:.2}"),
+        None => format!("{measured}, von Neumann – (the analysis is of AB2 in 1D/2D)"),
     }
 }
 
@@ -414,8 +468,9 @@ mod tests {
         }
     }
 
-    fn level(error: f64, failure: Option<&str>) -> LevelResult {
+    fn level(error: f64, energy: f64, failure: Option<&str>) -> LevelResult {
         LevelResult {
+            energy: [1.0, energy],
             refinement: 1,
             h: 0.1,
             dt: 0.01,
@@ -432,8 +487,8 @@ mod tests {
         }
     }
 
-    /// A scheme stable up to C = 0.8 (error 1e-3 there, 1e3 above): the bisection brackets it
-    /// within the bracket's resolution, and a failing run counts as unstable.
+    /// A scheme stable up to C = 0.8 (energy within 0.5% there, 10x above): the bisection
+    /// brackets it within the bracket's resolution, and a failing run counts as unstable.
     #[test]
     fn bisection_brackets_the_stability_limit() {
         let variant = Variant {
@@ -445,17 +500,18 @@ mod tests {
         let cancel = AtomicBool::new(false);
         let limit = cfl_limit(
             &variant,
-            &level(1e-3, None),
+            &level(1e-3, 1.0, None),
+            false,
             "velocity_l2",
             &|e| e,
             &cancel,
             &mut |c| {
                 Some(if c <= 0.8 {
-                    level(1e-3 * (1.0 + c), None)
+                    level(1e-3 * (1.0 + c), 1.005, None)
                 } else if c < 1.5 {
-                    level(1e3, None)
+                    level(1e3, 10.0, None)
                 } else {
-                    level(f64::NAN, Some("J <= 0"))
+                    level(f64::NAN, f64::NAN, Some("J <= 0"))
                 })
             },
         );

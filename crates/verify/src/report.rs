@@ -265,6 +265,9 @@ pub fn comparison_md(c: &CaseResult) -> String {
             speed
         ));
     }
+    if !cmp.options.is_empty() {
+        out.push_str(&single_options_md(c, cmp));
+    }
     match &cmp.cfl {
         Some([a, b]) => out.push_str(&format!(
             "\nLargest stable Courant number: `{paper}` {}, `{improved}` {} ({}).\n\n",
@@ -275,6 +278,64 @@ pub fn comparison_md(c: &CaseResult) -> String {
         None => out.push_str(
             "\nLargest stable Courant number: not measured here (a time study fixes Δt, the coarsest level of a variant failed, or it took more than 2 s, so that a bisection down to C = 0.05 would take minutes); see the stress study `cfl_sweep`, which bisects the paper's and the improved scheme on the standing wave and the cantilever.\n\n",
         ),
+    }
+    out
+}
+
+/// The finest level's relative error of a measure, or of a functional against its reference.
+fn finest_relative(c: &CaseResult, variant: usize, measure: &str) -> f64 {
+    let last = measure_series(c, variant, measure)
+        .1
+        .last()
+        .copied()
+        .unwrap_or(f64::NAN);
+    match c.functional_references.get(measure) {
+        Some((r, _)) => ((last - r) / r).abs(),
+        None => last,
+    }
+}
+
+/// Each option alone: the observed order and finest error of every compared measure for the
+/// paper's scheme, each single-option variant and the improved one, and the finest error over
+/// the paper's.
+fn single_options_md(c: &CaseResult, cmp: &crate::compare::ComparisonResult) -> String {
+    let names: Vec<&String> = std::iter::once(&cmp.variants[0])
+        .chain(&cmp.options)
+        .chain(std::iter::once(&cmp.variants[1]))
+        .collect();
+    let index = |n: &str| c.variants.iter().position(|v| v.name == n);
+    let mut out = String::from("\nEach option alone on top of the paper's scheme (order / finest error, and the finest error over the paper's):\n\n| measure |");
+    for n in &names {
+        out.push_str(&format!(" `{n}` |"));
+    }
+    out.push_str(&format!("\n|---|{}\n", "---|".repeat(names.len())));
+    for m in &cmp.measures {
+        out.push_str(&format!("| {} |", m.measure));
+        let paper_err = index(names[0])
+            .map(|k| finest_relative(c, k, &m.measure))
+            .unwrap_or(f64::NAN);
+        for n in &names {
+            let cell = match index(n) {
+                None => "not run".to_string(),
+                Some(k) => {
+                    let order = c.variants[k]
+                        .analyses
+                        .iter()
+                        .find(|a| a.measure == m.measure)
+                        .map(|a| a.fitted)
+                        .unwrap_or(f64::NAN);
+                    let err = finest_relative(c, k, &m.measure);
+                    format!(
+                        "{} / {} (×{:.2})",
+                        fmt(order),
+                        fmt_err(err),
+                        err / paper_err
+                    )
+                }
+            };
+            out.push_str(&format!(" {cell} |"));
+        }
+        out.push('\n');
     }
     out
 }

@@ -51,6 +51,35 @@ pub struct LevelResult {
     pub last_good_file: Option<String>,
     /// The user interrupted the run (Ctrl-C); its numbers are partial and not analysed.
     pub interrupted: bool,
+    /// Total energy (kinetic + strain) at the first output record and its largest over the run
+    /// (J, per unit out-of-plane extent in 2D; NaN where the solver does not report it).
+    pub energy: [f64; 2],
+}
+
+/// The first and the largest total energy (kinetic + strain) in a solver's diagnostics history
+/// (a list of records with `kinetic_energy` and `strain_energy`); NaN where it has none.
+fn energy_range(diagnostics: &serde_json::Value) -> [f64; 2] {
+    let energies: Vec<f64> = diagnostics
+        .as_array()
+        .map(|records| {
+            records
+                .iter()
+                .filter_map(|r| {
+                    Some(r.get("kinetic_energy")?.as_f64()? + r.get("strain_energy")?.as_f64()?)
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    match energies.first() {
+        None => [f64::NAN; 2],
+        // A non-finite record makes the largest non-finite (unstable).
+        Some(&first) => [
+            first,
+            energies
+                .iter()
+                .fold(first, |m, &e| if e.is_nan() { f64::NAN } else { m.max(e) }),
+        ],
+    }
 }
 
 /// Analysis of one measure for one variant.
@@ -551,6 +580,7 @@ fn run_level<const D: usize>(
         last_good_file: None,
         interrupted,
         error,
+        energy: energy_range(&solver.diagnostics()),
     };
     let history: Vec<[f64; 2]> = match probes.first() {
         Some(h) if !h.is_empty() => {
@@ -741,6 +771,7 @@ fn run_case_d<const D: usize>(
                 diverged: false,
                 last_good_file: None,
                 interrupted: false,
+                energy: [f64::NAN; 2],
             };
             let level = match level_scene(case, variant, r) {
                 Err(e) => fail(e),
@@ -876,9 +907,17 @@ fn comparison<const D: usize>(
             Some(r) => ((v - r) / r).abs(),
             None => v,
         };
-        Some(crate::compare::cfl_limit(
-            variant, base, &first, &rel, cancel, &mut run,
-        ))
+        let b = &case.scene.boundaries;
+        let forced = case.scene.body_force.is_some()
+            || [&b.x_min, &b.x_max, &b.y_min, &b.y_max, &b.z_min, &b.z_max]
+                .iter()
+                .any(|f| matches!(f, Some(mpfv_solver::scene::BoundarySpec::Prescribed(_))));
+        let mut limit =
+            crate::compare::cfl_limit(variant, base, forced, &first, &rel, cancel, &mut run);
+        limit.predicted = level_scene(case, variant, r0)
+            .ok()
+            .and_then(|s| crate::compare::von_neumann_prediction(&s));
+        Some(limit)
     };
     let cfl = if case.study.kind == StudyKind::Time {
         None
@@ -890,6 +929,12 @@ fn comparison<const D: usize>(
     };
     Some(crate::compare::ComparisonResult {
         variants: [spec.paper.clone(), spec.improved.clone()],
+        options: spec
+            .options
+            .iter()
+            .filter(|o| index(o).is_some())
+            .cloned()
+            .collect(),
         measures,
         cfl,
         cfl_criterion: crate::compare::cfl_criterion(&first),

@@ -84,6 +84,23 @@ fn incompressible_handling_fails_on_compression() {
     }
 }
 
+/// The first reading of the non-conservative handling (conservative momentum over the old
+/// density) keeps an O(1) error where the density changes: held to first order on the
+/// compression it fails, while the velocity form on the same runs passes.
+#[test]
+fn nonconservative_first_reading_fails_on_compression() {
+    let r = run(
+        case("compression_1d"),
+        &["nonconservative", "velocity_form"],
+        vec![
+            gate("density_l2", "nonconservative", 1.0),
+            gate("density_l2", "velocity_form", 1.0),
+        ],
+    );
+    assert_eq!(r.gates[0].verdict, Verdict::Fail, "{}", r.gates[0].detail);
+    assert_eq!(r.gates[1].verdict, Verdict::Pass, "{}", r.gates[1].detail);
+}
+
 /// An error limit the run does not meet fails even when the order passes; a known failure that
 /// passes is an unexpected pass (fails `--strict` only); a gate on a variant that did not run is
 /// not run (fails `--gate`).

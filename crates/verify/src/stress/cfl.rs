@@ -11,8 +11,9 @@ use super::{scene_from, Ctx, StudyReport, Table};
 use crate::compare::{bisect_stable_c, C_HI, C_LO};
 use crate::plot::{Curve, CurveStyle, XyPlot};
 
-/// Stable: no error and energy at most this factor above the first sample over the run.
-const GROWTH_TOL: f64 = 0.01;
+/// Stability is the harness's one definition ([`crate::compare::energy_stable`]); these scenes
+/// are free of body forces and prescribed faces, so the reference energy is the first sample.
+const GROWTH_TOL: f64 = crate::compare::ENERGY_GROWTH_TOL;
 /// One scheme variant: a name and the `scheme` fields it sets.
 #[derive(Clone, Debug, Serialize)]
 pub struct Variant {
@@ -51,6 +52,7 @@ fn variants(quick: bool, other_force: &str) -> Vec<Variant> {
     let densities = [
         "compressible",
         "nonconservative",
+        "velocity_form",
         "incompressible",
         "mesh_density",
     ];
@@ -121,7 +123,7 @@ pub struct Sweep {
 
 fn probe_of(cfl: f64, t: &Trace) -> Probe {
     let ratio = t.max_energy_ratio();
-    let stable = t.error.is_none() && ratio.is_finite() && ratio <= 1.0 + GROWTH_TOL;
+    let stable = crate::compare::energy_stable(t.error.is_some(), ratio, 1.0);
     Probe {
         cfl,
         energy_ratio: ratio,
