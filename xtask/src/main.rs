@@ -51,6 +51,9 @@ enum Command {
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
+        /// Run scenes whose memory estimate exceeds the memory available.
+        #[arg(long)]
+        allow_large_memory: bool,
         /// With --quick over the whole suite: `update` writes the gated orders into README.md,
         /// `check` fails if the README's table differs from this run.
         #[arg(long, value_enum)]
@@ -122,6 +125,9 @@ enum Command {
         /// Solver threads (0: all cores).
         #[arg(long, default_value_t = 0)]
         threads: usize,
+        /// Run even when the memory estimate exceeds the memory available.
+        #[arg(long)]
+        allow_large_memory: bool,
         /// Also write a VTK time series (cells .vti, markers .vtp, one .pvd each) into this
         /// folder, at t = 0 and every output interval of the scene.
         #[arg(long, value_name = "DIR")]
@@ -203,8 +209,10 @@ fn real_main() -> Result<ExitCode> {
             cases,
             threads: n,
             quiet,
+            allow_large_memory,
             readme,
         } => {
+            mpfv_verify::allow_large_memory(allow_large_memory);
             if readme.is_some() && (!quick || case.is_some()) {
                 anyhow::bail!("--readme needs --quick over the whole suite (no --case): the README table is the quick suite's");
             }
@@ -359,9 +367,11 @@ fn real_main() -> Result<ExitCode> {
             out,
             quiet,
             threads: n,
+            allow_large_memory,
             vtk,
             state,
         } => {
+            mpfv_verify::allow_large_memory(allow_large_memory);
             let out = out.unwrap_or_else(|| {
                 let stem = scene
                     .file_stem()
@@ -371,10 +381,12 @@ fn real_main() -> Result<ExitCode> {
                     .join("runs")
                     .join(format!("{stem}.json"))
             });
+            let cancel = interrupt_flag();
             let opts = mpfv_verify::run::RunOptions {
                 quiet,
                 vtk: vtk.as_deref(),
                 state: state.as_deref(),
+                cancel: Some(&cancel),
             };
             let pool = mpfv_verify::pool(n).map_err(anyhow::Error::msg)?;
             let ranks = mpfv_verify::run::mpirun_ranks();
@@ -392,8 +404,18 @@ fn real_main() -> Result<ExitCode> {
                     ranks.unwrap_or(0)
                 );
             }
-            pool.install(|| mpfv_verify::run::run_scene(&scene, &out, &opts))
+            let result = pool
+                .install(|| mpfv_verify::run::run_scene(&scene, &out, &opts))
                 .map_err(anyhow::Error::msg)?;
+            if result.interrupted {
+                eprintln!(
+                    "interrupted at t = {:.4e} s after step {}: the results up to then are in {}",
+                    result.diagnostics.last().map(|d| d.time).unwrap_or(0.0),
+                    result.steps,
+                    out.display()
+                );
+                return Ok(ExitCode::from(130));
+            }
             Ok(ExitCode::SUCCESS)
         }
         Command::BenchMpi { out, scenes, quiet } => {

@@ -157,7 +157,7 @@ fn bad_scenes_fail_cleanly_naming_path_and_allowed() {
         (
             "negative cells",
             |s| s["domain"]["cells"] = json!([-3]),
-            &["domain.cells[0]: invalid value: integer `-3`"],
+            &["domain.cells[0]: -3 is negative; expected a whole number ≥ 0"],
         ),
         (
             "negative radius",
@@ -183,6 +183,59 @@ fn bad_scenes_fail_cleanly_naming_path_and_allowed() {
             "jitter too large",
             |s| s["marker_jitter"] = json!({ "fraction": 0.7 }),
             &["marker_jitter.fraction: 0.7 is not in [0, 0.5)"],
+        ),
+        (
+            "more bodies than the 16-bit body index holds",
+            |s| {
+                let b = s["bodies"][0].clone();
+                s["bodies"] = Value::Array(vec![b; 65_537]);
+            },
+            &["bodies: 65537 bodies; at most 65536"],
+        ),
+        (
+            "a second body overlapping the first",
+            |s| {
+                let mut b = s["bodies"][0].clone();
+                b["shape"] = json!({ "box": { "min": [0.5], "max": [0.75] } });
+                s["bodies"].as_array_mut().unwrap().push(b);
+            },
+            &[
+                "bodies[1].shape: overlaps bodies[0]",
+                "bodies must not overlap",
+            ],
+        ),
+        (
+            "a body too small to get a marker",
+            |s| {
+                s["bodies"][0]["shape"] = json!({ "box": { "min": [0.0], "max": [0.5] } });
+                let mut b = s["bodies"][0].clone();
+                b["shape"] = json!({ "box": { "min": [0.51], "max": [0.52] } });
+                s["bodies"].as_array_mut().unwrap().push(b);
+            },
+            &["bodies[1].shape: no marker falls inside it"],
+        ),
+        (
+            "a mesh larger than the memory available",
+            |s| {
+                s["dimension"] = json!(3);
+                s["domain"] = json!({ "min": [0.0, 0.0, 0.0], "max": [1.0, 1.0, 1.0], "cells": [645, 645, 645] });
+                s["boundaries"] = json!({ "x_min": "no_slip", "x_max": "traction_free", "y_min": "slip", "y_max": "slip", "z_min": "slip", "z_max": "slip" });
+                s["bodies"][0]["shape"] =
+                    json!({ "box": { "min": [0.0, 0.0, 0.0], "max": [1.0, 1.0, 1.0] } });
+            },
+            &[
+                "domain.cells: 2.683e8 cells",
+                "GiB available",
+                "--allow-large-memory",
+            ],
+        ),
+        (
+            "a number in quotes",
+            |s| s["end_time"] = json!("NaN"),
+            &[
+                "end_time: invalid type: string \"NaN\"",
+                "write a finite number",
+            ],
         ),
     ];
     for (what, edit, fragments) in edits {
@@ -231,6 +284,16 @@ fn bad_scenes_fail_cleanly_naming_path_and_allowed() {
             good_scene().to_string()[..40].to_string(),
             "EOF while parsing",
         ),
+        (
+            "a number beyond f64",
+            with("1e999"),
+            "bodies[0].material.rho0: a number out of the range of a 64-bit float",
+        ),
+        (
+            "a second, invalid scene after the first",
+            format!("{}\n{{\"dimension\": 9}}", good_scene()),
+            "(file): text after the JSON object at line 2 column 1",
+        ),
     ];
     for (what, text, fragment) in texts {
         let f = dir.join("scene.json");
@@ -244,6 +307,28 @@ fn bad_scenes_fail_cleanly_naming_path_and_allowed() {
         ]);
         assert_clean_error(what, r, &[fragment]);
     }
+    // Not UTF-8: the byte where it stops being text.
+    let f = dir.join("latin1.json");
+    let mut bytes = good_scene().to_string().into_bytes();
+    bytes.splice(2..2, [0xE9u8]);
+    std::fs::write(&f, bytes).unwrap();
+    assert_clean_error(
+        "a scene that is not UTF-8",
+        xtask(&["run", f.to_str().unwrap(), "--quiet"]),
+        &["not UTF-8 text: invalid byte at offset 2"],
+    );
+    // An absurd thread count.
+    assert_clean_error(
+        "--threads far beyond the cores",
+        xtask(&[
+            "run",
+            "../verification/scenes/standing_wave_1d.json",
+            "--quiet",
+            "--threads",
+            "100000",
+        ]),
+        &["--threads 100000: at most", "0 uses every core"],
+    );
     // A directory, and a missing file.
     let d = dir.join("folder.json");
     std::fs::create_dir_all(&d).unwrap();
@@ -333,7 +418,7 @@ fn bad_case_files_fail_cleanly_naming_path_and_allowed() {
         (
             "comparison with an unknown key",
             |c| c["comparison"]["baseline"] = json!("compressible"),
-            &["comparison.baseline: unknown field `baseline`, expected `paper` or `improved`"],
+            &["comparison.baseline: unknown field `baseline`, expected one of `paper`, `improved`, `options`"],
         ),
         (
             "wrong type",

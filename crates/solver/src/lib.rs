@@ -29,6 +29,7 @@ pub mod inflow;
 pub mod marker_update;
 pub mod markers;
 pub mod material;
+pub mod memory;
 pub mod mesh;
 #[cfg(feature = "mpi")]
 pub mod mpi_comm;

@@ -510,7 +510,7 @@ impl Scene {
             ));
         }
         let de = &mut serde_json::Deserializer::from_str(text);
-        serde_path_to_error::deserialize(de).map_err(|e| {
+        let scene = serde_path_to_error::deserialize(&mut *de).map_err(|e| {
             let path = match e.path().to_string().as_str() {
                 "." => "(root)".to_string(),
                 "?" => "(file)".to_string(),
@@ -518,17 +518,47 @@ impl Scene {
             };
             let inner = e.into_inner();
             SceneError::new(path, json_message(text, &inner))
-        })
+        })?;
+        de.end()
+            .map_err(|e| SceneError::new("(file)", trailing_message(&e)))?;
+        Ok(scene)
     }
 }
 
 /// Largest ratio of the longest to the shortest cell edge.
 pub const MAX_CELL_ASPECT: f64 = 16.0;
 
+/// What follows a complete JSON object, as an error: a file holds one scene (or case) and
+/// nothing after it, not even a second object.
+pub fn trailing_message(e: &serde_json::Error) -> String {
+    format!(
+        "text after the JSON object at line {} column {}; a file holds exactly one object (remove what follows the closing `}}`)",
+        e.line(),
+        e.column()
+    )
+}
+
 /// serde_json's message, with the one case it words badly made plain: JSON has no NaN or
 /// infinity, so `NaN`, `Infinity` and `-Infinity` are "expected value" errors.
 pub fn json_message(text: &str, e: &serde_json::Error) -> String {
     let msg = e.to_string();
+    let at = format!("at line {} column {}", e.line(), e.column());
+    if msg.starts_with("number out of range") {
+        return format!("a number out of the range of a 64-bit float (|x| < 1.8e308); write a finite number {at}");
+    }
+    if let Some(rest) = msg.strip_prefix("invalid value: integer `") {
+        if let Some((value, expected)) = rest.split_once("`, expected ") {
+            if value.starts_with('-') && expected.starts_with('u') {
+                return format!(
+                    "{value} is negative; expected a whole number ≥ 0 ({}) {at}",
+                    expected.split(' ').next().unwrap_or(expected)
+                );
+            }
+        }
+    }
+    if msg.starts_with("invalid type: string") && msg.contains("expected f64") {
+        return format!("{}; a number is written without quotes, and JSON has no NaN or infinity: write a finite number", msg);
+    }
     if e.is_syntax() && msg.starts_with("expected value") {
         let line = text.lines().nth(e.line().saturating_sub(1)).unwrap_or("");
         let at = line.get(e.column().saturating_sub(1)..).unwrap_or("");
@@ -708,7 +738,8 @@ impl<const D: usize> ValidShape<D> {
         }
     }
 
-    fn bounds(&self) -> (SVector<f64, D>, SVector<f64, D>) {
+    /// The axis-aligned bounding box (min, max).
+    pub fn bounds(&self) -> (SVector<f64, D>, SVector<f64, D>) {
         match self {
             ValidShape::Box { min, max } => (*min, *max),
             ValidShape::Ball { centre, radius } => {
@@ -1107,7 +1138,7 @@ impl Scene {
                 ));
             }
         }
-        Ok(ValidScene {
+        let valid = ValidScene {
             domain_min,
             domain_max,
             cells,
@@ -1121,6 +1152,10 @@ impl Scene {
             scheme: *s,
             end_time: self.end_time,
             output_interval,
-        })
+        };
+        // Memory first: the body checks walk the marker lattice.
+        crate::memory::check(&valid)?;
+        crate::markers::check_bodies(&valid)?;
+        Ok(valid)
     }
 }

@@ -168,7 +168,12 @@ fn non_periodic_scenes_are_bitwise_on_1_2_4_ranks() {
         ("flying ball", flying_ball(serde_json::json!({}), false)),
         ("flying ball, improved", flying_ball(improved(), false)),
     ];
-    for density in ["nonconservative", "velocity_form", "incompressible", "mesh_density"] {
+    for density in [
+        "nonconservative",
+        "velocity_form",
+        "incompressible",
+        "mesh_density",
+    ] {
         cases.push((
             density,
             flying_ball(serde_json::json!({ "density": density }), false),

@@ -172,6 +172,37 @@ proptest! {
     }
 }
 
+proptest! {
+    // Whole files, some of them megabytes: fewer cases.
+    #![proptest_config(ProptestConfig { cases: 24 * scale(), ..ProptestConfig::default() })]
+
+    /// Whole scene files: a valid scene followed by anything (a second scene, garbage) is
+    /// refused, never read as the first scene alone.
+    #[test]
+    fn trailing_data_is_refused(tail in "[ -~]{1,40}", second in any::<bool>()) {
+        let good = good().to_string();
+        let tail = if second { format!("\n{}", good) } else { tail };
+        let text = format!("{good}{tail}");
+        if !tail.trim().is_empty() {
+            prop_assert!(!validate(&text), "accepted with trailing {tail:?}");
+        }
+    }
+
+    /// Huge counts (cells, markers per cell) and many bodies give typed errors without
+    /// allocating: the memory estimate and the body checks come before the mesh.
+    #[test]
+    fn huge_counts_and_many_bodies_are_refused(
+        cells in prop::sample::select(vec![4usize, 1 << 14, 1 << 16, 1 << 20, usize::MAX / 4]),
+        bodies in prop::sample::select(vec![2usize, 70_000]),
+    ) {
+        let mut s = good();
+        s["domain"]["cells"] = json!([cells, cells]);
+        let b = s["bodies"][0].clone();
+        s["bodies"] = Value::Array(vec![b; bodies]);
+        prop_assert!(!validate(&s.to_string()));
+    }
+}
+
 /// A random valid small scene.
 fn valid_scene() -> impl Strategy<Value = Value> {
     let boundaries = prop::sample::select(vec![

@@ -88,7 +88,12 @@ fn skipping_unneeded_passes_changes_no_bit() {
         ("flying ball", flying_ball(serde_json::json!({})), false),
         ("flying ball, improved", flying_ball(improved), false),
     ]);
-    for density in ["nonconservative", "velocity_form", "incompressible", "mesh_density"] {
+    for density in [
+        "nonconservative",
+        "velocity_form",
+        "incompressible",
+        "mesh_density",
+    ] {
         cases.push((
             "flying ball, density handling",
             flying_ball(serde_json::json!({ "density": density })),

@@ -314,7 +314,7 @@ impl Case {
             ));
         }
         let de = &mut serde_json::Deserializer::from_str(text);
-        let mut case: Case = serde_path_to_error::deserialize(de).map_err(|e| {
+        let mut case: Case = serde_path_to_error::deserialize(&mut *de).map_err(|e| {
             let path = match e.path().to_string().as_str() {
                 "." => "(root)".to_string(),
                 "?" => "(file)".to_string(),
@@ -322,6 +322,8 @@ impl Case {
             };
             err(&path, mpfv_solver::scene::json_message(text, e.inner()))
         })?;
+        de.end()
+            .map_err(|e| err("(file)", mpfv_solver::scene::trailing_message(&e)))?;
         if case.variants.is_empty() {
             case.variants = mpfv_solver::DensityHandling::ALL
                 .iter()

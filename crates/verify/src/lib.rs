@@ -73,14 +73,36 @@ pub fn load_cases(dir: &Path) -> Result<Vec<Case>, CaseError> {
     files
         .iter()
         .map(|f| {
-            let text = std::fs::read_to_string(f).map_err(|e| CaseError {
+            let text = read_text(f).map_err(|e| CaseError {
                 file: f.display().to_string(),
                 path: "(file)".into(),
-                message: e.to_string(),
+                message: e
+                    .strip_prefix(&format!("{}: ", f.display()))
+                    .unwrap_or(&e)
+                    .to_string(),
             })?;
             Case::from_json(&f.display().to_string(), &text)
         })
         .collect()
+}
+
+/// Lets scenes through whose memory estimate exceeds the memory available (see
+/// `mpfv_solver::memory`); the run may then fail when an allocation does.
+pub fn allow_large_memory(yes: bool) {
+    mpfv_solver::memory::allow_large_memory(yes);
+}
+
+/// Reads a text file; errors name the file, and text that is not UTF-8 names the byte where it
+/// stops being so.
+pub fn read_text(path: &Path) -> Result<String, String> {
+    let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    String::from_utf8(bytes).map_err(|e| {
+        format!(
+            "{}: not UTF-8 text: invalid byte at offset {} (a scene or case file is UTF-8 JSON)",
+            path.display(),
+            e.utf8_error().valid_up_to()
+        )
+    })
 }
 
 pub(crate) fn commit() -> Option<String> {
@@ -183,7 +205,8 @@ pub fn run_suite(opts: &SuiteOptions) -> Result<Summary, String> {
                 },
             )
         });
-        report::write_case(out, &result).map_err(|e| format!("writing {}: {e}", case.name))?;
+        report::write_case(out, &result)
+            .map_err(|e| format!("writing the report of case {}: {e}", case.name))?;
         let finished = result.missing_levels.is_empty()
             && result
                 .variants
@@ -201,11 +224,24 @@ pub fn run_suite(opts: &SuiteOptions) -> Result<Summary, String> {
     Ok(summary)
 }
 
+/// Most solver threads per core `--threads` accepts: more only oversubscribes the cores (and a
+/// huge count fails spawning threads).
+pub const MAX_THREADS_PER_CORE: usize = 8;
+
 /// A rayon pool of `n` threads (0: rayon's default). Run the solver *inside* it
 /// (`pool.install`): the parallel loops of a step then start on a worker thread, where calling
 /// them from outside would cost a cross-thread wake-up per loop (measured on a 336-cell
 /// cantilever, one thread: 1.8 ms per step from outside, 0.19 ms inside).
 pub fn pool(n: usize) -> Result<rayon::ThreadPool, String> {
+    let cores = std::thread::available_parallelism()
+        .map(|c| c.get())
+        .unwrap_or(1);
+    let max = MAX_THREADS_PER_CORE * cores;
+    if n > max {
+        return Err(format!(
+            "--threads {n}: at most {max} ({MAX_THREADS_PER_CORE} per core on this machine's {cores}); 0 uses every core"
+        ));
+    }
     let mut b = rayon::ThreadPoolBuilder::new();
     if n > 0 {
         b = b.num_threads(n);

@@ -23,16 +23,16 @@ const SIZE: (u32, u32) = (800, 560);
 /// different types, so a closure cannot serve both).
 macro_rules! svg_and_png {
     ($dir:expr, $stem:expr, |$root:ident| $draw:expr) => {{
-        {
-            let path = $dir.join(concat!($stem, ".svg"));
-            let $root = SVGBackend::new(&path, SIZE).into_drawing_area();
+        crate::report::write_via_temp(&$dir.join(concat!($stem, ".svg")), |path| {
+            let $root = SVGBackend::new(path, SIZE).into_drawing_area();
             $draw?;
-        }
-        {
-            let path = $dir.join(concat!($stem, ".png"));
-            let $root = BitMapBackend::new(&path, SIZE).into_drawing_area();
+            Ok::<(), Box<dyn Error>>(())
+        })?;
+        crate::report::write_via_temp(&$dir.join(concat!($stem, ".png")), |path| {
+            let $root = BitMapBackend::new(path, SIZE).into_drawing_area();
             $draw?;
-        }
+            Ok::<(), Box<dyn Error>>(())
+        })?;
     }};
 }
 
@@ -865,11 +865,12 @@ where
 pub fn xy_plot(dir: &Path, stem: &str, plot: &XyPlot) -> Result<(), Box<dyn Error>> {
     register_font();
     std::fs::create_dir_all(dir)?;
-    let svg = dir.join(format!("{stem}.svg"));
-    xy_draw(SVGBackend::new(&svg, SIZE).into_drawing_area(), plot)?;
-    let png = dir.join(format!("{stem}.png"));
-    xy_draw(BitMapBackend::new(&png, SIZE).into_drawing_area(), plot)?;
-    Ok(())
+    crate::report::write_via_temp(&dir.join(format!("{stem}.svg")), |p| {
+        xy_draw(SVGBackend::new(p, SIZE).into_drawing_area(), plot)
+    })?;
+    crate::report::write_via_temp(&dir.join(format!("{stem}.png")), |p| {
+        xy_draw(BitMapBackend::new(p, SIZE).into_drawing_area(), plot)
+    })
 }
 
 /// Writes a log-log plot of labelled point series (lines with dots, no slope triangles) as
@@ -888,23 +889,24 @@ pub fn loglog_plot(
         .iter()
         .map(|(label, points)| Series::solid(label.clone(), points.clone()))
         .collect();
-    let svg = dir.join(format!("{stem}.svg"));
-    loglog(
-        SVGBackend::new(&svg, SIZE).into_drawing_area(),
-        title,
-        x_label,
-        y_label,
-        &series,
-        false,
-    )?;
-    let png = dir.join(format!("{stem}.png"));
-    loglog(
-        BitMapBackend::new(&png, SIZE).into_drawing_area(),
-        title,
-        x_label,
-        y_label,
-        &series,
-        false,
-    )?;
-    Ok(())
+    crate::report::write_via_temp(&dir.join(format!("{stem}.svg")), |p| {
+        loglog(
+            SVGBackend::new(p, SIZE).into_drawing_area(),
+            title,
+            x_label,
+            y_label,
+            &series,
+            false,
+        )
+    })?;
+    crate::report::write_via_temp(&dir.join(format!("{stem}.png")), |p| {
+        loglog(
+            BitMapBackend::new(p, SIZE).into_drawing_area(),
+            title,
+            x_label,
+            y_label,
+            &series,
+            false,
+        )
+    })
 }

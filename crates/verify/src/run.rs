@@ -3,6 +3,7 @@
 
 use std::io::Write;
 use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use mpfv_solver::{AnySimulation, Diagnostics, Scene};
@@ -33,6 +34,9 @@ pub struct RunResult {
     pub error: Option<String>,
     /// With a failure: the file holding the state after the last good step.
     pub last_good_file: Option<String>,
+    /// The user interrupted the run (Ctrl-C): the results are those up to the step it stopped
+    /// after.
+    pub interrupted: bool,
     /// A distributed run's decomposition and communication (absent for a single process).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub distributed: Option<DistributedInfo>,
@@ -65,7 +69,13 @@ pub struct RunOptions<'a> {
     /// The final state image (every cell's velocity, every marker's state; the same bytes for
     /// the same results on any number of ranks, see `mpfv_solver::distributed::state_image`).
     pub state: Option<&'a Path>,
+    /// Set (by a Ctrl-C handler) to stop after the current step: the results up to then are
+    /// written and the result says it was interrupted.
+    pub cancel: Option<&'a AtomicBool>,
 }
+
+/// Steps above which a run prints its estimated step count at the start.
+pub const MANY_STEPS: f64 = 1e6;
 
 /// Prints the diagnostics table (unless `quiet`) and writes the results JSON.
 fn finish(out: &Path, result: &RunResult, quiet: bool) -> Result<(), String> {
@@ -101,7 +111,7 @@ pub fn load_scene(path: &Path) -> Result<Scene, String> {
             path.display()
         ));
     }
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let text = crate::read_text(path)?;
     Scene::from_json(&text).map_err(|e| format!("{}: {e}", path.display()))
 }
 
@@ -136,6 +146,16 @@ pub fn run_scene(path: &Path, out: &Path, opts: &RunOptions<'_>) -> Result<RunRe
             scene.end_time
         );
     }
+    let estimated = scene.end_time / guarded.sim.stable_dt();
+    if estimated > MANY_STEPS {
+        // Printed even when quiet: the user should know before waiting.
+        eprintln!(
+            "note: about {estimated:.2e} steps at the initial stable time step ({:.3e} s); the run may take long",
+            guarded.sim.stable_dt()
+        );
+    }
+    let cancel = opts.cancel;
+    let mut interrupted = false;
     let start = Instant::now();
     let end = scene.end_time;
     let mut last_print = Instant::now();
@@ -168,9 +188,21 @@ pub fn run_scene(path: &Path, out: &Path, opts: &RunOptions<'_>) -> Result<RunRe
             let _ = std::io::stderr().flush();
         }
     };
+    // Step by step, so that an interrupt is seen within one step.
+    let mut advance =
+        |g: &mut crate::guard::Guarded, target: f64| -> Result<bool, mpfv_solver::SolverError> {
+            loop {
+                if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+                    return Ok(false);
+                }
+                if !g.step_toward(target, &mut progress)? {
+                    return Ok(true);
+                }
+            }
+        };
     // Advance output interval by output interval so that each VTK frame sits at an output time.
     let res = if series.is_none() {
-        guarded.advance_to(end, &mut progress)
+        advance(&mut guarded, end).map(|done| interrupted = !done)
     } else {
         let mut k = 1u64;
         loop {
@@ -179,12 +211,16 @@ pub fn run_scene(path: &Path, out: &Path, opts: &RunOptions<'_>) -> Result<RunRe
             if target >= end * (1.0 - 1e-9) {
                 target = end;
             }
-            let r = guarded.advance_to(target, &mut progress);
+            let r = advance(&mut guarded, target);
             if let Some(series) = &mut series {
                 series.write(&guarded.sim)?;
             }
+            if let Ok(false) = r {
+                interrupted = true;
+                break Ok(());
+            }
             if r.is_err() || target >= end {
-                break r;
+                break r.map(|_| ());
             }
             k += 1;
         }
@@ -212,6 +248,7 @@ pub fn run_scene(path: &Path, out: &Path, opts: &RunOptions<'_>) -> Result<RunRe
         diagnostics: sim.history().to_vec(),
         error: err.clone(),
         last_good_file: last_good_file.clone(),
+        interrupted,
         distributed: None,
     };
     if let Some(f) = opts.state {
@@ -317,6 +354,7 @@ fn run_mpi_d<const D: usize>(
         diagnostics: sim.history().to_vec(),
         error: err.clone(),
         last_good_file: None,
+        interrupted: false,
         distributed: Some(DistributedInfo {
             ranks,
             dims: layout.dims.to_vec(),

@@ -188,9 +188,12 @@ impl VtkSeries {
         let time = sim.time();
         for (file, data) in [(&cells, dc), (&markers, dm)] {
             let path = self.dir.join(file);
-            vtk_file(format!("mpfv t = {time:e} s"), data)
-                .export(&path)
-                .map_err(|e| format!("{}: {e}", path.display()))?;
+            crate::report::write_via_temp(&path, |tmp| {
+                vtk_file(format!("mpfv t = {time:e} s"), data)
+                    .export(tmp)
+                    .map_err(|e| std::io::Error::other(e.to_string()))
+            })
+            .map_err(|e| format!("{}: {e}", path.display()))?;
         }
         self.frames.push((time, cells, markers));
         let (pc, pm) = self.pvd_paths();

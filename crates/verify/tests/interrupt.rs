@@ -45,6 +45,17 @@ fn an_interrupt_mid_level_keeps_what_finished_and_says_what_is_missing() {
         "{index}"
     );
     assert!(index.contains("levels not run (interrupted)"), "{index}");
+    // Its gates did not run: NOT RUN (which fails --gate), never a FAIL of the scheme.
+    assert!(!case.gates.is_empty());
+    for g in &case.gates {
+        assert_eq!(
+            g.verdict,
+            mpfv_verify::analysis::Verdict::NotRun,
+            "{}: {}",
+            g.measure,
+            g.detail
+        );
+    }
     let _ = std::fs::remove_dir_all(&out);
 }
 

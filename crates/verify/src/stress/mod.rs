@@ -65,16 +65,14 @@ impl Ctx {
     /// A base scene from the scenes folder, as JSON to modify.
     pub fn base_scene(&self, file: &str) -> Result<Value, String> {
         let path = self.scenes_dir.join(file);
-        let text =
-            std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let text = crate::read_text(&path)?;
         serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))
     }
 
     /// The scene of a case file in the cases folder, as JSON to modify.
     pub fn case_scene(&self, file: &str) -> Result<Value, String> {
         let path = self.cases_dir.join(file);
-        let text =
-            std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let text = crate::read_text(&path)?;
         let case: Value =
             serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
         match case.get("scene") {
