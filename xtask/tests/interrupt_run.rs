@@ -52,8 +52,11 @@ fn ctrl_c_keeps_the_results_so_far() {
         .unwrap()
         .success();
     assert!(ok);
-    let status = child.wait().unwrap();
-    assert_eq!(status.code(), Some(130), "{status:?}");
+    let output = child.wait_with_output().unwrap();
+    assert_eq!(output.status.code(), Some(130), "{:?}", output.status);
+    // About 5e6 steps at the initial time step: the estimate is printed at the start.
+    let err = String::from_utf8_lossy(&output.stderr);
+    assert!(err.contains("note: about") && err.contains("steps"), "{err}");
     let result: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
     assert_eq!(result["interrupted"], serde_json::json!(true));
