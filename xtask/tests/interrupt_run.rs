@@ -25,7 +25,7 @@ fn ctrl_c_keeps_the_results_so_far() {
     std::fs::write(&f, scene.to_string()).unwrap();
     let out = dir.join("out.json");
     let vtk = dir.join("vtk");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_xtask"))
+    let child = Command::new(env!("CARGO_BIN_EXE_xtask"))
         .args(["run", f.to_str().unwrap(), "--quiet", "--threads", "1"])
         .args([
             "--out",
@@ -56,7 +56,10 @@ fn ctrl_c_keeps_the_results_so_far() {
     assert_eq!(output.status.code(), Some(130), "{:?}", output.status);
     // About 5e6 steps at the initial time step: the estimate is printed at the start.
     let err = String::from_utf8_lossy(&output.stderr);
-    assert!(err.contains("note: about") && err.contains("steps"), "{err}");
+    assert!(
+        err.contains("note: about") && err.contains("steps"),
+        "{err}"
+    );
     let result: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
     assert_eq!(result["interrupted"], serde_json::json!(true));

@@ -141,6 +141,13 @@ pub enum FunctionalKind {
     /// Wave speed: the distance between `probe` and `probe2` over the mean lag from each
     /// up-crossing of the mean at `probe` to the next one at `probe2`.
     WaveSpeed,
+    /// Period of a least-squares damped-sinusoid fit over the whole history
+    /// ([`crate::oscillation`]); NaN unless the history spans at least
+    /// [`crate::oscillation::MIN_PERIODS`] of its own fitted periods.
+    PeriodFit,
+    /// Centre of the same fit: the position the oscillation is about (the static deflection
+    /// under a suddenly applied load), unbiased by where the run ends.
+    CentreFit,
 }
 
 /// The order tolerance every gate uses unless it states its own (with a reason): the checked
@@ -409,7 +416,13 @@ impl Case {
                         ),
                     ))
                 }
-                (Some(_), FunctionalKind::MeanDisplacement | FunctionalKind::Period) => {
+                (
+                    Some(_),
+                    FunctionalKind::MeanDisplacement
+                    | FunctionalKind::Period
+                    | FunctionalKind::PeriodFit
+                    | FunctionalKind::CentreFit,
+                ) => {
                     return Err(err(
                         &format!("functionals[{i}].probe2"),
                         "is only used by wave_speed".into(),

@@ -12,6 +12,7 @@ pub mod case;
 pub mod compare;
 pub mod fields;
 pub mod guard;
+pub mod oscillation;
 pub mod plot;
 pub mod readme;
 pub mod references;

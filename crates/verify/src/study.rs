@@ -658,6 +658,18 @@ fn functional_value(kind: FunctionalKind, history: &[(f64, f64, f64)], distance:
             }
             2.0 * (crossings.last().unwrap() - crossings[0]) / (crossings.len() - 1) as f64
         }
+        FunctionalKind::PeriodFit | FunctionalKind::CentreFit => {
+            match crate::oscillation::fit_damped_sinusoid(&t, &u) {
+                Some(f) if f.periods >= crate::oscillation::MIN_PERIODS => {
+                    if kind == FunctionalKind::PeriodFit {
+                        f.period
+                    } else {
+                        f.centre
+                    }
+                }
+                _ => f64::NAN,
+            }
+        }
         FunctionalKind::WaveSpeed => {
             let u2: Vec<f64> = history.iter().map(|h| h.2).collect();
             if !distance.is_finite() || u2.iter().any(|x| !x.is_finite()) {
@@ -1141,6 +1153,13 @@ mod tests {
         assert!((mean - offset).abs() < 1e-6, "{mean}");
         let p = functional_value(FunctionalKind::Period, &history, f64::NAN);
         assert!((p - period).abs() < 1e-6, "{p}");
+        // The fit: over 4 periods (0.8 s) exact; over one period (the first 0.2 s) refused.
+        let pf = functional_value(FunctionalKind::PeriodFit, &history, f64::NAN);
+        assert!((pf - period).abs() < 1e-8, "{pf}");
+        let cf = functional_value(FunctionalKind::CentreFit, &history, f64::NAN);
+        assert!((cf - offset).abs() < 1e-8, "{cf}");
+        let short: Vec<_> = history.iter().take(1001).copied().collect();
+        assert!(functional_value(FunctionalKind::PeriodFit, &short, f64::NAN).is_nan());
         let speed = functional_value(FunctionalKind::WaveSpeed, &history, d);
         assert!((speed - c).abs() < 1e-4 * c, "{speed}");
         // Without a second probe there is no speed.
