@@ -10,6 +10,7 @@ pub mod bench;
 pub mod bench_mpi;
 pub mod case;
 pub mod compare;
+pub mod coverage;
 pub mod fields;
 pub mod guard;
 pub mod oscillation;
@@ -166,6 +167,10 @@ pub fn run_suite(opts: &SuiteOptions) -> Result<Summary, String> {
         cases: Vec::new(),
         missing: selected.iter().map(|c| c.name.clone()).collect(),
         interrupted: false,
+        coverage: coverage::matrix(
+            &selected.iter().map(|c| (*c).clone()).collect::<Vec<_>>(),
+            opts.quick,
+        ),
     };
     let bar = if opts.progress {
         indicatif::ProgressBar::new(1000)

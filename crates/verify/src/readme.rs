@@ -57,6 +57,8 @@ pub fn orders_table(s: &Summary, cases: &[crate::case::Case]) -> String {
         out.push_str("\n\n");
         out.extend(known);
     }
+    out.push_str("\nCoverage of the quick suite: every choice a scene offers (rows, read from the scene types) against the quick cases.\n\n");
+    out.push_str(&crate::coverage::matrix(cases, true).markdown());
     out
 }
 

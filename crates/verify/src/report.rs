@@ -34,6 +34,8 @@ pub struct Summary {
     pub missing: Vec<String>,
     /// The user interrupted the run (Ctrl-C).
     pub interrupted: bool,
+    /// Which scene choices the suite's gated variants run with.
+    pub coverage: crate::coverage::Matrix,
 }
 
 /// A temporary name beside `path` that no other writer uses: hidden, with this process's id and
@@ -170,6 +172,8 @@ pub fn index_md(s: &Summary) -> String {
     for r in table_rows(s) {
         out.push_str(&format!("| {} |\n", r.join(" | ")));
     }
+    out.push_str("\n## Coverage\n\nEvery choice a scene offers (rows, read from the scene types) against the cases of this run:\n\n");
+    out.push_str(&s.coverage.markdown());
     let known = known_failures(s);
     if !known.is_empty() {
         out.push_str("\n## Known failures\n\nGates the code does not meet today, each with its reason (they fail `--strict`):\n\n");

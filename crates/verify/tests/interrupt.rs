@@ -24,9 +24,15 @@ fn an_interrupt_mid_level_keeps_what_finished_and_says_what_is_missing() {
     let _ = std::fs::remove_dir_all(&out);
     let cancel = Arc::new(AtomicBool::new(false));
     let c = cancel.clone();
-    // The cantilever's first quick level takes seconds: the interrupt lands inside it.
+    // Interrupt once the first level has been written: the next level (seconds long) is then
+    // running, whatever the machine's load (a fixed delay could land before the case starts).
+    let first = out.join("cantilever_2d").join("results.json");
     let timer = std::thread::spawn(move || {
-        std::thread::sleep(std::time::Duration::from_millis(1500));
+        let start = std::time::Instant::now();
+        while !first.is_file() && start.elapsed() < std::time::Duration::from_secs(300) {
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        std::thread::sleep(std::time::Duration::from_millis(200));
         c.store(true, Ordering::SeqCst);
     });
     let summary = run_suite(&opts(&out, Some("cantilever_2d"), cancel)).unwrap();
