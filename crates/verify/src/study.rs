@@ -346,6 +346,12 @@ pub(crate) fn reset_peak_memory() {
     let _ = std::fs::write("/proc/self/clear_refs", "5");
 }
 
+/// A level that takes more than this many times the steps its first output interval's pace
+/// predicts is stopped as diverged: its stable time step collapsed (a slowly growing
+/// instability would otherwise run for hours). Generous: a compression to J = 0.5 raises the
+/// wave speed, and so the steps per interval, by well under this.
+pub const STEP_BUDGET_FACTOR: u64 = 8;
+
 /// Runs one level; never panics on a failing run, the error is recorded.
 #[allow(clippy::too_many_arguments)]
 fn run_level<const D: usize>(
@@ -417,12 +423,23 @@ fn run_level<const D: usize>(
     let mut snapshots: Vec<Snapshot1d> = Vec::new();
     let out_every = t_end / n_out as f64;
     let mut interrupted = false;
-    for &t in &targets {
+    let mut budget: Option<u64> = None;
+    for (k, &t) in targets.iter().enumerate() {
         // Step by step (the solver's own steps): probes are read after each, and an interrupt
         // is seen within one step.
         let advanced = loop {
             if cancel.load(Ordering::Relaxed) {
                 break Err(None);
+            }
+            if budget.is_some_and(|b| solver.steps() > b) {
+                break Err(Some(crate::solver::RunError {
+                    kind: "time_step_collapse".into(),
+                    message: format!(
+                        "t = {:.4e} s: more than {} steps, {STEP_BUDGET_FACTOR}x the pace of the first output interval (the stable time step collapsed: an instability)",
+                        solver.time(),
+                        budget.unwrap_or(0)
+                    ),
+                }));
             }
             match solver.step_toward(t, progress) {
                 Ok(true) if has_probes => record_probes(&*solver, &mut probes),
@@ -431,6 +448,9 @@ fn run_level<const D: usize>(
                 Err(e) => break Err(Some(e)),
             }
         };
+        if k == 0 {
+            budget = Some(STEP_BUDGET_FACTOR * solver.steps().max(1) * n_out as u64 + 1000);
+        }
         match advanced {
             Ok(()) => {}
             Err(Some(e)) => {
