@@ -516,6 +516,32 @@ fn bad_case_files_fail_cleanly_naming_path_and_allowed() {
         &["no case files (*.json)"],
     );
     let _ = std::fs::remove_dir_all(&empty);
+    // A report that cannot be written: the error names the file, not only the case.
+    let blocked = scratch("blocked");
+    std::fs::write(
+        blocked.join("wave_standing_1d"),
+        "a file where the case folder goes",
+    )
+    .unwrap();
+    let r = xtask(&[
+        "verify",
+        "--case",
+        "wave_standing_1d",
+        "--quick",
+        "--quiet",
+        "--cases",
+        "../verification",
+        "--out",
+        blocked.to_str().unwrap(),
+    ]);
+    assert_clean_error(
+        "a report folder that cannot be created",
+        r,
+        &[
+            "writing the report of case wave_standing_1d",
+            "wave_standing_1d/results.json",
+        ],
+    );
     let r = xtask(&["verify", "--cases", "no/such/folder", "--quiet"]);
     assert_clean_error(
         "a missing case folder",
