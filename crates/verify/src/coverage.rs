@@ -81,10 +81,14 @@ impl Matrix {
 
 /// The values serde accepts for an enumerated type, from its "unknown variant" message.
 fn values_of<T: DeserializeOwned>() -> Vec<String> {
-    let Err(e) = serde_json::from_str::<T>("\"__probe__\"") else {
-        return Vec::new();
-    };
-    let msg = e.to_string();
+    match serde_json::from_str::<T>("\"__probe__\"") {
+        Err(e) => expected_values(&e.to_string()),
+        Ok(_) => Vec::new(),
+    }
+}
+
+/// The names in serde's "unknown variant `x`, expected one of `a`, `b`" (or "`a` or `b`").
+fn expected_values(msg: &str) -> Vec<String> {
     let Some((_, list)) = msg.split_once("expected ") else {
         return Vec::new();
     };
@@ -141,18 +145,10 @@ fn enum_values(path: &str) -> Vec<String> {
         };
         slot = &mut slot[*k];
     }
-    let Err(e) = serde_json::from_value::<SchemeOptions>(probe) else {
-        return Vec::new();
-    };
-    let msg = e.to_string();
-    let Some((_, list)) = msg.split_once("expected ") else {
-        return Vec::new();
-    };
-    list.split('`')
-        .skip(1)
-        .step_by(2)
-        .map(str::to_string)
-        .collect()
+    match serde_json::from_value::<SchemeOptions>(probe) {
+        Err(e) => expected_values(&e.to_string()),
+        Ok(_) => Vec::new(),
+    }
 }
 
 /// (path, leaf value) of a JSON object, nested objects by dotted path.

@@ -1128,7 +1128,8 @@ fn gate_check(
         g.asymptotic_spread(),
     );
     out.observed_order = p;
-    let k = g.fit_levels.clamp(2, h.len().max(2)).min(h.len());
+    // The levels the verdict fitted (at least three where there are three).
+    let k = g.fit_levels.max(3).min(h.len());
     if k >= 2 {
         out.pairwise = pairwise_orders(&h[h.len() - k..], &errs[errs.len() - k..]);
     }
