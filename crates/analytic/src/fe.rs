@@ -1,6 +1,7 @@
 //! Finite-element reference for the cantilever (2D Q9 here; 3D H27 in [`solve_cantilever_3d`]): linear elasticity (plane strain or plane
 //! stress) on biquadratic 9-node quadrilaterals (Q9, 3×3 Gauss), clamped at x = 0, assembled
-//! sparse and solved with faer's sparse Cholesky; the first natural frequency by inverse
+//! in a symmetric band (nodes numbered along the beam) and solved by banded Cholesky
+//! ([`crate::banded`]); the first natural frequency by inverse
 //! iteration on `K φ = ω² M φ` with the consistent mass matrix.
 //!
 //! Our choice of element: Q9 does not shear-lock in bending, so the tip deflection converges at
@@ -9,10 +10,7 @@
 //! self-weight ρ g per unit volume. The clamp fixes both displacement components on x = 0, which
 //! makes the corners singular; the observed order is measured, not assumed.
 
-use faer::prelude::*;
-use faer::sparse::{SparseColMat, Triplet};
-use faer::Side;
-
+use crate::banded::SymBand;
 use crate::cantilever::{Cantilever, Section};
 
 /// A Q9 mesh of the beam `[0, L] × [−H/2, H/2]` with `nx × ny` elements.
@@ -41,7 +39,7 @@ pub struct FeResult {
 #[derive(Clone, Debug, thiserror::Error)]
 pub enum FeError {
     /// The stiffness matrix could not be factorised.
-    #[error("sparse Cholesky failed: {0}")]
+    #[error("Cholesky factorisation failed: {0}")]
     Factorisation(String),
     /// The mesh or section is not supported.
     #[error("{0}")]
@@ -98,11 +96,12 @@ pub fn solve_cantilever(
     let (px, py) = (2 * nx + 1, 2 * ny + 1);
     let (hx, hy) = (beam.length / nx as f64, beam.height / ny as f64);
     let node = |i: usize, j: usize| j * px + i;
-    // Free-dof numbering: nodes at x = 0 (i = 0) are clamped.
+    // Free-dof numbering, along the beam (cross-section by cross-section, so the matrices are
+    // banded): nodes at x = 0 (i = 0) are clamped.
     let mut dof = vec![usize::MAX; 2 * px * py];
     let mut nfree = 0;
-    for j in 0..py {
-        for i in 1..px {
+    for i in 1..px {
+        for j in 0..py {
             for c in 0..2 {
                 dof[2 * node(i, j) + c] = nfree;
                 nfree += 1;
@@ -110,8 +109,8 @@ pub fn solve_cantilever(
         }
     }
     let jac = hx * hy / 4.0;
-    let mut k_trip: Vec<Triplet<usize, usize, f64>> = Vec::with_capacity(nx * ny * 18 * 18);
-    let mut m_trip: Vec<Triplet<usize, usize, f64>> = Vec::new();
+    let mut k_trip: Vec<(usize, usize, f64)> = Vec::with_capacity(nx * ny * 18 * 18);
+    let mut m_trip: Vec<(usize, usize, f64)> = Vec::new();
     let mut f = vec![0.0; nfree];
     for ey in 0..ny {
         for ex in 0..nx {
@@ -172,9 +171,9 @@ pub fn solve_cantilever(
                             if rb == usize::MAX {
                                 continue;
                             }
-                            k_trip.push(Triplet::new(ra, rb, ke[2 * a + ca][2 * b + cb]));
+                            k_trip.push((ra, rb, ke[2 * a + ca][2 * b + cb]));
                             if ca == cb {
-                                m_trip.push(Triplet::new(ra, rb, me[a][b]));
+                                m_trip.push((ra, rb, me[a][b]));
                             }
                         }
                     }
@@ -189,30 +188,30 @@ pub fn solve_cantilever(
             f[d] += -p / beam.height * hy * w / 6.0;
         }
     }
-    let kmat = SparseColMat::<usize, f64>::try_new_from_triplets(nfree, nfree, &k_trip)
-        .map_err(|e| FeError::Factorisation(format!("{e:?}")))?;
+    let kmat = band_of(nfree, &k_trip);
     let llt = kmat
-        .sp_cholesky(Side::Lower)
-        .map_err(|e| FeError::Factorisation(format!("{e:?}")))?;
-    let rhs = Col::<f64>::from_fn(nfree, |i| f[i]);
-    let u = llt.solve(&rhs);
+        .clone()
+        .cholesky()
+        .map_err(|e| FeError::Factorisation(e.to_string()))?;
+    let u = llt.solve(&f);
     let tip = dof[2 * node(px - 1, ny) + 1];
     let tip_deflection = -u[tip];
     let first_frequency = if frequency {
-        let mmat = SparseColMat::<usize, f64>::try_new_from_triplets(nfree, nfree, &m_trip)
-            .map_err(|e| FeError::Factorisation(format!("{e:?}")))?;
+        let mmat = band_of(nfree, &m_trip);
         // Inverse iteration from the static self-weight shape (close to mode 1).
-        let mut x = Col::<f64>::from_fn(nfree, |i| if i % 2 == 1 { 1.0 } else { 0.0 });
+        let mut x: Vec<f64> = (0..nfree)
+            .map(|i| if i % 2 == 1 { 1.0 } else { 0.0 })
+            .collect();
         let mut lambda = 0.0;
         for _ in 0..200 {
-            let mx = &mmat * &x;
+            let mx = mmat.mul(&x);
             let y = llt.solve(&mx);
-            let ky = &kmat * &y;
-            let my = &mmat * &y;
+            let ky = kmat.mul(&y);
+            let my = mmat.mul(&y);
             let (num, den) = (dot(&y, &ky), dot(&y, &my));
             let new = num / den;
             let norm = den.sqrt();
-            x = Col::<f64>::from_fn(nfree, |i| y[i] / norm);
+            x = y.iter().map(|v| v / norm).collect();
             if (new - lambda).abs() < 1e-14 * new {
                 lambda = new;
                 break;
@@ -231,8 +230,21 @@ pub fn solve_cantilever(
     })
 }
 
-fn dot(a: &Col<f64>, b: &Col<f64>) -> f64 {
-    (0..a.nrows()).map(|i| a[i] * b[i]).sum()
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// The symmetric band matrix of assembled `(row, column, value)` entries (both triangles given;
+/// the lower one is kept).
+fn band_of(n: usize, entries: &[(usize, usize, f64)]) -> SymBand {
+    let b = SymBand::bandwidth_of(entries.iter().map(|e| (e.0, e.1)));
+    let mut m = SymBand::zeros(n, b);
+    for &(i, j, v) in entries {
+        if j <= i {
+            m.add_lower(i, j, v);
+        }
+    }
+    m
 }
 
 /// A mesh-convergence study on `ny = n0, 2 n0, 4 n0` elements through the height (aspect ratio
@@ -344,11 +356,12 @@ pub fn solve_cantilever_3d(
         beam.width / nz as f64,
     ];
     let node = |i: usize, j: usize, k: usize| (k * py + j) * px + i;
+    // Along the beam, cross-section by cross-section (banded matrices); x = 0 is clamped.
     let mut dof = vec![usize::MAX; 3 * px * py * pz];
     let mut nfree = 0;
-    for k in 0..pz {
-        for j in 0..py {
-            for i in 1..px {
+    for i in 1..px {
+        for k in 0..pz {
+            for j in 0..py {
                 for c in 0..3 {
                     dof[3 * node(i, j, k) + c] = nfree;
                     nfree += 1;
@@ -357,7 +370,7 @@ pub fn solve_cantilever_3d(
         }
     }
     let jac = h[0] * h[1] * h[2] / 8.0;
-    let mut trip: Vec<Triplet<usize, usize, f64>> = Vec::with_capacity(nx * ny * nz * 81 * 81);
+    let mut trip: Vec<(usize, usize, f64)> = Vec::with_capacity(nx * ny * nz * 81 * 81);
     let mut f = vec![0.0; nfree];
     for ez in 0..nz {
         for ey in 0..ny {
@@ -434,7 +447,7 @@ pub fn solve_cantilever_3d(
                             for cb in 0..3 {
                                 let rb = dof[3 * nodes[b] + cb];
                                 if rb != usize::MAX {
-                                    trip.push(Triplet::new(ra, rb, ke[3 * a + ca][3 * b + cb]));
+                                    trip.push((ra, rb, ke[3 * a + ca][3 * b + cb]));
                                 }
                             }
                         }
@@ -455,11 +468,9 @@ pub fn solve_cantilever_3d(
             }
         }
     }
-    let kmat = SparseColMat::<usize, f64>::try_new_from_triplets(nfree, nfree, &trip)
-        .map_err(|e| FeError::Factorisation(format!("{e:?}")))?;
-    let llt = kmat
-        .sp_cholesky(Side::Lower)
-        .map_err(|e| FeError::Factorisation(format!("{e:?}")))?;
-    let u = llt.solve(&Col::<f64>::from_fn(nfree, |i| f[i]));
+    let llt = band_of(nfree, &trip)
+        .cholesky()
+        .map_err(|e| FeError::Factorisation(e.to_string()))?;
+    let u = llt.solve(&f);
     Ok(-u[dof[3 * node(px - 1, ny, nz) + 1]])
 }

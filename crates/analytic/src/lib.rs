@@ -14,6 +14,7 @@
 //! - [`mms`]: manufactured solutions from a motion map with exact derivatives ([`dual`]).
 //! - [`rigid`]: rigid rotation held by its centripetal force (J = 1 and ρ = ρ0 exactly).
 
+pub mod banded;
 pub mod cantilever;
 pub mod check;
 pub mod compression;
