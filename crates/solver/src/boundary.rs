@@ -176,12 +176,40 @@ pub fn mirror_stress<const D: usize>(face: &Face<D>, axis: usize, mut s: Tensor<
 pub struct RegionCells<const D: usize> {
     /// (padded cell, imposed velocity).
     pub cells: Vec<(usize, Vector<D>)>,
+    /// For `region_boundary: wall`: the region cells within two layers of a free interior
+    /// cell along an axis, with the free cells they image (the cell at the mirrored position
+    /// across the face between the region's last cell and the first free one) and the imposed
+    /// velocity. Empty for `cells`.
+    pub mirrors: Vec<RegionMirror<D>>,
+}
+
+/// One region cell that images free cells across the region's face (`region_boundary: wall`).
+#[derive(Clone, Debug)]
+pub struct RegionMirror<const D: usize> {
+    /// The region cell (padded).
+    pub cell: usize,
+    /// The free cells it images (padded), one per axis direction where the region ends within
+    /// two cells; only those that are solid at a step count.
+    pub sources: Vec<usize>,
+    /// The region's velocity.
+    pub velocity: Vector<D>,
+}
+
+impl<const D: usize> RegionMirror<D> {
+    /// The sources that are solid now (`solid(p)`), or none.
+    pub fn live<'a>(
+        &'a self,
+        solid: impl Fn(usize) -> bool + 'a,
+    ) -> impl Iterator<Item = usize> + 'a {
+        self.sources.iter().copied().filter(move |&q| solid(q))
+    }
 }
 
 impl<const D: usize> RegionCells<D> {
-    /// Every interior cell whose centre lies in a region (the first region wins).
-    pub fn new(mesh: &Mesh<D>, regions: &[(ValidShape<D>, Vector<D>)]) -> Self {
-        let cells = mesh
+    /// Every interior cell whose centre lies in a region (the first region wins); with `wall`,
+    /// also the images of the free cells next to the regions.
+    pub fn new(mesh: &Mesh<D>, regions: &[(ValidShape<D>, Vector<D>)], wall: bool) -> Self {
+        let cells: Vec<(usize, Vector<D>)> = mesh
             .interior
             .iter()
             .filter_map(|&p| {
@@ -192,6 +220,95 @@ impl<const D: usize> RegionCells<D> {
                     .map(|(_, v)| (p, *v))
             })
             .collect();
-        Self { cells }
+        let mut mirrors = Vec::new();
+        if wall {
+            let in_region: std::collections::HashSet<usize> = cells.iter().map(|c| c.0).collect();
+            // A cell index `k` steps from p along axis a (sign `dir`), if it is interior.
+            let step = |p: usize, a: usize, dir: isize, k: isize| -> Option<usize> {
+                let mut idx = mesh.unravel(p);
+                let i = idx[a] as isize + dir * k;
+                if i < GHOST as isize || i >= (mesh.n[a] + GHOST) as isize {
+                    return None;
+                }
+                idx[a] = i as usize;
+                Some(mesh.ravel(idx))
+            };
+            for &(p, v) in &cells {
+                let mut sources = Vec::new();
+                for a in 0..D {
+                    for dir in [-1isize, 1] {
+                        // Depth 1: the next cell is free, image it; depth 2: the next is in the
+                        // region and the one after is free, image the free cell two beyond.
+                        match (step(p, a, dir, 1), step(p, a, dir, 2)) {
+                            (Some(q), _) if !in_region.contains(&q) => sources.push(q),
+                            (Some(q), Some(r))
+                                if in_region.contains(&q) && !in_region.contains(&r) =>
+                            {
+                                if let Some(s3) =
+                                    step(p, a, dir, 3).filter(|s3| !in_region.contains(s3))
+                                {
+                                    sources.push(s3);
+                                }
+                            }
+                            _ => {}
+                        }
+                    }
+                }
+                if !sources.is_empty() {
+                    mirrors.push(RegionMirror {
+                        cell: p,
+                        sources,
+                        velocity: v,
+                    });
+                }
+            }
+        }
+        Self { cells, mirrors }
+    }
+
+    /// `region_boundary: wall`: each imaging region cell takes `v_r + mean(v_r − v_s)` over its
+    /// solid sources s (the region's velocity where none is solid).
+    pub fn mirror_velocity(&self, v: &mut [Vector<D>], solid: impl Fn(usize) -> bool + Copy) {
+        for m in &self.mirrors {
+            let (mut sum, mut n) = (Vector::<D>::zeros(), 0.0);
+            for q in m.live(solid) {
+                sum += m.velocity - v[q];
+                n += 1.0;
+            }
+            if n > 0.0 {
+                v[m.cell] = m.velocity + sum / n;
+            }
+        }
+    }
+
+    /// `region_boundary: wall`: each imaging region cell takes the mean stress of its solid
+    /// sources (the even image of a `no_slip` face); unchanged where none is solid.
+    pub fn mirror_stress(&self, sigma: &mut [Tensor<D>], solid: impl Fn(usize) -> bool + Copy) {
+        for m in &self.mirrors {
+            let (mut sum, mut n) = (Tensor::<D>::zeros(), 0.0);
+            for q in m.live(solid) {
+                sum += sigma[q];
+                n += 1.0;
+            }
+            if n > 0.0 {
+                sigma[m.cell] = sum / n;
+            }
+        }
+    }
+
+    /// The transpose of [`Self::mirror_velocity`] on a force field: an imaging cell's force goes
+    /// to its solid sources with the factor `−1/n`; the region cells' own forces are then moot
+    /// (their velocity is imposed).
+    pub fn adjoint_mirror(&self, f: &mut [Vector<D>], solid: impl Fn(usize) -> bool + Copy) {
+        for m in &self.mirrors {
+            let n = m.live(solid).count();
+            if n == 0 {
+                continue;
+            }
+            let share = f[m.cell] * (1.0 / n as f64);
+            for q in m.live(solid) {
+                f[q] -= share;
+            }
+        }
     }
 }

@@ -185,6 +185,9 @@ pub struct MarkerUpdateInput<'a, const D: usize> {
     /// Take v and L at the midpoint of the marker's path, `x + Δt/2 v(x)`, for both the position
     /// and F (the `verlet` integrator's drift with the half-step velocity; overrides `advection`).
     pub midpoint_path: bool,
+    /// `region_boundary: wall`: markers inside a fixed-velocity region move rigidly with it
+    /// (`L = 0`, F kept).
+    pub rigid_regions: bool,
     /// Density handling (incompressible keeps ρ = ρ0).
     pub density: DensityHandling,
     /// Step number and start time, for error reports.
@@ -278,12 +281,17 @@ fn update_one<const D: usize>(
         let mid = *x + at.apply::<D, _>(inp.v) * (0.5 * inp.dt);
         at = Stencil::at(inp.mesh, &mid);
     }
-    let L = at.apply::<D, _>(inp.grad_v);
+    let L = if inp.rigid_regions && region.is_some() {
+        Tensor::<D>::zeros()
+    } else {
+        at.apply::<D, _>(inp.grad_v)
+    };
     let v = match region {
-        // Clamped markers keep their place but strain with the mesh gradient (zero inside the
-        // clamp, whose cells all have the imposed velocity; non-zero only at its edge). With
-        // L = 0 they stayed stress-free, and the root of a cantilever, where the bending stress
-        // is largest, faced a spurious stress jump that drove it unstable.
+        // Clamped markers keep their place. With `region_boundary: cells` they strain with the
+        // mesh gradient (zero inside the clamp, whose cells all have the imposed velocity;
+        // non-zero only at its edge): with L = 0 there and no wall image, the root of a
+        // cantilever faced a spurious stress jump that drove it unstable. With `wall` the
+        // region cells image the free side, and the markers inside are rigid (L = 0 above).
         Some((_, v)) => *v,
         None => at.apply::<D, _>(inp.v),
     };

@@ -355,6 +355,22 @@ pub enum StressForce {
     Adjoint,
 }
 
+/// How a fixed-velocity region (a clamp) meets the body's free cells.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RegionBoundary {
+    /// Every cell whose centre lies in the region takes its velocity; the markers inside keep
+    /// the region's velocity but strain with the interpolated mesh gradient, so the clamp acts
+    /// about a cell inside the region (default; the paper is silent on clamps).
+    #[default]
+    Cells,
+    /// The region's surface is a no-slip wall between cells: the region cells within two
+    /// layers of a free solid cell take its image across the region's face (velocity
+    /// `2 v_r − v`, stress even, as a `no_slip` domain face does), and the markers inside move
+    /// rigidly with the region (`L = 0`), so the clamp acts at the region's face (our addition).
+    Wall,
+}
+
 /// Update of the marker deformation gradient from `dF/dt = L F`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -426,6 +442,8 @@ pub struct SchemeOptions {
     pub rusanov_speed: RusanovSpeed,
     /// Mesh force of the stress (default `divergence`).
     pub stress_force: StressForce,
+    /// How fixed-velocity regions meet the body (default `cells`).
+    pub region_boundary: RegionBoundary,
     /// F update.
     pub f_update: FUpdate,
     /// Marker advection.
@@ -442,6 +460,12 @@ pub struct SchemeOptions {
     /// (default 0.1; our choice: a face-aligned free surface with 2 markers per cell gives
     /// φ = 0.125 in the first outside cell, which stays solid, so the surface is two cells wide).
     pub void_fraction: f64,
+    /// Mass-proportional damping rate γ (1/s, default 0: none): after each step the velocity
+    /// of every solid cell is multiplied by `exp(−γ Δt)`, the exact solution of `dv/dt = −γ v`
+    /// (an operator split). It leaves the static equilibrium unchanged, so a damped run under a
+    /// steady load settles to the scheme's static state (dynamic relaxation): the harness uses it
+    /// to measure a static deflection directly. Not part of the paper's scheme.
+    pub damping: f64,
 }
 
 impl Default for SchemeOptions {
@@ -452,6 +476,7 @@ impl Default for SchemeOptions {
             volume_fraction: VolumeFraction::default(),
             rusanov_speed: RusanovSpeed::default(),
             stress_force: StressForce::default(),
+            region_boundary: RegionBoundary::default(),
             f_update: FUpdate::default(),
             advection: MarkerAdvection::default(),
             time_integrator: TimeIntegrator::default(),
@@ -459,6 +484,7 @@ impl Default for SchemeOptions {
             cfl: 0.3,
             dt: None,
             void_fraction: 0.1,
+            damping: 0.0,
         }
     }
 }
@@ -1118,6 +1144,12 @@ impl Scene {
             s.void_fraction,
             s.void_fraction > 0.0 && s.void_fraction < 1.0,
             "(0, 1)",
+        )?;
+        check(
+            "scheme.damping",
+            s.damping,
+            s.damping >= 0.0 && s.damping.is_finite(),
+            "[0, inf) (1/s)",
         )?;
         if let Some(dt) = s.dt {
             check("scheme.dt", dt, dt > 0.0, "(0, inf)")?;

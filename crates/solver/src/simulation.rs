@@ -34,11 +34,11 @@ use crate::material::Material;
 use crate::mesh::{Mesh, Tensor, Vector, GHOST};
 use crate::par;
 use crate::scene::{
-    BodyForce, DensityHandling, Face, StressForce, TimeIntegrator, ValidScene, ValidShape,
-    FACE_NAMES,
+    BodyForce, DensityHandling, Face, RegionBoundary, StressForce, TimeIntegrator, ValidScene,
+    ValidShape, FACE_NAMES,
 };
 use crate::stress_divergence::stress_divergence;
-use crate::stress_force::{adjoint_force, AdjointScratch};
+use crate::stress_force::{adjoint_force, AdjointScratch, RegionWalls};
 use crate::time_integration::{Ab2, Ab2History, HistoryCell};
 use crate::transfer::{
     markers_to_mesh, markers_to_mesh_rows, neighbour_blocks, CellSample, NeighbourBlock,
@@ -327,7 +327,8 @@ impl<const D: usize> Simulation<D> {
             .iter()
             .map(|r| (r.shape, r.velocity))
             .collect();
-        let region_cells = RegionCells::new(&mesh, &regions);
+        let wall = scene.scheme.region_boundary == RegionBoundary::Wall;
+        let region_cells = RegionCells::new(&mesh, &regions, wall);
         let mut markers = Markers::seed(&scene, &mesh, &materials);
         let mut inflow = Vec::new();
         for a in 0..D {
@@ -451,6 +452,9 @@ impl<const D: usize> Simulation<D> {
         for (p, v) in &self.region_cells.cells {
             self.v[*p] = *v;
         }
+        let status = &self.status;
+        self.region_cells
+            .mirror_velocity(&mut self.v, |q| status[q] == SOLID);
         extend_velocity(
             &self.mesh,
             &self.status,
@@ -593,6 +597,7 @@ impl<const D: usize> Simulation<D> {
 
         // 5. Boundaries on the new velocity: fixed regions, extension into the void band, ghosts.
         let tb = Instant::now();
+        self.damp(dt);
         self.velocity_boundaries(t, dt)?;
         self.timings.boundaries += tb.elapsed().as_secs_f64();
 
@@ -646,6 +651,7 @@ impl<const D: usize> Simulation<D> {
             self.reload_carried_density();
             self.fill_mesh_ghosts(t + dt);
         }
+        self.damp(dt);
         self.velocity_boundaries(t, dt)?;
         self.timings.boundaries += tb.elapsed().as_secs_f64();
         self.mesh_current = true;
@@ -1076,6 +1082,9 @@ impl<const D: usize> Simulation<D> {
 
     /// Step 1's ghosts of ρ, σ, c and v at time `t` (the interior is the transfer's).
     fn fill_mesh_ghosts(&mut self, t: f64) {
+        let status = &self.status;
+        self.region_cells
+            .mirror_stress(&mut self.sigma, |q| status[q] == SOLID);
         let mat = self.face_material;
         let (mesh, faces) = (&self.mesh, &self.scene.faces);
         self.ghosts
@@ -1126,6 +1135,7 @@ impl<const D: usize> Simulation<D> {
                 &self.is_ghost,
                 &self.ghosts,
                 &self.scene.faces,
+                RegionWalls::of(&self.scene.scheme, &self.regions, &self.region_cells),
                 &mut self.adjoint_scratch,
                 &mut self.force,
             );
@@ -1251,12 +1261,35 @@ impl<const D: usize> Simulation<D> {
         self.rho_carried = carried;
     }
 
+    /// The scheme's mass-proportional damping over a step (`scheme.damping`): the new velocity
+    /// of every solid cell times `exp(−γ Δt)`, before the boundaries fill the rest.
+    fn damp(&mut self, dt: f64) {
+        let gamma = self.scene.scheme.damping;
+        if gamma <= 0.0 {
+            return;
+        }
+        let factor = (-gamma * dt).exp();
+        let (status, active) = (&self.status, &self.extension_scratch.active);
+        let (interior, n0) = (&self.mesh.interior, self.mesh.n[0]);
+        for r in 0..self.mesh.num_cells() / n0 {
+            for k in active.cols(r, n0).map(|i| r * n0 + i) {
+                let p = interior[k];
+                if status[p] == SOLID {
+                    self.v[p] *= factor;
+                }
+            }
+        }
+    }
+
     /// Step 5: fixed regions, extension into the void band, ghosts; a non-finite velocity is an
     /// error naming the cell.
     fn velocity_boundaries(&mut self, t: f64, dt: f64) -> Result<(), SolverError> {
         for (p, v) in &self.region_cells.cells {
             self.v[*p] = *v;
         }
+        let status = &self.status;
+        self.region_cells
+            .mirror_velocity(&mut self.v, |q| status[q] == SOLID);
         extend_velocity(
             &self.mesh,
             &self.status,
@@ -1307,6 +1340,7 @@ impl<const D: usize> Simulation<D> {
             f_update: self.scene.scheme.f_update,
             advection: self.scene.scheme.advection,
             midpoint_path: self.scene.scheme.time_integrator == TimeIntegrator::Verlet,
+            rigid_regions: self.scene.scheme.region_boundary == RegionBoundary::Wall,
             density: self.scene.scheme.density,
             step: self.step + 1,
             time: t,

@@ -21,11 +21,33 @@
 
 use rayon::prelude::*;
 
-use crate::boundary::GhostMap;
+use crate::boundary::{GhostMap, RegionCells};
 use crate::extension::{EXTEND, SOLID};
 use crate::markers::Markers;
 use crate::mesh::{Mesh, Tensor, Vector, GHOST};
-use crate::scene::Face;
+use crate::scene::{Face, RegionBoundary, SchemeOptions, ValidShape};
+
+/// `region_boundary: wall` in the adjoint: the markers inside a region are rigid (no stress
+/// power: left out of `S`), and the region cells' image of the free cells is transposed.
+#[derive(Clone, Copy)]
+pub struct RegionWalls<'a, const D: usize> {
+    /// The regions' shapes (a marker inside one is rigid).
+    pub shapes: &'a [(ValidShape<D>, Vector<D>)],
+    /// The imaging cells.
+    pub cells: &'a RegionCells<D>,
+}
+
+impl<'a, const D: usize> RegionWalls<'a, D> {
+    /// The walls of a scheme with `region_boundary: wall` and at least one region, else none.
+    pub fn of(
+        scheme: &SchemeOptions,
+        shapes: &'a [(ValidShape<D>, Vector<D>)],
+        cells: &'a RegionCells<D>,
+    ) -> Option<Self> {
+        (scheme.region_boundary == RegionBoundary::Wall && !shapes.is_empty())
+            .then_some(Self { shapes, cells })
+    }
+}
 
 /// Reusable buffers.
 #[derive(Clone, Debug, Default)]
@@ -67,10 +89,13 @@ pub fn adjoint_force<const D: usize>(
     is_ghost: &[bool],
     ghosts: &GhostMap,
     faces: &[[Face<D>; 2]; D],
+    walls: Option<RegionWalls<'_, D>>,
     scratch: &mut AdjointScratch<D>,
     f: &mut [Vector<D>],
 ) {
     let AdjointScratch { s, layer, order } = scratch;
+    let rigid =
+        |x: &Vector<D>| walls.is_some_and(|w| w.shapes.iter().any(|(sh, _)| sh.contains(x)));
     // 1. S_q = Σ_p N_q(x_p) V_p σ_p on every padded cell (markers sit in interior cells).
     s.clear();
     s.resize(mesh.len_pad, Tensor::<D>::zeros());
@@ -98,7 +123,7 @@ pub fn adjoint_force<const D: usize>(
                 for d in 0..D {
                     hat *= (1.0 - (markers.x[p][d] - xq[d]).abs() / mesh.h[d]).max(0.0);
                 }
-                if hat > 0.0 {
+                if hat > 0.0 && !rigid(&markers.x[p]) {
                     let vp = markers.F[p].determinant() * markers.V0[p];
                     acc += markers.sigma[p] * (vp * hat);
                 }
@@ -199,6 +224,11 @@ pub fn adjoint_force<const D: usize>(
 
     // 4. Transpose of the ghost fill.
     ghosts.adjoint_velocity(faces, f);
+
+    // 5. Transpose of the regions' wall image (applied before the ghost fill).
+    if let Some(w) = walls {
+        w.cells.adjoint_mirror(f, |q| status[q] == SOLID);
+    }
 }
 
 #[cfg(test)]
@@ -229,7 +259,11 @@ mod tests {
     /// (gradient, surface one-sided, band extension, ghosts, multilinear interpolation). A body
     /// touching a no-slip wall and a periodic pair of faces, markers jittered, status from a
     /// threshold so that the body has SOLID, EXTEND and VOID cells around it.
-    fn check_identity<const D: usize>(faces: [[Face<D>; 2]; D]) {
+    ///
+    /// With `wall`, a fixed-velocity region (v = 0) over the body's first two cell columns with
+    /// `region_boundary: wall`: its cells image the free side, its markers are rigid, and the
+    /// identity holds over the free cells.
+    fn check_identity<const D: usize>(faces: [[Face<D>; 2]; D], wall: bool) {
         let n = [9usize; D];
         let mesh = Mesh::<D>::new(n, Vector::<D>::zeros(), Vector::<D>::from_element(0.1));
         let mat = Material::new(MaterialModel::NeoHookean, 1e6, 0.3, 1000.0).unwrap();
@@ -288,6 +322,22 @@ mod tests {
         for &p in &mesh.interior {
             v[p] = Vector::<D>::from_fn(|_, _| rng.next());
         }
+        let mut lo = Vector::<D>::from_element(-1.0);
+        lo[0] = -0.05;
+        let mut hi = Vector::<D>::from_element(2.0);
+        hi[0] = 0.2;
+        let regions = if wall {
+            vec![(ValidShape::Box { min: lo, max: hi }, Vector::<D>::zeros())]
+        } else {
+            Vec::new()
+        };
+        let cells = RegionCells::new(&mesh, &regions, true);
+        assert_eq!(cells.mirrors.is_empty(), !wall);
+        for (p, vr) in &cells.cells {
+            v[*p] = *vr;
+        }
+        cells.mirror_velocity(&mut v, |q| status[q] == SOLID);
+        let in_region = |x: &Vector<D>| regions.iter().any(|(sh, _)| sh.contains(x));
         ghosts.fill(
             &mesh,
             &faces,
@@ -300,6 +350,9 @@ mod tests {
         velocity_gradient(&mesh, &v, &status, &is_ghost, &mut grad, &mut set);
         let power: f64 = (0..markers.len())
             .map(|p| {
+                if in_region(&markers.x[p]) {
+                    return 0.0;
+                }
                 let l = interpolate(&mesh, &grad, &markers.x[p]);
                 let vp = markers.F[p].determinant() * markers.V0[p];
                 vp * markers.sigma[p].component_mul(&l).sum()
@@ -309,9 +362,26 @@ mod tests {
         let mut f = vec![Vector::<D>::zeros(); mesh.len_pad];
         let mut s = AdjointScratch::default();
         adjoint_force(
-            &mesh, &markers, &status, &is_ghost, &ghosts, &faces, &mut s, &mut f,
+            &mesh,
+            &markers,
+            &status,
+            &is_ghost,
+            &ghosts,
+            &faces,
+            wall.then_some(RegionWalls {
+                shapes: &regions,
+                cells: &cells,
+            }),
+            &mut s,
+            &mut f,
         );
-        let work: f64 = mesh.interior.iter().map(|&p| f[p].dot(&v[p])).sum();
+        let fixed: Vec<usize> = cells.cells.iter().map(|c| c.0).collect();
+        let work: f64 = mesh
+            .interior
+            .iter()
+            .filter(|p| !fixed.contains(p))
+            .map(|&p| f[p].dot(&v[p]))
+            .sum();
         for p in 0..mesh.len_pad {
             if is_ghost[p] {
                 assert_eq!(f[p], Vector::<D>::zeros(), "ghost {p} kept a force");
@@ -327,16 +397,27 @@ mod tests {
 
     #[test]
     fn force_is_the_adjoint_of_the_marker_strain_rate() {
-        check_identity::<1>([[Face::NoSlip, Face::TractionFree]]);
-        check_identity::<2>([
-            [Face::NoSlip, Face::Outflow],
-            [Face::Periodic, Face::Periodic],
-        ]);
-        check_identity::<2>([[Face::Slip, Face::Slip], [Face::NoSlip, Face::NoSlip]]);
-        check_identity::<3>([
-            [Face::NoSlip, Face::Slip],
-            [Face::Periodic, Face::Periodic],
-            [Face::TractionFree, Face::NoSlip],
-        ]);
+        for wall in [false, true] {
+            check_identity::<1>([[Face::NoSlip, Face::TractionFree]], wall);
+            check_identity::<2>(
+                [
+                    [Face::NoSlip, Face::Outflow],
+                    [Face::Periodic, Face::Periodic],
+                ],
+                wall,
+            );
+            check_identity::<2>(
+                [[Face::Slip, Face::Slip], [Face::NoSlip, Face::NoSlip]],
+                wall,
+            );
+            check_identity::<3>(
+                [
+                    [Face::NoSlip, Face::Slip],
+                    [Face::Periodic, Face::Periodic],
+                    [Face::TractionFree, Face::NoSlip],
+                ],
+                wall,
+            );
+        }
     }
 }

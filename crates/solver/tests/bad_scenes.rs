@@ -37,6 +37,8 @@ fn bad_scenes_name_the_path_and_the_allowed_range() {
         ("\"x_max\": \"traction_free\"", "\"x_max\": \"periodic\"", "boundaries.x_min: must be periodic because boundaries.x_max is"),
         ("\"end_time\": 0.001", "\"end_time\": 0.001, \"output\": { \"vtk\": \" \" }", "output.vtk: is empty; expected a folder path"),
         ("\"end_time\": 0.001", "\"end_time\": 0.001, \"scheme\": { \"time_integrator\": \"rk4\" }", "scheme.time_integrator: unknown variant `rk4`, expected `ab2` or `verlet`"),
+        ("\"end_time\": 0.001", "\"end_time\": 0.001, \"scheme\": { \"damping\": -1.0 }", "scheme.damping: -1 is not in [0, inf) (1/s)"),
+        ("\"end_time\": 0.001", "\"end_time\": 0.001, \"scheme\": { \"region_boundary\": \"glue\" }", "scheme.region_boundary: unknown variant `glue`, expected `cells` or `wall`"),
         ("\"end_time\": 0.001", "\"end_time\": 0.001, \"scheme\": { \"reconstruction\": \"minmod\" }", "scheme.reconstruction: unknown variant `minmod`, expected one of `constant`, `van_leer`, `unlimited`"),
         ("\"end_time\": 0.001", "\"end_time\": 0.001, \"scheme\": { \"transfer\": { \"fit\": \"quadratic\" } }", "scheme.transfer.fit: unknown variant `quadratic`, expected `constant` or `linear`"),
         ("\"max\": [1.0] } }", "\"max\": [1.5] } }", "bodies[0].shape: extends over [0, 1.5] on axis 0, outside the domain [0, 1]"),

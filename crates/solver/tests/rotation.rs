@@ -77,6 +77,7 @@ fn spin(f_update: FUpdate) -> (f64, f64) {
             f_update,
             advection: MarkerAdvection::Midpoint,
             midpoint_path: false,
+            rigid_regions: false,
             density: DensityHandling::Compressible,
             step: k,
             time: k as f64 * dt,

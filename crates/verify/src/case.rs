@@ -148,7 +148,14 @@ pub enum FunctionalKind {
     /// Centre of the same fit: the position the oscillation is about (the static deflection
     /// under a suddenly applied load), unbiased by where the run ends.
     CentreFit,
+    /// The probe displacement at the end of the run: the static state of a damped run
+    /// (`scheme.damping`) that has settled; NaN unless it has (over the last fifth of the run the
+    /// displacement stays within [`SETTLED_TOL`] of its final value, relative to it).
+    FinalDisplacement,
 }
+
+/// How still a damped run's last fifth must be for its end to count as its static state.
+pub const SETTLED_TOL: f64 = 1e-3;
 
 /// The order tolerance every gate uses unless it states its own (with a reason): the checked
 /// threshold is `expected_order − ORDER_TOLERANCE`. 0.2 is the spread of observed orders we
@@ -421,7 +428,8 @@ impl Case {
                     FunctionalKind::MeanDisplacement
                     | FunctionalKind::Period
                     | FunctionalKind::PeriodFit
-                    | FunctionalKind::CentreFit,
+                    | FunctionalKind::CentreFit
+                    | FunctionalKind::FinalDisplacement,
                 ) => {
                     return Err(err(
                         &format!("functionals[{i}].probe2"),

@@ -73,7 +73,7 @@ pub fn functional_reference(case: &Case) -> BTreeMap<String, (f64, String)> {
     let fe = convergence_study(&beam, 2, 0.0, g, true).ok();
     for f in &case.functionals {
         let value = match (f.kind, &fe) {
-            (FunctionalKind::MeanDisplacement | FunctionalKind::CentreFit, Some(s)) => (
+            (FunctionalKind::MeanDisplacement | FunctionalKind::CentreFit | FunctionalKind::FinalDisplacement, Some(s)) => (
                 -s.extrapolated_tip,
                 format!(
                     "FE (Q9 plane strain, Richardson over 3 meshes, order {:.2}) tip deflection {:.5e} m; Euler-Bernoulli {:.5e} m, Timoshenko {:.5e} m",
@@ -84,7 +84,7 @@ pub fn functional_reference(case: &Case) -> BTreeMap<String, (f64, String)> {
                 let f_fe = s.extrapolated_frequency.unwrap_or(f64::NAN);
                 (1.0 / f_fe, format!("FE first period {:.5e} s; Euler-Bernoulli {:.5e} s", 1.0 / f_fe, 1.0 / f_eb))
             }
-            (FunctionalKind::MeanDisplacement | FunctionalKind::CentreFit, None) => {
+            (FunctionalKind::MeanDisplacement | FunctionalKind::CentreFit | FunctionalKind::FinalDisplacement, None) => {
                 (-timo, "Timoshenko (FE failed)".into())
             }
             (FunctionalKind::Period | FunctionalKind::PeriodFit, None) => {

@@ -690,6 +690,20 @@ fn functional_value(kind: FunctionalKind, history: &[(f64, f64, f64)], distance:
                 _ => f64::NAN,
             }
         }
+        FunctionalKind::FinalDisplacement => {
+            let (t_end, u_end) = (t[t.len() - 1], u[u.len() - 1]);
+            let from = t[0] + 0.8 * (t_end - t[0]);
+            let still = t
+                .iter()
+                .zip(&u)
+                .filter(|(ti, _)| **ti >= from)
+                .all(|(_, ui)| (ui - u_end).abs() <= crate::case::SETTLED_TOL * u_end.abs());
+            if still {
+                u_end
+            } else {
+                f64::NAN
+            }
+        }
         FunctionalKind::WaveSpeed => {
             let u2: Vec<f64> = history.iter().map(|h| h.2).collect();
             if !distance.is_finite() || u2.iter().any(|x| !x.is_finite()) {
