@@ -193,6 +193,10 @@ fn scene_choices(scene: &mpfv_solver::Scene) -> Vec<String> {
     });
     let scheme = serde_json::to_value(scene.scheme).unwrap_or_default();
     for (path, value) in flatten("scheme", &scheme) {
+        // How a region meets the body is a choice only a scene with a region makes.
+        if path == "scheme.region_boundary" && scene.regions.is_empty() {
+            continue;
+        }
         if let Some(s) = value.as_str() {
             out.push(format!("{path} = {s}"));
         }
