@@ -2,7 +2,16 @@
 //! energy: the void band must give every marker's gradient stencil the solid's velocity.
 //! (Regression: with the band counted from φ ≥ void fraction, the leading-edge markers read the
 //! zero velocity beyond the band once the body had moved ~0.75 cell, and picked up strain.)
-use mpfv_solver::{AnySimulation, NoFields, Scene};
+use mpfv_solver::{AnySimulation, Diagnostics, NoFields, Scene};
+
+/// Runs a scene to its end; its first and last diagnostics.
+fn first_and_last(json: &str) -> (Diagnostics, Diagnostics) {
+    let scene = Scene::from_json(json).unwrap();
+    let mut sim = AnySimulation::new(&scene, &NoFields).unwrap();
+    sim.run(&mut |_| {}).unwrap();
+    let h = sim.history();
+    (h[0].clone(), h.last().unwrap().clone())
+}
 
 #[test]
 fn translating_block_in_void_stays_rigid() {
@@ -14,12 +23,8 @@ fn translating_block_in_void_stays_rigid() {
                      "material": { "E": 1.0e6, "nu": 0.3, "rho0": 1000.0 }, "velocity": [0.3, 0.1] }],
         "end_time": 0.25
     }"#;
-    let scene = Scene::from_json(json).unwrap();
-    let mut sim = AnySimulation::new(&scene, &NoFields).unwrap();
-    sim.run(&mut |_| {}).unwrap();
     // Moved 0.075 m = 3 cells in x.
-    let h = sim.history();
-    let (first, last) = (&h[0], h.last().unwrap());
+    let (first, last) = first_and_last(json);
     assert!(
         (last.kinetic_energy / first.kinetic_energy - 1.0).abs() < 1e-9,
         "{} -> {}",
@@ -49,11 +54,7 @@ fn damping_decays_a_uniform_motion_exponentially() {
         "scheme": { "damping": 4.0 },
         "end_time": 0.25
     }"#;
-    let scene = Scene::from_json(json).unwrap();
-    let mut sim = AnySimulation::new(&scene, &NoFields).unwrap();
-    sim.run(&mut |_| {}).unwrap();
-    let h = sim.history();
-    let (first, last) = (&h[0], h.last().unwrap());
+    let (first, last) = first_and_last(json);
     let expected = (-2.0 * 4.0 * (last.time - first.time)).exp();
     let ratio = last.kinetic_energy / first.kinetic_energy;
     assert!(

@@ -73,26 +73,16 @@ fn main() {
     .unwrap();
     let t: Vec<f64> = tr.samples.iter().map(|s| s.t).collect();
     let u: Vec<f64> = tr.samples.iter().map(|s| s.probe.unwrap()[comp]).collect();
-    let e0 = tr
-        .samples
-        .iter()
-        .map(|s| s.energy())
-        .fold(f64::NAN, f64::max);
-    let emin = tr
-        .samples
-        .iter()
-        .map(|s| s.energy())
-        .fold(f64::NAN, f64::min);
+    let energy: Vec<f64> = tr.samples.iter().map(|s| s.energy()).collect();
     println!(
         "n={n} cells={:?} markers={} steps={} wall={:.1}s error={:?}",
         tr.sizes.0, tr.sizes.1, tr.steps, tr.wall, tr.error
     );
     println!(
-        "energy: max {:.4e} min {:.4e} last {:.4e} (potential drop at FE static ≈ {:.4e})",
-        e0,
-        emin,
-        tr.samples.last().unwrap().energy(),
-        0.0
+        "energy (kinetic + strain + gravity potential): max {:.4e} min {:.4e} last {:.4e}",
+        energy.iter().copied().fold(f64::NAN, f64::max),
+        energy.iter().copied().fold(f64::NAN, f64::min),
+        energy.last().copied().unwrap_or(f64::NAN)
     );
     match fit_damped_sinusoid(&t, &u) {
         Some(f) => println!(
