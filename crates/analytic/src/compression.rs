@@ -155,3 +155,154 @@ pub fn uniaxial_stress_state(material: &Elastic, a: f64) -> (f64, f64) {
     let f = M3([[a, 0.0, 0.0], [0.0, b, 0.0], [0.0, 0.0, b]]);
     (b, material.cauchy(&f).values()[0][0])
 }
+
+/// A column at rest under its own weight in uniaxial strain: the material between
+/// `X[axis] = base` (held: a wall or a clamp) and `base + height` (free, traction-free), gravity
+/// `g` pointing to the base (−`axis`), the other axes unstrained (a 1D bar, or a body between
+/// slip walls, or periodic across). Exact for every material, at finite strain.
+///
+/// Balance in the reference configuration, `dP/dX + ρ0 b = 0` with `b = −g` along `axis`, and
+/// `P = 0` at the free top give the nominal stress `P(X) = −ρ0 g (base + height − X)`; in uniaxial
+/// strain `P = σ` along the axis, so the stretch `λ(X)` solves `P11(λ) = P(X)` (Newton, exact
+/// derivative) and the placement is `x = base + ∫ λ dX` (Gauss–Legendre, 8 points on 4 panels:
+/// λ is analytic in X). Material below the base (inside a clamp) is at rest undeformed; above the
+/// top there is none (a point there is mapped rigidly with the top).
+#[derive(Clone, Copy, Debug)]
+pub struct SelfWeightColumn {
+    /// The axis the column stands along (0, 1 or 2).
+    pub axis: usize,
+    /// Reference position of the held base (m).
+    pub base: f64,
+    /// Reference height (m), > 0.
+    pub height: f64,
+    /// Gravity magnitude (m/s²), pointing from the top to the base.
+    pub gravity: f64,
+    /// Material.
+    pub material: Elastic,
+}
+
+/// Gauss–Legendre nodes and weights on [−1, 1], 8 points.
+const GL8: [(f64, f64); 8] = [
+    (-0.960_289_856_497_536_2, 0.101_228_536_290_376_26),
+    (-0.796_666_477_413_626_7, 0.222_381_034_453_374_47),
+    (-0.525_532_409_916_329, 0.313_706_645_877_887_3),
+    (-0.183_434_642_495_649_8, 0.362_683_783_378_362),
+    (0.183_434_642_495_649_8, 0.362_683_783_378_362),
+    (0.525_532_409_916_329, 0.313_706_645_877_887_3),
+    (0.796_666_477_413_626_7, 0.222_381_034_453_374_47),
+    (0.960_289_856_497_536_2, 0.101_228_536_290_376_26),
+];
+
+impl SelfWeightColumn {
+    /// Nominal (= Cauchy, in uniaxial strain) axial stress at reference height X (Pa, ≤ 0).
+    pub fn axial_stress(&self, x_ref: f64) -> f64 {
+        let top = self.base + self.height;
+        if x_ref < self.base || x_ref >= top {
+            return 0.0;
+        }
+        -self.material.rho0 * self.gravity * (top - x_ref)
+    }
+
+    /// Axial stretch λ at reference height X: the root of `P11(λ) = P(X)`.
+    pub fn stretch(&self, x_ref: f64) -> f64 {
+        let p = self.axial_stress(x_ref);
+        if p == 0.0 {
+            return 1.0;
+        }
+        let mut l = 1.0 + p / self.material.p_wave_modulus();
+        for _ in 0..60 {
+            let (r, dr, _) = derivatives2(|a| self.material.uniaxial_p11(a), l);
+            let step = (r - p) / dr;
+            l -= step;
+            // Stay in λ > 0 (every model's stress is singular or meaningless beyond it).
+            l = l.max(1e-6);
+            if step.abs() < 1e-15 {
+                break;
+            }
+        }
+        l
+    }
+
+    /// Current axial position of the material point at reference height X (m).
+    pub fn position(&self, x_ref: f64) -> f64 {
+        let top = self.base + self.height;
+        if x_ref <= self.base {
+            return x_ref;
+        }
+        let upper = x_ref.min(top);
+        let panels = 4;
+        let w = (upper - self.base) / panels as f64;
+        let mut x = self.base;
+        for k in 0..panels {
+            let mid = self.base + (k as f64 + 0.5) * w;
+            x += GL8
+                .iter()
+                .map(|(s, wt)| 0.5 * w * wt * self.stretch(mid + 0.5 * w * s))
+                .sum::<f64>();
+        }
+        x + (x_ref - upper)
+    }
+
+    /// Displacement of the top along the axis (m, < 0: the column shortens).
+    pub fn top_displacement(&self) -> f64 {
+        let top = self.base + self.height;
+        self.position(top) - top
+    }
+
+    /// Reference height of the material now at axial position x (Newton on `position`).
+    pub fn reference_of(&self, x: f64) -> f64 {
+        if x <= self.base {
+            return x;
+        }
+        let top = self.base + self.height;
+        let x_top = self.position(top);
+        if x >= x_top {
+            return top + (x - x_top);
+        }
+        let mut r = self.base + (x - self.base) * self.height / (x_top - self.base);
+        for _ in 0..60 {
+            let step = (self.position(r) - x) / self.stretch(r);
+            r = (r - step).clamp(self.base, top);
+            if step.abs() < 1e-14 * self.height {
+                break;
+            }
+        }
+        r
+    }
+
+    fn point<const D: usize>(&self, x: [f64; D], reference: [f64; D]) -> PointState<D> {
+        let l = self.stretch(reference[self.axis]);
+        let mut f = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+        f[self.axis][self.axis] = l;
+        PointState {
+            x,
+            X: reference,
+            rho: self.material.rho0 / l,
+            v: [0.0; D],
+            F: f,
+            sigma: self.material.cauchy(&M3(f)).values(),
+        }
+    }
+}
+
+impl<const D: usize> ExactSolution<D> for SelfWeightColumn {
+    fn state(&self, x: &[f64; D], _t: f64) -> PointState<D> {
+        let mut reference = *x;
+        reference[self.axis] = self.reference_of(x[self.axis]);
+        self.point(*x, reference)
+    }
+    #[allow(non_snake_case)]
+    fn state_at_reference(&self, X: &[f64; D], _t: f64) -> PointState<D> {
+        let mut x = *X;
+        x[self.axis] = self.position(X[self.axis]);
+        self.point(x, *X)
+    }
+    fn body_force(&self, _x: &[f64; D], _t: f64) -> [f64; D] {
+        let mut b = [0.0; D];
+        b[self.axis] = -self.gravity;
+        b
+    }
+    fn material(&self) -> Elastic {
+        self.material
+    }
+}

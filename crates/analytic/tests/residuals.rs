@@ -367,3 +367,62 @@ fn rigid_rotation_is_exact_and_rigid() {
         }
     }
 }
+
+/// The self-weight column: momentum balance with its gravity by finite differences (O(δ²)), a
+/// stress-free top, and for the Hookean model the closed form (P linear in X, λ − 1 = P/M, so the
+/// top moves by −ρ0 g H²/(2M) and any point by −(ρ0 g/M)(H s − s²/2), s = X − base), to
+/// round-off. Eulerian and Lagrangian evaluations agree (x(X) inverts).
+#[test]
+fn self_weight_column_is_in_equilibrium() {
+    use mpfv_analytic::compression::SelfWeightColumn;
+    for model in MODELS {
+        let material = Elastic::from_e_nu(model, 7.3e4, 0.3, 1000.0);
+        let col = SelfWeightColumn {
+            axis: 1,
+            base: -0.2,
+            height: 1.0,
+            gravity: 9.81,
+            material,
+        };
+        // About 10% compression at the base.
+        let strain = 1.0 - col.stretch(-0.2);
+        assert!((0.08..0.13).contains(&strain), "{model:?}: {strain}");
+        assert!(col.axial_stress(0.8 - 1e-15).abs() < 1e-9);
+        let top = col.position(0.8);
+        let pts: Vec<[f64; 2]> = (1..10)
+            .map(|k| [0.3, -0.2 + (top + 0.2) * k as f64 / 10.0])
+            .collect();
+        let scale = (1.0, material.rho0 * col.gravity);
+        assert_converging(
+            &format!("column {model:?}"),
+            &col,
+            &pts,
+            0.0,
+            1e-3,
+            1e-3,
+            scale,
+        );
+        for p in &pts {
+            let s = ExactSolution::<2>::state(&col, p, 0.0);
+            let back = ExactSolution::<2>::state_at_reference(&col, &s.X, 0.0);
+            assert!((back.x[1] - p[1]).abs() < 1e-12, "{model:?} {p:?}");
+            assert_eq!(back.x[0], p[0]);
+            // σ along the axis equals the nominal stress at X (uniaxial strain).
+            let rel = (s.sigma[1][1] - col.axial_stress(s.X[1])).abs() / scale.1;
+            assert!(rel < 1e-9, "{model:?}: {rel}");
+        }
+        if model == Model::Hookean {
+            let m = material.p_wave_modulus();
+            let k = material.rho0 * col.gravity / m;
+            for s in [0.1, 0.5, 1.0] {
+                let u = col.position(-0.2 + s) - (-0.2 + s);
+                let exact = -k * (s - 0.5 * s * s);
+                assert!((u - exact).abs() < 1e-14, "{s}: {u} vs {exact}");
+            }
+            assert!((col.top_displacement() + 0.5 * k).abs() < 1e-14);
+        }
+        // Below the base: held, undeformed; above the top: carried with it.
+        assert_eq!(col.position(-0.25), -0.25);
+        assert!((col.reference_of(top + 0.1) - 0.9).abs() < 1e-12);
+    }
+}

@@ -9,13 +9,14 @@
 //! | `wall_impact`          | `speed` (m/s, towards the x_min wall)                | 1     |
 //! | `mms_axis_aligned`     | `amplitude` (m), optional `c` (m/s, default sqrt(E/ρ0)) | 1–3 |
 //! | `generalized_vortex`   | `amplitude` (rad), `half_period` (s), `centre` (m)   | 2     |
+//! | `self_weight_column`   | optional `axis` (default the last), `base` (m, default the first body's lower face on it); gravity from the scene | 1–3 |
 //!
 //! Each yields an initial condition (placement and velocity at t = 0), an exact state for
 //! `prescribed` faces, and, for the manufactured ones, the body force.
 
 use std::sync::Arc;
 
-use mpfv_analytic::compression::{HomogeneousCompression, WallImpact};
+use mpfv_analytic::compression::{HomogeneousCompression, SelfWeightColumn, WallImpact};
 use mpfv_analytic::mms::{AxisAligned, GeneralizedVortex, Manufactured};
 use mpfv_analytic::rigid::RigidRotation;
 use mpfv_analytic::wave::{ElasticWave1d, WaveKind};
@@ -66,7 +67,7 @@ pub fn solution<const D: usize>(field: &NamedField, scene: &Scene) -> Result<Exa
     let material = scene_material(scene)?;
     let p = &field.params;
     let known =
-        "elastic_wave_1d, uniaxial_compression, wall_impact, mms_axis_aligned, generalized_vortex, rigid_rotation";
+        "elastic_wave_1d, uniaxial_compression, wall_impact, mms_axis_aligned, generalized_vortex, rigid_rotation, self_weight_column";
     let wrong_dim = |allowed: &str| {
         Err(format!(
             "'{}' is defined in {allowed}, not in {D}D",
@@ -163,9 +164,59 @@ pub fn solution<const D: usize>(field: &NamedField, scene: &Scene) -> Result<Exa
                 material,
             }))
         }
+        "self_weight_column" => Arc::new(self_weight_column::<D>(p, scene, material)?),
         other => return Err(format!("unknown solution '{other}'; known: {known}")),
     };
     Ok(out)
+}
+
+/// The self-weight column of the scene: the first body (a box) stands along `params.axis`
+/// (default the last axis) from `params.base` (default its lower face) to its upper face, under
+/// the scene's gravity, which must point along −axis.
+pub fn self_weight_column<const D: usize>(
+    p: &Value,
+    scene: &Scene,
+    material: Elastic,
+) -> Result<SelfWeightColumn, String> {
+    let axis = num(p, "axis", Some((D - 1) as f64))?;
+    if axis < 0.0 || axis.fract() != 0.0 || axis as usize >= D {
+        return Err(format!(
+            "params.axis: {axis} is not an axis of a {D}D scene (0 to {})",
+            D - 1
+        ));
+    }
+    let axis = axis as usize;
+    let (lower, upper) = match &scene.bodies[0].shape {
+        Shape::Box { min, max } if min.len() == D && max.len() == D => (min[axis], max[axis]),
+        _ => return Err("self_weight_column needs the first body to be a box".into()),
+    };
+    let base = num(p, "base", Some(lower))?;
+    if !(base >= lower && base < upper) {
+        return Err(format!(
+            "params.base: {base} is not inside the body's extent [{lower}, {upper}) along axis {axis}"
+        ));
+    }
+    let g = match &scene.body_force {
+        Some(mpfv_solver::scene::BodyForceSpec::Gravity(g)) if g.len() == D => g.clone(),
+        _ => {
+            return Err(
+                "self_weight_column needs the scene's body_force to be a gravity vector".into(),
+            )
+        }
+    };
+    let along = -g[axis];
+    if along.is_nan() || along <= 0.0 || g.iter().enumerate().any(|(d, x)| d != axis && *x != 0.0) {
+        return Err(format!(
+            "self_weight_column needs gravity along -axis {axis} only; the scene has {g:?}"
+        ));
+    }
+    Ok(SelfWeightColumn {
+        axis,
+        base,
+        height: upper - base,
+        gravity: along,
+        material,
+    })
 }
 
 /// `ramped_gravity`: `b = g · min(t / ramp, 1)` with `params.g` (D numbers, m/s²) and

@@ -40,6 +40,34 @@ pub fn functional_reference(case: &Case) -> BTreeMap<String, (f64, String)> {
         }
         return out;
     }
+    if case.reference.name == "self_weight_column" {
+        // The exact top displacement of the column, for final displacements along its axis.
+        let d = case.scene.dimension;
+        let column = crate::fields::scene_material(&case.scene).and_then(|m| match d {
+            1 => crate::fields::self_weight_column::<1>(&case.reference.params, &case.scene, m),
+            2 => crate::fields::self_weight_column::<2>(&case.reference.params, &case.scene, m),
+            _ => crate::fields::self_weight_column::<3>(&case.reference.params, &case.scene, m),
+        });
+        if let Ok(c) = column {
+            for f in case
+                .functionals
+                .iter()
+                .filter(|f| f.kind == FunctionalKind::FinalDisplacement && f.component == c.axis)
+            {
+                let u = c.top_displacement();
+                out.insert(
+                    f.name.clone(),
+                    (
+                        u,
+                        format!(
+                            "exact static top displacement {u:.6e} m (uniaxial strain under self-weight, finite strain)"
+                        ),
+                    ),
+                );
+            }
+        }
+        return out;
+    }
     if case.reference.name != "cantilever_self_weight" || case.functionals.is_empty() {
         return out;
     }

@@ -128,6 +128,22 @@ pub fn table_rows(s: &Summary) -> Vec<[String; 8]> {
                     format!("{time:.1} s"),
                 ]);
             }
+            // A gate whose measure has no analysis (no finite value on enough levels) is still
+            // a row: a failed gate is never missing from the table.
+            for g in c.gates.iter().filter(|g| {
+                g.variant == v.name && !v.analyses.iter().any(|a| a.measure == g.measure)
+            }) {
+                rows.push([
+                    c.name.clone(),
+                    v.name.clone(),
+                    g.measure.clone(),
+                    "–".into(),
+                    fmt(g.expected_order),
+                    format!("≥ {}", fmt(g.threshold)),
+                    verdict_word(g.verdict).to_string(),
+                    format!("{time:.1} s"),
+                ]);
+            }
             if let Some(l) = failed {
                 rows.push([
                     c.name.clone(),

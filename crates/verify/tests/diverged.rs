@@ -71,6 +71,7 @@ fn a_diverged_level_is_reported_and_its_state_written() {
         "study": { "kind": "space", "refinements": [1, 2] },
         "variants": [{ "name": "compressible", "scheme": { "density": "compressible", "cfl": 1.95 } }],
         "measures": ["velocity_l2_time"],
+        "gates": [{ "measure": "velocity_l2_time", "variant": "compressible", "expected_order": 1.0, "reason": "first order" }],
         "quick": true
     });
     std::fs::write(cases.join("unstable.json"), case.to_string()).unwrap();
@@ -111,5 +112,14 @@ fn a_diverged_level_is_reported_and_its_state_written() {
     assert!(
         index.contains("last good state: unstable_wave/diverged_compressible_x1.json"),
         "{index}"
+    );
+    // The gate on a measure with no finite value has no analysis, and is still a row of the
+    // table, failed (it was missing from it).
+    let table = mpfv_verify::report::index_table_text(&summary);
+    assert!(
+        table
+            .lines()
+            .any(|l| l.contains("velocity_l2_time") && l.contains("FAIL")),
+        "{table}"
     );
 }
