@@ -203,3 +203,89 @@ pub fn extend_field<const D: usize, T>(
         }
     });
 }
+
+/// The directions (stride offsets) along which the band cell `p` has two `SOLID` interior cells
+/// in a row, `p − o` and `p − 2o`.
+fn extrapolation_pairs<const D: usize>(
+    mesh: &Mesh<D>,
+    status: &[u8],
+    is_ghost: &[bool],
+    p: usize,
+) -> ([(usize, usize); 6], usize) {
+    let mut pairs = [(0usize, 0usize); 6];
+    let mut n = 0;
+    let solid = |q: usize| status[q] == SOLID && !is_ghost[q];
+    for a in 0..D {
+        let s = mesh.stride[a];
+        // Both sides: p − s, p − 2s (the solid below) and p + s, p + 2s (above), when inside
+        // the padded mesh.
+        if p >= 2 * s && solid(p - s) && solid(p - 2 * s) {
+            pairs[n] = (p - s, p - 2 * s);
+            n += 1;
+        }
+        if p + 2 * s < status.len() && solid(p + s) && solid(p + 2 * s) {
+            pairs[n] = (p + s, p + 2 * s);
+            n += 1;
+        }
+    }
+    (pairs, n)
+}
+
+/// The band cells [`extrapolate_band`] replaces, with their direction pairs, in mesh order.
+fn extrapolated_cells<'a, const D: usize>(
+    mesh: &'a Mesh<D>,
+    status: &'a [u8],
+    is_ghost: &'a [bool],
+) -> impl Iterator<Item = (usize, [(usize, usize); 6], usize)> + 'a {
+    mesh.interior
+        .iter()
+        .filter(|&&p| status[p] == EXTEND)
+        .map(|&p| {
+            let (pairs, n) = extrapolation_pairs(mesh, status, is_ghost, p);
+            (p, pairs, n)
+        })
+        .filter(|e| e.2 > 0)
+}
+
+/// For the marker kernels (`marker_kernel: linear` or `quadratic_bspline`): every `EXTEND` cell
+/// with two `SOLID` cells in a row along an axis takes the mean over such directions of the
+/// linear extrapolation `2 v(p − o) − v(p − 2o)` instead of the constant extension in `v`; the
+/// others keep `v`. A marker near a free surface then reads the solid's normal gradient across
+/// it (the constant extension has none, which in bending made a spurious shear at the outer
+/// fibres). `out` is the field the kernels read (its ghosts are filled by the caller).
+pub fn extrapolate_band<const D: usize>(
+    mesh: &Mesh<D>,
+    status: &[u8],
+    is_ghost: &[bool],
+    v: &[Vector<D>],
+    out: &mut Vec<Vector<D>>,
+) {
+    out.clear();
+    out.extend_from_slice(v);
+    for (p, pairs, n) in extrapolated_cells(mesh, status, is_ghost) {
+        let mut acc = Vector::<D>::zeros();
+        for &(q1, q2) in &pairs[..n] {
+            acc += v[q1] * 2.0 - v[q2];
+        }
+        out[p] = acc / n as f64;
+    }
+}
+
+/// Transpose of [`extrapolate_band`]'s replaced cells: each one's `f` goes back to the solid
+/// cells it extrapolated from (`2/n` and `−1/n` per direction) and is cleared; the cells it kept
+/// are left for the transpose of the constant extension.
+pub fn extrapolate_band_transpose<const D: usize>(
+    mesh: &Mesh<D>,
+    status: &[u8],
+    is_ghost: &[bool],
+    f: &mut [Vector<D>],
+) {
+    for (p, pairs, n) in extrapolated_cells(mesh, status, is_ghost) {
+        let g = f[p] / n as f64;
+        f[p] = Vector::<D>::zeros();
+        for &(q1, q2) in &pairs[..n] {
+            f[q1] += g * 2.0;
+            f[q2] -= g;
+        }
+    }
+}

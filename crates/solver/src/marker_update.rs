@@ -17,7 +17,7 @@ use crate::extension::{extend_field, ExtensionScratch, SOLID};
 use crate::markers::{derived_state, Markers};
 use crate::material::{Material, SVK_MIN_STRETCH_SQUARED};
 use crate::mesh::{Mesh, Tensor, Vector, GHOST};
-use crate::scene::{DensityHandling, FUpdate, MarkerAdvection, ValidShape};
+use crate::scene::{DensityHandling, FUpdate, MarkerAdvection, MarkerKernel, ValidShape};
 
 /// Velocity gradient `L_ij = ∂v_i/∂x_j` at cell centres: central differences
 /// `(v_i[c+e_j] − v_i[c−e_j]) / (2h_j)` where both neighbours carry a velocity of the solid
@@ -155,6 +155,130 @@ impl Stencil {
     }
 }
 
+/// One axis of a point's kernel stencil: the first padded index, the node count (2 or 3), and
+/// the weights and their x-derivatives.
+#[inline]
+fn axis_stencil(
+    kernel: MarkerKernel,
+    s: f64,
+    n_pad: usize,
+    h: f64,
+) -> (usize, usize, [f64; 3], [f64; 3]) {
+    match kernel {
+        MarkerKernel::QuadraticBspline => {
+            // Nearest centre i, ξ ∈ [−½, ½]: weights ½(½ − ξ)², ¾ − ξ², ½(½ + ξ)².
+            let i = s.round().clamp(1.0, (n_pad - 2) as f64);
+            let xi = (s - i).clamp(-0.5, 0.5);
+            (
+                i as usize - 1,
+                3,
+                [
+                    0.5 * (0.5 - xi).powi(2),
+                    0.75 - xi * xi,
+                    0.5 * (0.5 + xi).powi(2),
+                ],
+                [-(0.5 - xi) / h, -2.0 * xi / h, (0.5 + xi) / h],
+            )
+        }
+        _ => {
+            let i = s.floor().clamp(1.0, (n_pad - 3) as f64);
+            let f = (s - i).clamp(0.0, 1.0);
+            (i as usize, 2, [1.0 - f, f, 0.0], [-1.0 / h, 1.0 / h, 0.0])
+        }
+    }
+}
+
+/// Per-axis stencils of x for a kernel (`locate`'s index space).
+#[inline]
+fn kernel_stencil<const D: usize>(
+    kernel: MarkerKernel,
+    mesh: &Mesh<D>,
+    x: &Vector<D>,
+) -> [(usize, usize, [f64; 3], [f64; 3]); D] {
+    std::array::from_fn(|d| {
+        let s = (x[d] - mesh.origin[d]) / mesh.h[d] - 0.5 + GHOST as f64 - mesh.offset[d] as f64;
+        axis_stencil(kernel, s, mesh.n_pad[d], mesh.h[d])
+    })
+}
+
+/// The x_j-derivative of a tensor-product weight at stencil node `node`.
+#[inline]
+fn weight_derivative<const D: usize>(
+    st: &[(usize, usize, [f64; 3], [f64; 3]); D],
+    node: &[usize; D],
+    j: usize,
+) -> f64 {
+    (0..D)
+        .map(|d| {
+            if d == j {
+                st[d].3[node[d]]
+            } else {
+                st[d].2[node[d]]
+            }
+        })
+        .product()
+}
+
+/// Velocity and its gradient `L_ij = ∂v_i/∂x_j` at x from a kernel's weights (`linear`:
+/// multilinear; `quadratic_bspline`), so that L is the exact derivative of the velocity that
+/// moves the marker.
+#[inline]
+pub fn kernel_velocity<const D: usize>(
+    kernel: MarkerKernel,
+    mesh: &Mesh<D>,
+    v: &[Vector<D>],
+    x: &Vector<D>,
+) -> (Vector<D>, Tensor<D>) {
+    let st = kernel_stencil(kernel, mesh, x);
+    let count: usize = st.iter().map(|a| a.1).product();
+    let (mut vel, mut l) = (Vector::<D>::zeros(), Tensor::<D>::zeros());
+    for k in 0..count {
+        let mut rem = k;
+        let mut p = 0usize;
+        let mut node = [0usize; D];
+        for d in 0..D {
+            node[d] = rem % st[d].1;
+            rem /= st[d].1;
+            p += (st[d].0 + node[d]) * mesh.stride[d];
+        }
+        let mut w = 1.0;
+        for d in 0..D {
+            w *= st[d].2[node[d]];
+        }
+        vel += v[p] * w;
+        for j in 0..D {
+            let dw = weight_derivative(&st, &node, j);
+            for i in 0..D {
+                l[(i, j)] += v[p][i] * dw;
+            }
+        }
+    }
+    (vel, l)
+}
+
+/// The gradient at x of the kernel weight of the padded cell `cell` (indices per axis), or None
+/// when the cell is not in x's stencil: [`kernel_velocity`]'s L transposed, cell by cell (the
+/// adjoint force of `stress_force`).
+#[inline]
+pub fn kernel_weight_gradient<const D: usize>(
+    kernel: MarkerKernel,
+    mesh: &Mesh<D>,
+    x: &Vector<D>,
+    cell: [usize; D],
+) -> Option<Vector<D>> {
+    let st = kernel_stencil(kernel, mesh, x);
+    let mut node = [0usize; D];
+    for d in 0..D {
+        if cell[d] < st[d].0 || cell[d] >= st[d].0 + st[d].1 {
+            return None;
+        }
+        node[d] = cell[d] - st[d].0;
+    }
+    Some(Vector::<D>::from_fn(|j, _| {
+        weight_derivative(&st, &node, j)
+    }))
+}
+
 /// Multilinear interpolation of a padded cell-centred field at x.
 #[inline]
 pub fn interpolate<const D: usize, T>(mesh: &Mesh<D>, field: &[T], x: &Vector<D>) -> T
@@ -170,8 +294,10 @@ pub struct MarkerUpdateInput<'a, const D: usize> {
     pub mesh: &'a Mesh<D>,
     /// New velocity v^{n+1}, padded, ghosts filled.
     pub v: &'a [Vector<D>],
-    /// Its central gradient, padded.
+    /// Its central gradient, padded (read with `marker_kernel: cell_central`).
     pub grad_v: &'a [Tensor<D>],
+    /// Where the markers' L comes from.
+    pub marker_kernel: MarkerKernel,
     /// Materials by index.
     pub materials: &'a [Material],
     /// Fixed-velocity regions.
@@ -276,24 +402,36 @@ fn update_one<const D: usize>(
     F: &Matrix3<f64>,
 ) -> Result<NewState<D>, Failure> {
     let region = inp.regions.iter().find(|(s, _)| s.contains(x));
-    let mut at = Stencil::at(inp.mesh, x);
-    if inp.midpoint_path && region.is_none() {
-        let mid = *x + at.apply::<D, _>(inp.v) * (0.5 * inp.dt);
-        at = Stencil::at(inp.mesh, &mid);
-    }
-    let L = if inp.rigid_regions && region.is_some() {
-        Tensor::<D>::zeros()
+    let rigid = inp.rigid_regions && region.is_some();
+    let (L, v) = if inp.marker_kernel == MarkerKernel::CellCentral {
+        let mut at = Stencil::at(inp.mesh, x);
+        if inp.midpoint_path && region.is_none() {
+            let mid = *x + at.apply::<D, _>(inp.v) * (0.5 * inp.dt);
+            at = Stencil::at(inp.mesh, &mid);
+        }
+        let L = if rigid {
+            Tensor::<D>::zeros()
+        } else {
+            at.apply::<D, _>(inp.grad_v)
+        };
+        (L, at.apply::<D, _>(inp.v))
     } else {
-        at.apply::<D, _>(inp.grad_v)
+        // v and L from one kernel, at the midpoint of the path under `verlet`.
+        let mut point = *x;
+        if inp.midpoint_path && region.is_none() {
+            point += kernel_velocity(inp.marker_kernel, inp.mesh, inp.v, x).0 * (0.5 * inp.dt);
+        }
+        let (v, L) = kernel_velocity(inp.marker_kernel, inp.mesh, inp.v, &point);
+        (if rigid { Tensor::<D>::zeros() } else { L }, v)
     };
+    // Clamped markers keep their place. With `region_boundary: cells` they strain with the
+    // mesh gradient (zero inside the clamp, whose cells all have the imposed velocity; non-zero
+    // only at its edge): with L = 0 there and no wall image, the root of a cantilever faced a
+    // spurious stress jump that drove it unstable. With `wall` the region cells image the free
+    // side, and the markers inside are rigid (L = 0 above).
     let v = match region {
-        // Clamped markers keep their place. With `region_boundary: cells` they strain with the
-        // mesh gradient (zero inside the clamp, whose cells all have the imposed velocity;
-        // non-zero only at its edge): with L = 0 there and no wall image, the root of a
-        // cantilever faced a spurious stress jump that drove it unstable. With `wall` the
-        // region cells image the free side, and the markers inside are rigid (L = 0 above).
-        Some((_, v)) => *v,
-        None => at.apply::<D, _>(inp.v),
+        Some((_, vr)) => *vr,
+        None => v,
     };
     let F_new = update_F_block(inp.f_update, &L, F, inp.dt);
     let x_new = match (inp.advection, region) {
@@ -301,7 +439,13 @@ fn update_one<const D: usize>(
         (_, None) if inp.midpoint_path => *x + v * inp.dt,
         (MarkerAdvection::Midpoint, None) => {
             let mid = *x + v * (0.5 * inp.dt);
-            *x + interpolate(inp.mesh, inp.v, &mid) * inp.dt
+            let v_mid = match inp.marker_kernel {
+                MarkerKernel::QuadraticBspline => {
+                    kernel_velocity(inp.marker_kernel, inp.mesh, inp.v, &mid).0
+                }
+                _ => interpolate(inp.mesh, inp.v, &mid),
+            };
+            *x + v_mid * inp.dt
         }
     };
     if !F_new.iter().all(|f| f.is_finite()) {

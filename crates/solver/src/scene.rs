@@ -427,6 +427,32 @@ pub enum Reconstruction {
     Unlimited,
 }
 
+/// How the markers read the mesh velocity: the velocity that moves them and the gradient `L`
+/// that updates their F.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MarkerKernel {
+    /// Multilinear interpolation of the velocity, and of its central differences at cell
+    /// centres (one-sided at a free surface, extended into the band) for L (default; our choice,
+    /// the paper is silent on L). The velocity's odd-even mode has zero central difference: it
+    /// moves markers without straining them.
+    #[default]
+    CellCentral,
+    /// Multilinear interpolation of the velocity and L its exact gradient (MPM's `Σ v_i ∇N_i`
+    /// with linear hats on the cell centres): two markers change their separation as their F
+    /// says, but L jumps where a marker crosses a cell centre (MPM's cell-crossing error).
+    Linear,
+    /// Quadratic B-splines centred on the cells for the velocity and L their exact gradient
+    /// (as B-spline MPM): consistent like `linear`, with a gradient continuous in x, so a
+    /// marker crossing a cell centre sees no jump.
+    ///
+    /// Both kernels read the band next to the solid extrapolated linearly from the two solid
+    /// cells behind it (`extension::extrapolate_band`), not the constant extension the momentum
+    /// update uses: with the constant one, a marker near a free surface saw no normal gradient,
+    /// and a bending beam a spurious shear at its outer fibres.
+    QuadraticBspline,
+}
+
 /// Scheme options (DESIGN.md §3). Defaults are the paper's choices where it makes one and ours,
 /// documented, where it is silent.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -444,6 +470,9 @@ pub struct SchemeOptions {
     pub stress_force: StressForce,
     /// How fixed-velocity regions meet the body (default `cells`).
     pub region_boundary: RegionBoundary,
+    /// How the markers read the mesh velocity (default `cell_central`); `linear` and
+    /// `quadratic_bspline` need `stress_force: adjoint` (our addition).
+    pub marker_kernel: MarkerKernel,
     /// F update.
     pub f_update: FUpdate,
     /// Marker advection.
@@ -477,6 +506,7 @@ impl Default for SchemeOptions {
             rusanov_speed: RusanovSpeed::default(),
             stress_force: StressForce::default(),
             region_boundary: RegionBoundary::default(),
+            marker_kernel: MarkerKernel::default(),
             f_update: FUpdate::default(),
             advection: MarkerAdvection::default(),
             time_integrator: TimeIntegrator::default(),
@@ -1153,6 +1183,14 @@ impl Scene {
         )?;
         if let Some(dt) = s.dt {
             check("scheme.dt", dt, dt > 0.0, "(0, inf)")?;
+        }
+        if s.marker_kernel != MarkerKernel::CellCentral && s.stress_force != StressForce::Adjoint {
+            return Err(SceneError::new(
+                "scheme.marker_kernel",
+                "'linear' and 'quadratic_bspline' need \"stress_force\": \"adjoint\" (the force that is its transpose: with the \
+                 paper's divergence force the odd-even velocity mode strains the markers and no force \
+                 resists it; a self-weight column diverges within 0.5 s); allowed with the divergence force: 'cell_central'",
+            ));
         }
         check("end_time", self.end_time, self.end_time > 0.0, "(0, inf)")?;
         let output_interval = match self.output.interval {

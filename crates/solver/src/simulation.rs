@@ -24,7 +24,8 @@ use crate::diagnostics::{Diagnostics, MemoryUse, PhaseTimes};
 use crate::distributed::{Wire, WireReader};
 use crate::error::{SolverError, RUNAWAY_FACTOR};
 use crate::extension::{
-    classify_band, extend_velocity, ExtensionScratch, BAND_LAYERS, OCCUPIED, SOLID, VOID,
+    classify_band, extend_velocity, extrapolate_band, ExtensionScratch, BAND_LAYERS, OCCUPIED,
+    SOLID, VOID,
 };
 use crate::flux::advection_residual;
 use crate::inflow::InflowFace;
@@ -34,8 +35,8 @@ use crate::material::Material;
 use crate::mesh::{Mesh, Tensor, Vector, GHOST};
 use crate::par;
 use crate::scene::{
-    BodyForce, DensityHandling, Face, RegionBoundary, StressForce, TimeIntegrator, ValidScene,
-    ValidShape, FACE_NAMES,
+    BodyForce, DensityHandling, Face, MarkerKernel, RegionBoundary, StressForce, TimeIntegrator,
+    ValidScene, ValidShape, FACE_NAMES,
 };
 use crate::stress_divergence::stress_divergence;
 use crate::stress_force::{adjoint_force, AdjointScratch, RegionWalls};
@@ -257,6 +258,9 @@ pub struct Simulation<const D: usize> {
     c: Vec<f64>,
     status: Vec<u8>,
     grad_v: Vec<Tensor<D>>,
+    /// The velocity the marker kernels read (`marker_kernel` other than `cell_central`): `v`
+    /// with the band next to the solid extrapolated linearly, ghosts filled.
+    v_kernel: Vec<Vector<D>>,
     /// Whether a marker is within the transfer's reach of the cell.
     near: Vec<bool>,
     // Compact scratch and history.
@@ -378,6 +382,7 @@ impl<const D: usize> Simulation<D> {
             c: vec![0.0; len],
             status: vec![VOID; len],
             grad_v: vec![Tensor::<D>::zeros(); len],
+            v_kernel: Vec::new(),
             near: vec![false; len],
             residual: vec![(0.0, Vector::<D>::zeros()); n],
             ab2_history: Ab2History::new(n, scene.scheme.time_integrator, scene.scheme.density),
@@ -1129,6 +1134,7 @@ impl<const D: usize> Simulation<D> {
         if adjoint && stress {
             self.force.resize(self.mesh.len_pad, Vector::<D>::zeros());
             adjoint_force(
+                self.scene.scheme.marker_kernel,
                 &self.mesh,
                 &self.markers,
                 &self.status,
@@ -1322,18 +1328,41 @@ impl<const D: usize> Simulation<D> {
     /// Step 6 without the face crossings: ∇v^{n+1}, then every marker's v, L, F, x, J, ρ, σ;
     /// returns the largest marker signal speed |v| + c.
     fn update_markers(&mut self, t: f64, dt: f64) -> Result<f64, SolverError> {
-        velocity_gradient(
-            &self.mesh,
-            &self.v,
-            &self.status,
-            &self.is_ghost,
-            &mut self.grad_v,
-            &mut self.extension_scratch,
-        );
+        if self.scene.scheme.marker_kernel == MarkerKernel::CellCentral {
+            velocity_gradient(
+                &self.mesh,
+                &self.v,
+                &self.status,
+                &self.is_ghost,
+                &mut self.grad_v,
+                &mut self.extension_scratch,
+            );
+        } else {
+            extrapolate_band(
+                &self.mesh,
+                &self.status,
+                &self.is_ghost,
+                &self.v,
+                &mut self.v_kernel,
+            );
+            let t1 = t + dt;
+            self.ghosts.fill(
+                &self.mesh,
+                &self.scene.faces,
+                &mut self.v_kernel,
+                mirror_velocity,
+                |f, x| f(x, t1).v,
+            );
+        }
         let input = MarkerUpdateInput {
             mesh: &self.mesh,
-            v: &self.v,
+            v: if self.scene.scheme.marker_kernel == MarkerKernel::CellCentral {
+                &self.v
+            } else {
+                &self.v_kernel
+            },
             grad_v: &self.grad_v,
+            marker_kernel: self.scene.scheme.marker_kernel,
             materials: &self.materials,
             regions: &self.regions,
             dt,

@@ -25,7 +25,7 @@ use crate::boundary::{GhostMap, RegionCells};
 use crate::extension::{EXTEND, SOLID};
 use crate::markers::Markers;
 use crate::mesh::{Mesh, Tensor, Vector, GHOST};
-use crate::scene::{Face, RegionBoundary, SchemeOptions, ValidShape};
+use crate::scene::{Face, MarkerKernel, RegionBoundary, SchemeOptions, ValidShape};
 
 /// `region_boundary: wall` in the adjoint: the markers inside a region are rigid (no stress
 /// power: left out of `S`), and the region cells' image of the free cells is transposed.
@@ -80,60 +80,44 @@ fn interior_idx<const D: usize>(mesh: &Mesh<D>, idx: &[isize; D]) -> Option<[usi
     Some(out)
 }
 
-/// Computes the adjoint force `f` (N per cell, padded, zero outside the dynamic cells' reach).
-#[allow(clippy::too_many_arguments)]
-pub fn adjoint_force<const D: usize>(
+/// Calls `visit(p)` for every marker of the (up to 3^D) interior cells around the padded cell
+/// `idx`, in a fixed order.
+#[inline]
+fn for_markers_around<const D: usize>(
     mesh: &Mesh<D>,
     markers: &Markers<D>,
+    idx: [usize; D],
+    mut visit: impl FnMut(usize),
+) {
+    for b in 0..3usize.pow(D as u32) {
+        let mut rem = b;
+        let mut nb = [0isize; D];
+        for d in 0..D {
+            nb[d] = idx[d] as isize + (rem % 3) as isize - 1;
+            rem /= 3;
+        }
+        let Some(c) = interior_idx(mesh, &nb) else {
+            continue;
+        };
+        let k = mesh.compact(c);
+        (markers.cell_start[k] as usize..markers.cell_start[k + 1] as usize).for_each(&mut visit);
+    }
+}
+
+/// Transpose of the layered extension `extension::extend_field` applied to `field`: replays the
+/// layers and hands each band cell's value back, in equal parts and last layer first, to the
+/// cells it averaged. A ghost source (a periodic copy of a SOLID cell) holds a value the
+/// extension read but that does not depend on this step's interior values: its share drops.
+fn extension_transpose<const D: usize, T>(
+    mesh: &Mesh<D>,
     status: &[u8],
     is_ghost: &[bool],
-    ghosts: &GhostMap,
-    faces: &[[Face<D>; 2]; D],
-    walls: Option<RegionWalls<'_, D>>,
-    scratch: &mut AdjointScratch<D>,
-    f: &mut [Vector<D>],
-) {
-    let AdjointScratch { s, layer, order } = scratch;
-    let rigid =
-        |x: &Vector<D>| walls.is_some_and(|w| w.shapes.iter().any(|(sh, _)| sh.contains(x)));
-    // 1. S_q = Σ_p N_q(x_p) V_p σ_p on every padded cell (markers sit in interior cells).
-    s.clear();
-    s.resize(mesh.len_pad, Tensor::<D>::zeros());
-    s.par_iter_mut().enumerate().for_each(|(q, sq)| {
-        let idx = mesh.unravel(q);
-        let xq = mesh.centre(idx);
-        let mut acc = Tensor::<D>::zeros();
-        for b in 0..3usize.pow(D as u32) {
-            let mut rem = b;
-            let mut nb = [0isize; D];
-            for d in 0..D {
-                nb[d] = idx[d] as isize + (rem % 3) as isize - 1;
-                rem /= 3;
-            }
-            let Some(c) = interior_idx(mesh, &nb) else {
-                continue;
-            };
-            let k = mesh.compact(c);
-            let (a, e) = (
-                markers.cell_start[k] as usize,
-                markers.cell_start[k + 1] as usize,
-            );
-            for p in a..e {
-                let mut hat = 1.0;
-                for d in 0..D {
-                    hat *= (1.0 - (markers.x[p][d] - xq[d]).abs() / mesh.h[d]).max(0.0);
-                }
-                if hat > 0.0 && !rigid(&markers.x[p]) {
-                    let vp = markers.F[p].determinant() * markers.V0[p];
-                    acc += markers.sigma[p] * (vp * hat);
-                }
-            }
-        }
-        *sq = acc;
-    });
-    // (The outermost ghost layer, where L = 0, is two cells from every marker: its S is zero.)
-
-    // 2. Transpose of the layered extension (extension::extend_field): replay the layers.
+    layer: &mut Vec<u32>,
+    order: &mut Vec<usize>,
+    s: &mut [T],
+) where
+    T: Copy + std::ops::AddAssign + std::ops::Mul<f64, Output = T>,
+{
     layer.clear();
     layer.extend(
         status
@@ -178,14 +162,116 @@ pub fn adjoint_force<const D: usize>(
         for a in 0..D {
             let st = mesh.stride[a];
             for q in [p - st, p + st] {
-                // A ghost (a periodic copy of a SOLID cell) is counted by the extension but
-                // holds L = 0 at that point: its share drops.
                 if layer[q] < lp && !is_ghost[q] {
                     s[q] += share;
                 }
             }
         }
     }
+}
+
+/// `marker_kernel: linear` or `quadratic_bspline`: the transpose of `L_p = Σ_q v_q ⊗ ∇w_q(x_p)`
+/// with the velocity as the markers see it (region image, band extension, ghosts):
+/// `f_q = −Σ_p V_p σ_p ∇w_q(x_p)`, `w_q` the kernel weight of cell q in the marker's stencil
+/// (exactly the weights that move it), then the transposes of the ghost fill, the extension and
+/// the region image.
+#[allow(clippy::too_many_arguments)]
+fn kernel_adjoint<const D: usize>(
+    kernel: MarkerKernel,
+    mesh: &Mesh<D>,
+    markers: &Markers<D>,
+    status: &[u8],
+    is_ghost: &[bool],
+    ghosts: &GhostMap,
+    faces: &[[Face<D>; 2]; D],
+    walls: Option<RegionWalls<'_, D>>,
+    scratch: &mut AdjointScratch<D>,
+    f: &mut [Vector<D>],
+) {
+    let AdjointScratch { layer, order, .. } = scratch;
+    let rigid =
+        |x: &Vector<D>| walls.is_some_and(|w| w.shapes.iter().any(|(sh, _)| sh.contains(x)));
+    // 1. Gather per padded cell from the markers of the 3^D interior cells around it.
+    f.par_iter_mut().enumerate().for_each(|(q, fq)| {
+        let idx = mesh.unravel(q);
+        let mut acc = Vector::<D>::zeros();
+        for_markers_around(mesh, markers, idx, |p| {
+            let x = &markers.x[p];
+            if rigid(x) {
+                return;
+            }
+            if let Some(grad_w) = crate::marker_update::kernel_weight_gradient(kernel, mesh, x, idx)
+            {
+                let vp = markers.F[p].determinant() * markers.V0[p];
+                acc -= markers.sigma[p] * grad_w * vp;
+            }
+        });
+        *fq = acc;
+    });
+    // 2. Transpose of the ghost fill (applied last in the forward map).
+    ghosts.adjoint_velocity(faces, f);
+    // 3. Transpose of the band's linear extrapolation, then of the constant extension.
+    crate::extension::extrapolate_band_transpose(mesh, status, is_ghost, f);
+    extension_transpose(mesh, status, is_ghost, layer, order, f);
+    // Band and void cells hold no velocity of their own (extended, or zero).
+    for &p in &mesh.interior {
+        if status[p] != SOLID {
+            f[p] = Vector::<D>::zeros();
+        }
+    }
+    // 4. Transpose of the regions' wall image (applied before the extension).
+    if let Some(w) = walls {
+        w.cells.adjoint_mirror(f, |q| status[q] == SOLID);
+    }
+}
+
+/// Computes the adjoint force `f` (N per cell, padded, zero outside the dynamic cells' reach)
+/// of the markers' velocity gradient under `kernel`.
+#[allow(clippy::too_many_arguments)]
+pub fn adjoint_force<const D: usize>(
+    kernel: MarkerKernel,
+    mesh: &Mesh<D>,
+    markers: &Markers<D>,
+    status: &[u8],
+    is_ghost: &[bool],
+    ghosts: &GhostMap,
+    faces: &[[Face<D>; 2]; D],
+    walls: Option<RegionWalls<'_, D>>,
+    scratch: &mut AdjointScratch<D>,
+    f: &mut [Vector<D>],
+) {
+    if kernel != MarkerKernel::CellCentral {
+        kernel_adjoint(
+            kernel, mesh, markers, status, is_ghost, ghosts, faces, walls, scratch, f,
+        );
+        return;
+    }
+    let AdjointScratch { s, layer, order } = scratch;
+    let rigid =
+        |x: &Vector<D>| walls.is_some_and(|w| w.shapes.iter().any(|(sh, _)| sh.contains(x)));
+    // 1. S_q = Σ_p N_q(x_p) V_p σ_p on every padded cell (markers sit in interior cells).
+    s.clear();
+    s.resize(mesh.len_pad, Tensor::<D>::zeros());
+    s.par_iter_mut().enumerate().for_each(|(q, sq)| {
+        let idx = mesh.unravel(q);
+        let xq = mesh.centre(idx);
+        let mut acc = Tensor::<D>::zeros();
+        for_markers_around(mesh, markers, idx, |p| {
+            let mut hat = 1.0;
+            for d in 0..D {
+                hat *= (1.0 - (markers.x[p][d] - xq[d]).abs() / mesh.h[d]).max(0.0);
+            }
+            if hat > 0.0 && !rigid(&markers.x[p]) {
+                let vp = markers.F[p].determinant() * markers.V0[p];
+                acc += markers.sigma[p] * (vp * hat);
+            }
+        });
+        *sq = acc;
+    });
+    // (The outermost ghost layer, where L = 0, is two cells from every marker: its S is zero.)
+
+    // 2. Transpose of the layered extension (extension::extend_field) of the gradient.
+    extension_transpose(mesh, status, is_ghost, layer, order, s);
 
     // 3. Transpose of the cell gradient, in SOLID interior cells and the inner ghost layers.
     for v in f.iter_mut() {
@@ -237,7 +323,7 @@ mod tests {
     use crate::active::ActiveCells;
     use crate::boundary::mirror_velocity;
     use crate::extension::{classify_band, OCCUPIED, VOID};
-    use crate::marker_update::{interpolate, velocity_gradient};
+    use crate::marker_update::{interpolate, kernel_velocity, velocity_gradient};
     use crate::material::{Material, MaterialModel};
     use crate::scene::DensityHandling;
     use nalgebra::Matrix3;
@@ -263,7 +349,11 @@ mod tests {
     /// With `wall`, a fixed-velocity region (v = 0) over the body's first two cell columns with
     /// `region_boundary: wall`: its cells image the free side, its markers are rigid, and the
     /// identity holds over the free cells.
-    fn check_identity<const D: usize>(faces: [[Face<D>; 2]; D], wall: bool) {
+    fn check_identity<const D: usize>(
+        faces: [[Face<D>; 2]; D],
+        wall: bool,
+        gradient: MarkerKernel,
+    ) {
         let n = [9usize; D];
         let mesh = Mesh::<D>::new(n, Vector::<D>::zeros(), Vector::<D>::from_element(0.1));
         let mat = Material::new(MaterialModel::NeoHookean, 1e6, 0.3, 1000.0).unwrap();
@@ -333,35 +423,47 @@ mod tests {
         };
         let cells = RegionCells::new(&mesh, &regions, true);
         assert_eq!(cells.mirrors.is_empty(), !wall);
-        for (p, vr) in &cells.cells {
-            v[*p] = *vr;
-        }
-        cells.mirror_velocity(&mut v, |q| status[q] == SOLID);
         let in_region = |x: &Vector<D>| regions.iter().any(|(sh, _)| sh.contains(x));
-        ghosts.fill(
-            &mesh,
-            &faces,
-            &mut v,
-            mirror_velocity,
-            |_, _| unreachable!(),
-        );
-        let mut grad = vec![Tensor::<D>::zeros(); mesh.len_pad];
-        let mut set = crate::extension::ExtensionScratch::default();
-        velocity_gradient(&mesh, &v, &status, &is_ghost, &mut grad, &mut set);
-        let power: f64 = (0..markers.len())
-            .map(|p| {
-                if in_region(&markers.x[p]) {
-                    return 0.0;
-                }
-                let l = interpolate(&mesh, &grad, &markers.x[p]);
-                let vp = markers.F[p].determinant() * markers.V0[p];
-                vp * markers.sigma[p].component_mul(&l).sum()
-            })
-            .sum();
+        // The forward map: the step's velocity as the markers see it, then the stress power.
+        let forward = |v: &mut Vec<Vector<D>>| -> f64 {
+            for (p, vr) in &cells.cells {
+                v[*p] = *vr;
+            }
+            cells.mirror_velocity(v, |q| status[q] == SOLID);
+            let mut set = crate::extension::ExtensionScratch::default();
+            if gradient != MarkerKernel::CellCentral {
+                // The markers read the band too: extend as the step does, fill the ghosts,
+                // extrapolate next to the solid and fill the ghosts of that.
+                crate::extension::extend_velocity(&mesh, &status, v, &mut set);
+                ghosts.fill(&mesh, &faces, v, mirror_velocity, |_, _| unreachable!());
+                let mut out = Vec::new();
+                crate::extension::extrapolate_band(&mesh, &status, &is_ghost, v, &mut out);
+                *v = out;
+            }
+            ghosts.fill(&mesh, &faces, v, mirror_velocity, |_, _| unreachable!());
+            let mut grad = vec![Tensor::<D>::zeros(); mesh.len_pad];
+            velocity_gradient(&mesh, v, &status, &is_ghost, &mut grad, &mut set);
+            (0..markers.len())
+                .map(|p| {
+                    if in_region(&markers.x[p]) {
+                        return 0.0;
+                    }
+                    let l = match gradient {
+                        MarkerKernel::CellCentral => interpolate(&mesh, &grad, &markers.x[p]),
+                        k => kernel_velocity(k, &mesh, v, &markers.x[p]).1,
+                    };
+                    let vp = markers.F[p].determinant() * markers.V0[p];
+                    vp * markers.sigma[p].component_mul(&l).sum()
+                })
+                .sum()
+        };
+        let v_free = v.clone();
+        let power = forward(&mut v);
 
         let mut f = vec![Vector::<D>::zeros(); mesh.len_pad];
         let mut s = AdjointScratch::default();
         adjoint_force(
+            gradient,
             &mesh,
             &markers,
             &status,
@@ -388,6 +490,25 @@ mod tests {
             }
         }
         assert!(power.abs() > 1.0, "vacuous test: power {power}");
+        if (work + power).abs() >= 1e-12 * power.abs() {
+            // Name the cells whose force is not −∂P/∂v (P is linear in v: a unit step is exact).
+            for &p in mesh.interior.iter().filter(|p| !fixed.contains(p)) {
+                for i in 0..D {
+                    let mut vp = v_free.clone();
+                    vp[p][i] += 1.0;
+                    let g = forward(&mut vp) - power;
+                    if (g + f[p][i]).abs() > 1e-9 * power.abs() {
+                        eprintln!(
+                            "cell {:?} status {} component {i}: f {:.6e}, −∂P/∂v {:.6e}",
+                            mesh.unravel(p),
+                            status[p],
+                            f[p][i],
+                            -g
+                        );
+                    }
+                }
+            }
+        }
         assert!(
             (work + power).abs() < 1e-12 * power.abs(),
             "Σ f·v = {work} but −P = {}",
@@ -397,18 +518,26 @@ mod tests {
 
     #[test]
     fn force_is_the_adjoint_of_the_marker_strain_rate() {
-        for wall in [false, true] {
-            check_identity::<1>([[Face::NoSlip, Face::TractionFree]], wall);
+        for (wall, gradient) in [false, true].into_iter().flat_map(|w| {
+            [
+                (w, MarkerKernel::CellCentral),
+                (w, MarkerKernel::Linear),
+                (w, MarkerKernel::QuadraticBspline),
+            ]
+        }) {
+            check_identity::<1>([[Face::NoSlip, Face::TractionFree]], wall, gradient);
             check_identity::<2>(
                 [
                     [Face::NoSlip, Face::Outflow],
                     [Face::Periodic, Face::Periodic],
                 ],
                 wall,
+                gradient,
             );
             check_identity::<2>(
                 [[Face::Slip, Face::Slip], [Face::NoSlip, Face::NoSlip]],
                 wall,
+                gradient,
             );
             check_identity::<3>(
                 [
@@ -417,6 +546,7 @@ mod tests {
                     [Face::TractionFree, Face::NoSlip],
                 ],
                 wall,
+                gradient,
             );
         }
     }

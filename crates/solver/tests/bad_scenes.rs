@@ -41,6 +41,8 @@ fn bad_scenes_name_the_path_and_the_allowed_range() {
         ("\"end_time\": 0.001", "\"end_time\": 0.001, \"scheme\": { \"region_boundary\": \"glue\" }", "scheme.region_boundary: unknown variant `glue`, expected `cells` or `wall`"),
         ("\"end_time\": 0.001", "\"end_time\": 0.001, \"scheme\": { \"reconstruction\": \"minmod\" }", "scheme.reconstruction: unknown variant `minmod`, expected one of `constant`, `van_leer`, `unlimited`"),
         ("\"end_time\": 0.001", "\"end_time\": 0.001, \"scheme\": { \"transfer\": { \"fit\": \"quadratic\" } }", "scheme.transfer.fit: unknown variant `quadratic`, expected `constant` or `linear`"),
+        ("\"end_time\": 0.001", "\"end_time\": 0.001, \"scheme\": { \"marker_kernel\": \"quadratic_bspline\" }", "scheme.marker_kernel: 'linear' and 'quadratic_bspline' need \"stress_force\": \"adjoint\""),
+        ("\"end_time\": 0.001", "\"end_time\": 0.001, \"scheme\": { \"marker_kernel\": \"cubic\" }", "scheme.marker_kernel: unknown variant `cubic`, expected one of `cell_central`, `linear`, `quadratic_bspline`"),
         ("\"max\": [1.0] } }", "\"max\": [1.5] } }", "bodies[0].shape: extends over [0, 1.5] on axis 0, outside the domain [0, 1]"),
     ];
     for (from, to, expected) in cases {

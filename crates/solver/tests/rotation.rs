@@ -71,6 +71,7 @@ fn spin(f_update: FUpdate) -> (f64, f64) {
             mesh: &mesh,
             v: &v,
             grad_v: &grad,
+            marker_kernel: mpfv_solver::scene::MarkerKernel::CellCentral,
             materials: &mats,
             regions: &[],
             dt,
