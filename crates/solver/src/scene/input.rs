@@ -1,0 +1,215 @@
+//! The scene as written in JSON (serde, `deny_unknown_fields`): domain, faces, bodies,
+//! regions, body force, output. The scheme options are in [`super::options`].
+
+use super::*;
+
+/// A scene as written in JSON. The fields are documented in `verification/README.md`.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    /// Spatial dimension: 1 (uniaxial strain), 2 (plane strain) or 3.
+    pub dimension: usize,
+    /// The fixed Cartesian mesh.
+    pub domain: Domain,
+    /// Boundary condition per domain face.
+    pub boundaries: Boundaries,
+    /// Solid bodies, in their reference configuration.
+    pub bodies: Vec<Body>,
+    /// Fixed or prescribed-velocity regions inside the domain (a clamp).
+    #[serde(default)]
+    pub regions: Vec<Region>,
+    /// Markers per cell per axis (default 2).
+    #[serde(default = "default_markers_per_cell")]
+    pub markers_per_cell: usize,
+    /// Random (seeded) displacement of each marker from its lattice site, for robustness studies.
+    #[serde(default)]
+    pub marker_jitter: Option<MarkerJitter>,
+    /// Initial placement, deformation and velocity from a named field (overrides body velocities).
+    #[serde(default)]
+    pub initial: Option<NamedField>,
+    /// Body force per unit mass (m/s²).
+    #[serde(default)]
+    pub body_force: Option<BodyForceSpec>,
+    /// Scheme options (DESIGN.md §3); every field has the paper's default.
+    #[serde(default)]
+    pub scheme: SchemeOptions,
+    /// End time (s).
+    pub end_time: f64,
+    /// Output control.
+    #[serde(default)]
+    pub output: OutputSpec,
+}
+
+fn default_markers_per_cell() -> usize {
+    2
+}
+
+/// Marker lattice jitter: each reference position moves by `fraction × spacing × u` per axis,
+/// u uniform in [−1, 1) from a hash of (seed, cell, marker, axis), so the lattice is the same
+/// for any thread count and run. The marker volume stays the lattice's.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MarkerJitter {
+    /// Largest offset as a fraction of the marker spacing, in [0, 0.5) (markers stay in their
+    /// sub-cell).
+    pub fraction: f64,
+    /// Seed.
+    #[serde(default)]
+    pub seed: u64,
+}
+
+/// Domain box `[min, max]` (m) and cells per axis.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Domain {
+    /// Lower corner (m), one entry per dimension.
+    pub min: Vec<f64>,
+    /// Upper corner (m), one entry per dimension.
+    pub max: Vec<f64>,
+    /// Cells per axis, one entry per dimension.
+    pub cells: Vec<usize>,
+}
+
+/// Boundary per domain face; faces beyond the scene's dimension must be absent.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Boundaries {
+    /// Face x = min.
+    pub x_min: Option<BoundarySpec>,
+    /// Face x = max.
+    pub x_max: Option<BoundarySpec>,
+    /// Face y = min.
+    pub y_min: Option<BoundarySpec>,
+    /// Face y = max.
+    pub y_max: Option<BoundarySpec>,
+    /// Face z = min.
+    pub z_min: Option<BoundarySpec>,
+    /// Face z = max.
+    pub z_max: Option<BoundarySpec>,
+}
+
+/// Names of the faces, `[axis][side]`.
+pub const FACE_NAMES: [[&str; 2]; 3] = [["x_min", "x_max"], ["y_min", "y_max"], ["z_min", "z_max"]];
+
+impl Boundaries {
+    pub(super) fn face(&self, axis: usize, side: usize) -> &Option<BoundarySpec> {
+        match (axis, side) {
+            (0, 0) => &self.x_min,
+            (0, _) => &self.x_max,
+            (1, 0) => &self.y_min,
+            (1, _) => &self.y_max,
+            (2, 0) => &self.z_min,
+            _ => &self.z_max,
+        }
+    }
+}
+
+/// A domain-face boundary condition.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum BoundarySpec {
+    /// Opposite faces are identified (both faces of the axis must say so).
+    Periodic,
+    /// Rigid wall, zero velocity.
+    NoSlip,
+    /// Rigid wall, zero normal velocity, zero shear traction.
+    Slip,
+    /// Zero-gradient; markers that leave are removed and counted.
+    Outflow,
+    /// Zero traction `σ·n = 0`.
+    TractionFree,
+    /// Values (ρ, v, F, σ) from an exact solution; markers that enter are seeded with the exact state.
+    Prescribed(NamedField),
+}
+
+/// A reference to a field that the caller's [`Resolver`] knows by name.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct NamedField {
+    /// Name of the solution or field (for example `uniaxial_compression`).
+    pub name: String,
+    /// Parameters, interpreted by the resolver.
+    #[serde(default)]
+    pub params: serde_json::Value,
+}
+
+/// A solid body in its reference configuration.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Body {
+    /// Geometry.
+    pub shape: Shape,
+    /// Material.
+    pub material: MaterialSpec,
+    /// Uniform initial velocity (m/s), default zero.
+    #[serde(default)]
+    pub velocity: Option<Vec<f64>>,
+}
+
+/// A geometric shape.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum Shape {
+    /// Axis-aligned box `[min, max]` (m).
+    Box {
+        /// Lower corner.
+        min: Vec<f64>,
+        /// Upper corner.
+        max: Vec<f64>,
+    },
+    /// Ball of a centre and radius (m).
+    Ball {
+        /// Centre.
+        centre: Vec<f64>,
+        /// Radius (m).
+        radius: f64,
+    },
+}
+
+/// Material parameters as written.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialSpec {
+    /// Model, default `neo_hookean`.
+    #[serde(default)]
+    pub model: MaterialModel,
+    /// Young's modulus (Pa).
+    #[serde(rename = "E")]
+    pub youngs_modulus: f64,
+    /// Poisson's ratio.
+    pub nu: f64,
+    /// Reference density (kg/m³).
+    pub rho0: f64,
+}
+
+/// A region whose cells and markers have a fixed velocity (zero for a clamp).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Region {
+    /// Geometry (in the fixed Eulerian frame).
+    pub shape: Shape,
+    /// Velocity (m/s), default zero.
+    #[serde(default)]
+    pub velocity: Option<Vec<f64>>,
+}
+
+/// Body force per unit mass.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum BodyForceSpec {
+    /// Uniform acceleration (m/s²), for example `[0, -9.81]`.
+    Gravity(Vec<f64>),
+    /// A named field b(x, t), for example a manufactured source.
+    Field(NamedField),
+}
+
+/// Output control.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OutputSpec {
+    /// Simulated time between diagnostics outputs (s); default end_time / 10.
+    pub interval: Option<f64>,
+    /// Folder for a VTK time series at every output interval (relative to the working
+    /// directory). The solver only validates it; `cargo xtask run` writes the files.
+    pub vtk: Option<String>,
+}

@@ -1,0 +1,554 @@
+//! The checked scene the solver runs on, and the checks that make it.
+
+use super::*;
+
+/// Largest ratio of the longest to the shortest cell edge.
+pub const MAX_CELL_ASPECT: f64 = 16.0;
+
+/// A checked domain-face condition.
+#[derive(Clone)]
+pub enum Face<const D: usize> {
+    /// Periodic.
+    Periodic,
+    /// No-slip wall.
+    NoSlip,
+    /// Slip wall.
+    Slip,
+    /// Zero-gradient outflow.
+    Outflow,
+    /// Zero traction.
+    TractionFree,
+    /// Exact values.
+    Prescribed(StateFn<D>),
+}
+
+impl<const D: usize> Face<D> {
+    /// True for faces markers may not cross (the run stops if one does).
+    pub fn is_wall(&self) -> bool {
+        matches!(self, Face::NoSlip | Face::Slip | Face::TractionFree)
+    }
+}
+
+/// A checked shape in D dimensions.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ValidShape<const D: usize> {
+    /// Axis-aligned box.
+    Box {
+        /// Lower corner.
+        min: SVector<f64, D>,
+        /// Upper corner.
+        max: SVector<f64, D>,
+    },
+    /// Ball.
+    Ball {
+        /// Centre.
+        centre: SVector<f64, D>,
+        /// Radius.
+        radius: f64,
+    },
+}
+
+impl<const D: usize> ValidShape<D> {
+    /// Whether x lies inside (boundary included for boxes: half-open on the upper side).
+    #[inline]
+    pub fn contains(&self, x: &SVector<f64, D>) -> bool {
+        match self {
+            ValidShape::Box { min, max } => (0..D).all(|d| x[d] >= min[d] && x[d] < max[d]),
+            ValidShape::Ball { centre, radius } => (x - centre).norm_squared() < radius * radius,
+        }
+    }
+
+    /// The axis-aligned bounding box (min, max).
+    pub fn bounds(&self) -> (SVector<f64, D>, SVector<f64, D>) {
+        match self {
+            ValidShape::Box { min, max } => (*min, *max),
+            ValidShape::Ball { centre, radius } => {
+                (centre.add_scalar(-radius), centre.add_scalar(*radius))
+            }
+        }
+    }
+}
+
+/// A checked body.
+#[derive(Clone, Debug)]
+pub struct ValidBody<const D: usize> {
+    /// Geometry in the reference configuration.
+    pub shape: ValidShape<D>,
+    /// Material.
+    pub material: Material,
+    /// Uniform initial velocity.
+    pub velocity: SVector<f64, D>,
+}
+
+/// A checked fixed-velocity region.
+#[derive(Clone, Debug)]
+pub struct ValidRegion<const D: usize> {
+    /// Geometry.
+    pub shape: ValidShape<D>,
+    /// Velocity imposed on cells and markers inside.
+    pub velocity: SVector<f64, D>,
+}
+
+/// Checked body force.
+#[derive(Clone, Default)]
+pub enum BodyForce<const D: usize> {
+    /// No body force: the pass is skipped.
+    #[default]
+    None,
+    /// Uniform acceleration.
+    Uniform(SVector<f64, D>),
+    /// A field b(x, t).
+    Field(VectorFn<D>),
+}
+
+/// A validated scene for dimension D: everything the solver needs, checked.
+#[derive(Clone)]
+pub struct ValidScene<const D: usize> {
+    /// Domain lower corner (m).
+    pub domain_min: SVector<f64, D>,
+    /// Domain upper corner (m).
+    pub domain_max: SVector<f64, D>,
+    /// Cells per axis.
+    pub cells: [usize; D],
+    /// Face conditions `[axis][side]`.
+    pub faces: [[Face<D>; 2]; D],
+    /// Bodies.
+    pub bodies: Vec<ValidBody<D>>,
+    /// Fixed-velocity regions.
+    pub regions: Vec<ValidRegion<D>>,
+    /// Markers per cell per axis.
+    pub markers_per_cell: usize,
+    /// Marker lattice jitter.
+    pub marker_jitter: Option<MarkerJitter>,
+    /// Initial fields from a solution, if any.
+    pub initial: Option<Arc<dyn InitialCondition<D>>>,
+    /// Body force.
+    pub body_force: BodyForce<D>,
+    /// Scheme options.
+    pub scheme: SchemeOptions,
+    /// End time (s).
+    pub end_time: f64,
+    /// Output interval (s).
+    pub output_interval: f64,
+}
+
+impl<const D: usize> ValidScene<D> {
+    /// Cell size per axis (m).
+    pub fn cell_size(&self) -> SVector<f64, D> {
+        let mut h = self.domain_max - self.domain_min;
+        for d in 0..D {
+            h[d] /= self.cells[d] as f64;
+        }
+        h
+    }
+}
+
+fn vector<const D: usize>(path: &str, v: &[f64]) -> Result<SVector<f64, D>, SceneError> {
+    if v.len() != D {
+        return Err(SceneError::new(
+            path,
+            format!("has {} entries; the scene's dimension is {D}", v.len()),
+        ));
+    }
+    for (i, x) in v.iter().enumerate() {
+        if !x.is_finite() {
+            return Err(SceneError::new(
+                format!("{path}[{i}]"),
+                format!("{x} is not a finite number"),
+            ));
+        }
+    }
+    Ok(SVector::from_iterator(v.iter().copied()))
+}
+
+fn shape<const D: usize>(path: &str, s: &Shape) -> Result<ValidShape<D>, SceneError> {
+    match s {
+        Shape::Box { min, max } => {
+            let lo = vector::<D>(&format!("{path}.box.min"), min)?;
+            let hi = vector::<D>(&format!("{path}.box.max"), max)?;
+            for d in 0..D {
+                if hi[d] <= lo[d] {
+                    return Err(SceneError::new(
+                        format!("{path}.box.max[{d}]"),
+                        format!("{} must be greater than min[{d}] = {}", hi[d], lo[d]),
+                    ));
+                }
+            }
+            Ok(ValidShape::Box { min: lo, max: hi })
+        }
+        Shape::Ball { centre, radius } => {
+            let c = vector::<D>(&format!("{path}.ball.centre"), centre)?;
+            if !(radius.is_finite() && *radius > 0.0) {
+                return Err(SceneError::new(
+                    format!("{path}.ball.radius"),
+                    format!("{radius} is not in (0, inf)"),
+                ));
+            }
+            Ok(ValidShape::Ball {
+                centre: c,
+                radius: *radius,
+            })
+        }
+    }
+}
+
+impl Scene {
+    /// Checks the scene for dimension D and resolves named fields. `D` must equal `dimension`.
+    pub fn validate<const D: usize>(
+        &self,
+        resolver: &dyn Resolver<D>,
+    ) -> Result<ValidScene<D>, SceneError> {
+        let (domain_min, domain_max, cells) = self.valid_domain::<D>()?;
+        let faces = self.valid_faces(resolver)?;
+        let bodies = self.valid_bodies(&domain_min, &domain_max)?;
+        let regions = self.valid_regions(&domain_min, &domain_max)?;
+        self.check_markers()?;
+        let (initial, body_force) = self.valid_fields(resolver)?;
+        let output_interval = self.check_scheme_and_output()?;
+        let valid = ValidScene {
+            domain_min,
+            domain_max,
+            cells,
+            faces,
+            bodies,
+            regions,
+            markers_per_cell: self.markers_per_cell,
+            marker_jitter: self.marker_jitter,
+            initial,
+            body_force,
+            scheme: self.scheme,
+            end_time: self.end_time,
+            output_interval,
+        };
+        // Memory first: the body checks walk the marker lattice.
+        crate::memory::check(&valid)?;
+        crate::markers::check_bodies(&valid)?;
+        Ok(valid)
+    }
+
+    /// The dimension, the domain's corners and cells, and the cells' aspect ratio.
+    #[allow(clippy::type_complexity)]
+    fn valid_domain<const D: usize>(
+        &self,
+    ) -> Result<(SVector<f64, D>, SVector<f64, D>, [usize; D]), SceneError> {
+        if self.dimension != D {
+            return Err(SceneError::new(
+                "dimension",
+                format!(
+                    "{} does not match the requested dimension {D}",
+                    self.dimension
+                ),
+            ));
+        }
+        let domain_min = vector::<D>("domain.min", &self.domain.min)?;
+        let domain_max = vector::<D>("domain.max", &self.domain.max)?;
+        if self.domain.cells.len() != D {
+            return Err(SceneError::new(
+                "domain.cells",
+                format!(
+                    "has {} entries; the scene's dimension is {D}",
+                    self.domain.cells.len()
+                ),
+            ));
+        }
+        let mut cells = [0usize; D];
+        for d in 0..D {
+            let n = self.domain.cells[d];
+            if !(1..=1 << 16).contains(&n) {
+                return Err(SceneError::new(
+                    format!("domain.cells[{d}]"),
+                    format!("{n} is not in [1, 65536]"),
+                ));
+            }
+            cells[d] = n;
+            if domain_max[d] <= domain_min[d] {
+                return Err(SceneError::new(
+                    format!("domain.max[{d}]"),
+                    format!(
+                        "{} must be greater than domain.min[{d}] = {}",
+                        domain_max[d], domain_min[d]
+                    ),
+                ));
+            }
+        }
+        if cells.iter().product::<usize>() > 1 << 28 {
+            return Err(SceneError::new(
+                "domain.cells",
+                "more than 2^28 cells in total",
+            ));
+        }
+        // The transfer reaches R·h_max along every axis: a thin, long cell would make it sweep
+        // (R h_max / h_min)^D neighbours per cell.
+        let h: [f64; D] =
+            std::array::from_fn(|d| (domain_max[d] - domain_min[d]) / cells[d] as f64);
+        let (h_lo, h_hi) = h
+            .iter()
+            .fold((f64::MAX, 0.0f64), |a, &x| (a.0.min(x), a.1.max(x)));
+        if !(h_hi.is_finite() && h_hi / h_lo <= MAX_CELL_ASPECT) {
+            return Err(SceneError::new(
+                "domain",
+                format!(
+                    "cell sizes {h:?} have an aspect ratio of {:.3e}; at most {MAX_CELL_ASPECT} is allowed (the marker transfer reaches R·h_max along every axis)",
+                    h_hi / h_lo
+                ),
+            ));
+        }
+        Ok((domain_min, domain_max, cells))
+    }
+
+    /// The domain faces of a D-dimensional scene (and none beyond D), periodic in pairs.
+    fn valid_faces<const D: usize>(
+        &self,
+        resolver: &dyn Resolver<D>,
+    ) -> Result<[[Face<D>; 2]; D], SceneError> {
+        for (axis, names) in FACE_NAMES.iter().enumerate().skip(D) {
+            for (side, name) in names.iter().enumerate() {
+                if self.boundaries.face(axis, side).is_some() {
+                    return Err(SceneError::new(
+                        format!("boundaries.{name}"),
+                        format!("a {D}D scene has no face {name}"),
+                    ));
+                }
+            }
+        }
+        let faces: [[Face<D>; 2]; D] = {
+            let mut out: Vec<[Face<D>; 2]> = Vec::with_capacity(D);
+            for (axis, names) in FACE_NAMES.iter().enumerate().take(D) {
+                let mut pair: Vec<Face<D>> = Vec::with_capacity(2);
+                for (side, name) in names.iter().enumerate() {
+                    let path = format!("boundaries.{name}");
+                    let spec = self.boundaries.face(axis, side).as_ref().ok_or_else(|| {
+                        SceneError::new(
+                            &path,
+                            "missing; one of periodic, no_slip, slip, outflow, traction_free, {\"prescribed\": {...}}",
+                        )
+                    })?;
+                    pair.push(match spec {
+                        BoundarySpec::Periodic => Face::Periodic,
+                        BoundarySpec::NoSlip => Face::NoSlip,
+                        BoundarySpec::Slip => Face::Slip,
+                        BoundarySpec::Outflow => Face::Outflow,
+                        BoundarySpec::TractionFree => Face::TractionFree,
+                        BoundarySpec::Prescribed(f) => {
+                            Face::Prescribed(resolver.exact_state(f, self).map_err(|m| {
+                                SceneError::new(format!("{path}.prescribed.name"), m)
+                            })?)
+                        }
+                    });
+                }
+                let periodic: Vec<bool> =
+                    pair.iter().map(|f| matches!(f, Face::Periodic)).collect();
+                if periodic[0] != periodic[1] {
+                    return Err(SceneError::new(
+                        format!("boundaries.{}", names[if periodic[0] { 1 } else { 0 }]),
+                        format!(
+                            "must be periodic because boundaries.{} is",
+                            names[if periodic[0] { 0 } else { 1 }]
+                        ),
+                    ));
+                }
+                let b = pair.pop().unwrap();
+                let a = pair.pop().unwrap();
+                out.push([a, b]);
+            }
+            match out.try_into() {
+                Ok(f) => f,
+                Err(_) => unreachable!("exactly D face pairs were built"),
+            }
+        };
+        Ok(faces)
+    }
+
+    /// The bodies: shapes inside the domain, materials in range.
+    fn valid_bodies<const D: usize>(
+        &self,
+        domain_min: &SVector<f64, D>,
+        domain_max: &SVector<f64, D>,
+    ) -> Result<Vec<ValidBody<D>>, SceneError> {
+        if self.bodies.is_empty() {
+            return Err(SceneError::new(
+                "bodies",
+                "is empty; a scene needs at least one body",
+            ));
+        }
+        let mut bodies = Vec::with_capacity(self.bodies.len());
+        for (i, b) in self.bodies.iter().enumerate() {
+            let path = format!("bodies[{i}]");
+            let s = shape::<D>(&format!("{path}.shape"), &b.shape)?;
+            let (lo, hi) = s.bounds();
+            for d in 0..D {
+                let tol = 1e-12 * (domain_max[d] - domain_min[d]);
+                if lo[d] < domain_min[d] - tol || hi[d] > domain_max[d] + tol {
+                    return Err(SceneError::new(
+                        format!("{path}.shape"),
+                        format!(
+                            "extends over [{}, {}] on axis {d}, outside the domain [{}, {}]",
+                            lo[d], hi[d], domain_min[d], domain_max[d]
+                        ),
+                    ));
+                }
+            }
+            let m = &b.material;
+            let material = Material::new(m.model, m.youngs_modulus, m.nu, m.rho0).map_err(|e| {
+                SceneError::new(
+                    format!("{path}.material.{}", e.name),
+                    format!("{} is not in {}", e.value, e.allowed),
+                )
+            })?;
+            let velocity = match &b.velocity {
+                Some(v) => vector::<D>(&format!("{path}.velocity"), v)?,
+                None => SVector::zeros(),
+            };
+            bodies.push(ValidBody {
+                shape: s,
+                material,
+                velocity,
+            });
+        }
+        Ok(bodies)
+    }
+
+    /// The fixed-velocity regions: each must reach into the domain.
+    fn valid_regions<const D: usize>(
+        &self,
+        domain_min: &SVector<f64, D>,
+        domain_max: &SVector<f64, D>,
+    ) -> Result<Vec<ValidRegion<D>>, SceneError> {
+        let mut regions = Vec::with_capacity(self.regions.len());
+        for (i, r) in self.regions.iter().enumerate() {
+            let path = format!("regions[{i}]");
+            let s = shape::<D>(&format!("{path}.shape"), &r.shape)?;
+            let (lo, hi) = s.bounds();
+            if let Some(d) = (0..D).find(|&d| hi[d] <= domain_min[d] || lo[d] >= domain_max[d]) {
+                return Err(SceneError::new(
+                    format!("{path}.shape"),
+                    format!(
+                        "spans [{}, {}] on axis {d}, entirely outside the domain [{}, {}]: it would fix no cell",
+                        lo[d], hi[d], domain_min[d], domain_max[d]
+                    ),
+                ));
+            }
+            let velocity = match &r.velocity {
+                Some(v) => vector::<D>(&format!("{path}.velocity"), v)?,
+                None => SVector::zeros(),
+            };
+            regions.push(ValidRegion { shape: s, velocity });
+        }
+        Ok(regions)
+    }
+
+    /// The marker lattice: jitter and markers per cell in range.
+    fn check_markers(&self) -> Result<(), SceneError> {
+        if let Some(j) = &self.marker_jitter {
+            if !(j.fraction.is_finite() && (0.0..0.5).contains(&j.fraction)) {
+                return Err(SceneError::new(
+                    "marker_jitter.fraction",
+                    format!("{} is not in [0, 0.5)", j.fraction),
+                ));
+            }
+        }
+        if !(1..=8).contains(&self.markers_per_cell) {
+            return Err(SceneError::new(
+                "markers_per_cell",
+                format!("{} is not in [1, 8]", self.markers_per_cell),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The named initial fields and the body force, resolved.
+    #[allow(clippy::type_complexity)]
+    fn valid_fields<const D: usize>(
+        &self,
+        resolver: &dyn Resolver<D>,
+    ) -> Result<(Option<Arc<dyn InitialCondition<D>>>, BodyForce<D>), SceneError> {
+        let initial = match &self.initial {
+            Some(f) => Some(
+                resolver
+                    .initial_condition(f, self)
+                    .map_err(|m| SceneError::new("initial.name", m))?,
+            ),
+            None => None,
+        };
+        let body_force = match &self.body_force {
+            None => BodyForce::None,
+            Some(BodyForceSpec::Gravity(g)) => {
+                BodyForce::Uniform(vector::<D>("body_force.gravity", g)?)
+            }
+            Some(BodyForceSpec::Field(f)) => BodyForce::Field(
+                resolver
+                    .body_force(f, self)
+                    .map_err(|m| SceneError::new("body_force.field.name", m))?,
+            ),
+        };
+        Ok((initial, body_force))
+    }
+
+    /// The scheme's numbers and combinations, the end time and the output; returns the output
+    /// interval.
+    fn check_scheme_and_output(&self) -> Result<f64, SceneError> {
+        let s = &self.scheme;
+        let check = |path: &str, v: f64, ok: bool, allowed: &str| -> Result<(), SceneError> {
+            if ok && v.is_finite() {
+                Ok(())
+            } else {
+                Err(SceneError::new(path, format!("{v} is not in {allowed}")))
+            }
+        };
+        // Up to 2: the linear limit of the default scheme is √2 in 1D and 1 in 2D, and the stress
+        // studies need to step past it to find it (`cargo xtask stress --study cfl_sweep`).
+        check("scheme.cfl", s.cfl, s.cfl > 0.0 && s.cfl <= 2.0, "(0, 2]")?;
+        check(
+            "scheme.transfer.radius",
+            s.transfer.radius,
+            s.transfer.radius >= 0.5 && s.transfer.radius <= 4.0,
+            "[0.5, 4]",
+        )?;
+        check(
+            "scheme.transfer.exponent",
+            s.transfer.exponent,
+            s.transfer.exponent > 0.0 && s.transfer.exponent <= 8.0,
+            "(0, 8]",
+        )?;
+        check(
+            "scheme.void_fraction",
+            s.void_fraction,
+            s.void_fraction > 0.0 && s.void_fraction < 1.0,
+            "(0, 1)",
+        )?;
+        check(
+            "scheme.damping",
+            s.damping,
+            s.damping >= 0.0 && s.damping.is_finite(),
+            "[0, inf) (1/s)",
+        )?;
+        if let Some(dt) = s.dt {
+            check("scheme.dt", dt, dt > 0.0, "(0, inf)")?;
+        }
+        if s.marker_kernel != MarkerKernel::CellCentral && s.stress_force != StressForce::Adjoint {
+            return Err(SceneError::new(
+                "scheme.marker_kernel",
+                "'linear' and 'quadratic_bspline' need \"stress_force\": \"adjoint\" (the force that is its transpose: with the \
+                 paper's divergence force the odd-even velocity mode strains the markers and no force \
+                 resists it; a self-weight column diverges within 0.5 s); allowed with the divergence force: 'cell_central'",
+            ));
+        }
+        check("end_time", self.end_time, self.end_time > 0.0, "(0, inf)")?;
+        let output_interval = match self.output.interval {
+            Some(i) => {
+                check("output.interval", i, i > 0.0, "(0, inf)")?;
+                i
+            }
+            None => self.end_time / 10.0,
+        };
+        if let Some(dir) = &self.output.vtk {
+            if dir.trim().is_empty() {
+                return Err(SceneError::new(
+                    "output.vtk",
+                    "is empty; expected a folder path for the VTK files",
+                ));
+            }
+        }
+        Ok(output_interval)
+    }
+}
