@@ -167,6 +167,25 @@ enum Command {
         #[arg(long, default_value_t = 1e-12)]
         tolerance: f64,
     },
+    /// Summarise mpfv-solver's line coverage from an `llvm-cov export` JSON (written by
+    /// `scripts/coverage`): per-file lines, the total against the target, the functions that
+    /// never ran.
+    LineCoverage {
+        /// The export (cargo llvm-cov --json).
+        export: PathBuf,
+        /// Where the Markdown summary goes.
+        #[arg(long, default_value = "docs/solver_coverage.md")]
+        out: PathBuf,
+        /// Target fraction of lines executed.
+        #[arg(long, default_value_t = 0.9)]
+        target: f64,
+        /// Exit non-zero when the target is not met.
+        #[arg(long)]
+        gate: bool,
+        /// The commit the export measured (named in the summary).
+        #[arg(long)]
+        commit: Option<String>,
+    },
 }
 
 /// A flag set by the first Ctrl-C (the run stops within a step and writes what it has); a
@@ -452,6 +471,40 @@ fn real_main() -> Result<ExitCode> {
                 .map_err(anyhow::Error::msg)?;
             println!("{}", found);
             Ok(ExitCode::SUCCESS)
+        }
+        Command::LineCoverage {
+            export,
+            out,
+            target,
+            gate,
+            commit,
+        } => {
+            if !(0.0..=1.0).contains(&target) {
+                anyhow::bail!("--target {target}: must be a fraction in [0, 1]");
+            }
+            let (c, _) = mpfv_verify::line_coverage::summarize_solver_file(
+                &export,
+                &out,
+                target,
+                commit.as_deref(),
+            )
+            .map_err(anyhow::Error::msg)?;
+            let met = c.fraction() >= target;
+            println!(
+                "mpfv-solver line coverage by the quick gate: {:.1}% ({} of {} lines; target {:.0}%: {}); {} functions never ran; written to {}",
+                100.0 * c.fraction(),
+                c.covered(),
+                c.lines(),
+                100.0 * target,
+                if met { "met" } else { "NOT met" },
+                c.unrun.len(),
+                out.display()
+            );
+            Ok(if gate && !met {
+                ExitCode::FAILURE
+            } else {
+                ExitCode::SUCCESS
+            })
         }
     }
 }

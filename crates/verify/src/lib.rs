@@ -13,6 +13,7 @@ pub mod compare;
 pub mod coverage;
 pub mod fields;
 pub mod guard;
+pub mod line_coverage;
 pub mod oscillation;
 pub mod plot;
 pub mod readme;
