@@ -107,7 +107,12 @@ fn compression(ctx: &Ctx, table: &mut Table, notes: &mut Vec<String>) -> Result<
     Ok(ok)
 }
 
-/// The rigidly spinning disc, Cayley against explicit Euler.
+/// Largest |J − 1| over a revolution of the spinning disc asked of the B-spline kernel
+/// (issue 18's target for the improved scheme at 64×64).
+const J_TARGET: f64 = 1e-2;
+
+/// The rigidly spinning disc: the paper's scheme with Cayley and explicit Euler, and the
+/// quadratic B-spline marker kernel alone and with the improved options.
 fn disc(ctx: &Ctx, table: &mut Table, open: &mut Vec<String>) -> Result<Vec<Curve>, String> {
     let n = if ctx.quick() { 32 } else { 64 };
     let (radius, omega) = (0.3, 12.0);
@@ -126,11 +131,28 @@ fn disc(ctx: &Ctx, table: &mut Table, open: &mut Vec<String>) -> Result<Vec<Curv
         "output": { "interval": revolution / 20.0 }
     });
     ctx.keep_scene("large_deformation", "spinning_disc", &base)?;
-    let runs: Vec<Result<(String, Trace, f64), String>> = ["cayley", "explicit_euler"]
+    // The paper's scheme with either F update, then the quadratic B-spline marker kernel (L the
+    // exact gradient of the velocity that moves the markers, with its adjoint force) alone and
+    // with the improved options.
+    let improved = json!({ "time_integrator": "verlet", "reconstruction": "van_leer",
+        "rusanov_speed": "advective_plus_sound", "transfer": { "fit": "linear" } });
+    let bspline = json!({ "stress_force": "adjoint", "marker_kernel": "quadratic_bspline" });
+    let mut improved_bspline = improved.clone();
+    improved_bspline
+        .as_object_mut()
+        .unwrap()
+        .extend(bspline.as_object().unwrap().clone());
+    let configs: Vec<(&str, Value)> = vec![
+        ("cayley", json!({ "f_update": "cayley" })),
+        ("explicit_euler", json!({ "f_update": "explicit_euler" })),
+        ("bspline", bspline),
+        ("improved+bspline", improved_bspline),
+    ];
+    let runs: Vec<Result<(String, Trace, f64), String>> = configs
         .par_iter()
-        .map(|f| {
+        .map(|(f, scheme)| {
             let mut j = base.clone();
-            j["scheme"]["f_update"] = json!(f);
+            j["scheme"] = scheme.clone();
             let scene = scene_from(&j)?;
             let exact = solution::<2>(&NamedField { name: "rigid_rotation".into(), params: field["params"].clone() }, &scene)?;
             let mut pos_err = f64::NAN;
@@ -173,7 +195,10 @@ fn disc(ctx: &Ctx, table: &mut Table, open: &mut Vec<String>) -> Result<Vec<Curv
         devs.push((f.clone(), pass, j_dev, ke));
         table.push(vec![
             format!("spinning disc, one revolution, {n}x{n}, tip speed {:.1} m/s", omega * radius),
-            format!("f_update = {f}"),
+            match f.as_str() {
+                "cayley" | "explicit_euler" => format!("f_update = {f}"),
+                _ => format!("{f} (Cayley)"),
+            },
             format!(
                 "max |J - 1| {j_dev:.2e}; markers max |rho/rho0 - 1| {m_dev:.2e}; full cells {c_dev:.2e}; kinetic energy kept {ke:.3}; marker position error {:.2e} R",
                 pos_err / radius
@@ -181,7 +206,11 @@ fn disc(ctx: &Ctx, table: &mut Table, open: &mut Vec<String>) -> Result<Vec<Curv
             match &t.error {
                 Some(e) => format!("stopped: {e}"),
                 None if f == "cayley" => format!("J and marker density to round-off (<= {round_off:.0e}): {}", if pass { "met" } else { "not met" }),
-                None => "reported (explicit Euler grows det F by (omega dt)^2 per step)".into(),
+                None if f == "explicit_euler" => "reported (explicit Euler grows det F by (omega dt)^2 per step)".into(),
+                None => format!(
+                    "max |J - 1| <= {J_TARGET:.0e} (issue 18's target for 64x64): {}; kinetic energy kept {ke:.3} (rigid rotation keeps 1)",
+                    if j_dev <= J_TARGET { "met" } else { "not met" }
+                ),
             },
         ]);
         curves.push(Curve {
@@ -220,7 +249,7 @@ fn disc(ctx: &Ctx, table: &mut Table, open: &mut Vec<String>) -> Result<Vec<Curv
             style: CurveStyle::Dashed,
         });
     }
-    if let [(_, false, j_cayley, ke), (_, _, j_euler, _)] = devs.as_slice() {
+    if let [(_, false, j_cayley, ke), (_, _, j_euler, _), ..] = devs.as_slice() {
         open.push(format!(
             "the spinning disc ({n}x{n}, Cayley) should keep J and the marker density at 1 to round-off (<= 1e-10); measured max |J - 1| = {j_cayley:.2e} (explicit Euler: {j_euler:.2e}, so the F update is not what limits it). The scheme's mesh velocity does not stay rigid: the disc keeps {ke:.2} of its kinetic energy over the revolution, and a velocity gradient that is not trace-free changes det F under any F update"
         ));
@@ -341,62 +370,84 @@ fn elastica(
     // The load ramps up over three small-load periods, then one period is averaged.
     let ramp = 3.0 * period;
     let periods = 4.0;
-    let runs: Vec<Result<(f64, Trace), String>> = [g_small, g_large]
-        .par_iter()
-        .map(|&g| {
-            let mut j = cant.clone();
-            j["body_force"] = json!({ "field": { "name": "ramped_gravity", "params": { "g": [0.0, -g], "ramp": ramp } } });
-            j["end_time"] = json!(periods * period);
-            j["output"] = json!({ "interval": period / 4.0 });
-            ctx.keep_scene("large_deformation", &format!("cantilever_g{g:.0}"), &j)?;
-            let t = simulate_then(&scene_from(&j)?, period / 40.0, Some([b.length, 0.0, 0.0]), &run_through, &mut |_| {})?;
-            Ok((g, t))
-        })
-        .collect();
-    let mut means = Vec::new();
+    // The suite's default (the paper's force, the cell clamp) and the B-spline kernel with its
+    // adjoint force and the wall clamp.
+    let configs = [
+        ("paper, cell clamp", "", Value::Null),
+        (
+            "adjoint + B-spline kernel, wall clamp",
+            "_bspline_wall",
+            json!({ "stress_force": "adjoint", "marker_kernel": "quadratic_bspline", "region_boundary": "wall" }),
+        ),
+    ];
     let mut ok = true;
-    for r in runs {
-        let (g, t) = r?;
-        let wy = super::long::windows(&t, 1, period, ramp);
-        let wx = super::long::windows(&t, 0, period, ramp);
-        let mean = |w: &[super::long::Window]| {
-            w.iter().map(|x| x.mean).sum::<f64>() / w.len().max(1) as f64
-        };
-        ok &= t.error.is_none();
-        means.push((g, -mean(&wy), mean(&wx), t.error.clone()));
+    for (label, suffix, scheme) in &configs {
+        let runs: Vec<Result<(f64, Trace), String>> = [g_small, g_large]
+            .par_iter()
+            .map(|&g| {
+                let mut j = cant.clone();
+                if !scheme.is_null() {
+                    j["scheme"] = scheme.clone();
+                }
+                j["body_force"] = json!({ "field": { "name": "ramped_gravity", "params": { "g": [0.0, -g], "ramp": ramp } } });
+                j["end_time"] = json!(periods * period);
+                j["output"] = json!({ "interval": period / 4.0 });
+                ctx.keep_scene("large_deformation", &format!("cantilever_g{g:.0}{suffix}"), &j)?;
+                let t = simulate_then(&scene_from(&j)?, period / 40.0, Some([b.length, 0.0, 0.0]), &run_through, &mut |_| {})?;
+                Ok((g, t))
+            })
+            .collect();
+        let mut means = Vec::new();
+        let mut finished = true;
+        for r in runs {
+            let (g, t) = r?;
+            let wy = super::long::windows(&t, 1, period, ramp);
+            let wx = super::long::windows(&t, 0, period, ramp);
+            let mean = |w: &[super::long::Window]| {
+                w.iter().map(|x| x.mean).sum::<f64>() / w.len().max(1) as f64
+            };
+            finished &= t.error.is_none();
+            means.push((g, -mean(&wy), mean(&wx), t.error.clone()));
+        }
+        ok &= finished;
+        let el = b.elastica(0.0, b.self_weight_load(g_large), 4000);
+        let lin_large = b.self_weight_tip_deflection(g_large);
+        let ratio_exact = el.tip_deflection() / lin_large;
+        let ((_, d_small, _, e_small), (_, d_large, x_large, e_large)) =
+            (means[0].clone(), means[1].clone());
+        let ratio = (d_large / d_small) * (g_small / g_large);
+        let pass = finished && (ratio / ratio_exact - 1.0).abs() <= 0.05;
+        // The B-spline kernel's softening is gated (it meets the 5%); the paper's is an open
+        // target.
+        if !suffix.is_empty() {
+            ok &= pass;
+        }
+        if finished && !pass && suffix.is_empty() {
+            open.push(format!(
+                "the cantilever at large deflection ({nx} cells along, linear tip 0.35 L, {label}) should soften like the elastica (mean tip deflection per unit load {ratio_exact:.3} of the small load's, within 5%); measured {ratio:.3}: the mean tip sits {d_large:.3} m down against the elastica's {:.3} m, too soft at large rotation",
+                el.tip_deflection()
+            ));
+        }
+        table.push(vec![
+            format!("cantilever at large deflection, {nx}x{}, {periods} periods", cant["domain"]["cells"][1]),
+            format!("{label}: g = {g_small:.1} and {g_large:.1} m/s^2 (linear tip {:.3} L at the large)", lin_large / b.length),
+            format!(
+                "mean tip deflection {d_small:.4e} and {d_large:.4e} m: softening {ratio:.3}; mean tip x shift {x_large:+.4e} m",
+            ),
+            format!(
+                "elastica softening {ratio_exact:.3} (tip {:.4e} m, x shift {:+.4e} m), within 5%: {}{}",
+                el.tip_deflection(),
+                el.tip_x() - b.length,
+                if pass { "met" } else { "not met" },
+                match (e_small, e_large) {
+                    (None, None) => String::new(),
+                    (a, b) => format!("; stopped: {}", a.or(b).unwrap_or_default()),
+                }
+            ),
+        ]);
     }
-    let el = b.elastica(0.0, b.self_weight_load(g_large), 4000);
-    let lin_large = b.self_weight_tip_deflection(g_large);
-    let ratio_exact = el.tip_deflection() / lin_large;
-    let ((_, d_small, _, e_small), (_, d_large, x_large, e_large)) =
-        (means[0].clone(), means[1].clone());
-    let ratio = (d_large / d_small) * (g_small / g_large);
-    let pass = ok && (ratio / ratio_exact - 1.0).abs() <= 0.05;
-    if ok && !pass {
-        open.push(format!(
-            "the cantilever at large deflection ({nx} cells along, linear tip 0.35 L) should soften like the elastica (mean tip deflection per unit load {ratio_exact:.3} of the small load's, within 5%); measured {ratio:.3}: the mean tip sits {d_large:.3} m down against the elastica's {:.3} m, too soft at large rotation",
-            el.tip_deflection()
-        ));
-    }
-    table.push(vec![
-        format!("cantilever at large deflection, {nx}x{}, {periods} periods", cant["domain"]["cells"][1]),
-        format!("g = {g_small:.1} and {g_large:.1} m/s^2 (linear tip {:.3} L at the large)", lin_large / b.length),
-        format!(
-            "mean tip deflection {d_small:.4e} and {d_large:.4e} m: softening {ratio:.3}; mean tip x shift {x_large:+.4e} m",
-        ),
-        format!(
-            "elastica softening {ratio_exact:.3} (tip {:.4e} m, x shift {:+.4e} m), within 5%: {}{}",
-            el.tip_deflection(),
-            el.tip_x() - b.length,
-            if pass { "met" } else { "not met" },
-            match (e_small, e_large) {
-                (None, None) => String::new(),
-                (a, b) => format!("; stopped: {}", a.or(b).unwrap_or_default()),
-            }
-        ),
-    ]);
     notes.push("large deflection: gravity ramped up over three small-load FE periods (`ramped_gravity`), then the tip averaged over the next period; the softening ratio (mean tip deflection per unit load, large over small) is compared with the elastica's over linear Euler-Bernoulli, so the scheme's small-load stiffness error cancels".into());
-    // Gated: both runs finish; the softening itself is an open target when not met.
+    // Gated: every run finishes, and the B-spline kernel's softening is within 5%.
     Ok(ok)
 }
 
@@ -442,7 +493,7 @@ pub fn run(ctx: &Ctx) -> Result<StudyReport, String> {
     Ok(StudyReport {
         name: "large_deformation".into(),
         title: "Large deformation: compression to J = 0.5, spinning disc, shock, elastica".into(),
-        criterion: "default scheme: compression to J = 0.5 with J within 1% and density within 2% of exact; the c/4 wall impact's plateau density within 2% of Rankine-Hugoniot and its shock within 2 cells; the large-deflection cantilever runs finish (gated); its softening at a load of 0.35 L linear deflection within 5% of the elastica's (open target); the spinning disc keeps J and marker density at 1 to round-off (1e-10) over a revolution (open target)".into(),
+        criterion: "default scheme: compression to J = 0.5 with J within 1% and density within 2% of exact; the c/4 wall impact's plateau density within 2% of Rankine-Hugoniot and its shock within 2 cells; the large-deflection cantilever runs finish (gated); its softening at a load of 0.35 L linear deflection within 5% of the elastica's (open target with the paper's force and the cell clamp; gated with the adjoint force, the B-spline kernel and the wall clamp); the spinning disc keeps J and marker density at 1 to round-off (1e-10) over a revolution (open target); with the quadratic B-spline marker kernel (alone and with the improved options) max |J - 1| <= 1e-2 over the revolution (issue 18's target, reported)".into(),
         passed: c_ok && s_ok && e_ok,
         open,
         table,

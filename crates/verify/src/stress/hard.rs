@@ -184,26 +184,50 @@ pub fn run(ctx: &Ctx) -> Result<StudyReport, String> {
     two["end_time"] = json!(transits * transit);
     two["output"] = json!({ "interval": transit });
     let mut open = Vec::new();
-    let contrasts = [1.0, 1.0e2, 1.0e4];
-    let runs: Vec<Result<(f64, Trace), String>> = contrasts
+    // The paper's force at every contrast (its energy growth is an open target), then the
+    // adjoint force with the cell-central and with the B-spline marker kernel at the two
+    // contrasts (gated: the adjoint force is the transpose of the markers' strain rate, so the
+    // semi-discrete energy cannot grow through the stress).
+    let paper = json!({});
+    let adjoint = json!({ "stress_force": "adjoint" });
+    let bspline = json!({ "stress_force": "adjoint", "marker_kernel": "quadratic_bspline" });
+    let setups: Vec<(f64, &str, &Value)> = [1.0, 1.0e2, 1.0e4]
+        .iter()
+        .map(|&r| (r, "paper", &paper))
+        .chain(
+            [1.0e2, 1.0e4]
+                .iter()
+                .flat_map(|&r| [(r, "adjoint", &adjoint), (r, "adjoint+bspline", &bspline)]),
+        )
+        .collect();
+    let runs: Vec<Result<(f64, &str, Trace), String>> = setups
         .par_iter()
-        .map(|&ratio| {
+        .map(|&(ratio, label, scheme)| {
             let mut j = two.clone();
             j["bodies"] = json!([
                 { "shape": { "box": { "min": [0.0], "max": [0.5] } }, "material": mat(1.0e6 / ratio) },
                 { "shape": { "box": { "min": [0.5], "max": [1.0] } }, "material": mat(1.0e6), "velocity": [0.01] }
             ]);
-            ctx.keep_scene("hard_parameters", &format!("stiffness_contrast_{ratio:.0e}"), &j)?;
-            Ok((ratio, simulate(&scene_from(&j)?, transit / 4.0, None, &run_through)?))
+            if label != "paper" {
+                j["scheme"] = scheme.clone();
+            }
+            let name = match label {
+                "paper" => format!("stiffness_contrast_{ratio:.0e}"),
+                l => format!("stiffness_contrast_{ratio:.0e}_{}", l.replace('+', "_")),
+            };
+            ctx.keep_scene("hard_parameters", &name, &j)?;
+            Ok((ratio, label, simulate(&scene_from(&j)?, transit / 4.0, None, &run_through)?))
         })
         .collect();
     for r in runs {
-        let (ratio, t) = r?;
+        let (ratio, label, t) = r?;
         let g = growth(&t, false);
         let (pass, v) = verdict(&t, g);
-        if !pass {
+        if label != "paper" {
+            ok &= pass;
+        } else if !pass {
             open.push(format!(
-                "two bodies with a stiffness contrast of {ratio:.0e} (1D, the stiff half at 0.01 m/s into the soft one) should keep the energy from growing (<= {GROWTH_TOL}); measured: {v} within {transits} stiff transit times"
+                "two bodies with a stiffness contrast of {ratio:.0e} (1D, the stiff half at 0.01 m/s into the soft one) should keep the energy from growing (<= {GROWTH_TOL}); measured with the paper's force: {v} within {transits} stiff transit times (with stress_force = adjoint it does not grow: the gated rows)"
             ));
         }
         let (jmin, jmax) = t.samples.iter().fold((f64::MAX, f64::MIN), |a, s| {
@@ -214,10 +238,14 @@ pub fn run(ctx: &Ctx) -> Result<StudyReport, String> {
             _ => f64::NAN,
         };
         table.push(vec![
-            format!("E ratio {ratio:.0e} (two bodies)"),
+            format!("E ratio {ratio:.0e} (two bodies), {label}"),
             format!("1D bar, stiff half at 0.01 m/s into the soft half, {transits} stiff transit times"),
             format!("energy growth {g:+.2e}, at the end {end:.3} of the start; J in [{jmin:.4}, {jmax:.4}]; {} steps", t.steps),
-            if pass { v } else { format!("{v} (open target)") },
+            match (pass, label) {
+                (true, _) => v,
+                (false, "paper") => format!("{v} (open target)"),
+                (false, _) => format!("{v}: FAIL (gated: <= {GROWTH_TOL} with the adjoint force)"),
+            },
         ]);
     }
 
@@ -260,7 +288,7 @@ pub fn run(ctx: &Ctx) -> Result<StudyReport, String> {
         name: "hard_parameters".into(),
         title: "Hard parameters: nu to 0.499, stiffness contrast 1e4, 1-4 markers per cell, jittered lattice".into(),
         criterion: format!(
-            "every run finishes with no energy growth beyond {GROWTH_TOL} (of the first sample; with gravity, of the largest mechanical energy); gated for nu, markers per cell and jitter, an open target for the stiffness contrast; accuracy is reported against the exact wave and the FE cantilever for the same parameters"
+            "every run finishes with no energy growth beyond {GROWTH_TOL} (of the first sample; with gravity, of the largest mechanical energy); gated for nu, markers per cell, jitter, and the stiffness contrasts 1e2 and 1e4 with the adjoint force (cell-central and B-spline kernels); an open target for the stiffness contrast with the paper's force; accuracy is reported against the exact wave and the FE cantilever for the same parameters"
         ),
         passed: ok,
         open,
