@@ -872,7 +872,7 @@ fn run_case_d<const D: usize>(
             snapshot.variants.push(vr.clone());
             on_level(&snapshot);
         }
-        vr.analyses = analyse(case, &vr);
+        vr.analyses = analyse(case, &vr, &result.functional_references);
         result.variants.push(vr);
     }
     result.gates = gates(case, &result);
@@ -1017,7 +1017,11 @@ fn functional_error(case: &CaseResult, name: &str, values: &[f64]) -> Option<Vec
     )
 }
 
-fn analyse(case: &Case, v: &VariantResult) -> Vec<MeasureAnalysis> {
+fn analyse(
+    case: &Case,
+    v: &VariantResult,
+    references: &BTreeMap<String, (f64, String)>,
+) -> Vec<MeasureAnalysis> {
     let mut out = Vec::new();
     for m in &case.measures {
         let (h, e) = series(v, case.study.kind, m);
@@ -1042,7 +1046,17 @@ fn analyse(case: &Case, v: &VariantResult) -> Vec<MeasureAnalysis> {
             Some(g) => (
                 Vec::new(),
                 g.order,
-                format!("GCI order {:.2}, extrapolated {:.5e}, GCI_fine {:.2}% (asymptotic ratio {:.3})", g.order, g.extrapolated, 100.0 * g.gci_fine, g.asymptotic_ratio),
+                format!(
+                    "GCI order {:.2}, extrapolated {:.5e}, GCI_fine {:.2}% (asymptotic ratio {:.3}){}",
+                    g.order,
+                    g.extrapolated,
+                    100.0 * g.gci_fine,
+                    g.asymptotic_ratio,
+                    references
+                        .get(&f.name)
+                        .map(|(r, _)| gci_band_note(*r, *vals.last().unwrap(), &g))
+                        .unwrap_or_default()
+                ),
             ),
             None => (Vec::new(), f64::NAN, "GCI needs three levels".into()),
         };
@@ -1055,6 +1069,18 @@ fn analyse(case: &Case, v: &VariantResult) -> Vec<MeasureAnalysis> {
         });
     }
     out
+}
+
+/// Whether the reference lies in the fine level's GCI band `f1 (1 ± GCI_fine)`: the band that,
+/// by Roache's construction, holds the mesh-converged value; a reference outside it means the
+/// levels do not converge toward it (or not yet at the observed order).
+fn gci_band_note(reference: f64, finest: f64, g: &crate::analysis::Gci) -> String {
+    let half = g.gci_fine * finest.abs();
+    let off = (reference - finest).abs();
+    format!(
+        "; the reference {reference:.5e} is {} the fine band {finest:.5e} ± {half:.2e} (|reference − finest| = {off:.2e})",
+        if off <= half { "inside" } else { "OUTSIDE" }
+    )
 }
 
 /// The verdict of every gate of the case (gate policy: [`crate::case::Gate`]).
@@ -1171,6 +1197,17 @@ fn gate_check(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A first-order series f = 1 + h: the reference 1 lies in the fine band (half-width
+    /// 1.25 × 0.1 / (2 − 1) = 0.125 around 1.1); a reference of 0.5 does not.
+    #[test]
+    fn gci_band_holds_the_limit_of_a_converging_series() {
+        let h = [0.4, 0.2, 0.1];
+        let vals: Vec<f64> = h.iter().map(|h| 1.0 + h).collect();
+        let g = crate::analysis::gci(&vals, &h).unwrap();
+        assert!(gci_band_note(1.0, vals[2], &g).contains(" inside "));
+        assert!(gci_band_note(0.5, vals[2], &g).contains(" OUTSIDE "));
+    }
 
     /// Functionals of synthetic probe histories: a sine about an offset, and the same sine
     /// delayed by d/c at a second probe d downstream.
