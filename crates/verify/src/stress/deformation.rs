@@ -134,10 +134,8 @@ fn disc(ctx: &Ctx, table: &mut Table, open: &mut Vec<String>) -> Result<Vec<Curv
     // The paper's scheme with either F update, then the quadratic B-spline marker kernel (L the
     // exact gradient of the velocity that moves the markers, with its adjoint force) alone and
     // with the improved options.
-    let improved = json!({ "time_integrator": "verlet", "reconstruction": "van_leer",
-        "rusanov_speed": "advective_plus_sound", "transfer": { "fit": "linear" } });
-    let bspline = json!({ "stress_force": "adjoint", "marker_kernel": "quadratic_bspline" });
-    let mut improved_bspline = improved.clone();
+    let bspline = super::bspline_options();
+    let mut improved_bspline = super::improved_options("advective_plus_sound");
     improved_bspline
         .as_object_mut()
         .unwrap()
@@ -374,11 +372,11 @@ fn elastica(
     // adjoint force and the wall clamp.
     let configs = [
         ("paper, cell clamp", "", Value::Null),
-        (
-            "adjoint + B-spline kernel, wall clamp",
-            "_bspline_wall",
-            json!({ "stress_force": "adjoint", "marker_kernel": "quadratic_bspline", "region_boundary": "wall" }),
-        ),
+        ("adjoint + B-spline kernel, wall clamp", "_bspline_wall", {
+            let mut o = super::bspline_options();
+            o["region_boundary"] = json!("wall");
+            o
+        }),
     ];
     let mut ok = true;
     for (label, suffix, scheme) in &configs {

@@ -190,7 +190,7 @@ pub fn run(ctx: &Ctx) -> Result<StudyReport, String> {
     // semi-discrete energy cannot grow through the stress).
     let paper = json!({});
     let adjoint = json!({ "stress_force": "adjoint" });
-    let bspline = json!({ "stress_force": "adjoint", "marker_kernel": "quadratic_bspline" });
+    let bspline = super::bspline_options();
     let setups: Vec<(f64, &str, &Value)> = [1.0, 1.0e2, 1.0e4]
         .iter()
         .map(|&r| (r, "paper", &paper))

@@ -192,6 +192,11 @@ pub fn improved_options(rusanov: &str) -> Value {
                         "transfer": { "fit": "linear" } })
 }
 
+/// The quadratic B-spline marker kernel with the adjoint force it needs (scheme overrides).
+pub fn bspline_options() -> Value {
+    serde_json::json!({ "stress_force": "adjoint", "marker_kernel": "quadratic_bspline" })
+}
+
 pub fn scene_from(j: &Value) -> Result<Scene, String> {
     Scene::from_json(&j.to_string()).map_err(|e| e.to_string())
 }
