@@ -188,17 +188,18 @@ pub fn run(ctx: &Ctx) -> Result<StudyReport, String> {
     // adjoint force with the cell-central and with the B-spline marker kernel at the two
     // contrasts (gated: the adjoint force is the transpose of the markers' strain rate, so the
     // semi-discrete energy cannot grow through the stress).
-    let paper = json!({});
+    // `None`: the scene's own scheme (the paper's).
     let adjoint = json!({ "stress_force": "adjoint" });
     let bspline = super::bspline_options();
-    let setups: Vec<(f64, &str, &Value)> = [1.0, 1.0e2, 1.0e4]
+    let setups: Vec<(f64, &str, Option<&Value>)> = [1.0, 1.0e2, 1.0e4]
         .iter()
-        .map(|&r| (r, "paper", &paper))
-        .chain(
-            [1.0e2, 1.0e4]
-                .iter()
-                .flat_map(|&r| [(r, "adjoint", &adjoint), (r, "adjoint+bspline", &bspline)]),
-        )
+        .map(|&r| (r, "paper", None))
+        .chain([1.0e2, 1.0e4].iter().flat_map(|&r| {
+            [
+                (r, "adjoint", Some(&adjoint)),
+                (r, "adjoint+bspline", Some(&bspline)),
+            ]
+        }))
         .collect();
     let runs: Vec<Result<(f64, &str, Trace), String>> = setups
         .par_iter()
@@ -208,7 +209,7 @@ pub fn run(ctx: &Ctx) -> Result<StudyReport, String> {
                 { "shape": { "box": { "min": [0.0], "max": [0.5] } }, "material": mat(1.0e6 / ratio) },
                 { "shape": { "box": { "min": [0.5], "max": [1.0] } }, "material": mat(1.0e6), "velocity": [0.01] }
             ]);
-            if label != "paper" {
+            if let Some(scheme) = scheme {
                 j["scheme"] = scheme.clone();
             }
             let name = match label {
