@@ -26,6 +26,9 @@
 //! 3. the markers are sorted by cell again.
 //!
 //! Across a periodic face that is cut, the markers are sent shifted by the period.
+//! At the start, a part whose halo crosses a cut periodic face has no markers there (it lies
+//! outside the domain, where none is seeded): it initialises its mesh again after the first
+//! exchange has brought them.
 //!
 //! # Identical results
 //!
@@ -166,6 +169,118 @@ impl Comm for ThreadComm {
             })
             .collect()
     }
+}
+
+/// What a run on thread ranks gives back: rank 0's state image, its diagnostics and the
+/// decomposition.
+pub type ThreadRun<const D: usize> = (Vec<u8>, Vec<Diagnostics>, Decomposition<D>);
+
+/// Runs `scene` on `ranks` ranks, each a thread with a one-thread rayon pool, exchanging over
+/// [`ThreadComm`] (halo depth `halo`, the scheme's own when `None`). An error when the mesh does
+/// not split into `ranks` parts, when the run stops (rank 0's error: every rank stops at the same
+/// step) or when a rank's thread panics.
+pub fn run_on_threads<const D: usize>(
+    scene: &ValidScene<D>,
+    ranks: usize,
+    halo: Option<usize>,
+) -> Result<ThreadRun<D>, String> {
+    let handles: Vec<_> = ThreadComm::group(ranks)
+        .into_iter()
+        .map(|comm| {
+            let scene = scene.clone();
+            std::thread::spawn(move || -> Result<Option<ThreadRun<D>>, String> {
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(1)
+                    .build()
+                    .map_err(|e| format!("a rank's thread pool: {e}"))?;
+                pool.install(|| {
+                    let mut d = DistributedSimulation::new(scene, comm, halo)?;
+                    d.run(&mut |_| {}).map_err(|e| e.to_string())?;
+                    let layout = d.decomposition();
+                    Ok(d.state_image()
+                        .map(|image| (image, d.history().to_vec(), layout)))
+                })
+            })
+        })
+        .collect();
+    let mut out = None;
+    let mut first_error = None;
+    for (rank, h) in handles.into_iter().enumerate() {
+        match h.join() {
+            Ok(Ok(Some(run))) => out = Some(run),
+            Ok(Ok(None)) => {}
+            Ok(Err(e)) => {
+                first_error.get_or_insert(format!("rank {rank}: {e}"));
+            }
+            Err(_) => {
+                first_error.get_or_insert(format!("rank {rank}: its thread panicked"));
+            }
+        }
+    }
+    match (first_error, out) {
+        (Some(e), _) => Err(e),
+        (None, Some(run)) => Ok(run),
+        (None, None) => Err("no rank assembled the state image".into()),
+    }
+}
+
+/// How two runs' diagnostics differ: the largest difference relative to the scale of its kind
+/// over both histories (the energies share one scale, as do the masses; the momentum components
+/// share the largest of their magnitudes and of the mass times the largest speed; Δt, the J
+/// range and the largest speed are each their own), 0 when they are the same values; an error
+/// when they are not the same rows (output steps and marker counts).
+pub fn diagnostics_difference(a: &[Diagnostics], b: &[Diagnostics]) -> Result<f64, String> {
+    if a.len() != b.len() {
+        return Err(format!("{} output rows against {}", a.len(), b.len()));
+    }
+    for (x, y) in a.iter().zip(b) {
+        if (x.step, x.markers) != (y.step, y.markers) {
+            return Err(format!(
+                "output at step {} with {} markers against step {} with {}",
+                x.step, x.markers, y.step, y.markers
+            ));
+        }
+    }
+    // (values, the smallest scale of their kind): momentum is measured against the total
+    // mass times the largest speed (it is zero to rounding in a standing or manufactured motion).
+    type Kind = fn(&Diagnostics) -> (Vec<f64>, f64);
+    let kinds: [Kind; 7] = [
+        |d| (vec![d.kinetic_energy, d.strain_energy], 0.0),
+        |d| {
+            (
+                vec![d.marker_mass, d.mesh_mass, d.inflow_mass, d.outflow_mass],
+                0.0,
+            )
+        },
+        |d| {
+            (
+                d.momentum.clone(),
+                d.marker_mass.max(d.mesh_mass) * d.max_speed,
+            )
+        },
+        |d| (vec![d.dt], 0.0),
+        |d| (vec![d.min_j, d.max_j], 0.0),
+        |d| (vec![d.max_speed], 0.0),
+        |d| (vec![d.time], 0.0),
+    ];
+    let mut worst = 0.0_f64;
+    for kind in kinds {
+        let (mut va, mut vb, mut scale) = (Vec::new(), Vec::new(), f64::MIN_POSITIVE);
+        for (x, y) in a.iter().zip(b) {
+            let ((p, sp), (q, sq)) = (kind(x), kind(y));
+            scale = scale.max(sp).max(sq);
+            va.extend(p);
+            vb.extend(q);
+        }
+        scale = va.iter().chain(&vb).fold(scale, |m, x| m.max(x.abs()));
+        for (p, q) in va.iter().zip(&vb) {
+            if p.to_bits() != q.to_bits() {
+                let d = (p - q).abs() / scale;
+                worst = worst.max(if d.is_nan() { f64::INFINITY } else { d });
+            }
+        }
+    }
+    Ok(worst)
 }
 
 /// A little-endian byte buffer of `f64`s.
@@ -445,6 +560,15 @@ impl<const D: usize, C: Comm> DistributedSimulation<D, C> {
             comm_time: 0.0,
         };
         this.exchange();
+        if periodic.iter().zip(&layout.dims).any(|(&p, &k)| p && k > 1) {
+            // A cut periodic face: the part's halo beyond it lies outside the domain, where no
+            // marker is seeded, so the first transfer missed the markers across the face in the
+            // owned cells next to it (their density, status and hence initial velocity; the
+            // carried density of `mesh_density` keeps the error). The exchange has brought those
+            // markers: initialise again with them, and make the halo whole again.
+            this.sim.initialise_mesh();
+            this.exchange();
+        }
         let speed = all_max(&this.comm, this.sim.signal_speed());
         this.sim.set_signal_speed(speed, true);
         let d = this.diagnostics(0.0);

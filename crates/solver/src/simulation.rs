@@ -425,7 +425,7 @@ impl<const D: usize> Simulation<D> {
 
     /// Initial mesh state: transfer, solid status, velocity from the initial condition (or the
     /// body of the nearest marker), mesh density for `mesh_density`.
-    fn initialise_mesh(&mut self) {
+    pub(crate) fn initialise_mesh(&mut self) {
         self.markers.sort_by_cell(&self.mesh);
         self.update_active();
         // The carried density starts as the markers' (φ ρ̄, or φ ρ̄0 when incompressible).

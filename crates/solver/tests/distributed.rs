@@ -29,31 +29,7 @@ fn distributed<const D: usize>(
     ranks: usize,
     halo: Option<usize>,
 ) -> (Vec<u8>, Vec<Diagnostics>, Decomposition<D>) {
-    let handles: Vec<_> = ThreadComm::group(ranks)
-        .into_iter()
-        .map(|comm| {
-            let scene = scene.clone();
-            std::thread::spawn(move || {
-                let pool = rayon::ThreadPoolBuilder::new()
-                    .num_threads(1)
-                    .build()
-                    .unwrap();
-                pool.install(|| {
-                    let mut d = DistributedSimulation::new(scene, comm, halo).expect("parts");
-                    d.run(&mut |_| {}).expect("distributed run");
-                    (d.state_image(), d.history().to_vec(), d.decomposition())
-                })
-            })
-        })
-        .collect();
-    let mut out = None;
-    for h in handles {
-        let (image, history, layout) = h.join().expect("rank thread");
-        if let Some(image) = image {
-            out = Some((image, history, layout));
-        }
-    }
-    out.expect("rank 0 assembles the image")
+    distributed::run_on_threads(scene, ranks, halo).expect("distributed run")
 }
 
 /// How the distributed run differs from the serial one: `None` if bitwise, else the largest
@@ -211,6 +187,65 @@ fn periodic_scenes_agree_to_rounding_on_2_4_ranks() {
             assert!(d.unwrap_or(0.0) < 1e-10, "{name}: {d:?}");
         }
     }
+}
+
+/// A body across the periodic faces from the start, with the carried mesh density: the cells
+/// next to a cut periodic face must see the markers across it from the first transfer on (the
+/// part's halo beyond the face is outside the domain, where none is seeded), else the carried
+/// density keeps the first transfer's error. Before the parts initialised again after their
+/// first exchange, this block's mesh mass at t = 0 was 7.8e-3 off on 2 ranks, and mms_2d's
+/// `mesh_density` state 3.9e-2 at its end.
+#[test]
+fn a_body_across_a_cut_periodic_face_starts_whole() {
+    let j = serde_json::json!({
+        "dimension": 2,
+        "domain": { "min": [0.0, 0.0], "max": [1.0, 1.0], "cells": [32, 32] },
+        "boundaries": { "x_min": "periodic", "x_max": "periodic",
+                        "y_min": "periodic", "y_max": "periodic" },
+        "bodies": [{ "shape": { "box": { "min": [0.0, 0.0], "max": [1.0, 1.0] } },
+                     "material": { "model": "neo_hookean", "E": 1e6, "nu": 0.3, "rho0": 1000.0 },
+                     "velocity": [1.0, 0.5] }],
+        "scheme": { "density": "mesh_density" },
+        "end_time": 0.01,
+        "output": { "interval": 0.005 }
+    });
+    let scene = Scene::from_json(&j.to_string()).expect("scene");
+    let valid = scene.validate::<2>(&NoFields).expect("scene");
+    let (image, history) = serial(&valid);
+    for ranks in [2, 4] {
+        let (img, hist, layout) = distributed(&valid, ranks, None);
+        let d = image_difference(&image, &img, "periodic block").unwrap_or(0.0);
+        let dd = distributed::diagnostics_difference(&history, &hist).expect("same rows");
+        assert!(
+            d < 1e-10 && dd < 1e-10,
+            "{ranks} ranks {:?}: state {d:e}, diagnostics {dd:e}",
+            layout.dims
+        );
+    }
+}
+
+/// The diagnostics comparison finds a difference of one value, relative to its kind's scale.
+#[test]
+fn diagnostics_difference_measures_one_changed_value() {
+    let scene = flying_ball(serde_json::json!({}), false);
+    let valid = scene.validate::<2>(&NoFields).expect("scene");
+    let (_, history) = serial(&valid);
+    assert_eq!(
+        distributed::diagnostics_difference(&history, &history),
+        Ok(0.0)
+    );
+    let mut other = history.clone();
+    let last = other.len() - 1;
+    let e = other[last].kinetic_energy;
+    other[last].kinetic_energy = e * (1.0 + 1e-6);
+    let scale = history
+        .iter()
+        .flat_map(|d| [d.kinetic_energy, d.strain_energy])
+        .fold(0.0_f64, f64::max);
+    let d = distributed::diagnostics_difference(&history, &other).expect("same rows");
+    assert!((d - e * 1e-6 / scale).abs() <= 1e-3 * d, "{d:e}");
+    other.pop();
+    assert!(distributed::diagnostics_difference(&history, &other).is_err());
 }
 
 /// The comparison can fail: with a halo shallower than the scheme's reach the results differ

@@ -42,6 +42,9 @@ pub struct Case {
     /// The paper's scheme against the improved options, side by side in the report.
     #[serde(default)]
     pub comparison: Option<Comparison>,
+    /// Runs on several ranks against the single process (see [`crate::decomposition`]).
+    #[serde(default)]
+    pub decomposition: Option<crate::decomposition::DecompositionSpec>,
 }
 
 /// Two of the case's variants compared in the report's "paper vs improved" section:
@@ -89,6 +92,19 @@ pub struct Study {
     /// Base time step for `time` and `both` studies (s).
     #[serde(default)]
     pub dt: Option<f64>,
+}
+
+impl Study {
+    /// The refinements run: all of them, or under `--quick` the `quick_levels` coarsest (at
+    /// least two).
+    pub fn levels(&self, quick: bool) -> Vec<u32> {
+        let n = if quick {
+            self.quick_levels.unwrap_or(self.refinements.len())
+        } else {
+            self.refinements.len()
+        };
+        self.refinements.iter().copied().take(n.max(2)).collect()
+    }
 }
 
 /// One variant: a name, a solver, and scheme overrides merged into the scene's `scheme`.
@@ -607,6 +623,7 @@ impl Case {
             };
             known.map_err(|e| err("reference", e))?;
         }
+        crate::decomposition::validate(&case).map_err(|(path, message)| err(&path, message))?;
         Ok(case)
     }
 }

@@ -11,6 +11,7 @@ pub mod bench_mpi;
 pub mod case;
 pub mod compare;
 pub mod coverage;
+pub mod decomposition;
 pub mod fields;
 pub mod guard;
 pub mod line_coverage;

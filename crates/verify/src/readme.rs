@@ -50,6 +50,28 @@ pub fn orders_table(s: &Summary, cases: &[crate::case::Case]) -> String {
             })
         })
         .collect();
+    // The decomposition checks' known failures of every case file, likewise.
+    let known: Vec<String> = known
+        .into_iter()
+        .chain(cases.iter().flat_map(|c| {
+            let spec = c.decomposition.as_ref();
+            spec.into_iter().flat_map(move |d| {
+                d.known_failures.iter().map(move |(variant, why)| {
+                    let verdict = s
+                        .cases
+                        .iter()
+                        .find(|r| r.name == c.name)
+                        .and_then(|r| r.decomposition.iter().find(|x| &x.variant == variant))
+                        .map(|x| x.verdict.word())
+                        .unwrap_or("full suite only");
+                    format!(
+                        "- {} / {variant} / on {:?} ranks vs 1: {verdict}. {why}\n",
+                        c.name, d.ranks
+                    )
+                })
+            })
+        }))
+        .collect();
     out.push_str("\nKnown failures (gates the code does not meet today; they fail `--strict`):");
     if known.is_empty() {
         out.push_str(" none.\n");

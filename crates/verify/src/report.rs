@@ -168,6 +168,9 @@ pub fn table_rows(s: &Summary) -> Vec<[String; 8]> {
                 ]);
             }
         }
+        for r in &c.decomposition {
+            rows.push(crate::decomposition::table_row(&c.name, r));
+        }
     }
     rows
 }
@@ -237,6 +240,7 @@ pub fn index_md(s: &Summary) -> String {
             ));
         }
         out.push_str(&comparison_md(c));
+        out.push_str(&crate::decomposition::markdown(&c.decomposition));
         for (name, (value, source)) in &c.functional_references {
             out.push_str(&format!("- Reference `{name}` = {value:.5e}: {source}\n"));
         }
@@ -498,6 +502,21 @@ pub fn gate_failures(s: &Summary, strict: bool) -> Vec<String> {
         out.push("the suite ran no case: nothing was checked".to_string());
     }
     for c in &s.cases {
+        for r in c
+            .decomposition
+            .iter()
+            .filter(|r| r.verdict.fails_gate(strict))
+        {
+            let row = crate::decomposition::table_row(&c.name, r);
+            out.push(format!(
+                "{:<28} {:<16} {:<22} {:<15} {}",
+                c.name,
+                r.variant,
+                row[2],
+                r.verdict.word(),
+                crate::decomposition::detail(r)
+            ));
+        }
         for g in &c.gates {
             if g.verdict.fails_gate(strict) {
                 out.push(format!(
@@ -518,6 +537,19 @@ pub fn gate_failures(s: &Summary, strict: bool) -> Vec<String> {
 pub fn known_failures(s: &Summary) -> Vec<String> {
     let mut out = Vec::new();
     for c in &s.cases {
+        for r in &c.decomposition {
+            if let Some(why) = &r.known_failure {
+                let row = crate::decomposition::table_row(&c.name, r);
+                out.push(format!(
+                    "{} / {} / {}: {} ({}). {why}",
+                    c.name,
+                    r.variant,
+                    row[2],
+                    r.verdict.word(),
+                    crate::decomposition::detail(r)
+                ));
+            }
+        }
         for g in &c.gates {
             if let Some(why) = &g.known_failure {
                 out.push(format!(

@@ -187,6 +187,8 @@ pub struct CaseResult {
     pub last_good: Vec<(String, serde_json::Value)>,
     /// The "paper vs improved" section, when the case names the two variants.
     pub comparison: Option<crate::compare::ComparisonResult>,
+    /// Runs on several ranks against the single process.
+    pub decomposition: Vec<crate::decomposition::DecompositionRow>,
 }
 
 /// What a level gives the plots besides its numbers.
@@ -746,20 +748,7 @@ fn run_case_d<const D: usize>(
     on_level: &mut dyn FnMut(&CaseResult),
 ) -> CaseResult {
     let start = Instant::now();
-    let n_levels = if quick {
-        case.study
-            .quick_levels
-            .unwrap_or(case.study.refinements.len())
-    } else {
-        case.study.refinements.len()
-    };
-    let refinements: Vec<u32> = case
-        .study
-        .refinements
-        .iter()
-        .copied()
-        .take(n_levels.max(2))
-        .collect();
+    let refinements = case.study.levels(quick);
     let variants: Vec<&crate::case::Variant> =
         case.variants.iter().filter(|v| !quick || v.quick).collect();
     let functional_references = functional_reference(case);
@@ -787,6 +776,7 @@ fn run_case_d<const D: usize>(
         missing_levels: Vec::new(),
         last_good: Vec::new(),
         comparison: None,
+        decomposition: Vec::new(),
     };
     let total = (variants.len() * refinements.len()) as f64;
     let mut done = 0.0;
@@ -877,6 +867,10 @@ fn run_case_d<const D: usize>(
     }
     result.gates = gates(case, &result);
     result.comparison = comparison::<D>(case, &result, &variants, cancel, progress);
+    result.decomposition =
+        crate::decomposition::check::<D>(case, quick, &refinements, cancel, &mut |label| {
+            progress(label, 1.0)
+        });
     result.run_time = start.elapsed().as_secs_f64();
     result
 }
