@@ -29,6 +29,9 @@
 //! At the start, a part whose halo crosses a cut periodic face has no markers there (it lies
 //! outside the domain, where none is seeded): it initialises its mesh again after the first
 //! exchange has brought them.
+//! Fields given as functions of position (a body force, an initial velocity) are evaluated at the
+//! centre of the cell a halo cell beyond a periodic face images, not where it lies
+//! ([`Mesh::centre_wrapped`]): the field need not be periodic beyond the domain.
 //!
 //! # Identical results
 //!
@@ -550,7 +553,7 @@ impl<const D: usize, C: Comm> DistributedSimulation<D, C> {
                 })
             })
             .collect();
-        let sim = Simulation::build(local, mesh, Some(owned), cuts);
+        let sim = Simulation::build(local, mesh, Some(owned), cuts, periodic);
         let mut this = Self {
             sim,
             comm,

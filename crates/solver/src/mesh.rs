@@ -194,6 +194,24 @@ impl<const D: usize> Mesh<D> {
         x
     }
 
+    /// Centre of the cell with padded linear index `p` (m), taken back into the whole mesh
+    /// along the axes where `wrap` is set (periodic axes): a part's halo cell beyond a periodic
+    /// face gives the centre of the cell it images, with the same arithmetic as that cell's
+    /// [`Mesh::centre`] (integers and halves are exact), so fields evaluated there agree bitwise.
+    #[inline]
+    pub fn centre_wrapped(&self, p: usize, wrap: &[bool; D]) -> SVector<f64, D> {
+        let idx = self.unravel(p);
+        let mut x = self.origin;
+        for d in 0..D {
+            let mut g = idx[d] as isize + self.offset[d] - GHOST as isize;
+            if wrap[d] {
+                g = g.rem_euclid(self.global_n[d] as isize);
+            }
+            x[d] += (g as f64 + 0.5) * self.h[d];
+        }
+        x
+    }
+
     /// Centre of the cell with padded linear index `p` (m).
     #[inline]
     pub fn centre_of(&self, p: usize) -> SVector<f64, D> {

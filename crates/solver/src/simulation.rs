@@ -288,6 +288,9 @@ pub struct Simulation<const D: usize> {
     signal_speed: f64,
     /// The signal speed at the start (for the runaway check).
     initial_signal_speed: f64,
+    /// The periodic axes of the whole domain: fields (body force, initial velocity) are
+    /// evaluated at cell centres taken back into it (a part's halo beyond a periodic face).
+    field_wrap: [bool; D],
     inflow_mass: f64,
     outflow_mass: f64,
     timings: PhaseTimes,
@@ -311,17 +314,19 @@ impl<const D: usize> Simulation<D> {
     pub fn new(scene: ValidScene<D>) -> Self {
         let h = scene.cell_size();
         let mesh = Mesh::new(scene.cells, scene.domain_min, h);
-        Self::build(scene, mesh, None, [[false; 2]; D])
+        let periodic = std::array::from_fn(|a| matches!(scene.faces[a][0], Face::Periodic));
+        Self::build(scene, mesh, None, [[false; 2]; D], periodic)
     }
 
     /// A simulation on `mesh`, the whole scene's or (with `owned`, see [`Simulation::owned`])
     /// a part's; `scene` is then the part's (its domain and faces, `cuts` marking the faces that
-    /// are halo edges).
+    /// are halo edges, `field_wrap` the whole domain's periodic axes).
     pub(crate) fn build(
         scene: ValidScene<D>,
         mesh: Mesh<D>,
         owned: Option<Vec<bool>>,
         cuts: [[bool; 2]; D],
+        field_wrap: [bool; D],
     ) -> Self {
         let ghosts = GhostMap::new(&mesh, &scene.faces);
         let materials: Vec<Material> = scene.bodies.iter().map(|b| b.material).collect();
@@ -404,6 +409,7 @@ impl<const D: usize> Simulation<D> {
             dt_prev: None,
             signal_speed: 0.0,
             initial_signal_speed: 0.0,
+            field_wrap,
             inflow_mass: 0.0,
             outflow_mass: 0.0,
             timings: PhaseTimes::default(),
@@ -443,7 +449,7 @@ impl<const D: usize> Simulation<D> {
             if self.status[p] != SOLID {
                 continue;
             }
-            let x = mesh.centre_of(p);
+            let x = mesh.centre_wrapped(p, &self.field_wrap);
             self.v[p] = match &self.scene.initial {
                 Some(ic) => ic.velocity(&x),
                 None => {
@@ -669,7 +675,7 @@ impl<const D: usize> Simulation<D> {
         match &self.scene.body_force {
             BodyForce::None => Vector::<D>::zeros(),
             BodyForce::Uniform(b) => b * rho,
-            BodyForce::Field(f) => f(&self.mesh.centre_of(p), t) * rho,
+            BodyForce::Field(f) => f(&self.mesh.centre_wrapped(p, &self.field_wrap), t) * rho,
         }
     }
 
@@ -1213,7 +1219,7 @@ impl<const D: usize> Simulation<D> {
         let mut carried = std::mem::take(&mut self.rho_carried);
         let (mesh, rho, status) = (&self.mesh, &self.rho, &self.status);
         let res = &self.residual;
-        let body_force = &self.scene.body_force;
+        let (body_force, wrap) = (&self.scene.body_force, &self.field_wrap);
         let active = &self.extension_scratch.active;
         // One history chunk per unit either way (an empty history: chunks of a dummy cell).
         let mut dummy: Vec<H> = Vec::new();
@@ -1248,7 +1254,7 @@ impl<const D: usize> Simulation<D> {
             match body_force {
                 BodyForce::None => {}
                 BodyForce::Uniform(b) => m_star += b * (rho_n * dt),
-                BodyForce::Field(f) => m_star += f(&mesh.centre_of(p), t) * (rho_n * dt),
+                BodyForce::Field(f) => m_star += f(&mesh.centre_wrapped(p, wrap), t) * (rho_n * dt),
             }
             let (rho_star, divisor_ok) = if conservative {
                 let rho_star = rho_n + dt * (ab.now * r.0 + ab.prev * rp.0);
