@@ -36,7 +36,7 @@ pub fn start_density<const D: usize>(
 /// - `incompressible`: `v = m*/ρ^n` with `ρ^n = φ ρ0`;
 /// - `mesh_density`: `v = m*/ρ*`.
 #[inline]
-pub fn new_velocity<const D: usize>(
+pub fn recover_velocity<const D: usize>(
     handling: DensityHandling,
     rho_n: f64,
     rho_star: f64,

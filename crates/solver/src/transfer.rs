@@ -261,30 +261,9 @@ pub fn markers_to_mesh_rows<const D: usize, R: Send>(
     rows: impl ParallelIterator<Item = (usize, R)>,
     write: impl Fn(&mut R, usize, usize, CellSample<D>) + Sync,
 ) {
-    let mesh = ctx.mesh;
-    let (_, r) = reach(mesh, &ctx.options);
-    let per_cell = (ctx.markers_per_cell as f64).powi(D as i32);
-    let vc = mesh.cell_volume();
-    let extent = mesh
-        .h
-        .component_mul(&nalgebra::SVector::<f64, D>::from_fn(|d, _| {
-            mesh.n[d] as f64
-        }));
-    let eps = 1e-12 * mesh.h_min();
-    let linear = ctx.options.fit == TransferFit::Linear;
-    // Distances in the fit in units of R; the spread threshold h/5 in the same units.
-    let inv_r = 1.0 / r;
-    let spread = 0.2 * mesh.h_min() * inv_r;
-    let max_offset = ctx
-        .blocks
-        .iter()
-        .flat_map(|(o, _)| o.iter().map(|x| x.unsigned_abs()))
-        .max()
-        .unwrap_or(0);
-    let compact_stride: [isize; D] =
-        std::array::from_fn(|d| mesh.n[..d].iter().product::<usize>() as isize);
+    let gather = Gather::new(ctx, markers, materials);
+    let (mesh, row) = (ctx.mesh, ctx.mesh.n[0]);
     // Row by row (axis 0 fastest): one index division per row, not per cell.
-    let row = mesh.n[0];
     rows.for_each(|(row_index, mut out_row)| {
         let row_idx = unravel_compact(mesh, row_index * row);
         let cols = match ctx.active {
@@ -292,180 +271,284 @@ pub fn markers_to_mesh_rows<const D: usize, R: Send>(
             None => 0..row,
         };
         for i in cols {
-            let k = row_index * row + i;
             let mut idx = row_idx;
             idx[0] = i;
-            let xc = {
-                let mut x = mesh.origin;
-                for d in 0..D {
-                    x[d] += ((idx[d] as isize + mesh.offset[d]) as f64 + 0.5) * mesh.h[d];
-                }
-                x
-            };
-            let mut wsum = 0.0;
-            let mut rho = 0.0;
-            let mut rho0 = 0.0;
-            let mut sigma = Tensor::<D>::zeros();
-            let mut c = 0.0;
-            let mut exact: Option<usize> = None;
-            let mut vol = 0.0;
-            let mut near = false;
-            let mut lin = LinearMoments::<D>::zero();
-            // Whether every cell of the hat support (3^D block, mirrored or wrapped) holds markers.
-            let mut support_full = true;
-            // Iterate the neighbour cells that can hold a marker within R or the hat support.
-            // Cells at least `max_offset` from every face see no wrap and no mirror: their
-            // neighbours are plain compact-index offsets (the fast path; empty cells cost little).
-            let inside = (0..D).all(|d| idx[d] >= max_offset && idx[d] + max_offset < mesh.n[d]);
-            'blocks: for &(offset, hat_block) in ctx.blocks {
-                let mut shift = nalgebra::SVector::<f64, D>::zeros();
-                let mut mirror: [Option<f64>; D] = [None; D];
-                let kc = if inside {
-                    let mut kc = k as isize;
-                    for d in 0..D {
-                        kc += offset[d] * compact_stride[d];
+            write(&mut out_row, i, row_index * row + i, gather.cell(idx));
+        }
+    });
+}
+
+/// What the transfer of one cell reads, fixed for the whole mesh.
+struct Gather<'a, const D: usize> {
+    ctx: &'a TransferContext<'a, D>,
+    markers: &'a Markers<D>,
+    materials: &'a [Material],
+    /// The IDW radius R.
+    r: f64,
+    /// Markers per cell at seeding (the `count` volume fraction's denominator).
+    per_cell: f64,
+    vc: f64,
+    /// The domain's extent per axis (the shift of a wrapped marker).
+    extent: Vector<D>,
+    /// Distance below which a marker sits at the centre (its values are taken as they are).
+    eps: f64,
+    linear: bool,
+    /// Distances in the fit in units of R; the spread threshold h/5 in the same units.
+    inv_r: f64,
+    spread: f64,
+    /// The largest offset of a neighbour block per axis.
+    max_offset: usize,
+    compact_stride: [isize; D],
+}
+
+/// A neighbour block of a cell as the markers are seen from it: its compact cell, the shift of
+/// markers wrapped across a periodic face, and the face a mirrored block is mirrored in per axis.
+struct Neighbour<const D: usize> {
+    kc: usize,
+    shift: Vector<D>,
+    mirror: [Option<f64>; D],
+}
+
+impl<'a, const D: usize> Gather<'a, D> {
+    fn new(
+        ctx: &'a TransferContext<'a, D>,
+        markers: &'a Markers<D>,
+        materials: &'a [Material],
+    ) -> Self {
+        let mesh = ctx.mesh;
+        let (_, r) = reach(mesh, &ctx.options);
+        let inv_r = 1.0 / r;
+        Self {
+            ctx,
+            markers,
+            materials,
+            r,
+            per_cell: (ctx.markers_per_cell as f64).powi(D as i32),
+            vc: mesh.cell_volume(),
+            extent: mesh
+                .h
+                .component_mul(&nalgebra::SVector::<f64, D>::from_fn(|d, _| {
+                    mesh.n[d] as f64
+                })),
+            eps: 1e-12 * mesh.h_min(),
+            linear: ctx.options.fit == TransferFit::Linear,
+            inv_r,
+            spread: 0.2 * mesh.h_min() * inv_r,
+            max_offset: ctx
+                .blocks
+                .iter()
+                .flat_map(|(o, _)| o.iter().map(|x| x.unsigned_abs()))
+                .max()
+                .unwrap_or(0),
+            compact_stride: std::array::from_fn(|d| mesh.n[..d].iter().product::<usize>() as isize),
+        }
+    }
+
+    /// The block at `offset` from cell `idx` (compact `k`); `inside`: the cell is at least
+    /// `max_offset` from every face, so the block is a plain compact-index offset (the fast path).
+    /// `None` beyond a non-periodic face farther than the hat's mirror images reach.
+    #[inline]
+    fn neighbour(
+        &self,
+        k: usize,
+        idx: &[usize; D],
+        offset: &[isize; D],
+        inside: bool,
+    ) -> Option<Neighbour<D>> {
+        let mesh = self.ctx.mesh;
+        let mut shift = Vector::<D>::zeros();
+        let mut mirror: [Option<f64>; D] = [None; D];
+        if inside {
+            let mut kc = k as isize;
+            for d in 0..D {
+                kc += offset[d] * self.compact_stride[d];
+            }
+            return Some(Neighbour {
+                kc: kc as usize,
+                shift,
+                mirror,
+            });
+        }
+        let mut nb = [0usize; D];
+        for d in 0..D {
+            let o = offset[d];
+            let mut j = idx[d] as isize + o;
+            let n = mesh.n[d] as isize;
+            if j < 0 || j >= n {
+                if !self.ctx.periodic[d] {
+                    if o.abs() > 1 {
+                        return None;
                     }
-                    kc as usize
+                    // Beyond a non-periodic face, the hat sees the mirror images of the markers
+                    // next to the face (volume fraction only; see the module doc).
+                    j = if j < 0 { -1 - j } else { 2 * n - 1 - j };
+                    mirror[d] = Some(if o < 0 {
+                        mesh.face_lo(d)
+                    } else {
+                        mesh.face_hi(d)
+                    });
                 } else {
-                    let mut nb = [0usize; D];
-                    for d in 0..D {
-                        let o = offset[d];
-                        let mut j = idx[d] as isize + o;
-                        let n = mesh.n[d] as isize;
-                        if j < 0 || j >= n {
-                            if !ctx.periodic[d] {
-                                if o.abs() > 1 {
-                                    continue 'blocks;
-                                }
-                                // Beyond a non-periodic face, the hat sees the mirror images of the
-                                // markers next to the face (volume fraction only; see the module doc).
-                                j = if j < 0 { -1 - j } else { 2 * n - 1 - j };
-                                mirror[d] = Some(if o < 0 {
-                                    mesh.face_lo(d)
-                                } else {
-                                    mesh.face_hi(d)
-                                });
-                            } else {
-                                // A marker in the wrapped cell sits one period away from this centre.
-                                let wraps = j.div_euclid(n);
-                                j = j.rem_euclid(n);
-                                shift[d] = wraps as f64 * extent[d];
-                            }
-                        }
-                        nb[d] = j as usize;
-                    }
-                    mesh.compact(nb)
-                };
-                let (s, e) = (
-                    markers.cell_start[kc] as usize,
-                    markers.cell_start[kc + 1] as usize,
-                );
-                if hat_block && s == e {
-                    support_full = false;
+                    // A marker in the wrapped cell sits one period away from this centre.
+                    let wraps = j.div_euclid(n);
+                    j = j.rem_euclid(n);
+                    shift[d] = wraps as f64 * self.extent[d];
                 }
-                let mirrored = mirror.iter().any(Option::is_some);
-                for p in s..e {
-                    let mut xp = markers.x[p] + shift;
+            }
+            nb[d] = j as usize;
+        }
+        Some(Neighbour {
+            kc: mesh.compact(nb),
+            shift,
+            mirror,
+        })
+    }
+
+    /// The sample of the cell with multi-index `idx`: every marker of the neighbour blocks within
+    /// R (IDW or the linear fit) or the hat support (volume fraction). Compiled on its own (not
+    /// inlined into the parallel loop), so its speed does not depend on how the caller inlines.
+    #[inline(never)]
+    fn cell(&self, idx: [usize; D]) -> CellSample<D> {
+        let (ctx, markers, materials, mesh) =
+            (self.ctx, self.markers, self.materials, self.ctx.mesh);
+        let k = mesh.compact(idx);
+        let xc = {
+            let mut x = mesh.origin;
+            for d in 0..D {
+                x[d] += ((idx[d] as isize + mesh.offset[d]) as f64 + 0.5) * mesh.h[d];
+            }
+            x
+        };
+        let mut wsum = 0.0;
+        let mut rho = 0.0;
+        let mut rho0 = 0.0;
+        let mut sigma = Tensor::<D>::zeros();
+        let mut c = 0.0;
+        let mut exact: Option<usize> = None;
+        let mut vol = 0.0;
+        let mut near = false;
+        let mut lin = LinearMoments::<D>::zero();
+        // Whether every cell of the hat support (3^D block, mirrored or wrapped) holds markers.
+        let mut support_full = true;
+        let inside =
+            (0..D).all(|d| idx[d] >= self.max_offset && idx[d] + self.max_offset < mesh.n[d]);
+        for (offset, hat_block) in ctx.blocks {
+            let Some(nb) = self.neighbour(k, &idx, offset, inside) else {
+                continue;
+            };
+            let (s, e) = (
+                markers.cell_start[nb.kc] as usize,
+                markers.cell_start[nb.kc + 1] as usize,
+            );
+            if *hat_block && s == e {
+                support_full = false;
+            }
+            let mirrored = nb.mirror.iter().any(Option::is_some);
+            for p in s..e {
+                let mut xp = markers.x[p] + nb.shift;
+                // Tested per block, not per marker and axis: inside the mesh no block is
+                // mirrored, and the per-axis test in the marker loop cost the 3D gather 60%.
+                if mirrored {
                     for d in 0..D {
-                        if let Some(face) = mirror[d] {
+                        if let Some(face) = nb.mirror[d] {
                             xp[d] = 2.0 * face - xp[d];
                         }
                     }
-                    let dx = xp - xc;
-                    if hat_block {
-                        let mut hat = 1.0;
-                        for d in 0..D {
-                            hat *= (1.0 - dx[d].abs() / mesh.h[d]).max(0.0);
-                        }
-                        if hat > 0.0 {
-                            near = true;
-                            vol += markers.volume[p] * hat;
-                        }
+                }
+                let dx = xp - xc;
+                if *hat_block {
+                    let mut hat = 1.0;
+                    for d in 0..D {
+                        hat *= (1.0 - dx[d].abs() / mesh.h[d]).max(0.0);
                     }
-                    if mirrored {
-                        continue;
-                    }
-                    let dist = dx.norm();
-                    if linear {
-                        if let Some(w) = fit_kernel(dist * inv_r) {
-                            near = true;
-                            let rho0_p = materials[markers.material[p] as usize].rho0;
-                            lin.add(
-                                w,
-                                &(dx * inv_r),
-                                markers.rho[p],
-                                rho0_p,
-                                markers.c[p],
-                                &markers.sigma[p],
-                            );
-                        }
-                    }
-                    if dist < eps {
-                        exact.get_or_insert(p);
-                        continue;
-                    }
-                    if let Some(w) = idw_weight(ctx.options.weight, dist, r, ctx.options.exponent) {
+                    if hat > 0.0 {
                         near = true;
-                        wsum += w;
-                        rho += w * markers.rho[p];
-                        rho0 += w * materials[markers.material[p] as usize].rho0;
-                        sigma += markers.sigma[p] * w;
-                        c += w * markers.c[p];
+                        vol += markers.volume[p] * hat;
                     }
+                }
+                if mirrored {
+                    continue;
+                }
+                let dist = dx.norm();
+                if self.linear {
+                    if let Some(w) = fit_kernel(dist * self.inv_r) {
+                        near = true;
+                        let rho0_p = materials[markers.material[p] as usize].rho0;
+                        lin.add(
+                            w,
+                            &(dx * self.inv_r),
+                            markers.rho[p],
+                            rho0_p,
+                            markers.c[p],
+                            &markers.sigma[p],
+                        );
+                    }
+                }
+                if dist < self.eps {
+                    exact.get_or_insert(p);
+                    continue;
+                }
+                if let Some(w) = idw_weight(ctx.options.weight, dist, self.r, ctx.options.exponent)
+                {
+                    near = true;
+                    wsum += w;
+                    rho += w * markers.rho[p];
+                    rho0 += w * materials[markers.material[p] as usize].rho0;
+                    sigma += markers.sigma[p] * w;
+                    c += w * markers.c[p];
                 }
             }
-            let phi = match ctx.volume_fraction {
-                VolumeFraction::Volume if support_full => 1.0,
-                VolumeFraction::Volume => (vol / vc).min(1.0),
-                VolumeFraction::Count => {
-                    let s = markers.cell_start[k] as usize;
-                    let e = markers.cell_start[k + 1] as usize;
-                    ((e - s) as f64 / per_cell).min(1.0)
-                }
-            };
-            let fit = linear
-                .then(|| lin.solve(spread))
-                .flatten()
-                .filter(|(u, denom)| LinearMoments::value(&lin.rho, u, *denom) > 0.0);
-            let sample = if let Some((u, denom)) = fit {
-                let mut sigma_fit = lin.sigma.0;
-                for d in 0..D {
-                    sigma_fit -= lin.sigma.1[d] * u[d];
-                }
-                CellSample {
-                    phi,
-                    rho_bar: LinearMoments::value(&lin.rho, &u, denom),
-                    rho0_bar: LinearMoments::value(&lin.rho0, &u, denom),
-                    sigma_bar: sigma_fit / denom,
-                    c_bar: LinearMoments::value(&lin.c, &u, denom).max(0.0),
-                    near,
-                }
-            } else if let Some(p) = exact {
-                CellSample {
-                    phi,
-                    rho_bar: markers.rho[p],
-                    rho0_bar: materials[markers.material[p] as usize].rho0,
-                    sigma_bar: markers.sigma[p],
-                    c_bar: markers.c[p],
-                    near: true,
-                }
-            } else if wsum > 0.0 {
-                CellSample {
-                    phi,
-                    rho_bar: rho / wsum,
-                    rho0_bar: rho0 / wsum,
-                    sigma_bar: sigma / wsum,
-                    c_bar: c / wsum,
-                    near,
-                }
-            } else {
-                CellSample {
-                    phi,
-                    near,
-                    ..Default::default()
-                }
-            };
-            write(&mut out_row, i, k, sample);
         }
-    });
+        let phi = match ctx.volume_fraction {
+            VolumeFraction::Volume if support_full => 1.0,
+            VolumeFraction::Volume => (vol / self.vc).min(1.0),
+            VolumeFraction::Count => {
+                let s = markers.cell_start[k] as usize;
+                let e = markers.cell_start[k + 1] as usize;
+                ((e - s) as f64 / self.per_cell).min(1.0)
+            }
+        };
+        let fit = self
+            .linear
+            .then(|| lin.solve(self.spread))
+            .flatten()
+            .filter(|(u, denom)| LinearMoments::value(&lin.rho, u, *denom) > 0.0);
+        if let Some((u, denom)) = fit {
+            let mut sigma_fit = lin.sigma.0;
+            for d in 0..D {
+                sigma_fit -= lin.sigma.1[d] * u[d];
+            }
+            CellSample {
+                phi,
+                rho_bar: LinearMoments::value(&lin.rho, &u, denom),
+                rho0_bar: LinearMoments::value(&lin.rho0, &u, denom),
+                sigma_bar: sigma_fit / denom,
+                c_bar: LinearMoments::value(&lin.c, &u, denom).max(0.0),
+                near,
+            }
+        } else if let Some(p) = exact {
+            CellSample {
+                phi,
+                rho_bar: markers.rho[p],
+                rho0_bar: materials[markers.material[p] as usize].rho0,
+                sigma_bar: markers.sigma[p],
+                c_bar: markers.c[p],
+                near: true,
+            }
+        } else if wsum > 0.0 {
+            CellSample {
+                phi,
+                rho_bar: rho / wsum,
+                rho0_bar: rho0 / wsum,
+                sigma_bar: sigma / wsum,
+                c_bar: c / wsum,
+                near,
+            }
+        } else {
+            CellSample {
+                phi,
+                near,
+                ..Default::default()
+            }
+        }
+    }
 }

@@ -240,6 +240,19 @@ pub fn markdown(c: &LineCoverage, crate_name: &str, run: &str, target: f64) -> S
     s
 }
 
+/// The first file of `crate_dir` an llvm-cov export counts that is not on disk (absolute paths,
+/// as llvm-cov writes them).
+fn missing_sources(export: &str, crate_dir: &str) -> Option<String> {
+    let v: Value = serde_json::from_str(export).ok()?;
+    v["data"][0]["files"]
+        .as_array()?
+        .iter()
+        .filter_map(|f| f["filename"].as_str())
+        .filter(|name| name.contains(crate_dir) && std::path::Path::new(name).is_absolute())
+        .find(|name| !std::path::Path::new(name).exists())
+        .map(str::to_string)
+}
+
 /// Reads the export at `export`, writes the Markdown summary of mpfv-solver's coverage by the
 /// quick gate to `out` (atomically), and returns the coverage with the summary.
 pub fn summarize_solver_file(
@@ -252,6 +265,13 @@ pub fn summarize_solver_file(
         .map_err(|e| format!("reading the coverage export {}: {e}", export.display()))?;
     let c =
         summarize(&text, "crates/solver/src/").map_err(|e| format!("{}: {e}", export.display()))?;
+    if let Some(stale) = missing_sources(&text, "crates/solver/src/") {
+        return Err(format!(
+            "{}: the export counts {stale}, which does not exist: objects instrumented from older \
+             sources are still in the coverage build (run `cargo llvm-cov clean --workspace`)",
+            export.display()
+        ));
+    }
     let run = match commit {
         Some(c) => format!("the quick gate (`cargo xtask verify --quick --gate`) at commit {c}"),
         None => "the quick gate (`cargo xtask verify --quick --gate`)".to_string(),
@@ -324,5 +344,35 @@ mod tests {
         );
         assert_eq!(tidy_name("a::step::<2>"), "a::step");
         assert_eq!(tidy_name("<a::S<2> as a::T>::f"), "<a::S<2> as a::T>::f");
+    }
+
+    /// A file the export counts but the tree no longer has (an object instrumented from older
+    /// sources) is named; files that exist, and relative names, are not.
+    #[test]
+    fn a_stale_source_file_is_named() {
+        let here = concat!(env!("CARGO_MANIFEST_DIR"), "/src/line_coverage.rs");
+        let gone = concat!(env!("CARGO_MANIFEST_DIR"), "/src/no_such_file_any_more.rs");
+        let export = |names: &[&str]| {
+            let files: Vec<Value> = names
+                .iter()
+                .map(|n| serde_json::json!({ "filename": n }))
+                .collect();
+            serde_json::json!({ "data": [{ "files": files }] }).to_string()
+        };
+        assert_eq!(
+            missing_sources(
+                &export(&[here, "crates/verify/src/x.rs"]),
+                "crates/verify/src/"
+            ),
+            None
+        );
+        assert_eq!(
+            missing_sources(&export(&[here, gone]), "crates/verify/src/").as_deref(),
+            Some(gone)
+        );
+        assert_eq!(
+            missing_sources(&export(&[gone]), "crates/solver/src/"),
+            None
+        );
     }
 }

@@ -1,0 +1,69 @@
+//! Step 5: damping, fixed regions, the void band's velocity and the ghosts.
+
+use rayon::prelude::*;
+
+use crate::error::SolverError;
+use crate::extension::{extend_velocity, SOLID};
+
+use super::Simulation;
+
+impl<const D: usize> Simulation<D> {
+    /// The scheme's mass-proportional damping over a step (`scheme.damping`): the new velocity
+    /// of every solid cell times `exp(−γ Δt)`, before the boundaries fill the rest.
+    pub(super) fn damp(&mut self, dt: f64) {
+        let gamma = self.setup.scene.scheme.damping;
+        if gamma <= 0.0 {
+            return;
+        }
+        let factor = (-gamma * dt).exp();
+        let (status, active) = (&self.fields.status, &self.scratch.extension_scratch.active);
+        let (interior, n0) = (&self.setup.mesh.interior, self.setup.mesh.n[0]);
+        for r in 0..self.setup.mesh.num_cells() / n0 {
+            for k in active.cols(r, n0).map(|i| r * n0 + i) {
+                let p = interior[k];
+                if status[p] == SOLID {
+                    self.state.v[p] *= factor;
+                }
+            }
+        }
+    }
+
+    /// Step 5: fixed regions, extension into the void band, ghosts; a non-finite velocity is an
+    /// error naming the cell.
+    pub(super) fn velocity_boundaries(&mut self, t: f64, dt: f64) -> Result<(), SolverError> {
+        for (p, v) in &self.setup.region_cells.cells {
+            self.state.v[*p] = *v;
+        }
+        let status = &self.fields.status;
+        self.setup
+            .region_cells
+            .mirror_velocity(&mut self.state.v, |q| status[q] == SOLID);
+        extend_velocity(
+            &self.setup.mesh,
+            &self.fields.status,
+            &mut self.state.v,
+            &mut self.scratch.extension_scratch,
+        );
+        self.fill_velocity_ghosts(t + dt);
+        let (mesh, v) = (&self.setup.mesh, &self.state.v);
+        let (active, n0) = (&self.scratch.extension_scratch.active, mesh.n[0]);
+        if let Some(k) = (0..mesh.num_cells() / n0)
+            .into_par_iter()
+            .find_map_first(|r| {
+                active.cols(r, n0).map(|i| r * n0 + i).find(|&k| {
+                    self.owns_cell(k) && !v[mesh.interior[k]].iter().all(|x| x.is_finite())
+                })
+            })
+        {
+            let p = self.setup.mesh.interior[k];
+            return Err(SolverError::NonFiniteCell {
+                step: self.state.step + 1,
+                time: t,
+                field: "velocity",
+                cell: self.global_cell(k),
+                position: self.setup.mesh.centre_of(p).iter().copied().collect(),
+            });
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,309 @@
+//! Steps 1–2: the markers → mesh transfer (ρ, σ, c, status), the mesh ghosts, and the
+//! residual (advection and stress force) of every cell with solid or band.
+
+use std::time::Instant;
+
+use rayon::prelude::*;
+
+use crate::active::ActiveCells;
+use crate::boundary::{mirror_scalar, mirror_stress, mirror_velocity};
+use crate::density::start_density;
+use crate::extension::{classify_band, OCCUPIED, SOLID, VOID};
+use crate::flux::advection_residual;
+use crate::markers::block;
+use crate::mesh::{Mesh, Tensor, Vector, GHOST};
+use crate::scene::{DensityHandling, Face, StressForce, ValidScene};
+use crate::stress_divergence::stress_divergence;
+use crate::stress_force::{adjoint_force, RegionWalls};
+use crate::transfer::{markers_to_mesh_rows, NeighbourBlock, TransferContext};
+
+use super::iterate::for_active_cells;
+use super::Simulation;
+
+pub(super) fn transfer_context<'a, const D: usize>(
+    mesh: &'a Mesh<D>,
+    scene: &ValidScene<D>,
+    blocks: &'a [NeighbourBlock<D>],
+    active: Option<&'a ActiveCells>,
+) -> TransferContext<'a, D> {
+    TransferContext {
+        mesh,
+        periodic: std::array::from_fn(|a| matches!(scene.faces[a][0], Face::Periodic)),
+        options: scene.scheme.transfer,
+        volume_fraction: scene.scheme.volume_fraction,
+        markers_per_cell: scene.markers_per_cell,
+        blocks,
+        active,
+    }
+}
+
+impl<const D: usize> Simulation<D> {
+    /// Sorts the markers, transfers them to the mesh (the active cells' status, ρ, σ, c), and
+    /// classifies solid, band and void cells.
+    pub(super) fn transfer_and_classify(&mut self) {
+        let t0 = Instant::now();
+        self.state.markers.sort_by_cell(&self.setup.mesh);
+        self.update_active();
+        let t1 = Instant::now();
+        self.transfer(self.setup.scene.scheme.density);
+        let t2 = Instant::now();
+        self.classify();
+        self.timings.sort += (t1 - t0).as_secs_f64();
+        self.timings.transfer += (t2 - t1).as_secs_f64();
+        self.timings.boundaries += t2.elapsed().as_secs_f64();
+    }
+
+    /// After the transfer: the ghosts' status and the void band (nothing to classify when every
+    /// cell is solid).
+    pub(super) fn classify(&mut self) {
+        let all_solid = {
+            let (mesh, status) = (&self.setup.mesh, &self.fields.status);
+            self.scratch.extension_scratch.active.is_full()
+                && (0..mesh.num_cells())
+                    .into_par_iter()
+                    .all(|k| status[mesh.interior[k]] == SOLID)
+        };
+        // No void: no band to classify and nothing to extend (both would be the identity).
+        let skip_band = all_solid && self.setup.skip_unneeded;
+        self.scratch.extension_scratch.all_solid = skip_band;
+        // Ghost status: copied across periodic faces, void elsewhere.
+        self.setup.ghosts.fill(
+            &self.setup.mesh,
+            &self.setup.scene.faces,
+            &mut self.fields.status,
+            |_, _, _| VOID,
+            |_, _| VOID,
+        );
+        if !skip_band {
+            classify_band(
+                &self.setup.mesh,
+                &self.scratch.extension_scratch.active,
+                &mut self.fields.status,
+                &mut self.scratch.status_scratch,
+            );
+        }
+    }
+
+    /// The active-cell set for the markers as sorted now; the compact scratch of the cells that
+    /// enter it gets its inert values (see [`crate::active`]).
+    pub(super) fn update_active(&mut self) {
+        let periodic =
+            std::array::from_fn(|a| matches!(self.setup.scene.faces[a][0], Face::Periodic));
+        let n0 = self.setup.mesh.n[0];
+        let (residual, history, half) = (
+            &mut self.scratch.residual,
+            &mut self.state.ab2_history,
+            &mut self.scratch.half,
+        );
+        self.scratch.extension_scratch.active.update(
+            &self.setup.mesh,
+            &self.state.markers,
+            &self.setup.fixed_cells,
+            self.setup.active_reach,
+            periodic,
+            self.setup.skip_unneeded,
+            |r, cols| {
+                for k in r * n0 + cols.start..r * n0 + cols.end {
+                    residual[k] = (0.0, Vector::<D>::zeros());
+                    history.clear(k);
+                    if let Some(h) = half.get_mut(k) {
+                        *h = (0.0, Vector::<D>::zeros());
+                    }
+                }
+            },
+        );
+    }
+
+    pub(super) fn fill_velocity_ghosts(&mut self, t: f64) {
+        self.setup.ghosts.fill(
+            &self.setup.mesh,
+            &self.setup.scene.faces,
+            &mut self.state.v,
+            mirror_velocity,
+            |f, x| f(x, t).v,
+        );
+    }
+
+    /// Step 1 for a step at time `t`: sort, transfer, classify, and the mesh fields with ghosts.
+    pub(super) fn markers_to_mesh_fields(&mut self, t: f64) {
+        self.transfer_and_classify();
+        let tb = Instant::now();
+        self.fill_mesh_ghosts(t);
+        self.timings.boundaries += tb.elapsed().as_secs_f64();
+    }
+
+    /// Step 2, timed.
+    pub(super) fn timed_residual(&mut self) {
+        let tr = Instant::now();
+        self.compute_residual(true, true);
+        self.timings.residual += tr.elapsed().as_secs_f64();
+    }
+
+    pub(super) fn transfer_context(&self) -> TransferContext<'_, D> {
+        transfer_context(
+            &self.setup.mesh,
+            &self.setup.scene,
+            &self.setup.transfer_blocks,
+            None,
+        )
+    }
+
+    /// The markers → mesh transfer (markers sorted) straight into the active cells of the padded
+    /// fields, no sample stored: status from φ (`SOLID` at φ ≥ the void fraction, `OCCUPIED`
+    /// below, `VOID` at 0), whether a marker is within reach, ρ (the start density of `rule`),
+    /// σ = φ σ̄ (zero outside solid: void carries no stress, DESIGN.md §3) and c.
+    pub(super) fn transfer(&mut self, rule: DensityHandling) {
+        let ctx = transfer_context(
+            &self.setup.mesh,
+            &self.setup.scene,
+            &self.setup.transfer_blocks,
+            Some(&self.scratch.extension_scratch.active),
+        );
+        let (mesh, carried) = (&self.setup.mesh, &self.state.rho_carried);
+        let vf = self.setup.scene.scheme.void_fraction;
+        let (n0, np0) = (mesh.n[0], mesh.n_pad[0]);
+        let rows = self
+            .fields
+            .rho
+            .par_chunks_mut(np0)
+            .zip(self.fields.sigma.par_chunks_mut(np0))
+            .zip(self.fields.c.par_chunks_mut(np0))
+            .zip(self.fields.status.par_chunks_mut(np0))
+            .zip(self.fields.near.par_chunks_mut(np0))
+            .enumerate()
+            .filter_map(|(r, rows)| mesh.interior_row(r).map(|k0| (k0 / n0, rows)));
+        markers_to_mesh_rows(
+            &ctx,
+            &self.state.markers,
+            &self.setup.materials,
+            rows,
+            |rows, i, k, s| {
+                let ((((rho, sigma), c), status), near) = rows;
+                let q = GHOST + i;
+                let solid = s.phi >= vf;
+                status[q] = if solid {
+                    SOLID
+                } else if s.phi > 0.0 {
+                    OCCUPIED
+                } else {
+                    VOID
+                };
+                near[q] = s.near;
+                rho[q] = start_density(rule, &s, carried[k]);
+                sigma[q] = if solid {
+                    s.sigma_bar * s.phi
+                } else {
+                    Tensor::<D>::zeros()
+                };
+                c[q] = s.c_bar;
+            },
+        );
+    }
+
+    /// Step 1's ghosts of ρ, σ, c and v at time `t` (the interior is the transfer's).
+    pub(super) fn fill_mesh_ghosts(&mut self, t: f64) {
+        let status = &self.fields.status;
+        self.setup
+            .region_cells
+            .mirror_stress(&mut self.fields.sigma, |q| status[q] == SOLID);
+        let mat = self.setup.face_material;
+        let (mesh, faces) = (&self.setup.mesh, &self.setup.scene.faces);
+        self.setup
+            .ghosts
+            .fill(mesh, faces, &mut self.fields.rho, mirror_scalar, |f, x| {
+                mat.rho0 / f(x, t).F.determinant()
+            });
+        self.setup.ghosts.fill(
+            mesh,
+            faces,
+            &mut self.fields.sigma,
+            mirror_stress,
+            |f, x| block::<D>(&mat.cauchy_stress(&f(x, t).F)),
+        );
+        self.setup
+            .ghosts
+            .fill(mesh, faces, &mut self.fields.c, mirror_scalar, |f, x| {
+                mat.wave_speed_bound(&f(x, t).F)
+            });
+        self.fill_velocity_ghosts(t);
+    }
+
+    /// `mesh_density`: the mesh density ← the carried one (after the `verlet` second kick).
+    pub(super) fn reload_carried_density(&mut self) {
+        let (mesh, carried, active) = (
+            &self.setup.mesh,
+            &self.state.rho_carried,
+            &self.scratch.extension_scratch.active,
+        );
+        let (n0, np0) = (mesh.n[0], mesh.n_pad[0]);
+        self.fields
+            .rho
+            .par_chunks_mut(np0)
+            .enumerate()
+            .for_each(|(r, row)| {
+                if let Some(k0) = mesh.interior_row(r) {
+                    for i in active.cols(k0 / n0, n0) {
+                        row[GHOST + i] = carried[k0 + i];
+                    }
+                }
+            });
+    }
+
+    /// Step 2, the residual of every cell with solid or band (zero far from every marker): the
+    /// Rusanov advection residual and the stress divergence (central, or the adjoint force).
+    pub(super) fn compute_residual(&mut self, advection: bool, stress: bool) {
+        let adjoint = self.setup.scene.scheme.stress_force == StressForce::Adjoint;
+        if adjoint && stress {
+            self.scratch
+                .force
+                .resize(self.setup.mesh.len_pad, Vector::<D>::zeros());
+            adjoint_force(
+                self.setup.scene.scheme.marker_kernel,
+                &self.setup.mesh,
+                &self.state.markers,
+                &self.fields.status,
+                &self.setup.is_ghost,
+                &self.setup.ghosts,
+                &self.setup.scene.faces,
+                RegionWalls::of(
+                    &self.setup.scene.scheme,
+                    &self.setup.regions,
+                    &self.setup.region_cells,
+                ),
+                &mut self.scratch.adjoint_scratch,
+                &mut self.scratch.force,
+            );
+        }
+        let (force, inv_vc) = (&self.scratch.force, 1.0 / self.setup.mesh.cell_volume());
+        let (mesh, rho, v, c, sigma, status, near) = (
+            &self.setup.mesh,
+            &self.fields.rho,
+            &self.state.v,
+            &self.fields.c,
+            &self.fields.sigma,
+            &self.fields.status,
+            &self.fields.near,
+        );
+        let speed = self.setup.scene.scheme.rusanov_speed;
+        let recon = self.setup.scene.scheme.reconstruction;
+        let active = &self.scratch.extension_scratch.active;
+        for_active_cells(active, mesh.n[0], &mut self.scratch.residual, |k, r| {
+            let p = mesh.interior[k];
+            if status[p] == VOID && !near[p] {
+                *r = (0.0, Vector::<D>::zeros());
+                return;
+            }
+            let (r_mass, r_adv) = if advection {
+                advection_residual(mesh, p, speed, recon, rho, v, c)
+            } else {
+                (0.0, Vector::<D>::zeros())
+            };
+            let r_stress = match (stress, adjoint) {
+                (false, _) => Vector::<D>::zeros(),
+                (true, true) => force[p] * inv_vc,
+                (true, false) => stress_divergence(mesh, p, sigma),
+            };
+            *r = (r_mass, r_adv + r_stress);
+        });
+    }
+}

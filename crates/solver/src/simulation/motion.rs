@@ -1,0 +1,162 @@
+//! Step 6: the markers move with the mesh velocity; face crossings; inflow seeding.
+
+use std::time::Instant;
+
+use rayon::prelude::*;
+
+use crate::boundary::mirror_velocity;
+use crate::error::SolverError;
+use crate::extension::extrapolate_band;
+use crate::marker_update::{update_markers, velocity_gradient, MarkerUpdateInput};
+use crate::mesh::Vector;
+use crate::scene::{Face, MarkerKernel, RegionBoundary, TimeIntegrator, FACE_NAMES};
+
+use super::Simulation;
+
+impl<const D: usize> Simulation<D> {
+    /// Step 6's marker part, shared by the integrators: ∇v and the marker update, face
+    /// crossings, inflow seeding. Returns the markers' largest signal speed.
+    pub(super) fn move_markers(&mut self, t: f64, dt: f64) -> Result<f64, SolverError> {
+        let tm = Instant::now();
+        let speed = self.update_markers(t, dt)?;
+        self.cross_faces(t)?;
+        let handling = self.setup.scene.scheme.density;
+        let (mesh, owned) = (&self.setup.mesh, self.part.owned_mask());
+        let counts = |x: &Vector<D>| owned.is_none_or(|o| o[mesh.compact(mesh.cell_of(x))]);
+        for face in &mut self.state.inflow {
+            self.state.inflow_mass += face.seed(
+                t,
+                dt,
+                &mut self.state.markers,
+                &self.setup.materials,
+                handling,
+                &counts,
+            );
+        }
+        self.timings.markers += tm.elapsed().as_secs_f64();
+        Ok(speed)
+    }
+
+    /// Step 6 without the face crossings: ∇v^{n+1}, then every marker's v, L, F, x, J, ρ, σ;
+    /// returns the largest marker signal speed |v| + c.
+    pub(super) fn update_markers(&mut self, t: f64, dt: f64) -> Result<f64, SolverError> {
+        if self.setup.scene.scheme.marker_kernel == MarkerKernel::CellCentral {
+            velocity_gradient(
+                &self.setup.mesh,
+                &self.state.v,
+                &self.fields.status,
+                &self.setup.is_ghost,
+                &mut self.scratch.grad_v,
+                &mut self.scratch.extension_scratch,
+            );
+        } else {
+            extrapolate_band(
+                &self.setup.mesh,
+                &self.fields.status,
+                &self.setup.is_ghost,
+                &self.state.v,
+                &mut self.scratch.v_kernel,
+            );
+            let t1 = t + dt;
+            self.setup.ghosts.fill(
+                &self.setup.mesh,
+                &self.setup.scene.faces,
+                &mut self.scratch.v_kernel,
+                mirror_velocity,
+                |f, x| f(x, t1).v,
+            );
+        }
+        let input = MarkerUpdateInput {
+            mesh: &self.setup.mesh,
+            v: if self.setup.scene.scheme.marker_kernel == MarkerKernel::CellCentral {
+                &self.state.v
+            } else {
+                &self.scratch.v_kernel
+            },
+            grad_v: &self.scratch.grad_v,
+            marker_kernel: self.setup.scene.scheme.marker_kernel,
+            materials: &self.setup.materials,
+            regions: &self.setup.regions,
+            dt,
+            f_update: self.setup.scene.scheme.f_update,
+            advection: self.setup.scene.scheme.advection,
+            midpoint_path: self.setup.scene.scheme.time_integrator == TimeIntegrator::Verlet,
+            rigid_regions: self.setup.scene.scheme.region_boundary == RegionBoundary::Wall,
+            density: self.setup.scene.scheme.density,
+            step: self.state.step + 1,
+            time: t,
+            owned: self.part.owned_mask(),
+        };
+        update_markers(&input, &mut self.state.markers)
+    }
+
+    /// Markers past a face: wrapped (periodic), removed (outflow, prescribed) or an error (walls).
+    pub(super) fn cross_faces(&mut self, t: f64) -> Result<(), SolverError> {
+        let (lo, hi) = (self.setup.scene.domain_min, self.setup.scene.domain_max);
+        let outside = |x: &Vector<D>| (0..D).any(|a| x[a] < lo[a] || x[a] >= hi[a]);
+        if !self.state.markers.x.par_iter().any(outside) {
+            return Ok(());
+        }
+        let n = self.state.markers.len();
+        self.scratch.remove.clear();
+        self.scratch.remove.resize(n, false);
+        let mut any_removed = false;
+        for i in 0..n {
+            for a in 0..D {
+                let x = self.state.markers.x[i][a];
+                let side = if x < lo[a] {
+                    0
+                } else if x >= hi[a] {
+                    1
+                } else {
+                    continue;
+                };
+                match &self.setup.scene.faces[a][side] {
+                    Face::Periodic => {
+                        let l = hi[a] - lo[a];
+                        let mut w = x - l * ((x - lo[a]) / l).floor();
+                        if w >= hi[a] {
+                            w = lo[a];
+                        }
+                        self.state.markers.x[i][a] = w;
+                    }
+                    // Through a part's cut: the neighbour has it (if it is still in the domain).
+                    _ if self.part.is_cut(a, side) => {
+                        self.scratch.remove[i] = true;
+                        any_removed = true;
+                    }
+                    Face::Outflow | Face::Prescribed(_) => {
+                        self.scratch.remove[i] = true;
+                        any_removed = true;
+                    }
+                    _ => {
+                        return Err(SolverError::MarkerLeftDomain {
+                            step: self.state.step + 1,
+                            time: t,
+                            marker: i,
+                            position: self.state.markers.x[i].iter().copied().collect(),
+                            face: FACE_NAMES[a][side],
+                        })
+                    }
+                }
+            }
+        }
+        if any_removed {
+            for i in 0..n {
+                // Out through a face of the whole mesh, counted by the owner of its cell.
+                let outflow = (0..D).all(|a| {
+                    let x = self.state.markers.x[i][a];
+                    !(x < lo[a] && self.part.is_cut(a, 0) || x >= hi[a] && self.part.is_cut(a, 1))
+                });
+                if self.scratch.remove[i]
+                    && outflow
+                    && self.owns_cell(self.state.markers.cell[i] as usize)
+                {
+                    self.state.outflow_mass += self.state.markers.mass(i, &self.setup.materials);
+                }
+            }
+            self.state.markers.remove_flagged(&self.scratch.remove);
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,87 @@
+//! What a part of a decomposed mesh (`crate::distributed`) exchanges and sets: its cells' state
+//! on the wire, its markers, the signal speed and the combined diagnostics.
+
+use crate::diagnostics::Diagnostics;
+use crate::distributed::{Wire, WireReader};
+use crate::markers::Markers;
+use crate::time_integration::Ab2History;
+
+use super::Simulation;
+
+impl<const D: usize> Simulation<D> {
+    /// Appends the state a step carries in compact cell `k` to `out` (see
+    /// [`crate::distributed`]): velocity, the last transfer's ρ, σ, c, status and marker
+    /// proximity (a `verlet` step starts from them), the carried density and the AB2 history.
+    pub(crate) fn pack_cell(&self, k: usize, out: &mut Wire) {
+        let p = self.setup.mesh.interior[k];
+        out.put_all(self.state.v[p].iter());
+        out.put(self.fields.rho[p]);
+        out.put_all(self.fields.sigma[p].iter());
+        out.put(self.fields.c[p]);
+        out.put(f64::from(self.fields.status[p]));
+        out.put(f64::from(u8::from(self.fields.near[p])));
+        out.put(self.state.rho_carried[k]);
+        match &self.state.ab2_history {
+            Ab2History::Full(h) => {
+                out.put(h[k].0);
+                out.put_all(h[k].1.iter());
+            }
+            Ab2History::Momentum(h) => out.put_all(h[k].iter()),
+            Ab2History::None => {}
+        }
+    }
+
+    /// Reads what [`Simulation::pack_cell`] wrote into compact cell `k`.
+    pub(crate) fn unpack_cell(&mut self, k: usize, input: &mut WireReader<'_>) {
+        let p = self.setup.mesh.interior[k];
+        input.get_into(self.state.v[p].iter_mut());
+        self.fields.rho[p] = input.get();
+        input.get_into(self.fields.sigma[p].iter_mut());
+        self.fields.c[p] = input.get();
+        self.fields.status[p] = input.get() as u8;
+        self.fields.near[p] = input.get() != 0.0;
+        self.state.rho_carried[k] = input.get();
+        match &mut self.state.ab2_history {
+            Ab2History::Full(h) => {
+                h[k].0 = input.get();
+                input.get_into(h[k].1.iter_mut());
+            }
+            Ab2History::Momentum(h) => input.get_into(h[k].iter_mut()),
+            Ab2History::None => {}
+        }
+    }
+
+    /// The markers, to exchange them (then [`Simulation::resort_markers`]).
+    pub(crate) fn markers_mut(&mut self) -> &mut Markers<D> {
+        &mut self.state.markers
+    }
+
+    /// Sorts the markers by cell again after an exchange changed the list.
+    pub(crate) fn resort_markers(&mut self) {
+        self.state.markers.sort_by_cell(&self.setup.mesh);
+    }
+
+    /// The signal speed the next Δt is computed from (m/s).
+    pub(crate) fn signal_speed(&self) -> f64 {
+        self.state.signal_speed
+    }
+
+    /// Sets the signal speed (a distributed run's largest over all ranks); `initial` also sets
+    /// the start value the runaway check compares with.
+    pub(crate) fn set_signal_speed(&mut self, speed: f64, initial: bool) {
+        self.state.signal_speed = speed;
+        if initial {
+            self.state.initial_signal_speed = speed;
+        }
+    }
+
+    /// Records diagnostics (a distributed run's combined ones).
+    pub(crate) fn push_history(&mut self, d: Diagnostics) {
+        self.state.history.push(d);
+    }
+
+    /// Adds to the diagnostics' wall time (s).
+    pub(crate) fn add_diagnostics_time(&mut self, s: f64) {
+        self.timings.diagnostics += s;
+    }
+}
