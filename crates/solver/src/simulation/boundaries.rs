@@ -28,9 +28,9 @@ impl<const D: usize> Simulation<D> {
         }
     }
 
-    /// Step 5: fixed regions, extension into the void band, ghosts; a non-finite velocity is an
-    /// error naming the cell.
-    pub(super) fn velocity_boundaries(&mut self, t: f64, dt: f64) -> Result<(), SolverError> {
+    /// The velocity's boundaries at time `t`: fixed regions (and their mirror for `wall`),
+    /// the extension into the void band, the ghosts.
+    pub(super) fn impose_velocity_boundaries(&mut self, t: f64) {
         for (p, v) in &self.setup.region_cells.cells {
             self.state.v[*p] = *v;
         }
@@ -44,7 +44,13 @@ impl<const D: usize> Simulation<D> {
             &mut self.state.v,
             &mut self.scratch.extension_scratch,
         );
-        self.fill_velocity_ghosts(t + dt);
+        self.fill_velocity_ghosts(t);
+    }
+
+    /// Step 5: fixed regions, extension into the void band, ghosts; a non-finite velocity is an
+    /// error naming the cell.
+    pub(super) fn velocity_boundaries(&mut self, t: f64, dt: f64) -> Result<(), SolverError> {
+        self.impose_velocity_boundaries(t + dt);
         let (mesh, v) = (&self.setup.mesh, &self.state.v);
         let (active, n0) = (&self.scratch.extension_scratch.active, mesh.n[0]);
         if let Some(k) = (0..mesh.num_cells() / n0)

@@ -1,6 +1,6 @@
 //! The initial mesh state: the first transfer, the solid status and the initial velocity.
 
-use crate::extension::{extend_velocity, SOLID};
+use crate::extension::SOLID;
 use crate::markers::{unravel_compact, Markers};
 use crate::mesh::{Mesh, Vector};
 use crate::par;
@@ -43,20 +43,7 @@ impl<const D: usize> Simulation<D> {
                 }
             };
         }
-        for (p, v) in &self.setup.region_cells.cells {
-            self.state.v[*p] = *v;
-        }
-        let status = &self.fields.status;
-        self.setup
-            .region_cells
-            .mirror_velocity(&mut self.state.v, |q| status[q] == SOLID);
-        extend_velocity(
-            &self.setup.mesh,
-            &self.fields.status,
-            &mut self.state.v,
-            &mut self.scratch.extension_scratch,
-        );
-        self.fill_velocity_ghosts(0.0);
+        self.impose_velocity_boundaries(0.0);
         let max_v = par::max(self.setup.mesh.num_cells(), |k| {
             if self.owns_cell(k) {
                 self.state.v[self.setup.mesh.interior[k]].norm()
