@@ -6,12 +6,20 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use crate::scene::{SceneError, ValidScene};
 
-/// Heap bytes per cell and per marker by dimension (1D, 2D, 3D), from the solver's own
-/// accounting (`Simulation::memory_bytes`, `cargo xtask bench`: 2D 180–196 B/cell and 185
-/// B/marker, 3D 326–404 B/cell and 241 B/marker), rounded up; 1D from the same arrays at D = 1.
-pub const BYTES_PER_CELL: [f64; 3] = [120.0, 200.0, 410.0];
-/// See [`BYTES_PER_CELL`].
+/// Heap bytes per *padded* cell (the mesh with its [`crate::mesh::GHOST`] layers) by dimension
+/// (1D, 2D, 3D): the largest the solver's own accounting (`Simulation::memory`) holds over the
+/// scheme options, measured on 24^D blocks with every density handling, both integrators, both
+/// stress forces and the B-spline kernel (122, 221 and 361 B, with `stress_force = adjoint`,
+/// `marker_kernel = cell_central`), rounded up by about 5%; an upper bound for every option.
+/// The quick gate's example-scene check holds every example scene to it.
+pub const BYTES_PER_CELL: [f64; 3] = [130.0, 235.0, 380.0];
+/// Heap bytes per marker (state and sort scratch; 145, 185 and 241 B measured), rounded up.
 pub const BYTES_PER_MARKER: [f64; 3] = [150.0, 190.0, 245.0];
+/// Heap bytes per cell of the fixed-velocity regions' cell list, counted for every cell when a
+/// scene has a region (an upper bound).
+pub const BYTES_PER_REGION_CELL: f64 = 8.0;
+/// What does not scale with cells or markers (removal flags, transfer offsets), rounded up.
+pub const FIXED_BYTES: f64 = 4096.0;
 
 static ALLOW: AtomicBool = AtomicBool::new(false);
 
@@ -21,10 +29,17 @@ pub fn allow_large_memory(yes: bool) {
     ALLOW.store(yes, Ordering::Relaxed);
 }
 
-/// Estimated heap bytes of a simulation of `scene`: cells × bytes per cell + markers × bytes per
-/// marker, with the markers counted from the bodies' bounding boxes (an upper bound).
+/// Estimated heap bytes of a simulation of `scene`, an upper bound: padded cells × bytes per
+/// cell + markers × bytes per marker (markers counted from the bodies' bounding boxes), the
+/// regions' cell list, and the diagnostics history (one entry per output, with a vector's
+/// doubling). Returns (bytes, interior cells, markers).
 pub fn estimate<const D: usize>(scene: &ValidScene<D>) -> (f64, f64, f64) {
     let cells: f64 = scene.cells.iter().map(|&n| n as f64).product();
+    let padded: f64 = scene
+        .cells
+        .iter()
+        .map(|&n| (n + 2 * crate::mesh::GHOST) as f64)
+        .product();
     let h = scene.cell_size();
     let cell_volume: f64 = (0..D).map(|d| h[d]).product();
     let per_cell = (scene.markers_per_cell as f64).powi(D as i32);
@@ -38,7 +53,20 @@ pub fn estimate<const D: usize>(scene: &ValidScene<D>) -> (f64, f64, f64) {
         .sum::<f64>()
         .min(cells);
     let markers = marker_cells * per_cell;
-    let bytes = cells * BYTES_PER_CELL[D - 1] + markers * BYTES_PER_MARKER[D - 1];
+    let regions = if scene.regions.is_empty() {
+        0.0
+    } else {
+        cells * BYTES_PER_REGION_CELL
+    };
+    let outputs = (scene.end_time / scene.output_interval).ceil() + 2.0;
+    let history = 2.0
+        * outputs
+        * (std::mem::size_of::<crate::Diagnostics>() + D * std::mem::size_of::<f64>()) as f64;
+    let bytes = padded * BYTES_PER_CELL[D - 1]
+        + markers * BYTES_PER_MARKER[D - 1]
+        + regions
+        + history
+        + FIXED_BYTES;
     (bytes, cells, markers)
 }
 

@@ -21,6 +21,7 @@ pub mod readme;
 pub mod references;
 pub mod report;
 pub mod run;
+pub mod scene_checks;
 pub mod solver;
 pub mod stress;
 pub mod study;
@@ -173,6 +174,11 @@ pub fn run_suite(opts: &SuiteOptions) -> Result<Summary, String> {
             &selected.iter().map(|c| (*c).clone()).collect::<Vec<_>>(),
             opts.quick,
         ),
+        // The whole suite checks its example scenes and refused inputs; one case does not.
+        scene_checks: opts
+            .case
+            .is_none()
+            .then(|| scene_checks::run(&opts.cases_dir)),
     };
     let bar = if opts.progress {
         indicatif::ProgressBar::new(1000)

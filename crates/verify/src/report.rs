@@ -36,6 +36,9 @@ pub struct Summary {
     pub interrupted: bool,
     /// Which scene choices the suite's gated variants run with.
     pub coverage: crate::coverage::Matrix,
+    /// The example scenes and refused inputs (whole-suite runs; absent for `--case`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub scene_checks: Option<crate::scene_checks::SceneChecks>,
 }
 
 /// A temporary name beside `path` that no other writer uses: hidden, with this process's id and
@@ -193,6 +196,10 @@ pub fn index_md(s: &Summary) -> String {
     }
     out.push_str("\n## Coverage\n\nEvery choice a scene offers (rows, read from the scene types) against the cases of this run:\n\n");
     out.push_str(&s.coverage.markdown());
+    if let Some(checks) = &s.scene_checks {
+        out.push_str("\n## Scene files\n\n");
+        out.push_str(&checks.markdown());
+    }
     let known = known_failures(s);
     if !known.is_empty() {
         out.push_str("\n## Known failures\n\nGates the code does not meet today, each with its reason (they fail `--strict`):\n\n");
@@ -428,6 +435,18 @@ pub fn index_html(s: &Summary) -> String {
         ));
     }
     out.push_str("</table>");
+    if let Some(checks) = &s.scene_checks {
+        out.push_str(&format!(
+            "<h2>Scene files</h2><p>Example scenes: {} of {} pass. Refused inputs: {} of {} pass (tables in index.md).</p>",
+            checks.examples.iter().filter(|r| r.passed).count(),
+            checks.examples.len(),
+            checks.refused.iter().filter(|r| r.passed).count(),
+            checks.refused.len()
+        ));
+        for f in checks.failures() {
+            out.push_str(&format!("<p class=\"FAIL\">FAIL: {}</p>", esc(&f)));
+        }
+    }
     for c in &s.cases {
         out.push_str(&format!("<h2 id=\"{0}\">{0}</h2><p>{1}</p><img src=\"{0}/convergence.svg\"><img src=\"{0}/error_vs_time.svg\">", esc(&c.name), esc(&c.description)));
         if !c.profiles.is_empty() {
@@ -500,6 +519,9 @@ pub fn gate_failures(s: &Summary, strict: bool) -> Vec<String> {
     let mut out = Vec::new();
     if s.cases.is_empty() {
         out.push("the suite ran no case: nothing was checked".to_string());
+    }
+    if let Some(checks) = &s.scene_checks {
+        out.extend(checks.failures());
     }
     for c in &s.cases {
         for r in c
