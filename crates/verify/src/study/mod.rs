@@ -1,0 +1,400 @@
+//! Runs a case: every variant on every level, errors against the reference, functionals, then
+//! orders, GCI and gate verdicts. A level that diverges or errors is recorded with its error and
+//! the study goes on.
+
+use std::collections::BTreeMap;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use serde::Serialize;
+
+use crate::analysis::{Gci, Verdict};
+use crate::case::{Case, FunctionalKind, StudyKind, Variant};
+use crate::references::functional_reference;
+use crate::solver::build;
+
+mod comparison;
+mod functionals;
+mod gates;
+mod level;
+mod norms;
+
+pub use level::{level_scene, STEP_BUDGET_FACTOR};
+pub(crate) use level::{peak_memory, reset_peak_memory};
+use level::{run_level, LevelExtras};
+use norms::exact_for;
+
+/// Interface cells (φ below this) are left out of field norms: their mixture values ρ = φρ̄,
+/// σ = φσ̄ are not the solid's, so they measure the smeared surface, not the scheme's accuracy.
+pub const MIN_FRACTION: f64 = 0.99;
+
+/// One run of one variant on one level.
+#[derive(Clone, Debug, Serialize)]
+pub struct LevelResult {
+    /// Refinement factor.
+    pub refinement: u32,
+    /// Cell size along x (m).
+    pub h: f64,
+    /// Mean time step (s).
+    pub dt: f64,
+    /// Steps.
+    pub steps: u64,
+    /// Relative errors by measure name.
+    pub errors: BTreeMap<String, f64>,
+    /// Functionals by name.
+    pub functionals: BTreeMap<String, f64>,
+    /// Wall time (s).
+    pub run_time: f64,
+    /// Peak resident memory of the process during the run (bytes), where Linux reports it.
+    pub peak_memory: Option<u64>,
+    /// Cells and markers (or elements and nodes).
+    pub size: (usize, usize),
+    /// The failure, if the run stopped.
+    pub error: Option<String>,
+    /// The run stopped on a solver check (non-finite value, J ≤ 0, ...), not a set-up error.
+    pub diverged: bool,
+    /// File (in the case's folder) with the last good state, when the run diverged.
+    pub last_good_file: Option<String>,
+    /// The user interrupted the run (Ctrl-C); its numbers are partial and not analysed.
+    pub interrupted: bool,
+    /// Total energy (kinetic + strain) at the first output record and its largest over the run
+    /// (J, per unit out-of-plane extent in 2D; NaN where the solver does not report it).
+    pub energy: [f64; 2],
+}
+
+/// The first and the largest total energy (kinetic + strain) in a solver's diagnostics history
+/// (a list of records with `kinetic_energy` and `strain_energy`); NaN where it has none.
+fn energy_range(diagnostics: &serde_json::Value) -> [f64; 2] {
+    let energies: Vec<f64> = diagnostics
+        .as_array()
+        .map(|records| {
+            records
+                .iter()
+                .filter_map(|r| {
+                    Some(r.get("kinetic_energy")?.as_f64()? + r.get("strain_energy")?.as_f64()?)
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    match energies.first() {
+        None => [f64::NAN; 2],
+        // A non-finite record makes the largest non-finite (unstable).
+        Some(&first) => [
+            first,
+            energies
+                .iter()
+                .fold(first, |m, &e| if e.is_nan() { f64::NAN } else { m.max(e) }),
+        ],
+    }
+}
+
+/// Analysis of one measure for one variant.
+#[derive(Clone, Debug, Serialize)]
+pub struct MeasureAnalysis {
+    /// Measure or functional name.
+    pub measure: String,
+    /// Pairwise observed orders.
+    pub pairwise: Vec<f64>,
+    /// Least-squares order over the finest three (or fewer) levels.
+    pub fitted: f64,
+    /// Words for the report.
+    pub description: String,
+    /// GCI, for functionals.
+    pub gci: Option<Gci>,
+}
+
+/// Results of one variant.
+#[derive(Clone, Debug, Serialize)]
+pub struct VariantResult {
+    /// Variant name.
+    pub name: String,
+    /// Solver name.
+    pub solver: String,
+    /// Levels, coarse to fine.
+    pub levels: Vec<LevelResult>,
+    /// Analyses.
+    pub analyses: Vec<MeasureAnalysis>,
+}
+
+/// A gate's outcome.
+#[derive(Clone, Debug, Serialize)]
+pub struct GateResult {
+    /// Measure.
+    pub measure: String,
+    /// Variant.
+    pub variant: String,
+    /// Expected order from the analysis.
+    pub expected_order: f64,
+    /// Reason for the expectation.
+    pub reason: String,
+    /// Order tolerance in force.
+    pub tolerance: f64,
+    /// The order checked: expected − tolerance.
+    pub threshold: f64,
+    /// Observed (fitted) order.
+    pub observed_order: f64,
+    /// Pairwise orders over the fitted levels.
+    pub pairwise: Vec<f64>,
+    /// Finest level's relative error.
+    pub finest_error: f64,
+    /// Limit on the finest relative error, with its outside source.
+    pub max_error: Option<(f64, String)>,
+    /// Why the gate is a known failure, if it is.
+    pub known_failure: Option<String>,
+    /// Verdict.
+    pub verdict: Verdict,
+    /// Why.
+    pub detail: String,
+}
+
+/// A 1D snapshot: time and rows [x, σ, σ exact, ρ, ρ exact].
+pub type Snapshot1d = (f64, Vec<[f64; 5]>);
+
+/// Everything a case produced.
+#[derive(Clone, Debug, Serialize)]
+pub struct CaseResult {
+    /// Case name.
+    pub name: String,
+    /// Description.
+    pub description: String,
+    /// Study kind.
+    pub study: StudyKind,
+    /// Variants.
+    pub variants: Vec<VariantResult>,
+    /// Gates.
+    pub gates: Vec<GateResult>,
+    /// Reference values of the functionals, with their source.
+    pub functional_references: BTreeMap<String, (f64, String)>,
+    /// Profiles at the end time on the finest level of each variant (x, numeric, exact) for the
+    /// first measured field, in 1D.
+    pub profiles: BTreeMap<String, Vec<[f64; 3]>>,
+    /// History (t, displacement) of the first functional's probe on the finest level of each
+    /// variant, thinned to at most 2000 points.
+    pub histories: BTreeMap<String, Vec<[f64; 2]>>,
+    /// The reference static displacement of that probe, when the first functional is a mean
+    /// displacement (the histories oscillate about it, up to twice it under a sudden load).
+    pub history_reference: Option<f64>,
+    /// 2D: the markers (x, y, von Mises) of the finest level of each variant near half the run,
+    /// with the time.
+    pub shapes: BTreeMap<String, (f64, Vec<[f64; 3]>)>,
+    /// A reference deflection curve (x, y) to draw over the shapes (the cantilever: the
+    /// Euler–Bernoulli self-weight shape scaled to twice the FE static tip deflection).
+    pub shape_reference: Vec<[f64; 2]>,
+    /// 1D: stress and density along the bar, numeric and exact, at several times (finest level
+    /// of each variant): (t, [x, σ, σ exact, ρ, ρ exact]).
+    pub snapshots: BTreeMap<String, Vec<Snapshot1d>>,
+    /// Wall time of the whole case (s).
+    pub run_time: f64,
+    /// Last good states of diverged levels: (file name, `{ error, last_good_state }`), written
+    /// beside `results.json` (not inside it).
+    /// Levels not run because the user interrupted (`variant xR`).
+    pub missing_levels: Vec<String>,
+    #[serde(skip)]
+    pub last_good: Vec<(String, serde_json::Value)>,
+    /// The "paper vs improved" section, when the case names the two variants.
+    pub comparison: Option<crate::compare::ComparisonResult>,
+    /// Runs on several ranks against the single process.
+    pub decomposition: Vec<crate::decomposition::DecompositionRow>,
+}
+
+/// Runs a case. `quick` runs the quick levels and variants; `progress(message, fraction)` is
+/// called as it goes; `on_level` after every finished level (to write results incrementally).
+pub fn run_case(
+    case: &Case,
+    quick: bool,
+    cancel: &AtomicBool,
+    progress: &mut dyn FnMut(&str, f64),
+    on_level: &mut dyn FnMut(&CaseResult),
+) -> CaseResult {
+    match case.scene.dimension {
+        1 => run_case_d::<1>(case, quick, cancel, progress, on_level),
+        2 => run_case_d::<2>(case, quick, cancel, progress, on_level),
+        _ => run_case_d::<3>(case, quick, cancel, progress, on_level),
+    }
+}
+
+fn run_case_d<const D: usize>(
+    case: &Case,
+    quick: bool,
+    cancel: &AtomicBool,
+    progress: &mut dyn FnMut(&str, f64),
+    on_level: &mut dyn FnMut(&CaseResult),
+) -> CaseResult {
+    let start = Instant::now();
+    let refinements = case.study.levels(quick);
+    let variants: Vec<&Variant> = case.variants.iter().filter(|v| !quick || v.quick).collect();
+    let mut result = empty_result(case);
+    let total = (variants.len() * refinements.len()) as f64;
+    let mut done = 0.0;
+    for variant in &variants {
+        let mut vr = VariantResult {
+            name: variant.name.clone(),
+            solver: format!("{:?}", variant.solver),
+            levels: Vec::new(),
+            analyses: Vec::new(),
+        };
+        for &r in &refinements {
+            if cancel.load(Ordering::Relaxed) {
+                result.missing_levels.push(format!("{} x{r}", variant.name));
+                continue;
+            }
+            let label = format!("{} / {} / x{r}", case.name, variant.name);
+            let mut cb = |f: f64| progress(&label, (done + f) / total);
+            let level = run_one_level::<D>(case, variant, r, cancel, &mut result, &mut cb);
+            vr.levels.push(level);
+            done += 1.0;
+            progress(&label, done / total);
+            let mut snapshot = result.clone();
+            snapshot.variants.push(vr.clone());
+            on_level(&snapshot);
+        }
+        vr.analyses = gates::analyse(case, &vr, &result.functional_references);
+        result.variants.push(vr);
+    }
+    result.gates = gates::gates(case, &result);
+    result.comparison = comparison::comparison::<D>(case, &result, &variants, cancel, progress);
+    result.decomposition =
+        crate::decomposition::check::<D>(case, quick, &refinements, cancel, &mut |label| {
+            progress(label, 1.0)
+        });
+    result.run_time = start.elapsed().as_secs_f64();
+    result
+}
+
+/// A case's result before any level ran: its references, no variants.
+fn empty_result(case: &Case) -> CaseResult {
+    let functional_references = functional_reference(case);
+    let history_reference = case
+        .functionals
+        .first()
+        .filter(|f| f.kind == FunctionalKind::MeanDisplacement)
+        .and_then(|f| functional_references.get(&f.name))
+        .map(|r| r.0);
+    let shape_reference = crate::references::deflection_curve(case, &functional_references, 2.0);
+    CaseResult {
+        name: case.name.clone(),
+        description: case.description.clone(),
+        study: case.study.kind,
+        variants: Vec::new(),
+        gates: Vec::new(),
+        functional_references,
+        profiles: BTreeMap::new(),
+        histories: BTreeMap::new(),
+        history_reference,
+        shapes: BTreeMap::new(),
+        shape_reference,
+        snapshots: BTreeMap::new(),
+        run_time: 0.0,
+        missing_levels: Vec::new(),
+        last_good: Vec::new(),
+        comparison: None,
+        decomposition: Vec::new(),
+    }
+}
+
+/// A level that did not start, with why.
+fn failed_level(refinement: u32, msg: String) -> LevelResult {
+    LevelResult {
+        refinement,
+        h: f64::NAN,
+        dt: f64::NAN,
+        steps: 0,
+        errors: BTreeMap::new(),
+        functionals: BTreeMap::new(),
+        run_time: 0.0,
+        peak_memory: None,
+        size: (0, 0),
+        error: Some(msg),
+        diverged: false,
+        last_good_file: None,
+        interrupted: false,
+        energy: [f64::NAN; 2],
+    }
+}
+
+/// Builds and runs level `r` of `variant`; keeps its plots' data (and a diverged run's last good
+/// state) in `result`. `progress` gets the fraction of the level's end time reached.
+fn run_one_level<const D: usize>(
+    case: &Case,
+    variant: &Variant,
+    r: u32,
+    cancel: &AtomicBool,
+    result: &mut CaseResult,
+    progress: &mut dyn FnMut(f64),
+) -> LevelResult {
+    let scene = match level_scene(case, variant, r) {
+        Err(e) => return failed_level(r, e),
+        Ok(scene) => scene,
+    };
+    let (mut solver, exact) = match (build(variant.solver, &scene), exact_for::<D>(case, &scene)) {
+        (Err(e), _) => return failed_level(r, e.to_string()),
+        (_, Err(e)) => return failed_level(r, format!("reference: {e}")),
+        (Ok(solver), Ok(exact)) => (solver, exact),
+    };
+    let t_end = scene.end_time;
+    let mut cb = |t: f64| progress(t / t_end);
+    let (mut level, extras) = run_level::<D>(
+        case,
+        cancel,
+        solver.as_mut(),
+        exact.as_deref(),
+        &scene,
+        r,
+        &mut cb,
+    );
+    let name = &variant.name;
+    if let Some(file) = keep_extras(result, name, r, &level, extras) {
+        level.last_good_file = Some(file);
+    }
+    level
+}
+
+/// Keeps a level's plot data in `result` under the variant's name (a later, finer level
+/// replaces a coarser one's); returns the file the last good state of a diverged run goes to.
+fn keep_extras(
+    result: &mut CaseResult,
+    name: &str,
+    r: u32,
+    level: &LevelResult,
+    extras: LevelExtras,
+) -> Option<String> {
+    if !extras.profile.is_empty() {
+        result.profiles.insert(name.to_string(), extras.profile);
+    }
+    if !extras.history.is_empty() {
+        result.histories.insert(name.to_string(), extras.history);
+    }
+    if let Some(shape) = extras.shape {
+        result.shapes.insert(name.to_string(), shape);
+    }
+    if !extras.snapshots.is_empty() {
+        result.snapshots.insert(name.to_string(), extras.snapshots);
+    }
+    let state = extras.last_good?;
+    let file = format!("diverged_{name}_x{r}.json");
+    result.last_good.push((
+        file.clone(),
+        serde_json::json!({ "error": level.error, "last_good_state": state }),
+    ));
+    Some(file)
+}
+
+/// Series (h, value) of a measure or functional over the levels that succeeded.
+pub fn series(v: &VariantResult, kind: StudyKind, measure: &str) -> (Vec<f64>, Vec<f64>) {
+    v.levels
+        .iter()
+        .filter(|l| l.error.is_none())
+        .filter_map(|l| {
+            // A time study refines Δt at a fixed mesh: orders are against Δt.
+            let x = match kind {
+                StudyKind::Time => l.dt,
+                StudyKind::Space | StudyKind::Both => l.h,
+            };
+            l.errors
+                .get(measure)
+                .or(l.functionals.get(measure))
+                .map(|e| (x, *e))
+        })
+        .filter(|(_, e)| e.is_finite())
+        .unzip()
+}
