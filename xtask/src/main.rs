@@ -24,168 +24,196 @@ enum ReadmeMode {
 #[derive(Subcommand)]
 enum Command {
     /// Run the verification suite (case files in verification/) and write reports/.
-    Verify {
-        /// The CI-sized suite (fewer levels and cases).
-        #[arg(long)]
-        quick: bool,
-        /// Exit non-zero if any gate fails or did not run, or no case ran, with a table of
-        /// what failed (known failures do not fail it).
-        #[arg(long)]
-        gate: bool,
-        /// Like --gate, and also fail on inconclusive verdicts, known failures and unexpected
-        /// passes.
-        #[arg(long)]
-        strict: bool,
-        /// Run only the case with this name.
-        #[arg(long)]
-        case: Option<String>,
-        /// Output folder.
-        #[arg(long, default_value = "reports")]
-        out: PathBuf,
-        /// Folder with the case files.
-        #[arg(long, default_value = "verification")]
-        cases: PathBuf,
-        /// Solver threads (0: all cores).
-        #[arg(long, default_value_t = 0)]
-        threads: usize,
-        /// No progress bar.
-        #[arg(long)]
-        quiet: bool,
-        /// Run scenes whose memory estimate exceeds the memory available.
-        #[arg(long)]
-        allow_large_memory: bool,
-        /// With --quick over the whole suite: `update` writes the gated orders into README.md,
-        /// `check` fails if the README's table differs from this run.
-        #[arg(long, value_enum)]
-        readme: Option<ReadmeMode>,
-    },
+    Verify(VerifyArgs),
     /// Stability studies (CFL sweep, long runs, large deformation, hard parameters) with stated
     /// pass criteria; reports in reports/stress/.
-    Stress {
-        /// The CI-sized studies.
-        #[arg(long)]
-        quick: bool,
-        /// Exit non-zero if any study's criterion is not met.
-        #[arg(long)]
-        gate: bool,
-        /// Run only this study.
-        #[arg(long)]
-        study: Option<String>,
-        /// Output folder.
-        #[arg(long, default_value = "reports/stress")]
-        out: PathBuf,
-        /// Folder with the base scenes.
-        #[arg(long, default_value = "verification/scenes")]
-        scenes: PathBuf,
-        /// Folder with the case files (some studies start from a case's scene).
-        #[arg(long, default_value = "verification")]
-        cases: PathBuf,
-        /// Solver threads (0: all cores).
-        #[arg(long, default_value_t = 0)]
-        threads: usize,
-        /// No progress lines.
-        #[arg(long)]
-        quiet: bool,
-    },
+    Stress(StressArgs),
     /// Benchmarks: work-precision per case, scaling with size, 1 against N threads, memory per
     /// marker and per cell; reports/bench/bench.json, plots, and a table.
-    Bench {
-        /// CI-sized: the quick suite, scaling up to 256² and 32³.
-        #[arg(long)]
-        quick: bool,
-        /// Threads of the scaling runs and the parallel side of the thread comparison.
-        #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u32).range(1..))]
-        threads: u32,
-        /// Skip the work-precision part (the verification suite run).
-        #[arg(long)]
-        no_suite: bool,
-        /// Output folder.
-        #[arg(long, default_value = "reports/bench")]
-        out: PathBuf,
-        /// Folder with the benchmark scenes (bench_block_<D>d.json).
-        #[arg(long, default_value = "verification/scenes")]
-        scenes: PathBuf,
-        /// Folder with the case files.
-        #[arg(long, default_value = "verification")]
-        cases: PathBuf,
-        /// No progress lines.
-        #[arg(long)]
-        quiet: bool,
-    },
+    Bench(BenchArgs),
     /// Run one scene: progress, the diagnostics table, results as JSON.
-    Run {
-        /// Scene file (JSON).
-        scene: PathBuf,
-        /// Results file (default: reports/runs/<scene name>.json).
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// No progress output.
-        #[arg(long)]
-        quiet: bool,
-        /// Solver threads (0: all cores).
-        #[arg(long, default_value_t = 0)]
-        threads: usize,
-        /// Run even when the memory estimate exceeds the memory available.
-        #[arg(long)]
-        allow_large_memory: bool,
-        /// Also write a VTK time series (cells .vti, markers .vtp, one .pvd each) into this
-        /// folder, at t = 0 and every output interval of the scene.
-        #[arg(long, value_name = "DIR")]
-        vtk: Option<PathBuf>,
-        /// Also write the final state image here: every cell's velocity and every marker's
-        /// state, the same bytes for the same results on any number of MPI ranks.
-        #[arg(long, value_name = "FILE")]
-        state: Option<PathBuf>,
-    },
+    Run(RunArgs),
     /// Strong and weak scaling of distributed runs (mpirun -np 1, 2 of this executable, which
     /// must be built with `--features mpi`) and the communication model: reports/bench/mpi.md.
-    BenchMpi {
-        /// Output folder.
-        #[arg(long, default_value = "reports/bench")]
-        out: PathBuf,
-        /// Folder with the scaling scenes.
-        #[arg(long, default_value = "verification/scenes/distributed/bench")]
-        scenes: PathBuf,
-        /// No progress lines.
-        #[arg(long)]
-        quiet: bool,
-    },
+    BenchMpi(BenchMpiArgs),
     /// Compare two runs of one scene (say one process and `mpirun -np N`): their diagnostics to
     /// a tolerance and, with --states, their state images (bitwise with --bitwise).
-    CompareRuns {
-        /// Results JSON of the first run.
-        a: PathBuf,
-        /// Results JSON of the second run.
-        b: PathBuf,
-        /// The runs' state images (`run --state`), first and second.
-        #[arg(long, num_args = 2, value_names = ["A_STATE", "B_STATE"])]
-        states: Option<Vec<PathBuf>>,
-        /// The state images must be the same bytes.
-        #[arg(long)]
-        bitwise: bool,
-        /// Relative tolerance (to the largest magnitude of each diagnostic, of each image).
-        #[arg(long, default_value_t = 1e-12)]
-        tolerance: f64,
-    },
+    CompareRuns(CompareRunsArgs),
     /// Summarise mpfv-solver's line coverage from an `llvm-cov export` JSON (written by
     /// `scripts/coverage`): per-file lines, the total against the target, the functions that
     /// never ran.
-    LineCoverage {
-        /// The export (cargo llvm-cov --json).
-        export: PathBuf,
-        /// Where the Markdown summary goes.
-        #[arg(long, default_value = "docs/solver_coverage.md")]
-        out: PathBuf,
-        /// Target fraction of lines executed.
-        #[arg(long, default_value_t = 0.9)]
-        target: f64,
-        /// Exit non-zero when the target is not met.
-        #[arg(long)]
-        gate: bool,
-        /// The commit the export measured (named in the summary).
-        #[arg(long)]
-        commit: Option<String>,
-    },
+    LineCoverage(LineCoverageArgs),
+}
+
+/// Arguments of `verify`.
+#[derive(clap::Args)]
+struct VerifyArgs {
+    /// The CI-sized suite (fewer levels and cases).
+    #[arg(long)]
+    quick: bool,
+    /// Exit non-zero if any gate fails or did not run, or no case ran, with a table of
+    /// what failed (known failures do not fail it).
+    #[arg(long)]
+    gate: bool,
+    /// Like --gate, and also fail on inconclusive verdicts, known failures and unexpected
+    /// passes.
+    #[arg(long)]
+    strict: bool,
+    /// Run only the case with this name.
+    #[arg(long)]
+    case: Option<String>,
+    /// Output folder.
+    #[arg(long, default_value = "reports")]
+    out: PathBuf,
+    /// Folder with the case files.
+    #[arg(long, default_value = "verification")]
+    cases: PathBuf,
+    /// Solver threads (0: all cores).
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+    /// Run scenes whose memory estimate exceeds the memory available.
+    #[arg(long)]
+    allow_large_memory: bool,
+    /// With --quick over the whole suite: `update` writes the gated orders into README.md,
+    /// `check` fails if the README's table differs from this run.
+    #[arg(long, value_enum)]
+    readme: Option<ReadmeMode>,
+}
+
+/// Arguments of `stress`.
+#[derive(clap::Args)]
+struct StressArgs {
+    /// The CI-sized studies.
+    #[arg(long)]
+    quick: bool,
+    /// Exit non-zero if any study's criterion is not met.
+    #[arg(long)]
+    gate: bool,
+    /// Run only this study.
+    #[arg(long)]
+    study: Option<String>,
+    /// Output folder.
+    #[arg(long, default_value = "reports/stress")]
+    out: PathBuf,
+    /// Folder with the base scenes.
+    #[arg(long, default_value = "verification/scenes")]
+    scenes: PathBuf,
+    /// Folder with the case files (some studies start from a case's scene).
+    #[arg(long, default_value = "verification")]
+    cases: PathBuf,
+    /// Solver threads (0: all cores).
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
+    /// No progress lines.
+    #[arg(long)]
+    quiet: bool,
+}
+
+/// Arguments of `bench`.
+#[derive(clap::Args)]
+struct BenchArgs {
+    /// CI-sized: the quick suite, scaling up to 256² and 32³.
+    #[arg(long)]
+    quick: bool,
+    /// Threads of the scaling runs and the parallel side of the thread comparison.
+    #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u32).range(1..))]
+    threads: u32,
+    /// Skip the work-precision part (the verification suite run).
+    #[arg(long)]
+    no_suite: bool,
+    /// Output folder.
+    #[arg(long, default_value = "reports/bench")]
+    out: PathBuf,
+    /// Folder with the benchmark scenes (bench_block_<D>d.json).
+    #[arg(long, default_value = "verification/scenes")]
+    scenes: PathBuf,
+    /// Folder with the case files.
+    #[arg(long, default_value = "verification")]
+    cases: PathBuf,
+    /// No progress lines.
+    #[arg(long)]
+    quiet: bool,
+}
+
+/// Arguments of `run`.
+#[derive(clap::Args)]
+struct RunArgs {
+    /// Scene file (JSON).
+    scene: PathBuf,
+    /// Results file (default: reports/runs/<scene name>.json).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// No progress output.
+    #[arg(long)]
+    quiet: bool,
+    /// Solver threads (0: all cores).
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
+    /// Run even when the memory estimate exceeds the memory available.
+    #[arg(long)]
+    allow_large_memory: bool,
+    /// Also write a VTK time series (cells .vti, markers .vtp, one .pvd each) into this
+    /// folder, at t = 0 and every output interval of the scene.
+    #[arg(long, value_name = "DIR")]
+    vtk: Option<PathBuf>,
+    /// Also write the final state image here: every cell's velocity and every marker's
+    /// state, the same bytes for the same results on any number of MPI ranks.
+    #[arg(long, value_name = "FILE")]
+    state: Option<PathBuf>,
+}
+
+/// Arguments of `bench-mpi`.
+#[derive(clap::Args)]
+struct BenchMpiArgs {
+    /// Output folder.
+    #[arg(long, default_value = "reports/bench")]
+    out: PathBuf,
+    /// Folder with the scaling scenes.
+    #[arg(long, default_value = "verification/scenes/distributed/bench")]
+    scenes: PathBuf,
+    /// No progress lines.
+    #[arg(long)]
+    quiet: bool,
+}
+
+/// Arguments of `compare-runs`.
+#[derive(clap::Args)]
+struct CompareRunsArgs {
+    /// Results JSON of the first run.
+    a: PathBuf,
+    /// Results JSON of the second run.
+    b: PathBuf,
+    /// The runs' state images (`run --state`), first and second.
+    #[arg(long, num_args = 2, value_names = ["A_STATE", "B_STATE"])]
+    states: Option<Vec<PathBuf>>,
+    /// The state images must be the same bytes.
+    #[arg(long)]
+    bitwise: bool,
+    /// Relative tolerance (to the largest magnitude of each diagnostic, of each image).
+    #[arg(long, default_value_t = 1e-12)]
+    tolerance: f64,
+}
+
+/// Arguments of `line-coverage`.
+#[derive(clap::Args)]
+struct LineCoverageArgs {
+    /// The export (cargo llvm-cov --json).
+    export: PathBuf,
+    /// Where the Markdown summary goes.
+    #[arg(long, default_value = "docs/solver_coverage.md")]
+    out: PathBuf,
+    /// Target fraction of lines executed.
+    #[arg(long, default_value_t = 0.9)]
+    target: f64,
+    /// Exit non-zero when the target is not met.
+    #[arg(long)]
+    gate: bool,
+    /// The commit the export measured (named in the summary).
+    #[arg(long)]
+    commit: Option<String>,
 }
 
 /// A flag set by the first Ctrl-C (the run stops within a step and writes what it has); a
@@ -217,294 +245,325 @@ fn main() -> ExitCode {
 }
 
 fn real_main() -> Result<ExitCode> {
-    let cli = Cli::parse();
-    match cli.command {
-        Command::Verify {
-            quick,
-            gate,
-            strict,
-            case,
-            out,
-            cases,
-            threads: n,
-            quiet,
-            allow_large_memory,
-            readme,
-        } => {
-            mpfv_verify::allow_large_memory(allow_large_memory);
-            if readme.is_some() && (!quick || case.is_some()) {
-                anyhow::bail!("--readme needs --quick over the whole suite (no --case): the README table is the quick suite's");
-            }
-            let cases_dir = cases.clone();
-            let opts = mpfv_verify::SuiteOptions {
-                cases_dir: cases,
-                out_dir: out.clone(),
-                quick,
-                case,
-                threads: n,
-                progress: !quiet,
-                cancel: Some(interrupt_flag()),
-            };
-            let summary = mpfv_verify::run_suite(&opts).map_err(anyhow::Error::msg)?;
-            if summary.interrupted {
-                println!("{}", mpfv_verify::report::index_table_text(&summary));
-                eprintln!(
-                    "interrupted: every finished level is in {}/; not finished: {}",
-                    out.display(),
-                    if summary.missing.is_empty() {
-                        "-".to_string()
-                    } else {
-                        summary.missing.join(", ")
-                    }
-                );
-                return Ok(ExitCode::from(130));
-            }
-            println!("{}", mpfv_verify::report::index_table_text(&summary));
-            println!(
-                "reports written to {}/index.md and {}/index.html",
-                out.display(),
-                out.display()
-            );
-            if let Some(mode) = readme {
-                let all = mpfv_verify::load_cases(&cases_dir).map_err(anyhow::Error::msg)?;
-                let table = mpfv_verify::readme::orders_table(&summary, &all);
-                let path = std::path::Path::new("README.md");
-                match mode {
-                    ReadmeMode::Update => {
-                        let changed = mpfv_verify::readme::update(path, &table)
-                            .map_err(anyhow::Error::msg)?;
-                        println!(
-                            "README.md table {}",
-                            if changed { "updated" } else { "unchanged" }
-                        );
-                    }
-                    ReadmeMode::Check => {
-                        mpfv_verify::readme::check(path, &table).map_err(anyhow::Error::msg)?;
-                        println!("README.md table is current");
-                    }
-                }
-            }
-            let known = mpfv_verify::report::known_failures(&summary);
-            if !known.is_empty() {
-                println!(
-                    "\n{} known failure(s) (fail --strict, not --gate):",
-                    known.len()
-                );
-                for k in &known {
-                    println!("  {k}");
-                }
-            }
-            let failed = mpfv_verify::report::gate_failures(&summary, strict);
-            if (gate || strict) && !failed.is_empty() {
-                eprintln!(
-                    "\n{} gate(s) failed{}:",
-                    failed.len(),
-                    if strict { " (--strict)" } else { "" }
-                );
-                for f in &failed {
-                    eprintln!("  {f}");
-                }
-                return Ok(ExitCode::FAILURE);
-            }
-            Ok(ExitCode::SUCCESS)
-        }
-        Command::Stress {
-            quick,
-            gate,
-            study,
-            out,
-            scenes,
-            cases,
-            threads: n,
-            quiet,
-        } => {
-            let opts = mpfv_verify::stress::StressOptions {
-                scenes_dir: scenes,
-                cases_dir: cases,
-                out_dir: out.clone(),
-                quick,
-                study,
-                threads: n,
-                progress: !quiet,
-                cancel: Some(interrupt_flag()),
-            };
-            let summary = mpfv_verify::stress::run_stress(&opts).map_err(anyhow::Error::msg)?;
-            for (name, passed, open, wall) in &summary.studies {
-                println!(
-                    "{name:<20} {:<5} {wall:7.1} s{}",
-                    if *passed { "pass" } else { "FAIL" },
-                    if *open > 0 {
-                        format!("  ({open} open target(s) not met, reported, not gated)")
-                    } else {
-                        String::new()
-                    }
-                );
-            }
-            println!("reports written to {}/index.md", out.display());
-            let failed = mpfv_verify::stress::failures(&summary);
-            if !failed.is_empty() {
-                eprintln!("\n{} stress stud(ies) not passing:", failed.len());
-                for f in &failed {
-                    eprintln!("  {f}");
-                }
-                if gate {
-                    return Ok(ExitCode::FAILURE);
-                }
-            }
-            Ok(ExitCode::SUCCESS)
-        }
-        Command::Bench {
-            quick,
-            threads,
-            no_suite,
-            out,
-            scenes,
-            cases,
-            quiet,
-        } => {
-            let opts = mpfv_verify::bench::BenchOptions {
-                scenes_dir: scenes,
-                cases_dir: cases,
-                out_dir: out.clone(),
-                quick,
-                threads: threads as usize,
-                no_suite,
-                progress: !quiet,
-                cancel: Some(interrupt_flag()),
-            };
-            let report = mpfv_verify::bench::run_bench(&opts).map_err(anyhow::Error::msg)?;
-            println!("{}", mpfv_verify::bench::table(&report));
-            println!("results written to {}/bench.json", out.display());
-            if report.interrupted {
-                eprintln!("interrupted: the results are partial");
-                return Ok(ExitCode::from(130));
-            }
-            Ok(ExitCode::SUCCESS)
-        }
-        Command::Run {
-            scene,
-            out,
-            quiet,
-            threads: n,
-            allow_large_memory,
-            vtk,
-            state,
-        } => {
-            mpfv_verify::allow_large_memory(allow_large_memory);
-            let out = out.unwrap_or_else(|| {
-                let stem = scene
-                    .file_stem()
-                    .map(|s| s.to_string_lossy().to_string())
-                    .unwrap_or_else(|| "run".into());
-                PathBuf::from("reports")
-                    .join("runs")
-                    .join(format!("{stem}.json"))
-            });
-            let cancel = interrupt_flag();
-            let opts = mpfv_verify::run::RunOptions {
-                quiet,
-                vtk: vtk.as_deref(),
-                state: state.as_deref(),
-                cancel: Some(&cancel),
-            };
-            let pool = mpfv_verify::pool(n).map_err(anyhow::Error::msg)?;
-            let ranks = mpfv_verify::run::mpirun_ranks();
-            #[cfg(feature = "mpi")]
-            if ranks.is_some() {
-                pool.install(|| mpfv_verify::run::run_scene_mpi(&scene, &out, &opts))
-                    .map_err(anyhow::Error::msg)?;
-                return Ok(ExitCode::SUCCESS);
-            }
-            if !cfg!(feature = "mpi") && ranks.is_some_and(|r| r > 1) {
-                anyhow::bail!(
-                    "started by mpirun on {} ranks, but this binary was built without MPI: \
-                     build it with `cargo build --release -p xtask --features mpi` (needs an MPI \
-                     library; `scripts/mpi-check` installs Open MPI)",
-                    ranks.unwrap_or(0)
-                );
-            }
-            let result = pool
-                .install(|| mpfv_verify::run::run_scene(&scene, &out, &opts))
-                .map_err(anyhow::Error::msg)?;
-            if result.interrupted {
-                eprintln!(
-                    "interrupted at t = {:.4e} s after step {}: the results up to then are in {}",
-                    result.diagnostics.last().map(|d| d.time).unwrap_or(0.0),
-                    result.steps,
-                    out.display()
-                );
-                return Ok(ExitCode::from(130));
-            }
-            Ok(ExitCode::SUCCESS)
-        }
-        Command::BenchMpi { out, scenes, quiet } => {
-            if !cfg!(feature = "mpi") {
-                anyhow::bail!(
-                    "bench-mpi runs this executable under mpirun: build it with `cargo build \
-                     --release -p xtask --features mpi` and run target/release/xtask bench-mpi"
-                );
-            }
-            let opts = mpfv_verify::bench_mpi::MpiBenchOptions {
-                scenes_dir: scenes,
-                out_dir: out.clone(),
-                exe: std::env::current_exe()?,
-                progress: !quiet,
-            };
-            let (_, md) =
-                mpfv_verify::bench_mpi::run_mpi_bench(&opts).map_err(anyhow::Error::msg)?;
-            println!("{md}");
-            println!("written to {}/mpi.md", out.display());
-            Ok(ExitCode::SUCCESS)
-        }
-        Command::CompareRuns {
-            a,
-            b,
-            states,
-            bitwise,
-            tolerance,
-        } => {
-            if tolerance.is_nan() || tolerance < 0.0 {
-                anyhow::bail!("--tolerance {tolerance}: must be a number >= 0");
-            }
-            let states = states.as_ref().map(|s| (s[0].as_path(), s[1].as_path()));
-            let found = mpfv_verify::run::compare_runs(&a, &b, states, tolerance, bitwise)
-                .map_err(anyhow::Error::msg)?;
-            println!("{}", found);
-            Ok(ExitCode::SUCCESS)
-        }
-        Command::LineCoverage {
-            export,
-            out,
-            target,
-            gate,
-            commit,
-        } => {
-            if !(0.0..=1.0).contains(&target) {
-                anyhow::bail!("--target {target}: must be a fraction in [0, 1]");
-            }
-            let (c, _) = mpfv_verify::line_coverage::summarize_solver_file(
-                &export,
-                &out,
-                target,
-                commit.as_deref(),
-            )
-            .map_err(anyhow::Error::msg)?;
-            let met = c.fraction() >= target;
-            println!(
-                "mpfv-solver line coverage by the quick gate: {:.1}% ({} of {} lines; target {:.0}%: {}); {} functions never ran; written to {}",
-                100.0 * c.fraction(),
-                c.covered(),
-                c.lines(),
-                100.0 * target,
-                if met { "met" } else { "NOT met" },
-                c.unrun.len(),
-                out.display()
-            );
-            Ok(if gate && !met {
-                ExitCode::FAILURE
+    match Cli::parse().command {
+        Command::Verify(args) => verify(args),
+        Command::Stress(args) => stress(args),
+        Command::Bench(args) => bench(args),
+        Command::Run(args) => run(args),
+        Command::BenchMpi(args) => bench_mpi(args),
+        Command::CompareRuns(args) => compare_runs(args),
+        Command::LineCoverage(args) => line_coverage(args),
+    }
+}
+
+/// `cargo xtask verify`.
+fn verify(args: VerifyArgs) -> Result<ExitCode> {
+    let VerifyArgs {
+        quick,
+        gate,
+        strict,
+        case,
+        out,
+        cases,
+        threads: n,
+        quiet,
+        allow_large_memory,
+        readme,
+    } = args;
+    mpfv_verify::allow_large_memory(allow_large_memory);
+    if readme.is_some() && (!quick || case.is_some()) {
+        anyhow::bail!("--readme needs --quick over the whole suite (no --case): the README table is the quick suite's");
+    }
+    let cases_dir = cases.clone();
+    let opts = mpfv_verify::SuiteOptions {
+        cases_dir: cases,
+        out_dir: out.clone(),
+        quick,
+        case,
+        threads: n,
+        progress: !quiet,
+        cancel: Some(interrupt_flag()),
+    };
+    let summary = mpfv_verify::run_suite(&opts).map_err(anyhow::Error::msg)?;
+    if summary.interrupted {
+        println!("{}", mpfv_verify::report::index_table_text(&summary));
+        eprintln!(
+            "interrupted: every finished level is in {}/; not finished: {}",
+            out.display(),
+            if summary.missing.is_empty() {
+                "-".to_string()
             } else {
-                ExitCode::SUCCESS
-            })
+                summary.missing.join(", ")
+            }
+        );
+        return Ok(ExitCode::from(130));
+    }
+    println!("{}", mpfv_verify::report::index_table_text(&summary));
+    println!(
+        "reports written to {}/index.md and {}/index.html",
+        out.display(),
+        out.display()
+    );
+    if let Some(mode) = readme {
+        readme_table(mode, &summary, &cases_dir)?;
+    }
+    let known = mpfv_verify::report::known_failures(&summary);
+    if !known.is_empty() {
+        println!(
+            "\n{} known failure(s) (fail --strict, not --gate):",
+            known.len()
+        );
+        for k in &known {
+            println!("  {k}");
         }
     }
+    let failed = mpfv_verify::report::gate_failures(&summary, strict);
+    if (gate || strict) && !failed.is_empty() {
+        eprintln!(
+            "\n{} gate(s) failed{}:",
+            failed.len(),
+            if strict { " (--strict)" } else { "" }
+        );
+        for f in &failed {
+            eprintln!("  {f}");
+        }
+        return Ok(ExitCode::FAILURE);
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `--readme`: writes the quick suite's gated orders into README.md, or checks them.
+fn readme_table(
+    mode: ReadmeMode,
+    summary: &mpfv_verify::report::Summary,
+    cases_dir: &std::path::Path,
+) -> Result<()> {
+    let all = mpfv_verify::load_cases(cases_dir).map_err(anyhow::Error::msg)?;
+    let table = mpfv_verify::readme::orders_table(summary, &all);
+    let path = std::path::Path::new("README.md");
+    match mode {
+        ReadmeMode::Update => {
+            let changed = mpfv_verify::readme::update(path, &table).map_err(anyhow::Error::msg)?;
+            println!(
+                "README.md table {}",
+                if changed { "updated" } else { "unchanged" }
+            );
+        }
+        ReadmeMode::Check => {
+            mpfv_verify::readme::check(path, &table).map_err(anyhow::Error::msg)?;
+            println!("README.md table is current");
+        }
+    }
+    Ok(())
+}
+
+/// `cargo xtask stress`.
+fn stress(args: StressArgs) -> Result<ExitCode> {
+    let StressArgs {
+        quick,
+        gate,
+        study,
+        out,
+        scenes,
+        cases,
+        threads: n,
+        quiet,
+    } = args;
+    let opts = mpfv_verify::stress::StressOptions {
+        scenes_dir: scenes,
+        cases_dir: cases,
+        out_dir: out.clone(),
+        quick,
+        study,
+        threads: n,
+        progress: !quiet,
+        cancel: Some(interrupt_flag()),
+    };
+    let summary = mpfv_verify::stress::run_stress(&opts).map_err(anyhow::Error::msg)?;
+    for (name, passed, open, wall) in &summary.studies {
+        println!(
+            "{name:<20} {:<5} {wall:7.1} s{}",
+            if *passed { "pass" } else { "FAIL" },
+            if *open > 0 {
+                format!("  ({open} open target(s) not met, reported, not gated)")
+            } else {
+                String::new()
+            }
+        );
+    }
+    println!("reports written to {}/index.md", out.display());
+    let failed = mpfv_verify::stress::failures(&summary);
+    if !failed.is_empty() {
+        eprintln!("\n{} stress stud(ies) not passing:", failed.len());
+        for f in &failed {
+            eprintln!("  {f}");
+        }
+        if gate {
+            return Ok(ExitCode::FAILURE);
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `cargo xtask bench`.
+fn bench(args: BenchArgs) -> Result<ExitCode> {
+    let BenchArgs {
+        quick,
+        threads,
+        no_suite,
+        out,
+        scenes,
+        cases,
+        quiet,
+    } = args;
+    let opts = mpfv_verify::bench::BenchOptions {
+        scenes_dir: scenes,
+        cases_dir: cases,
+        out_dir: out.clone(),
+        quick,
+        threads: threads as usize,
+        no_suite,
+        progress: !quiet,
+        cancel: Some(interrupt_flag()),
+    };
+    let report = mpfv_verify::bench::run_bench(&opts).map_err(anyhow::Error::msg)?;
+    println!("{}", mpfv_verify::bench::table(&report));
+    println!("results written to {}/bench.json", out.display());
+    if report.interrupted {
+        eprintln!("interrupted: the results are partial");
+        return Ok(ExitCode::from(130));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `cargo xtask run`.
+fn run(args: RunArgs) -> Result<ExitCode> {
+    let RunArgs {
+        scene,
+        out,
+        quiet,
+        threads: n,
+        allow_large_memory,
+        vtk,
+        state,
+    } = args;
+    mpfv_verify::allow_large_memory(allow_large_memory);
+    let out = out.unwrap_or_else(|| {
+        let stem = scene
+            .file_stem()
+            .map(|s| s.to_string_lossy().to_string())
+            .unwrap_or_else(|| "run".into());
+        PathBuf::from("reports")
+            .join("runs")
+            .join(format!("{stem}.json"))
+    });
+    let cancel = interrupt_flag();
+    let opts = mpfv_verify::run::RunOptions {
+        quiet,
+        vtk: vtk.as_deref(),
+        state: state.as_deref(),
+        cancel: Some(&cancel),
+    };
+    let pool = mpfv_verify::pool(n).map_err(anyhow::Error::msg)?;
+    let ranks = mpfv_verify::run::mpirun_ranks();
+    #[cfg(feature = "mpi")]
+    if ranks.is_some() {
+        pool.install(|| mpfv_verify::run::run_scene_mpi(&scene, &out, &opts))
+            .map_err(anyhow::Error::msg)?;
+        return Ok(ExitCode::SUCCESS);
+    }
+    if !cfg!(feature = "mpi") && ranks.is_some_and(|r| r > 1) {
+        anyhow::bail!(
+            "started by mpirun on {} ranks, but this binary was built without MPI: \
+             build it with `cargo build --release -p xtask --features mpi` (needs an MPI \
+             library; `scripts/mpi-check` installs Open MPI)",
+            ranks.unwrap_or(0)
+        );
+    }
+    let result = pool
+        .install(|| mpfv_verify::run::run_scene(&scene, &out, &opts))
+        .map_err(anyhow::Error::msg)?;
+    if result.interrupted {
+        eprintln!(
+            "interrupted at t = {:.4e} s after step {}: the results up to then are in {}",
+            result.diagnostics.last().map(|d| d.time).unwrap_or(0.0),
+            result.steps,
+            out.display()
+        );
+        return Ok(ExitCode::from(130));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `cargo xtask bench-mpi`.
+fn bench_mpi(args: BenchMpiArgs) -> Result<ExitCode> {
+    let BenchMpiArgs { out, scenes, quiet } = args;
+    if !cfg!(feature = "mpi") {
+        anyhow::bail!(
+            "bench-mpi runs this executable under mpirun: build it with `cargo build \
+             --release -p xtask --features mpi` and run target/release/xtask bench-mpi"
+        );
+    }
+    let opts = mpfv_verify::bench_mpi::MpiBenchOptions {
+        scenes_dir: scenes,
+        out_dir: out.clone(),
+        exe: std::env::current_exe()?,
+        progress: !quiet,
+    };
+    let (_, md) = mpfv_verify::bench_mpi::run_mpi_bench(&opts).map_err(anyhow::Error::msg)?;
+    println!("{md}");
+    println!("written to {}/mpi.md", out.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `cargo xtask compare-runs`.
+fn compare_runs(args: CompareRunsArgs) -> Result<ExitCode> {
+    let CompareRunsArgs {
+        a,
+        b,
+        states,
+        bitwise,
+        tolerance,
+    } = args;
+    if tolerance.is_nan() || tolerance < 0.0 {
+        anyhow::bail!("--tolerance {tolerance}: must be a number >= 0");
+    }
+    let states = states.as_ref().map(|s| (s[0].as_path(), s[1].as_path()));
+    let found = mpfv_verify::run::compare_runs(&a, &b, states, tolerance, bitwise)
+        .map_err(anyhow::Error::msg)?;
+    println!("{}", found);
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `cargo xtask line-coverage`.
+fn line_coverage(args: LineCoverageArgs) -> Result<ExitCode> {
+    let LineCoverageArgs {
+        export,
+        out,
+        target,
+        gate,
+        commit,
+    } = args;
+    if !(0.0..=1.0).contains(&target) {
+        anyhow::bail!("--target {target}: must be a fraction in [0, 1]");
+    }
+    let (c, _) =
+        mpfv_verify::line_coverage::summarize_solver_file(&export, &out, target, commit.as_deref())
+            .map_err(anyhow::Error::msg)?;
+    let met = c.fraction() >= target;
+    println!(
+        "mpfv-solver line coverage by the quick gate: {:.1}% ({} of {} lines; target {:.0}%: {}); {} functions never ran; written to {}",
+        100.0 * c.fraction(),
+        c.covered(),
+        c.lines(),
+        100.0 * target,
+        if met { "met" } else { "NOT met" },
+        c.unrun.len(),
+        out.display()
+    );
+    Ok(if gate && !met {
+        ExitCode::FAILURE
+    } else {
+        ExitCode::SUCCESS
+    })
 }

@@ -206,12 +206,14 @@ fn check_gate_policy(i: usize, g: &Gate) -> Result<(), Fault> {
                 format!("{t} is not in (0, expected_order = {})", g.expected_order),
             ))
         }
-        (Some(_), None) => return Err(fault(
-            path("tolerance_reason"),
-            format!(
+        (Some(_), None) => {
+            return Err(fault(
+                path("tolerance_reason"),
+                format!(
                 "missing: a tolerance other than the suite's {ORDER_TOLERANCE} needs its reason"
             ),
-        )),
+            ))
+        }
         (None, Some(_)) => {
             return Err(fault(path("tolerance_reason"), "given without a tolerance"))
         }
