@@ -27,7 +27,7 @@ use std::time::Instant;
 use mpfv_solver::{AnySimulation, MemoryUse, NoFields, Scene};
 use serde::Serialize;
 
-use crate::report::{to_json, write_atomic};
+use crate::files::{to_json, write_atomic};
 
 /// Options of `cargo xtask bench`.
 #[derive(Clone, Debug)]

@@ -28,7 +28,7 @@ use std::process::Command;
 use mpfv_solver::distributed::{cell_values, halo_depth, marker_values};
 use serde::Serialize;
 
-use crate::report::{to_json, write_atomic};
+use crate::files::{to_json, write_atomic};
 use crate::run::load_scene;
 
 /// What `bench-mpi` runs and where it writes.

@@ -28,11 +28,11 @@ pub const SPEED_ERRORS_BELOW: f64 = 1e-3;
 pub const ENERGY_GROWTH_TOL: f64 = 0.01;
 
 /// The von Neumann prediction of the largest stable C for a scene
-/// ([`crate::stress::von_neumann`]): the linearised AB2 step with central stress differences and
+/// ([`crate::von_neumann`]): the linearised AB2 step with central stress differences and
 /// the Rusanov damping of the scene's speed option, P and S branches in 2D. None where the
 /// analysis does not apply (3D, the `verlet` integrator).
 pub fn von_neumann_prediction(scene: &mpfv_solver::Scene) -> Option<f64> {
-    use crate::stress::von_neumann::{max_stable_courant, Operator};
+    use crate::von_neumann::{max_stable_courant, Operator};
     use mpfv_solver::scene::{RusanovSpeed, TimeIntegrator};
     if scene.dimension > 2 || scene.scheme.time_integrator != TimeIntegrator::Ab2 {
         return None;

@@ -14,8 +14,8 @@ use mpfv_solver::MaterialModel;
 use serde::de::DeserializeOwned;
 use serde::Serialize;
 
+use crate::case::level_scene;
 use crate::case::Case;
-use crate::study::level_scene;
 
 /// One cell of the matrix.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize)]

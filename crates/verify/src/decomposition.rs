@@ -17,8 +17,7 @@
 use mpfv_solver::distributed::{self, state_image, Decomposition};
 use mpfv_solver::scene::Face;
 use mpfv_solver::{Scene, Simulation, ValidScene};
-use serde::{Deserialize, Serialize};
-use std::collections::BTreeMap;
+use serde::Serialize;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
@@ -32,23 +31,7 @@ pub const SUM_TOLERANCE: f64 = 1e-12;
 /// A cut periodic axis: rounding, amplified like a one-ulp change of the initial state.
 pub const PERIODIC_TOLERANCE: f64 = 1e-10;
 
-/// The case file's `decomposition`: the rank counts to check.
-#[derive(Clone, Debug, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct DecompositionSpec {
-    /// Rank counts, each from 2 to [`MAX_RANKS`].
-    pub ranks: Vec<usize>,
-    /// The variants to check (default: every variant of the marker scheme).
-    #[serde(default)]
-    pub variants: Option<Vec<String>>,
-    /// Variants whose distributed runs are known not to agree today, each with its reason:
-    /// their rows are known failures (they fail `--strict`, not `--gate`).
-    #[serde(default)]
-    pub known_failures: BTreeMap<String, String>,
-}
-
-/// Most ranks a check may ask for (threads of one process).
-pub const MAX_RANKS: usize = 8;
+pub use crate::case::{DecompositionSpec, MAX_RANKS};
 
 /// One variant on one rank count against the single process.
 #[derive(Clone, Debug, Serialize)]
@@ -96,7 +79,7 @@ pub fn level_for<const D: usize>(
 ) -> Result<(u32, ValidScene<D>, Decomposition<D>), String> {
     let mut last = String::from("no level");
     for &r in refinements {
-        let scene: Scene = crate::study::level_scene(case, variant, r)?;
+        let scene: Scene = crate::case::level_scene(case, variant, r)?;
         let valid = scene
             .validate::<D>(&AnalyticFields)
             .map_err(|e| format!("variant {}: {e}", variant.name))?;
@@ -394,7 +377,7 @@ mod tests {
         .expect("case file");
         let mut j: serde_json::Value = serde_json::from_str(&text).expect("JSON");
         j["decomposition"] = spec;
-        Case::from_json("wall_impact_1d.json", &j.to_string()).map_err(|e| e.to_string())
+        crate::load_case("wall_impact_1d.json", &j.to_string()).map_err(|e| e.to_string())
     }
 
     #[test]

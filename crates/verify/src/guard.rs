@@ -13,7 +13,7 @@ use std::path::Path;
 use mpfv_solver::{with_sim, AnySimulation, Progress, SolverError};
 use serde_json::{json, Value};
 
-use crate::report::{to_json, write_atomic};
+use crate::files::{to_json, write_atomic};
 
 /// Steps between copies.
 pub const CHECKPOINT_EVERY: u64 = 64;

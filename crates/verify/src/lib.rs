@@ -13,6 +13,7 @@ pub mod compare;
 pub mod coverage;
 pub mod decomposition;
 pub mod fields;
+pub mod files;
 pub mod guard;
 pub mod line_coverage;
 pub mod oscillation;
@@ -25,6 +26,7 @@ pub mod scene_checks;
 pub mod solver;
 pub mod stress;
 pub mod study;
+pub mod von_neumann;
 pub mod vtk;
 
 use std::path::{Path, PathBuf};
@@ -86,9 +88,25 @@ pub fn load_cases(dir: &Path) -> Result<Vec<Case>, CaseError> {
                     .unwrap_or(&e)
                     .to_string(),
             })?;
-            Case::from_json(&f.display().to_string(), &text)
+            load_case(&f.display().to_string(), &text)
         })
         .collect()
+}
+
+/// Reads a case file's text and checks all of it: the file on its own terms
+/// ([`Case::from_json`]), then that the template and every variant's coarsest scene build, that
+/// field measures have an exact reference ([`solver::check_case_scenes`]) and that the
+/// decomposition check finds its levels ([`decomposition::validate`]).
+pub fn load_case(file: &str, text: &str) -> Result<Case, CaseError> {
+    let case = Case::from_json(file, text)?;
+    solver::check_case_scenes(&case)
+        .and_then(|_| decomposition::validate(&case))
+        .map_err(|(path, message)| CaseError {
+            file: file.into(),
+            path,
+            message,
+        })?;
+    Ok(case)
 }
 
 /// Lets scenes through whose memory estimate exceeds the memory available (see

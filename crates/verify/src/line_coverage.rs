@@ -280,7 +280,7 @@ pub fn summarize_solver_file(
     if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| format!("creating {}: {e}", dir.display()))?;
     }
-    crate::report::write_atomic(out, md.as_bytes())
+    crate::files::write_atomic(out, md.as_bytes())
         .map_err(|e| format!("writing {}: {e}", out.display()))?;
     Ok((c, md))
 }

@@ -11,7 +11,6 @@ use plotters::prelude::*;
 use plotters::style::FontStyle;
 
 use crate::case::StudyKind;
-use crate::report::measure_series;
 use crate::study::CaseResult;
 
 static FONT: Once = Once::new();
@@ -23,12 +22,12 @@ const SIZE: (u32, u32) = (800, 560);
 /// different types, so a closure cannot serve both).
 macro_rules! svg_and_png {
     ($dir:expr, $stem:expr, |$root:ident| $draw:expr) => {{
-        crate::report::write_via_temp(&$dir.join(concat!($stem, ".svg")), |path| {
+        crate::files::write_via_temp(&$dir.join(concat!($stem, ".svg")), |path| {
             let $root = SVGBackend::new(path, SIZE).into_drawing_area();
             $draw?;
             Ok::<(), Box<dyn Error>>(())
         })?;
-        crate::report::write_via_temp(&$dir.join(concat!($stem, ".png")), |path| {
+        crate::files::write_via_temp(&$dir.join(concat!($stem, ".png")), |path| {
             let $root = BitMapBackend::new(path, SIZE).into_drawing_area();
             $draw?;
             Ok::<(), Box<dyn Error>>(())
@@ -523,7 +522,7 @@ pub fn work_series(c: &CaseResult) -> Option<(String, String, Vec<(String, Vec<(
         .iter()
         .enumerate()
         .map(|(i, v)| {
-            let (_, e) = measure_series(c, i, &measure);
+            let (_, e) = c.measure_series(i, &measure);
             let t: Vec<f64> = v
                 .levels
                 .iter()
@@ -566,7 +565,7 @@ pub fn case_plots(dir: &Path, c: &CaseResult) -> Result<(), Box<dyn Error>> {
     };
     let conv: Vec<Series> = (0..c.variants.len())
         .map(|i| {
-            let (h, e) = measure_series(c, i, &measure);
+            let (h, e) = c.measure_series(i, &measure);
             Series::solid(
                 c.variants[i].name.clone(),
                 h.into_iter().zip(e).map(|(h, e)| (h, rel(e))).collect(),
@@ -695,7 +694,7 @@ fn comparison_plots(
             None => v,
         };
         for (j, v) in [p, i].into_iter().enumerate() {
-            let (h, e) = measure_series(c, v, &m.measure);
+            let (h, e) = c.measure_series(v, &m.measure);
             let label = format!("{} {}", c.variants[v].name, m.measure);
             let series = |points| Series {
                 label: label.clone(),
@@ -865,10 +864,10 @@ where
 pub fn xy_plot(dir: &Path, stem: &str, plot: &XyPlot) -> Result<(), Box<dyn Error>> {
     register_font();
     std::fs::create_dir_all(dir)?;
-    crate::report::write_via_temp(&dir.join(format!("{stem}.svg")), |p| {
+    crate::files::write_via_temp(&dir.join(format!("{stem}.svg")), |p| {
         xy_draw(SVGBackend::new(p, SIZE).into_drawing_area(), plot)
     })?;
-    crate::report::write_via_temp(&dir.join(format!("{stem}.png")), |p| {
+    crate::files::write_via_temp(&dir.join(format!("{stem}.png")), |p| {
         xy_draw(BitMapBackend::new(p, SIZE).into_drawing_area(), plot)
     })
 }
@@ -889,7 +888,7 @@ pub fn loglog_plot(
         .iter()
         .map(|(label, points)| Series::solid(label.clone(), points.clone()))
         .collect();
-    crate::report::write_via_temp(&dir.join(format!("{stem}.svg")), |p| {
+    crate::files::write_via_temp(&dir.join(format!("{stem}.svg")), |p| {
         loglog(
             SVGBackend::new(p, SIZE).into_drawing_area(),
             title,
@@ -899,7 +898,7 @@ pub fn loglog_plot(
             false,
         )
     })?;
-    crate::report::write_via_temp(&dir.join(format!("{stem}.png")), |p| {
+    crate::files::write_via_temp(&dir.join(format!("{stem}.png")), |p| {
         loglog(
             BitMapBackend::new(p, SIZE).into_drawing_area(),
             title,

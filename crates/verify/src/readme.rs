@@ -105,7 +105,7 @@ pub fn update(readme: &Path, table: &str) -> Result<bool, String> {
         return Ok(false);
     }
     let new = format!("{}{}{}", &text[..s], table, &text[e..]);
-    crate::report::write_atomic(readme, new.as_bytes())
+    crate::files::write_atomic(readme, new.as_bytes())
         .map_err(|e| format!("{}: {e}", readme.display()))?;
     Ok(true)
 }

@@ -6,7 +6,8 @@ use std::path::Path;
 use serde::Serialize;
 
 use crate::analysis::Verdict;
-use crate::study::{series, CaseResult};
+use crate::files::{to_json, write_atomic};
+use crate::study::CaseResult;
 
 /// Where and how the suite ran.
 #[derive(Clone, Debug, Serialize)]
@@ -39,57 +40,6 @@ pub struct Summary {
     /// The example scenes and refused inputs (whole-suite runs; absent for `--case`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub scene_checks: Option<crate::scene_checks::SceneChecks>,
-}
-
-/// A temporary name beside `path` that no other writer uses: hidden, with this process's id and
-/// a counter, keeping the extension (for writers that pick the format by it):
-/// `dir/.name.<pid>-<n>.tmp.ext`. Write there, then [`std::fs::rename`] onto `path`: a reader or
-/// a later run never sees a half-written file under the real name, and two runs writing into the
-/// same folder never take each other's temporary file.
-pub fn temp_sibling(path: &Path) -> std::path::PathBuf {
-    static COUNTER: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
-    let n = COUNTER.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let stem = path
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let ext = path
-        .extension()
-        .map(|e| format!(".{}", e.to_string_lossy()))
-        .unwrap_or_default();
-    path.with_file_name(format!(".{stem}.{}-{n}.tmp{ext}", std::process::id()))
-}
-
-/// Writes `bytes` to `path` atomically (a unique temporary file, then a rename).
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    if let Some(dir) = path.parent() {
-        std::fs::create_dir_all(dir)?;
-    }
-    let tmp = temp_sibling(path);
-    if let Err(e) = std::fs::write(&tmp, bytes).and_then(|_| std::fs::rename(&tmp, path)) {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(e);
-    }
-    Ok(())
-}
-
-/// Runs `write` on a unique temporary path beside `path` (same extension), then renames it onto
-/// `path`; the temporary file is removed if `write` fails.
-pub fn write_via_temp<E: From<std::io::Error>>(
-    path: &Path,
-    write: impl FnOnce(&Path) -> Result<(), E>,
-) -> Result<(), E> {
-    let tmp = temp_sibling(path);
-    let done = write(&tmp).and_then(|_| std::fs::rename(&tmp, path).map_err(E::from));
-    if done.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    done
-}
-
-/// serde_json writes NaN as null; replace non-finite numbers by null explicitly and say so.
-pub fn to_json<T: Serialize>(v: &T) -> String {
-    serde_json::to_string_pretty(v).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
 }
 
 fn verdict_word(v: Verdict) -> &'static str {
@@ -348,7 +298,8 @@ pub fn comparison_md(c: &CaseResult) -> String {
 
 /// The finest level's relative error of a measure, or of a functional against its reference.
 fn finest_relative(c: &CaseResult, variant: usize, measure: &str) -> f64 {
-    let last = measure_series(c, variant, measure)
+    let last = c
+        .measure_series(variant, measure)
         .1
         .last()
         .copied()
@@ -596,15 +547,6 @@ pub fn known_failures(s: &Summary) -> Vec<String> {
     out
 }
 
-/// Series helper re-exported for the plots.
-pub(crate) fn measure_series(
-    c: &CaseResult,
-    variant: usize,
-    measure: &str,
-) -> (Vec<f64>, Vec<f64>) {
-    series(&c.variants[variant], c.study, measure)
-}
-
 /// The index table as fixed-width text for the terminal.
 pub fn index_table_text(s: &Summary) -> String {
     let mut out = format!(
@@ -656,7 +598,7 @@ pub fn finest_errors(s: &Summary) -> std::collections::BTreeMap<String, f64> {
     for c in &s.cases {
         for (k, v) in c.variants.iter().enumerate() {
             for a in &v.analyses {
-                let (_, e) = measure_series(c, k, &a.measure);
+                let (_, e) = c.measure_series(k, &a.measure);
                 if let Some(&last) = e.last() {
                     out.insert(format!("{}/{}/{}", c.name, v.name, a.measure), last);
                 }
@@ -700,58 +642,4 @@ pub fn compare_finest_errors(
         }
     }
     out
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// Temporary names are unique per call and hidden beside the target, keeping its extension;
-    /// a failed write leaves neither the target nor the temporary file.
-    #[test]
-    fn temporary_names_are_unique_and_failures_leave_nothing() {
-        let dir = std::env::temp_dir().join(format!("mpfv-atomic-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let target = dir.join("frame_00001.vti");
-        let (a, b) = (temp_sibling(&target), temp_sibling(&target));
-        assert_ne!(a, b);
-        for t in [&a, &b] {
-            let name = t.file_name().unwrap().to_string_lossy().into_owned();
-            assert!(
-                name.starts_with(".frame_00001.") && name.ends_with(".tmp.vti"),
-                "{name}"
-            );
-            assert_eq!(t.parent(), target.parent());
-        }
-        let failed: std::io::Result<()> = write_via_temp(&target, |p| {
-            std::fs::write(p, b"half")?;
-            Err(std::io::Error::other("killed"))
-        });
-        assert!(failed.is_err());
-        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0);
-        let _ = std::fs::remove_dir_all(&dir);
-    }
-
-    /// Two writers into one folder, many times over: every write succeeds and the file is
-    /// always one writer's whole content (a fixed temporary name made them rename each other's).
-    #[test]
-    fn concurrent_writers_do_not_collide() {
-        let dir = std::env::temp_dir().join(format!("mpfv-atomic2-{}", std::process::id()));
-        let target = dir.join("summary.json");
-        let contents = [vec![b'a'; 100_000], vec![b'b'; 100_000]];
-        std::thread::scope(|s| {
-            for c in &contents {
-                let t = &target;
-                s.spawn(move || {
-                    for _ in 0..200 {
-                        write_atomic(t, c).unwrap();
-                    }
-                });
-            }
-        });
-        let text = std::fs::read(&target).unwrap();
-        assert!(text == contents[0] || text == contents[1]);
-        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1);
-        let _ = std::fs::remove_dir_all(&dir);
-    }
 }

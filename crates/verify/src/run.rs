@@ -10,7 +10,7 @@ use mpfv_solver::{AnySimulation, Diagnostics, Scene};
 use serde::Serialize;
 
 use crate::fields::AnalyticFields;
-use crate::report::{to_json, write_atomic};
+use crate::files::{to_json, write_atomic};
 use crate::vtk::VtkSeries;
 
 /// What a run wrote.

@@ -87,16 +87,7 @@ fn run_error(e: mpfv_solver::SolverError) -> RunError {
     }
 }
 
-/// Which solver a study runs.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize, Default)]
-#[serde(rename_all = "snake_case")]
-pub enum SolverKind {
-    /// The paper's scheme (mpfv-solver).
-    #[default]
-    EulerianMarker,
-    /// The 1D Lagrangian FE reference.
-    Lagrangian1d,
-}
+pub use crate::case::SolverKind;
 
 /// Builds a solver of `kind` for `scene`.
 pub fn build(kind: SolverKind, scene: &Scene) -> Result<Box<dyn Solver>, RunError> {
@@ -526,4 +517,27 @@ impl Solver for Lagrangian1d {
     fn diagnostics(&self) -> serde_json::Value {
         serde_json::json!({ "steps": self.steps, "dt": self.dt })
     }
+}
+
+/// The scene template validates (with the analytic names resolved), and so does every variant's
+/// scene at the coarsest level; field measures need the reference as an exact solution.
+pub fn check_case_scenes(case: &crate::case::Case) -> Result<(), (String, String)> {
+    build(SolverKind::EulerianMarker, &case.scene)
+        .map(|_| ())
+        .map_err(|e| ("scene".to_string(), e.message))?;
+    let coarsest = case.study.refinements[0];
+    for (i, v) in case.variants.iter().enumerate() {
+        let scene = crate::case::level_scene(case, v, coarsest)
+            .map_err(|e| (format!("variants[{i}].scheme"), e))?;
+        build(v.solver, &scene).map_err(|e| (format!("variants[{i}]"), e.message))?;
+    }
+    if !case.measures.is_empty() {
+        let known = match case.scene.dimension {
+            1 => crate::fields::solution::<1>(&case.reference, &case.scene).map(|_| ()),
+            2 => crate::fields::solution::<2>(&case.reference, &case.scene).map(|_| ()),
+            _ => crate::fields::solution::<3>(&case.reference, &case.scene).map(|_| ()),
+        };
+        known.map_err(|e| ("reference".to_string(), e))?;
+    }
+    Ok(())
 }

@@ -19,7 +19,7 @@ use vtkio::model::{
     PolyDataPiece, Version, VertexNumbers, Vtk,
 };
 
-use crate::report::write_atomic;
+use crate::files::write_atomic;
 
 /// Von Mises stress of a 3×3 Cauchy stress.
 pub fn von_mises(s: &Matrix3<f64>) -> f64 {
@@ -188,7 +188,7 @@ impl VtkSeries {
         let time = sim.time();
         for (file, data) in [(&cells, dc), (&markers, dm)] {
             let path = self.dir.join(file);
-            crate::report::write_via_temp(&path, |tmp| {
+            crate::files::write_via_temp(&path, |tmp| {
                 vtk_file(format!("mpfv t = {time:e} s"), data)
                     .export(tmp)
                     .map_err(|e| std::io::Error::other(e.to_string()))

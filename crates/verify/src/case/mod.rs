@@ -1,12 +1,15 @@
 //! Case files (`verification/*.json`): a scene template, a reference, a refinement study, the
 //! variants to compare, what to measure, and gates. See `verification/README.md`.
 
+use std::collections::BTreeMap;
+
 use mpfv_solver::scene::{NamedField, Scene};
 use serde::{Deserialize, Serialize};
 
-use crate::solver::SolverKind;
-
+mod level;
 mod valid;
+
+pub use level::level_scene;
 
 /// A verification case.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -46,7 +49,7 @@ pub struct Case {
     pub comparison: Option<Comparison>,
     /// Runs on several ranks against the single process (see [`crate::decomposition`]).
     #[serde(default)]
-    pub decomposition: Option<crate::decomposition::DecompositionSpec>,
+    pub decomposition: Option<DecompositionSpec>,
 }
 
 /// Two of the case's variants compared in the report's "paper vs improved" section:
@@ -328,8 +331,39 @@ impl Measure {
     }
 }
 
+/// Which solver a study runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum SolverKind {
+    /// The paper's scheme (mpfv-solver).
+    #[default]
+    EulerianMarker,
+    /// The 1D Lagrangian FE reference.
+    Lagrangian1d,
+}
+
+/// The case file's `decomposition`: the rank counts to check.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DecompositionSpec {
+    /// Rank counts, each from 2 to [`MAX_RANKS`].
+    pub ranks: Vec<usize>,
+    /// The variants to check (default: every variant of the marker scheme).
+    #[serde(default)]
+    pub variants: Option<Vec<String>>,
+    /// Variants whose distributed runs are known not to agree today, each with its reason:
+    /// their rows are known failures (they fail `--strict`, not `--gate`).
+    #[serde(default)]
+    pub known_failures: BTreeMap<String, String>,
+}
+
+/// Most ranks a check may ask for (threads of one process).
+pub const MAX_RANKS: usize = 8;
+
 impl Case {
-    /// Parses and validates a case file's text.
+    /// Parses a case file's text and checks it on its own terms: its names, study, measures,
+    /// functionals, gates and comparison (errors name the JSON path). Whether its scenes build and
+    /// its decomposition fits is checked by [`crate::load_case`], which the suite loads with.
     pub fn from_json(file: &str, text: &str) -> Result<Case, CaseError> {
         let err = |(path, message): (String, String)| CaseError {
             file: file.into(),

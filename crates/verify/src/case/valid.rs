@@ -1,9 +1,10 @@
-//! Reading a case file and checking it: every error names the JSON path and says what is
-//! allowed. The checks run in file order (name, study, measures, functionals, gates, comparison,
-//! scenes, reference, decomposition), so a file with several faults reports the first.
+//! Reading a case file and checking it on its own terms: every error names the JSON path and
+//! says what is allowed. The checks run in file order (name, study, measures, functionals, gates,
+//! comparison), so a file with several faults reports the first; the scenes, the reference and
+//! the decomposition are checked after these by [`crate::load_case`].
 
 use super::{Case, FunctionalKind, FunctionalSpec, Gate, Measure, StudyKind, ORDER_TOLERANCE};
-use crate::solver::SolverKind;
+use super::SolverKind;
 
 /// A fault: (JSON path, what is wrong and what is allowed).
 pub(super) type Fault = (String, String);
@@ -63,9 +64,7 @@ pub(super) fn check(case: &Case) -> Result<(), Fault> {
             ));
         }
     }
-    check_comparison(case)?;
-    check_scenes(case)?;
-    crate::decomposition::validate(case)
+    check_comparison(case)
 }
 
 fn check_name(name: &str) -> Result<(), Fault> {
@@ -283,30 +282,6 @@ fn check_comparison(case: &Case) -> Result<(), Fault> {
                 format!("'{name}' is not a variant of the marker scheme"),
             ));
         }
-    }
-    Ok(())
-}
-
-/// The scene template validates (with the analytic names resolved), and so does every variant's
-/// scene at the coarsest level; field measures need the reference as an exact solution.
-fn check_scenes(case: &Case) -> Result<(), Fault> {
-    crate::solver::build(SolverKind::EulerianMarker, &case.scene)
-        .map(|_| ())
-        .map_err(|e| fault("scene", e.message))?;
-    let coarsest = case.study.refinements[0];
-    for (i, v) in case.variants.iter().enumerate() {
-        let scene = crate::study::level_scene(case, v, coarsest)
-            .map_err(|e| fault(format!("variants[{i}].scheme"), e))?;
-        crate::solver::build(v.solver, &scene)
-            .map_err(|e| fault(format!("variants[{i}]"), e.message))?;
-    }
-    if !case.measures.is_empty() {
-        let known = match case.scene.dimension {
-            1 => crate::fields::solution::<1>(&case.reference, &case.scene).map(|_| ()),
-            2 => crate::fields::solution::<2>(&case.reference, &case.scene).map(|_| ()),
-            _ => crate::fields::solution::<3>(&case.reference, &case.scene).map(|_| ()),
-        };
-        known.map_err(|e| fault("reference", e))?;
     }
     Ok(())
 }

@@ -9,9 +9,9 @@ use serde::Serialize;
 use serde_json::json;
 
 use super::driver::{run_through, simulate, Trace};
-use super::von_neumann::principal_root;
 use super::{beam, p_wave_speed, scene_from, Ctx, StudyReport, Table};
 use crate::plot::{Curve, CurveStyle, XyPlot};
+use crate::von_neumann::principal_root;
 
 /// Energy may not grow by more than this fraction (of the first sample for the wave, of the
 /// largest mechanical energy for the cantilever).

@@ -9,7 +9,6 @@ pub mod deformation;
 pub mod driver;
 pub mod hard;
 pub mod long;
-pub mod von_neumann;
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -22,7 +21,7 @@ use mpfv_solver::Scene;
 use serde::Serialize;
 use serde_json::Value;
 
-use crate::report::{to_json, write_atomic};
+use crate::files::{to_json, write_atomic};
 
 /// Options of `cargo xtask stress`.
 #[derive(Clone, Debug)]

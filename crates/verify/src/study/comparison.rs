@@ -3,9 +3,10 @@
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use super::level::{level_scene, run_level};
+use super::level::run_level;
 use super::norms::exact_for;
 use super::{CaseResult, LevelResult};
+use crate::case::level_scene;
 use crate::case::{Case, StudyKind, Variant};
 use crate::solver::build;
 

@@ -12,7 +12,7 @@ use mpfv_solver::scene::{BoundarySpec, Scene};
 use super::functionals::functional_value;
 use super::norms::{field_errors, relative_errors, FieldErrors};
 use super::{energy_range, LevelResult, Snapshot1d, MIN_FRACTION};
-use crate::case::{Case, Field, FunctionalSpec, Measure, StudyKind};
+use crate::case::{Case, Field, FunctionalSpec, Measure};
 use crate::solver::{RunError, Solver};
 
 /// What a level gives the plots besides its numbers.
@@ -28,46 +28,6 @@ pub(super) struct LevelExtras {
     pub snapshots: Vec<Snapshot1d>,
     /// The last good state after a divergence.
     pub last_good: Option<serde_json::Value>,
-}
-
-/// The scene of one level of one variant.
-pub fn level_scene(
-    case: &Case,
-    variant: &crate::case::Variant,
-    refinement: u32,
-) -> Result<Scene, String> {
-    let mut v = serde_json::to_value(&case.scene).map_err(|e| e.to_string())?;
-    let finest = *case.study.refinements.last().unwrap_or(&1);
-    let (cell_factor, dt) = match case.study.kind {
-        StudyKind::Space => (refinement, None),
-        StudyKind::Time => (finest, case.study.dt.map(|d| d / refinement as f64)),
-        StudyKind::Both => (refinement, case.study.dt.map(|d| d / refinement as f64)),
-    };
-    if let Some(cells) = v
-        .pointer_mut("/domain/cells")
-        .and_then(|c| c.as_array_mut())
-    {
-        for c in cells.iter_mut() {
-            *c = serde_json::Value::from(c.as_u64().unwrap_or(1) * cell_factor as u64);
-        }
-    }
-    let scheme = v
-        .as_object_mut()
-        .ok_or("scene is not an object")?
-        .entry("scheme")
-        .or_insert(serde_json::json!({}));
-    let obj = scheme
-        .as_object_mut()
-        .ok_or("scene.scheme is not an object")?;
-    for (k, val) in &variant.scheme {
-        obj.insert(k.clone(), val.clone());
-    }
-    if let Some(dt) = dt {
-        obj.insert("dt".into(), serde_json::Value::from(dt));
-        // A time study fixes Δt: the CFL bound must not cut in below it.
-        obj.insert("cfl".into(), serde_json::Value::from(1.0));
-    }
-    Scene::from_json(&v.to_string()).map_err(|e| format!("variant {}: {e}", variant.name))
 }
 
 /// Peak resident memory of the process (bytes), where Linux reports it.

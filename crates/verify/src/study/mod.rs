@@ -9,7 +9,7 @@ use std::time::Instant;
 use serde::Serialize;
 
 use crate::analysis::{Gci, Verdict};
-use crate::case::{Case, FunctionalKind, StudyKind, Variant};
+use crate::case::{level_scene, Case, FunctionalKind, StudyKind, Variant};
 use crate::references::functional_reference;
 use crate::solver::build;
 
@@ -19,7 +19,7 @@ mod gates;
 mod level;
 mod norms;
 
-pub use level::{level_scene, STEP_BUDGET_FACTOR};
+pub use level::STEP_BUDGET_FACTOR;
 pub(crate) use level::{peak_memory, reset_peak_memory};
 use level::{run_level, LevelExtras};
 use norms::exact_for;
@@ -377,6 +377,14 @@ fn keep_extras(
         serde_json::json!({ "error": level.error, "last_good_state": state }),
     ));
     Some(file)
+}
+
+impl CaseResult {
+    /// Series (h, value) of a measure or functional of variant number `variant` (see
+    /// [`series`]).
+    pub fn measure_series(&self, variant: usize, measure: &str) -> (Vec<f64>, Vec<f64>) {
+        series(&self.variants[variant], self.study, measure)
+    }
 }
 
 /// Series (h, value) of a measure or functional over the levels that succeeded.
