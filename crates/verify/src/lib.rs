@@ -221,7 +221,7 @@ pub fn run_suite(opts: &SuiteOptions) -> Result<Summary, String> {
         }
         bar.set_prefix(format!("{}/{n}", i + 1));
         let result = pool.install(|| {
-            study::run_case(
+            run_case(
                 case,
                 opts.quick,
                 cancel,
@@ -254,6 +254,38 @@ pub fn run_suite(opts: &SuiteOptions) -> Result<Summary, String> {
     summary.interrupted = cancel.load(Ordering::Relaxed);
     report::write_summary(out, &summary).map_err(|e| format!("writing the summary: {e}"))?;
     Ok(summary)
+}
+
+/// Runs a case: its study (every variant on every level, the analyses, the gates, the
+/// decomposition check), then its "paper vs improved" comparison. `quick` runs the quick levels
+/// and variants; `progress(message, fraction)` is called as it goes; `on_level` after every
+/// finished level (to write results incrementally).
+pub fn run_case(
+    case: &Case,
+    quick: bool,
+    cancel: &AtomicBool,
+    progress: &mut dyn FnMut(&str, f64),
+    on_level: &mut dyn FnMut(&study::CaseResult),
+) -> study::CaseResult {
+    match case.scene.dimension {
+        1 => run_case_d::<1>(case, quick, cancel, progress, on_level),
+        2 => run_case_d::<2>(case, quick, cancel, progress, on_level),
+        _ => run_case_d::<3>(case, quick, cancel, progress, on_level),
+    }
+}
+
+fn run_case_d<const D: usize>(
+    case: &Case,
+    quick: bool,
+    cancel: &AtomicBool,
+    progress: &mut dyn FnMut(&str, f64),
+    on_level: &mut dyn FnMut(&study::CaseResult),
+) -> study::CaseResult {
+    let start = std::time::Instant::now();
+    let (mut result, variants) = study::run_study::<D>(case, quick, cancel, progress, on_level);
+    result.comparison = compare::comparison::<D>(case, &result, &variants, cancel, progress);
+    result.run_time = start.elapsed().as_secs_f64();
+    result
 }
 
 /// Most solver threads per core `--threads` accepts: more only oversubscribes the cores (and a

@@ -4,7 +4,8 @@ use std::sync::atomic::AtomicBool;
 
 use mpfv_verify::analysis::Verdict;
 use mpfv_verify::case::{Case, Gate};
-use mpfv_verify::study::{run_case, CaseResult};
+use mpfv_verify::run_case;
+use mpfv_verify::study::CaseResult;
 
 fn case(name: &str) -> Case {
     let file = format!(

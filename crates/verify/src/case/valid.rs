@@ -3,8 +3,8 @@
 //! comparison), so a file with several faults reports the first; the scenes, the reference and
 //! the decomposition are checked after these by [`crate::load_case`].
 
-use super::{Case, FunctionalKind, FunctionalSpec, Gate, Measure, StudyKind, ORDER_TOLERANCE};
 use super::SolverKind;
+use super::{Case, FunctionalKind, FunctionalSpec, Gate, Measure, StudyKind, ORDER_TOLERANCE};
 
 /// A fault: (JSON path, what is wrong and what is allowed).
 pub(super) type Fault = (String, String);

@@ -1,147 +1,142 @@
-//! The "paper vs improved" section of a case: orders, errors and run times from the study, and
-//! the largest stable C of both variants on the coarsest level.
+//! The "paper vs improved" section's results (computed by [`crate::compare`]): per measure the
+//! orders, finest errors and time to each error of both variants, and the largest stable Courant
+//! number of each.
 
-use std::sync::atomic::{AtomicBool, Ordering};
+use serde::Serialize;
 
-use super::level::run_level;
-use super::norms::exact_for;
-use super::{CaseResult, LevelResult};
-use crate::case::level_scene;
-use crate::case::{Case, StudyKind, Variant};
-use crate::solver::build;
+/// One measure of both variants.
+#[derive(Clone, Debug, Serialize)]
+pub struct MeasureComparison {
+    /// Measure or functional name.
+    pub measure: String,
+    /// Fitted observed orders (paper, improved).
+    pub orders: [f64; 2],
+    /// Relative errors on the finest level (paper, improved).
+    pub finest_errors: [f64; 2],
+    /// The run-time comparison at errors below [`SPEED_ERRORS_BELOW`].
+    pub speed: Vec<SpeedPoint>,
+}
 
-/// The section; none when the case names no comparison or either variant was not run. The
-/// largest stable C is not searched for time studies, whose Δt is fixed.
-pub(super) fn comparison<const D: usize>(
-    case: &Case,
-    result: &CaseResult,
-    variants: &[&Variant],
-    cancel: &AtomicBool,
-    progress: &mut dyn FnMut(&str, f64),
-) -> Option<crate::compare::ComparisonResult> {
-    let spec = case.comparison.as_ref()?;
-    let index = |name: &str| result.variants.iter().position(|v| v.name == name);
-    let (p, i) = (index(&spec.paper)?, index(&spec.improved)?);
-    let measures = crate::compare::measures(case, result, p, i);
-    let first = first_measure(case)?;
-    case.study.refinements.first()?;
-    let cfl = if case.study.kind == StudyKind::Time {
-        None
-    } else {
-        let mut limit = |k| cfl_limit::<D>(case, result, variants, k, &first, cancel, progress);
-        match (limit(p), limit(i)) {
-            (Some(a), Some(b)) => Some([a, b]),
-            _ => None,
+/// How a variant's run time to a given error was obtained from its levels.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TimeToError {
+    /// Interpolated (log–log) between the two levels whose errors bracket it.
+    Interpolated,
+    /// Beyond the finest level: extrapolated (log–log) from the finest two.
+    Extrapolated,
+    /// Already reached on the coarsest level: at most its run time.
+    AtMost,
+}
+
+/// The two run times to one error.
+#[derive(Clone, Debug, Serialize)]
+pub struct SpeedPoint {
+    /// Relative error.
+    pub error: f64,
+    /// Run time (s) of the paper's scheme and of the improved one, and how each was obtained.
+    pub times: [(f64, TimeToError); 2],
+}
+
+impl SpeedPoint {
+    /// The improved scheme's time over the paper's.
+    pub fn ratio(&self) -> f64 {
+        self.times[1].0 / self.times[0].0
+    }
+}
+
+/// One run of the stability bisection.
+#[derive(Clone, Debug, Serialize)]
+pub struct CflRun {
+    /// Courant number.
+    pub cfl: f64,
+    /// First measure's relative error (NaN when the run failed).
+    pub error: f64,
+    /// Largest total energy over the reference energy (stable: ≤ 1 + ENERGY_GROWTH_TOL).
+    pub energy_ratio: f64,
+    /// The solver error, if the run stopped.
+    pub failure: Option<String>,
+    /// Stable by the criterion.
+    pub stable: bool,
+}
+
+/// The largest stable Courant number of one variant.
+#[derive(Clone, Debug, Serialize)]
+pub struct CflLimit {
+    /// Variant name.
+    pub variant: String,
+    /// Largest stable C found (None: unstable at the bracket's low end).
+    pub max_stable: Option<f64>,
+    /// The von Neumann prediction beside it (None where the analysis does not apply).
+    pub predicted: Option<f64>,
+    /// Smallest unstable C tried (None: stable at the top of the bracket).
+    pub min_unstable: Option<f64>,
+    /// The runs, in order.
+    pub runs: Vec<CflRun>,
+}
+
+/// The comparison section of a case.
+#[derive(Clone, Debug, Serialize)]
+pub struct ComparisonResult {
+    /// The paper's variant and the improved one.
+    pub variants: [String; 2],
+    /// The single-option variants that ran (each one option on top of the paper's scheme).
+    pub options: Vec<String>,
+    /// Per measure.
+    pub measures: Vec<MeasureComparison>,
+    /// Largest stable C of each (None for time studies, whose Δt is fixed).
+    pub cfl: Option<[CflLimit; 2]>,
+    /// The criterion, in words.
+    pub cfl_criterion: String,
+}
+
+/// Whether the improved scheme is at least as fast to an error.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Faster {
+    /// At least as fast.
+    Yes,
+    /// Slower.
+    No,
+    /// Cannot tell: a time is only an upper bound (the error is above that variant's coarsest
+    /// level's) and the bounds do not decide it.
+    Inconclusive,
+}
+
+impl SpeedPoint {
+    /// The verdict at this error.
+    pub fn faster(&self) -> Faster {
+        let [(_, paper), (_, improved)] = self.times;
+        let r = self.ratio();
+        match (paper, improved) {
+            (TimeToError::AtMost, TimeToError::AtMost) => Faster::Inconclusive,
+            (TimeToError::AtMost, _) if r > 1.0 => Faster::No,
+            (TimeToError::AtMost, _) => Faster::Inconclusive,
+            (_, TimeToError::AtMost) if r <= 1.0 => Faster::Yes,
+            (_, TimeToError::AtMost) => Faster::Inconclusive,
+            _ if r <= 1.0 => Faster::Yes,
+            _ => Faster::No,
         }
-    };
-    Some(crate::compare::ComparisonResult {
-        variants: [spec.paper.clone(), spec.improved.clone()],
-        options: spec
-            .options
-            .iter()
-            .filter(|o| index(o).is_some())
-            .cloned()
-            .collect(),
-        measures,
-        cfl,
-        cfl_criterion: crate::compare::cfl_criterion(&first),
-    })
-}
-
-/// The measure the stability search judges by: the first field measure, or else the first
-/// functional.
-fn first_measure(case: &Case) -> Option<String> {
-    case.measures
-        .first()
-        .cloned()
-        .or_else(|| case.functionals.first().map(|f| f.name.clone()))
-}
-
-/// The largest stable C of the study's variant `k` on the coarsest level (none when that level
-/// failed, takes too long to bisect, or the user interrupted).
-#[allow(clippy::too_many_arguments)]
-fn cfl_limit<const D: usize>(
-    case: &Case,
-    result: &CaseResult,
-    variants: &[&Variant],
-    k: usize,
-    first: &str,
-    cancel: &AtomicBool,
-    progress: &mut dyn FnMut(&str, f64),
-) -> Option<crate::compare::CflLimit> {
-    let r0 = *case.study.refinements.first()?;
-    let variant = *variants
-        .iter()
-        .find(|v| v.name == result.variants[k].name)?;
-    let base = result.variants[k]
-        .levels
-        .first()
-        .filter(|l| l.error.is_none())
-        .filter(|l| l.run_time <= crate::compare::MAX_BISECTION_LEVEL_TIME)?;
-    let label = format!("{} / {} / largest stable C", case.name, variant.name);
-    let own_cfl = level_scene(case, variant, r0).ok()?.scheme.cfl;
-    let mut run = |c: f64| -> Option<LevelResult> {
-        progress(&label, 1.0);
-        run_at_cfl::<D>(case, variant, r0, c, base.steps, own_cfl, cancel)
-    };
-    let reference = result.functional_references.get(first).map(|r| r.0);
-    let rel = |v: f64| match reference {
-        Some(r) => ((v - r) / r).abs(),
-        None => v,
-    };
-    let b = &case.scene.boundaries;
-    let forced = case.scene.body_force.is_some()
-        || [&b.x_min, &b.x_max, &b.y_min, &b.y_max, &b.z_min, &b.z_max]
-            .iter()
-            .any(|f| matches!(f, Some(mpfv_solver::scene::BoundarySpec::Prescribed(_))));
-    let mut limit = crate::compare::cfl_limit(variant, base, forced, first, &rel, cancel, &mut run);
-    limit.predicted = level_scene(case, variant, r0)
-        .ok()
-        .and_then(|s| crate::compare::von_neumann_prediction(&s));
-    Some(limit)
-}
-
-/// One run of `variant` on level `r0` at C = `c`. An unstable run's speed grows and its CFL
-/// step shrinks: it is stopped once it has taken four times the steps a stable run at this C
-/// takes (`base_steps` at the variant's own C).
-fn run_at_cfl<const D: usize>(
-    case: &Case,
-    variant: &Variant,
-    r0: u32,
-    c: f64,
-    base_steps: u64,
-    own_cfl: f64,
-    cancel: &AtomicBool,
-) -> Option<LevelResult> {
-    let mut v = variant.clone();
-    v.scheme.insert("cfl".into(), serde_json::Value::from(c));
-    let scene = level_scene(case, &v, r0).ok()?;
-    let mut solver = build(v.solver, &scene).ok()?;
-    let exact = exact_for::<D>(case, &scene).ok()?;
-    let budget = (4.0 * base_steps as f64 * own_cfl / c) as u64 + 100;
-    let stop = AtomicBool::new(false);
-    let mut steps = 0u64;
-    let (mut level, _) = run_level::<D>(
-        case,
-        &stop,
-        solver.as_mut(),
-        exact.as_deref(),
-        &scene,
-        r0,
-        &mut |_| {
-            steps += 1;
-            if steps > budget || cancel.load(Ordering::Relaxed) {
-                stop.store(true, Ordering::Relaxed);
-            }
-        },
-    );
-    if cancel.load(Ordering::Relaxed) {
-        return None;
     }
-    if level.interrupted {
-        level.error = Some(format!(
-            "the time step collapsed: more than {budget} steps, four times a stable run's"
-        ));
+}
+
+impl MeasureComparison {
+    /// At least as fast at every compared error: `No` if slower at any, else `Inconclusive` if
+    /// undecided at any, else `Yes`; with the point of the largest time ratio (None: no error
+    /// below the threshold).
+    pub fn as_fast(&self) -> Option<(Faster, &SpeedPoint)> {
+        let worst = self
+            .speed
+            .iter()
+            .max_by(|a, b| a.ratio().total_cmp(&b.ratio()))?;
+        let verdicts: Vec<Faster> = self.speed.iter().map(SpeedPoint::faster).collect();
+        let v = if verdicts.contains(&Faster::No) {
+            Faster::No
+        } else if verdicts.contains(&Faster::Inconclusive) {
+            Faster::Inconclusive
+        } else {
+            Faster::Yes
+        };
+        Some((v, worst))
     }
-    Some(level)
 }

@@ -16,7 +16,7 @@ use crate::case::{Case, Field, FunctionalSpec, Measure};
 use crate::solver::{RunError, Solver};
 
 /// What a level gives the plots besides its numbers.
-pub(super) struct LevelExtras {
+pub(crate) struct LevelExtras {
     /// 1D profile at the end (x, numeric, exact).
     pub profile: Vec<[f64; 3]>,
     /// First functional's probe history (t, displacement).
@@ -286,7 +286,7 @@ impl<'a, const D: usize> LevelRun<'a, D> {
 }
 
 /// Runs one level; never panics on a failing run, the error is recorded.
-pub(super) fn run_level<const D: usize>(
+pub(crate) fn run_level<const D: usize>(
     case: &Case,
     cancel: &AtomicBool,
     solver: &mut dyn Solver,

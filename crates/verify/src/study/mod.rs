@@ -4,7 +4,6 @@
 
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Instant;
 
 use serde::Serialize;
 
@@ -13,16 +12,17 @@ use crate::case::{level_scene, Case, FunctionalKind, StudyKind, Variant};
 use crate::references::functional_reference;
 use crate::solver::build;
 
-mod comparison;
+pub mod comparison;
 mod functionals;
 mod gates;
 mod level;
 mod norms;
 
+pub(crate) use level::run_level;
+use level::LevelExtras;
 pub use level::STEP_BUDGET_FACTOR;
 pub(crate) use level::{peak_memory, reset_peak_memory};
-use level::{run_level, LevelExtras};
-use norms::exact_for;
+pub(crate) use norms::exact_for;
 
 /// Interface cells (φ below this) are left out of field norms: their mixture values ρ = φρ̄,
 /// σ = φσ̄ are not the solid's, so they measure the smeared surface, not the scheme's accuracy.
@@ -192,35 +192,22 @@ pub struct CaseResult {
     #[serde(skip)]
     pub last_good: Vec<(String, serde_json::Value)>,
     /// The "paper vs improved" section, when the case names the two variants.
-    pub comparison: Option<crate::compare::ComparisonResult>,
+    pub comparison: Option<comparison::ComparisonResult>,
     /// Runs on several ranks against the single process.
     pub decomposition: Vec<crate::decomposition::DecompositionRow>,
 }
 
-/// Runs a case. `quick` runs the quick levels and variants; `progress(message, fraction)` is
-/// called as it goes; `on_level` after every finished level (to write results incrementally).
-pub fn run_case(
-    case: &Case,
+/// A case's study: every variant on every level, the analyses, the gates and the decomposition
+/// check (the comparison is added by [`crate::run_case`]); with the variants it ran. `quick` runs
+/// the quick levels and variants; `progress(message, fraction)` is called as it goes; `on_level`
+/// after every finished level (to write results incrementally).
+pub(crate) fn run_study<'a, const D: usize>(
+    case: &'a Case,
     quick: bool,
     cancel: &AtomicBool,
     progress: &mut dyn FnMut(&str, f64),
     on_level: &mut dyn FnMut(&CaseResult),
-) -> CaseResult {
-    match case.scene.dimension {
-        1 => run_case_d::<1>(case, quick, cancel, progress, on_level),
-        2 => run_case_d::<2>(case, quick, cancel, progress, on_level),
-        _ => run_case_d::<3>(case, quick, cancel, progress, on_level),
-    }
-}
-
-fn run_case_d<const D: usize>(
-    case: &Case,
-    quick: bool,
-    cancel: &AtomicBool,
-    progress: &mut dyn FnMut(&str, f64),
-    on_level: &mut dyn FnMut(&CaseResult),
-) -> CaseResult {
-    let start = Instant::now();
+) -> (CaseResult, Vec<&'a Variant>) {
     let refinements = case.study.levels(quick);
     let variants: Vec<&Variant> = case.variants.iter().filter(|v| !quick || v.quick).collect();
     let mut result = empty_result(case);
@@ -252,13 +239,11 @@ fn run_case_d<const D: usize>(
         result.variants.push(vr);
     }
     result.gates = gates::gates(case, &result);
-    result.comparison = comparison::comparison::<D>(case, &result, &variants, cancel, progress);
     result.decomposition =
         crate::decomposition::check::<D>(case, quick, &refinements, cancel, &mut |label| {
             progress(label, 1.0)
         });
-    result.run_time = start.elapsed().as_secs_f64();
-    result
+    (result, variants)
 }
 
 /// A case's result before any level ran: its references, no variants.

@@ -162,7 +162,7 @@ pub(super) fn relative_errors(
 
 /// The exact solution for the field measures; none when the case measures only functionals
 /// against a computed reference (the cantilever).
-pub(super) fn exact_for<const D: usize>(
+pub(crate) fn exact_for<const D: usize>(
     case: &Case,
     scene: &Scene,
 ) -> Result<Option<crate::fields::Exact<D>>, String> {
