@@ -40,6 +40,7 @@ pub mod stress_divergence;
 pub mod stress_force;
 pub mod time_integration;
 pub mod transfer;
+mod validate;
 
 pub use diagnostics::{Diagnostics, MemoryUse, PhaseTimes};
 pub use error::SolverError;

@@ -221,7 +221,7 @@ mod tests {
                 let scene = crate::Scene::from_json(&j).unwrap();
                 let sim = Simulation::new(scene.validate::<D>(&crate::NoFields).unwrap());
                 let mut w = Wire::default();
-                sim.pack_cell(0, &mut w);
+                sim.pack_cell(0, &mut |x| w.put(x));
                 assert_eq!(
                     w.0.len(),
                     8 * cell_values(D, &sim.scene().scheme),

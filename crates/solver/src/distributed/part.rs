@@ -348,7 +348,7 @@ impl<const D: usize, C: Comm> DistributedSimulation<D, C> {
                 if to.is_some() {
                     let mesh = self.sim.mesh();
                     for k in slab_cells(mesh, a, &send) {
-                        self.sim.pack_cell(k, &mut message);
+                        self.sim.pack_cell(k, &mut |x| message.put(x));
                     }
                     let cell_bytes = message.0.len() - 8;
                     message.0[..8].copy_from_slice(&(cell_bytes as u64).to_le_bytes());
@@ -369,7 +369,7 @@ impl<const D: usize, C: Comm> DistributedSimulation<D, C> {
                         8 + u64::from_le_bytes(got[..8].try_into().expect("8 bytes")) as usize;
                     let mut r = WireReader::new(&got[8..split]);
                     for k in slab_cells(self.sim.mesh(), a, &recv) {
-                        self.sim.unpack_cell(k, &mut r);
+                        self.sim.unpack_cell(k, &mut || r.get());
                     }
                     debug_assert!(r.done(), "halo slab sizes agree");
                     unpack_markers(self.sim.markers_mut(), &got[split..]);

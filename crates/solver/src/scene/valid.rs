@@ -193,42 +193,9 @@ fn shape<const D: usize>(path: &str, s: &Shape) -> Result<ValidShape<D>, SceneEr
 }
 
 impl Scene {
-    /// Checks the scene for dimension D and resolves named fields. `D` must equal `dimension`.
-    pub fn validate<const D: usize>(
-        &self,
-        resolver: &dyn Resolver<D>,
-    ) -> Result<ValidScene<D>, SceneError> {
-        let (domain_min, domain_max, cells) = self.valid_domain::<D>()?;
-        let faces = self.valid_faces(resolver)?;
-        let bodies = self.valid_bodies(&domain_min, &domain_max)?;
-        let regions = self.valid_regions(&domain_min, &domain_max)?;
-        self.check_markers()?;
-        let (initial, body_force) = self.valid_fields(resolver)?;
-        let output_interval = self.check_scheme_and_output()?;
-        let valid = ValidScene {
-            domain_min,
-            domain_max,
-            cells,
-            faces,
-            bodies,
-            regions,
-            markers_per_cell: self.markers_per_cell,
-            marker_jitter: self.marker_jitter,
-            initial,
-            body_force,
-            scheme: self.scheme,
-            end_time: self.end_time,
-            output_interval,
-        };
-        // Memory first: the body checks walk the marker lattice.
-        crate::memory::check(&valid)?;
-        crate::markers::check_bodies(&valid)?;
-        Ok(valid)
-    }
-
     /// The dimension, the domain's corners and cells, and the cells' aspect ratio.
     #[allow(clippy::type_complexity)]
-    fn valid_domain<const D: usize>(
+    pub(crate) fn valid_domain<const D: usize>(
         &self,
     ) -> Result<(SVector<f64, D>, SVector<f64, D>, [usize; D]), SceneError> {
         if self.dimension != D {
@@ -297,7 +264,7 @@ impl Scene {
     }
 
     /// The domain faces of a D-dimensional scene (and none beyond D), periodic in pairs.
-    fn valid_faces<const D: usize>(
+    pub(crate) fn valid_faces<const D: usize>(
         &self,
         resolver: &dyn Resolver<D>,
     ) -> Result<[[Face<D>; 2]; D], SceneError> {
@@ -360,7 +327,7 @@ impl Scene {
     }
 
     /// The bodies: shapes inside the domain, materials in range.
-    fn valid_bodies<const D: usize>(
+    pub(crate) fn valid_bodies<const D: usize>(
         &self,
         domain_min: &SVector<f64, D>,
         domain_max: &SVector<f64, D>,
@@ -409,7 +376,7 @@ impl Scene {
     }
 
     /// The fixed-velocity regions: each must reach into the domain.
-    fn valid_regions<const D: usize>(
+    pub(crate) fn valid_regions<const D: usize>(
         &self,
         domain_min: &SVector<f64, D>,
         domain_max: &SVector<f64, D>,
@@ -438,7 +405,7 @@ impl Scene {
     }
 
     /// The marker lattice: jitter and markers per cell in range.
-    fn check_markers(&self) -> Result<(), SceneError> {
+    pub(crate) fn check_markers(&self) -> Result<(), SceneError> {
         if let Some(j) = &self.marker_jitter {
             if !(j.fraction.is_finite() && (0.0..0.5).contains(&j.fraction)) {
                 return Err(SceneError::new(
@@ -458,7 +425,7 @@ impl Scene {
 
     /// The named initial fields and the body force, resolved.
     #[allow(clippy::type_complexity)]
-    fn valid_fields<const D: usize>(
+    pub(crate) fn valid_fields<const D: usize>(
         &self,
         resolver: &dyn Resolver<D>,
     ) -> Result<(Option<Arc<dyn InitialCondition<D>>>, BodyForce<D>), SceneError> {
@@ -486,7 +453,7 @@ impl Scene {
 
     /// The scheme's numbers and combinations, the end time and the output; returns the output
     /// interval.
-    fn check_scheme_and_output(&self) -> Result<f64, SceneError> {
+    pub(crate) fn check_scheme_and_output(&self) -> Result<f64, SceneError> {
         let s = &self.scheme;
         let check = |path: &str, v: f64, ok: bool, allowed: &str| -> Result<(), SceneError> {
             if ok && v.is_finite() {

@@ -2,17 +2,39 @@
 //! on the wire, its markers, the signal speed and the combined diagnostics.
 
 use crate::diagnostics::Diagnostics;
-use crate::distributed::{Wire, WireReader};
 use crate::markers::Markers;
 use crate::time_integration::Ab2History;
 
 use super::Simulation;
 
+/// A stream of values: `put` side (pack) or `get` side (unpack).
+struct Values<F>(F);
+
+impl<F: FnMut(f64)> Values<F> {
+    fn put(&mut self, x: f64) {
+        (self.0)(x)
+    }
+    fn put_all<'a>(&mut self, xs: impl Iterator<Item = &'a f64>) {
+        xs.for_each(|x| (self.0)(*x));
+    }
+}
+
+impl<F: FnMut() -> f64> Values<F> {
+    fn get(&mut self) -> f64 {
+        (self.0)()
+    }
+    fn get_into<'a>(&mut self, xs: impl Iterator<Item = &'a mut f64>) {
+        xs.for_each(|x| *x = (self.0)());
+    }
+}
+
 impl<const D: usize> Simulation<D> {
-    /// Appends the state a step carries in compact cell `k` to `out` (see
-    /// [`crate::distributed`]): velocity, the last transfer's ρ, σ, c, status and marker
-    /// proximity (a `verlet` step starts from them), the carried density and the AB2 history.
-    pub(crate) fn pack_cell(&self, k: usize, out: &mut Wire) {
+    /// Hands the state a step carries in compact cell `k` to `put`, value by value, in a fixed
+    /// order (the wire format of `crate::distributed` writes them): velocity, the last
+    /// transfer's ρ, σ, c, status and marker proximity (a `verlet` step starts from them), the
+    /// carried density and the AB2 history.
+    pub(crate) fn pack_cell(&self, k: usize, put: &mut impl FnMut(f64)) {
+        let mut out = Values(put);
         let p = self.setup.mesh.interior[k];
         out.put_all(self.state.v[p].iter());
         out.put(self.fields.rho[p]);
@@ -31,8 +53,10 @@ impl<const D: usize> Simulation<D> {
         }
     }
 
-    /// Reads what [`Simulation::pack_cell`] wrote into compact cell `k`.
-    pub(crate) fn unpack_cell(&mut self, k: usize, input: &mut WireReader<'_>) {
+    /// Sets compact cell `k` from the values [`Simulation::pack_cell`] handed out, taken from
+    /// `get` in the same order.
+    pub(crate) fn unpack_cell(&mut self, k: usize, get: &mut impl FnMut() -> f64) {
+        let mut input = Values(get);
         let p = self.setup.mesh.interior[k];
         input.get_into(self.state.v[p].iter_mut());
         self.fields.rho[p] = input.get();
