@@ -1,0 +1,221 @@
+//! Every chart of a case's report folder, and the paper-vs-improved charts.
+
+use super::*;
+
+/// Writes every chart of a case as SVG and PNG into `dir`: `convergence` and `error_vs_time`
+/// (the first analysed measure), and where the case has them `profile` (1D), `history`,
+/// `profiles_stress` and `profiles_density` (1D), `shape` (2D) and the paper-vs-improved charts.
+pub fn case_plots(dir: &Path, c: &CaseResult) -> Result<(), Box<dyn Error>> {
+    register_font();
+    std::fs::create_dir_all(dir)?;
+    let measure = c
+        .variants
+        .first()
+        .and_then(|v| v.analyses.first())
+        .map(|a| a.measure.clone());
+    let Some(measure) = measure else {
+        return Ok(());
+    };
+    let xlab = match c.study {
+        StudyKind::Time => "time step Δt (s), fixed mesh",
+        StudyKind::Space | StudyKind::Both => "cell size h (m)",
+    };
+    convergence_plots(dir, c, &measure, xlab)?;
+    if !c.profiles.is_empty() {
+        profile_plot(dir, c)?;
+    }
+    if !c.histories.is_empty() {
+        let data: Vec<(String, Vec<[f64; 2]>)> = c
+            .histories
+            .iter()
+            .map(|(k, v)| (k.clone(), v.clone()))
+            .collect();
+        let htitle = format!("{}: probe displacement history", c.name);
+        svg_and_png!(dir, "history", |root| history(
+            root,
+            &htitle,
+            &data,
+            c.history_reference
+        ));
+    }
+    snapshot_plots(dir, c)?;
+    if let Some(cmp) = &c.comparison {
+        comparison_plots(dir, c, cmp, xlab)?;
+    }
+    if let Some((variant, (t, pts))) = c.shapes.iter().next() {
+        let stitle = format!("{}: markers at t = {t:.3} s ({variant}, finest)", c.name);
+        svg_and_png!(dir, "shape", |root| shape(
+            root,
+            &stitle,
+            pts,
+            &c.shape_reference,
+            "2 x FE static tip, Euler-Bernoulli shape"
+        ));
+    }
+    Ok(())
+}
+
+/// `convergence` (the measure's relative error against h or Δt, every variant) and
+/// `error_vs_time` (against run time).
+fn convergence_plots(
+    dir: &Path,
+    c: &CaseResult,
+    measure: &str,
+    xlab: &str,
+) -> Result<(), Box<dyn Error>> {
+    let reference = c.functional_references.get(measure).map(|r| r.0);
+    let rel = |v: f64| match reference {
+        Some(r) => ((v - r) / r).abs(),
+        None => v,
+    };
+    let conv: Vec<Series> = (0..c.variants.len())
+        .map(|i| {
+            let (h, e) = c.measure_series(i, measure);
+            Series::solid(
+                c.variants[i].name.clone(),
+                h.into_iter().zip(e).map(|(h, e)| (h, rel(e))).collect(),
+            )
+        })
+        .collect();
+    let work: Vec<Series> = work_series(c)
+        .map(|(_, _, curves)| curves)
+        .unwrap_or_default()
+        .into_iter()
+        .map(|(label, points)| Series::solid(label, points))
+        .collect();
+    let ylab = if reference.is_some() {
+        format!("relative error of {measure}")
+    } else {
+        format!("relative {measure} error")
+    };
+    let title = format!("{}: {measure}", c.name);
+    svg_and_png!(dir, "convergence", |root| loglog(
+        root, &title, xlab, &ylab, &conv, true
+    ));
+    let wtitle = format!("{}: error against run time", c.name);
+    svg_and_png!(dir, "error_vs_time", |root| loglog(
+        root,
+        &wtitle,
+        "wall time (s)",
+        &ylab,
+        &work,
+        false
+    ));
+    Ok(())
+}
+
+/// `profile` (1D): the first measured field along the bar at the end time, every variant's
+/// finest level against the exact one.
+fn profile_plot(dir: &Path, c: &CaseResult) -> Result<(), Box<dyn Error>> {
+    let data: Vec<(String, Vec<[f64; 3]>)> = c
+        .profiles
+        .iter()
+        .map(|(k, v)| (k.clone(), v.clone()))
+        .collect();
+    let first_field = c
+        .variants
+        .first()
+        .and_then(|v| v.analyses.first())
+        .map(|a| a.measure.split('_').next().unwrap_or("").to_string())
+        .unwrap_or_default();
+    let unit = match first_field.as_str() {
+        "velocity" => "velocity v (m/s)",
+        "stress" => "stress σ11 (Pa)",
+        _ => "density ρ (kg/m³)",
+    };
+    let ptitle = format!("{}: finest level at the end time", c.name);
+    svg_and_png!(dir, "profile", |root| profile(root, &ptitle, unit, &data));
+    Ok(())
+}
+
+/// `profiles_stress` and `profiles_density` (1D): the first variant's finest level along the
+/// bar at several times, against the exact profiles.
+fn snapshot_plots(dir: &Path, c: &CaseResult) -> Result<(), Box<dyn Error>> {
+    let Some((variant, snaps)) = c.snapshots.iter().next() else {
+        return Ok(());
+    };
+    let pick = |a: usize, b: usize| -> Vec<(f64, Vec<[f64; 3]>)> {
+        snaps
+            .iter()
+            .map(|(t, rows)| (*t, rows.iter().map(|r| [r[0], r[a], r[b]]).collect()))
+            .collect()
+    };
+    let (stress, density) = (pick(1, 2), pick(3, 4));
+    let st = format!("{}: stress along the bar ({variant}, finest)", c.name);
+    svg_and_png!(dir, "profiles_stress", |root| profiles_in_time(
+        root,
+        &st,
+        "stress σ11 (Pa)",
+        &stress
+    ));
+    let dt = format!("{}: density along the bar ({variant}, finest)", c.name);
+    svg_and_png!(dir, "profiles_density", |root| profiles_in_time(
+        root,
+        &dt,
+        "density ρ (kg/m³)",
+        &density
+    ));
+    Ok(())
+}
+
+/// `paper_vs_improved` (every measure's error against h or Δt, the paper's solid, the improved
+/// dashed, one colour per measure) and `paper_vs_improved_time` (the same against run time).
+fn comparison_plots(
+    dir: &Path,
+    c: &CaseResult,
+    cmp: &crate::compare::ComparisonResult,
+    xlab: &str,
+) -> Result<(), Box<dyn Error>> {
+    let index = |name: &str| c.variants.iter().position(|v| v.name == name);
+    let (Some(p), Some(i)) = (index(&cmp.variants[0]), index(&cmp.variants[1])) else {
+        return Ok(());
+    };
+    let mut conv = Vec::new();
+    let mut work = Vec::new();
+    for (k, m) in cmp.measures.iter().enumerate() {
+        let reference = c.functional_references.get(&m.measure).map(|r| r.0);
+        let rel = |v: f64| match reference {
+            Some(r) => ((v - r) / r).abs(),
+            None => v,
+        };
+        for (j, v) in [p, i].into_iter().enumerate() {
+            let (h, e) = c.measure_series(v, &m.measure);
+            let label = format!("{} {}", c.variants[v].name, m.measure);
+            let series = |points| Series {
+                label: label.clone(),
+                points,
+                dashed: j == 1,
+                colour: Some(k),
+            };
+            conv.push(series(h.into_iter().zip(e.into_iter().map(rel)).collect()));
+            work.push(series(crate::compare::work(
+                &c.variants[v],
+                c.study,
+                &m.measure,
+                &rel,
+            )));
+        }
+    }
+    let title = format!(
+        "{}: {} (solid) vs {} (dashed)",
+        c.name, cmp.variants[0], cmp.variants[1]
+    );
+    svg_and_png!(dir, "paper_vs_improved", |root| loglog(
+        root,
+        &title,
+        xlab,
+        "relative error",
+        &conv,
+        false
+    ));
+    let wtitle = format!("{}: error against run time", c.name);
+    svg_and_png!(dir, "paper_vs_improved_time", |root| loglog(
+        root,
+        &wtitle,
+        "wall time (s)",
+        "relative error",
+        &work,
+        false
+    ));
+    Ok(())
+}
