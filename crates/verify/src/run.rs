@@ -126,55 +126,62 @@ pub fn diagnostics_row(d: &Diagnostics) -> String {
 /// Header of the diagnostics table.
 pub const DIAGNOSTICS_HEADER: &str = "    step     time (s)     dt (s)   marker mass     mesh mass   kinetic (J)    strain (J)     min J     max J  max|v| m/s";
 
-/// Runs a scene to its end time, printing progress (unless `quiet`) and the diagnostics table,
-/// and writes `out` (JSON). With `vtk`, writes a VTK time series there at t = 0 and every output
-/// interval (see [`crate::vtk`]). A failing run still writes what it had, with the error (and,
-/// with `vtk`, a last frame of the state it stopped in).
-pub fn run_scene(path: &Path, out: &Path, opts: &RunOptions<'_>) -> Result<RunResult, String> {
-    let (quiet, vtk) = (opts.quiet, opts.vtk);
-    let scene = load_scene(path)?;
-    let mut guarded = crate::guard::Guarded::new(
-        AnySimulation::new(&scene, &AnalyticFields)
-            .map_err(|e| format!("{}: {e}", path.display()))?,
-    );
-    let (cells, markers) = guarded.sim.sizes();
+/// Prints the scene's size (unless `quiet`), and a note when the run will take very many steps
+/// (always: the user should know before waiting).
+fn announce(path: &Path, sim: &AnySimulation, scene: &Scene, quiet: bool) {
+    let (cells, markers) = sim.sizes();
     if !quiet {
         println!(
             "{}: {}D, {cells} cells, {markers} markers, end time {} s",
             path.display(),
-            guarded.sim.dimension(),
+            sim.dimension(),
             scene.end_time
         );
     }
-    let estimated = scene.end_time / guarded.sim.stable_dt();
+    let estimated = scene.end_time / sim.stable_dt();
     if estimated > MANY_STEPS {
-        // Printed even when quiet: the user should know before waiting.
         eprintln!(
             "note: about {estimated:.2e} steps at the initial stable time step ({:.3e} s); the run may take long",
-            guarded.sim.stable_dt()
+            sim.stable_dt()
         );
     }
-    let cancel = opts.cancel;
-    let mut interrupted = false;
-    let start = Instant::now();
-    let end = scene.end_time;
-    let mut last_print = Instant::now();
-    let mut err = None;
-    // The command line's folder wins over the scene's `output.vtk`.
+}
+
+/// The VTK series to write, with its first frame written: into the command line's folder, else
+/// the scene's `output.vtk`, else none.
+fn open_series(
+    path: &Path,
+    vtk: Option<&Path>,
+    scene: &Scene,
+    sim: &AnySimulation,
+) -> Result<Option<VtkSeries>, String> {
     let scene_vtk = scene.output.vtk.as_ref().map(std::path::PathBuf::from);
-    let mut series = match vtk.or(scene_vtk.as_deref()) {
-        Some(dir) => {
-            let name = path
-                .file_stem()
-                .map(|s| s.to_string_lossy().into_owned())
-                .unwrap_or_else(|| "scene".into());
-            let mut series = VtkSeries::new(dir, &name)?;
-            series.write(&guarded.sim)?;
-            Some(series)
-        }
-        None => None,
+    let Some(dir) = vtk.or(scene_vtk.as_deref()) else {
+        return Ok(None);
     };
+    let name = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "scene".into());
+    let mut series = VtkSeries::new(dir, &name)?;
+    series.write(sim)?;
+    Ok(Some(series))
+}
+
+/// Runs to the end time step by step (an interrupt is seen within one step), printing progress
+/// unless quiet; with a VTK series, output interval by output interval with a frame at each
+/// output time. Returns the run's outcome and whether the user interrupted it; an error writing
+/// a frame stops everything.
+fn advance_run(
+    guarded: &mut crate::guard::Guarded,
+    mut series: Option<&mut VtkSeries>,
+    opts: &RunOptions<'_>,
+    start: Instant,
+) -> Result<(Result<(), mpfv_solver::SolverError>, bool), String> {
+    let (quiet, cancel) = (opts.quiet, opts.cancel);
+    let end = mpfv_solver::with_sim!(&guarded.sim, s => s.scene().end_time);
     let interval = mpfv_solver::with_sim!(&guarded.sim, s => s.scene().output_interval);
+    let mut last_print = Instant::now();
     let mut progress = |p: &mpfv_solver::Progress| {
         if !quiet && last_print.elapsed().as_secs_f64() > 0.5 {
             last_print = Instant::now();
@@ -188,7 +195,6 @@ pub fn run_scene(path: &Path, out: &Path, opts: &RunOptions<'_>) -> Result<RunRe
             let _ = std::io::stderr().flush();
         }
     };
-    // Step by step, so that an interrupt is seen within one step.
     let mut advance =
         |g: &mut crate::guard::Guarded, target: f64| -> Result<bool, mpfv_solver::SolverError> {
             loop {
@@ -200,34 +206,51 @@ pub fn run_scene(path: &Path, out: &Path, opts: &RunOptions<'_>) -> Result<RunRe
                 }
             }
         };
-    // Advance output interval by output interval so that each VTK frame sits at an output time.
-    let res = if series.is_none() {
-        advance(&mut guarded, end).map(|done| interrupted = !done)
-    } else {
-        let mut k = 1u64;
-        loop {
-            // k·interval, not a running sum: the last frame lands on the end time exactly once.
-            let mut target = interval * k as f64;
-            if target >= end * (1.0 - 1e-9) {
-                target = end;
-            }
-            let r = advance(&mut guarded, target);
-            if let Some(series) = &mut series {
-                series.write(&guarded.sim)?;
-            }
-            if let Ok(false) = r {
-                interrupted = true;
-                break Ok(());
-            }
-            if r.is_err() || target >= end {
-                break r.map(|_| ());
-            }
-            k += 1;
-        }
+    let Some(series) = series.as_mut() else {
+        return Ok(match advance(guarded, end) {
+            Ok(done) => (Ok(()), !done),
+            Err(e) => (Err(e), false),
+        });
     };
+    let mut k = 1u64;
+    loop {
+        // k·interval, not a running sum: the last frame lands on the end time exactly once.
+        let mut target = interval * k as f64;
+        if target >= end * (1.0 - 1e-9) {
+            target = end;
+        }
+        let r = advance(guarded, target);
+        series.write(&guarded.sim)?;
+        if let Ok(false) = r {
+            return Ok((Ok(()), true));
+        }
+        if r.is_err() || target >= end {
+            return Ok((r.map(|_| ()), false));
+        }
+        k += 1;
+    }
+}
+
+/// Runs a scene to its end time, printing progress (unless `quiet`) and the diagnostics table,
+/// and writes `out` (JSON). With `vtk`, writes a VTK time series there at t = 0 and every output
+/// interval (see [`crate::vtk`]). A failing run still writes what it had, with the error (and,
+/// with `vtk`, a last frame of the state it stopped in).
+pub fn run_scene(path: &Path, out: &Path, opts: &RunOptions<'_>) -> Result<RunResult, String> {
+    let quiet = opts.quiet;
+    let scene = load_scene(path)?;
+    let mut guarded = crate::guard::Guarded::new(
+        AnySimulation::new(&scene, &AnalyticFields)
+            .map_err(|e| format!("{}: {e}", path.display()))?,
+    );
+    let (cells, _) = guarded.sim.sizes();
+    announce(path, &guarded.sim, &scene, quiet);
+    let start = Instant::now();
+    let mut series = open_series(path, opts.vtk, &scene, &guarded.sim)?;
+    let (res, interrupted) = advance_run(&mut guarded, series.as_mut(), opts, start)?;
     if !quiet {
         eprintln!();
     }
+    let mut err = None;
     let mut last_good_file = None;
     if let Err(e) = res {
         err = Some(e.to_string());
