@@ -72,7 +72,8 @@ fn step_example(file: &Path, row: &mut ExampleRow) -> Result<Vec<String>, String
     row.mass_balance = (now.marker_mass - expected).abs() / start.marker_mass;
     row.min_j = now.min_j;
     let estimate = with_sim!(&sim, s => mpfv_solver::memory::estimate(s.scene()).0);
-    row.memory_ratio = sim.memory().total() as f64 / estimate;
+    let held = sim.memory().total();
+    row.memory_ratio = held as f64 / estimate;
     let mut problems = Vec::new();
     if row.steps < EXAMPLE_STEPS {
         problems.push(format!("reached its end time after {} steps", row.steps));
@@ -90,7 +91,7 @@ fn step_example(file: &Path, row: &mut ExampleRow) -> Result<Vec<String>, String
         problems.push(format!(
             "holds {:.2}x the memory guard's estimate ({} bytes against {estimate:.3e}): the guard under-estimates",
             row.memory_ratio,
-            sim.memory().total()
+            held
         ));
     }
     Ok(problems)

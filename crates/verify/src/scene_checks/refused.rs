@@ -3,7 +3,7 @@
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::Path;
 
-use mpfv_solver::{AnySimulation, Scene};
+use mpfv_solver::{AnySimulation, Scene, SceneError};
 use serde::Deserialize;
 use serde_json::Value;
 
@@ -59,11 +59,9 @@ pub(super) fn load(
 }
 
 /// Loads scene text as `cargo xtask run` does: parse, validate for its dimension, build.
-fn load_text(text: &str) -> Result<(), String> {
-    let scene = Scene::from_json(text).map_err(|e| e.to_string())?;
-    AnySimulation::new(&scene, &AnalyticFields)
-        .map(|_| ())
-        .map_err(|e| e.to_string())
+fn load_text(text: &str) -> Result<(), SceneError> {
+    let scene = Scene::from_json(text)?;
+    AnySimulation::new(&scene, &AnalyticFields).map(|_| ())
 }
 
 /// Builds one refused input and loads it; an error means the check itself is malformed.
@@ -109,13 +107,7 @@ pub(super) fn row(
         _ => return Err("give either text or base, not both or neither".into()),
     };
     let outcome = catch_unwind(AssertUnwindSafe(|| {
-        Scene::from_json(&text)
-            .map_err(|e| (e.path, e.message))
-            .and_then(|s| {
-                AnySimulation::new(&s, &AnalyticFields)
-                    .map(|_| ())
-                    .map_err(|e| (e.path, e.message))
-            })
+        load_text(&text).map_err(|e| (e.path, e.message))
     }));
     let (got, passed) = match outcome {
         Ok(Ok(())) => ("accepted".to_string(), false),
