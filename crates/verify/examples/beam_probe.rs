@@ -118,6 +118,23 @@ fn main() {
             );
         }
     }
+    if std::env::var("PROBE_ENERGY").is_ok() {
+        // The budget between samples: the markers' strain energy (stress power on the markers),
+        // the mesh's kinetic + gravity potential (work of the mesh force and gravity), and their
+        // sum, which a conservative scheme can only lose (Rusanov dissipation).
+        println!("t  d(strain)  d(kinetic+potential)  d(total)  total  (J per unit depth)");
+        for w in tr.samples.windows(2) {
+            let (a, b) = (&w[0], &w[1]);
+            println!(
+                "{:.5} {:+.4e} {:+.4e} {:+.4e} {:.4e}",
+                b.t,
+                b.strain - a.strain,
+                (b.kinetic + b.potential) - (a.kinetic + a.potential),
+                b.energy() - a.energy(),
+                b.energy()
+            );
+        }
+    }
     if std::env::var("PROBE_HISTORY").is_ok() {
         for (a, b) in t.iter().zip(&u) {
             println!("{a:.5} {b:.6e}");
