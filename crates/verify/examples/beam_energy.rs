@@ -45,7 +45,11 @@ fn main() {
             tr.error
         );
         curves.push(Curve {
-            label: if over == "{}" { "paper's scheme".into() } else { over.clone() },
+            label: if over == "{}" {
+                "paper's scheme".into()
+            } else {
+                over.clone()
+            },
             points: tr
                 .samples
                 .iter()

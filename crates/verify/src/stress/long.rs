@@ -79,65 +79,135 @@ pub fn windows(trace: &Trace, axis: usize, period: f64, t0: f64) -> Vec<Window> 
     out
 }
 
-/// Runs both long runs.
-pub fn run(ctx: &Ctx) -> Result<StudyReport, String> {
-    let quick = ctx.quick();
-    let mut table = Table::new(&["run", "quantity", "measured", "reference / predicted"]);
-    let mut notes = Vec::new();
-    let mut passed = true;
+/// The standing wave's scene and what follows from it.
+struct WaveSetup {
+    scene: serde_json::Value,
+    /// The P-wave speed c (m/s).
+    c: f64,
+    /// Mode 1 on a unit periodic domain (λ = 1 m): 1/c (s).
+    period: f64,
+    amplitude: f64,
+    cells: f64,
+    n_wave: f64,
+}
 
-    // --- The standing wave.
-    let mut wave = ctx.base_scene("standing_wave_1d.json")?;
-    let c = p_wave_speed(&wave)?;
-    let amplitude = wave["initial"]["params"]["amplitude"]
-        .as_f64()
+impl WaveSetup {
+    fn new(ctx: &Ctx) -> Result<Self, String> {
+        let mut scene = ctx.base_scene("standing_wave_1d.json")?;
+        let c = p_wave_speed(&scene)?;
+        let amplitude = scene["initial"]["params"]["amplitude"]
+            .as_f64()
+            .unwrap_or(f64::NAN);
+        let cells = scene["domain"]["cells"][0].as_f64().unwrap_or(64.0);
+        let period = 1.0 / c;
+        let n_wave = if ctx.quick() { 20.0 } else { 100.0 };
+        scene["end_time"] = json!(n_wave * period);
+        scene["output"] = json!({ "interval": period });
+        Ok(Self {
+            scene,
+            c,
+            period,
+            amplitude,
+            cells,
+            n_wave,
+        })
+    }
+
+    /// One wave run: the scene kept, run with a probe at X = 0.25, and its per-period windows.
+    fn run(
+        &self,
+        ctx: &Ctx,
+        scene: &serde_json::Value,
+        name: &str,
+    ) -> Result<(Trace, Vec<Window>), String> {
+        ctx.keep_scene("long_runs", name, scene)?;
+        let t = simulate(
+            &scene_from(scene)?,
+            self.period / SAMPLES,
+            Some([0.25, 0.0, 0.0]),
+            &run_through,
+        )?;
+        ctx.say(&format!(
+            "  long_runs: {name}, {} periods in {:.1} s",
+            self.n_wave, t.wall
+        ));
+        let w = windows(&t, 0, self.period, 0.0);
+        Ok((t, w))
+    }
+}
+
+/// (periods, energy / first sample's) of every sample.
+fn energy_ratio(trace: &Trace, period: f64) -> Vec<(f64, f64)> {
+    let first = trace
+        .samples
+        .first()
+        .map(|s| s.energy())
         .unwrap_or(f64::NAN);
-    let cells = wave["domain"]["cells"][0].as_f64().unwrap_or(64.0);
-    let period = 1.0 / c; // mode 1 on a unit periodic domain: λ = 1 m
-    let n_wave = if quick { 20.0 } else { 100.0 };
-    wave["end_time"] = json!(n_wave * period);
-    wave["output"] = json!({ "interval": period });
-    // One wave run: the scene kept, run with a probe at X = 0.25, and its per-period windows.
-    let run_wave =
-        |scene: &serde_json::Value, name: &str| -> Result<(Trace, Vec<Window>), String> {
-            ctx.keep_scene("long_runs", name, scene)?;
-            let t = simulate(
-                &scene_from(scene)?,
-                period / SAMPLES,
-                Some([0.25, 0.0, 0.0]),
-                &run_through,
-            )?;
-            ctx.say(&format!(
-                "  long_runs: {name}, {n_wave} periods in {:.1} s",
-                t.wall
-            ));
-            let w = windows(&t, 0, period, 0.0);
-            Ok((t, w))
-        };
-    let (wt, ww) = run_wave(&wave, "standing_wave_long")?;
-    let h = 1.0 / cells;
+    trace
+        .samples
+        .iter()
+        .map(|s| (s.t / period, s.energy() / first))
+        .collect()
+}
+
+/// The paper's standing wave against the von Neumann prediction for its mode.
+struct PaperWave {
+    windows: Vec<Window>,
+    e_ratio: Vec<(f64, f64)>,
+    e_end: f64,
+    pred_e_end: f64,
+    /// The amplification factor of the wave's mode.
+    g: nalgebra::Complex<f64>,
+    courant: f64,
+    theta: f64,
+    dt: f64,
+    steps_per_period: f64,
+    t_first: f64,
+    ok: bool,
+}
+
+impl PaperWave {
+    /// The phase error von Neumann predicts after `periods` periods (degrees).
+    fn phase_pred(&self, periods: f64) -> f64 {
+        (self.g.arg() - self.courant * self.theta) * self.steps_per_period * periods * 180.0
+            / std::f64::consts::PI
+    }
+}
+
+fn paper_wave(
+    ctx: &Ctx,
+    setup: &WaveSetup,
+    table: &mut Table,
+    notes: &mut Vec<String>,
+) -> Result<PaperWave, String> {
+    let (period, n_wave) = (setup.period, setup.n_wave);
+    let (wt, ww) = setup.run(ctx, &setup.scene, "standing_wave_long")?;
+    let h = 1.0 / setup.cells;
     let dt = wt.samples.last().map(|s| s.t).unwrap_or(0.0) / wt.steps.max(1) as f64;
-    let courant = c * dt / h;
+    let courant = setup.c * dt / h;
     let theta = std::f64::consts::TAU * h;
     let g = principal_root(courant * theta.sin(), 0.0);
     let steps_per_period = period / dt;
-    let e_first = wt.samples.first().map(|s| s.energy()).unwrap_or(f64::NAN);
-    let e_ratio: Vec<(f64, f64)> = wt
-        .samples
-        .iter()
-        .map(|s| (s.t / period, s.energy() / e_first))
-        .collect();
+    let e_ratio = energy_ratio(&wt, period);
     let e_end = e_ratio.last().map(|p| p.1).unwrap_or(f64::NAN);
     let t_first = wt.samples.first().map(|s| s.t).unwrap_or(0.0);
     let pred_e_end = g.norm().powf(2.0 * (n_wave * period - t_first) / dt);
     let max_growth = e_ratio.iter().map(|p| p.1).fold(f64::NAN, f64::max) - 1.0;
     let rate_ratio = e_end.ln() / pred_e_end.ln();
-    let wave_ok =
+    let ok =
         wt.error.is_none() && max_growth <= GROWTH_TOL && (rate_ratio - 1.0).abs() <= DECAY_TOL;
-    passed &= wave_ok;
-    let last = ww.last().copied();
-    let phase_pred = |periods: f64| {
-        (g.arg() - courant * theta) * steps_per_period * periods * 180.0 / std::f64::consts::PI
+    let wave = PaperWave {
+        windows: ww,
+        e_ratio,
+        e_end,
+        pred_e_end,
+        g,
+        courant,
+        theta,
+        dt,
+        steps_per_period,
+        t_first,
+        ok,
     };
     table.push(vec![
         format!("standing wave, {n_wave} periods, C = {courant:.3}"),
@@ -151,11 +221,11 @@ pub fn run(ctx: &Ctx) -> Result<StudyReport, String> {
         format!("{:+.2e}", max_growth),
         format!("<= {GROWTH_TOL}"),
     ]);
-    if let Some(l) = last {
+    if let Some(l) = wave.windows.last() {
         table.push(vec![
             String::new(),
             format!("amplitude in the last period / exact A"),
-            format!("{:.3e}", l.amplitude / amplitude),
+            format!("{:.3e}", l.amplitude / setup.amplitude),
             format!(
                 "{:.3e} (von Neumann)",
                 g.norm().powf(l.periods * steps_per_period)
@@ -165,7 +235,7 @@ pub fn run(ctx: &Ctx) -> Result<StudyReport, String> {
             String::new(),
             format!("phase error after {:.0} periods (deg)", l.periods),
             format!("{:+.1}", l.phase_deg),
-            format!("{:+.1} (von Neumann)", phase_pred(l.periods)),
+            format!("{:+.1} (von Neumann)", wave.phase_pred(l.periods)),
         ]);
     }
     notes.push(format!(
@@ -173,49 +243,59 @@ pub fn run(ctx: &Ctx) -> Result<StudyReport, String> {
         rate_ratio,
         1.0 - DECAY_TOL,
         1.0 + DECAY_TOL,
-        if wave_ok { "" } else { " - FAILED" }
+        if ok { "" } else { " - FAILED" }
     ));
     if let Some(e) = &wt.error {
         notes.push(format!("standing wave stopped: {e}"));
     }
+    Ok(wave)
+}
 
-    // --- The same wave with the second-order options together (issue 8; Verlet does not damp).
-    let mut wave_imp = wave.clone();
+/// The standing wave with the second-order options together (Verlet does not damp).
+struct ImprovedWave {
+    windows: Vec<Window>,
+    e_ratio: Vec<(f64, f64)>,
+    e_end: f64,
+    growth: f64,
+    ok: bool,
+}
+
+fn improved_wave(
+    ctx: &Ctx,
+    setup: &WaveSetup,
+    table: &mut Table,
+    notes: &mut Vec<String>,
+) -> Result<ImprovedWave, String> {
+    let mut scene = setup.scene.clone();
     for (k, v) in super::improved_options("advective_plus_sound")
         .as_object()
         .into_iter()
         .flatten()
     {
-        wave_imp["scheme"][k] = v.clone();
+        scene["scheme"][k] = v.clone();
     }
-    let (it, iw) = run_wave(&wave_imp, "standing_wave_long_improved")?;
-    let ie_first = it.samples.first().map(|s| s.energy()).unwrap_or(f64::NAN);
-    let ie_ratio: Vec<(f64, f64)> = it
-        .samples
-        .iter()
-        .map(|s| (s.t / period, s.energy() / ie_first))
-        .collect();
-    let ie_end = ie_ratio.last().map(|p| p.1).unwrap_or(f64::NAN);
-    let i_growth = ie_ratio.iter().map(|p| p.1).fold(f64::NAN, f64::max) - 1.0;
-    let imp_ok = it.error.is_none() && i_growth <= GROWTH_TOL;
-    passed &= imp_ok;
+    let (it, iw) = setup.run(ctx, &scene, "standing_wave_long_improved")?;
+    let e_ratio = energy_ratio(&it, setup.period);
+    let e_end = e_ratio.last().map(|p| p.1).unwrap_or(f64::NAN);
+    let growth = e_ratio.iter().map(|p| p.1).fold(f64::NAN, f64::max) - 1.0;
+    let ok = it.error.is_none() && growth <= GROWTH_TOL;
     table.push(vec![
-        format!("standing wave, improved options, {n_wave} periods"),
+        format!("standing wave, improved options, {} periods", setup.n_wave),
         "energy at the end / first sample".into(),
-        format!("{ie_end:.3e}"),
+        format!("{e_end:.3e}"),
         "1 (the exact wave keeps its energy)".into(),
     ]);
     table.push(vec![
         String::new(),
         "largest energy growth".into(),
-        format!("{:+.2e}", i_growth),
+        format!("{:+.2e}", growth),
         format!("<= {GROWTH_TOL}"),
     ]);
     if let Some(l) = iw.last() {
         table.push(vec![
             String::new(),
             "amplitude in the last period / exact A".into(),
-            format!("{:.3e}", l.amplitude / amplitude),
+            format!("{:.3e}", l.amplitude / setup.amplitude),
             "1".into(),
         ]);
         table.push(vec![
@@ -227,13 +307,39 @@ pub fn run(ctx: &Ctx) -> Result<StudyReport, String> {
     }
     notes.push(format!(
         "standing wave with the improved options (verlet, van_leer, advective_plus_sound, linear fit): no energy growth beyond {GROWTH_TOL}: {}",
-        if imp_ok { "met" } else { "FAILED" }
+        if ok { "met" } else { "FAILED" }
     ));
     if let Some(e) = &it.error {
         notes.push(format!("improved standing wave stopped: {e}"));
     }
+    Ok(ImprovedWave {
+        windows: iw,
+        e_ratio,
+        e_end,
+        growth,
+        ok,
+    })
+}
 
-    // --- The cantilever under gravity (as in the verification case), coarse.
+/// The cantilever under gravity (as in the verification case), coarse, against FE.
+struct CantileverRun {
+    label: String,
+    windows: Vec<Window>,
+    /// (periods, (total energy − first) / largest mechanical energy).
+    drift: Vec<(f64, f64)>,
+    n_cant: f64,
+    t_fe: f64,
+    static_tip: f64,
+    c_end: f64,
+    ok: bool,
+}
+
+fn cantilever(
+    ctx: &Ctx,
+    table: &mut Table,
+    notes: &mut Vec<String>,
+) -> Result<CantileverRun, String> {
+    let quick = ctx.quick();
     let mut cant = ctx.base_scene("cantilever_2d.json")?;
     // 3 cells through the beam's height in the quick run, 5 in the full one (the verification
     // case's coarsest level).
@@ -263,21 +369,10 @@ pub fn run(ctx: &Ctx) -> Result<StudyReport, String> {
         ct.wall
     ));
     let cw = windows(&ct, 1, t_fe, 0.0);
-    let mech_max = ct
-        .samples
-        .iter()
-        .map(|s| s.kinetic + s.strain)
-        .fold(0.0, f64::max);
-    let e0 = ct.samples.first().map(|s| s.energy()).unwrap_or(0.0);
-    let drift: Vec<(f64, f64)> = ct
-        .samples
-        .iter()
-        .map(|s| (s.t / t_fe, (s.energy() - e0) / mech_max))
-        .collect();
+    let drift = energy_drift(&ct, t_fe);
     let c_growth = drift.iter().map(|p| p.1).fold(f64::NAN, f64::max);
     let c_end = drift.last().map(|p| p.1).unwrap_or(f64::NAN);
-    let cant_ok = ct.error.is_none() && c_growth <= GROWTH_TOL;
-    passed &= cant_ok;
+    let ok = ct.error.is_none() && c_growth <= GROWTH_TOL;
     table.push(vec![
         label.clone(),
         "total energy change at the end / largest mechanical energy".into(),
@@ -291,171 +386,91 @@ pub fn run(ctx: &Ctx) -> Result<StudyReport, String> {
         format!("<= {GROWTH_TOL}"),
     ]);
     if let (Some(f), Some(l)) = (cw.first(), cw.last()) {
-        let slope = if l.periods > 0.0 {
-            (l.phase_deg - f.phase_deg) / l.periods
-        } else {
-            0.0
-        };
-        // R sin(ωt + φ) with φ drifting at `slope` degrees per reference period.
-        let t_num = t_fe / (1.0 + slope / 360.0);
-        table.push(vec![
-            String::new(),
-            "tip amplitude, first period / FE static deflection".into(),
-            format!("{:.3}", f.amplitude / static_tip),
-            "1 (undamped response to a suddenly applied load)".into(),
-        ]);
-        table.push(vec![
-            String::new(),
-            "tip amplitude, last period / first period".into(),
-            format!("{:.3}", l.amplitude / f.amplitude),
-            "1 (undamped)".into(),
-        ]);
-        table.push(vec![
-            String::new(),
-            format!("phase drift over {:.0} periods (deg)", l.periods),
-            format!("{:+.1}", l.phase_deg - f.phase_deg),
-            "0".into(),
-        ]);
-        table.push(vec![
-            String::new(),
-            "period from the phase drift (s)".into(),
-            format!("{t_num:.5} ({:+.2}%)", 100.0 * (t_num / t_fe - 1.0)),
-            format!("{t_fe:.5} (FE, Richardson over 3 meshes)"),
-        ]);
+        cantilever_rows(table, f, l, t_fe, static_tip);
     }
     notes.push(format!(
         "cantilever: no energy growth beyond {GROWTH_TOL} of the largest mechanical energy: {}",
-        if cant_ok { "met" } else { "FAILED" }
+        if ok { "met" } else { "FAILED" }
     ));
     if let Some(e) = &ct.error {
         notes.push(format!("cantilever stopped: {e}"));
     }
+    Ok(CantileverRun {
+        label,
+        windows: cw,
+        drift,
+        n_cant,
+        t_fe,
+        static_tip,
+        c_end,
+        ok,
+    })
+}
 
-    // --- Plots.
-    let dir = ctx.dir("long_runs");
-    let wave_pred: Vec<(f64, f64)> = e_ratio
+/// (periods, (total energy − first sample's) / largest mechanical energy) of every sample: the
+/// drift of a run that starts at rest, whose total energy (with gravity's potential) starts at 0.
+fn energy_drift(trace: &Trace, period: f64) -> Vec<(f64, f64)> {
+    let mech_max = trace
+        .samples
         .iter()
-        .map(|&(p, _)| (p, g.norm().powf(2.0 * (p * period - t_first) / dt)))
-        .collect();
-    crate::plot::xy_plot(
-        &dir,
-        "energy",
-        &XyPlot {
-            title: format!("Energy over {n_wave} wave periods and {n_cant} beam periods"),
-            x_label: "periods".into(),
-            y_label: "energy / first sample (wave); 1 + change / max mechanical (beam)".into(),
-            log_y: true,
-            curves: vec![
-                Curve {
-                    label: "standing wave".into(),
-                    points: e_ratio,
-                    style: CurveStyle::Line,
-                },
-                Curve {
-                    label: "standing wave, von Neumann".into(),
-                    points: wave_pred,
-                    style: CurveStyle::Dashed,
-                },
-                Curve {
-                    label: "standing wave, improved options".into(),
-                    points: ie_ratio,
-                    style: CurveStyle::Line,
-                },
-                Curve {
-                    label: label.clone(),
-                    points: drift.iter().map(|&(p, d)| (p, 1.0 + d)).collect(),
-                    style: CurveStyle::Line,
-                },
-            ],
-        },
-    )
-    .map_err(|e| e.to_string())?;
-    let amp = |w: &[Window], scale: f64| -> Vec<(f64, f64)> {
-        w.iter()
-            .map(|x| (x.periods + 0.5, x.amplitude / scale))
-            .collect()
+        .map(|s| s.kinetic + s.strain)
+        .fold(0.0, f64::max);
+    let e0 = trace.samples.first().map(|s| s.energy()).unwrap_or(0.0);
+    trace
+        .samples
+        .iter()
+        .map(|s| (s.t / period, (s.energy() - e0) / mech_max))
+        .collect()
+}
+
+/// The cantilever's amplitude and phase rows from its first and last windows.
+fn cantilever_rows(table: &mut Table, f: &Window, l: &Window, t_fe: f64, static_tip: f64) {
+    let slope = if l.periods > 0.0 {
+        (l.phase_deg - f.phase_deg) / l.periods
+    } else {
+        0.0
     };
-    crate::plot::xy_plot(
-        &dir,
-        "amplitude",
-        &XyPlot {
-            title: "Amplitude per period (least-squares fit over each period)".into(),
-            x_label: "periods".into(),
-            y_label: "amplitude / exact (wave), / FE static deflection (beam)".into(),
-            log_y: true,
-            curves: vec![
-                Curve {
-                    label: "standing wave".into(),
-                    points: amp(&ww, amplitude),
-                    style: CurveStyle::LineDots,
-                },
-                Curve {
-                    label: "standing wave, von Neumann".into(),
-                    points: ww
-                        .iter()
-                        .map(|x| {
-                            (
-                                x.periods + 0.5,
-                                g.norm().powf((x.periods + 0.5) * steps_per_period),
-                            )
-                        })
-                        .collect(),
-                    style: CurveStyle::Dashed,
-                },
-                Curve {
-                    label: "standing wave, improved options".into(),
-                    points: amp(&iw, amplitude),
-                    style: CurveStyle::LineDots,
-                },
-                Curve {
-                    label: label.clone(),
-                    points: amp(&cw, static_tip),
-                    style: CurveStyle::LineDots,
-                },
-            ],
-        },
-    )
-    .map_err(|e| e.to_string())?;
-    let c0 = cw.first().map(|w| w.phase_deg).unwrap_or(0.0);
-    crate::plot::xy_plot(
-        &dir,
-        "phase",
-        &XyPlot {
-            title: "Phase error per period".into(),
-            x_label: "periods".into(),
-            y_label: "phase error (degrees)".into(),
-            log_y: false,
-            curves: vec![
-                Curve {
-                    label: "standing wave (against exact)".into(),
-                    points: ww.iter().map(|x| (x.periods + 0.5, x.phase_deg)).collect(),
-                    style: CurveStyle::LineDots,
-                },
-                Curve {
-                    label: "standing wave, von Neumann".into(),
-                    points: ww
-                        .iter()
-                        .map(|x| (x.periods + 0.5, phase_pred(x.periods + 0.5)))
-                        .collect(),
-                    style: CurveStyle::Dashed,
-                },
-                Curve {
-                    label: "standing wave, improved options".into(),
-                    points: iw.iter().map(|x| (x.periods + 0.5, x.phase_deg)).collect(),
-                    style: CurveStyle::LineDots,
-                },
-                Curve {
-                    label: format!("{label} (against FE period, from its first period)"),
-                    points: cw
-                        .iter()
-                        .map(|x| (x.periods + 0.5, x.phase_deg - c0))
-                        .collect(),
-                    style: CurveStyle::LineDots,
-                },
-            ],
-        },
-    )
-    .map_err(|e| e.to_string())?;
+    // R sin(ωt + φ) with φ drifting at `slope` degrees per reference period.
+    let t_num = t_fe / (1.0 + slope / 360.0);
+    table.push(vec![
+        String::new(),
+        "tip amplitude, first period / FE static deflection".into(),
+        format!("{:.3}", f.amplitude / static_tip),
+        "1 (undamped response to a suddenly applied load)".into(),
+    ]);
+    table.push(vec![
+        String::new(),
+        "tip amplitude, last period / first period".into(),
+        format!("{:.3}", l.amplitude / f.amplitude),
+        "1 (undamped)".into(),
+    ]);
+    table.push(vec![
+        String::new(),
+        format!("phase drift over {:.0} periods (deg)", l.periods),
+        format!("{:+.1}", l.phase_deg - f.phase_deg),
+        "0".into(),
+    ]);
+    table.push(vec![
+        String::new(),
+        "period from the phase drift (s)".into(),
+        format!("{t_num:.5} ({:+.2}%)", 100.0 * (t_num / t_fe - 1.0)),
+        format!("{t_fe:.5} (FE, Richardson over 3 meshes)"),
+    ]);
+}
+
+/// Runs both long runs.
+pub fn run(ctx: &Ctx) -> Result<StudyReport, String> {
+    let mut table = Table::new(&["run", "quantity", "measured", "reference / predicted"]);
+    let mut notes = Vec::new();
+    let setup = WaveSetup::new(ctx)?;
+    let wave = paper_wave(ctx, &setup, &mut table, &mut notes)?;
+    let imp = improved_wave(ctx, &setup, &mut table, &mut notes)?;
+    let cant = cantilever(ctx, &mut table, &mut notes)?;
+    let passed = wave.ok && imp.ok && cant.ok;
+    let dir = ctx.dir("long_runs");
+    energy_plot(&dir, &setup, &wave, &imp, &cant)?;
+    amplitude_plot(&dir, &setup, &wave, &imp, &cant)?;
+    phase_plot(&dir, &wave, &imp, &cant)?;
     Ok(StudyReport {
         name: "long_runs".into(),
         title: "Long runs: energy drift, amplitude decay, phase error".into(),
@@ -469,9 +484,184 @@ pub fn run(ctx: &Ctx) -> Result<StudyReport, String> {
         notes,
         plots: vec!["energy".into(), "amplitude".into(), "phase".into()],
         data: json!({
-            "wave_improved": { "windows": iw, "energy_end": ie_end, "largest_growth": i_growth },
-            "wave": { "windows": ww, "courant": courant, "period": period, "energy_end": e_end, "predicted_energy_end": pred_e_end },
-            "cantilever": { "windows": cw, "fe_period": t_fe, "fe_static_tip": static_tip, "energy_change_end": c_end },
+            "wave_improved": { "windows": imp.windows, "energy_end": imp.e_end, "largest_growth": imp.growth },
+            "wave": { "windows": wave.windows, "courant": wave.courant, "period": setup.period, "energy_end": wave.e_end, "predicted_energy_end": wave.pred_e_end },
+            "cantilever": { "windows": cant.windows, "fe_period": cant.t_fe, "fe_static_tip": cant.static_tip, "energy_change_end": cant.c_end },
         }),
     })
+}
+
+fn energy_plot(
+    dir: &std::path::Path,
+    setup: &WaveSetup,
+    wave: &PaperWave,
+    imp: &ImprovedWave,
+    cant: &CantileverRun,
+) -> Result<(), String> {
+    let wave_pred: Vec<(f64, f64)> = wave
+        .e_ratio
+        .iter()
+        .map(|&(p, _)| {
+            (
+                p,
+                wave.g
+                    .norm()
+                    .powf(2.0 * (p * setup.period - wave.t_first) / wave.dt),
+            )
+        })
+        .collect();
+    crate::plot::xy_plot(
+        dir,
+        "energy",
+        &XyPlot {
+            title: format!(
+                "Energy over {} wave periods and {} beam periods",
+                setup.n_wave, cant.n_cant
+            ),
+            x_label: "periods".into(),
+            y_label: "energy / first sample (wave); 1 + change / max mechanical (beam)".into(),
+            log_y: true,
+            curves: vec![
+                Curve {
+                    label: "standing wave".into(),
+                    points: wave.e_ratio.clone(),
+                    style: CurveStyle::Line,
+                },
+                Curve {
+                    label: "standing wave, von Neumann".into(),
+                    points: wave_pred,
+                    style: CurveStyle::Dashed,
+                },
+                Curve {
+                    label: "standing wave, improved options".into(),
+                    points: imp.e_ratio.clone(),
+                    style: CurveStyle::Line,
+                },
+                Curve {
+                    label: cant.label.clone(),
+                    points: cant.drift.iter().map(|&(p, d)| (p, 1.0 + d)).collect(),
+                    style: CurveStyle::Line,
+                },
+            ],
+        },
+    )
+    .map_err(|e| e.to_string())
+}
+
+/// (window centre in periods, amplitude / scale) of every window.
+fn amplitudes(w: &[Window], scale: f64) -> Vec<(f64, f64)> {
+    w.iter()
+        .map(|x| (x.periods + 0.5, x.amplitude / scale))
+        .collect()
+}
+
+fn amplitude_plot(
+    dir: &std::path::Path,
+    setup: &WaveSetup,
+    wave: &PaperWave,
+    imp: &ImprovedWave,
+    cant: &CantileverRun,
+) -> Result<(), String> {
+    crate::plot::xy_plot(
+        dir,
+        "amplitude",
+        &XyPlot {
+            title: "Amplitude per period (least-squares fit over each period)".into(),
+            x_label: "periods".into(),
+            y_label: "amplitude / exact (wave), / FE static deflection (beam)".into(),
+            log_y: true,
+            curves: vec![
+                Curve {
+                    label: "standing wave".into(),
+                    points: amplitudes(&wave.windows, setup.amplitude),
+                    style: CurveStyle::LineDots,
+                },
+                Curve {
+                    label: "standing wave, von Neumann".into(),
+                    points: wave
+                        .windows
+                        .iter()
+                        .map(|x| {
+                            (
+                                x.periods + 0.5,
+                                wave.g
+                                    .norm()
+                                    .powf((x.periods + 0.5) * wave.steps_per_period),
+                            )
+                        })
+                        .collect(),
+                    style: CurveStyle::Dashed,
+                },
+                Curve {
+                    label: "standing wave, improved options".into(),
+                    points: amplitudes(&imp.windows, setup.amplitude),
+                    style: CurveStyle::LineDots,
+                },
+                Curve {
+                    label: cant.label.clone(),
+                    points: amplitudes(&cant.windows, cant.static_tip),
+                    style: CurveStyle::LineDots,
+                },
+            ],
+        },
+    )
+    .map_err(|e| e.to_string())
+}
+
+fn phase_plot(
+    dir: &std::path::Path,
+    wave: &PaperWave,
+    imp: &ImprovedWave,
+    cant: &CantileverRun,
+) -> Result<(), String> {
+    let c0 = cant.windows.first().map(|w| w.phase_deg).unwrap_or(0.0);
+    crate::plot::xy_plot(
+        dir,
+        "phase",
+        &XyPlot {
+            title: "Phase error per period".into(),
+            x_label: "periods".into(),
+            y_label: "phase error (degrees)".into(),
+            log_y: false,
+            curves: vec![
+                Curve {
+                    label: "standing wave (against exact)".into(),
+                    points: wave
+                        .windows
+                        .iter()
+                        .map(|x| (x.periods + 0.5, x.phase_deg))
+                        .collect(),
+                    style: CurveStyle::LineDots,
+                },
+                Curve {
+                    label: "standing wave, von Neumann".into(),
+                    points: wave
+                        .windows
+                        .iter()
+                        .map(|x| (x.periods + 0.5, wave.phase_pred(x.periods + 0.5)))
+                        .collect(),
+                    style: CurveStyle::Dashed,
+                },
+                Curve {
+                    label: "standing wave, improved options".into(),
+                    points: imp
+                        .windows
+                        .iter()
+                        .map(|x| (x.periods + 0.5, x.phase_deg))
+                        .collect(),
+                    style: CurveStyle::LineDots,
+                },
+                Curve {
+                    label: format!("{} (against FE period, from its first period)", cant.label),
+                    points: cant
+                        .windows
+                        .iter()
+                        .map(|x| (x.periods + 0.5, x.phase_deg - c0))
+                        .collect(),
+                    style: CurveStyle::LineDots,
+                },
+            ],
+        },
+    )
+    .map_err(|e| e.to_string())
 }
