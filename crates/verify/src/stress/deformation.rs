@@ -146,48 +146,17 @@ fn disc(ctx: &Ctx, table: &mut Table, open: &mut Vec<String>) -> Result<Vec<Curv
         ("bspline", bspline),
         ("improved+bspline", improved_bspline),
     ];
-    let runs: Vec<Result<(String, Trace, f64), String>> = configs
-        .par_iter()
-        .map(|(f, scheme)| {
-            let mut j = base.clone();
-            j["scheme"] = scheme.clone();
-            let scene = scene_from(&j)?;
-            let exact = solution::<2>(&NamedField { name: "rigid_rotation".into(), params: field["params"].clone() }, &scene)?;
-            let mut pos_err = f64::NAN;
-            let t = simulate_then(&scene, revolution / 40.0, None, &run_through, &mut |s| {
-                with_sim!(s, s => {
-                    let m = s.markers();
-                    let time = s.time();
-                    pos_err = (0..m.len())
-                        .map(|i| {
-                            let e = exact.state_at_reference(&[m.X[i][0], m.X[i][1 % m.X[i].len()]], time);
-                            ((m.x[i][0] - e.x[0]).powi(2) + (m.x[i][1 % m.x[i].len()] - e.x[1]).powi(2)).sqrt()
-                        })
-                        .fold(0.0, f64::max);
-                })
-            })?;
-            Ok((f.to_string(), t, pos_err))
-        })
-        .collect();
+    let runs = disc_runs(&base, &field, &configs, revolution);
     let mut curves = Vec::new();
     let mut devs = Vec::new();
     for r in runs {
         let (f, t, pos_err) = r?;
-        let ke = match (t.samples.first(), t.samples.last()) {
-            (Some(a), Some(b)) => b.kinetic / a.kinetic,
-            _ => f64::NAN,
-        };
-        let j_dev = t
-            .samples
-            .iter()
-            .map(|s| (s.j_range[0] - 1.0).abs().max((s.j_range[1] - 1.0).abs()))
-            .fold(0.0, f64::max);
-        let m_dev = t
-            .samples
-            .iter()
-            .map(|s| s.marker_rho_dev)
-            .fold(0.0, f64::max);
-        let c_dev = t.samples.iter().map(|s| s.cell_rho_dev).fold(0.0, f64::max);
+        let DiscMeasures {
+            ke,
+            j_dev,
+            m_dev,
+            c_dev,
+        } = DiscMeasures::of(&t);
         let round_off = 1e-10;
         let pass = t.error.is_none() && j_dev <= round_off && m_dev <= round_off;
         devs.push((f.clone(), pass, j_dev, ke));
@@ -211,7 +180,88 @@ fn disc(ctx: &Ctx, table: &mut Table, open: &mut Vec<String>) -> Result<Vec<Curv
                 ),
             },
         ]);
-        curves.push(Curve {
+        curves.extend(disc_curves(&f, &t, revolution));
+    }
+    if let [(_, false, j_cayley, ke), (_, _, j_euler, _), ..] = devs.as_slice() {
+        open.push(format!(
+            "the spinning disc ({n}x{n}, Cayley) should keep J and the marker density at 1 to round-off (<= 1e-10); measured max |J - 1| = {j_cayley:.2e} (explicit Euler: {j_euler:.2e}, so the F update is not what limits it). The scheme's mesh velocity does not stay rigid: the disc keeps {ke:.2} of its kinetic energy over the revolution, and a velocity gradient that is not trace-free changes det F under any F update"
+        ));
+    }
+    Ok(curves)
+}
+
+/// What a disc run keeps of the rigid rotation: kinetic energy (end / start), and the largest
+/// |J − 1| over the markers, |ρ/ρ0 − 1| over the markers and over the full cells.
+struct DiscMeasures {
+    ke: f64,
+    j_dev: f64,
+    m_dev: f64,
+    c_dev: f64,
+}
+
+impl DiscMeasures {
+    fn of(t: &Trace) -> Self {
+        let ke = match (t.samples.first(), t.samples.last()) {
+            (Some(a), Some(b)) => b.kinetic / a.kinetic,
+            _ => f64::NAN,
+        };
+        let j_dev = t
+            .samples
+            .iter()
+            .map(|s| (s.j_range[0] - 1.0).abs().max((s.j_range[1] - 1.0).abs()))
+            .fold(0.0, f64::max);
+        let m_dev = t
+            .samples
+            .iter()
+            .map(|s| s.marker_rho_dev)
+            .fold(0.0, f64::max);
+        let c_dev = t.samples.iter().map(|s| s.cell_rho_dev).fold(0.0, f64::max);
+        Self {
+            ke,
+            j_dev,
+            m_dev,
+            c_dev,
+        }
+    }
+}
+
+/// One revolution of the disc per scheme, in parallel: (scheme name, trace, the largest marker
+/// position error against the exact rotation at the end).
+fn disc_runs(
+    base: &Value,
+    field: &Value,
+    configs: &[(&str, Value)],
+    revolution: f64,
+) -> Vec<Result<(String, Trace, f64), String>> {
+    configs
+        .par_iter()
+        .map(|(f, scheme)| {
+            let mut j = base.clone();
+            j["scheme"] = scheme.clone();
+            let scene = scene_from(&j)?;
+            let exact = solution::<2>(&NamedField { name: "rigid_rotation".into(), params: field["params"].clone() }, &scene)?;
+            let mut pos_err = f64::NAN;
+            let t = simulate_then(&scene, revolution / 40.0, None, &run_through, &mut |s| {
+                with_sim!(s, s => {
+                    let m = s.markers();
+                    let time = s.time();
+                    pos_err = (0..m.len())
+                        .map(|i| {
+                            let e = exact.state_at_reference(&[m.X[i][0], m.X[i][1 % m.X[i].len()]], time);
+                            ((m.x[i][0] - e.x[0]).powi(2) + (m.x[i][1 % m.x[i].len()] - e.x[1]).powi(2)).sqrt()
+                        })
+                        .fold(0.0, f64::max);
+                })
+            })?;
+            Ok((f.to_string(), t, pos_err))
+        })
+        .collect()
+}
+
+/// The disc's curves of one scheme: max |J − 1|, kinetic energy, and the full cells' density.
+fn disc_curves(f: &str, t: &Trace, revolution: f64) -> [Curve; 3] {
+    [
+        Curve {
             label: format!("{f}: max |J - 1| over markers"),
             points: t
                 .samples
@@ -227,8 +277,8 @@ fn disc(ctx: &Ctx, table: &mut Table, open: &mut Vec<String>) -> Result<Vec<Curv
                 })
                 .collect(),
             style: CurveStyle::Line,
-        });
-        curves.push(Curve {
+        },
+        Curve {
             label: format!("{f}: kinetic energy / start"),
             points: t
                 .samples
@@ -236,8 +286,8 @@ fn disc(ctx: &Ctx, table: &mut Table, open: &mut Vec<String>) -> Result<Vec<Curv
                 .map(|s| (s.t / revolution, s.kinetic / t.samples[0].kinetic))
                 .collect(),
             style: CurveStyle::Dots,
-        });
-        curves.push(Curve {
+        },
+        Curve {
             label: format!("{f}: max |rho/rho0 - 1| over full cells"),
             points: t
                 .samples
@@ -245,14 +295,8 @@ fn disc(ctx: &Ctx, table: &mut Table, open: &mut Vec<String>) -> Result<Vec<Curv
                 .map(|s| (s.t / revolution, s.cell_rho_dev.max(1e-17)))
                 .collect(),
             style: CurveStyle::Dashed,
-        });
-    }
-    if let [(_, false, j_cayley, ke), (_, _, j_euler, _), ..] = devs.as_slice() {
-        open.push(format!(
-            "the spinning disc ({n}x{n}, Cayley) should keep J and the marker density at 1 to round-off (<= 1e-10); measured max |J - 1| = {j_cayley:.2e} (explicit Euler: {j_euler:.2e}, so the F update is not what limits it). The scheme's mesh velocity does not stay rigid: the disc keeps {ke:.2} of its kinetic energy over the revolution, and a velocity gradient that is not trace-free changes det F under any F update"
-        ));
-    }
-    Ok(curves)
+        },
+    ]
 }
 
 /// A wall impact at a quarter of the wave speed: a strong shock against Rankine–Hugoniot.
@@ -293,22 +337,7 @@ fn shock(
     let mut curves = Vec::new();
     for r in runs {
         let (d, cells, err) = r?;
-        // Plateau: full cells in the inner half of the shocked region; shock: the last full
-        // cell, from the wall, above the mid density.
-        let plateau: Vec<f64> = cells
-            .iter()
-            .filter(|c| c[0] > 2.0 * h && c[0] < 0.5 * xs && c[3] >= 0.99)
-            .map(|c| c[1])
-            .collect();
-        let mean = plateau.iter().sum::<f64>() / plateau.len().max(1) as f64;
-        let mid = 0.5 * (material.rho0 + rho1);
-        let x_meas = cells
-            .iter()
-            .filter(|c| c[1] > mid && c[3] >= 0.99)
-            .map(|c| c[0])
-            .fold(f64::NAN, f64::max);
-        let plateau_err = mean / rho1 - 1.0;
-        let shift = (x_meas - xs) / h;
+        let (plateau_err, shift) = shock_errors(&cells, h, xs, material.rho0, rho1);
         let pass = err.is_none() && plateau_err.abs() <= 0.02 && shift.abs() <= 2.0;
         if d == "compressible" {
             ok &= pass;
@@ -342,6 +371,25 @@ fn shock(
     });
     notes.push("shock: gated on the default (compressible) handling; others reported".into());
     Ok((ok, curves))
+}
+
+/// The shocked plateau's density error relative to Rankine–Hugoniot's `rho1`, and the shock's
+/// shift in cells from the exact position `xs`. Plateau: the full cells in the inner half of the
+/// shocked region; shock: the last full cell, from the wall, above the mid density.
+fn shock_errors(cells: &[[f64; 4]], h: f64, xs: f64, rho0: f64, rho1: f64) -> (f64, f64) {
+    let plateau: Vec<f64> = cells
+        .iter()
+        .filter(|c| c[0] > 2.0 * h && c[0] < 0.5 * xs && c[3] >= 0.99)
+        .map(|c| c[1])
+        .collect();
+    let mean = plateau.iter().sum::<f64>() / plateau.len().max(1) as f64;
+    let mid = 0.5 * (rho0 + rho1);
+    let x_meas = cells
+        .iter()
+        .filter(|c| c[1] > mid && c[3] >= 0.99)
+        .map(|c| c[0])
+        .fold(f64::NAN, f64::max);
+    (mean / rho1 - 1.0, (x_meas - xs) / h)
 }
 
 /// The cantilever at large deflection: the softening of the mean tip deflection from a small
@@ -380,33 +428,14 @@ fn elastica(
     ];
     let mut ok = true;
     for (label, suffix, scheme) in &configs {
-        let runs: Vec<Result<(f64, Trace), String>> = [g_small, g_large]
-            .par_iter()
-            .map(|&g| {
-                let mut j = cant.clone();
-                if !scheme.is_null() {
-                    j["scheme"] = scheme.clone();
-                }
-                j["body_force"] = json!({ "field": { "name": "ramped_gravity", "params": { "g": [0.0, -g], "ramp": ramp } } });
-                j["end_time"] = json!(periods * period);
-                j["output"] = json!({ "interval": period / 4.0 });
-                ctx.keep_scene("large_deformation", &format!("cantilever_g{g:.0}{suffix}"), &j)?;
-                let t = simulate_then(&scene_from(&j)?, period / 40.0, Some([b.length, 0.0, 0.0]), &run_through, &mut |_| {})?;
-                Ok((g, t))
-            })
-            .collect();
-        let mut means = Vec::new();
-        let mut finished = true;
-        for r in runs {
-            let (g, t) = r?;
-            let wy = super::long::windows(&t, 1, period, ramp);
-            let wx = super::long::windows(&t, 0, period, ramp);
-            let mean = |w: &[super::long::Window]| {
-                w.iter().map(|x| x.mean).sum::<f64>() / w.len().max(1) as f64
-            };
-            finished &= t.error.is_none();
-            means.push((g, -mean(&wy), mean(&wx), t.error.clone()));
-        }
+        let plan = LoadPlan {
+            ramp,
+            period,
+            periods,
+            tip: b.length,
+        };
+        let (means, finished) =
+            elastica_means(ctx, &cant, scheme, suffix, [g_small, g_large], &plan)?;
         ok &= finished;
         let el = b.elastica(0.0, b.self_weight_load(g_large), 4000);
         let lin_large = b.self_weight_tip_deflection(g_large);
@@ -447,6 +476,56 @@ fn elastica(
     notes.push("large deflection: gravity ramped up over three small-load FE periods (`ramped_gravity`), then the tip averaged over the next period; the softening ratio (mean tip deflection per unit load, large over small) is compared with the elastica's over linear Euler-Bernoulli, so the scheme's small-load stiffness error cancels".into());
     // Gated: every run finishes, and the B-spline kernel's softening is within 5%.
     Ok(ok)
+}
+
+/// How a large-deflection run loads the beam: gravity ramped over `ramp` (s), the run
+/// `periods` small-load FE periods of `period` (s) long, the tip probe at x = `tip`.
+struct LoadPlan {
+    ramp: f64,
+    period: f64,
+    periods: f64,
+    tip: f64,
+}
+
+/// Mean tip deflection per load (after the ramp, over whole periods): (g, mean deflection
+/// down, mean x shift, the run's error), and whether every run finished.
+#[allow(clippy::type_complexity)]
+fn elastica_means(
+    ctx: &Ctx,
+    cant: &Value,
+    scheme: &Value,
+    suffix: &str,
+    loads: [f64; 2],
+    plan: &LoadPlan,
+) -> Result<(Vec<(f64, f64, f64, Option<String>)>, bool), String> {
+    let runs: Vec<Result<(f64, Trace), String>> = loads
+        .par_iter()
+        .map(|&g| {
+            let mut j = cant.clone();
+            if !scheme.is_null() {
+                j["scheme"] = scheme.clone();
+            }
+            j["body_force"] = json!({ "field": { "name": "ramped_gravity", "params": { "g": [0.0, -g], "ramp": plan.ramp } } });
+            j["end_time"] = json!(plan.periods * plan.period);
+            j["output"] = json!({ "interval": plan.period / 4.0 });
+            ctx.keep_scene("large_deformation", &format!("cantilever_g{g:.0}{suffix}"), &j)?;
+            let t = simulate_then(&scene_from(&j)?, plan.period / 40.0, Some([plan.tip, 0.0, 0.0]), &run_through, &mut |_| {})?;
+            Ok((g, t))
+        })
+        .collect();
+    let mut means = Vec::new();
+    let mut finished = true;
+    for r in runs {
+        let (g, t) = r?;
+        let wy = super::long::windows(&t, 1, plan.period, plan.ramp);
+        let wx = super::long::windows(&t, 0, plan.period, plan.ramp);
+        let mean = |w: &[super::long::Window]| {
+            w.iter().map(|x| x.mean).sum::<f64>() / w.len().max(1) as f64
+        };
+        finished &= t.error.is_none();
+        means.push((g, -mean(&wy), mean(&wx), t.error.clone()));
+    }
+    Ok((means, finished))
 }
 
 /// Runs the four.

@@ -141,18 +141,10 @@ fn beam_rows(runs: Vec<Run>, table: &mut Table) -> Result<bool, String> {
     Ok(ok)
 }
 
-/// Runs the four groups.
-pub fn run(ctx: &Ctx) -> Result<StudyReport, String> {
-    let quick = ctx.quick();
-    let mut table = Table::new(&["parameter", "scene", "measured", "verdict"]);
-    let mut ok = true;
-    let wave = ctx.base_scene("standing_wave_1d.json")?;
-    let mut cant = ctx.base_scene("cantilever_2d.json")?;
-    cant["domain"]["cells"] = json!([42, 18]);
-
-    // Near-incompressible ν on the cantilever (the P-wave speed, hence the step count, grows as
-    // 1/√(1 − 2ν)).
-    let nus: &[f64] = if quick {
+/// Near-incompressible ν on the cantilever (the P-wave speed, hence the step count, grows as
+/// 1/√(1 − 2ν)).
+fn nu_rows(ctx: &Ctx, cant: &Value, table: &mut Table) -> Result<bool, String> {
+    let nus: &[f64] = if ctx.quick() {
         &[0.45, 0.49]
     } else {
         &[0.45, 0.49, 0.499]
@@ -168,11 +160,35 @@ pub fn run(ctx: &Ctx) -> Result<StudyReport, String> {
             }
         })
         .collect();
-    ok &= beam_rows(beams, &mut table)?;
+    let ok = beam_rows(beams, table)?;
     ctx.say("  hard_parameters: nu done");
+    Ok(ok)
+}
 
-    // Two bodies with a stiffness contrast of 1, 1e2 and 1e4, the stiff one moving into the soft
-    // one.
+/// The smallest and largest J over a run's samples.
+fn j_range(t: &Trace) -> (f64, f64) {
+    t.samples.iter().fold((f64::MAX, f64::MIN), |a, s| {
+        (a.0.min(s.j_range[0]), a.1.max(s.j_range[1]))
+    })
+}
+
+/// The last sample's energy over the first's.
+fn end_energy_ratio(t: &Trace) -> f64 {
+    match (t.samples.first(), t.samples.last()) {
+        (Some(a), Some(b)) => b.energy() / a.energy(),
+        _ => f64::NAN,
+    }
+}
+
+/// Two bodies with a stiffness contrast of 1, 1e2 and 1e4, the stiff one moving into the soft
+/// one: the paper's force (an open target) and the adjoint force (gated).
+fn contrast_rows(
+    ctx: &Ctx,
+    wave: &Value,
+    table: &mut Table,
+    open: &mut Vec<String>,
+) -> Result<bool, String> {
+    let mut ok = true;
     let mut two = wave.clone();
     if let Some(o) = two.as_object_mut() {
         o.remove("initial");
@@ -180,10 +196,9 @@ pub fn run(ctx: &Ctx) -> Result<StudyReport, String> {
     let mat = |e: f64| json!({ "model": "neo_hookean", "E": e, "nu": 0.3, "rho0": 1000.0 });
     let c_stiff = p_wave_speed(&json!({ "bodies": [{ "material": mat(1.0e6) }] }))?;
     let transit = 0.5 / c_stiff;
-    let transits = if quick { 20.0 } else { 80.0 };
+    let transits = if ctx.quick() { 20.0 } else { 80.0 };
     two["end_time"] = json!(transits * transit);
     two["output"] = json!({ "interval": transit });
-    let mut open = Vec::new();
     // The paper's force at every contrast (its energy growth is an open target), then the
     // adjoint force with the cell-central and with the B-spline marker kernel at the two
     // contrasts (gated: the adjoint force is the transpose of the markers' strain rate, so the
@@ -231,13 +246,7 @@ pub fn run(ctx: &Ctx) -> Result<StudyReport, String> {
                 "two bodies with a stiffness contrast of {ratio:.0e} (1D, the stiff half at 0.01 m/s into the soft one) should keep the energy from growing (<= {GROWTH_TOL}); measured with the paper's force: {v} within {transits} stiff transit times (with stress_force = adjoint it does not grow: the gated rows)"
             ));
         }
-        let (jmin, jmax) = t.samples.iter().fold((f64::MAX, f64::MIN), |a, s| {
-            (a.0.min(s.j_range[0]), a.1.max(s.j_range[1]))
-        });
-        let end = match (t.samples.first(), t.samples.last()) {
-            (Some(a), Some(b)) => b.energy() / a.energy(),
-            _ => f64::NAN,
-        };
+        let ((jmin, jmax), end) = (j_range(&t), end_energy_ratio(&t));
         table.push(vec![
             format!("E ratio {ratio:.0e} (two bodies), {label}"),
             format!("1D bar, stiff half at 0.01 m/s into the soft half, {transits} stiff transit times"),
@@ -249,8 +258,11 @@ pub fn run(ctx: &Ctx) -> Result<StudyReport, String> {
             },
         ]);
     }
+    Ok(ok)
+}
 
-    // The marker lattice: 1 to 4 markers per cell per axis, and jittered by up to 40%.
+/// The marker lattice: 1 to 4 markers per cell per axis, and jittered by up to 40%.
+fn lattice_rows(ctx: &Ctx, wave: &Value, cant: &Value, table: &mut Table) -> Result<bool, String> {
     let lattices: Vec<(String, &str, Value)> = (1..=4)
         .map(|n| {
             (
@@ -280,11 +292,24 @@ pub fn run(ctx: &Ctx) -> Result<StudyReport, String> {
             })
             .collect()
     };
-    ok &= wave_rows(runs_on(&wave), 5.0, &mut table)?;
-    if !quick {
-        ok &= beam_rows(runs_on(&cant), &mut table)?;
+    let mut ok = wave_rows(runs_on(wave), 5.0, table)?;
+    if !ctx.quick() {
+        ok &= beam_rows(runs_on(cant), table)?;
     }
     ctx.say("  hard_parameters: marker lattices done");
+    Ok(ok)
+}
+
+/// Runs the four groups.
+pub fn run(ctx: &Ctx) -> Result<StudyReport, String> {
+    let mut table = Table::new(&["parameter", "scene", "measured", "verdict"]);
+    let wave = ctx.base_scene("standing_wave_1d.json")?;
+    let mut cant = ctx.base_scene("cantilever_2d.json")?;
+    cant["domain"]["cells"] = json!([42, 18]);
+    let mut ok = nu_rows(ctx, &cant, &mut table)?;
+    let mut open = Vec::new();
+    ok &= contrast_rows(ctx, &wave, &mut table, &mut open)?;
+    ok &= lattice_rows(ctx, &wave, &cant, &mut table)?;
     Ok(StudyReport {
         name: "hard_parameters".into(),
         title: "Hard parameters: nu to 0.499, stiffness contrast 1e4, 1-4 markers per cell, jittered lattice".into(),
