@@ -321,11 +321,20 @@ fn markdown(
     vm3: usize,
 ) -> Result<String, String> {
     let mut s = String::new();
-    let find = |scene: &str, ranks: usize, threads: usize| find(&r.runs, scene, ranks, threads);
     s += "# Distributed runs: scaling on this machine and the communication model\n\n";
     s += "Written by `target/release/xtask bench-mpi` (built with `--features mpi`; see \
           `crates/verify/src/bench_mpi.rs`). 2 cores: the 2-rank runs use one solver thread \
           per rank.\n\n";
+    s += &runs_table(r);
+    s += &efficiency_table(r);
+    s += &model_table(r, opts)?;
+    s += &estimate_section(r, h3, vc3, vm3);
+    Ok(s)
+}
+
+/// Every run: step time, exchange time and bytes.
+fn runs_table(r: &MpiBenchReport) -> String {
+    let mut s = String::new();
     s += "| scene | cells | processes × threads | grid | ms/step | exchange ms/step (rank 0) | \
           sent per step, rank 0 (cells + markers) |\n|---|---:|---|---|---:|---:|---:|\n";
     for x in &r.runs {
@@ -356,6 +365,14 @@ fn markdown(
             }
         );
     }
+    s
+}
+
+/// Strong and weak scaling, threads for comparison, the driver's overhead and the exchange's
+/// share, in 2D and 3D.
+fn efficiency_table(r: &MpiBenchReport) -> String {
+    let mut s = String::new();
+    let find = |scene: &str, ranks: usize, threads: usize| find(&r.runs, scene, ranks, threads);
     s += "\n| | 2D | 3D |\n|---|---:|---:|\n";
     let eff = |dim: &str| {
         let (one, two) = (
@@ -413,8 +430,14 @@ fn markdown(
             format!("| {label} | {x2:.2} | {x3:.2} |\n")
         };
     }
-    // The model against the measured bytes: the bench block's slab at the cut holds solid over
-    // 0.8 of each other axis.
+    s
+}
+
+/// The model against the measured bytes: the bench block's slab at the cut holds solid over
+/// 0.8 of each other axis.
+fn model_table(r: &MpiBenchReport, opts: &MpiBenchOptions) -> Result<String, String> {
+    let mut s = String::new();
+    let find = |scene: &str, ranks: usize, threads: usize| find(&r.runs, scene, ranks, threads);
     s += "\n## The model against the measured exchange\n\n";
     s += "Per exchange, rank 0 of the 2-rank runs sends one halo slab (it has one neighbour): \
           `H Π_{b≠a} n_b` cells of `8 v_c` bytes and the markers in them, `m^D` per solid cell, \
@@ -446,6 +469,12 @@ fn markdown(
             two.marker_bytes / 1e6
         );
     }
+    Ok(s)
+}
+
+/// The 1024³ estimate on 1,000 ranks at three bandwidths.
+fn estimate_section(r: &MpiBenchReport, h3: usize, vc3: usize, vm3: usize) -> String {
+    let mut s = String::new();
     s += &format!(
         "\n## 1024³ on 1,000 ranks\n\nA 10 × 10 × 10 grid of 102.4³-cell blocks, filled with \
          solid ({:.0} markers per cell), the paper's scheme (`ab2`, compressible): halo H = {h3}, \
@@ -473,7 +502,7 @@ fn markdown(
             100.0 * e.efficiency
         );
     }
-    Ok(s)
+    s
 }
 
 /// The run of `scene` on `ranks` ranks (0: one process) with `threads` threads.
@@ -496,4 +525,84 @@ fn shape(
             .map(|v| (v.cells.to_vec(), v.scheme)),
     }
     .map_err(|e| e.to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn run(scene: &str, ranks: usize, threads: usize, step_time: f64) -> MpiRun {
+        MpiRun {
+            scene: scene.into(),
+            cells: 4096,
+            ranks,
+            threads,
+            steps: 10,
+            step_time,
+            comm_time: if ranks > 1 { 0.1 * step_time } else { 0.0 },
+            cell_bytes: if ranks > 1 { 1.5e5 } else { 0.0 },
+            marker_bytes: if ranks > 1 { 2.5e5 } else { 0.0 },
+            dims: if ranks > 1 { vec![2, 1] } else { Vec::new() },
+            halo: 17,
+        }
+    }
+
+    /// The report has every section, a row per run, and the ratios the runs give.
+    #[test]
+    fn markdown_has_every_table() {
+        let mut runs = Vec::new();
+        for d in ["2d", "3d"] {
+            let strong = format!("strong_{d}");
+            runs.push(run(&strong, 0, 1, 1.0));
+            runs.push(run(&strong, 0, 2, 0.6));
+            runs.push(run(&strong, 1, 1, 1.05));
+            runs.push(run(&strong, 2, 1, 0.625));
+            runs.push(run(&format!("weak_{d}_half"), 1, 1, 0.5));
+        }
+        let estimates = (0..3)
+            .map(|i| ModelEstimate {
+                cells: vec![1024; 3],
+                dims: vec![10; 3],
+                bandwidth: 1e9 * (i + 1) as f64,
+                owned_compute: 1.0,
+                compute: 1.2,
+                bytes: 2e9,
+                comm: 0.5 / (i + 1) as f64,
+                efficiency: 0.7,
+            })
+            .collect();
+        let report = MpiBenchReport {
+            runs,
+            t_cell_3d: 1e-6,
+            markers_per_cell_3d: 8.0,
+            estimates,
+        };
+        let opts = MpiBenchOptions {
+            scenes_dir: concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/../../verification/scenes/distributed/bench"
+            )
+            .into(),
+            out_dir: std::env::temp_dir(),
+            exe: PathBuf::new(),
+            progress: false,
+        };
+        let md = markdown(&report, &opts, 17, 12, 30).unwrap();
+        if std::env::var_os("MPFV_PRINT").is_some() {
+            println!("{md}");
+        }
+        for section in [
+            "# Distributed runs",
+            "## The model against the measured exchange",
+            "## 1024³ on 1,000 ranks",
+        ] {
+            assert!(md.contains(section), "{section}");
+        }
+        assert_eq!(md.matches("| strong_2d | 4096 |").count(), 4);
+        assert_eq!(md.matches("| weak_3d_half | 4096 |").count(), 1);
+        // Strong scaling 1.0 / (2 × 0.625) = 0.80; weak 0.5 / 0.625 = 0.80; threads 1 / 1.2.
+        assert!(md.contains("T(1 process, 1 thread) / (2 T(2 ranks)) | 0.80 | 0.80 |"));
+        assert!(md.contains("(2 T(2 threads)) | 0.83 | 0.83 |"));
+        assert!(md.contains("(this machine's exchange, measured)"));
+    }
 }
