@@ -425,20 +425,7 @@ pub fn compare_runs(
     tolerance: f64,
     bitwise: bool,
 ) -> Result<String, String> {
-    let load = |p: &Path| -> Result<serde_json::Value, String> {
-        let text = std::fs::read_to_string(p).map_err(|e| format!("{}: {e}", p.display()))?;
-        serde_json::from_str(&text).map_err(|e| format!("{}: {e}", p.display()))
-    };
-    let rows = |v: &serde_json::Value, p: &Path| -> Result<Vec<serde_json::Value>, String> {
-        if let Some(e) = v["error"].as_str() {
-            return Err(format!("{}: the run failed: {e}", p.display()));
-        }
-        v["diagnostics"]
-            .as_array()
-            .cloned()
-            .ok_or_else(|| format!("{}: no diagnostics (not a run's results)", p.display()))
-    };
-    let (ra, rb) = (rows(&load(a)?, a)?, rows(&load(b)?, b)?);
+    let (ra, rb) = (diagnostics_rows(a)?, diagnostics_rows(b)?);
     if ra.len() != rb.len() {
         return Err(format!(
             "{} has {} output rows, {} has {}",
@@ -448,45 +435,97 @@ pub fn compare_runs(
             rb.len()
         ));
     }
-    // Every numeric entry (momentum components separately), by column.
-    let flat = |row: &serde_json::Value| -> Vec<(String, f64)> {
-        let mut out = Vec::new();
-        if let Some(m) = row.as_object() {
-            for (k, v) in m {
-                match v {
-                    serde_json::Value::Array(xs) => out.extend(
-                        xs.iter()
-                            .enumerate()
-                            .map(|(i, x)| (format!("{k}[{i}]"), x.as_f64().unwrap_or(f64::NAN))),
-                    ),
-                    v => out.push((k.clone(), v.as_f64().unwrap_or(f64::NAN))),
-                }
+    let (fa, fb): (Vec<_>, Vec<_>) = (
+        ra.iter().map(flatten_row).collect(),
+        rb.iter().map(flatten_row).collect(),
+    );
+    let worst = compare_columns(&fa, &fb, b, tolerance)?;
+    let mut found = if worst.0 == 0.0 {
+        format!("diagnostics: {} rows, identical", ra.len())
+    } else {
+        format!(
+            "diagnostics: {} rows, the same to {:.1e} (largest in {}; tolerance {tolerance:e})",
+            ra.len(),
+            worst.0,
+            worst.1
+        )
+    };
+    if let Some((sa, sb)) = states {
+        found += &compare_states(sa, sb, tolerance, bitwise)?;
+    }
+    Ok(found)
+}
+
+/// The diagnostics rows of a run's results file; an error if the run failed.
+fn diagnostics_rows(p: &Path) -> Result<Vec<serde_json::Value>, String> {
+    let text = std::fs::read_to_string(p).map_err(|e| format!("{}: {e}", p.display()))?;
+    let v: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| format!("{}: {e}", p.display()))?;
+    if let Some(e) = v["error"].as_str() {
+        return Err(format!("{}: the run failed: {e}", p.display()));
+    }
+    v["diagnostics"]
+        .as_array()
+        .cloned()
+        .ok_or_else(|| format!("{}: no diagnostics (not a run's results)", p.display()))
+}
+
+/// Every numeric entry of a diagnostics row (momentum components separately), by column.
+fn flatten_row(row: &serde_json::Value) -> Vec<(String, f64)> {
+    let mut out = Vec::new();
+    if let Some(m) = row.as_object() {
+        for (k, v) in m {
+            match v {
+                serde_json::Value::Array(xs) => out.extend(
+                    xs.iter()
+                        .enumerate()
+                        .map(|(i, x)| (format!("{k}[{i}]"), x.as_f64().unwrap_or(f64::NAN))),
+                ),
+                v => out.push((k.clone(), v.as_f64().unwrap_or(f64::NAN))),
             }
         }
-        out
-    };
-    let (fa, fb): (Vec<_>, Vec<_>) = (ra.iter().map(flat).collect(), rb.iter().map(flat).collect());
+    }
+    out
+}
+
+/// The kind of a diagnostics column: columns of one kind share their scale.
+fn column_kind(name: &str) -> String {
+    match name {
+        "kinetic_energy" | "strain_energy" => "energy".into(),
+        "marker_mass" | "mesh_mass" | "inflow_mass" | "outflow_mass" => "mass".into(),
+        "min_j" | "max_j" => "j".into(),
+        n if n.starts_with("momentum[") => "momentum".into(),
+        n => n.into(),
+    }
+}
+
+/// Every column of `fa` against `fb` (the file `b`) to `tolerance` relative to its kind's
+/// largest magnitude; step and marker counts exactly. The largest difference and its column.
+fn compare_columns(
+    fa: &[Vec<(String, f64)>],
+    fb: &[Vec<(String, f64)>],
+    b: &Path,
+    tolerance: f64,
+) -> Result<(f64, String), String> {
     let mut worst = (0.0_f64, String::new());
     let columns = fa.first().map(Vec::len).unwrap_or(0);
-    let kind = |name: &str| -> String {
-        match name {
-            "kinetic_energy" | "strain_energy" => "energy".into(),
-            "marker_mass" | "mesh_mass" | "inflow_mass" | "outflow_mass" => "mass".into(),
-            "min_j" | "max_j" => "j".into(),
-            n if n.starts_with("momentum[") => "momentum".into(),
-            n => n.into(),
-        }
-    };
     let scale_of = |k: &str| {
         fa.iter()
-            .chain(&fb)
-            .flat_map(|r| r.iter().filter(|e| kind(&e.0) == k).map(|e| e.1.abs()))
+            .chain(fb)
+            .flat_map(|r| {
+                r.iter()
+                    .filter(|e| column_kind(&e.0) == k)
+                    .map(|e| e.1.abs())
+            })
             .fold(0.0, f64::max)
             .max(1e-300)
     };
     for c in 0..columns {
-        let scale = fa.first().map(|r| scale_of(&kind(&r[c].0))).unwrap_or(1.0);
-        for (row, (x, y)) in fa.iter().zip(&fb).enumerate() {
+        let scale = fa
+            .first()
+            .map(|r| scale_of(&column_kind(&r[c].0)))
+            .unwrap_or(1.0);
+        for (row, (x, y)) in fa.iter().zip(fb).enumerate() {
             let (name, p) = &x[c];
             let q = y.get(c).filter(|e| &e.0 == name).map(|e| e.1);
             let Some(q) = q else {
@@ -509,39 +548,27 @@ pub fn compare_runs(
             }
         }
     }
-    let mut found = if worst.0 == 0.0 {
-        format!("diagnostics: {} rows, identical", ra.len())
-    } else {
-        format!(
-            "diagnostics: {} rows, the same to {:.1e} (largest in {}; tolerance {tolerance:e})",
-            ra.len(),
-            worst.0,
-            worst.1
-        )
-    };
-    if let Some((sa, sb)) = states {
-        let read = |p: &Path| std::fs::read(p).map_err(|e| format!("{}: {e}", p.display()));
-        let diff = mpfv_solver::distributed::image_difference(&read(sa)?, &read(sb)?)
-            .map_err(|e| format!("{} against {}: {e}", sa.display(), sb.display()))?;
-        match diff {
-            None => found += "; state: identical bytes",
-            Some(d) if bitwise => {
-                return Err(format!(
-                    "state: {} and {} differ (largest relative difference {d:.2e}), bitwise \
-                     required",
-                    sa.display(),
-                    sb.display()
-                ))
-            }
-            Some(d) if !within(d, tolerance) => {
-                return Err(format!(
-                    "state: {} and {} differ by {d:.2e} relative (tolerance {tolerance:e})",
-                    sa.display(),
-                    sb.display()
-                ))
-            }
-            Some(d) => found += &format!("; state: the same to {d:.1e} (not bitwise)"),
-        }
+    Ok(worst)
+}
+
+/// The two state images: the same bytes, or (unless `bitwise`) the same to `tolerance`.
+fn compare_states(sa: &Path, sb: &Path, tolerance: f64, bitwise: bool) -> Result<String, String> {
+    let read = |p: &Path| std::fs::read(p).map_err(|e| format!("{}: {e}", p.display()));
+    let diff = mpfv_solver::distributed::image_difference(&read(sa)?, &read(sb)?)
+        .map_err(|e| format!("{} against {}: {e}", sa.display(), sb.display()))?;
+    match diff {
+        None => Ok("; state: identical bytes".into()),
+        Some(d) if bitwise => Err(format!(
+            "state: {} and {} differ (largest relative difference {d:.2e}), bitwise \
+             required",
+            sa.display(),
+            sb.display()
+        )),
+        Some(d) if !within(d, tolerance) => Err(format!(
+            "state: {} and {} differ by {d:.2e} relative (tolerance {tolerance:e})",
+            sa.display(),
+            sb.display()
+        )),
+        Some(d) => Ok(format!("; state: the same to {d:.1e} (not bitwise)")),
     }
-    Ok(found)
 }
