@@ -141,50 +141,10 @@ pub(crate) fn commit() -> Option<String> {
 /// Runs the suite and writes the reports; returns the summary.
 pub fn run_suite(opts: &SuiteOptions) -> Result<Summary, String> {
     let cases = load_cases(&opts.cases_dir).map_err(|e| e.to_string())?;
-    let names: Vec<String> = cases.iter().map(|c| c.name.clone()).collect();
-    let selected: Vec<&Case> = cases
-        .iter()
-        .filter(|c| match &opts.case {
-            Some(n) => &c.name == n,
-            None => !opts.quick || c.quick,
-        })
-        .collect();
-    if cases.is_empty() {
-        return Err(format!(
-            "{}: no case files (*.json); a suite needs at least one case",
-            opts.cases_dir.display()
-        ));
-    }
-    if selected.is_empty() && opts.case.is_none() {
-        return Err(format!(
-            "{}: no case is marked `\"quick\": true`; the quick suite would run nothing (known: {})",
-            opts.cases_dir.display(),
-            names.join(", ")
-        ));
-    }
-    if let Some(n) = &opts.case {
-        if selected.is_empty() {
-            return Err(format!(
-                "--case {n}: no such case; known: {}",
-                names.join(", ")
-            ));
-        }
-    }
+    let selected = select_cases(&cases, opts)?;
     let pool = pool(opts.threads)?;
-    let threads = pool.current_num_threads();
     let mut summary = Summary {
-        provenance: Provenance {
-            commit: commit(),
-            cores: std::thread::available_parallelism()
-                .map(|n| n.get())
-                .unwrap_or(1),
-            threads,
-            quick: opts.quick,
-            started: SystemTime::now()
-                .duration_since(UNIX_EPOCH)
-                .map(|d| d.as_secs())
-                .unwrap_or(0),
-        },
+        provenance: provenance(opts.quick, pool.current_num_threads()),
         cases: Vec::new(),
         missing: selected.iter().map(|c| c.name.clone()).collect(),
         interrupted: false,
@@ -198,18 +158,7 @@ pub fn run_suite(opts: &SuiteOptions) -> Result<Summary, String> {
             .is_none()
             .then(|| scene_checks::run(&opts.cases_dir)),
     };
-    let bar = if opts.progress {
-        indicatif::ProgressBar::new(1000)
-    } else {
-        indicatif::ProgressBar::hidden()
-    };
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{elapsed_precise} [{bar:30}] {percent:>3}% case {prefix} {msg}",
-        )
-        .map_err(|e| e.to_string())?
-        .progress_chars("=> "),
-    );
+    let bar = progress_bar(opts.progress)?;
     let out = &opts.out_dir;
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
     let n = selected.len();
@@ -254,6 +203,74 @@ pub fn run_suite(opts: &SuiteOptions) -> Result<Summary, String> {
     summary.interrupted = cancel.load(Ordering::Relaxed);
     report::write_summary(out, &summary).map_err(|e| format!("writing the summary: {e}"))?;
     Ok(summary)
+}
+
+/// The cases a run takes: the one named by `--case`, else the quick ones under `--quick`, else
+/// all; an error when there is none to run.
+fn select_cases<'a>(cases: &'a [Case], opts: &SuiteOptions) -> Result<Vec<&'a Case>, String> {
+    let names: Vec<String> = cases.iter().map(|c| c.name.clone()).collect();
+    let selected: Vec<&Case> = cases
+        .iter()
+        .filter(|c| match &opts.case {
+            Some(n) => &c.name == n,
+            None => !opts.quick || c.quick,
+        })
+        .collect();
+    if cases.is_empty() {
+        return Err(format!(
+            "{}: no case files (*.json); a suite needs at least one case",
+            opts.cases_dir.display()
+        ));
+    }
+    if selected.is_empty() && opts.case.is_none() {
+        return Err(format!(
+            "{}: no case is marked `\"quick\": true`; the quick suite would run nothing (known: {})",
+            opts.cases_dir.display(),
+            names.join(", ")
+        ));
+    }
+    if let Some(n) = &opts.case {
+        if selected.is_empty() {
+            return Err(format!(
+                "--case {n}: no such case; known: {}",
+                names.join(", ")
+            ));
+        }
+    }
+    Ok(selected)
+}
+
+/// Where and how this run ran: commit, cores, solver threads, quick, start time.
+fn provenance(quick: bool, threads: usize) -> Provenance {
+    Provenance {
+        commit: commit(),
+        cores: std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1),
+        threads,
+        quick,
+        started: SystemTime::now()
+            .duration_since(UNIX_EPOCH)
+            .map(|d| d.as_secs())
+            .unwrap_or(0),
+    }
+}
+
+/// The suite's progress bar (hidden without `progress`).
+fn progress_bar(progress: bool) -> Result<indicatif::ProgressBar, String> {
+    let bar = if progress {
+        indicatif::ProgressBar::new(1000)
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:30}] {percent:>3}% case {prefix} {msg}",
+        )
+        .map_err(|e| e.to_string())?
+        .progress_chars("=> "),
+    );
+    Ok(bar)
 }
 
 /// Runs a case: its study (every variant on every level, the analyses, the gates, the

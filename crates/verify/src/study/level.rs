@@ -109,6 +109,43 @@ fn probe_distance(f: &FunctionalSpec) -> f64 {
 }
 
 impl<'a, const D: usize> LevelRun<'a, D> {
+    /// Advances through every output time, observing at each; stops at the first failure or
+    /// interruption: (the error, the last good state, whether the user interrupted).
+    fn advance_outputs(
+        &mut self,
+        cancel: &AtomicBool,
+        progress: &mut dyn FnMut(f64),
+    ) -> (Option<String>, Option<serde_json::Value>, bool) {
+        let (mut error, mut last_good, mut interrupted) = (None, None, false);
+        for k in 1..=self.n_out {
+            let t = self.t_end * k as f64 / self.n_out as f64;
+            let advanced = self.advance(t, cancel, progress);
+            if k == 1 {
+                self.budget = Some(
+                    STEP_BUDGET_FACTOR * self.solver.steps().max(1) * self.n_out as u64 + 1000,
+                );
+            }
+            match advanced {
+                Ok(()) => self.observe(t),
+                Err(Stop::Failed(e)) => {
+                    error = Some(e.to_string());
+                    last_good = self.solver.last_good_state();
+                    break;
+                }
+                Err(Stop::Interrupted) => {
+                    error = Some(format!(
+                        "interrupted by the user at t = {:.4e} s, step {}",
+                        self.solver.time(),
+                        self.solver.steps()
+                    ));
+                    interrupted = true;
+                    break;
+                }
+            }
+        }
+        (error, last_good, interrupted)
+    }
+
     fn new(
         case: &'a Case,
         solver: &'a mut dyn Solver,
@@ -297,34 +334,9 @@ pub(crate) fn run_level<const D: usize>(
 ) -> (LevelResult, LevelExtras) {
     let h = (scene.domain.max[0] - scene.domain.min[0]) / scene.domain.cells[0] as f64;
     let mut run = LevelRun::<D>::new(case, solver, exact, scene);
-    let n_out = run.n_out;
     reset_peak_memory();
     let start = Instant::now();
-    let (mut error, mut last_good, mut interrupted) = (None, None, false);
-    for k in 1..=n_out {
-        let t = run.t_end * k as f64 / n_out as f64;
-        let advanced = run.advance(t, cancel, progress);
-        if k == 1 {
-            run.budget = Some(STEP_BUDGET_FACTOR * run.solver.steps().max(1) * n_out as u64 + 1000);
-        }
-        match advanced {
-            Ok(()) => run.observe(t),
-            Err(Stop::Failed(e)) => {
-                error = Some(e.to_string());
-                last_good = run.solver.last_good_state();
-                break;
-            }
-            Err(Stop::Interrupted) => {
-                error = Some(format!(
-                    "interrupted by the user at t = {:.4e} s, step {}",
-                    run.solver.time(),
-                    run.solver.steps()
-                ));
-                interrupted = true;
-                break;
-            }
-        }
-    }
+    let (error, last_good, interrupted) = run.advance_outputs(cancel, progress);
     let run_time = start.elapsed().as_secs_f64();
     let ok = error.is_none();
     let rho0 = exact.map(|e| e.material().rho0).unwrap_or(1.0);
