@@ -62,6 +62,38 @@ fn body_extent_x(scene: &Scene) -> Result<(f64, f64), String> {
     }
 }
 
+/// The 1D elastic wave of `params` (kind, mode, amplitude) on the scene's first body.
+fn elastic_wave(p: &Value, scene: &Scene, material: Elastic) -> Result<ElasticWave1d, String> {
+    let kind = match p
+        .get("kind")
+        .and_then(Value::as_str)
+        .unwrap_or("travelling")
+    {
+        "standing" => WaveKind::Standing,
+        "travelling" => WaveKind::Travelling,
+        "free_free" => WaveKind::FreeFree,
+        "fixed_free" => WaveKind::FixedFree,
+        k => {
+            return Err(format!(
+                "params.kind: '{k}' is not one of standing, travelling, free_free, fixed_free"
+            ))
+        }
+    };
+    let mode = num(p, "mode", Some(1.0))?;
+    if mode < 1.0 || mode.fract() != 0.0 {
+        return Err(format!("params.mode: {mode} is not a whole number >= 1"));
+    }
+    let (x0, length) = body_extent_x(scene)?;
+    Ok(ElasticWave1d {
+        kind,
+        amplitude: num(p, "amplitude", None)?,
+        mode: mode as u32,
+        x0,
+        length,
+        material,
+    })
+}
+
 /// The named exact solution for dimension D.
 pub fn solution<const D: usize>(field: &NamedField, scene: &Scene) -> Result<Exact<D>, String> {
     let material = scene_material(scene)?;
@@ -79,35 +111,7 @@ pub fn solution<const D: usize>(field: &NamedField, scene: &Scene) -> Result<Exa
             if D != 1 {
                 return wrong_dim("1D");
             }
-            let kind = match p
-                .get("kind")
-                .and_then(Value::as_str)
-                .unwrap_or("travelling")
-            {
-                "standing" => WaveKind::Standing,
-                "travelling" => WaveKind::Travelling,
-                "free_free" => WaveKind::FreeFree,
-                "fixed_free" => WaveKind::FixedFree,
-                k => {
-                    return Err(format!(
-                    "params.kind: '{k}' is not one of standing, travelling, free_free, fixed_free"
-                ))
-                }
-            };
-            let mode = num(p, "mode", Some(1.0))?;
-            if mode < 1.0 || mode.fract() != 0.0 {
-                return Err(format!("params.mode: {mode} is not a whole number >= 1"));
-            }
-            let (x0, length) = body_extent_x(scene)?;
-            let w = ElasticWave1d {
-                kind,
-                amplitude: num(p, "amplitude", None)?,
-                mode: mode as u32,
-                x0,
-                length,
-                material,
-            };
-            cast::<1, D>(Arc::new(w))
+            cast::<1, D>(Arc::new(elastic_wave(p, scene, material)?))
         }
         "uniaxial_compression" => Arc::new(HomogeneousCompression {
             rate: num(p, "rate", None)?,

@@ -22,55 +22,68 @@ fn clamp_x(case: &Case) -> f64 {
 
 /// Reference value and a sentence on its source, by functional name.
 pub fn functional_reference(case: &Case) -> BTreeMap<String, (f64, String)> {
+    match case.reference.name.as_str() {
+        "elastic_wave_1d" => wave_speed_reference(case),
+        "self_weight_column" => column_reference(case),
+        "cantilever_self_weight" if !case.functionals.is_empty() => cantilever_reference(case),
+        _ => BTreeMap::new(),
+    }
+}
+
+/// The elastic wave's speed functionals: the linear P-wave speed of the scene's material.
+fn wave_speed_reference(case: &Case) -> BTreeMap<String, (f64, String)> {
     let mut out = BTreeMap::new();
-    if case.reference.name == "elastic_wave_1d" {
-        // The linear P-wave speed of the scene's material.
-        if let Ok(m) = crate::fields::scene_material(&case.scene) {
-            let c = m.p_wave_speed();
-            for f in case
-                .functionals
-                .iter()
-                .filter(|f| f.kind == FunctionalKind::WaveSpeed)
-            {
-                out.insert(
-                    f.name.clone(),
-                    (c, format!("linear P-wave speed sqrt(M/ρ0) = {c:.6e} m/s")),
-                );
-            }
+    if let Ok(m) = crate::fields::scene_material(&case.scene) {
+        let c = m.p_wave_speed();
+        for f in case
+            .functionals
+            .iter()
+            .filter(|f| f.kind == FunctionalKind::WaveSpeed)
+        {
+            out.insert(
+                f.name.clone(),
+                (c, format!("linear P-wave speed sqrt(M/ρ0) = {c:.6e} m/s")),
+            );
         }
-        return out;
     }
-    if case.reference.name == "self_weight_column" {
-        // The exact top displacement of the column, for final displacements along its axis.
-        let d = case.scene.dimension;
-        let column = crate::fields::scene_material(&case.scene).and_then(|m| match d {
-            1 => crate::fields::self_weight_column::<1>(&case.reference.params, &case.scene, m),
-            2 => crate::fields::self_weight_column::<2>(&case.reference.params, &case.scene, m),
-            _ => crate::fields::self_weight_column::<3>(&case.reference.params, &case.scene, m),
-        });
-        if let Ok(c) = column {
-            for f in case
-                .functionals
-                .iter()
-                .filter(|f| f.kind == FunctionalKind::FinalDisplacement && f.component == c.axis)
-            {
-                let u = c.top_displacement();
-                out.insert(
-                    f.name.clone(),
-                    (
-                        u,
-                        format!(
-                            "exact static top displacement {u:.6e} m (uniaxial strain under self-weight, finite strain)"
-                        ),
+    out
+}
+
+/// The column's final displacements along its axis: the exact top displacement.
+fn column_reference(case: &Case) -> BTreeMap<String, (f64, String)> {
+    let mut out = BTreeMap::new();
+    // The exact top displacement of the column, for final displacements along its axis.
+    let d = case.scene.dimension;
+    let column = crate::fields::scene_material(&case.scene).and_then(|m| match d {
+        1 => crate::fields::self_weight_column::<1>(&case.reference.params, &case.scene, m),
+        2 => crate::fields::self_weight_column::<2>(&case.reference.params, &case.scene, m),
+        _ => crate::fields::self_weight_column::<3>(&case.reference.params, &case.scene, m),
+    });
+    if let Ok(c) = column {
+        for f in case
+            .functionals
+            .iter()
+            .filter(|f| f.kind == FunctionalKind::FinalDisplacement && f.component == c.axis)
+        {
+            let u = c.top_displacement();
+            out.insert(
+                f.name.clone(),
+                (
+                    u,
+                    format!(
+                        "exact static top displacement {u:.6e} m (uniaxial strain under self-weight, finite strain)"
                     ),
-                );
-            }
+                ),
+            );
         }
-        return out;
     }
-    if case.reference.name != "cantilever_self_weight" || case.functionals.is_empty() {
-        return out;
-    }
+    out
+}
+
+/// The cantilever's functionals: the FE reference (Euler–Bernoulli and Timoshenko beside it),
+/// or the beam theories when the FE solve fails.
+fn cantilever_reference(case: &Case) -> BTreeMap<String, (f64, String)> {
+    let mut out = BTreeMap::new();
     let scene = &case.scene;
     let clamp_x = clamp_x(case);
     let (length, height) = match &scene.bodies[0].shape {

@@ -220,13 +220,13 @@ fn fmt_c(x: Option<f64>, below: bool) -> String {
     }
 }
 
-/// Runs the sweep on both scenes.
-pub fn run(ctx: &Ctx) -> Result<StudyReport, String> {
+/// The two scenes of the sweep: the standing wave (1D) and the cantilever without gravity, set
+/// moving at 0.1 m/s downwards against its clamp (an impulsive start that excites every mode
+/// the mesh holds).
+fn setups(ctx: &Ctx) -> Result<[Setup; 2], String> {
     let wave = ctx.base_scene("standing_wave_1d.json")?;
     let c_wave = super::p_wave_speed(&wave)?;
     let mut cant = ctx.base_scene("cantilever_2d.json")?;
-    // The cantilever without gravity, set moving at 0.1 m/s downwards against its clamp: an
-    // impulsive start that excites every mode the mesh holds.
     cant.as_object_mut().map(|o| o.remove("body_force"));
     cant["bodies"][0]["velocity"] = json!([0.0, -0.1]);
     cant["domain"]["cells"] = if ctx.quick {
@@ -237,7 +237,7 @@ pub fn run(ctx: &Ctx) -> Result<StudyReport, String> {
     let beam_period = super::beam_period(&cant)?;
     let nu = cant["bodies"][0]["material"]["nu"].as_f64().unwrap_or(0.3);
     let shear_ratio = ((1.0 - 2.0 * nu) / (2.0 * (1.0 - nu))).sqrt();
-    let setups = [
+    Ok([
         Setup {
             label: "standing wave 1D (64 cells)",
             base: wave,
@@ -270,7 +270,12 @@ pub fn run(ctx: &Ctx) -> Result<StudyReport, String> {
             iters: if ctx.quick { 5 } else { 7 },
             other_force: "divergence",
         },
-    ];
+    ])
+}
+
+/// Runs the sweep on both scenes.
+pub fn run(ctx: &Ctx) -> Result<StudyReport, String> {
+    let setups = setups(ctx)?;
     let mut table = Table::new(&[
         "scene",
         "variant",
