@@ -229,6 +229,57 @@ enum FixedEnd {
     Prescribed(crate::fields::Exact<1>),
 }
 
+/// The nodes' initial positions and velocities: the scene's initial solution at each reference
+/// position, else the reference position and the body's velocity.
+#[allow(non_snake_case)]
+fn initial_nodes(scene: &Scene, X: &[f64]) -> Result<(Vec<f64>, Vec<f64>), String> {
+    let ic = match &scene.initial {
+        Some(f) => Some(solution::<1>(f, scene)?),
+        None => None,
+    };
+    Ok(X.iter()
+        .map(|&xr| match &ic {
+            Some(s) => {
+                let p = s.state_at_reference(&[xr], 0.0);
+                (p.x[0], p.v[0])
+            }
+            None => (
+                xr,
+                scene.bodies[0]
+                    .velocity
+                    .as_ref()
+                    .map(|v| v[0])
+                    .unwrap_or(0.0),
+            ),
+        })
+        .collect())
+}
+
+/// The fixed ends of a non-periodic bar from `a` to `b`: a wall or a prescribed motion where
+/// the bar's end touches a `no_slip`/`slip` or `prescribed` domain face.
+fn fixed_ends(scene: &Scene, a: f64, b: f64) -> Result<[Option<FixedEnd>; 2], String> {
+    let tol = 1e-9 * (b - a);
+    let end = |spec: &Option<BoundarySpec>, at_wall: bool| -> Result<Option<FixedEnd>, String> {
+        Ok(match spec {
+            Some(BoundarySpec::NoSlip | BoundarySpec::Slip) if at_wall => Some(FixedEnd::Wall),
+            Some(BoundarySpec::Prescribed(f)) if at_wall => {
+                Some(FixedEnd::Prescribed(solution::<1>(f, scene)?))
+            }
+            _ => None,
+        })
+    };
+    Ok([
+        end(
+            &scene.boundaries.x_min,
+            (a - scene.domain.min[0]).abs() < tol,
+        )?,
+        end(
+            &scene.boundaries.x_max,
+            (b - scene.domain.max[0]).abs() < tol,
+        )?,
+    ])
+}
+
 impl Lagrangian1d {
     /// Builds from a 1D scene.
     pub fn new(scene: &Scene) -> Result<Self, String> {
@@ -257,56 +308,15 @@ impl Lagrangian1d {
         let X: Vec<f64> = (0..n_nodes)
             .map(|i| a + lx * i as f64 / n_el as f64)
             .collect();
-        let ic = match &scene.initial {
-            Some(f) => Some(solution::<1>(f, scene)?),
-            None => None,
-        };
-        let (x, v): (Vec<f64>, Vec<f64>) = X
-            .iter()
-            .map(|&xr| match &ic {
-                Some(s) => {
-                    let p = s.state_at_reference(&[xr], 0.0);
-                    (p.x[0], p.v[0])
-                }
-                None => (
-                    xr,
-                    scene.bodies[0]
-                        .velocity
-                        .as_ref()
-                        .map(|v| v[0])
-                        .unwrap_or(0.0),
-                ),
-            })
-            .collect();
+        let (x, v) = initial_nodes(scene, &X)?;
         let dx0 = lx / n_el as f64;
         let mass: Vec<f64> = (0..n_nodes)
             .map(|i| if periodic.is_none() && (i == 0 || i + 1 == n_nodes) { 0.5 } else { 1.0 } * material.rho0 * dx0)
             .collect();
-        let tol = 1e-9 * lx;
-        let end = |spec: &Option<BoundarySpec>,
-                   at_wall: bool|
-         -> Result<Option<FixedEnd>, String> {
-            Ok(match spec {
-                Some(BoundarySpec::NoSlip | BoundarySpec::Slip) if at_wall => Some(FixedEnd::Wall),
-                Some(BoundarySpec::Prescribed(f)) if at_wall => {
-                    Some(FixedEnd::Prescribed(solution::<1>(f, scene)?))
-                }
-                _ => None,
-            })
-        };
         let fixed = if periodic.is_some() {
             [None, None]
         } else {
-            [
-                end(
-                    &scene.boundaries.x_min,
-                    (a - scene.domain.min[0]).abs() < tol,
-                )?,
-                end(
-                    &scene.boundaries.x_max,
-                    (b - scene.domain.max[0]).abs() < tol,
-                )?,
-            ]
+            fixed_ends(scene, a, b)?
         };
         let (body_force, gravity) = match &scene.body_force {
             None => (None, 0.0),

@@ -213,31 +213,10 @@ impl<const D: usize> Simulation<D> {
         let wall = scene.scheme.region_boundary == RegionBoundary::Wall;
         let region_cells = RegionCells::new(&mesh, &regions, wall);
         let mut markers = Markers::seed(&scene, &mesh, &materials);
-        let mut inflow = Vec::new();
-        for a in 0..D {
-            for side in 0..2 {
-                if let (Face::Prescribed(f), false) = (&scene.faces[a][side], cuts[a][side]) {
-                    inflow.push(InflowFace::new(
-                        &mesh,
-                        a,
-                        side,
-                        scene.markers_per_cell,
-                        &markers,
-                        f.clone(),
-                    ));
-                }
-            }
-        }
+        let inflow = inflow_faces(&scene, &mesh, &markers, &cuts);
         markers.sort_by_cell(&mesh);
         let transfer_blocks = neighbour_blocks(&mesh, &scene.scheme.transfer);
-        let block_reach = transfer_blocks
-            .iter()
-            .flat_map(|(o, _)| o.iter().map(|x| x.unsigned_abs()))
-            .max()
-            .unwrap_or(0);
-        // A marker makes cells within the transfer's blocks near, its hat's 3^D block hold
-        // solid, and the void band BAND_LAYERS beyond those.
-        let active_reach = block_reach.max(1 + BAND_LAYERS);
+        let active_reach = active_reach(&transfer_blocks);
         let fixed_cells: Vec<usize> = region_cells
             .cells
             .iter()
@@ -246,19 +225,8 @@ impl<const D: usize> Simulation<D> {
         let n = mesh.num_cells();
         let len = mesh.len_pad;
         let skip_unneeded = owned.is_none();
-        let rho = vec![0.0; len];
         let v = vec![Vector::<D>::zeros(); len];
-        let sigma = vec![Tensor::<D>::zeros(); len];
-        let c = vec![0.0; len];
-        let status = vec![VOID; len];
-        let grad_v = vec![Tensor::<D>::zeros(); len];
-        let near = vec![false; len];
-        let residual = vec![(0.0, Vector::<D>::zeros()); n];
         let ab2_history = Ab2History::new(n, scene.scheme.time_integrator, scene.scheme.density);
-        let half = match scene.scheme.time_integrator {
-            TimeIntegrator::Verlet => vec![(0.0, Vector::<D>::zeros()); n],
-            TimeIntegrator::Ab2 => Vec::new(),
-        };
         let rho_carried = vec![0.0; n];
         let is_ghost = vec![true; len];
         let mut sim = Self {
@@ -278,24 +246,8 @@ impl<const D: usize> Simulation<D> {
                 history: Vec::new(),
                 mesh_current: false,
             },
-            fields: MeshFields {
-                rho,
-                sigma,
-                c,
-                status,
-                near,
-            },
-            scratch: Scratch {
-                grad_v,
-                v_kernel: Vec::new(),
-                residual,
-                half,
-                status_scratch: Vec::new(),
-                extension_scratch: ExtensionScratch::default(),
-                force: Vec::new(),
-                adjoint_scratch: AdjointScratch::default(),
-                remove: Vec::new(),
-            },
+            fields: MeshFields::new(len),
+            scratch: Scratch::new(len, n, scene.scheme.time_integrator),
             part: Partition::new(owned, cuts),
             timings: PhaseTimes::default(),
             setup: Setup {
@@ -352,6 +304,75 @@ impl<const D: usize> Simulation<D> {
                     t,
                 ) * rho
             }
+        }
+    }
+}
+
+/// How far (cells per axis) a marker makes cells active: within the transfer's blocks near, its
+/// hat's 3^D block holding solid, and the void band `BAND_LAYERS` beyond those.
+fn active_reach<const D: usize>(transfer_blocks: &[NeighbourBlock<D>]) -> usize {
+    let block_reach = transfer_blocks
+        .iter()
+        .flat_map(|(o, _)| o.iter().map(|x| x.unsigned_abs()))
+        .max()
+        .unwrap_or(0);
+    block_reach.max(1 + BAND_LAYERS)
+}
+
+/// The inflow faces: every `prescribed` face of the scene that is not a part's halo edge.
+fn inflow_faces<const D: usize>(
+    scene: &ValidScene<D>,
+    mesh: &Mesh<D>,
+    markers: &Markers<D>,
+    cuts: &[[bool; 2]; D],
+) -> Vec<InflowFace<D>> {
+    let mut inflow = Vec::new();
+    for a in 0..D {
+        for side in 0..2 {
+            if let (Face::Prescribed(f), false) = (&scene.faces[a][side], cuts[a][side]) {
+                inflow.push(InflowFace::new(
+                    mesh,
+                    a,
+                    side,
+                    scene.markers_per_cell,
+                    markers,
+                    f.clone(),
+                ));
+            }
+        }
+    }
+    inflow
+}
+
+impl<const D: usize> MeshFields<D> {
+    /// Every field zero (status void) on `len` padded cells.
+    fn new(len: usize) -> Self {
+        Self {
+            rho: vec![0.0; len],
+            sigma: vec![Tensor::<D>::zeros(); len],
+            c: vec![0.0; len],
+            status: vec![VOID; len],
+            near: vec![false; len],
+        }
+    }
+}
+
+impl<const D: usize> Scratch<D> {
+    /// Scratch for `len` padded and `n` interior cells; the half-step residuals only for Verlet.
+    fn new(len: usize, n: usize, integrator: TimeIntegrator) -> Self {
+        Self {
+            grad_v: vec![Tensor::<D>::zeros(); len],
+            v_kernel: Vec::new(),
+            residual: vec![(0.0, Vector::<D>::zeros()); n],
+            half: match integrator {
+                TimeIntegrator::Verlet => vec![(0.0, Vector::<D>::zeros()); n],
+                TimeIntegrator::Ab2 => Vec::new(),
+            },
+            status_scratch: Vec::new(),
+            extension_scratch: ExtensionScratch::default(),
+            force: Vec::new(),
+            adjoint_scratch: AdjointScratch::default(),
+            remove: Vec::new(),
         }
     }
 }
