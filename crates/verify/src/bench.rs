@@ -238,6 +238,26 @@ pub fn run_bench(opts: &BenchOptions) -> Result<BenchReport, String> {
     };
 
     // 3. Threads first (the headline numbers), then 2. scaling, then 1. the suite.
+    bench_threads(opts, cancel, &say, &mut report, &write)?;
+    bench_scaling(opts, cancel, &say, &mut report, &write)?;
+    scaling_plot(out, &report.scaling)?;
+    if !opts.no_suite && !cancel.load(Ordering::Relaxed) {
+        bench_work_precision(opts, &say, &mut report)?;
+    }
+    report.targets = targets(&report);
+    report.interrupted = cancel.load(Ordering::Relaxed);
+    write(&report)?;
+    Ok(report)
+}
+
+/// The same 2D and 3D blocks on one thread and on `opts.threads`.
+fn bench_threads(
+    opts: &BenchOptions,
+    cancel: &AtomicBool,
+    say: &dyn Fn(&str),
+    report: &mut BenchReport,
+    write: &dyn Fn(&BenchReport) -> Result<(), String>,
+) -> Result<(), String> {
     for (dim, n) in [(2, 256), (3, 32)] {
         for threads in [1, opts.threads] {
             if cancel.load(Ordering::Relaxed) {
@@ -250,9 +270,20 @@ pub fn run_bench(opts: &BenchOptions) -> Result<BenchReport, String> {
                 t.marker_steps_per_second / 1e6
             ));
             report.threads.push(t);
-            write(&report)?;
+            write(report)?;
         }
     }
+    Ok(())
+}
+
+/// Cost per cell- and marker-step over a range of 2D and 3D block sizes.
+fn bench_scaling(
+    opts: &BenchOptions,
+    cancel: &AtomicBool,
+    say: &dyn Fn(&str),
+    report: &mut BenchReport,
+    write: &dyn Fn(&BenchReport) -> Result<(), String>,
+) -> Result<(), String> {
     let sizes_2d: &[usize] = if opts.quick {
         &[64, 128, 256]
     } else {
@@ -277,52 +308,54 @@ pub fn run_bench(opts: &BenchOptions) -> Result<BenchReport, String> {
             t.ns_per_cell_step, t.ns_per_marker_step, t.bytes_per_marker, t.bytes_per_cell
         ));
         report.scaling.push(t);
-        write(&report)?;
+        write(report)?;
     }
-    scaling_plot(out, &report.scaling)?;
+    Ok(())
+}
 
-    if !opts.no_suite && !cancel.load(Ordering::Relaxed) {
-        say("work-precision: running the verification suite");
-        let suite = crate::SuiteOptions {
-            cases_dir: opts.cases_dir.clone(),
-            out_dir: out.join("suite"),
-            quick: opts.quick,
-            case: None,
-            threads: opts.threads,
-            progress: opts.progress,
-            cancel: opts.cancel.clone(),
-        };
-        let t0 = Instant::now();
-        let summary = crate::run_suite(&suite)?;
-        if !summary.interrupted {
-            report.suite_seconds = Some(t0.elapsed().as_secs_f64());
-        }
-        let dir = out.join("work_precision");
-        for c in &summary.cases {
-            let Some((measure, ylab, curves)) = crate::plot::work_series(c) else {
-                continue;
-            };
-            crate::plot::loglog_plot(
-                &dir,
-                &c.name,
-                &format!("{}: {measure} against run time", c.name),
-                "wall time per run (s)",
-                &ylab,
-                &curves,
-            )
-            .map_err(|e| format!("plotting {}: {e}", c.name))?;
-            report.work_precision.push(WorkPrecision {
-                case: c.name.clone(),
-                measure,
-                variants: curves,
-                plot: format!("work_precision/{}.png", c.name),
-            });
-        }
+/// The verification suite timed, and each case's error against run time.
+fn bench_work_precision(
+    opts: &BenchOptions,
+    say: &dyn Fn(&str),
+    report: &mut BenchReport,
+) -> Result<(), String> {
+    say("work-precision: running the verification suite");
+    let suite = crate::SuiteOptions {
+        cases_dir: opts.cases_dir.clone(),
+        out_dir: opts.out_dir.join("suite"),
+        quick: opts.quick,
+        case: None,
+        threads: opts.threads,
+        progress: opts.progress,
+        cancel: opts.cancel.clone(),
+    };
+    let t0 = Instant::now();
+    let summary = crate::run_suite(&suite)?;
+    if !summary.interrupted {
+        report.suite_seconds = Some(t0.elapsed().as_secs_f64());
     }
-    report.targets = targets(&report);
-    report.interrupted = cancel.load(Ordering::Relaxed);
-    write(&report)?;
-    Ok(report)
+    let dir = opts.out_dir.join("work_precision");
+    for c in &summary.cases {
+        let Some((measure, ylab, curves)) = crate::plot::work_series(c) else {
+            continue;
+        };
+        crate::plot::loglog_plot(
+            &dir,
+            &c.name,
+            &format!("{}: {measure} against run time", c.name),
+            "wall time per run (s)",
+            &ylab,
+            &curves,
+        )
+        .map_err(|e| format!("plotting {}: {e}", c.name))?;
+        report.work_precision.push(WorkPrecision {
+            case: c.name.clone(),
+            measure,
+            variants: curves,
+            plot: format!("work_precision/{}.png", c.name),
+        });
+    }
+    Ok(())
 }
 
 fn scaling_plot(out: &Path, scaling: &[Timing]) -> Result<(), String> {
