@@ -10,7 +10,7 @@
 //! self-weight ρ g per unit volume. The clamp fixes both displacement components on x = 0, which
 //! makes the corners singular; the observed order is measured, not assumed.
 
-use crate::banded::SymBand;
+use crate::banded::{Cholesky, SymBand};
 use crate::cantilever::{Cantilever, Section};
 
 /// A Q9 mesh of the beam `[0, L] × [−H/2, H/2]` with `nx × ny` elements.
@@ -69,8 +69,115 @@ pub fn solve_cantilever(
     g: f64,
     frequency: bool,
 ) -> Result<FeResult, FeError> {
+    let dmat = elasticity_2d(beam)?;
+    let (nx, ny) = (mesh.nx, mesh.ny);
+    let (px, py) = (2 * nx + 1, 2 * ny + 1);
+    let (hx, hy) = (beam.length / nx as f64, beam.height / ny as f64);
+    let node = |i: usize, j: usize| j * px + i;
+    // Free-dof numbering, along the beam (cross-section by cross-section, so the matrices are
+    // banded): nodes at x = 0 (i = 0) are clamped.
+    let mut dof = vec![usize::MAX; 2 * px * py];
+    let mut nfree = 0;
+    for i in 1..px {
+        for j in 0..py {
+            for c in 0..2 {
+                dof[2 * node(i, j) + c] = nfree;
+                nfree += 1;
+            }
+        }
+    }
+    let mut k_trip: Vec<(usize, usize, f64)> = Vec::with_capacity(nx * ny * 18 * 18);
+    let mut m_trip: Vec<(usize, usize, f64)> = Vec::new();
+    let mut f = vec![0.0; nfree];
+    for ey in 0..ny {
+        for ex in 0..nx {
+            let nodes: Vec<usize> = (0..9)
+                .map(|a| node(2 * ex + a % 3, 2 * ey + a / 3))
+                .collect();
+            let (ke, me, fe_) = q9_element(&dmat, hx, hy, beam.rho0, g);
+            scatter_q9(
+                &dof,
+                &nodes,
+                (&ke, &me, &fe_),
+                &mut k_trip,
+                &mut m_trip,
+                &mut f,
+            );
+        }
+    }
+    // Tip load: uniform traction −P/H on x = L, consistent weights (1, 4, 1) h/6 per edge.
+    for ey in 0..ny {
+        for (k, w) in [(0, 1.0), (1, 4.0), (2, 1.0)] {
+            let d = dof[2 * node(px - 1, 2 * ey + k) + 1];
+            f[d] += -p / beam.height * hy * w / 6.0;
+        }
+    }
+    let kmat = band_of(nfree, &k_trip);
+    let llt = kmat
+        .clone()
+        .cholesky()
+        .map_err(|e| FeError::Factorisation(e.to_string()))?;
+    let u = llt.solve(&f);
+    let tip = dof[2 * node(px - 1, ny) + 1];
+    let tip_deflection = -u[tip];
+    let first_frequency = if frequency {
+        Some(first_frequency(
+            &kmat,
+            &llt,
+            &band_of(nfree, &m_trip),
+            nfree,
+        ))
+    } else {
+        None
+    };
+    Ok(FeResult {
+        mesh,
+        dofs: nfree,
+        tip_deflection,
+        first_frequency,
+    })
+}
+
+/// Adds one Q9 element's stiffness, mass (per component) and gravity load (vertical) to the free
+/// dofs' triplets and load vector; clamped dofs (`usize::MAX`) are left out.
+fn scatter_q9(
+    dof: &[usize],
+    nodes: &[usize],
+    (ke, me, fe_): (&[[f64; 18]; 18], &[[f64; 9]; 9], &[f64; 9]),
+    k_trip: &mut Vec<(usize, usize, f64)>,
+    m_trip: &mut Vec<(usize, usize, f64)>,
+    f: &mut [f64],
+) {
+    for a in 0..9 {
+        let fa = dof[2 * nodes[a] + 1];
+        if fa != usize::MAX {
+            f[fa] += fe_[a];
+        }
+        for b in 0..9 {
+            for ca in 0..2 {
+                let ra = dof[2 * nodes[a] + ca];
+                if ra == usize::MAX {
+                    continue;
+                }
+                for cb in 0..2 {
+                    let rb = dof[2 * nodes[b] + cb];
+                    if rb == usize::MAX {
+                        continue;
+                    }
+                    k_trip.push((ra, rb, ke[2 * a + ca][2 * b + cb]));
+                    if ca == cb {
+                        m_trip.push((ra, rb, me[a][b]));
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// The 2D elasticity matrix (Voigt: xx, yy, xy) of the beam's section.
+fn elasticity_2d(beam: &Cantilever) -> Result<[[f64; 3]; 3], FeError> {
     let (e, nu) = (beam.youngs_modulus, beam.poisson_ratio);
-    let dmat: [[f64; 3]; 3] = match beam.section {
+    Ok(match beam.section {
         Section::PlaneStrain => {
             let (l, m) = (
                 e * nu / ((1.0 + nu) * (1.0 - 2.0 * nu)),
@@ -91,143 +198,84 @@ pub fn solve_cantilever(
                 "the FE reference is 2D (plane strain or plane stress)",
             ))
         }
-    };
-    let (nx, ny) = (mesh.nx, mesh.ny);
-    let (px, py) = (2 * nx + 1, 2 * ny + 1);
-    let (hx, hy) = (beam.length / nx as f64, beam.height / ny as f64);
-    let node = |i: usize, j: usize| j * px + i;
-    // Free-dof numbering, along the beam (cross-section by cross-section, so the matrices are
-    // banded): nodes at x = 0 (i = 0) are clamped.
-    let mut dof = vec![usize::MAX; 2 * px * py];
-    let mut nfree = 0;
-    for i in 1..px {
-        for j in 0..py {
-            for c in 0..2 {
-                dof[2 * node(i, j) + c] = nfree;
-                nfree += 1;
-            }
-        }
-    }
+    })
+}
+
+/// The stiffness, consistent mass and gravity load of one Q9 element of `hx` × `hy` (3×3 Gauss).
+#[allow(clippy::type_complexity)]
+fn q9_element(
+    dmat: &[[f64; 3]; 3],
+    hx: f64,
+    hy: f64,
+    rho0: f64,
+    g: f64,
+) -> ([[f64; 18]; 18], [[f64; 9]; 9], [f64; 9]) {
     let jac = hx * hy / 4.0;
-    let mut k_trip: Vec<(usize, usize, f64)> = Vec::with_capacity(nx * ny * 18 * 18);
-    let mut m_trip: Vec<(usize, usize, f64)> = Vec::new();
-    let mut f = vec![0.0; nfree];
-    for ey in 0..ny {
-        for ex in 0..nx {
-            let nodes: Vec<usize> = (0..9)
-                .map(|a| node(2 * ex + a % 3, 2 * ey + a / 3))
-                .collect();
-            let mut ke = [[0.0; 18]; 18];
-            let mut me = [[0.0; 9]; 9];
-            let mut fe_ = [0.0; 9];
-            for &(s, ws) in &GAUSS3 {
-                for &(t, wt) in &GAUSS3 {
-                    let (ns, dns) = quad1d(s);
-                    let (nt, dnt) = quad1d(t);
-                    let w = ws * wt * jac;
-                    let mut n = [0.0; 9];
-                    let mut dx = [0.0; 9];
-                    let mut dy = [0.0; 9];
-                    for a in 0..9 {
-                        let (ia, ja) = (a % 3, a / 3);
-                        n[a] = ns[ia] * nt[ja];
-                        dx[a] = dns[ia] * nt[ja] * 2.0 / hx;
-                        dy[a] = ns[ia] * dnt[ja] * 2.0 / hy;
-                    }
-                    for a in 0..9 {
-                        let ba = [[dx[a], 0.0], [0.0, dy[a]], [dy[a], dx[a]]];
-                        for b in 0..9 {
-                            let bb = [[dx[b], 0.0], [0.0, dy[b]], [dy[b], dx[b]]];
-                            for ca in 0..2 {
-                                for cb in 0..2 {
-                                    let mut v = 0.0;
-                                    for r in 0..3 {
-                                        for s2 in 0..3 {
-                                            v += ba[r][ca] * dmat[r][s2] * bb[s2][cb];
-                                        }
-                                    }
-                                    ke[2 * a + ca][2 * b + cb] += v * w;
-                                }
-                            }
-                            me[a][b] += beam.rho0 * n[a] * n[b] * w;
-                        }
-                        fe_[a] += -beam.rho0 * g * n[a] * w;
-                    }
-                }
+    let mut ke = [[0.0; 18]; 18];
+    let mut me = [[0.0; 9]; 9];
+    let mut fe_ = [0.0; 9];
+    for &(s, ws) in &GAUSS3 {
+        for &(t, wt) in &GAUSS3 {
+            let (ns, dns) = quad1d(s);
+            let (nt, dnt) = quad1d(t);
+            let w = ws * wt * jac;
+            let mut n = [0.0; 9];
+            let mut dx = [0.0; 9];
+            let mut dy = [0.0; 9];
+            for a in 0..9 {
+                let (ia, ja) = (a % 3, a / 3);
+                n[a] = ns[ia] * nt[ja];
+                dx[a] = dns[ia] * nt[ja] * 2.0 / hx;
+                dy[a] = ns[ia] * dnt[ja] * 2.0 / hy;
             }
             for a in 0..9 {
-                let fa = dof[2 * nodes[a] + 1];
-                if fa != usize::MAX {
-                    f[fa] += fe_[a];
-                }
+                let ba = [[dx[a], 0.0], [0.0, dy[a]], [dy[a], dx[a]]];
                 for b in 0..9 {
+                    let bb = [[dx[b], 0.0], [0.0, dy[b]], [dy[b], dx[b]]];
                     for ca in 0..2 {
-                        let ra = dof[2 * nodes[a] + ca];
-                        if ra == usize::MAX {
-                            continue;
-                        }
                         for cb in 0..2 {
-                            let rb = dof[2 * nodes[b] + cb];
-                            if rb == usize::MAX {
-                                continue;
+                            let mut v = 0.0;
+                            for r in 0..3 {
+                                for s2 in 0..3 {
+                                    v += ba[r][ca] * dmat[r][s2] * bb[s2][cb];
+                                }
                             }
-                            k_trip.push((ra, rb, ke[2 * a + ca][2 * b + cb]));
-                            if ca == cb {
-                                m_trip.push((ra, rb, me[a][b]));
-                            }
+                            ke[2 * a + ca][2 * b + cb] += v * w;
                         }
                     }
+                    me[a][b] += rho0 * n[a] * n[b] * w;
                 }
+                fe_[a] += -rho0 * g * n[a] * w;
             }
         }
     }
-    // Tip load: uniform traction −P/H on x = L, consistent weights (1, 4, 1) h/6 per edge.
-    for ey in 0..ny {
-        for (k, w) in [(0, 1.0), (1, 4.0), (2, 1.0)] {
-            let d = dof[2 * node(px - 1, 2 * ey + k) + 1];
-            f[d] += -p / beam.height * hy * w / 6.0;
-        }
-    }
-    let kmat = band_of(nfree, &k_trip);
-    let llt = kmat
-        .clone()
-        .cholesky()
-        .map_err(|e| FeError::Factorisation(e.to_string()))?;
-    let u = llt.solve(&f);
-    let tip = dof[2 * node(px - 1, ny) + 1];
-    let tip_deflection = -u[tip];
-    let first_frequency = if frequency {
-        let mmat = band_of(nfree, &m_trip);
-        // Inverse iteration from the static self-weight shape (close to mode 1).
-        let mut x: Vec<f64> = (0..nfree)
-            .map(|i| if i % 2 == 1 { 1.0 } else { 0.0 })
-            .collect();
-        let mut lambda = 0.0;
-        for _ in 0..200 {
-            let mx = mmat.mul(&x);
-            let y = llt.solve(&mx);
-            let ky = kmat.mul(&y);
-            let my = mmat.mul(&y);
-            let (num, den) = (dot(&y, &ky), dot(&y, &my));
-            let new = num / den;
-            let norm = den.sqrt();
-            x = y.iter().map(|v| v / norm).collect();
-            if (new - lambda).abs() < 1e-14 * new {
-                lambda = new;
-                break;
-            }
+    (ke, me, fe_)
+}
+
+/// The first natural frequency (Hz): inverse iteration from the static self-weight shape (close
+/// to mode 1) with the factorised stiffness.
+fn first_frequency(kmat: &SymBand, llt: &Cholesky, mmat: &SymBand, nfree: usize) -> f64 {
+    // Inverse iteration from the static self-weight shape (close to mode 1).
+    let mut x: Vec<f64> = (0..nfree)
+        .map(|i| if i % 2 == 1 { 1.0 } else { 0.0 })
+        .collect();
+    let mut lambda = 0.0;
+    for _ in 0..200 {
+        let mx = mmat.mul(&x);
+        let y = llt.solve(&mx);
+        let ky = kmat.mul(&y);
+        let my = mmat.mul(&y);
+        let (num, den) = (dot(&y, &ky), dot(&y, &my));
+        let new = num / den;
+        let norm = den.sqrt();
+        x = y.iter().map(|v| v / norm).collect();
+        if (new - lambda).abs() < 1e-14 * new {
             lambda = new;
+            break;
         }
-        Some(lambda.sqrt() / (2.0 * std::f64::consts::PI))
-    } else {
-        None
-    };
-    Ok(FeResult {
-        mesh,
-        dofs: nfree,
-        tip_deflection,
-        first_frequency,
-    })
+        lambda = new;
+    }
+    lambda.sqrt() / (2.0 * std::f64::consts::PI)
 }
 
 fn dot(a: &[f64], b: &[f64]) -> f64 {
