@@ -374,6 +374,121 @@ pub struct BeamMesh3d {
     pub nz: usize,
 }
 
+/// The 3D isotropic elasticity matrix, Voigt order xx, yy, zz, xy, yz, zx (engineering shear
+/// strains).
+fn elasticity_3d(beam: &Cantilever) -> [[f64; 6]; 6] {
+    let (e, nu) = (beam.youngs_modulus, beam.poisson_ratio);
+    let (l, m) = (
+        e * nu / ((1.0 + nu) * (1.0 - 2.0 * nu)),
+        e / (2.0 * (1.0 + nu)),
+    );
+    let mut dmat = [[0.0; 6]; 6];
+    for i in 0..3 {
+        for j in 0..3 {
+            dmat[i][j] = if i == j { l + 2.0 * m } else { l };
+        }
+        dmat[3 + i][3 + i] = m;
+    }
+    dmat
+}
+
+/// The stiffness and gravity load of one H27 element of sides `h` (3×3×3 Gauss).
+fn h27_element(
+    dmat: &[[f64; 6]; 6],
+    h: &[f64; 3],
+    rho0: f64,
+    g: f64,
+) -> (Vec<[f64; 81]>, [f64; 27]) {
+    let jac = h[0] * h[1] * h[2] / 8.0;
+    let mut ke = vec![[0.0; 81]; 81];
+    let mut fe_ = [0.0; 27];
+    for &(r, wr) in &GAUSS3 {
+        for &(s, ws) in &GAUSS3 {
+            for &(t, wt) in &GAUSS3 {
+                let (nr, dr) = quad1d(r);
+                let (ns, ds) = quad1d(s);
+                let (nt, dt) = quad1d(t);
+                let w = wr * ws * wt * jac;
+                let mut n = [0.0; 27];
+                let mut grad = [[0.0; 3]; 27];
+                for a in 0..27 {
+                    let (ia, ja, ka) = (a % 3, (a / 3) % 3, a / 9);
+                    n[a] = nr[ia] * ns[ja] * nt[ka];
+                    grad[a] = [
+                        dr[ia] * ns[ja] * nt[ka] * 2.0 / h[0],
+                        nr[ia] * ds[ja] * nt[ka] * 2.0 / h[1],
+                        nr[ia] * ns[ja] * dt[ka] * 2.0 / h[2],
+                    ];
+                }
+                // B (6×3) per node.
+                let bmat = |a: usize| -> [[f64; 3]; 6] {
+                    let [gx, gy, gz] = grad[a];
+                    [
+                        [gx, 0.0, 0.0],
+                        [0.0, gy, 0.0],
+                        [0.0, 0.0, gz],
+                        [gy, gx, 0.0],
+                        [0.0, gz, gy],
+                        [gz, 0.0, gx],
+                    ]
+                };
+                for a in 0..27 {
+                    let ba = bmat(a);
+                    let mut db = [[0.0; 3]; 6];
+                    for r6 in 0..6 {
+                        for c in 0..3 {
+                            db[r6][c] = (0..6).map(|q| dmat[r6][q] * ba[q][c]).sum();
+                        }
+                    }
+                    for b in 0..27 {
+                        let bb = bmat(b);
+                        for ca in 0..3 {
+                            for cb in 0..3 {
+                                let v: f64 = (0..6).map(|q| bb[q][cb] * db[q][ca]).sum();
+                                ke[3 * a + ca][3 * b + cb] += v * w;
+                            }
+                        }
+                    }
+                    fe_[a] += -rho0 * g * n[a] * w;
+                }
+            }
+        }
+    }
+    (ke, fe_)
+}
+
+/// Adds one H27 element's stiffness and gravity load (vertical) to the free dofs' triplets and
+/// load vector; clamped dofs (`usize::MAX`) are left out.
+fn scatter_h27(
+    dof: &[usize],
+    nodes: &[usize],
+    ke: &[[f64; 81]],
+    fe_: &[f64; 27],
+    trip: &mut Vec<(usize, usize, f64)>,
+    f: &mut [f64],
+) {
+    for a in 0..27 {
+        let fa = dof[3 * nodes[a] + 1];
+        if fa != usize::MAX {
+            f[fa] += fe_[a];
+        }
+        for ca in 0..3 {
+            let ra = dof[3 * nodes[a] + ca];
+            if ra == usize::MAX {
+                continue;
+            }
+            for b in 0..27 {
+                for cb in 0..3 {
+                    let rb = dof[3 * nodes[b] + cb];
+                    if rb != usize::MAX {
+                        trip.push((ra, rb, ke[3 * a + ca][3 * b + cb]));
+                    }
+                }
+            }
+        }
+    }
+}
+
 /// Linear 3D FE solve of the cantilever (section `ThreeD`, width b) on H27 elements with 3×3×3
 /// Gauss points, clamped on x = 0, under a tip load `p` (N, total, as a uniform shear traction on
 /// the end face) and gravity `g` (down). Returns the downward displacement of the tip centre node.
@@ -383,19 +498,7 @@ pub fn solve_cantilever_3d(
     p: f64,
     g: f64,
 ) -> Result<f64, FeError> {
-    let (e, nu) = (beam.youngs_modulus, beam.poisson_ratio);
-    let (l, m) = (
-        e * nu / ((1.0 + nu) * (1.0 - 2.0 * nu)),
-        e / (2.0 * (1.0 + nu)),
-    );
-    // Voigt order xx, yy, zz, xy, yz, zx (engineering shear strains).
-    let mut dmat = [[0.0; 6]; 6];
-    for i in 0..3 {
-        for j in 0..3 {
-            dmat[i][j] = if i == j { l + 2.0 * m } else { l };
-        }
-        dmat[3 + i][3 + i] = m;
-    }
+    let dmat = elasticity_3d(beam);
     let (nx, ny, nz) = (mesh.nx, mesh.ny, mesh.nz);
     let (px, py, pz) = (2 * nx + 1, 2 * ny + 1, 2 * nz + 1);
     let h = [
@@ -417,7 +520,6 @@ pub fn solve_cantilever_3d(
             }
         }
     }
-    let jac = h[0] * h[1] * h[2] / 8.0;
     let mut trip: Vec<(usize, usize, f64)> = Vec::with_capacity(nx * ny * nz * 81 * 81);
     let mut f = vec![0.0; nfree];
     for ez in 0..nz {
@@ -426,81 +528,8 @@ pub fn solve_cantilever_3d(
                 let nodes: Vec<usize> = (0..27)
                     .map(|a| node(2 * ex + a % 3, 2 * ey + (a / 3) % 3, 2 * ez + a / 9))
                     .collect();
-                let mut ke = vec![[0.0; 81]; 81];
-                let mut fe_ = [0.0; 27];
-                for &(r, wr) in &GAUSS3 {
-                    for &(s, ws) in &GAUSS3 {
-                        for &(t, wt) in &GAUSS3 {
-                            let (nr, dr) = quad1d(r);
-                            let (ns, ds) = quad1d(s);
-                            let (nt, dt) = quad1d(t);
-                            let w = wr * ws * wt * jac;
-                            let mut n = [0.0; 27];
-                            let mut grad = [[0.0; 3]; 27];
-                            for a in 0..27 {
-                                let (ia, ja, ka) = (a % 3, (a / 3) % 3, a / 9);
-                                n[a] = nr[ia] * ns[ja] * nt[ka];
-                                grad[a] = [
-                                    dr[ia] * ns[ja] * nt[ka] * 2.0 / h[0],
-                                    nr[ia] * ds[ja] * nt[ka] * 2.0 / h[1],
-                                    nr[ia] * ns[ja] * dt[ka] * 2.0 / h[2],
-                                ];
-                            }
-                            // B (6×3) per node.
-                            let bmat = |a: usize| -> [[f64; 3]; 6] {
-                                let [gx, gy, gz] = grad[a];
-                                [
-                                    [gx, 0.0, 0.0],
-                                    [0.0, gy, 0.0],
-                                    [0.0, 0.0, gz],
-                                    [gy, gx, 0.0],
-                                    [0.0, gz, gy],
-                                    [gz, 0.0, gx],
-                                ]
-                            };
-                            for a in 0..27 {
-                                let ba = bmat(a);
-                                let mut db = [[0.0; 3]; 6];
-                                for r6 in 0..6 {
-                                    for c in 0..3 {
-                                        db[r6][c] = (0..6).map(|q| dmat[r6][q] * ba[q][c]).sum();
-                                    }
-                                }
-                                for b in 0..27 {
-                                    let bb = bmat(b);
-                                    for ca in 0..3 {
-                                        for cb in 0..3 {
-                                            let v: f64 =
-                                                (0..6).map(|q| bb[q][cb] * db[q][ca]).sum();
-                                            ke[3 * a + ca][3 * b + cb] += v * w;
-                                        }
-                                    }
-                                }
-                                fe_[a] += -beam.rho0 * g * n[a] * w;
-                            }
-                        }
-                    }
-                }
-                for a in 0..27 {
-                    let fa = dof[3 * nodes[a] + 1];
-                    if fa != usize::MAX {
-                        f[fa] += fe_[a];
-                    }
-                    for ca in 0..3 {
-                        let ra = dof[3 * nodes[a] + ca];
-                        if ra == usize::MAX {
-                            continue;
-                        }
-                        for b in 0..27 {
-                            for cb in 0..3 {
-                                let rb = dof[3 * nodes[b] + cb];
-                                if rb != usize::MAX {
-                                    trip.push((ra, rb, ke[3 * a + ca][3 * b + cb]));
-                                }
-                            }
-                        }
-                    }
-                }
+                let (ke, fe_) = h27_element(&dmat, &h, beam.rho0, g);
+                scatter_h27(&dof, &nodes, &ke, &fe_, &mut trip, &mut f);
             }
         }
     }
