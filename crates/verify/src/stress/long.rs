@@ -136,6 +136,21 @@ impl WaveSetup {
     }
 }
 
+/// A table row under the previous one's run: the quantity, what was measured, the reference.
+fn continuation_row(
+    table: &mut Table,
+    quantity: impl Into<String>,
+    measured: impl Into<String>,
+    reference: impl Into<String>,
+) {
+    table.push(vec![
+        String::new(),
+        quantity.into(),
+        measured.into(),
+        reference.into(),
+    ]);
+}
+
 /// (periods, energy / first sample's) of every sample.
 fn energy_ratio(trace: &Trace, period: f64) -> Vec<(f64, f64)> {
     let first = trace
@@ -215,28 +230,28 @@ fn paper_wave(
         format!("{e_end:.3e}"),
         format!("{pred_e_end:.3e} (von Neumann, the wave's mode)"),
     ]);
-    table.push(vec![
-        String::new(),
-        "largest energy growth".into(),
+    continuation_row(
+        table,
+        "largest energy growth",
         format!("{:+.2e}", max_growth),
         format!("<= {GROWTH_TOL}"),
-    ]);
+    );
     if let Some(l) = wave.windows.last() {
-        table.push(vec![
-            String::new(),
-            format!("amplitude in the last period / exact A"),
+        continuation_row(
+            table,
+            "amplitude in the last period / exact A",
             format!("{:.3e}", l.amplitude / setup.amplitude),
             format!(
                 "{:.3e} (von Neumann)",
                 g.norm().powf(l.periods * steps_per_period)
             ),
-        ]);
-        table.push(vec![
-            String::new(),
+        );
+        continuation_row(
+            table,
             format!("phase error after {:.0} periods (deg)", l.periods),
             format!("{:+.1}", l.phase_deg),
             format!("{:+.1} (von Neumann)", wave.phase_pred(l.periods)),
-        ]);
+        );
     }
     notes.push(format!(
         "standing wave: energy decay rate {:.3} of the von Neumann prediction (allowed {:.1}..{:.1}){}; the first-order scheme's AB2 velocity update damps the wave (see cfl_sweep)",
@@ -285,25 +300,25 @@ fn improved_wave(
         format!("{e_end:.3e}"),
         "1 (the exact wave keeps its energy)".into(),
     ]);
-    table.push(vec![
-        String::new(),
-        "largest energy growth".into(),
+    continuation_row(
+        table,
+        "largest energy growth",
         format!("{:+.2e}", growth),
         format!("<= {GROWTH_TOL}"),
-    ]);
+    );
     if let Some(l) = iw.last() {
-        table.push(vec![
-            String::new(),
-            "amplitude in the last period / exact A".into(),
+        continuation_row(
+            table,
+            "amplitude in the last period / exact A",
             format!("{:.3e}", l.amplitude / setup.amplitude),
-            "1".into(),
-        ]);
-        table.push(vec![
-            String::new(),
+            "1",
+        );
+        continuation_row(
+            table,
             format!("phase error after {:.0} periods (deg)", l.periods),
             format!("{:+.1}", l.phase_deg),
-            "0".into(),
-        ]);
+            "0",
+        );
     }
     notes.push(format!(
         "standing wave with the improved options (verlet, van_leer, advective_plus_sound, linear fit): no energy growth beyond {GROWTH_TOL}: {}",
@@ -379,12 +394,12 @@ fn cantilever(
         format!("{c_end:+.3e}"),
         "0 (conservative)".into(),
     ]);
-    table.push(vec![
-        String::new(),
-        "largest total energy growth / largest mechanical energy".into(),
+    continuation_row(
+        table,
+        "largest total energy growth / largest mechanical energy",
         format!("{c_growth:+.2e}"),
         format!("<= {GROWTH_TOL}"),
-    ]);
+    );
     if let (Some(f), Some(l)) = (cw.first(), cw.last()) {
         cantilever_rows(table, f, l, t_fe, static_tip);
     }
@@ -432,30 +447,30 @@ fn cantilever_rows(table: &mut Table, f: &Window, l: &Window, t_fe: f64, static_
     };
     // R sin(ωt + φ) with φ drifting at `slope` degrees per reference period.
     let t_num = t_fe / (1.0 + slope / 360.0);
-    table.push(vec![
-        String::new(),
-        "tip amplitude, first period / FE static deflection".into(),
+    continuation_row(
+        table,
+        "tip amplitude, first period / FE static deflection",
         format!("{:.3}", f.amplitude / static_tip),
-        "1 (undamped response to a suddenly applied load)".into(),
-    ]);
-    table.push(vec![
-        String::new(),
-        "tip amplitude, last period / first period".into(),
+        "1 (undamped response to a suddenly applied load)",
+    );
+    continuation_row(
+        table,
+        "tip amplitude, last period / first period",
         format!("{:.3}", l.amplitude / f.amplitude),
-        "1 (undamped)".into(),
-    ]);
-    table.push(vec![
-        String::new(),
+        "1 (undamped)",
+    );
+    continuation_row(
+        table,
         format!("phase drift over {:.0} periods (deg)", l.periods),
         format!("{:+.1}", l.phase_deg - f.phase_deg),
-        "0".into(),
-    ]);
-    table.push(vec![
-        String::new(),
-        "period from the phase drift (s)".into(),
+        "0",
+    );
+    continuation_row(
+        table,
+        "period from the phase drift (s)",
         format!("{t_num:.5} ({:+.2}%)", 100.0 * (t_num / t_fe - 1.0)),
         format!("{t_fe:.5} (FE, Richardson over 3 meshes)"),
-    ]);
+    );
 }
 
 /// Runs both long runs.
