@@ -1,3 +1,4 @@
+#![warn(missing_docs)]
 //! # mpfv-analytic
 //!
 //! Exact and reference solutions for verifying Eulerian solid solvers (DESIGN.md §5), as plain
@@ -13,6 +14,17 @@
 //!   finite-element reference for the same geometry.
 //! - [`mms`]: manufactured solutions from a motion map with exact derivatives ([`dual`]).
 //! - [`rigid`]: rigid rotation held by its centripetal force (J = 1 and ρ = ρ0 exactly).
+//!
+//! For example, the clamped–free beam's first mode has βL = 1.8751 (Blevins, *Formulas for
+//! Natural Frequency and Mode Shape*, table 8-1), the root of `1 + cos x cosh x = 0`:
+//!
+//! ```
+//! let roots = mpfv_analytic::cantilever::beta_l_roots(2);
+//! assert!((roots[0] - 1.875_104).abs() < 1e-6);
+//! assert!((roots[1] - 4.694_091).abs() < 1e-6);
+//! let x = roots[0];
+//! assert!((1.0 + x.cos() * x.cosh()).abs() < 1e-12);
+//! ```
 
 pub mod banded;
 pub mod cantilever;

@@ -1,3 +1,4 @@
+#![warn(missing_docs)]
 //! # mpfv-solver
 //!
 //! The Eulerian finite-volume method with Lagrangian marker particles for compressible solids
@@ -16,6 +17,29 @@
 //!
 //! This crate knows nothing of exact solutions, cases or plots: named fields in a scene are
 //! resolved by the caller through [`scene::Resolver`].
+//!
+//! A scene is JSON (DESIGN.md §4); here a 1D bar moving at 1 m/s towards a free end, run for a
+//! millisecond. The markers carry the mass, so it is conserved to rounding:
+//!
+//! ```
+//! use mpfv_solver::{AnySimulation, NoFields, Scene};
+//!
+//! let scene = Scene::from_json(r#"{
+//!     "dimension": 1,
+//!     "domain": { "min": [0.0], "max": [2.0], "cells": [32] },
+//!     "boundaries": { "x_min": "traction_free", "x_max": "traction_free" },
+//!     "bodies": [{ "shape": { "box": { "min": [0.5], "max": [1.0] } },
+//!                  "material": { "E": 1.0e6, "nu": 0.3, "rho0": 1000.0 },
+//!                  "velocity": [1.0] }],
+//!     "end_time": 0.001
+//! }"#)?;
+//! let mut sim = AnySimulation::new(&scene, &NoFields)?;
+//! sim.run(&mut |_| {})?;
+//! assert_eq!(sim.time(), 0.001);
+//! let (first, last) = (&sim.history()[0], sim.history().last().unwrap());
+//! assert!((last.marker_mass - first.marker_mass).abs() <= 1e-12 * first.marker_mass);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 pub mod active;
 pub mod boundary;

@@ -1,9 +1,34 @@
+#![warn(missing_docs)]
 //! # mpfv-verify
 //!
 //! The verification harness (DESIGN.md §5): the [`solver::Solver`] trait with the Eulerian
 //! marker scheme and an independent 1D Lagrangian reference as implementations, case files,
 //! refinement studies, error norms, observed orders, Richardson/GCI, gates, and reports with
 //! plots. It joins mpfv-solver and mpfv-analytic; neither knows the other.
+//!
+//! A gate compares an observed order with the analysis's. Errors that fall as h² give order 2
+//! between every pair of levels:
+//!
+//! ```
+//! use mpfv_verify::analysis::{fitted_order, pairwise_orders};
+//!
+//! let h = [0.1, 0.05, 0.025];
+//! let e: Vec<f64> = h.iter().map(|h| 3.0 * h * h).collect();
+//! for p in pairwise_orders(&h, &e) {
+//!     assert!((p - 2.0).abs() < 1e-12);
+//! }
+//! assert!((fitted_order(&h, &e, 3) - 2.0).abs() < 1e-12);
+//! ```
+//!
+//! Case files (`verification/*.json`, see its README) are read with [`load_case`] and run with
+//! [`run_case`] or, as a suite, [`run_suite`]:
+//!
+//! ```
+//! let text = include_str!("../../../verification/wave_standing_1d.json");
+//! let case = mpfv_verify::load_case("wave_standing_1d.json", text).unwrap();
+//! assert_eq!(case.scene.dimension, 1);
+//! assert!(case.study.levels(true).len() >= 2);
+//! ```
 
 pub mod analysis;
 pub mod bench;

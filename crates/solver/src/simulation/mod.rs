@@ -39,6 +39,7 @@ use crate::transfer::{neighbour_blocks, NeighbourBlock};
 
 use self::partition::Partition;
 
+/// Where a running advance is, handed to the progress callback.
 #[derive(Clone, Copy, Debug)]
 pub struct Progress {
     /// Steps taken.
@@ -70,6 +71,7 @@ pub struct CellFields<const D: usize> {
     pub j: Vec<f64>,
 }
 
+/// The timed parts of a step (the per-phase timers of [`Simulation::timings`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Phase {
     /// Markers re-sorted by cell.

@@ -196,6 +196,7 @@ pub fn bspline_options() -> Value {
     serde_json::json!({ "stress_force": "adjoint", "marker_kernel": "quadratic_bspline" })
 }
 
+/// A scene from its JSON value, with the parser's message on failure.
 pub fn scene_from(j: &Value) -> Result<Scene, String> {
     Scene::from_json(&j.to_string()).map_err(|e| e.to_string())
 }

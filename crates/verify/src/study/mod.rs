@@ -185,10 +185,10 @@ pub struct CaseResult {
     pub snapshots: BTreeMap<String, Vec<Snapshot1d>>,
     /// Wall time of the whole case (s).
     pub run_time: f64,
-    /// Last good states of diverged levels: (file name, `{ error, last_good_state }`), written
-    /// beside `results.json` (not inside it).
     /// Levels not run because the user interrupted (`variant xR`).
     pub missing_levels: Vec<String>,
+    /// Last good states of diverged levels: (file name, `{ error, last_good_state }`), written
+    /// beside `results.json` (not inside it).
     #[serde(skip)]
     pub last_good: Vec<(String, serde_json::Value)>,
     /// The "paper vs improved" section, when the case names the two variants.
