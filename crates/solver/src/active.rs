@@ -2,7 +2,7 @@
 //! markers move, so that a small body in a large domain costs what the body needs.
 //!
 //! A cell far from every marker is *inert*: no marker within the transfer's reach, so its sample
-//! is empty, it is `VOID`, carries no stress, density (but the `mesh_density` handling's carried
+//! is empty, it is `Void`, carries no stress, density (but the `mesh_density` handling's carried
 //! mass, which stays constant there) or velocity, and its residual is zero. Every pass over such
 //! a cell rewrites the values it already has, so a pass may skip it. The set is kept per line of
 //! cells along axis 0 (a *row*) as one interval of columns `[lo, hi)`: the hull of the cells

@@ -1,15 +1,15 @@
 //! Void handling (DESIGN.md §3): velocity extended from the solid into a band of two cells, so
 //! that markers near a free surface see the solid's velocity; cells beyond the band get zero.
 //!
-//! Cells are `SOLID` (φ ≥ void fraction: velocity from the momentum update), `EXTEND` (thin
+//! Cells are `Solid` (φ ≥ void fraction: velocity from the momentum update), `Extend` (thin
 //! cells with 0 < φ < void fraction, and every cell within two face layers of a cell with φ > 0),
-//! or `VOID`. The two band layers are counted from the cells that hold any solid (φ > 0), not
-//! from the `SOLID` ones: a marker always lies in a cell with φ > 0, and the central velocity
+//! or `Void`. The two band layers are counted from the cells that hold any solid (φ > 0), not
+//! from the `Solid` ones: a marker always lies in a cell with φ > 0, and the central velocity
 //! gradient its interpolation stencil reads must not see the zero velocity beyond the band (it
 //! did, and a translating body in void picked up spurious strain at its leading edge).
 //!
-//! Extension (our choice, the paper is silent): layer by layer outward from the `SOLID` cells,
-//! each `EXTEND` cell takes the mean velocity of its face neighbours set in earlier layers: a
+//! Extension (our choice, the paper is silent): layer by layer outward from the `Solid` cells,
+//! each `Extend` cell takes the mean velocity of its face neighbours set in earlier layers: a
 //! Jacobi sweep that does not depend on the order cells are visited in.
 
 use rayon::prelude::*;
@@ -17,40 +17,63 @@ use rayon::prelude::*;
 use crate::active::ActiveCells;
 use crate::mesh::{Mesh, Vector, GHOST};
 
-/// A cell with φ below the threshold beyond the band.
-pub const VOID: u8 = 0;
-/// A cell with φ ≥ the void fraction.
-pub const SOLID: u8 = 1;
-/// A thin or band cell whose velocity is extended from the solid.
-pub const EXTEND: u8 = 2;
-/// Marks cells with φ > 0 during classification (internal).
-pub const OCCUPIED: u8 = 3;
+/// What a cell is for the velocity update and the void band.
+#[repr(u8)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum CellStatus {
+    /// φ below the threshold and beyond the band: zero velocity, no stress.
+    #[default]
+    Void = 0,
+    /// φ ≥ the void fraction: velocity from the momentum update.
+    Solid = 1,
+    /// A thin or band cell whose velocity is extended from the solid.
+    Extend = 2,
+    /// A cell with 0 < φ < the void fraction, during classification only.
+    Occupied = 3,
+}
+
+impl CellStatus {
+    /// The status as a wire value (the distributed exchange sends cells as `f64`s).
+    pub fn to_wire(self) -> f64 {
+        f64::from(self as u8)
+    }
+
+    /// The status from its wire value; anything but 1, 2 or 3 reads as `Void`.
+    pub fn from_wire(x: f64) -> Self {
+        match x as u8 {
+            1 => CellStatus::Solid,
+            2 => CellStatus::Extend,
+            3 => CellStatus::Occupied,
+            _ => CellStatus::Void,
+        }
+    }
+}
 
 /// Band depth in face layers beyond the cells that hold solid.
 pub const BAND_LAYERS: usize = 2;
 
-/// Turns a status array of `SOLID` / `OCCUPIED` (0 < φ < threshold) / `VOID` into `SOLID` /
-/// `EXTEND` / `VOID` (in place on the padded array; ghosts are read as they are), in the
-/// `active` cells (the others are `VOID` and stay so). Row by row in parallel; it allocates
+/// Turns a status array of `Solid` / `Occupied` (0 < φ < threshold) / `Void` into `Solid` /
+/// `Extend` / `Void` (in place on the padded array; ghosts are read as they are), in the
+/// `active` cells (the others are `Void` and stay so). Row by row in parallel; it allocates
 /// nothing once `scratch` has grown.
 pub fn classify_band<const D: usize>(
     mesh: &Mesh<D>,
     active: &ActiveCells,
-    status: &mut [u8],
-    scratch: &mut Vec<u8>,
+    status: &mut [CellStatus],
+    scratch: &mut Vec<CellStatus>,
 ) {
     let (n0, np0) = (mesh.n[0], mesh.n_pad[0]);
     status.par_chunks_mut(np0).enumerate().for_each(|(r, row)| {
         if let Some(k0) = mesh.interior_row(r) {
             for i in active.cols(k0 / n0, n0) {
                 let st = &mut row[GHOST + i];
-                if *st == OCCUPIED {
-                    *st = EXTEND;
+                if *st == CellStatus::Occupied {
+                    *st = CellStatus::Extend;
                 }
             }
         }
     });
-    // `holds solid` = SOLID or EXTEND at this point; grow the band from those.
+    // `holds solid` = Solid or Extend at this point; grow the band from those.
     for _ in 0..BAND_LAYERS {
         scratch.clear();
         scratch.extend_from_slice(status);
@@ -62,26 +85,26 @@ pub fn classify_band<const D: usize>(
             for i in active.cols(k0 / n0, n0) {
                 let q = GHOST + i;
                 let p = r * np0 + q;
-                if snapshot[p] == VOID
+                if snapshot[p] == CellStatus::Void
                     && (0..D).any(|a| {
                         let s = mesh.stride[a];
-                        snapshot[p - s] != VOID || snapshot[p + s] != VOID
+                        snapshot[p - s] != CellStatus::Void || snapshot[p + s] != CellStatus::Void
                     })
                 {
-                    row[q] = EXTEND;
+                    row[q] = CellStatus::Extend;
                 }
             }
         });
     }
 }
 
-/// Scratch of the layered extension: the layer each cell was set in (0 for `SOLID`) and the
-/// `EXTEND` cells still to set. Reused from step to step, so the extension allocates nothing.
+/// Scratch of the layered extension: the layer each cell was set in (0 for `Solid`) and the
+/// `Extend` cells still to set. Reused from step to step, so the extension allocates nothing.
 #[derive(Clone, Debug, Default)]
 pub struct ExtensionScratch {
     layer: Vec<u16>,
     pending: Vec<usize>,
-    /// Set by the caller when every interior cell is `SOLID` (no void, no band): the extension
+    /// Set by the caller when every interior cell is `Solid` (no void, no band): the extension
     /// is then the identity, and [`extend_field`] returns at once.
     pub all_solid: bool,
     /// The cells the simulation's passes visit (every cell by default; see [`ActiveCells`]).
@@ -99,25 +122,25 @@ impl ExtensionScratch {
 
 const UNSET: u16 = u16::MAX;
 
-/// Extends the velocity into the `EXTEND` cells layer by layer from the `SOLID` ones; `EXTEND`
-/// cells no layer reaches, and `VOID` cells, get zero velocity.
+/// Extends the velocity into the `Extend` cells layer by layer from the `Solid` ones; `Extend`
+/// cells no layer reaches, and `Void` cells, get zero velocity.
 pub fn extend_velocity<const D: usize>(
     mesh: &Mesh<D>,
-    status: &[u8],
+    status: &[CellStatus],
     v: &mut [Vector<D>],
     scratch: &mut ExtensionScratch,
 ) {
     extend_field(mesh, status, v, scratch, Vector::<D>::zeros());
 }
 
-/// Layered constant extension of any cell field from the `SOLID` cells into the `EXTEND` cells
+/// Layered constant extension of any cell field from the `Solid` cells into the `Extend` cells
 /// (mean of the face neighbours set in earlier layers); unreached cells get `zero`. Layer L
 /// reads only cells of layers < L and writes only cells of layer L, so it runs in place, in any
 /// order, with the same result (a Jacobi sweep per layer). Serial over the band's cells, which
 /// are few (a surface measure).
 pub fn extend_field<const D: usize, T>(
     mesh: &Mesh<D>,
-    status: &[u8],
+    status: &[CellStatus],
     f: &mut [T],
     scratch: &mut ExtensionScratch,
     zero: T,
@@ -134,7 +157,7 @@ pub fn extend_field<const D: usize, T>(
         ..
     } = scratch;
     let (n0, np0) = (mesh.n[0], mesh.n_pad[0]);
-    // Ghosts and active cells; an inactive cell is VOID and kept its UNSET.
+    // Ghosts and active cells; an inactive cell is Void and kept its UNSET.
     layer.resize(status.len(), UNSET);
     layer
         .par_chunks_mut(np0)
@@ -149,7 +172,7 @@ pub fn extend_field<const D: usize, T>(
                 None => [0..np0, 0..0, 0..0],
             };
             for q in cols.into_iter().flatten() {
-                l[q] = if s[q] == SOLID { 0 } else { UNSET };
+                l[q] = if s[q] == CellStatus::Solid { 0 } else { UNSET };
             }
         });
     pending.clear();
@@ -158,7 +181,7 @@ pub fn extend_field<const D: usize, T>(
             active
                 .cols(r, n0)
                 .map(|i| p0 + i)
-                .filter(|&p| status[p] == EXTEND),
+                .filter(|&p| status[p] == CellStatus::Extend),
         );
     }
     let mut l: u16 = 1;
@@ -204,17 +227,17 @@ pub fn extend_field<const D: usize, T>(
     });
 }
 
-/// The directions (stride offsets) along which the band cell `p` has two `SOLID` interior cells
+/// The directions (stride offsets) along which the band cell `p` has two `Solid` interior cells
 /// in a row, `p − o` and `p − 2o`.
 fn extrapolation_pairs<const D: usize>(
     mesh: &Mesh<D>,
-    status: &[u8],
+    status: &[CellStatus],
     is_ghost: &[bool],
     p: usize,
 ) -> ([(usize, usize); 6], usize) {
     let mut pairs = [(0usize, 0usize); 6];
     let mut n = 0;
-    let solid = |q: usize| status[q] == SOLID && !is_ghost[q];
+    let solid = |q: usize| status[q] == CellStatus::Solid && !is_ghost[q];
     for a in 0..D {
         let s = mesh.stride[a];
         // Both sides: p − s, p − 2s (the solid below) and p + s, p + 2s (above), when inside
@@ -234,12 +257,12 @@ fn extrapolation_pairs<const D: usize>(
 /// The band cells [`extrapolate_band`] replaces, with their direction pairs, in mesh order.
 fn extrapolated_cells<'a, const D: usize>(
     mesh: &'a Mesh<D>,
-    status: &'a [u8],
+    status: &'a [CellStatus],
     is_ghost: &'a [bool],
 ) -> impl Iterator<Item = (usize, [(usize, usize); 6], usize)> + 'a {
     mesh.interior
         .iter()
-        .filter(|&&p| status[p] == EXTEND)
+        .filter(|&&p| status[p] == CellStatus::Extend)
         .map(|&p| {
             let (pairs, n) = extrapolation_pairs(mesh, status, is_ghost, p);
             (p, pairs, n)
@@ -247,15 +270,15 @@ fn extrapolated_cells<'a, const D: usize>(
         .filter(|e| e.2 > 0)
 }
 
-/// For the marker kernels (`marker_kernel: linear` or `quadratic_bspline`): every `EXTEND` cell
-/// with two `SOLID` cells in a row along an axis takes the mean over such directions of the
+/// For the marker kernels (`marker_kernel: linear` or `quadratic_bspline`): every `Extend` cell
+/// with two `Solid` cells in a row along an axis takes the mean over such directions of the
 /// linear extrapolation `2 v(p − o) − v(p − 2o)` instead of the constant extension in `v`; the
 /// others keep `v`. A marker near a free surface then reads the solid's normal gradient across
 /// it (the constant extension has none, which in bending made a spurious shear at the outer
 /// fibres). `out` is the field the kernels read (its ghosts are filled by the caller).
 pub fn extrapolate_band<const D: usize>(
     mesh: &Mesh<D>,
-    status: &[u8],
+    status: &[CellStatus],
     is_ghost: &[bool],
     v: &[Vector<D>],
     out: &mut Vec<Vector<D>>,
@@ -276,7 +299,7 @@ pub fn extrapolate_band<const D: usize>(
 /// are left for the transpose of the constant extension.
 pub fn extrapolate_band_transpose<const D: usize>(
     mesh: &Mesh<D>,
-    status: &[u8],
+    status: &[CellStatus],
     is_ghost: &[bool],
     f: &mut [Vector<D>],
 ) {

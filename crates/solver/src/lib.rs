@@ -68,6 +68,7 @@ mod validate;
 
 pub use diagnostics::{Diagnostics, MemoryUse, PhaseTimes};
 pub use error::SolverError;
+pub use extension::CellStatus;
 pub use material::{Material, MaterialModel};
 pub use scene::{DensityHandling, Resolver, Scene, SceneError, ValidScene};
 pub use simulation::{CellFields, Phase, Progress, Simulation};

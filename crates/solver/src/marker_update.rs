@@ -13,7 +13,7 @@ use nalgebra::Matrix3;
 use rayon::prelude::*;
 
 use crate::error::SolverError;
-use crate::extension::{extend_field, ExtensionScratch, SOLID};
+use crate::extension::{extend_field, CellStatus, ExtensionScratch};
 use crate::markers::{derived_state, Markers};
 use crate::material::{Material, SVK_MIN_STRETCH_SQUARED};
 use crate::mesh::{Mesh, Tensor, Vector, GHOST};
@@ -21,8 +21,8 @@ use crate::scene::{DensityHandling, FUpdate, MarkerAdvection, MarkerKernel, Vali
 
 /// Velocity gradient `L_ij = ∂v_i/∂x_j` at cell centres: central differences
 /// `(v_i[c+e_j] − v_i[c−e_j]) / (2h_j)` where both neighbours carry a velocity of the solid
-/// (`SOLID` cells, or ghosts, which hold the boundary values), one-sided differences towards the
-/// solid at a free surface, computed in `SOLID` cells and extended into the void band by
+/// (`Solid` cells, or ghosts, which hold the boundary values), one-sided differences towards the
+/// solid at a free surface, computed in `Solid` cells and extended into the void band by
 /// `extension::extend_field`; zero elsewhere (DESIGN.md §3.6, our choice at the surface).
 ///
 /// Why one-sided at the surface: the band's velocity is a constant extension (∂v/∂n = 0 beyond
@@ -33,12 +33,12 @@ use crate::scene::{DensityHandling, FUpdate, MarkerAdvection, MarkerKernel, Vali
 pub fn velocity_gradient<const D: usize>(
     mesh: &Mesh<D>,
     v: &[Vector<D>],
-    status: &[u8],
+    status: &[CellStatus],
     is_ghost: &[bool],
     out: &mut [Tensor<D>],
     set: &mut ExtensionScratch,
 ) {
-    let carries = |q: usize| status[q] == SOLID || is_ghost[q];
+    let carries = |q: usize| status[q] == CellStatus::Solid || is_ghost[q];
     let (n0, np0) = (mesh.n[0], mesh.n_pad[0]);
     // Interior cells (the active ones: the others keep their zero).
     let active = &set.active;
@@ -50,7 +50,7 @@ pub fn velocity_gradient<const D: usize>(
             let q = q + GHOST;
             let (p, l) = (r * np0 + q, &mut row[q]);
             *l = Tensor::<D>::zeros();
-            if status[p] != SOLID {
+            if status[p] != CellStatus::Solid {
                 continue;
             }
             for j in 0..D {

@@ -22,7 +22,7 @@
 use rayon::prelude::*;
 
 use crate::boundary::{GhostMap, RegionCells};
-use crate::extension::{EXTEND, SOLID};
+use crate::extension::CellStatus;
 use crate::markers::Markers;
 use crate::mesh::{Mesh, Tensor, Vector, GHOST};
 use crate::scene::{Face, MarkerKernel, RegionBoundary, SchemeOptions, ValidShape};
@@ -106,11 +106,11 @@ fn for_markers_around<const D: usize>(
 
 /// Transpose of the layered extension `extension::extend_field` applied to `field`: replays the
 /// layers and hands each band cell's value back, in equal parts and last layer first, to the
-/// cells it averaged. A ghost source (a periodic copy of a SOLID cell) holds a value the
+/// cells it averaged. A ghost source (a periodic copy of a Solid cell) holds a value the
 /// extension read but that does not depend on this step's interior values: its share drops.
 fn extension_transpose<const D: usize, T>(
     mesh: &Mesh<D>,
-    status: &[u8],
+    status: &[CellStatus],
     is_ghost: &[bool],
     layer: &mut Vec<u32>,
     order: &mut Vec<usize>,
@@ -122,14 +122,14 @@ fn extension_transpose<const D: usize, T>(
     layer.extend(
         status
             .iter()
-            .map(|&st| if st == SOLID { 0 } else { u32::MAX }),
+            .map(|&st| if st == CellStatus::Solid { 0 } else { u32::MAX }),
     );
     order.clear();
     let mut current = 0u32;
     loop {
         let start = order.len();
         for &p in &mesh.interior {
-            if status[p] == EXTEND
+            if status[p] == CellStatus::Extend
                 && layer[p] == u32::MAX
                 && (0..D).any(|a| {
                     let st = mesh.stride[a];
@@ -180,7 +180,7 @@ fn kernel_adjoint<const D: usize>(
     kernel: MarkerKernel,
     mesh: &Mesh<D>,
     markers: &Markers<D>,
-    status: &[u8],
+    status: &[CellStatus],
     is_ghost: &[bool],
     ghosts: &GhostMap,
     faces: &[[Face<D>; 2]; D],
@@ -215,13 +215,14 @@ fn kernel_adjoint<const D: usize>(
     extension_transpose(mesh, status, is_ghost, layer, order, f);
     // Band and void cells hold no velocity of their own (extended, or zero).
     for &p in &mesh.interior {
-        if status[p] != SOLID {
+        if status[p] != CellStatus::Solid {
             f[p] = Vector::<D>::zeros();
         }
     }
     // 4. Transpose of the regions' wall image (applied before the extension).
     if let Some(w) = walls {
-        w.cells.adjoint_mirror(f, |q| status[q] == SOLID);
+        w.cells
+            .adjoint_mirror(f, |q| status[q] == CellStatus::Solid);
     }
 }
 
@@ -232,7 +233,7 @@ pub fn adjoint_force<const D: usize>(
     kernel: MarkerKernel,
     mesh: &Mesh<D>,
     markers: &Markers<D>,
-    status: &[u8],
+    status: &[CellStatus],
     is_ghost: &[bool],
     ghosts: &GhostMap,
     faces: &[[Face<D>; 2]; D],
@@ -273,11 +274,11 @@ pub fn adjoint_force<const D: usize>(
     // 2. Transpose of the layered extension (extension::extend_field) of the gradient.
     extension_transpose(mesh, status, is_ghost, layer, order, s);
 
-    // 3. Transpose of the cell gradient, in SOLID interior cells and the inner ghost layers.
+    // 3. Transpose of the cell gradient, in Solid interior cells and the inner ghost layers.
     for v in f.iter_mut() {
         *v = Vector::<D>::zeros();
     }
-    let carries = |q: usize| status[q] == SOLID || is_ghost[q];
+    let carries = |q: usize| status[q] == CellStatus::Solid || is_ghost[q];
     let mut scatter = |q: usize, a: usize, b: usize, j: usize, scale: f64| {
         for i in 0..D {
             let t = s[q][(i, j)] * scale;
@@ -294,7 +295,7 @@ pub fn adjoint_force<const D: usize>(
                 let st = mesh.stride[j];
                 scatter(q, q - st, q + st, j, 0.5 / mesh.h[j]);
             }
-        } else if status[q] == SOLID {
+        } else if status[q] == CellStatus::Solid {
             for j in 0..D {
                 let st = mesh.stride[j];
                 let (lo, hi) = (q - st, q + st);
@@ -313,7 +314,8 @@ pub fn adjoint_force<const D: usize>(
 
     // 5. Transpose of the regions' wall image (applied before the ghost fill).
     if let Some(w) = walls {
-        w.cells.adjoint_mirror(f, |q| status[q] == SOLID);
+        w.cells
+            .adjoint_mirror(f, |q| status[q] == CellStatus::Solid);
     }
 }
 
@@ -322,7 +324,7 @@ mod tests {
     use super::*;
     use crate::active::ActiveCells;
     use crate::boundary::mirror_velocity;
-    use crate::extension::{classify_band, OCCUPIED, VOID};
+    use crate::extension::{classify_band, CellStatus};
     use crate::marker_update::{interpolate, kernel_velocity, velocity_gradient};
     use crate::material::{Material, MaterialModel};
     use crate::scene::DensityHandling;
@@ -344,7 +346,7 @@ mod tests {
     /// `Σ_c f_c · v_c = −Σ_p V_p σ_p : L_p(v)` with `L_p` exactly as the markers get it
     /// (gradient, surface one-sided, band extension, ghosts, multilinear interpolation). A body
     /// touching a no-slip wall and a periodic pair of faces, markers jittered, status from a
-    /// threshold so that the body has SOLID, EXTEND and VOID cells around it.
+    /// threshold so that the body has Solid, Extend and Void cells around it.
     ///
     /// With `wall`, a fixed-velocity region (v = 0) over the body's first two cell columns with
     /// `region_boundary: wall`: its cells image the free side, its markers are rigid, and the
@@ -392,21 +394,31 @@ mod tests {
             markers.sigma[p] = (a + a.transpose()) * 1e3;
         }
         markers.sort_by_cell(&mesh);
-        // Status: cells holding markers are SOLID or OCCUPIED (alternating, to exercise thin
+        // Status: cells holding markers are Solid or Occupied (alternating, to exercise thin
         // cells), then the band.
-        let mut status = vec![VOID; mesh.len_pad];
+        let mut status = vec![CellStatus::Void; mesh.len_pad];
         let mut is_ghost = vec![true; mesh.len_pad];
         for (k, &p) in mesh.interior.iter().enumerate() {
             is_ghost[p] = false;
             if markers.cell_start[k + 1] > markers.cell_start[k] {
-                status[p] = if k % 7 == 3 { OCCUPIED } else { SOLID };
+                status[p] = if k % 7 == 3 {
+                    CellStatus::Occupied
+                } else {
+                    CellStatus::Solid
+                };
             }
         }
         let ghosts = GhostMap::new(&mesh, &faces);
-        ghosts.fill(&mesh, &faces, &mut status, |_, _, _| VOID, |_, _| VOID);
+        ghosts.fill(
+            &mesh,
+            &faces,
+            &mut status,
+            |_, _, _| CellStatus::Void,
+            |_, _| CellStatus::Void,
+        );
         let mut scratch = Vec::new();
         classify_band(&mesh, &ActiveCells::default(), &mut status, &mut scratch);
-        assert!(status.contains(&EXTEND) && status.contains(&SOLID));
+        assert!(status.contains(&CellStatus::Extend) && status.contains(&CellStatus::Solid));
 
         let mut v = vec![Vector::<D>::zeros(); mesh.len_pad];
         for &p in &mesh.interior {
@@ -429,7 +441,7 @@ mod tests {
             for (p, vr) in &cells.cells {
                 v[*p] = *vr;
             }
-            cells.mirror_velocity(v, |q| status[q] == SOLID);
+            cells.mirror_velocity(v, |q| status[q] == CellStatus::Solid);
             let mut set = crate::extension::ExtensionScratch::default();
             if gradient != MarkerKernel::CellCentral {
                 // The markers read the band too: extend as the step does, fill the ghosts,
@@ -499,7 +511,7 @@ mod tests {
                     let g = forward(&mut vp) - power;
                     if (g + f[p][i]).abs() > 1e-9 * power.abs() {
                         eprintln!(
-                            "cell {:?} status {} component {i}: f {:.6e}, −∂P/∂v {:.6e}",
+                            "cell {:?} status {:?} component {i}: f {:.6e}, −∂P/∂v {:.6e}",
                             mesh.unravel(p),
                             status[p],
                             f[p][i],

@@ -4,9 +4,7 @@
 //! across the surface read the constant extension and halved ∂v_x/∂y there, a spurious shear rate
 //! that made a cantilever 6.6 times too stiff.)
 use mpfv_solver::active::ActiveCells;
-use mpfv_solver::extension::{
-    classify_band, extend_velocity, ExtensionScratch, EXTEND, OCCUPIED, SOLID, VOID,
-};
+use mpfv_solver::extension::{classify_band, extend_velocity, CellStatus, ExtensionScratch};
 use mpfv_solver::marker_update::velocity_gradient;
 use mpfv_solver::mesh::{Mesh, Tensor, Vector};
 
@@ -18,7 +16,7 @@ fn rigid_rotation_gradient_is_exact_up_to_the_surface() {
         Vector::<2>::from_element(0.05),
     );
     let omega = 1.7;
-    let mut status = vec![VOID; mesh.len_pad];
+    let mut status = vec![CellStatus::Void; mesh.len_pad];
     let mut is_ghost = vec![true; mesh.len_pad];
     let mut v = vec![Vector::<2>::zeros(); mesh.len_pad];
     for &p in &mesh.interior {
@@ -26,10 +24,10 @@ fn rigid_rotation_gradient_is_exact_up_to_the_surface() {
         let x = mesh.centre_of(p);
         // Solid below y = 0.5 (and away from the domain faces), one thin cell above it.
         if x[1] < 0.5 && x[0] > 0.2 && x[0] < 0.8 && x[1] > 0.2 {
-            status[p] = SOLID;
+            status[p] = CellStatus::Solid;
             v[p] = Vector::<2>::new(-omega * x[1], omega * x[0]);
         } else if (0.5..0.55).contains(&x[1]) && x[0] > 0.2 && x[0] < 0.8 {
-            status[p] = OCCUPIED;
+            status[p] = CellStatus::Occupied;
         }
     }
     classify_band(&mesh, &ActiveCells::default(), &mut status, &mut Vec::new());
@@ -46,10 +44,10 @@ fn rigid_rotation_gradient_is_exact_up_to_the_surface() {
     let exact = Tensor::<2>::new(0.0, -omega, omega, 0.0);
     let mut checked = 0;
     for &p in &mesh.interior {
-        if status[p] == SOLID || status[p] == EXTEND {
+        if status[p] == CellStatus::Solid || status[p] == CellStatus::Extend {
             assert!(
                 (grad[p] - exact).norm() < 1e-12,
-                "cell {:?} status {}: {:?}",
+                "cell {:?} status {:?}: {:?}",
                 mesh.centre_of(p),
                 status[p],
                 grad[p]

@@ -6,7 +6,7 @@ use rayon::prelude::*;
 
 use crate::density::{convective_residual, recover_velocity};
 use crate::error::SolverError;
-use crate::extension::SOLID;
+use crate::extension::CellStatus;
 use crate::mesh::Vector;
 use crate::scene::{BodyForce, DensityHandling};
 use crate::time_integration::{ab2_update, Ab2, Ab2History, HistoryCell};
@@ -118,7 +118,7 @@ impl<const D: usize> Simulation<D> {
             if handling == DensityHandling::MeshDensity {
                 *rho_out = u.rho_star;
             }
-            if status[p] == SOLID && u.divisor_ok {
+            if status[p] == CellStatus::Solid && u.divisor_ok {
                 *v_cell = recover_velocity(handling, rho_n, u.rho_star, &u.m_star);
             }
         });

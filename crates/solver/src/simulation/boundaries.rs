@@ -3,7 +3,7 @@
 use rayon::prelude::*;
 
 use crate::error::SolverError;
-use crate::extension::{extend_velocity, SOLID};
+use crate::extension::{extend_velocity, CellStatus};
 
 use super::Simulation;
 
@@ -21,7 +21,7 @@ impl<const D: usize> Simulation<D> {
         for r in 0..self.setup.mesh.num_cells() / n0 {
             for k in active.cols(r, n0).map(|i| r * n0 + i) {
                 let p = interior[k];
-                if status[p] == SOLID {
+                if status[p] == CellStatus::Solid {
                     self.state.v[p] *= factor;
                 }
             }
@@ -37,7 +37,7 @@ impl<const D: usize> Simulation<D> {
         let status = &self.fields.status;
         self.setup
             .region_cells
-            .mirror_velocity(&mut self.state.v, |q| status[q] == SOLID);
+            .mirror_velocity(&mut self.state.v, |q| status[q] == CellStatus::Solid);
         extend_velocity(
             &self.setup.mesh,
             &self.fields.status,

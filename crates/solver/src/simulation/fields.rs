@@ -8,7 +8,7 @@ use rayon::prelude::*;
 use crate::active::ActiveCells;
 use crate::boundary::{mirror_scalar, mirror_stress, mirror_velocity};
 use crate::density::start_density;
-use crate::extension::{classify_band, OCCUPIED, SOLID, VOID};
+use crate::extension::{classify_band, CellStatus};
 use crate::flux::advection_residual;
 use crate::markers::block;
 use crate::mesh::{Mesh, Tensor, Vector, GHOST};
@@ -61,7 +61,7 @@ impl<const D: usize> Simulation<D> {
             self.scratch.extension_scratch.active.is_full()
                 && (0..mesh.num_cells())
                     .into_par_iter()
-                    .all(|k| status[mesh.interior[k]] == SOLID)
+                    .all(|k| status[mesh.interior[k]] == CellStatus::Solid)
         };
         // No void: no band to classify and nothing to extend (both would be the identity).
         let skip_band = all_solid && self.setup.skip_unneeded;
@@ -71,8 +71,8 @@ impl<const D: usize> Simulation<D> {
             &self.setup.mesh,
             &self.setup.scene.faces,
             &mut self.fields.status,
-            |_, _, _| VOID,
-            |_, _| VOID,
+            |_, _, _| CellStatus::Void,
+            |_, _| CellStatus::Void,
         );
         if !skip_band {
             classify_band(
@@ -149,8 +149,8 @@ impl<const D: usize> Simulation<D> {
     }
 
     /// The markers → mesh transfer (markers sorted) straight into the active cells of the padded
-    /// fields, no sample stored: status from φ (`SOLID` at φ ≥ the void fraction, `OCCUPIED`
-    /// below, `VOID` at 0), whether a marker is within reach, ρ (the start density of `rule`),
+    /// fields, no sample stored: status from φ (`Solid` at φ ≥ the void fraction, `Occupied`
+    /// below, `Void` at 0), whether a marker is within reach, ρ (the start density of `rule`),
     /// σ = φ σ̄ (zero outside solid: void carries no stress, DESIGN.md §3) and c.
     pub(super) fn transfer(&mut self, rule: DensityHandling) {
         let ctx = transfer_context(
@@ -182,11 +182,11 @@ impl<const D: usize> Simulation<D> {
                 let q = GHOST + i;
                 let solid = s.phi >= vf;
                 status[q] = if solid {
-                    SOLID
+                    CellStatus::Solid
                 } else if s.phi > 0.0 {
-                    OCCUPIED
+                    CellStatus::Occupied
                 } else {
-                    VOID
+                    CellStatus::Void
                 };
                 near[q] = s.near;
                 rho[q] = start_density(rule, &s, carried[k]);
@@ -205,7 +205,7 @@ impl<const D: usize> Simulation<D> {
         let status = &self.fields.status;
         self.setup
             .region_cells
-            .mirror_stress(&mut self.fields.sigma, |q| status[q] == SOLID);
+            .mirror_stress(&mut self.fields.sigma, |q| status[q] == CellStatus::Solid);
         let mat = self.setup.face_material;
         let (mesh, faces) = (&self.setup.mesh, &self.setup.scene.faces);
         self.setup
@@ -289,7 +289,7 @@ impl<const D: usize> Simulation<D> {
         let active = &self.scratch.extension_scratch.active;
         for_active_cells(active, mesh.n[0], &mut self.scratch.residual, |k, r| {
             let p = mesh.interior[k];
-            if status[p] == VOID && !near[p] {
+            if status[p] == CellStatus::Void && !near[p] {
                 *r = (0.0, Vector::<D>::zeros());
                 return;
             }

@@ -1,6 +1,6 @@
 //! The initial mesh state: the first transfer, the solid status and the initial velocity.
 
-use crate::extension::SOLID;
+use crate::extension::CellStatus;
 use crate::markers::{unravel_compact, Markers};
 use crate::mesh::{Mesh, Vector};
 use crate::par;
@@ -26,7 +26,7 @@ impl<const D: usize> Simulation<D> {
         }
         let mesh = &self.setup.mesh;
         for (k, &p) in mesh.interior.iter().enumerate() {
-            if self.fields.status[p] != SOLID {
+            if self.fields.status[p] != CellStatus::Solid {
                 continue;
             }
             let x = mesh.centre_wrapped(p, &self.setup.field_wrap);

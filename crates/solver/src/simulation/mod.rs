@@ -27,7 +27,7 @@ mod verlet;
 use crate::boundary::{GhostMap, RegionCells};
 use crate::diagnostics::{Diagnostics, PhaseTimes};
 use crate::error::SolverError;
-use crate::extension::{ExtensionScratch, BAND_LAYERS, VOID};
+use crate::extension::{CellStatus, ExtensionScratch, BAND_LAYERS};
 use crate::inflow::InflowFace;
 use crate::markers::Markers;
 use crate::material::Material;
@@ -159,7 +159,7 @@ struct MeshFields<const D: usize> {
     rho: Vec<f64>,
     sigma: Vec<Tensor<D>>,
     c: Vec<f64>,
-    status: Vec<u8>,
+    status: Vec<CellStatus>,
     /// Whether a marker is within the transfer's reach of the cell.
     near: Vec<bool>,
 }
@@ -176,7 +176,7 @@ struct Scratch<const D: usize> {
     residual: Vec<(f64, Vector<D>)>,
     /// The `verlet` half-step state (empty for `ab2`).
     half: Vec<(f64, Vector<D>)>,
-    status_scratch: Vec<u8>,
+    status_scratch: Vec<CellStatus>,
     extension_scratch: ExtensionScratch,
     /// Adjoint stress force per padded cell (option `stress_force: adjoint`).
     force: Vec<Vector<D>>,
@@ -353,7 +353,7 @@ impl<const D: usize> MeshFields<D> {
             rho: vec![0.0; len],
             sigma: vec![Tensor::<D>::zeros(); len],
             c: vec![0.0; len],
-            status: vec![VOID; len],
+            status: vec![CellStatus::Void; len],
             near: vec![false; len],
         }
     }

@@ -2,6 +2,7 @@
 //! on the wire, its markers, the signal speed and the combined diagnostics.
 
 use crate::diagnostics::Diagnostics;
+use crate::extension::CellStatus;
 use crate::markers::Markers;
 use crate::time_integration::Ab2History;
 
@@ -40,7 +41,7 @@ impl<const D: usize> Simulation<D> {
         out.put(self.fields.rho[p]);
         out.put_all(self.fields.sigma[p].iter());
         out.put(self.fields.c[p]);
-        out.put(f64::from(self.fields.status[p]));
+        out.put(self.fields.status[p].to_wire());
         out.put(f64::from(u8::from(self.fields.near[p])));
         out.put(self.state.rho_carried[k]);
         match &self.state.ab2_history {
@@ -62,7 +63,7 @@ impl<const D: usize> Simulation<D> {
         self.fields.rho[p] = input.get();
         input.get_into(self.fields.sigma[p].iter_mut());
         self.fields.c[p] = input.get();
-        self.fields.status[p] = input.get() as u8;
+        self.fields.status[p] = CellStatus::from_wire(input.get());
         self.fields.near[p] = input.get() != 0.0;
         self.state.rho_carried[k] = input.get();
         match &mut self.state.ab2_history {

@@ -5,7 +5,7 @@ use std::time::Instant;
 use rayon::prelude::*;
 
 use crate::error::SolverError;
-use crate::extension::SOLID;
+use crate::extension::CellStatus;
 use crate::scene::DensityHandling;
 use crate::time_integration::{first_kick, second_kick};
 
@@ -65,7 +65,7 @@ impl<const D: usize> Simulation<D> {
         Ok(speed)
     }
 
-    /// The `verlet` first half kick from `R^n` (in `residual`) in SOLID cells: `v` ← the
+    /// The `verlet` first half kick from `R^n` (in `residual`) in Solid cells: `v` ← the
     /// half-step velocity (in place), `half` ← the half-step state (ρ, and ρv for the
     /// conservative handlings or v for the velocity-form ones; ρ = 0 marks a cell that was not
     /// updated), `residual` ← (·, the Euler-predicted velocity); elsewhere both velocities stay
@@ -98,7 +98,7 @@ impl<const D: usize> Simulation<D> {
             let r_rho = r.0;
             *h = (0.0, v_n);
             *r = (0.0, v_n);
-            if status[p] != SOLID {
+            if status[p] != CellStatus::Solid {
                 return;
             }
             if let Some(k) = first_kick(handling, dt, rho_n, &v_n, r_rho, &r_m) {
@@ -118,7 +118,7 @@ impl<const D: usize> Simulation<D> {
 
     /// The `verlet` second half kick from the half-step state (`half`) and the residual after
     /// the drift (`residual`), into `v` in place (and the carried density for `mesh_density`);
-    /// cells not updated in the first kick or not SOLID keep their current velocity.
+    /// cells not updated in the first kick or not Solid keep their current velocity.
     pub(super) fn second_kick(&mut self, t: f64, dt: f64) {
         let handling = self.setup.scene.scheme.density;
         let mut v = std::mem::take(&mut self.state.v);
@@ -133,7 +133,7 @@ impl<const D: usize> Simulation<D> {
             let p = mesh.interior[c.k];
             let (r, h) = (&res[c.k], &half[c.k]);
             let rho_1 = rho[p];
-            if status[p] != SOLID {
+            if status[p] != CellStatus::Solid {
                 return;
             }
             let r_m = r.1 + this.body_force_at(p, rho_1, t);
