@@ -19,6 +19,8 @@
 //! targets of issue 5 are listed with the measured numbers and whether they are met; they are
 //! reported, never asserted (timings belong to benchmarks, not tests).
 
+use crate::error::{At, Drawn};
+use crate::Error;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -141,30 +143,29 @@ fn current_rss() -> Option<u64> {
 }
 
 /// The benchmark block of `dir/bench_block_<dim>d.json` with `n` cells per axis.
-pub fn bench_scene(dir: &Path, dim: usize, n: usize) -> Result<Scene, String> {
+pub fn bench_scene(dir: &Path, dim: usize, n: usize) -> Result<Scene, Error> {
     let path = dir.join(format!("bench_block_{dim}d.json"));
-    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let mut j: serde_json::Value =
-        serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+    let text = std::fs::read_to_string(&path).at(&path)?;
+    let mut j: serde_json::Value = serde_json::from_str(&text).at(&path)?;
     j["domain"]["cells"] = serde_json::json!(vec![n; dim]);
-    Scene::from_json(&j.to_string()).map_err(|e| format!("{}: {e}", path.display()))
+    Scene::from_json(&j.to_string()).at(&path)
 }
 
 /// Builds the scene on `threads` threads, takes two warm-up steps, then times three blocks of
 /// about three million marker-steps each (at least 3, at most 50 steps) and keeps the fastest.
-pub fn time_scene(scene: &Scene, threads: usize) -> Result<Timing, String> {
+pub fn time_scene(scene: &Scene, threads: usize) -> Result<Timing, Error> {
     let pool = crate::pool(threads)?;
     pool.install(|| {
         crate::study::reset_peak_memory();
         let rss0 = current_rss();
-        let mut sim = AnySimulation::new(scene, &NoFields).map_err(|e| e.to_string())?;
+        let mut sim = AnySimulation::new(scene, &NoFields)?;
         let (cells, markers) = sim.sizes();
         // A target far past any step: every call takes one CFL step.
         let end = 1.0e30;
         let step = |sim: &mut AnySimulation| {
             sim.step_toward(end, &mut |_| {})
                 .map(|_| ())
-                .map_err(|e| e.to_string())
+                .map_err(Error::from)
         };
         step(&mut sim)?;
         step(&mut sim)?;
@@ -204,14 +205,14 @@ pub fn time_scene(scene: &Scene, threads: usize) -> Result<Timing, String> {
 }
 
 /// Runs the benchmark and writes its results; returns them.
-pub fn run_bench(opts: &BenchOptions) -> Result<BenchReport, String> {
+pub fn run_bench(opts: &BenchOptions) -> Result<BenchReport, Error> {
     if opts.threads == 0 {
-        return Err(
+        return Err(Error::Input(
             "--threads must be at least 1 (the thread comparison runs 1 against it)".into(),
-        );
+        ));
     }
     let out = &opts.out_dir;
-    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    std::fs::create_dir_all(out).at(out)?;
     let never = AtomicBool::new(false);
     let cancel: &AtomicBool = opts.cancel.as_deref().unwrap_or(&never);
     let say = |s: &str| {
@@ -233,8 +234,8 @@ pub fn run_bench(opts: &BenchOptions) -> Result<BenchReport, String> {
         interrupted: false,
     };
     let write = |r: &BenchReport| {
-        write_atomic(&out.join("bench.json"), to_json(r).as_bytes())
-            .map_err(|e| format!("writing bench.json: {e}"))
+        let path = out.join("bench.json");
+        write_atomic(&path, to_json(r).as_bytes()).at(&path)
     };
 
     // 3. Threads first (the issue's headline numbers), then 2. scaling, then 1. the suite.
@@ -256,8 +257,8 @@ fn bench_threads(
     cancel: &AtomicBool,
     say: &dyn Fn(&str),
     report: &mut BenchReport,
-    write: &dyn Fn(&BenchReport) -> Result<(), String>,
-) -> Result<(), String> {
+    write: &dyn Fn(&BenchReport) -> Result<(), Error>,
+) -> Result<(), Error> {
     for (dim, n) in [(2, 256), (3, 32)] {
         for threads in [1, opts.threads] {
             if cancel.load(Ordering::Relaxed) {
@@ -282,8 +283,8 @@ fn bench_scaling(
     cancel: &AtomicBool,
     say: &dyn Fn(&str),
     report: &mut BenchReport,
-    write: &dyn Fn(&BenchReport) -> Result<(), String>,
-) -> Result<(), String> {
+    write: &dyn Fn(&BenchReport) -> Result<(), Error>,
+) -> Result<(), Error> {
     let sizes_2d: &[usize] = if opts.quick {
         &[64, 128, 256]
     } else {
@@ -318,7 +319,7 @@ fn bench_work_precision(
     opts: &BenchOptions,
     say: &dyn Fn(&str),
     report: &mut BenchReport,
-) -> Result<(), String> {
+) -> Result<(), Error> {
     say("work-precision: running the verification suite");
     let suite = crate::SuiteOptions {
         cases_dir: opts.cases_dir.clone(),
@@ -347,7 +348,7 @@ fn bench_work_precision(
             &ylab,
             &curves,
         )
-        .map_err(|e| format!("plotting {}: {e}", c.name))?;
+        .figure(format!("plotting {}", c.name))?;
         report.work_precision.push(WorkPrecision {
             case: c.name.clone(),
             measure,
@@ -358,7 +359,7 @@ fn bench_work_precision(
     Ok(())
 }
 
-fn scaling_plot(out: &Path, scaling: &[Timing]) -> Result<(), String> {
+fn scaling_plot(out: &Path, scaling: &[Timing]) -> Result<(), Error> {
     let mut curves = Vec::new();
     let per_cell = |t: &Timing| t.ns_per_cell_step;
     let per_marker = |t: &Timing| t.ns_per_marker_step;
@@ -386,7 +387,7 @@ fn scaling_plot(out: &Path, scaling: &[Timing]) -> Result<(), String> {
         "wall time per cell-step or marker-step (ns)",
         &curves,
     )
-    .map_err(|e| format!("plotting scaling: {e}"))
+    .figure("plotting scaling")
 }
 
 /// The issue's targets from what was measured (those whose measurements ran).

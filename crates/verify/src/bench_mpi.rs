@@ -22,6 +22,8 @@
 //! rank), against `t_cell Π n_a` on one rank per block: the efficiency is their ratio. The model's
 //! byte counts are checked against the bytes the 2-rank runs sent.
 
+use crate::error::At;
+use crate::Error;
 use std::path::PathBuf;
 use std::process::Command;
 
@@ -183,10 +185,10 @@ fn run_one(
     scene: &str,
     ranks: usize,
     threads: usize,
-) -> Result<MpiRun, String> {
+) -> Result<MpiRun, Error> {
     let path = opts.scenes_dir.join(format!("{scene}.json"));
     let runs = opts.out_dir.join("mpi_runs");
-    std::fs::create_dir_all(&runs).map_err(|e| format!("{}: {e}", runs.display()))?;
+    std::fs::create_dir_all(&runs).at(&runs)?;
     let out = runs.join(format!("{scene}_np{ranks}_t{threads}.json"));
     let mut cmd = if ranks == 0 {
         Command::new(&opts.exe)
@@ -213,22 +215,24 @@ fn run_one(
             }
         );
     }
-    let status = cmd
-        .status()
-        .map_err(|e| format!("could not start {:?}: {e} (is Open MPI installed?)", cmd))?;
+    let status = cmd.status().map_err(|e| {
+        Error::Process(format!(
+            "could not start {:?}: {e} (is Open MPI installed?)",
+            cmd
+        ))
+    })?;
     if !status.success() {
-        return Err(format!("{:?} failed: {status}", cmd));
+        return Err(Error::Process(format!("{:?} failed: {status}", cmd)));
     }
-    let text = std::fs::read_to_string(&out).map_err(|e| format!("{}: {e}", out.display()))?;
-    let v: serde_json::Value =
-        serde_json::from_str(&text).map_err(|e| format!("{}: {e}", out.display()))?;
+    let text = std::fs::read_to_string(&out).at(&out)?;
+    let v: serde_json::Value = serde_json::from_str(&text).at(&out)?;
     let steps = v["steps"].as_u64().unwrap_or(0).max(1);
     let d = &v["distributed"];
     if ranks > 0 && d.is_null() {
-        return Err(format!(
+        return Err(Error::Input(format!(
             "{}: not a distributed run: build the executable with `--features mpi`",
             out.display()
-        ));
+        )));
     }
     let per_exchange = |x: &serde_json::Value| x.as_f64().unwrap_or(0.0) / (steps + 1) as f64;
     Ok(MpiRun {
@@ -265,7 +269,7 @@ fn is_root() -> bool {
 }
 
 /// Runs the scaling benchmark and writes `mpi.md` and `mpi.json` into the output folder.
-pub fn run_mpi_bench(opts: &MpiBenchOptions) -> Result<(MpiBenchReport, String), String> {
+pub fn run_mpi_bench(opts: &MpiBenchOptions) -> Result<(MpiBenchReport, String), Error> {
     let mut runs = Vec::new();
     for dim in ["2d", "3d"] {
         let (strong, weak) = (format!("strong_{dim}"), format!("weak_{dim}_half"));
@@ -281,7 +285,7 @@ pub fn run_mpi_bench(opts: &MpiBenchOptions) -> Result<(MpiBenchReport, String),
     let scene3 = load_scene(&opts.scenes_dir.join("strong_3d.json"))?;
     let valid3 = scene3
         .validate::<3>(&mpfv_solver::NoFields)
-        .map_err(|e| format!("strong_3d.json: {e}"))?;
+        .at("strong_3d.json")?;
     let h = halo_depth(
         valid3.scheme.time_integrator,
         mpfv_solver::transfer::block_reach(&valid3),
@@ -303,11 +307,10 @@ pub fn run_mpi_bench(opts: &MpiBenchOptions) -> Result<(MpiBenchReport, String),
         estimates,
     };
     let md = markdown(&report, opts, h, vc, vm)?;
-    std::fs::create_dir_all(&opts.out_dir)
-        .map_err(|e| format!("{}: {e}", opts.out_dir.display()))?;
+    std::fs::create_dir_all(&opts.out_dir).at(&opts.out_dir)?;
     let (jp, mp) = (opts.out_dir.join("mpi.json"), opts.out_dir.join("mpi.md"));
-    write_atomic(&jp, to_json(&report).as_bytes()).map_err(|e| format!("{}: {e}", jp.display()))?;
-    write_atomic(&mp, md.as_bytes()).map_err(|e| format!("{}: {e}", mp.display()))?;
+    write_atomic(&jp, to_json(&report).as_bytes()).at(&jp)?;
+    write_atomic(&mp, md.as_bytes()).at(&mp)?;
     Ok((report, md))
 }
 
@@ -319,7 +322,7 @@ fn markdown(
     h3: usize,
     vc3: usize,
     vm3: usize,
-) -> Result<String, String> {
+) -> Result<String, Error> {
     let mut s = String::new();
     s += "# Distributed runs: scaling on this machine and the communication model\n\n";
     s += "Written by `target/release/xtask bench-mpi` (built with `--features mpi`; see \
@@ -435,7 +438,7 @@ fn efficiency_table(r: &MpiBenchReport) -> String {
 
 /// The model against the measured bytes: the bench block's slab at the cut holds solid over
 /// 0.8 of each other axis.
-fn model_table(r: &MpiBenchReport, opts: &MpiBenchOptions) -> Result<String, String> {
+fn model_table(r: &MpiBenchReport, opts: &MpiBenchOptions) -> Result<String, Error> {
     let mut s = String::new();
     let find = |scene: &str, ranks: usize, threads: usize| find(&r.runs, scene, ranks, threads);
     s += "\n## The model against the measured exchange\n\n";
@@ -515,7 +518,7 @@ fn find<'a>(runs: &'a [MpiRun], scene: &str, ranks: usize, threads: usize) -> &'
 /// A 2D or 3D scene's cells per axis and scheme.
 fn shape(
     scene: &mpfv_solver::Scene,
-) -> Result<(Vec<usize>, mpfv_solver::scene::SchemeOptions), String> {
+) -> Result<(Vec<usize>, mpfv_solver::scene::SchemeOptions), Error> {
     match scene.dimension {
         2 => scene
             .validate::<2>(&mpfv_solver::NoFields)
@@ -524,7 +527,7 @@ fn shape(
             .validate::<3>(&mpfv_solver::NoFields)
             .map(|v| (v.cells.to_vec(), v.scheme)),
     }
-    .map_err(|e| e.to_string())
+    .map_err(Error::from)
 }
 
 #[cfg(test)]

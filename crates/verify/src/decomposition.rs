@@ -14,6 +14,8 @@
 //! agree to [`PERIODIC_TOLERANCE`] (a one-ulp change of the initial state amplified over a run,
 //! the bound `scripts/mpi-check` uses). A failing comparison fails `--gate`.
 
+use crate::error::Context;
+use crate::Error;
 use mpfv_solver::distributed::{self, state_image, Decomposition};
 use mpfv_solver::scene::Face;
 use mpfv_solver::{Scene, Simulation, ValidScene};
@@ -76,13 +78,13 @@ pub fn level_for<const D: usize>(
     variant: &Variant,
     refinements: &[u32],
     ranks: usize,
-) -> Result<(u32, ValidScene<D>, Decomposition<D>), String> {
+) -> Result<(u32, ValidScene<D>, Decomposition<D>), Error> {
     let mut last = String::from("no level");
     for &r in refinements {
         let scene: Scene = crate::case::level_scene(case, variant, r)?;
         let valid = scene
             .validate::<D>(&AnalyticFields)
-            .map_err(|e| format!("variant {}: {e}", variant.name))?;
+            .context(format!("variant {}", variant.name))?;
         let periodic: [bool; D] =
             std::array::from_fn(|a| matches!(valid.faces[a][0], Face::Periodic));
         let reach = mpfv_solver::transfer::block_reach(&valid);
@@ -92,10 +94,10 @@ pub fn level_for<const D: usize>(
             Err(e) => last = format!("x{r}: {e}"),
         }
     }
-    Err(format!(
+    Err(Error::Input(format!(
         "variant {}: no level splits into {ranks} ranks ({last})",
         variant.name
-    ))
+    )))
 }
 
 /// The marker-scheme variants a decomposition check runs: those it names, or all.
@@ -170,7 +172,7 @@ fn compare<const D: usize>(
         requirement: String::new(),
         run_time: 0.0,
     };
-    let outcome = (|| -> Result<(), String> {
+    let outcome = (|| -> Result<(), Error> {
         let (r, valid, layout) = level_for::<D>(case, variant, refinements, ranks)?;
         row.refinement = r;
         row.cells = valid.cells.to_vec();
@@ -185,18 +187,20 @@ fn compare<const D: usize>(
         };
         let mut sim = Simulation::new(valid.clone());
         sim.run(&mut |_| {})
-            .map_err(|e| format!("the single-process run stopped: {e}"))?;
+            .context("the single-process run stopped")?;
         row.steps = sim.history().last().map(|d| d.step).unwrap_or(0);
         let (image, history, _) = distributed::run_on_threads(&valid, ranks, None)
-            .map_err(|e| format!("the run on {ranks} ranks: {e}"))?;
-        row.state_difference =
-            distributed::image_difference(&state_image(&sim), &image)?.unwrap_or(0.0);
-        row.diagnostics_difference = distributed::diagnostics_difference(sim.history(), &history)?;
+            .map_err(|e| Error::Distributed(format!("the run on {ranks} ranks: {e}")))?;
+        row.state_difference = distributed::image_difference(&state_image(&sim), &image)
+            .map_err(Error::Distributed)?
+            .unwrap_or(0.0);
+        row.diagnostics_difference = distributed::diagnostics_difference(sim.history(), &history)
+            .map_err(Error::Distributed)?;
         Ok(())
     })();
     row.run_time = start.elapsed().as_secs_f64();
     match outcome {
-        Err(e) => row.error = Some(e),
+        Err(e) => row.error = Some(e.to_string()),
         Ok(()) => {
             let holds = if row.periodic_cut {
                 row.state_difference <= PERIODIC_TOLERANCE
@@ -359,7 +363,7 @@ pub fn validate(case: &Case) -> Result<(), (String, String)> {
                 2 => level_for::<2>(case, v, &refinements, n).map(|_| ()),
                 _ => level_for::<3>(case, v, &refinements, n).map(|_| ()),
             };
-            found.map_err(|e| ("decomposition.ranks".to_string(), e))?;
+            found.map_err(|e| ("decomposition.ranks".to_string(), e.to_string()))?;
         }
     }
     Ok(())

@@ -8,6 +8,8 @@
 //! the same steps because the solver is deterministic. The cost is one copy per 64 steps while
 //! running, and at most 63 replayed steps after a failure.
 
+use crate::error::At;
+use crate::Error;
 use std::path::Path;
 
 use mpfv_solver::{with_sim, AnySimulation, Progress, SolverError};
@@ -138,7 +140,7 @@ pub fn state_json(sim: &AnySimulation) -> Value {
 }
 
 /// Writes `{ "error": …, "last_good_state": … }` to `path` (atomically).
-pub fn write_diverged(path: &Path, error: &str, last_good: &AnySimulation) -> Result<(), String> {
+pub fn write_diverged(path: &Path, error: &str, last_good: &AnySimulation) -> Result<(), Error> {
     let v = json!({ "error": error, "last_good_state": state_json(last_good) });
-    write_atomic(path, to_json(&v).as_bytes()).map_err(|e| format!("{}: {e}", path.display()))
+    write_atomic(path, to_json(&v).as_bytes()).at(path)
 }

@@ -37,6 +37,7 @@ pub mod case;
 pub mod compare;
 pub mod coverage;
 pub mod decomposition;
+pub mod error;
 pub mod fields;
 pub mod files;
 pub mod guard;
@@ -60,6 +61,8 @@ use std::sync::Arc;
 use std::time::{SystemTime, UNIX_EPOCH};
 
 use case::{Case, CaseError};
+pub use error::Error;
+use error::{At, Context};
 use report::{Provenance, Summary};
 
 /// Options of a suite run.
@@ -108,10 +111,10 @@ pub fn load_cases(dir: &Path) -> Result<Vec<Case>, CaseError> {
             let text = read_text(f).map_err(|e| CaseError {
                 file: f.display().to_string(),
                 path: "(file)".into(),
-                message: e
-                    .strip_prefix(&format!("{}: ", f.display()))
-                    .unwrap_or(&e)
-                    .to_string(),
+                message: match e {
+                    Error::Io { source, .. } => source.to_string(),
+                    e => e.to_string(),
+                },
             })?;
             load_case(&f.display().to_string(), &text)
         })
@@ -142,14 +145,17 @@ pub fn allow_large_memory(yes: bool) {
 
 /// Reads a text file; errors name the file, and text that is not UTF-8 names the byte where it
 /// stops being so.
-pub fn read_text(path: &Path) -> Result<String, String> {
-    let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    String::from_utf8(bytes).map_err(|e| {
-        format!(
-            "{}: not UTF-8 text: invalid byte at offset {} (a scene or case file is UTF-8 JSON)",
-            path.display(),
-            e.utf8_error().valid_up_to()
-        )
+pub fn read_text(path: &Path) -> Result<String, Error> {
+    let bytes = std::fs::read(path).at(path)?;
+    String::from_utf8(bytes).map_err(|e| Error::Io {
+        path: path.to_path_buf(),
+        source: std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!(
+                "not UTF-8 text: invalid byte at offset {} (a scene or case file is UTF-8 JSON)",
+                e.utf8_error().valid_up_to()
+            ),
+        ),
     })
 }
 
@@ -164,8 +170,8 @@ pub(crate) fn commit() -> Option<String> {
 }
 
 /// Runs the suite and writes the reports; returns the summary.
-pub fn run_suite(opts: &SuiteOptions) -> Result<Summary, String> {
-    let cases = load_cases(&opts.cases_dir).map_err(|e| e.to_string())?;
+pub fn run_suite(opts: &SuiteOptions) -> Result<Summary, Error> {
+    let cases = load_cases(&opts.cases_dir)?;
     let selected = select_cases(&cases, opts)?;
     let pool = pool(opts.threads)?;
     let mut summary = Summary {
@@ -185,7 +191,7 @@ pub fn run_suite(opts: &SuiteOptions) -> Result<Summary, String> {
     };
     let bar = progress_bar(opts.progress)?;
     let out = &opts.out_dir;
-    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    std::fs::create_dir_all(out).at(out)?;
     let n = selected.len();
     let never = AtomicBool::new(false);
     let cancel: &AtomicBool = opts.cancel.as_deref().unwrap_or(&never);
@@ -212,7 +218,7 @@ pub fn run_suite(opts: &SuiteOptions) -> Result<Summary, String> {
             )
         });
         report::write_case(out, &result)
-            .map_err(|e| format!("writing the report of case {}: {e}", case.name))?;
+            .context(format!("writing the report of case {}", case.name))?;
         let finished = result.missing_levels.is_empty()
             && result
                 .variants
@@ -222,17 +228,17 @@ pub fn run_suite(opts: &SuiteOptions) -> Result<Summary, String> {
             summary.missing.retain(|m| m != &case.name);
         }
         summary.cases.push(result);
-        report::write_summary(out, &summary).map_err(|e| format!("writing the summary: {e}"))?;
+        report::write_summary(out, &summary).context("writing the summary")?;
     }
     bar.finish_and_clear();
     summary.interrupted = cancel.load(Ordering::Relaxed);
-    report::write_summary(out, &summary).map_err(|e| format!("writing the summary: {e}"))?;
+    report::write_summary(out, &summary).context("writing the summary")?;
     Ok(summary)
 }
 
 /// The cases a run takes: the one named by `--case`, else the quick ones under `--quick`, else
 /// all; an error when there is none to run.
-fn select_cases<'a>(cases: &'a [Case], opts: &SuiteOptions) -> Result<Vec<&'a Case>, String> {
+fn select_cases<'a>(cases: &'a [Case], opts: &SuiteOptions) -> Result<Vec<&'a Case>, Error> {
     let names: Vec<String> = cases.iter().map(|c| c.name.clone()).collect();
     let selected: Vec<&Case> = cases
         .iter()
@@ -242,24 +248,24 @@ fn select_cases<'a>(cases: &'a [Case], opts: &SuiteOptions) -> Result<Vec<&'a Ca
         })
         .collect();
     if cases.is_empty() {
-        return Err(format!(
+        return Err(Error::Input(format!(
             "{}: no case files (*.json); a suite needs at least one case",
             opts.cases_dir.display()
-        ));
+        )));
     }
     if selected.is_empty() && opts.case.is_none() {
-        return Err(format!(
+        return Err(Error::Input(format!(
             "{}: no case is marked `\"quick\": true`; the quick suite would run nothing (known: {})",
             opts.cases_dir.display(),
             names.join(", ")
-        ));
+        )));
     }
     if let Some(n) = &opts.case {
         if selected.is_empty() {
-            return Err(format!(
+            return Err(Error::Input(format!(
                 "--case {n}: no such case; known: {}",
                 names.join(", ")
-            ));
+            )));
         }
     }
     Ok(selected)
@@ -282,7 +288,7 @@ fn provenance(quick: bool, threads: usize) -> Provenance {
 }
 
 /// The suite's progress bar (hidden without `progress`).
-fn progress_bar(progress: bool) -> Result<indicatif::ProgressBar, String> {
+fn progress_bar(progress: bool) -> Result<indicatif::ProgressBar, Error> {
     let bar = if progress {
         indicatif::ProgressBar::new(1000)
     } else {
@@ -292,7 +298,10 @@ fn progress_bar(progress: bool) -> Result<indicatif::ProgressBar, String> {
         indicatif::ProgressStyle::with_template(
             "{elapsed_precise} [{bar:30}] {percent:>3}% case {prefix} {msg}",
         )
-        .map_err(|e| e.to_string())?
+        .map_err(|e| Error::Plot {
+            figure: "the progress bar".into(),
+            message: e.to_string(),
+        })?
         .progress_chars("=> "),
     );
     Ok(bar)
@@ -338,19 +347,20 @@ pub const MAX_THREADS_PER_CORE: usize = 8;
 /// (`pool.install`): the parallel loops of a step then start on a worker thread, where calling
 /// them from outside would cost a cross-thread wake-up per loop (measured on a 336-cell
 /// cantilever, one thread: 1.8 ms per step from outside, 0.19 ms inside).
-pub fn pool(n: usize) -> Result<rayon::ThreadPool, String> {
+pub fn pool(n: usize) -> Result<rayon::ThreadPool, Error> {
     let cores = std::thread::available_parallelism()
         .map(|c| c.get())
         .unwrap_or(1);
     let max = MAX_THREADS_PER_CORE * cores;
     if n > max {
-        return Err(format!(
+        return Err(Error::Input(format!(
             "--threads {n}: at most {max} ({MAX_THREADS_PER_CORE} per core on this machine's {cores}); 0 uses every core"
-        ));
+        )));
     }
     let mut b = rayon::ThreadPoolBuilder::new();
     if n > 0 {
         b = b.num_threads(n);
     }
-    b.build().map_err(|e| format!("--threads {n}: {e}"))
+    b.build()
+        .map_err(|e| Error::Input(format!("--threads {n}: {e}")))
 }

@@ -8,6 +8,8 @@
 //! uncovered because its 1D instantiation was never called. Line counts are llvm-cov's own
 //! per-file summaries (which already merge the instantiations).
 
+use crate::error::At;
+use crate::Error;
 use std::collections::BTreeMap;
 
 use serde_json::Value;
@@ -260,17 +262,16 @@ pub fn summarize_solver_file(
     out: &std::path::Path,
     target: f64,
     commit: Option<&str>,
-) -> Result<(LineCoverage, String), String> {
-    let text = std::fs::read_to_string(export)
-        .map_err(|e| format!("reading the coverage export {}: {e}", export.display()))?;
-    let c =
-        summarize(&text, "crates/solver/src/").map_err(|e| format!("{}: {e}", export.display()))?;
+) -> Result<(LineCoverage, String), Error> {
+    let text = std::fs::read_to_string(export).at(export)?;
+    let c = summarize(&text, "crates/solver/src/")
+        .map_err(|e| Error::Input(format!("{}: {e}", export.display())))?;
     if let Some(stale) = missing_sources(&text, "crates/solver/src/") {
-        return Err(format!(
+        return Err(Error::Input(format!(
             "{}: the export counts {stale}, which does not exist: objects instrumented from older \
              sources are still in the coverage build (run `cargo llvm-cov clean --workspace`)",
             export.display()
-        ));
+        )));
     }
     let run = match commit {
         Some(c) => format!("the quick gate (`cargo xtask verify --quick --gate`) at commit {c}"),
@@ -278,10 +279,9 @@ pub fn summarize_solver_file(
     };
     let md = markdown(&c, "mpfv-solver", &run, target);
     if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|e| format!("creating {}: {e}", dir.display()))?;
+        std::fs::create_dir_all(dir).at(dir)?;
     }
-    crate::files::write_atomic(out, md.as_bytes())
-        .map_err(|e| format!("writing {}: {e}", out.display()))?;
+    crate::files::write_atomic(out, md.as_bytes()).at(out)?;
     Ok((c, md))
 }
 

@@ -2,6 +2,8 @@
 //! staleness in CI: `cargo xtask verify --quick --readme update` writes it between the markers
 //! below, `--readme check` fails when the committed table differs from what the run measured.
 
+use crate::error::At;
+use crate::Error;
 use std::path::Path;
 
 use crate::report::{order_to_tenth, table_rows, Summary};
@@ -84,36 +86,37 @@ pub fn orders_table(s: &Summary, cases: &[crate::case::Case]) -> String {
     out
 }
 
-/// The text between the markers, or an error naming what is missing.
-fn section(text: &str) -> Result<(usize, usize), String> {
+/// The text between the markers of `readme`, or an error naming what is missing.
+fn section(readme: &Path, text: &str) -> Result<(usize, usize), Error> {
+    let missing = |what: String| Error::Mismatch(format!("{}: {what}", readme.display()));
     let b = text
         .find(BEGIN)
-        .ok_or_else(|| format!("the marker line `{BEGIN}` is missing"))?;
+        .ok_or_else(|| missing(format!("the marker line `{BEGIN}` is missing")))?;
     let start = b + BEGIN.len() + 1;
-    let e = text[start..]
-        .find(END)
-        .map(|e| start + e)
-        .ok_or_else(|| format!("the marker line `{END}` is missing after the begin marker"))?;
+    let e = text[start..].find(END).map(|e| start + e).ok_or_else(|| {
+        missing(format!(
+            "the marker line `{END}` is missing after the begin marker"
+        ))
+    })?;
     Ok((start, e))
 }
 
 /// Writes `table` between the markers of `readme`; returns whether the file changed.
-pub fn update(readme: &Path, table: &str) -> Result<bool, String> {
-    let text = std::fs::read_to_string(readme).map_err(|e| format!("{}: {e}", readme.display()))?;
-    let (s, e) = section(&text).map_err(|m| format!("{}: {m}", readme.display()))?;
+pub fn update(readme: &Path, table: &str) -> Result<bool, Error> {
+    let text = std::fs::read_to_string(readme).at(readme)?;
+    let (s, e) = section(readme, &text)?;
     if &text[s..e] == table {
         return Ok(false);
     }
     let new = format!("{}{}{}", &text[..s], table, &text[e..]);
-    crate::files::write_atomic(readme, new.as_bytes())
-        .map_err(|e| format!("{}: {e}", readme.display()))?;
+    crate::files::write_atomic(readme, new.as_bytes()).at(readme)?;
     Ok(true)
 }
 
 /// Fails when the table between the markers of `readme` is not `table`.
-pub fn check(readme: &Path, table: &str) -> Result<(), String> {
-    let text = std::fs::read_to_string(readme).map_err(|e| format!("{}: {e}", readme.display()))?;
-    let (s, e) = section(&text).map_err(|m| format!("{}: {m}", readme.display()))?;
+pub fn check(readme: &Path, table: &str) -> Result<(), Error> {
+    let text = std::fs::read_to_string(readme).at(readme)?;
+    let (s, e) = section(readme, &text)?;
     if &text[s..e] == table {
         return Ok(());
     }
@@ -128,11 +131,11 @@ pub fn check(readme: &Path, table: &str) -> Result<(), String> {
                 .map(|l| format!("  README: {l}")),
         )
         .collect();
-    Err(format!(
+    Err(Error::Mismatch(format!(
         "{}: the table of observed orders is stale; run `cargo xtask verify --quick --readme update` and commit it\n{}",
         readme.display(),
         diff.join("\n")
-    ))
+    )))
 }
 
 #[cfg(test)]
@@ -146,14 +149,17 @@ mod tests {
         let p = dir.join("README.md");
         std::fs::write(&p, format!("# x\n\n{BEGIN}\nold\n{END}\n\nafter\n")).unwrap();
         let table = "| a | b |\n";
-        assert!(check(&p, table).unwrap_err().contains("stale"));
+        assert!(check(&p, table).unwrap_err().to_string().contains("stale"));
         assert!(update(&p, table).unwrap());
         assert!(!update(&p, table).unwrap());
         check(&p, table).unwrap();
         let text = std::fs::read_to_string(&p).unwrap();
         assert!(text.starts_with("# x\n\n") && text.ends_with(&format!("{END}\n\nafter\n")));
         std::fs::write(&p, "no markers\n").unwrap();
-        assert!(check(&p, table).unwrap_err().contains("missing"));
+        assert!(check(&p, table)
+            .unwrap_err()
+            .to_string()
+            .contains("missing"));
         let _ = std::fs::remove_dir_all(&dir);
     }
 }

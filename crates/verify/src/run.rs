@@ -1,6 +1,9 @@
 //! `cargo xtask run SCENE.json`: one scene, with progress, the diagnostics table and the results
 //! as JSON. Named fields in the scene are resolved from mpfv-analytic.
 
+use crate::error::At;
+use crate::solver::RunError;
+use crate::Error;
 use std::io::Write;
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -78,7 +81,7 @@ pub struct RunOptions<'a> {
 pub const MANY_STEPS: f64 = 1e6;
 
 /// Prints the diagnostics table (unless `quiet`) and writes the results JSON.
-fn finish(out: &Path, result: &RunResult, quiet: bool) -> Result<(), String> {
+fn finish(out: &Path, result: &RunResult, quiet: bool) -> Result<(), Error> {
     if !quiet {
         println!("{DIAGNOSTICS_HEADER}");
         for d in &result.diagnostics {
@@ -91,7 +94,7 @@ fn finish(out: &Path, result: &RunResult, quiet: bool) -> Result<(), String> {
             out.display()
         );
     }
-    write_atomic(out, to_json(result).as_bytes()).map_err(|e| format!("{}: {e}", out.display()))
+    write_atomic(out, to_json(result).as_bytes()).at(out)
 }
 
 /// Whether this process was started by `mpirun` (Open MPI, MPICH or a PMIx launcher), and with
@@ -104,15 +107,15 @@ pub fn mpirun_ranks() -> Option<usize> {
 }
 
 /// Loads a scene file with errors that name the file and the JSON path.
-pub fn load_scene(path: &Path) -> Result<Scene, String> {
+pub fn load_scene(path: &Path) -> Result<Scene, Error> {
     if path.is_dir() {
-        return Err(format!(
+        return Err(Error::Input(format!(
             "{}: is a directory; expected a scene JSON file",
             path.display()
-        ));
+        )));
     }
     let text = crate::read_text(path)?;
-    Scene::from_json(&text).map_err(|e| format!("{}: {e}", path.display()))
+    Scene::from_json(&text).at(path)
 }
 
 /// One row of the diagnostics table.
@@ -154,7 +157,7 @@ fn open_series(
     vtk: Option<&Path>,
     scene: &Scene,
     sim: &AnySimulation,
-) -> Result<Option<VtkSeries>, String> {
+) -> Result<Option<VtkSeries>, Error> {
     let scene_vtk = scene.output.vtk.as_ref().map(std::path::PathBuf::from);
     let Some(dir) = vtk.or(scene_vtk.as_deref()) else {
         return Ok(None);
@@ -177,7 +180,7 @@ fn advance_run(
     mut series: Option<&mut VtkSeries>,
     opts: &RunOptions<'_>,
     start: Instant,
-) -> Result<(Result<(), mpfv_solver::SolverError>, bool), String> {
+) -> Result<(Result<(), mpfv_solver::SolverError>, bool), Error> {
     let (quiet, cancel) = (opts.quiet, opts.cancel);
     let end = mpfv_solver::with_sim!(&guarded.sim, s => s.scene().end_time);
     let interval = mpfv_solver::with_sim!(&guarded.sim, s => s.scene().output_interval);
@@ -235,13 +238,11 @@ fn advance_run(
 /// and writes `out` (JSON). With `vtk`, writes a VTK time series there at t = 0 and every output
 /// interval (see [`crate::vtk`]). A failing run still writes what it had, with the error (and,
 /// with `vtk`, a last frame of the state it stopped in).
-pub fn run_scene(path: &Path, out: &Path, opts: &RunOptions<'_>) -> Result<RunResult, String> {
+pub fn run_scene(path: &Path, out: &Path, opts: &RunOptions<'_>) -> Result<RunResult, Error> {
     let quiet = opts.quiet;
     let scene = load_scene(path)?;
-    let mut guarded = crate::guard::Guarded::new(
-        AnySimulation::new(&scene, &AnalyticFields)
-            .map_err(|e| format!("{}: {e}", path.display()))?,
-    );
+    let mut guarded =
+        crate::guard::Guarded::new(AnySimulation::new(&scene, &AnalyticFields).at(path)?);
     let (cells, _) = guarded.sim.sizes();
     announce(path, &guarded.sim, &scene, quiet);
     let start = Instant::now();
@@ -252,13 +253,15 @@ pub fn run_scene(path: &Path, out: &Path, opts: &RunOptions<'_>) -> Result<RunRe
     }
     let mut err = None;
     let mut last_good_file = None;
+    let mut stop = None;
     if let Err(e) = res {
         err = Some(e.to_string());
         if let Some(good) = guarded.last_good() {
             let f = out.with_extension("diverged.json");
             crate::guard::write_diverged(&f, &e.to_string(), good)?;
-            last_good_file = Some(f.display().to_string());
+            last_good_file = Some(f);
         }
+        stop = Some(RunError::from(e));
     }
     let sim = &guarded.sim;
     let result = RunResult {
@@ -269,24 +272,22 @@ pub fn run_scene(path: &Path, out: &Path, opts: &RunOptions<'_>) -> Result<RunRe
         wall_time: start.elapsed().as_secs_f64(),
         phases: sim.timings(),
         diagnostics: sim.history().to_vec(),
-        error: err.clone(),
-        last_good_file: last_good_file.clone(),
+        error: err,
+        last_good_file: last_good_file.as_ref().map(|f| f.display().to_string()),
         interrupted,
         distributed: None,
     };
     if let Some(f) = opts.state {
         let image = mpfv_solver::with_sim!(sim, s => mpfv_solver::distributed::state_image(s));
-        write_atomic(f, &image).map_err(|e| format!("{}: {e}", f.display()))?;
+        write_atomic(f, &image).at(f)?;
     }
     finish(out, &result, quiet)?;
-    match err {
-        Some(e) => Err(format!(
-            "the run stopped: {e} (diagnostics up to then are in {}{})",
-            out.display(),
-            last_good_file
-                .map(|f| format!(", the last good state in {f}"))
-                .unwrap_or_default()
-        )),
+    match stop {
+        Some(error) => Err(Error::Stopped {
+            error,
+            out: out.to_path_buf(),
+            last_good: last_good_file,
+        }),
         None => Ok(result),
     }
 }
@@ -297,25 +298,25 @@ pub fn run_scene(path: &Path, out: &Path, opts: &RunOptions<'_>) -> Result<RunRe
 /// same bytes as a single-process run's where the results are bitwise. A failing run stops every
 /// rank at the same step and still writes what it had.
 #[cfg(feature = "mpi")]
-pub fn run_scene_mpi(path: &Path, out: &Path, opts: &RunOptions<'_>) -> Result<RunResult, String> {
+pub fn run_scene_mpi(path: &Path, out: &Path, opts: &RunOptions<'_>) -> Result<RunResult, Error> {
     let comm = mpfv_solver::mpi_comm::MpiComm::init()
-        .ok_or_else(|| "MPI was already initialised in this process".to_string())?;
+        .ok_or_else(|| Error::Distributed("MPI was already initialised in this process".into()))?;
     let scene = load_scene(path)?;
     if opts.vtk.is_some() || scene.output.vtk.is_some() {
-        return Err(format!(
+        return Err(Error::Input(format!(
             "{}: VTK output is not available in distributed runs (drop --vtk and the scene's \
              output.vtk, or run on one process)",
             path.display()
-        ));
+        )));
     }
     match scene.dimension {
         1 => run_mpi_d::<1>(path, out, opts, &scene, comm),
         2 => run_mpi_d::<2>(path, out, opts, &scene, comm),
         3 => run_mpi_d::<3>(path, out, opts, &scene, comm),
-        d => Err(format!(
+        d => Err(Error::Input(format!(
             "{}: dimension {d} is not one of 1, 2, 3",
             path.display()
-        )),
+        ))),
     }
 }
 
@@ -326,16 +327,14 @@ fn run_mpi_d<const D: usize>(
     opts: &RunOptions<'_>,
     scene: &Scene,
     comm: mpfv_solver::mpi_comm::MpiComm,
-) -> Result<RunResult, String> {
+) -> Result<RunResult, Error> {
     use mpfv_solver::distributed::{Comm, DistributedSimulation};
-    let valid = scene
-        .validate::<D>(&AnalyticFields)
-        .map_err(|e| format!("{}: {e}", path.display()))?;
+    let valid = scene.validate::<D>(&AnalyticFields).at(path)?;
     let cells: usize = valid.cells.iter().product();
     let (ranks, root) = (comm.size(), comm.rank() == 0);
     let quiet = opts.quiet || !root;
     let mut sim = DistributedSimulation::new(valid, comm, None)
-        .map_err(|e| format!("{}: {e}", path.display()))?;
+        .map_err(|e| Error::Distributed(format!("{}: {e}", path.display())))?;
     let layout = sim.decomposition();
     if !quiet {
         println!(
@@ -365,7 +364,8 @@ fn run_mpi_d<const D: usize>(
     if !quiet {
         eprintln!();
     }
-    let err = res.err().map(|e| e.to_string());
+    let stop = res.err().map(RunError::from);
+    let err = stop.as_ref().map(|e| e.message.clone());
     let (cell_bytes_sent, marker_bytes_sent) = sim.bytes_sent();
     let result = RunResult {
         scene: path.display().to_string(),
@@ -391,15 +391,16 @@ fn run_mpi_d<const D: usize>(
     let image = opts.state.and_then(|_| sim.state_image());
     if root {
         if let (Some(f), Some(image)) = (opts.state, image) {
-            write_atomic(f, &image).map_err(|e| format!("{}: {e}", f.display()))?;
+            write_atomic(f, &image).at(f)?;
         }
         finish(out, &result, quiet)?;
     }
-    match err {
-        Some(e) => Err(format!(
-            "the run stopped: {e} (diagnostics up to then are in {})",
-            out.display()
-        )),
+    match stop {
+        Some(error) => Err(Error::Stopped {
+            error,
+            out: out.to_path_buf(),
+            last_good: None,
+        }),
         None => Ok(result),
     }
 }
@@ -424,16 +425,16 @@ pub fn compare_runs(
     states: Option<(&Path, &Path)>,
     tolerance: f64,
     bitwise: bool,
-) -> Result<String, String> {
+) -> Result<String, Error> {
     let (ra, rb) = (diagnostics_rows(a)?, diagnostics_rows(b)?);
     if ra.len() != rb.len() {
-        return Err(format!(
+        return Err(Error::Mismatch(format!(
             "{} has {} output rows, {} has {}",
             a.display(),
             ra.len(),
             b.display(),
             rb.len()
-        ));
+        )));
     }
     let (fa, fb): (Vec<_>, Vec<_>) = (
         ra.iter().map(flatten_row).collect(),
@@ -457,17 +458,21 @@ pub fn compare_runs(
 }
 
 /// The diagnostics rows of a run's results file; an error if the run failed.
-fn diagnostics_rows(p: &Path) -> Result<Vec<serde_json::Value>, String> {
-    let text = std::fs::read_to_string(p).map_err(|e| format!("{}: {e}", p.display()))?;
-    let v: serde_json::Value =
-        serde_json::from_str(&text).map_err(|e| format!("{}: {e}", p.display()))?;
+fn diagnostics_rows(p: &Path) -> Result<Vec<serde_json::Value>, Error> {
+    let text = std::fs::read_to_string(p).at(p)?;
+    let v: serde_json::Value = serde_json::from_str(&text).at(p)?;
     if let Some(e) = v["error"].as_str() {
-        return Err(format!("{}: the run failed: {e}", p.display()));
+        return Err(Error::Input(format!(
+            "{}: the run failed: {e}",
+            p.display()
+        )));
     }
-    v["diagnostics"]
-        .as_array()
-        .cloned()
-        .ok_or_else(|| format!("{}: no diagnostics (not a run's results)", p.display()))
+    v["diagnostics"].as_array().cloned().ok_or_else(|| {
+        Error::Input(format!(
+            "{}: no diagnostics (not a run's results)",
+            p.display()
+        ))
+    })
 }
 
 /// Every numeric entry of a diagnostics row (momentum components separately), by column.
@@ -506,7 +511,7 @@ fn compare_columns(
     fb: &[Vec<(String, f64)>],
     b: &Path,
     tolerance: f64,
-) -> Result<(f64, String), String> {
+) -> Result<(f64, String), Error> {
     let mut worst = (0.0_f64, String::new());
     let columns = fa.first().map(Vec::len).unwrap_or(0);
     let scale_of = |k: &str| {
@@ -529,19 +534,22 @@ fn compare_columns(
             let (name, p) = &x[c];
             let q = y.get(c).filter(|e| &e.0 == name).map(|e| e.1);
             let Some(q) = q else {
-                return Err(format!("row {row}: {name} is missing in {}", b.display()));
+                return Err(Error::Mismatch(format!(
+                    "row {row}: {name} is missing in {}",
+                    b.display()
+                )));
             };
             let exact = matches!(name.as_str(), "step" | "markers");
             let d = if p == &q { 0.0 } else { (p - q).abs() / scale };
             if (exact && p != &q) || !within(d, tolerance) {
-                return Err(format!(
+                return Err(Error::Mismatch(format!(
                     "row {row} (step {}): {name} is {p:e} against {q:e} (relative {d:.2e}, \
                      tolerance {tolerance:e})",
                     x.iter()
                         .find(|e| e.0 == "step")
                         .map(|e| e.1)
                         .unwrap_or(f64::NAN)
-                ));
+                )));
             }
             if d > worst.0 {
                 worst = (d, name.clone());
@@ -552,23 +560,24 @@ fn compare_columns(
 }
 
 /// The two state images: the same bytes, or (unless `bitwise`) the same to `tolerance`.
-fn compare_states(sa: &Path, sb: &Path, tolerance: f64, bitwise: bool) -> Result<String, String> {
-    let read = |p: &Path| std::fs::read(p).map_err(|e| format!("{}: {e}", p.display()));
-    let diff = mpfv_solver::distributed::image_difference(&read(sa)?, &read(sb)?)
-        .map_err(|e| format!("{} against {}: {e}", sa.display(), sb.display()))?;
+fn compare_states(sa: &Path, sb: &Path, tolerance: f64, bitwise: bool) -> Result<String, Error> {
+    let read = |p: &Path| std::fs::read(p).at(p);
+    let diff = mpfv_solver::distributed::image_difference(&read(sa)?, &read(sb)?).map_err(|e| {
+        Error::Distributed(format!("{} against {}: {e}", sa.display(), sb.display()))
+    })?;
     match diff {
         None => Ok("; state: identical bytes".into()),
-        Some(d) if bitwise => Err(format!(
+        Some(d) if bitwise => Err(Error::Mismatch(format!(
             "state: {} and {} differ (largest relative difference {d:.2e}), bitwise \
              required",
             sa.display(),
             sb.display()
-        )),
-        Some(d) if !within(d, tolerance) => Err(format!(
+        ))),
+        Some(d) if !within(d, tolerance) => Err(Error::Mismatch(format!(
             "state: {} and {} differ by {d:.2e} relative (tolerance {tolerance:e})",
             sa.display(),
             sb.display()
-        )),
+        ))),
         Some(d) => Ok(format!("; state: the same to {d:.1e} (not bitwise)")),
     }
 }

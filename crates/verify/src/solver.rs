@@ -41,15 +41,7 @@ pub struct PointSample {
     pub von_mises: f64,
 }
 
-/// A failed run: a short kind and the full message (what, where, when).
-#[derive(Clone, Debug, Serialize, thiserror::Error)]
-#[error("{kind}: {message}")]
-pub struct RunError {
-    /// `scene`, `non_finite`, `non_positive_jacobian`, ...
-    pub kind: String,
-    /// Full message.
-    pub message: String,
-}
+pub use crate::error::{RunError, RunErrorKind};
 
 /// A solver the harness can drive.
 pub trait Solver {
@@ -80,19 +72,12 @@ pub trait Solver {
     }
 }
 
-fn run_error(e: mpfv_solver::SolverError) -> RunError {
-    RunError {
-        kind: e.kind().into(),
-        message: e.to_string(),
-    }
-}
-
 pub use crate::case::SolverKind;
 
 /// Builds a solver of `kind` for `scene`.
 pub fn build(kind: SolverKind, scene: &Scene) -> Result<Box<dyn Solver>, RunError> {
     let scene_err = |e: String| RunError {
-        kind: "scene".into(),
+        kind: RunErrorKind::Scene,
         message: e,
     };
     match kind {
@@ -132,12 +117,12 @@ impl Solver for EulerianMarker {
     fn advance_to(&mut self, t: f64, progress: &mut dyn FnMut(f64)) -> Result<(), RunError> {
         self.0
             .advance_to(t, &mut |p| progress(p.time))
-            .map_err(run_error)
+            .map_err(RunError::from)
     }
     fn step_toward(&mut self, t: f64, progress: &mut dyn FnMut(f64)) -> Result<bool, RunError> {
         self.0
             .step_toward(t, &mut |p| progress(p.time))
-            .map_err(run_error)
+            .map_err(RunError::from)
     }
     fn time(&self) -> f64 {
         self.0.sim.time()
@@ -281,7 +266,7 @@ fn fixed_ends(scene: &Scene, a: f64, b: f64) -> Result<[Option<FixedEnd>; 2], St
 }
 
 impl Lagrangian1d {
-    /// Builds from a 1D scene.
+    /// Builds from a 1D scene; the error says what of the scene this solver cannot take.
     pub fn new(scene: &Scene) -> Result<Self, String> {
         if scene.dimension != 1 {
             return Err(format!(
@@ -428,7 +413,7 @@ impl Lagrangian1d {
             let (fe, _) = self.element(e);
             if !(fe.is_finite() && fe > 0.0) {
                 return Err(RunError {
-                    kind: "non_positive_jacobian".into(),
+                    kind: RunErrorKind::NonPositiveJacobian,
                     message: format!(
                         "step {}, t = {t:.6e} s: F = {fe:.4e} in element {e}",
                         self.steps
@@ -538,7 +523,7 @@ pub fn check_case_scenes(case: &crate::case::Case) -> Result<(), (String, String
     let coarsest = case.study.refinements[0];
     for (i, v) in case.variants.iter().enumerate() {
         let scene = crate::case::level_scene(case, v, coarsest)
-            .map_err(|e| (format!("variants[{i}].scheme"), e))?;
+            .map_err(|e| (format!("variants[{i}].scheme"), e.to_string()))?;
         build(v.solver, &scene).map_err(|e| (format!("variants[{i}]"), e.message))?;
     }
     if !case.measures.is_empty() {

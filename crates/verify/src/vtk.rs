@@ -9,6 +9,8 @@
 //! `von_mises` (Pa, of the full stress), `displacement` (m, x − X). In 1D and 2D the markers sit
 //! in the z = 0 plane (and y = 0 line) and the cells are one cell thick in the missing axes.
 
+use crate::error::At;
+use crate::Error;
 use std::path::{Path, PathBuf};
 
 use mpfv_solver::markers::embed;
@@ -162,8 +164,8 @@ pub struct VtkSeries {
 
 impl VtkSeries {
     /// A series in `dir` (created if missing).
-    pub fn new(dir: &Path, name: &str) -> Result<Self, String> {
-        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    pub fn new(dir: &Path, name: &str) -> Result<Self, Error> {
+        std::fs::create_dir_all(dir).at(dir)?;
         Ok(Self {
             dir: dir.to_path_buf(),
             name: name.to_string(),
@@ -180,7 +182,7 @@ impl VtkSeries {
     }
 
     /// Writes the current state of `sim` as the next frame.
-    pub fn write(&mut self, sim: &AnySimulation) -> Result<(), String> {
+    pub fn write(&mut self, sim: &AnySimulation) -> Result<(), Error> {
         let k = self.frames.len();
         let cells = format!("{}_cells_{k:05}.vti", self.name);
         let markers = format!("{}_markers_{k:05}.vtp", self.name);
@@ -193,14 +195,12 @@ impl VtkSeries {
                     .export(tmp)
                     .map_err(|e| std::io::Error::other(e.to_string()))
             })
-            .map_err(|e| format!("{}: {e}", path.display()))?;
+            .at(&path)?;
         }
         self.frames.push((time, cells, markers));
         let (pc, pm) = self.pvd_paths();
-        write_atomic(&pc, self.pvd(|f| &f.1).as_bytes())
-            .map_err(|e| format!("{}: {e}", pc.display()))?;
-        write_atomic(&pm, self.pvd(|f| &f.2).as_bytes())
-            .map_err(|e| format!("{}: {e}", pm.display()))?;
+        write_atomic(&pc, self.pvd(|f| &f.1).as_bytes()).at(&pc)?;
+        write_atomic(&pm, self.pvd(|f| &f.2).as_bytes()).at(&pm)?;
         Ok(())
     }
 

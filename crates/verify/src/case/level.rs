@@ -2,13 +2,16 @@
 //! refined (a space study), the time step refined (a time study) or both, and the variant's
 //! scheme options merged in.
 
+use crate::error::Context;
+use crate::Error;
 use mpfv_solver::scene::Scene;
 
 use super::{Case, StudyKind, Variant};
 
 /// The scene of one level of one variant.
-pub fn level_scene(case: &Case, variant: &Variant, refinement: u32) -> Result<Scene, String> {
-    let mut v = serde_json::to_value(&case.scene).map_err(|e| e.to_string())?;
+pub fn level_scene(case: &Case, variant: &Variant, refinement: u32) -> Result<Scene, Error> {
+    let mut v = serde_json::to_value(&case.scene)
+        .map_err(|e| Error::Input(format!("case {}: the scene: {e}", case.name)))?;
     let finest = *case.study.refinements.last().unwrap_or(&1);
     let (cell_factor, dt) = match case.study.kind {
         StudyKind::Space => (refinement, None),
@@ -25,12 +28,12 @@ pub fn level_scene(case: &Case, variant: &Variant, refinement: u32) -> Result<Sc
     }
     let scheme = v
         .as_object_mut()
-        .ok_or("scene is not an object")?
+        .ok_or_else(|| Error::Input("scene is not an object".into()))?
         .entry("scheme")
         .or_insert(serde_json::json!({}));
     let obj = scheme
         .as_object_mut()
-        .ok_or("scene.scheme is not an object")?;
+        .ok_or_else(|| Error::Input("scene.scheme is not an object".into()))?;
     for (k, val) in &variant.scheme {
         obj.insert(k.clone(), val.clone());
     }
@@ -39,5 +42,5 @@ pub fn level_scene(case: &Case, variant: &Variant, refinement: u32) -> Result<Sc
         // A time study fixes Δt: the CFL bound must not cut in below it.
         obj.insert("cfl".into(), serde_json::Value::from(1.0));
     }
-    Scene::from_json(&v.to_string()).map_err(|e| format!("variant {}: {e}", variant.name))
+    Scene::from_json(&v.to_string()).context(format!("variant {}", variant.name))
 }

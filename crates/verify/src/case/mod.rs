@@ -247,17 +247,7 @@ fn three() -> usize {
     3
 }
 
-/// A case file that failed to parse or validate.
-#[derive(Clone, Debug, thiserror::Error)]
-#[error("{file}: {path}: {message}")]
-pub struct CaseError {
-    /// File.
-    pub file: String,
-    /// JSON path.
-    pub path: String,
-    /// What is wrong and what is allowed.
-    pub message: String,
-}
+pub use crate::error::CaseError;
 
 /// A parsed measure name.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]

@@ -6,8 +6,10 @@ use std::path::Path;
 use serde::Serialize;
 
 use crate::analysis::Verdict;
+use crate::error::{At, Drawn};
 use crate::files::{to_json, write_atomic};
 use crate::study::CaseResult;
+use crate::Error;
 
 /// Where and how the suite ran.
 #[derive(Clone, Debug, Serialize)]
@@ -43,22 +45,20 @@ pub struct Summary {
 }
 
 /// Writes one case's results and plots into `dir/<case>/`.
-pub fn write_case(dir: &Path, c: &CaseResult) -> std::io::Result<()> {
+pub fn write_case(dir: &Path, c: &CaseResult) -> Result<(), Error> {
     write_results(dir, c)?;
     let d = dir.join(&c.name);
-    crate::plot::case_plots(&d, c)
-        .map_err(|e| std::io::Error::other(format!("plots in {}: {e}", d.display())))
+    crate::plot::case_plots(&d, c).figure(format!("plots in {}", d.display()))
 }
 
 /// [`write_atomic`] with the file named in its error.
-fn write_named(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    write_atomic(path, bytes)
-        .map_err(|e| std::io::Error::new(e.kind(), format!("{}: {e}", path.display())))
+fn write_named(path: &Path, bytes: &[u8]) -> Result<(), Error> {
+    write_atomic(path, bytes).at(path)
 }
 
 /// Writes one case's `results.json` and the last good state of every diverged level into
 /// `dir/<case>/` (each atomically), without the plots: after every level.
-pub fn write_results(dir: &Path, c: &CaseResult) -> std::io::Result<()> {
+pub fn write_results(dir: &Path, c: &CaseResult) -> Result<(), Error> {
     let d = dir.join(&c.name);
     write_named(&d.join("results.json"), to_json(c).as_bytes())?;
     for (file, state) in &c.last_good {
@@ -68,7 +68,7 @@ pub fn write_results(dir: &Path, c: &CaseResult) -> std::io::Result<()> {
 }
 
 /// Writes the summary files into `dir`.
-pub fn write_summary(dir: &Path, s: &Summary) -> std::io::Result<()> {
+pub fn write_summary(dir: &Path, s: &Summary) -> Result<(), Error> {
     write_named(&dir.join("summary.json"), to_json(s).as_bytes())?;
     write_named(&dir.join("index.md"), index_md(s).as_bytes())?;
     write_named(&dir.join("index.html"), index_html(s).as_bytes())

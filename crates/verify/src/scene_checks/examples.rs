@@ -1,5 +1,7 @@
 //! The example-scene check: load, build, step, and the assertions after the steps.
 
+use crate::error::At;
+use crate::Error;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
 
@@ -9,13 +11,13 @@ use super::{panic_text, ExampleRow, EXAMPLE_STEPS, MASS_BALANCE_TOLERANCE};
 use crate::fields::AnalyticFields;
 
 /// Every `*.json` below `dir`, sorted.
-pub(super) fn scene_files(dir: &Path) -> Result<Vec<PathBuf>, String> {
+pub(super) fn scene_files(dir: &Path) -> Result<Vec<PathBuf>, Error> {
     let mut out = Vec::new();
     let mut todo = vec![dir.to_path_buf()];
     while let Some(d) = todo.pop() {
-        let entries = std::fs::read_dir(&d).map_err(|e| format!("{}: {e}", d.display()))?;
+        let entries = std::fs::read_dir(&d).at(&d)?;
         for e in entries {
-            let p = e.map_err(|e| format!("{}: {e}", d.display()))?.path();
+            let p = e.at(&d)?.path();
             if p.is_dir() {
                 todo.push(p);
             } else if p.extension().is_some_and(|x| x == "json") {
@@ -44,7 +46,7 @@ pub(super) fn example(dir: &Path, file: &Path) -> ExampleRow {
     let outcome = catch_unwind(AssertUnwindSafe(|| step_example(file, &mut row)));
     let problems = match outcome {
         Ok(Ok(problems)) => problems,
-        Ok(Err(e)) => vec![e],
+        Ok(Err(e)) => vec![e.to_string()],
         Err(p) => vec![format!("panicked: {}", panic_text(&p))],
     };
     row.passed = problems.is_empty();
@@ -53,9 +55,9 @@ pub(super) fn example(dir: &Path, file: &Path) -> ExampleRow {
 }
 
 /// The example check's body: the failed assertions (an error when it did not load or run).
-fn step_example(file: &Path, row: &mut ExampleRow) -> Result<Vec<String>, String> {
+fn step_example(file: &Path, row: &mut ExampleRow) -> Result<Vec<String>, Error> {
     let scene = crate::run::load_scene(file)?;
-    let mut sim = AnySimulation::new(&scene, &AnalyticFields).map_err(|e| e.to_string())?;
+    let mut sim = AnySimulation::new(&scene, &AnalyticFields)?;
     row.dimension = sim.dimension();
     (row.cells, row.markers) = sim.sizes();
     let start = with_sim!(&sim, s => s.diagnostics_now(0.0));
@@ -63,7 +65,7 @@ fn step_example(file: &Path, row: &mut ExampleRow) -> Result<Vec<String>, String
         match sim.step_toward(scene.end_time, &mut |_| {}) {
             Ok(true) => {}
             Ok(false) => break,
-            Err(e) => return Err(format!("step {}: {e}", sim.steps() + 1)),
+            Err(e) => return Err(Error::Solver(e).context(format!("step {}", sim.steps() + 1))),
         }
     }
     row.steps = sim.steps();

@@ -177,7 +177,7 @@ pub fn run(cases_dir: &Path) -> SceneChecks {
                     out.examples.push(examples::example(&examples, &f));
                 }
             }
-            Err(e) => out.errors.push(e),
+            Err(e) => out.errors.push(e.to_string()),
         }
     }
     let refused = cases_dir.join("input_checks").join("refused.json");
@@ -194,7 +194,7 @@ pub fn run(cases_dir: &Path) -> SceneChecks {
                     }
                 }
             }
-            Err(e) => out.errors.push(e),
+            Err(e) => out.errors.push(e.to_string()),
         }
     }
     out

@@ -1,5 +1,7 @@
 //! The refused-input check: the file of edits, building each input, and loading it.
 
+use crate::error::At;
+use crate::Error;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::Path;
 
@@ -43,16 +45,15 @@ pub(super) struct RefusedCheck {
 /// Reads the file, and checks that every base loads.
 pub(super) fn load(
     file: &Path,
-) -> Result<(serde_json::Map<String, Value>, Vec<RefusedCheck>), String> {
+) -> Result<(serde_json::Map<String, Value>, Vec<RefusedCheck>), Error> {
     let text = crate::read_text(file)?;
-    let f: RefusedFile =
-        serde_json::from_str(&text).map_err(|e| format!("{}: {e}", file.display()))?;
+    let f: RefusedFile = serde_json::from_str(&text).at(file)?;
     for (name, base) in &f.bases {
         if let Err(e) = load_text(&base.to_string()) {
-            return Err(format!(
+            return Err(Error::Input(format!(
                 "{}: bases.{name} does not load, so its edits test nothing: {e}",
                 file.display()
-            ));
+            )));
         }
     }
     Ok((f.bases, f.checks))
@@ -68,29 +69,29 @@ fn load_text(text: &str) -> Result<(), SceneError> {
 pub(super) fn row(
     bases: &serde_json::Map<String, Value>,
     c: &RefusedCheck,
-) -> Result<RefusedRow, String> {
+) -> Result<RefusedRow, Error> {
     let (text, input) = match (&c.text, &c.base) {
         (Some(t), None) => (t.clone(), format!("the text {:?}", t)),
         (None, Some(b)) => {
             let mut v = bases
                 .get(b)
-                .ok_or_else(|| format!("base '{b}' is not one of the file's bases"))?
+                .ok_or_else(|| Error::Input(format!("base '{b}' is not one of the file's bases")))?
                 .clone();
             let mut words = Vec::new();
             for (path, value) in &c.set {
-                *slot(&mut v, path, true)? = value.clone();
+                *slot(&mut v, path, true).map_err(Error::Input)? = value.clone();
                 words.push(format!("set {path} = {value}"));
             }
             for path in &c.remove {
-                remove(&mut v, path)?;
+                remove(&mut v, path).map_err(Error::Input)?;
                 words.push(format!("remove {path}"));
             }
             let mut text = v.to_string();
             if let Some((from, to)) = &c.replace {
                 if !text.contains(from.as_str()) {
-                    return Err(format!(
+                    return Err(Error::Input(format!(
                         "replace: '{from}' is not in the base's text {text}"
-                    ));
+                    )));
                 }
                 text = text.replacen(from.as_str(), to, 1);
                 words.push(format!("replace {from} by {to}"));
@@ -100,11 +101,17 @@ pub(super) fn row(
                 words.push(format!("append {tail:?}"));
             }
             if words.is_empty() {
-                return Err("a check on a base needs set, remove, replace or append".into());
+                return Err(Error::Input(
+                    "a check on a base needs set, remove, replace or append".into(),
+                ));
             }
             (text, format!("{} on {b}", words.join(", ")))
         }
-        _ => return Err("give either text or base, not both or neither".into()),
+        _ => {
+            return Err(Error::Input(
+                "give either text or base, not both or neither".into(),
+            ))
+        }
     };
     let outcome = catch_unwind(AssertUnwindSafe(|| {
         load_text(&text).map_err(|e| (e.path, e.message))

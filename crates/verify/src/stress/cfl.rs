@@ -1,6 +1,8 @@
 //! CFL sweep: the largest stable Courant number per scheme variant, by bisection, on the 1D
 //! standing wave and the 2D cantilever, against the von Neumann prediction.
 
+use crate::error::Drawn;
+use crate::Error;
 use rayon::prelude::*;
 use serde::Serialize;
 use serde_json::{json, Value};
@@ -134,7 +136,7 @@ fn probe_of(cfl: f64, t: &Trace) -> Probe {
     }
 }
 
-fn bisect(run: &dyn Fn(f64) -> Result<Probe, String>, iters: usize) -> Result<Sweep, String> {
+fn bisect(run: &dyn Fn(f64) -> Result<Probe, Error>, iters: usize) -> Result<Sweep, Error> {
     let mut probes = Vec::new();
     let mut failed = None;
     let (max_stable, min_unstable) = bisect_stable_c(iters, |c| {
@@ -176,7 +178,7 @@ struct Setup {
     other_force: &'static str,
 }
 
-fn scene_for(s: &Setup, v: &Variant, cfl: f64) -> Result<mpfv_solver::Scene, String> {
+fn scene_for(s: &Setup, v: &Variant, cfl: f64) -> Result<mpfv_solver::Scene, Error> {
     let mut j = s.base.clone();
     for (k, val) in v.scheme.as_object().into_iter().flatten() {
         j["scheme"][k] = val.clone();
@@ -187,13 +189,13 @@ fn scene_for(s: &Setup, v: &Variant, cfl: f64) -> Result<mpfv_solver::Scene, Str
     scene_from(&j)
 }
 
-fn sweep(ctx: &Ctx, s: &Setup) -> Result<Vec<Sweep>, String> {
+fn sweep(ctx: &Ctx, s: &Setup) -> Result<Vec<Sweep>, Error> {
     let vs = variants(ctx.quick, s.other_force);
     let every = s.period / s.samples_per_period;
     let done = std::sync::atomic::AtomicUsize::new(0);
     vs.par_iter()
         .map(|v| {
-            let run = |cfl: f64| -> Result<Probe, String> {
+            let run = |cfl: f64| -> Result<Probe, Error> {
                 let scene = scene_for(s, v, cfl)?;
                 let t = simulate(&scene, every, None, &energy_above(1.0 + 10.0 * GROWTH_TOL))?;
                 Ok(probe_of(cfl, &t))
@@ -223,7 +225,7 @@ fn fmt_c(x: Option<f64>, below: bool) -> String {
 /// The two scenes of the sweep: the standing wave (1D) and the cantilever without gravity, set
 /// moving at 0.1 m/s downwards against its clamp (an impulsive start that excites every mode
 /// the mesh holds).
-fn setups(ctx: &Ctx) -> Result<[Setup; 2], String> {
+fn setups(ctx: &Ctx) -> Result<[Setup; 2], Error> {
     let wave = ctx.base_scene("standing_wave_1d.json")?;
     let c_wave = super::p_wave_speed(&wave)?;
     let mut cant = ctx.base_scene("cantilever_2d.json")?;
@@ -274,7 +276,7 @@ fn setups(ctx: &Ctx) -> Result<[Setup; 2], String> {
 }
 
 /// Runs the sweep on both scenes.
-pub fn run(ctx: &Ctx) -> Result<StudyReport, String> {
+pub fn run(ctx: &Ctx) -> Result<StudyReport, Error> {
     let setups = setups(ctx)?;
     let mut table = Table::new(&[
         "scene",
@@ -345,7 +347,7 @@ const DEFAULT_VARIANT: &str = "compressible / advective / cayley";
 
 /// Energy ratio against C on a grid for five variants of the wave (the improved one among them), with the prediction for the
 /// wave's own mode and for the worst mode.
-fn plots(ctx: &Ctx, s: &Setup) -> Result<Vec<String>, String> {
+fn plots(ctx: &Ctx, s: &Setup) -> Result<Vec<String>, Error> {
     let grid: Vec<f64> = (1..=if ctx.quick { 10 } else { 20 })
         .map(|k| k as f64 * if ctx.quick { 0.2 } else { 0.1 })
         .collect();
@@ -357,7 +359,7 @@ fn plots(ctx: &Ctx, s: &Setup) -> Result<Vec<String>, String> {
         improved("advective_plus_sound"),
     ];
     let every = s.period / s.samples_per_period;
-    let runs: Vec<Result<Curve, String>> = chosen
+    let runs: Vec<Result<Curve, Error>> = chosen
         .par_iter()
         .map(|v| {
             let mut pts = Vec::new();
@@ -419,7 +421,7 @@ fn plots(ctx: &Ctx, s: &Setup) -> Result<Vec<String>, String> {
             curves,
         },
     )
-    .map_err(|e| e.to_string())?;
+    .figure(stem)?;
     Ok(vec![stem.into()])
 }
 

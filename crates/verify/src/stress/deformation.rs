@@ -1,6 +1,8 @@
 //! Large deformation: homogeneous compression to J = 0.5, a rigidly spinning disc (J and ρ must
 //! stay constant), and a wall impact fast enough to shock, each against its exact solution.
 
+use crate::error::Drawn;
+use crate::Error;
 use mpfv_analytic::compression::WallImpact;
 use mpfv_analytic::ExactSolution;
 use mpfv_solver::scene::NamedField;
@@ -40,13 +42,13 @@ fn with_density(base: &Value, density: &str) -> Value {
 }
 
 /// Homogeneous uniaxial-strain compression to stretch (= J) 0.5.
-fn compression(ctx: &Ctx, table: &mut Table, notes: &mut Vec<String>) -> Result<bool, String> {
+fn compression(ctx: &Ctx, table: &mut Table, notes: &mut Vec<String>) -> Result<bool, Error> {
     let case = ctx.case_scene("compression_1d.json")?;
     let mut base = case;
     let params = base["boundaries"]["x_max"]["prescribed"]["params"].clone();
     let rate = params["rate"]
         .as_f64()
-        .ok_or("compression_1d: params.rate")?;
+        .ok_or_else(|| Error::Input("compression_1d: params.rate".into()))?;
     let end = (0.5 - 1.0) / rate; // stretch 1 + rate t = 0.5
     base["end_time"] = json!(end);
     base["output"] = json!({ "interval": end / 10.0 });
@@ -56,12 +58,12 @@ fn compression(ctx: &Ctx, table: &mut Table, notes: &mut Vec<String>) -> Result<
         name: "uniaxial_compression".into(),
         params,
     };
-    let results: Vec<Result<CompressionRow, String>> = DENSITIES
+    let results: Vec<Result<CompressionRow, Error>> = DENSITIES
         .par_iter()
         .map(|d| {
             let j = with_density(&base, d);
             let scene = scene_from(&j)?;
-            let exact = solution::<1>(&field, &scene)?;
+            let exact = solution::<1>(&field, &scene).map_err(Error::Input)?;
             let mut cells = Vec::new();
             let t = simulate_then(&scene, end / 10.0, None, &run_through, &mut |s| {
                 cells = cells_1d(s)
@@ -113,7 +115,7 @@ const J_TARGET: f64 = 1e-2;
 
 /// The rigidly spinning disc: the paper's scheme with Cayley and explicit Euler, and the
 /// quadratic B-spline marker kernel alone and with the improved options.
-fn disc(ctx: &Ctx, table: &mut Table, open: &mut Vec<String>) -> Result<Vec<Curve>, String> {
+fn disc(ctx: &Ctx, table: &mut Table, open: &mut Vec<String>) -> Result<Vec<Curve>, Error> {
     let n = if ctx.quick() { 32 } else { 64 };
     let (radius, omega) = (0.3, 12.0);
     let field =
@@ -232,14 +234,14 @@ fn disc_runs(
     field: &Value,
     configs: &[(&str, Value)],
     revolution: f64,
-) -> Vec<Result<(String, Trace, f64), String>> {
+) -> Vec<Result<(String, Trace, f64), Error>> {
     configs
         .par_iter()
         .map(|(f, scheme)| {
             let mut j = base.clone();
             j["scheme"] = scheme.clone();
             let scene = scene_from(&j)?;
-            let exact = solution::<2>(&NamedField { name: "rigid_rotation".into(), params: field["params"].clone() }, &scene)?;
+            let exact = solution::<2>(&NamedField { name: "rigid_rotation".into(), params: field["params"].clone() }, &scene).map_err(Error::Input)?;
             let mut pos_err = f64::NAN;
             let t = simulate_then(&scene, revolution / 40.0, None, &run_through, &mut |s| {
                 with_sim!(s, s => {
@@ -304,9 +306,9 @@ fn shock(
     ctx: &Ctx,
     table: &mut Table,
     notes: &mut Vec<String>,
-) -> Result<(bool, Vec<Curve>), String> {
+) -> Result<(bool, Vec<Curve>), Error> {
     let mut base = ctx.case_scene("wall_impact_1d.json")?;
-    let material = scene_material(&scene_from(&base)?)?;
+    let material = scene_material(&scene_from(&base)?).map_err(Error::Input)?;
     let speed = 0.25 * material.p_wave_speed();
     let exact = WallImpact {
         speed,
@@ -322,7 +324,7 @@ fn shock(
     let h = 1.25 / base["domain"]["cells"][0].as_f64().unwrap_or(1.0);
     let rho1 = material.rho0 / exact.compressed_stretch();
     let xs = (exact.shock_speed() - speed) * end;
-    let runs: Vec<Result<EndCells, String>> = DENSITIES
+    let runs: Vec<Result<EndCells, Error>> = DENSITIES
         .par_iter()
         .map(|d| {
             let scene = scene_from(&with_density(&base, d))?;
@@ -400,7 +402,7 @@ fn elastica(
     table: &mut Table,
     notes: &mut Vec<String>,
     open: &mut Vec<String>,
-) -> Result<bool, String> {
+) -> Result<bool, Error> {
     let mut cant = ctx.base_scene("cantilever_2d.json")?;
     let nx = if ctx.quick() { 42 } else { 70 };
     let h = 1.4 / nx as f64;
@@ -411,7 +413,7 @@ fn elastica(
     let g_large = 0.35 * b.length / b.self_weight_tip_deflection(1.0);
     let g_small = g_large / 20.0;
     let fe = mpfv_analytic::fe::convergence_study(&b, 2, 0.0, g_small, true)
-        .map_err(|e| format!("FE reference: {e:?}"))?;
+        .map_err(|e| Error::Reference(format!("FE reference: {e:?}")))?;
     let period = 1.0 / fe.extrapolated_frequency.unwrap_or(f64::NAN);
     // The load ramps up over three small-load periods, then one period is averaged.
     let ramp = 3.0 * period;
@@ -497,8 +499,8 @@ fn elastica_means(
     suffix: &str,
     loads: [f64; 2],
     plan: &LoadPlan,
-) -> Result<(Vec<(f64, f64, f64, Option<String>)>, bool), String> {
-    let runs: Vec<Result<(f64, Trace), String>> = loads
+) -> Result<(Vec<(f64, f64, f64, Option<String>)>, bool), Error> {
+    let runs: Vec<Result<(f64, Trace), Error>> = loads
         .par_iter()
         .map(|&g| {
             let mut j = cant.clone();
@@ -529,7 +531,7 @@ fn elastica_means(
 }
 
 /// Runs the four.
-pub fn run(ctx: &Ctx) -> Result<StudyReport, String> {
+pub fn run(ctx: &Ctx) -> Result<StudyReport, Error> {
     let mut table = Table::new(&["test", "variant", "measured", "criterion"]);
     let mut notes = Vec::new();
     let c_ok = compression(ctx, &mut table, &mut notes)?;
@@ -554,7 +556,7 @@ pub fn run(ctx: &Ctx) -> Result<StudyReport, String> {
             curves: d_curves,
         },
     )
-    .map_err(|e| e.to_string())?;
+    .figure("disc_j")?;
     crate::plot::xy_plot(
         &dir,
         "shock_density",
@@ -566,7 +568,7 @@ pub fn run(ctx: &Ctx) -> Result<StudyReport, String> {
             curves: s_curves,
         },
     )
-    .map_err(|e| e.to_string())?;
+    .figure("shock_density")?;
     Ok(StudyReport {
         name: "large_deformation".into(),
         title: "Large deformation: compression to J = 0.5, spinning disc, shock, elastica".into(),

@@ -2,6 +2,7 @@
 //! strain on the markers, potential of a uniform gravity), J range, density deviation, and a
 //! probe displacement.
 
+use crate::Error;
 use std::time::Instant;
 
 use mpfv_solver::scene::BodyForceSpec;
@@ -113,7 +114,7 @@ pub fn simulate(
     every: f64,
     probe: Option<[f64; 3]>,
     stop: &dyn Fn(&Sample, &Sample) -> Option<String>,
-) -> Result<Trace, String> {
+) -> Result<Trace, Error> {
     simulate_then(scene, every, probe, stop, &mut |_| {})
 }
 
@@ -124,8 +125,8 @@ pub fn simulate_then(
     probe: Option<[f64; 3]>,
     stop: &dyn Fn(&Sample, &Sample) -> Option<String>,
     at_end: &mut dyn FnMut(&AnySimulation),
-) -> Result<Trace, String> {
-    let mut sim = AnySimulation::new(scene, &AnalyticFields).map_err(|e| e.to_string())?;
+) -> Result<Trace, Error> {
+    let mut sim = AnySimulation::new(scene, &AnalyticFields)?;
     let gravity = match &scene.body_force {
         Some(BodyForceSpec::Gravity(g)) => Some(g.clone()),
         _ => None,

@@ -1,6 +1,7 @@
 //! Hard parameters: near-incompressible ν, a 10⁴ stiffness contrast between two bodies, 1 to 4
 //! markers per cell per axis, and a marker lattice jittered by up to 40% of its spacing.
 
+use crate::Error;
 use mpfv_analytic::fe::convergence_study;
 use rayon::prelude::*;
 use serde_json::{json, Value};
@@ -49,8 +50,8 @@ struct Run {
 }
 
 /// The standing wave for `periods`: amplitude and phase in the last period against exact.
-fn wave_rows(runs: Vec<Run>, periods: f64, table: &mut Table) -> Result<bool, String> {
-    let results: Vec<Result<(String, Trace, f64, f64), String>> = runs
+fn wave_rows(runs: Vec<Run>, periods: f64, table: &mut Table) -> Result<bool, Error> {
+    let results: Vec<Result<(String, Trace, f64, f64), Error>> = runs
         .into_par_iter()
         .map(|r| {
             let c = p_wave_speed(&r.scene)?;
@@ -93,14 +94,14 @@ fn wave_rows(runs: Vec<Run>, periods: f64, table: &mut Table) -> Result<bool, St
 
 /// The cantilever under gravity for one FE period: tip amplitude against the FE static
 /// deflection for the scene's own ν.
-fn beam_rows(runs: Vec<Run>, table: &mut Table) -> Result<bool, String> {
-    let results: Vec<Result<(String, Trace, f64, f64), String>> = runs
+fn beam_rows(runs: Vec<Run>, table: &mut Table) -> Result<bool, Error> {
+    let results: Vec<Result<(String, Trace, f64, f64), Error>> = runs
         .into_par_iter()
         .map(|r| {
             let b = beam(&r.scene)?;
             let g = -r.scene["body_force"]["gravity"][1].as_f64().unwrap_or(9.81);
             let fe = convergence_study(&b, 2, 0.0, g, true)
-                .map_err(|e| format!("FE reference: {e:?}"))?;
+                .map_err(|e| Error::Reference(format!("FE reference: {e:?}")))?;
             let period = 1.0 / fe.extrapolated_frequency.unwrap_or(f64::NAN);
             let mut j = r.scene;
             j["end_time"] = json!(period);
@@ -143,7 +144,7 @@ fn beam_rows(runs: Vec<Run>, table: &mut Table) -> Result<bool, String> {
 
 /// Near-incompressible ν on the cantilever (the P-wave speed, hence the step count, grows as
 /// 1/√(1 − 2ν)).
-fn nu_rows(ctx: &Ctx, cant: &Value, table: &mut Table) -> Result<bool, String> {
+fn nu_rows(ctx: &Ctx, cant: &Value, table: &mut Table) -> Result<bool, Error> {
     let nus: &[f64] = if ctx.quick() {
         &[0.45, 0.49]
     } else {
@@ -187,7 +188,7 @@ fn contrast_rows(
     wave: &Value,
     table: &mut Table,
     open: &mut Vec<String>,
-) -> Result<bool, String> {
+) -> Result<bool, Error> {
     let mut ok = true;
     let mut two = wave.clone();
     if let Some(o) = two.as_object_mut() {
@@ -216,7 +217,7 @@ fn contrast_rows(
             ]
         }))
         .collect();
-    let runs: Vec<Result<(f64, &str, Trace), String>> = setups
+    let runs: Vec<Result<(f64, &str, Trace), Error>> = setups
         .par_iter()
         .map(|&(ratio, label, scheme)| {
             let mut j = two.clone();
@@ -262,7 +263,7 @@ fn contrast_rows(
 }
 
 /// The marker lattice: 1 to 4 markers per cell per axis, and jittered by up to 40%.
-fn lattice_rows(ctx: &Ctx, wave: &Value, cant: &Value, table: &mut Table) -> Result<bool, String> {
+fn lattice_rows(ctx: &Ctx, wave: &Value, cant: &Value, table: &mut Table) -> Result<bool, Error> {
     let lattices: Vec<(String, &str, Value)> = (1..=4)
         .map(|n| {
             (
@@ -301,7 +302,7 @@ fn lattice_rows(ctx: &Ctx, wave: &Value, cant: &Value, table: &mut Table) -> Res
 }
 
 /// Runs the four groups.
-pub fn run(ctx: &Ctx) -> Result<StudyReport, String> {
+pub fn run(ctx: &Ctx) -> Result<StudyReport, Error> {
     let mut table = Table::new(&["parameter", "scene", "measured", "verdict"]);
     let wave = ctx.base_scene("standing_wave_1d.json")?;
     let mut cant = ctx.base_scene("cantilever_2d.json")?;

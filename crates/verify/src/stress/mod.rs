@@ -10,6 +10,8 @@ pub mod driver;
 pub mod hard;
 pub mod long;
 
+use crate::error::At;
+use crate::Error;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -62,21 +64,20 @@ impl Ctx {
     }
 
     /// A base scene from the scenes folder, as JSON to modify.
-    pub fn base_scene(&self, file: &str) -> Result<Value, String> {
+    pub fn base_scene(&self, file: &str) -> Result<Value, Error> {
         let path = self.scenes_dir.join(file);
         let text = crate::read_text(&path)?;
-        serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))
+        serde_json::from_str(&text).at(&path)
     }
 
     /// The scene of a case file in the cases folder, as JSON to modify.
-    pub fn case_scene(&self, file: &str) -> Result<Value, String> {
+    pub fn case_scene(&self, file: &str) -> Result<Value, Error> {
         let path = self.cases_dir.join(file);
         let text = crate::read_text(&path)?;
-        let case: Value =
-            serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+        let case: Value = serde_json::from_str(&text).at(&path)?;
         match case.get("scene") {
             Some(s) => Ok(s.clone()),
-            None => Err(format!("{}: no `scene`", path.display())),
+            None => Err(Error::Input(format!("{}: no `scene`", path.display()))),
         }
     }
 
@@ -91,10 +92,10 @@ impl Ctx {
     }
 
     /// Saves a scene a study ran, for `cargo xtask run`.
-    pub fn keep_scene(&self, study: &str, name: &str, scene: &Value) -> Result<(), String> {
+    pub fn keep_scene(&self, study: &str, name: &str, scene: &Value) -> Result<(), Error> {
         let path = self.dir(study).join("scenes").join(format!("{name}.json"));
-        let text = serde_json::to_string_pretty(scene).map_err(|e| e.to_string())?;
-        write_atomic(&path, text.as_bytes()).map_err(|e| format!("{}: {e}", path.display()))
+        let text = serde_json::to_string_pretty(scene).at(&path)?;
+        write_atomic(&path, text.as_bytes()).at(&path)
     }
 }
 
@@ -171,7 +172,7 @@ pub struct StressSummary {
     pub errors: Vec<(String, String)>,
 }
 
-type StudyFn = fn(&Ctx) -> Result<StudyReport, String>;
+type StudyFn = fn(&Ctx) -> Result<StudyReport, Error>;
 
 /// Every study, in run order.
 pub const STUDIES: &[(&str, StudyFn)] = &[
@@ -197,15 +198,15 @@ pub fn bspline_options() -> Value {
 }
 
 /// A scene from its JSON value, with the parser's message on failure.
-pub fn scene_from(j: &Value) -> Result<Scene, String> {
-    Scene::from_json(&j.to_string()).map_err(|e| e.to_string())
+pub fn scene_from(j: &Value) -> Result<Scene, Error> {
+    Ok(Scene::from_json(&j.to_string())?)
 }
 
-fn material_of(j: &Value) -> Result<Elastic, String> {
+fn material_of(j: &Value) -> Result<Elastic, Error> {
     let m = &j["bodies"][0]["material"];
     let num = |k: &str| {
         m[k].as_f64()
-            .ok_or_else(|| format!("bodies[0].material.{k}: missing"))
+            .ok_or_else(|| Error::Input(format!("bodies[0].material.{k}: missing")))
     };
     let model = m["model"]
         .as_str()
@@ -220,15 +221,18 @@ fn material_of(j: &Value) -> Result<Elastic, String> {
 }
 
 /// The linear P-wave speed of a scene's first body.
-pub fn p_wave_speed(j: &Value) -> Result<f64, String> {
+pub fn p_wave_speed(j: &Value) -> Result<f64, Error> {
     Ok(material_of(j)?.p_wave_speed())
 }
 
 /// The plane-strain cantilever of a cantilever scene: clamped at the first region's right edge,
 /// free at the body's right end.
-pub fn beam(j: &Value) -> Result<Cantilever, String> {
+pub fn beam(j: &Value) -> Result<Cantilever, Error> {
     let b = &j["bodies"][0]["shape"]["box"];
-    let get = |v: &Value, i: usize| v[i].as_f64().ok_or("the cantilever scene needs a box body");
+    let get = |v: &Value, i: usize| {
+        v[i].as_f64()
+            .ok_or_else(|| Error::Input("the cantilever scene needs a box body".into()))
+    };
     let clamp = j["regions"][0]["shape"]["box"]["max"][0]
         .as_f64()
         .unwrap_or(0.0);
@@ -245,23 +249,23 @@ pub fn beam(j: &Value) -> Result<Cantilever, String> {
 }
 
 /// The Euler–Bernoulli first period of a cantilever scene (s): sets run lengths.
-pub fn beam_period(j: &Value) -> Result<f64, String> {
+pub fn beam_period(j: &Value) -> Result<f64, Error> {
     Ok(1.0 / beam(j)?.natural_frequency(1))
 }
 
 /// Runs the selected studies, writing each study's report as it finishes.
-pub fn run_stress(opts: &StressOptions) -> Result<StressSummary, String> {
+pub fn run_stress(opts: &StressOptions) -> Result<StressSummary, Error> {
     let selected: Vec<&(&str, StudyFn)> = STUDIES
         .iter()
         .filter(|(n, _)| opts.study.as_deref().is_none_or(|s| s == *n))
         .collect();
     if selected.is_empty() {
         let known: Vec<&str> = STUDIES.iter().map(|s| s.0).collect();
-        return Err(format!(
+        return Err(Error::Input(format!(
             "--study {}: no such study; known: {}",
             opts.study.as_deref().unwrap_or(""),
             known.join(", ")
-        ));
+        )));
     }
     let pool = crate::pool(opts.threads)?;
     let ctx = Ctx {
@@ -299,7 +303,7 @@ pub fn run_stress(opts: &StressOptions) -> Result<StressSummary, String> {
                 summary.missing.retain(|m| m != name);
                 reports.push(r);
             }
-            Err(e) => summary.errors.push((name.to_string(), e)),
+            Err(e) => summary.errors.push((name.to_string(), e.to_string())),
         }
         write_index(&opts.out_dir, &summary, &reports)?;
     }
@@ -329,16 +333,15 @@ fn study_md(r: &StudyReport) -> String {
     s
 }
 
-fn write_study(dir: &Path, r: &StudyReport) -> Result<(), String> {
-    let e = |p: &Path, e: std::io::Error| format!("{}: {e}", p.display());
+fn write_study(dir: &Path, r: &StudyReport) -> Result<(), Error> {
     let json = dir.join("result.json");
-    write_atomic(&json, to_json(r).as_bytes()).map_err(|x| e(&json, x))?;
+    write_atomic(&json, to_json(r).as_bytes()).at(&json)?;
     let md = dir.join("report.md");
     let text = study_md(r).replace(&format!("]({}/", r.name), "](");
-    write_atomic(&md, text.as_bytes()).map_err(|x| e(&md, x))
+    write_atomic(&md, text.as_bytes()).at(&md)
 }
 
-fn write_index(dir: &Path, s: &StressSummary, reports: &[StudyReport]) -> Result<(), String> {
+fn write_index(dir: &Path, s: &StressSummary, reports: &[StudyReport]) -> Result<(), Error> {
     let mut md = format!(
         "# Stress studies{}\n\nThreads: {}. Each study states its criterion; `cargo xtask stress --gate` fails when one is not met.\n\n",
         if s.quick { " (quick)" } else { "" },
@@ -365,9 +368,9 @@ fn write_index(dir: &Path, s: &StressSummary, reports: &[StudyReport]) -> Result
         md += "\n";
     }
     let p = dir.join("index.md");
-    write_atomic(&p, md.as_bytes()).map_err(|e| format!("{}: {e}", p.display()))?;
+    write_atomic(&p, md.as_bytes()).at(&p)?;
     let p = dir.join("stress.json");
-    write_atomic(&p, to_json(s).as_bytes()).map_err(|e| format!("{}: {e}", p.display()))
+    write_atomic(&p, to_json(s).as_bytes()).at(&p)
 }
 
 /// Studies that failed their criterion or could not run, one line each.

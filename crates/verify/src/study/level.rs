@@ -202,7 +202,7 @@ impl<'a, const D: usize> LevelRun<'a, D> {
             }
             if let Some(b) = self.budget.filter(|&b| self.solver.steps() > b) {
                 return Err(Stop::Failed(RunError {
-                    kind: "time_step_collapse".into(),
+                    kind: crate::solver::RunErrorKind::TimeStepCollapsed,
                     message: format!(
                         "t = {:.4e} s: more than {b} steps, {STEP_BUDGET_FACTOR}x the pace of the first output interval (the stable time step collapsed: an instability)",
                         self.solver.time(),

@@ -308,7 +308,7 @@ fn run_one_level<const D: usize>(
     progress: &mut dyn FnMut(f64),
 ) -> LevelResult {
     let scene = match level_scene(case, variant, r) {
-        Err(e) => return failed_level(r, e),
+        Err(e) => return failed_level(r, e.to_string()),
         Ok(scene) => scene,
     };
     let (mut solver, exact) = match (build(variant.solver, &scene), exact_for::<D>(case, &scene)) {

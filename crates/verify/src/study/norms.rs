@@ -1,6 +1,7 @@
 //! Field errors of a level against its exact solution: norms at an output time, and the
 //! relative errors of the measures over the run.
 
+use crate::Error;
 use std::collections::BTreeMap;
 
 use mpfv_analytic::ExactSolution;
@@ -165,10 +166,12 @@ pub(super) fn relative_errors(
 pub(crate) fn exact_for<const D: usize>(
     case: &Case,
     scene: &Scene,
-) -> Result<Option<crate::fields::Exact<D>>, String> {
+) -> Result<Option<crate::fields::Exact<D>>, Error> {
     if case.measures.is_empty() {
         Ok(None)
     } else {
-        solution::<D>(&case.reference, scene).map(Some)
+        solution::<D>(&case.reference, scene)
+            .map(Some)
+            .map_err(Error::Input)
     }
 }

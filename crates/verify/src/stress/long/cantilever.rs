@@ -1,5 +1,6 @@
 //! The cantilever's long run against FE: energy drift, amplitude and phase per period.
 
+use crate::Error;
 use mpfv_analytic::fe::convergence_study;
 use serde_json::json;
 
@@ -24,7 +25,7 @@ pub(super) fn cantilever(
     ctx: &Ctx,
     table: &mut Table,
     notes: &mut Vec<String>,
-) -> Result<CantileverRun, String> {
+) -> Result<CantileverRun, Error> {
     let quick = ctx.quick();
     let mut cant = ctx.base_scene("cantilever_2d.json")?;
     // 3 cells through the beam's height in the quick run, 5 in the full one (the verification
@@ -36,8 +37,8 @@ pub(super) fn cantilever(
     };
     let b = beam(&cant)?;
     let grav = -cant["body_force"]["gravity"][1].as_f64().unwrap_or(9.81);
-    let fe =
-        convergence_study(&b, 2, 0.0, grav, true).map_err(|e| format!("FE reference: {e:?}"))?;
+    let fe = convergence_study(&b, 2, 0.0, grav, true)
+        .map_err(|e| Error::Reference(format!("FE reference: {e:?}")))?;
     let t_fe = 1.0 / fe.extrapolated_frequency.unwrap_or(f64::NAN);
     let static_tip = fe.extrapolated_tip;
     let n_cant = if quick { 3.0 } else { 20.0 };

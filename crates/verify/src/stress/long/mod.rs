@@ -7,6 +7,7 @@ mod cantilever;
 mod plots;
 mod wave;
 
+use crate::Error;
 use nalgebra::{Matrix3, Vector3};
 use serde::Serialize;
 use serde_json::json;
@@ -96,7 +97,7 @@ fn continuation_row(
 }
 
 /// Runs both long runs.
-pub fn run(ctx: &Ctx) -> Result<StudyReport, String> {
+pub fn run(ctx: &Ctx) -> Result<StudyReport, Error> {
     let mut table = Table::new(&["run", "quantity", "measured", "reference / predicted"]);
     let mut notes = Vec::new();
     let setup = wave::WaveSetup::new(ctx)?;

@@ -3,7 +3,9 @@
 use super::cantilever::CantileverRun;
 use super::wave::{ImprovedWave, PaperWave, WaveSetup};
 use super::Window;
+use crate::error::Drawn;
 use crate::plot::{Curve, CurveStyle, XyPlot};
+use crate::Error;
 
 pub(super) fn energy_plot(
     dir: &std::path::Path,
@@ -11,7 +13,7 @@ pub(super) fn energy_plot(
     wave: &PaperWave,
     imp: &ImprovedWave,
     cant: &CantileverRun,
-) -> Result<(), String> {
+) -> Result<(), Error> {
     let wave_pred: Vec<(f64, f64)> = wave
         .e_ratio
         .iter()
@@ -59,7 +61,7 @@ pub(super) fn energy_plot(
             ],
         },
     )
-    .map_err(|e| e.to_string())
+    .figure("energy")
 }
 
 /// (window centre in periods, amplitude / scale) of every window.
@@ -75,7 +77,7 @@ pub(super) fn amplitude_plot(
     wave: &PaperWave,
     imp: &ImprovedWave,
     cant: &CantileverRun,
-) -> Result<(), String> {
+) -> Result<(), Error> {
     crate::plot::xy_plot(
         dir,
         "amplitude",
@@ -119,7 +121,7 @@ pub(super) fn amplitude_plot(
             ],
         },
     )
-    .map_err(|e| e.to_string())
+    .figure("amplitude")
 }
 
 pub(super) fn phase_plot(
@@ -127,7 +129,7 @@ pub(super) fn phase_plot(
     wave: &PaperWave,
     imp: &ImprovedWave,
     cant: &CantileverRun,
-) -> Result<(), String> {
+) -> Result<(), Error> {
     let c0 = cant.windows.first().map(|w| w.phase_deg).unwrap_or(0.0);
     crate::plot::xy_plot(
         dir,
@@ -177,5 +179,5 @@ pub(super) fn phase_plot(
             ],
         },
     )
-    .map_err(|e| e.to_string())
+    .figure("phase")
 }

@@ -1,6 +1,7 @@
 //! The standing wave's long runs: the paper's scheme against the von Neumann prediction for its
 //! mode, and the improved options.
 
+use crate::Error;
 use serde_json::json;
 
 use super::{continuation_row, windows, Window, DECAY_TOL, GROWTH_TOL, SAMPLES};
@@ -21,7 +22,7 @@ pub(super) struct WaveSetup {
 }
 
 impl WaveSetup {
-    pub(super) fn new(ctx: &Ctx) -> Result<Self, String> {
+    pub(super) fn new(ctx: &Ctx) -> Result<Self, Error> {
         let mut scene = ctx.base_scene("standing_wave_1d.json")?;
         let c = p_wave_speed(&scene)?;
         let amplitude = scene["initial"]["params"]["amplitude"]
@@ -48,7 +49,7 @@ impl WaveSetup {
         ctx: &Ctx,
         scene: &serde_json::Value,
         name: &str,
-    ) -> Result<(Trace, Vec<Window>), String> {
+    ) -> Result<(Trace, Vec<Window>), Error> {
         ctx.keep_scene("long_runs", name, scene)?;
         let t = simulate(
             &scene_from(scene)?,
@@ -108,7 +109,7 @@ pub(super) fn paper_wave(
     setup: &WaveSetup,
     table: &mut Table,
     notes: &mut Vec<String>,
-) -> Result<PaperWave, String> {
+) -> Result<PaperWave, Error> {
     let (period, n_wave) = (setup.period, setup.n_wave);
     let (wt, ww) = setup.run(ctx, &setup.scene, "standing_wave_long")?;
     let h = 1.0 / setup.cells;
@@ -194,7 +195,7 @@ pub(super) fn improved_wave(
     setup: &WaveSetup,
     table: &mut Table,
     notes: &mut Vec<String>,
-) -> Result<ImprovedWave, String> {
+) -> Result<ImprovedWave, Error> {
     let mut scene = setup.scene.clone();
     for (k, v) in crate::stress::improved_options("advective_plus_sound")
         .as_object()
