@@ -1,4 +1,4 @@
-//! Per-phase throughput (issue 5): each phase of the step run alone on the state of a running
+//! Per-phase throughput: each phase of the step run alone on the state of a running
 //! simulation (`Simulation::run_phase`), in 1D, 2D and 3D, on 1 and 2 threads. Criterion reports
 //! marker-steps per second (elements = markers); after each phase the cell-steps per second are
 //! printed from the same kind of timing. `sort` re-sorts markers that are already sorted (the

@@ -1,4 +1,4 @@
-//! What the step skips when a scene does not need it (issue 5), measured:
+//! What the step skips when a scene does not need it, measured:
 //!
 //! - `body_force`: the time update of the 2D 256² benchmark block with gravity and without (the
 //!   body-force term is a branch per cell, not a pass).

@@ -1,4 +1,4 @@
-//! Full-step throughput in 1D, 2D and 3D (issue 5, first slice): marker-steps per second and
+//! Full-step throughput in 1D, 2D and 3D: marker-steps per second and
 //! cell-steps per second of `Simulation::step`, all phases, on 1 and 2 threads, and the share of
 //! each phase from the solver's own phase timers. Targets live here, not in tests: the issue's
 //! 2D target is 25 million marker-steps/s at 256² cells, 4 markers per cell, 2 threads.

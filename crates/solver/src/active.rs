@@ -1,4 +1,4 @@
-//! The active-cell set (issue 5): the cells a step's per-cell passes visit, updated as the
+//! The active-cell set: the cells a step's per-cell passes visit, updated as the
 //! markers move, so that a small body in a large domain costs what the body needs.
 //!
 //! A cell far from every marker is *inert*: no marker within the transfer's reach, so its sample

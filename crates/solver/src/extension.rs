@@ -5,8 +5,8 @@
 //! cells with 0 < φ < void fraction, and every cell within two face layers of a cell with φ > 0),
 //! or `Void`. The two band layers are counted from the cells that hold any solid (φ > 0), not
 //! from the `Solid` ones: a marker always lies in a cell with φ > 0, and the central velocity
-//! gradient its interpolation stencil reads must not see the zero velocity beyond the band (it
-//! did, and a translating body in void picked up spurious strain at its leading edge).
+//! gradient its interpolation stencil reads must not see the zero velocity beyond the band, or a
+//! translating body in void is strained at its leading edge (docs/decisions.md).
 //!
 //! Extension (our choice, the paper is silent): layer by layer outward from the `Solid` cells,
 //! each `Extend` cell takes the mean velocity of its face neighbours set in earlier layers: a
@@ -274,8 +274,7 @@ fn extrapolated_cells<'a, const D: usize>(
 /// with two `Solid` cells in a row along an axis takes the mean over such directions of the
 /// linear extrapolation `2 v(p − o) − v(p − 2o)` instead of the constant extension in `v`; the
 /// others keep `v`. A marker near a free surface then reads the solid's normal gradient across
-/// it (the constant extension has none, which in bending made a spurious shear at the outer
-/// fibres). `out` is the field the kernels read (its ghosts are filled by the caller).
+/// it (the constant extension has none, so in bending it adds a shear at the outer fibres). `out` is the field the kernels read (its ghosts are filled by the caller).
 pub fn extrapolate_band<const D: usize>(
     mesh: &Mesh<D>,
     status: &[CellStatus],

@@ -26,9 +26,9 @@ use crate::scene::{DensityHandling, FUpdate, MarkerAdvection, MarkerKernel, Vali
 /// `extension::extend_field`; zero elsewhere (DESIGN.md §3.6, our choice at the surface).
 ///
 /// Why one-sided at the surface: the band's velocity is a constant extension (∂v/∂n = 0 beyond
-/// the surface), so a central difference across the surface saw half the normal gradient. In
-/// bending that was a spurious shear rate at the top and bottom fibres, and a cantilever came out
-/// 6.6 times too stiff. Extending the gradient itself gives markers near the surface the solid's
+/// the surface), so a central difference across the surface sees half the normal gradient, a
+/// spurious shear rate at the top and bottom fibres in bending that stiffens a cantilever
+/// (docs/decisions.md). Extending the gradient itself gives markers near the surface the solid's
 /// gradient while the velocity extension (and so the momentum update) stays constant and stable.
 pub fn velocity_gradient<const D: usize>(
     mesh: &Mesh<D>,

@@ -29,8 +29,8 @@
 //! A cell whose whole hat support (itself and its 3^D − 1 neighbours) holds markers is full,
 //! φ = 1 (our choice). The hat sum is exactly 1 only for a uniform lattice; for a deformed one, at
 //! a fixed number of markers per cell, its quadrature error does not shrink with h, and interior
-//! cells got φ ≈ 0.97–1: σ_c = φσ̄ and ρ_c = φρ̄ then carried an O(1) error (a 4% density error
-//! plateau on the 1D manufactured solution). The hat estimate is kept where the solid ends.
+//! cells would get φ ≈ 0.97–1: σ_c = φσ̄ and ρ_c = φρ̄ would carry an O(1) error (a 4% density
+//! error plateau on the 1D manufactured solution). The hat estimate is kept where the solid ends.
 
 use rayon::prelude::*;
 
@@ -81,7 +81,7 @@ pub fn idw_weight(weight: IdwWeight, d: f64, r: f64, p: f64) -> Option<f64> {
         IdwWeight::Franke => (r - d) / (r * d),
         IdwWeight::Shepard => 1.0 / d,
     };
-    // The default exponent 2 as a product: powf was a third of the transfer's time.
+    // The default exponent 2 as a product, not `powf`: this is the transfer's innermost loop.
     Some(if p == 2.0 { q * q } else { q.powf(p) })
 }
 
@@ -446,7 +446,7 @@ impl<'a, const D: usize> Gather<'a, D> {
             for p in s..e {
                 let mut xp = markers.x[p] + nb.shift;
                 // Tested per block, not per marker and axis: inside the mesh no block is
-                // mirrored, and the per-axis test in the marker loop cost the 3D gather 60%.
+                // mirrored, and the marker loop stays free of the per-axis test.
                 if mirrored {
                     for d in 0..D {
                         if let Some(face) = nb.mirror[d] {

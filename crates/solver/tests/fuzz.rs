@@ -1,4 +1,4 @@
-//! Property tests (issue 6): scene parsing and validation never panic on mutated or arbitrary
+//! Property tests: scene parsing and validation never panic on mutated or arbitrary
 //! input, only return a typed [`SceneError`]; and the solver on random *valid* small scenes
 //! (1D and 2D, every boundary kind, material model and scheme option) never panics, only
 //! finishes or returns a typed [`SolverError`]. The number of cases is bounded for CI

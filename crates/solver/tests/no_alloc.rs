@@ -1,4 +1,4 @@
-//! No allocation inside a step (issue 5): a counting global allocator around `Simulation::step`
+//! No allocation inside a step: a counting global allocator around `Simulation::step`
 //! after warm-up, on 1 and 2 threads, for scenes that use the walls, the void band, gravity,
 //! periodic faces, the adjoint stress force and clamped regions. (The only test in this binary:
 //! the counter sees every thread of the process.)

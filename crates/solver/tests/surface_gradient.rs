@@ -1,8 +1,8 @@
 //! At a free surface the marker velocity gradient must be the solid's: for a rigid rotation cut by
 //! a free surface, with the velocity extended into the void band as the scheme does, the gradient
-//! at every solid and band cell is the exact rotation rate. (Regression: central differences
-//! across the surface read the constant extension and halved ∂v_x/∂y there, a spurious shear rate
-//! that made a cantilever 6.6 times too stiff.)
+//! at every solid and band cell is the exact rotation rate. (Central differences across the
+//! surface read the constant extension and halve ∂v_x/∂y there: a spurious shear rate that makes
+//! a cantilever stiffer; docs/decisions.md.)
 use mpfv_solver::active::ActiveCells;
 use mpfv_solver::extension::{classify_band, extend_velocity, CellStatus, ExtensionScratch};
 use mpfv_solver::marker_update::velocity_gradient;

@@ -1,4 +1,4 @@
-//! Development probe for issue 18: where the paper's divergence force puts energy into the
+//! Development probe for a body in void: where the paper's divergence force puts energy into the
 //! cantilever. Runs the suite's cantilever at `N` cells across with scheme overrides to `T1`,
 //! then to `T2`, and prints the cells whose kinetic energy grew most in between: position, volume
 //! fraction, and how far their velocity is from the mean of their four neighbours (an odd-even

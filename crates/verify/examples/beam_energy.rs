@@ -1,4 +1,4 @@
-//! Development probe for issue 18: the cantilever's energy over time for several schemes, on one
+//! Development probe for a body in void: the cantilever's energy over time for several schemes, on one
 //! figure. Runs the suite's cantilever at `N` cells across the beam for `PERIODS` FE periods,
 //! once per scheme override given, and plots kinetic + strain energy (log scale) against time;
 //! a run that stops (J ≤ 0, speed runaway) ends its curve there.

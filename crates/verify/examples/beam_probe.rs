@@ -1,4 +1,4 @@
-//! Development probe for issue 18: runs the suite's cantilever scene at `N` cells across the beam
+//! Development probe for a body in void: runs the suite's cantilever scene at `N` cells across the beam
 //! for a number of FE periods, with scheme overrides, and prints the damped-sinusoid fit of the
 //! tip (period, centre, decay, residual) against the FE reference, with the energy budget.
 //!

@@ -1,4 +1,4 @@
-//! Development probe for the self-weight column (issues 18 and 24): runs the 1D column of
+//! Development probe for the self-weight column: runs the 1D column of
 //! `verification/column_1d.json` at `N` cells with scheme overrides to `END` seconds, and prints
 //! the top marker's displacement every `EVERY` seconds, then the top cells and markers against
 //! the exact static state.

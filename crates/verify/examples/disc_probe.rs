@@ -1,4 +1,4 @@
-//! Development probe for the disc in void (issue 18): runs `verification/disc_vortex_2d.json`'s
+//! Development probe for the disc in void: runs `verification/disc_vortex_2d.json`'s
 //! scene at `N` cells a side with scheme overrides, and prints at every output time the markers'
 //! displacement error against the exact motion, RMS by band of reference radius, relative to the
 //! largest exact displacement.

@@ -1,4 +1,4 @@
-//! `cargo xtask bench` (DESIGN.md §6, issue 5): how fast the solver is, measured on this machine.
+//! `cargo xtask bench` (DESIGN.md §6): how fast the solver is, measured on this machine.
 //!
 //! 1. Work-precision: the verification suite runs (quick or full), and for every case the error
 //!    of its first measure against the wall time of each level, one series per variant (the
@@ -16,7 +16,7 @@
 //!
 //! Results go to `<out>/bench.json`, `<out>/scaling.{svg,png}`,
 //! `<out>/work_precision/<case>.{svg,png}`, and the suite's own reports to `<out>/suite/`. The
-//! targets of issue 5 are listed with the measured numbers and whether they are met; they are
+//! performance targets (docs/benchmarks.md) are listed with the measured numbers and whether they are met; they are
 //! reported, never asserted (timings belong to benchmarks, not tests).
 
 use crate::error::{At, Drawn};
@@ -99,7 +99,7 @@ pub struct Timing {
     pub peak_rss_growth: Option<u64>,
 }
 
-/// A target of issue 5 with the measured number.
+/// A performance target with the measured number.
 #[derive(Clone, Debug, Serialize)]
 pub struct Target {
     /// What is measured.
@@ -390,7 +390,7 @@ fn scaling_plot(out: &Path, scaling: &[Timing]) -> Result<(), Error> {
     .figure("plotting scaling")
 }
 
-/// The issue's targets from what was measured (those whose measurements ran).
+/// The performance targets from what was measured (those whose measurements ran).
 fn targets(r: &BenchReport) -> Vec<Target> {
     let mut out = Vec::new();
     let mut push = |name: &str, target: &str, measured: f64, met: bool| {

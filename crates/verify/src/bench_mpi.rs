@@ -1,5 +1,5 @@
 //! `xtask bench-mpi`: strong and weak scaling of distributed runs on this machine, and the
-//! communication model that extrapolates them (issue 9).
+//! communication model that extrapolates them.
 //!
 //! The runs are `mpirun -np N <this xtask> run SCENE --threads 1` (the executable must be built
 //! with the `mpi` feature) and, for comparison, one process with 1 and 2 threads. The scenes are

@@ -1,4 +1,4 @@
-//! Distributed runs against the single process, case by case (issue 24): a case that names rank
+//! Distributed runs against the single process, case by case: a case that names rank
 //! counts under `decomposition` runs each of its marker-scheme variants (those of the quick suite
 //! under `--quick`) at the coarsest of its levels that splits into that many parts, once on one
 //! process and once on that many ranks — threads exchanging over channels

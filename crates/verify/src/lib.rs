@@ -345,8 +345,7 @@ pub const MAX_THREADS_PER_CORE: usize = 8;
 
 /// A rayon pool of `n` threads (0: rayon's default). Run the solver *inside* it
 /// (`pool.install`): the parallel loops of a step then start on a worker thread, where calling
-/// them from outside would cost a cross-thread wake-up per loop (measured on a 336-cell
-/// cantilever, one thread: 1.8 ms per step from outside, 0.19 ms inside).
+/// them from outside costs a cross-thread wake-up per loop (docs/decisions.md).
 pub fn pool(n: usize) -> Result<rayon::ThreadPool, Error> {
     let cores = std::thread::available_parallelism()
         .map(|c| c.get())

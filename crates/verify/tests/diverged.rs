@@ -1,5 +1,5 @@
 //! A run that diverges stops with what, where and when, writes the last good state, and the
-//! report marks the level as diverged (issue 6).
+//! report marks the level as diverged.
 
 use mpfv_solver::{with_sim, AnySimulation, Scene};
 use mpfv_verify::fields::AnalyticFields;

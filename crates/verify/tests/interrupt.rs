@@ -1,5 +1,5 @@
 //! Interrupting the suite (what Ctrl-C does through the cancel flag) keeps every finished level
-//! on disk and reports what is missing (issue 6).
+//! on disk and reports what is missing.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;

@@ -29,7 +29,7 @@ fn quick_suite_passes_and_matches_snapshot() {
     assert!(summary.missing.is_empty());
     let failed = report::gate_failures(&summary, false);
     assert!(failed.is_empty(), "failed gates:\n{}", failed.join("\n"));
-    // Every built-in case compares the paper's scheme with the improved options (issue 8).
+    // Every built-in case compares the paper's scheme with the improved options.
     for c in &summary.cases {
         let cmp = c
             .comparison

@@ -1,4 +1,4 @@
-//! "Paper vs improved" (issue 8): two variants of a case side by side. Observed orders and
+//! "Paper vs improved": two variants of a case side by side. Observed orders and
 //! finest errors per measure, error against run time (is the improved scheme at least as fast to
 //! every error below [`SPEED_ERRORS_BELOW`]?), and the largest stable Courant number of each on
 //! the coarsest level, by bisection.

@@ -1,4 +1,4 @@
-//! The suite's checks of scene files (issue 24), run with every whole-suite run and gated with
+//! The suite's checks of scene files, run with every whole-suite run and gated with
 //! its cases:
 //!
 //! - **Example scenes**: every `*.json` under `<cases>/scenes/` (the scenes the README tells users

@@ -35,7 +35,7 @@ fn variant(density: &str, rusanov: &str, f_update: &str, extra: Option<(&str, &s
     Variant { name, scheme }
 }
 
-/// The second-order options together (issue 8): Verlet, Van Leer MUSCL, the sound speed in the
+/// The second-order options together: Verlet, Van Leer MUSCL, the sound speed in the
 /// Rusanov flux, the linear-fit transfer; and the same with the advective Rusanov speed.
 fn improved(rusanov: &str) -> Variant {
     Variant {

@@ -110,7 +110,7 @@ fn compression(ctx: &Ctx, table: &mut Table, notes: &mut Vec<String>) -> Result<
 }
 
 /// Largest |J − 1| over a revolution of the spinning disc asked of the B-spline kernel
-/// (issue 18's target for the improved scheme at 64×64).
+/// (the target for the improved scheme at 64×64, docs/bodies_in_void.md).
 const J_TARGET: f64 = 1e-2;
 
 /// The rigidly spinning disc: the paper's scheme with Cayley and explicit Euler, and the

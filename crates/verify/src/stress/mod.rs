@@ -1,4 +1,4 @@
-//! `cargo xtask stress` (DESIGN.md §7, issue 6): numerical-stability studies of the scheme, each
+//! `cargo xtask stress` (DESIGN.md §7): numerical-stability studies of the scheme, each
 //! with a stated pass criterion, results and plots in `reports/stress/<study>/`, and a summary in
 //! `reports/stress/index.md` and `stress.json`. Scenes are built from the user-facing scenes in
 //! `verification/scenes/` with the study's changes applied; every scene a study ran can be
@@ -183,7 +183,7 @@ pub const STUDIES: &[(&str, StudyFn)] = &[
 ];
 
 /// Scene from JSON, errors as text.
-/// The second-order options together (issue 8), as scheme fields: Verlet, Van Leer MUSCL, the
+/// The second-order options together, as scheme fields: Verlet, Van Leer MUSCL, the
 /// linear-fit transfer, and the given Rusanov speed (the suite's `improved` variant uses
 /// `advective_plus_sound`).
 pub fn improved_options(rusanov: &str) -> Value {
