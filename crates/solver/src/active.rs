@@ -128,42 +128,7 @@ impl ActiveCells {
                 let (r, i) = (k / n0, (k % n0) as u32);
                 self.now[r] = hull(self.now[r], [i, i + 1]);
             }
-            // Along axis 0 within each row.
-            for s in &mut self.now {
-                if s[0] >= s[1] {
-                    continue;
-                }
-                let (lo, hi) = (s[0] as usize, s[1] as usize);
-                *s = if periodic[0] && (lo < reach || hi + reach > n0) {
-                    [0, n0 as u32]
-                } else {
-                    [lo.saturating_sub(reach) as u32, (hi + reach).min(n0) as u32]
-                };
-            }
-            // Across rows, one axis at a time (a box is separable).
-            let mut stride = 1;
-            for a in 1..D {
-                let n = mesh.n[a];
-                self.tmp.clear();
-                self.tmp.extend_from_slice(&self.now);
-                for (r, s) in self.now.iter_mut().enumerate() {
-                    let j = (r / stride) % n;
-                    let base = r - j * stride;
-                    for o in 1..=reach.min(n) {
-                        for jj in [j as isize - o as isize, (j + o) as isize] {
-                            let jj = if periodic[a] {
-                                jj.rem_euclid(n as isize) as usize
-                            } else if jj < 0 || jj >= n as isize {
-                                continue;
-                            } else {
-                                jj as usize
-                            };
-                            *s = hull(*s, self.tmp[base + jj * stride]);
-                        }
-                    }
-                }
-                stride *= n;
-            }
+            dilate(mesh, &mut self.now, &mut self.tmp, reach, periodic);
         } else {
             self.now.resize(rows, [0, n0 as u32]);
         }
@@ -186,6 +151,54 @@ impl ActiveCells {
             }
         }
         std::mem::swap(&mut self.prev, &mut self.now);
+    }
+}
+
+/// Dilates the rows' spans `now` by `reach` cells per axis (a box, separable): along axis 0
+/// within each row (to the whole row when it wraps across a periodic axis 0), then across rows
+/// one axis at a time, with `tmp` as the copy read from.
+fn dilate<const D: usize>(
+    mesh: &Mesh<D>,
+    now: &mut [[u32; 2]],
+    tmp: &mut Vec<[u32; 2]>,
+    reach: usize,
+    periodic: [bool; D],
+) {
+    let n0 = mesh.n[0];
+    for s in now.iter_mut() {
+        if s[0] >= s[1] {
+            continue;
+        }
+        let (lo, hi) = (s[0] as usize, s[1] as usize);
+        *s = if periodic[0] && (lo < reach || hi + reach > n0) {
+            [0, n0 as u32]
+        } else {
+            [lo.saturating_sub(reach) as u32, (hi + reach).min(n0) as u32]
+        };
+    }
+    // Across rows, one axis at a time (a box is separable).
+    let mut stride = 1;
+    for a in 1..D {
+        let n = mesh.n[a];
+        tmp.clear();
+        tmp.extend_from_slice(now);
+        for (r, s) in now.iter_mut().enumerate() {
+            let j = (r / stride) % n;
+            let base = r - j * stride;
+            for o in 1..=reach.min(n) {
+                for jj in [j as isize - o as isize, (j + o) as isize] {
+                    let jj = if periodic[a] {
+                        jj.rem_euclid(n as isize) as usize
+                    } else if jj < 0 || jj >= n as isize {
+                        continue;
+                    } else {
+                        jj as usize
+                    };
+                    *s = hull(*s, tmp[base + jj * stride]);
+                }
+            }
+        }
+        stride *= n;
     }
 }
 

@@ -156,34 +156,7 @@ pub fn extend_field<const D: usize, T>(
         active,
         ..
     } = scratch;
-    let (n0, np0) = (mesh.n[0], mesh.n_pad[0]);
-    // Ghosts and active cells; an inactive cell is Void and kept its UNSET.
-    layer.resize(status.len(), UNSET);
-    layer
-        .par_chunks_mut(np0)
-        .zip(status.par_chunks(np0))
-        .enumerate()
-        .for_each(|(r, (l, s))| {
-            let cols = match mesh.interior_row(r) {
-                Some(k0) => {
-                    let c = active.cols(k0 / n0, n0);
-                    [0..GHOST, GHOST + c.start..GHOST + c.end, GHOST + n0..np0]
-                }
-                None => [0..np0, 0..0, 0..0],
-            };
-            for q in cols.into_iter().flatten() {
-                l[q] = if s[q] == CellStatus::Solid { 0 } else { UNSET };
-            }
-        });
-    pending.clear();
-    for (r, p0) in (0..mesh.num_cells() / n0).map(|r| (r, mesh.interior[r * n0])) {
-        pending.extend(
-            active
-                .cols(r, n0)
-                .map(|i| p0 + i)
-                .filter(|&p| status[p] == CellStatus::Extend),
-        );
-    }
+    seed_layers(mesh, status, active, layer, pending);
     let mut l: u16 = 1;
     while l < UNSET {
         let mut any = false;
@@ -213,7 +186,57 @@ pub fn extend_field<const D: usize, T>(
         }
         l += 1;
     }
-    let (layer, active) = (&*layer, &*active);
+    zero_unreached(mesh, active, layer, f, zero);
+}
+
+/// The extension's start: layer 0 for the `Solid` cells, `UNSET` for the others (ghosts and
+/// active cells; an inactive cell is `Void` and keeps its `UNSET`), and the `Extend` cells to
+/// set, row by row.
+fn seed_layers<const D: usize>(
+    mesh: &Mesh<D>,
+    status: &[CellStatus],
+    active: &ActiveCells,
+    layer: &mut Vec<u16>,
+    pending: &mut Vec<usize>,
+) {
+    let (n0, np0) = (mesh.n[0], mesh.n_pad[0]);
+    layer.resize(status.len(), UNSET);
+    layer
+        .par_chunks_mut(np0)
+        .zip(status.par_chunks(np0))
+        .enumerate()
+        .for_each(|(r, (l, s))| {
+            let cols = match mesh.interior_row(r) {
+                Some(k0) => {
+                    let c = active.cols(k0 / n0, n0);
+                    [0..GHOST, GHOST + c.start..GHOST + c.end, GHOST + n0..np0]
+                }
+                None => [0..np0, 0..0, 0..0],
+            };
+            for q in cols.into_iter().flatten() {
+                l[q] = if s[q] == CellStatus::Solid { 0 } else { UNSET };
+            }
+        });
+    pending.clear();
+    for (r, p0) in (0..mesh.num_cells() / n0).map(|r| (r, mesh.interior[r * n0])) {
+        pending.extend(
+            active
+                .cols(r, n0)
+                .map(|i| p0 + i)
+                .filter(|&p| status[p] == CellStatus::Extend),
+        );
+    }
+}
+
+/// `zero` in the active cells the layers did not reach.
+fn zero_unreached<const D: usize, T: Copy + Send + Sync>(
+    mesh: &Mesh<D>,
+    active: &ActiveCells,
+    layer: &[u16],
+    f: &mut [T],
+    zero: T,
+) {
+    let (n0, np0) = (mesh.n[0], mesh.n_pad[0]);
     f.par_chunks_mut(np0).enumerate().for_each(|(r, row)| {
         let Some(k0) = mesh.interior_row(r) else {
             return;

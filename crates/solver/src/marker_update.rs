@@ -535,30 +535,37 @@ pub fn update_markers<const D: usize>(
     let failure =
         update_one(inp, mat, &x[i], &F[i]).expect_err("the marker failed on the same input");
     let position = x[i].iter().copied().collect();
-    let (step, time, marker) = (inp.step, inp.time, i);
-    Err(match failure {
-        Failure::NonFinite(field) => SolverError::NonFiniteMarker {
-            step,
-            time,
-            field,
-            marker,
-            position,
-        },
-        Failure::NonPositiveJacobian(j) => SolverError::NonPositiveJacobian {
-            step,
-            time,
-            marker,
-            position,
-            j,
-        },
-        Failure::Hyperbolicity(c_min) => SolverError::LossOfHyperbolicity {
-            step,
-            time,
-            marker,
-            position,
-            c_min,
-        },
-    })
+    Err(failure.into_error(inp.step, inp.time, i, position))
+}
+
+impl Failure {
+    /// The solver error for marker `marker` at `position` failing this way in step `step` at
+    /// time `time`.
+    fn into_error(self, step: u64, time: f64, marker: usize, position: Vec<f64>) -> SolverError {
+        match self {
+            Failure::NonFinite(field) => SolverError::NonFiniteMarker {
+                step,
+                time,
+                field,
+                marker,
+                position,
+            },
+            Failure::NonPositiveJacobian(j) => SolverError::NonPositiveJacobian {
+                step,
+                time,
+                marker,
+                position,
+                j,
+            },
+            Failure::Hyperbolicity(c_min) => SolverError::LossOfHyperbolicity {
+                step,
+                time,
+                marker,
+                position,
+                c_min,
+            },
+        }
+    }
 }
 
 #[cfg(test)]

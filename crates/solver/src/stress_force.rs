@@ -275,6 +275,28 @@ pub fn adjoint_force<const D: usize>(
     extension_transpose(mesh, status, is_ghost, layer, order, s);
 
     // 3. Transpose of the cell gradient, in Solid interior cells and the inner ghost layers.
+    gradient_transpose(mesh, status, is_ghost, s, f);
+
+    // 4. Transpose of the ghost fill.
+    ghosts.adjoint_velocity(faces, f);
+
+    // 5. Transpose of the regions' wall image (applied before the ghost fill).
+    if let Some(w) = walls {
+        w.cells
+            .adjoint_mirror(f, |q| status[q] == CellStatus::Solid);
+    }
+}
+
+/// The transpose of the cell velocity gradient (`marker_update::velocity_gradient`): every
+/// `Solid` interior cell and inner ghost scatters its `S_q` to the neighbours its gradient read
+/// (central, or one-sided towards the solid at a free surface), into `f` (zeroed first).
+fn gradient_transpose<const D: usize>(
+    mesh: &Mesh<D>,
+    status: &[CellStatus],
+    is_ghost: &[bool],
+    s: &[Tensor<D>],
+    f: &mut [Vector<D>],
+) {
     for v in f.iter_mut() {
         *v = Vector::<D>::zeros();
     }
@@ -307,15 +329,6 @@ pub fn adjoint_force<const D: usize>(
                 }
             }
         }
-    }
-
-    // 4. Transpose of the ghost fill.
-    ghosts.adjoint_velocity(faces, f);
-
-    // 5. Transpose of the regions' wall image (applied before the ghost fill).
-    if let Some(w) = walls {
-        w.cells
-            .adjoint_mirror(f, |q| status[q] == CellStatus::Solid);
     }
 }
 

@@ -85,6 +85,26 @@ pub fn idw_weight(weight: IdwWeight, d: f64, r: f64, p: f64) -> Option<f64> {
     Some(if p == 2.0 { q * q } else { q.powf(p) })
 }
 
+/// Centre (m) of the cell with interior multi-index `idx` (in the whole mesh for a part).
+#[inline(always)]
+fn interior_centre<const D: usize>(mesh: &Mesh<D>, idx: [usize; D]) -> Vector<D> {
+    let mut x = mesh.origin;
+    for d in 0..D {
+        x[d] += ((idx[d] as isize + mesh.offset[d]) as f64 + 0.5) * mesh.h[d];
+    }
+    x
+}
+
+/// A marker's mirror image across the non-periodic faces `mirror` names (per axis).
+#[inline(always)]
+fn reflect<const D: usize>(x: &mut Vector<D>, mirror: &[Option<f64>; D]) {
+    for d in 0..D {
+        if let Some(face) = mirror[d] {
+            x[d] = 2.0 * face - x[d];
+        }
+    }
+}
+
 /// Geometry the transfer needs: which axes wrap around.
 #[derive(Clone, Copy, Debug)]
 pub struct TransferContext<'a, const D: usize> {
@@ -411,21 +431,11 @@ impl<'a, const D: usize> Gather<'a, D> {
         let (ctx, markers, materials, mesh) =
             (self.ctx, self.markers, self.materials, self.ctx.mesh);
         let k = mesh.compact(idx);
-        let xc = {
-            let mut x = mesh.origin;
-            for d in 0..D {
-                x[d] += ((idx[d] as isize + mesh.offset[d]) as f64 + 0.5) * mesh.h[d];
-            }
-            x
-        };
-        let mut wsum = 0.0;
-        let mut rho = 0.0;
-        let mut rho0 = 0.0;
+        let xc = interior_centre(mesh, idx);
+        // The IDW sums Σw, Σwρ, Σwρ0, Σwσ, Σwc; the hat's Σ V N; any marker within reach.
+        let (mut wsum, mut rho, mut rho0, mut c) = (0.0, 0.0, 0.0, 0.0);
         let mut sigma = Tensor::<D>::zeros();
-        let mut c = 0.0;
-        let mut exact: Option<usize> = None;
-        let mut vol = 0.0;
-        let mut near = false;
+        let (mut exact, mut vol, mut near) = (None::<usize>, 0.0, false);
         let mut lin = LinearMoments::<D>::zero();
         // Whether every cell of the hat support (3^D block, mirrored or wrapped) holds markers.
         let mut support_full = true;
@@ -448,11 +458,7 @@ impl<'a, const D: usize> Gather<'a, D> {
                 // Tested per block, not per marker and axis: inside the mesh no block is
                 // mirrored, and the marker loop stays free of the per-axis test.
                 if mirrored {
-                    for d in 0..D {
-                        if let Some(face) = nb.mirror[d] {
-                            xp[d] = 2.0 * face - xp[d];
-                        }
-                    }
+                    reflect(&mut xp, &nb.mirror);
                 }
                 let dx = xp - xc;
                 if *hat_block {
@@ -498,15 +504,37 @@ impl<'a, const D: usize> Gather<'a, D> {
                 }
             }
         }
-        let phi = match ctx.volume_fraction {
+        let phi = self.volume_fraction(k, support_full, vol);
+        self.sample(phi, near, &lin, exact, (wsum, rho, rho0, sigma, c))
+    }
+    /// The cell's volume fraction: 1 where the whole hat support holds markers, else the hat
+    /// estimate `vol / V_c` (the `volume` option), or the marker count over the lattice's.
+    #[inline(always)]
+    fn volume_fraction(&self, k: usize, support_full: bool, vol: f64) -> f64 {
+        match self.ctx.volume_fraction {
             VolumeFraction::Volume if support_full => 1.0,
             VolumeFraction::Volume => (vol / self.vc).min(1.0),
             VolumeFraction::Count => {
-                let s = markers.cell_start[k] as usize;
-                let e = markers.cell_start[k + 1] as usize;
+                let s = self.markers.cell_start[k] as usize;
+                let e = self.markers.cell_start[k + 1] as usize;
                 ((e - s) as f64 / self.per_cell).min(1.0)
             }
-        };
+        }
+    }
+
+    /// The cell's sample from the gathered sums: the linear fit where it is on and its density
+    /// stays positive, else a marker at the centre, else the IDW average `(Σw, Σwρ, Σwρ0, Σwσ,
+    /// Σwc)`, else only φ (no marker within R).
+    #[inline(always)]
+    fn sample(
+        &self,
+        phi: f64,
+        near: bool,
+        lin: &LinearMoments<D>,
+        exact: Option<usize>,
+        idw: (f64, f64, f64, Tensor<D>, f64),
+    ) -> CellSample<D> {
+        let (wsum, rho, rho0, sigma, c) = idw;
         let fit = self
             .linear
             .then(|| lin.solve(self.spread))
@@ -528,10 +556,10 @@ impl<'a, const D: usize> Gather<'a, D> {
         } else if let Some(p) = exact {
             CellSample {
                 phi,
-                rho_bar: markers.rho[p],
-                rho0_bar: materials[markers.material[p] as usize].rho0,
-                sigma_bar: markers.sigma[p],
-                c_bar: markers.c[p],
+                rho_bar: self.markers.rho[p],
+                rho0_bar: self.materials[self.markers.material[p] as usize].rho0,
+                sigma_bar: self.markers.sigma[p],
+                c_bar: self.markers.c[p],
                 near: true,
             }
         } else if wsum > 0.0 {

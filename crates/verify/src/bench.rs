@@ -409,24 +409,16 @@ fn targets(r: &BenchReport) -> Vec<Target> {
     let par = r.threads.iter().map(|t| t.threads).max().unwrap_or(1);
     if let Some(t) = at(2, 256, par) {
         let m = t.marker_steps_per_second / 1e6;
-        push(
-            &format!("2D 256², {par} threads: M marker-steps/s"),
-            "≥ 25",
-            m,
-            m >= 25.0,
-        );
+        let name = format!("2D 256², {par} threads: M marker-steps/s");
+        push(&name, "≥ 25", m, m >= 25.0);
+        let (bm, bc) = (t.bytes_per_marker, t.bytes_per_cell);
         push(
             "2D 256²: bytes per marker (state + sort scratch)",
             "≤ 200",
-            t.bytes_per_marker,
-            t.bytes_per_marker <= 200.0,
+            bm,
+            bm <= 200.0,
         );
-        push(
-            "2D 256²: bytes per cell",
-            "≤ 150",
-            t.bytes_per_cell,
-            t.bytes_per_cell <= 150.0,
-        );
+        push("2D 256²: bytes per cell", "≤ 150", bc, bc <= 150.0);
         if let Some(one) = at(2, 256, 1) {
             let s = one.seconds_per_step / t.seconds_per_step;
             push(
@@ -437,43 +429,36 @@ fn targets(r: &BenchReport) -> Vec<Target> {
             );
         }
     }
-    let costs: Vec<f64> = r
-        .scaling
-        .iter()
-        .filter(|t| t.dimension == 2)
-        .map(|t| t.ns_per_cell_step)
-        .collect();
-    if costs.len() >= 2 {
-        let lo = costs.iter().copied().fold(f64::INFINITY, f64::min);
-        let hi = costs.iter().copied().fold(0.0, f64::max);
-        let spread = hi / lo - 1.0;
-        let sizes: Vec<String> = r
-            .scaling
-            .iter()
-            .filter(|t| t.dimension == 2)
-            .map(|t| format!("{}²", t.cells_per_axis))
-            .collect();
+    if let Some((sizes, spread)) = cell_cost_spread(r) {
+        let name = format!("2D cost per cell-step, spread (max/min − 1) over {sizes}");
+        push(&name, "≤ 0.20", spread, spread <= 0.2);
+    }
+    if let Some(s) = r.suite_seconds.filter(|_| !r.quick) {
         push(
-            &format!(
-                "2D cost per cell-step, spread (max/min − 1) over {}",
-                sizes.join(", ")
-            ),
-            "≤ 0.20",
-            spread,
-            spread <= 0.2,
+            "full verification suite wall time (s)",
+            "< 180",
+            s,
+            s < 180.0,
         );
     }
-    if let Some(s) = r.suite_seconds {
-        if !r.quick {
-            push(
-                "full verification suite wall time (s)",
-                "< 180",
-                s,
-                s < 180.0,
-            );
-        }
-    }
     out
+}
+
+/// The 2D sizes of the scaling runs and the spread of their cost per cell-step (max/min − 1);
+/// none with fewer than two sizes.
+fn cell_cost_spread(r: &BenchReport) -> Option<(String, f64)> {
+    let runs: Vec<&Timing> = r.scaling.iter().filter(|t| t.dimension == 2).collect();
+    if runs.len() < 2 {
+        return None;
+    }
+    let costs = runs.iter().map(|t| t.ns_per_cell_step);
+    let lo = costs.clone().fold(f64::INFINITY, f64::min);
+    let hi = costs.fold(0.0, f64::max);
+    let sizes: Vec<String> = runs
+        .iter()
+        .map(|t| format!("{}²", t.cells_per_axis))
+        .collect();
+    Some((sizes.join(", "), hi / lo - 1.0))
 }
 
 /// The closing table: targets, then the timings.

@@ -171,6 +171,25 @@ fn open_series(
     Ok(Some(series))
 }
 
+/// The progress line on stderr, at most twice a second (nothing when `quiet`): time, percent,
+/// step, steps per second and the time left at that pace.
+fn progress_line(quiet: bool, end: f64, start: Instant) -> impl FnMut(&mpfv_solver::Progress) {
+    let mut last_print = Instant::now();
+    move |p: &mpfv_solver::Progress| {
+        if !quiet && last_print.elapsed().as_secs_f64() > 0.5 {
+            last_print = Instant::now();
+            let el = start.elapsed().as_secs_f64();
+            let eta = if p.time > 0.0 {
+                el * (end - p.time) / p.time
+            } else {
+                0.0
+            };
+            eprint!("\r  t = {:.4e} / {end:.4e} s  ({:5.1}%)  step {}  {:.0} steps/s  ~{eta:.0} s left   ", p.time, 100.0 * p.time / end, p.step, p.step as f64 / el);
+            let _ = std::io::stderr().flush();
+        }
+    }
+}
+
 /// Runs to the end time step by step (an interrupt is seen within one step), printing progress
 /// unless quiet; with a VTK series, output interval by output interval with a frame at each
 /// output time. Returns the run's outcome and whether the user interrupted it; an error writing
@@ -184,20 +203,7 @@ fn advance_run(
     let (quiet, cancel) = (opts.quiet, opts.cancel);
     let end = mpfv_solver::with_sim!(&guarded.sim, s => s.scene().end_time);
     let interval = mpfv_solver::with_sim!(&guarded.sim, s => s.scene().output_interval);
-    let mut last_print = Instant::now();
-    let mut progress = |p: &mpfv_solver::Progress| {
-        if !quiet && last_print.elapsed().as_secs_f64() > 0.5 {
-            last_print = Instant::now();
-            let el = start.elapsed().as_secs_f64();
-            let eta = if p.time > 0.0 {
-                el * (end - p.time) / p.time
-            } else {
-                0.0
-            };
-            eprint!("\r  t = {:.4e} / {end:.4e} s  ({:5.1}%)  step {}  {:.0} steps/s  ~{eta:.0} s left   ", p.time, 100.0 * p.time / end, p.step, p.step as f64 / el);
-            let _ = std::io::stderr().flush();
-        }
-    };
+    let mut progress = progress_line(quiet, end, start);
     let mut advance =
         |g: &mut crate::guard::Guarded, target: f64| -> Result<bool, mpfv_solver::SolverError> {
             loop {
@@ -347,20 +353,7 @@ fn run_mpi_d<const D: usize>(
         );
     }
     let start = Instant::now();
-    let end = scene.end_time;
-    let mut last_print = Instant::now();
-    let res = sim.run(&mut |p| {
-        if !quiet && last_print.elapsed().as_secs_f64() > 0.5 {
-            last_print = Instant::now();
-            eprint!(
-                "\r  t = {:.4e} / {end:.4e} s  ({:5.1}%)  step {}   ",
-                p.time,
-                100.0 * p.time / end,
-                p.step
-            );
-            let _ = std::io::stderr().flush();
-        }
-    });
+    let res = sim.run(&mut progress_line(quiet, scene.end_time, start));
     if !quiet {
         eprintln!();
     }

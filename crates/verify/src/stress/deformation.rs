@@ -428,29 +428,26 @@ fn elastica(
             o
         }),
     ];
+    let plan = LoadPlan {
+        ramp,
+        period,
+        periods,
+        tip: b.length,
+    };
+    let el = b.elastica(0.0, b.self_weight_load(g_large), 4000);
+    let lin_large = b.self_weight_tip_deflection(g_large);
+    let ratio_exact = el.tip_deflection() / lin_large;
     let mut ok = true;
     for (label, suffix, scheme) in &configs {
-        let plan = LoadPlan {
-            ramp,
-            period,
-            periods,
-            tip: b.length,
-        };
         let (means, finished) =
             elastica_means(ctx, &cant, scheme, suffix, [g_small, g_large], &plan)?;
         ok &= finished;
-        let el = b.elastica(0.0, b.self_weight_load(g_large), 4000);
-        let lin_large = b.self_weight_tip_deflection(g_large);
-        let ratio_exact = el.tip_deflection() / lin_large;
         let ((_, d_small, _, e_small), (_, d_large, x_large, e_large)) =
             (means[0].clone(), means[1].clone());
         let ratio = (d_large / d_small) * (g_small / g_large);
         let pass = finished && (ratio / ratio_exact - 1.0).abs() <= 0.05;
-        // The B-spline kernel's softening is gated (it meets the 5%); the paper's is an open
-        // target.
-        if !suffix.is_empty() {
-            ok &= pass;
-        }
+        // Gated for the B-spline kernel (it meets the 5%), an open target for the paper's.
+        ok &= pass || suffix.is_empty();
         if finished && !pass && suffix.is_empty() {
             open.push(format!(
                 "the cantilever at large deflection ({nx} cells along, linear tip 0.35 L, {label}) should soften like the elastica (mean tip deflection per unit load {ratio_exact:.3} of the small load's, within 5%); measured {ratio:.3}: the mean tip sits {d_large:.3} m down against the elastica's {:.3} m, too soft at large rotation",
