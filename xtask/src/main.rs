@@ -136,6 +136,23 @@ struct BenchArgs {
     /// No progress lines.
     #[arg(long)]
     quiet: bool,
+    /// Instead of the benchmark: mpfv side by side with a peer solver on the peer's 2D block,
+    /// 1 and 2 threads, alternating, best of three (reports/bench/peer.{json,md}).
+    #[arg(long, value_enum)]
+    peer: Option<Peer>,
+    /// The peer's Python (with Taichi; see shared/peers/README.md).
+    #[arg(long, default_value = "../peers-venv/bin/python")]
+    peer_python: PathBuf,
+    /// The peer's script.
+    #[arg(long, default_value = "../shared/peers/taichi_mpm2d.py")]
+    peer_script: PathBuf,
+}
+
+/// A peer solver to measure against.
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum Peer {
+    /// Explicit 2D MLS-MPM in Taichi (CPU, fp64).
+    Taichi,
 }
 
 /// Arguments of `run`.
@@ -415,7 +432,35 @@ fn bench(args: BenchArgs) -> Result<ExitCode> {
         scenes,
         cases,
         quiet,
+        peer,
+        peer_python,
+        peer_script,
     } = args;
+    if let Some(Peer::Taichi) = peer {
+        let opts = mpfv_verify::bench_peer::PeerOptions {
+            scenes_dir: scenes,
+            out_dir: out.clone(),
+            python: peer_python,
+            script: peer_script,
+            threads: if threads > 1 {
+                vec![1, threads as usize]
+            } else {
+                vec![1]
+            },
+            rounds: 3,
+            peer_steps: 400,
+            progress: !quiet,
+            cancel: Some(interrupt_flag()),
+        };
+        let report = mpfv_verify::bench_peer::run_peer_bench(&opts)?;
+        println!("{}", mpfv_verify::bench_peer::table(&report));
+        println!("results written to {}/peer.json", out.display());
+        return Ok(if report.interrupted {
+            ExitCode::from(130)
+        } else {
+            ExitCode::SUCCESS
+        });
+    }
     let opts = mpfv_verify::bench::BenchOptions {
         scenes_dir: scenes,
         cases_dir: cases,

@@ -33,6 +33,7 @@
 pub mod analysis;
 pub mod bench;
 pub mod bench_mpi;
+pub mod bench_peer;
 pub mod case;
 pub mod compare;
 pub mod coverage;
