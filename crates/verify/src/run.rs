@@ -257,17 +257,12 @@ pub fn run_scene(path: &Path, out: &Path, opts: &RunOptions<'_>) -> Result<RunRe
     if !quiet {
         eprintln!();
     }
-    let mut err = None;
     let mut last_good_file = None;
-    let mut stop = None;
-    if let Err(e) = res {
-        err = Some(e.to_string());
-        if let Some(good) = guarded.last_good() {
-            let f = out.with_extension("diverged.json");
-            crate::guard::write_diverged(&f, &e.to_string(), good)?;
-            last_good_file = Some(f);
-        }
-        stop = Some(RunError::from(e));
+    let stop = res.err().map(RunError::from);
+    if let (Some(e), Some(good)) = (&stop, guarded.last_good()) {
+        let f = out.with_extension("diverged.json");
+        crate::guard::write_diverged(&f, &e.message, good)?;
+        last_good_file = Some(f);
     }
     let sim = &guarded.sim;
     let result = RunResult {
@@ -278,7 +273,7 @@ pub fn run_scene(path: &Path, out: &Path, opts: &RunOptions<'_>) -> Result<RunRe
         wall_time: start.elapsed().as_secs_f64(),
         phases: sim.timings(),
         diagnostics: sim.history().to_vec(),
-        error: err,
+        error: stop.as_ref().map(|e| e.message.clone()),
         last_good_file: last_good_file.as_ref().map(|f| f.display().to_string()),
         interrupted,
         distributed: None,
@@ -358,7 +353,6 @@ fn run_mpi_d<const D: usize>(
         eprintln!();
     }
     let stop = res.err().map(RunError::from);
-    let err = stop.as_ref().map(|e| e.message.clone());
     let (cell_bytes_sent, marker_bytes_sent) = sim.bytes_sent();
     let result = RunResult {
         scene: path.display().to_string(),
@@ -368,7 +362,7 @@ fn run_mpi_d<const D: usize>(
         wall_time: start.elapsed().as_secs_f64(),
         phases: sim.local().timings(),
         diagnostics: sim.history().to_vec(),
-        error: err.clone(),
+        error: stop.as_ref().map(|e| e.message.clone()),
         last_good_file: None,
         interrupted: false,
         distributed: Some(DistributedInfo {
