@@ -48,7 +48,8 @@ pub enum Error {
     Solver(#[from] SolverError),
     /// A run of a scene file that stopped; what it had written stays on disk.
     #[error(
-        "the run stopped: {error} (diagnostics up to then are in {}{})",
+        "the run stopped: {} (diagnostics up to then are in {}{})",
+        error.message,
         out.display(),
         last_good.as_ref().map(|f| format!(", the last good state in {}", f.display())).unwrap_or_default()
     )]
@@ -270,6 +271,21 @@ mod tests {
         };
         let name = e.kind();
         assert_eq!(RunError::from(e).kind.name(), name);
+
+        // A stopped run says the solver's message once, without the kind in front of it.
+        let stopped = Error::Stopped {
+            error: RunError {
+                kind: RunErrorKind::SpeedRunaway,
+                message: "step 3: speed runaway".into(),
+            },
+            out: "out.json".into(),
+            last_good: Some("out.diverged.json".into()),
+        };
+        assert_eq!(
+            stopped.to_string(),
+            "the run stopped: step 3: speed runaway (diagnostics up to then are in out.json, \
+             the last good state in out.diverged.json)"
+        );
 
         let c = Err::<(), _>(Error::Input("--threads 0: not in [1, 1024]".into()))
             .context("running the suite")
