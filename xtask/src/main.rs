@@ -68,9 +68,13 @@ struct VerifyArgs {
     /// Folder with the case files.
     #[arg(long, default_value = "verification")]
     cases: PathBuf,
-    /// Solver threads (0: all cores).
+    /// Solver threads per case (0: the cores shared among the jobs).
     #[arg(long, default_value_t = 0)]
     threads: usize,
+    /// Cases run side by side, largest first (0: the cores divided by --threads; one thread
+    /// each when neither is given). The results are the same for any value; wall times are not.
+    #[arg(long, default_value_t = 0)]
+    jobs: usize,
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
@@ -283,6 +287,7 @@ fn verify(args: VerifyArgs) -> Result<ExitCode> {
         out,
         cases,
         threads: n,
+        jobs,
         quiet,
         allow_large_memory,
         readme,
@@ -298,6 +303,7 @@ fn verify(args: VerifyArgs) -> Result<ExitCode> {
         quick,
         case,
         threads: n,
+        jobs,
         progress: !quiet,
         cancel: Some(interrupt_flag()),
     };

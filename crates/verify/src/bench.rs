@@ -327,6 +327,9 @@ fn bench_work_precision(
         quick: opts.quick,
         case: None,
         threads: opts.threads,
+        // One case at a time: the work-precision curves are wall times, and a neighbour run
+        // would be in them.
+        jobs: 1,
         progress: opts.progress,
         cancel: opts.cancel.clone(),
     };

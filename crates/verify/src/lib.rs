@@ -50,6 +50,7 @@ pub mod references;
 pub mod report;
 pub mod run;
 pub mod scene_checks;
+pub mod schedule;
 pub mod solver;
 pub mod stress;
 pub mod study;
@@ -57,8 +58,8 @@ pub mod von_neumann;
 pub mod vtk;
 
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
 use std::time::{SystemTime, UNIX_EPOCH};
 
 use case::{Case, CaseError};
@@ -77,8 +78,11 @@ pub struct SuiteOptions {
     pub quick: bool,
     /// Only this case.
     pub case: Option<String>,
-    /// Solver threads (0: rayon's default).
+    /// Solver threads per case (0: the cores shared among the jobs).
     pub threads: usize,
+    /// Cases run side by side, each in its own pool of `threads` (0: the cores divided by
+    /// `threads`, one thread each when both are 0). Results do not depend on it; wall times do.
+    pub jobs: usize,
     /// Show a progress bar.
     pub progress: bool,
     /// Set (for example by a Ctrl-C handler) to stop: the level running stops within a step,
@@ -174,9 +178,16 @@ pub(crate) fn commit() -> Option<String> {
 pub fn run_suite(opts: &SuiteOptions) -> Result<Summary, Error> {
     let cases = load_cases(&opts.cases_dir)?;
     let selected = select_cases(&cases, opts)?;
-    let pool = pool(opts.threads)?;
-    let mut summary = Summary {
-        provenance: provenance(opts.quick, pool.current_num_threads()),
+    let cores = std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1);
+    check_jobs(opts.jobs, cores)?;
+    let plan = schedule::plan(opts.jobs, opts.threads, cores, selected.len());
+    let pools = (0..plan.jobs)
+        .map(|_| pool(plan.threads))
+        .collect::<Result<Vec<_>, _>>()?;
+    let summary = Mutex::new(Summary {
+        provenance: provenance(opts.quick, plan),
         cases: Vec::new(),
         missing: selected.iter().map(|c| c.name.clone()).collect(),
         interrupted: false,
@@ -189,28 +200,35 @@ pub fn run_suite(opts: &SuiteOptions) -> Result<Summary, Error> {
             .case
             .is_none()
             .then(|| scene_checks::run(&opts.cases_dir)),
-    };
+    });
     let bar = progress_bar(opts.progress)?;
     let out = &opts.out_dir;
     std::fs::create_dir_all(out).at(out)?;
     let n = selected.len();
     let never = AtomicBool::new(false);
     let cancel: &AtomicBool = opts.cancel.as_deref().unwrap_or(&never);
-    for (i, case) in selected.iter().enumerate() {
-        if cancel.load(Ordering::Relaxed) {
-            break;
-        }
-        bar.set_prefix(format!("{}/{n}", i + 1));
-        let result = pool.install(|| {
+    // Each case's fraction done, for the bar; and how many have finished.
+    let fractions = Mutex::new(vec![0.0; n]);
+    let done = AtomicUsize::new(0);
+    let lock = |m: &Mutex<Vec<f64>>| -> f64 {
+        m.lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .iter()
+            .sum::<f64>()
+    };
+    let run_one = |worker: usize, i: usize| -> Result<(), Error> {
+        let case = selected[i];
+        let result = pools[worker].install(|| {
             run_case(
                 case,
                 opts.quick,
                 cancel,
                 &mut |label, frac| {
-                    bar.set_message(label.to_string());
-                    bar.set_position(
-                        (1000.0 * (i as f64 + frac.clamp(0.0, 1.0)) / n as f64) as u64,
-                    );
+                    if let Ok(mut f) = fractions.lock() {
+                        f[i] = frac.clamp(0.0, 1.0);
+                    }
+                    bar.set_message(format!("{}: {label}", case.name));
+                    bar.set_position((1000.0 * lock(&fractions) / n as f64) as u64);
                 },
                 &mut |partial| {
                     // Level by level: nothing finished is lost if the run is interrupted.
@@ -225,16 +243,40 @@ pub fn run_suite(opts: &SuiteOptions) -> Result<Summary, Error> {
                 .variants
                 .iter()
                 .all(|v| v.levels.iter().all(|l| !l.interrupted));
+        bar.set_prefix(format!("{}/{n}", done.fetch_add(1, Ordering::Relaxed) + 1));
+        let mut s = summary.lock().unwrap_or_else(|p| p.into_inner());
         if finished {
-            summary.missing.retain(|m| m != &case.name);
+            s.missing.retain(|m| m != &case.name);
         }
-        summary.cases.push(result);
-        report::write_summary(out, &summary).context("writing the summary")?;
-    }
+        s.cases.push(result);
+        report::write_summary(out, &s).context("writing the summary")
+    };
+    bar.set_prefix(format!("0/{n}"));
+    schedule::run_ordered(
+        &schedule::order(&selected, opts.quick),
+        plan.jobs,
+        cancel,
+        &run_one,
+    )?;
     bar.finish_and_clear();
+    let mut summary = summary.into_inner().unwrap_or_else(|p| p.into_inner());
+    // Suite order, whatever order the workers finished in.
+    let rank = |name: &str| selected.iter().position(|c| c.name == name);
+    summary.cases.sort_by_key(|c| rank(&c.name));
     summary.interrupted = cancel.load(Ordering::Relaxed);
     report::write_summary(out, &summary).context("writing the summary")?;
     Ok(summary)
+}
+
+/// `--jobs`: at most [`MAX_THREADS_PER_CORE`] per core, like `--threads`.
+fn check_jobs(jobs: usize, cores: usize) -> Result<(), Error> {
+    let max = MAX_THREADS_PER_CORE * cores;
+    if jobs > max {
+        return Err(Error::Input(format!(
+            "--jobs {jobs}: at most {max} ({MAX_THREADS_PER_CORE} per core on this machine's {cores}); 0 chooses from the cores and --threads"
+        )));
+    }
+    Ok(())
 }
 
 /// The cases a run takes: the one named by `--case`, else the quick ones under `--quick`, else
@@ -272,14 +314,16 @@ fn select_cases<'a>(cases: &'a [Case], opts: &SuiteOptions) -> Result<Vec<&'a Ca
     Ok(selected)
 }
 
-/// Where and how this run ran: commit, cores, solver threads, quick, start time.
-fn provenance(quick: bool, threads: usize) -> Provenance {
+/// Where and how this run ran: commit, cores, solver threads, cases side by side, quick, start
+/// time.
+fn provenance(quick: bool, plan: schedule::Plan) -> Provenance {
     Provenance {
         commit: commit(),
         cores: std::thread::available_parallelism()
             .map(|n| n.get())
             .unwrap_or(1),
-        threads,
+        threads: plan.threads,
+        jobs: plan.jobs,
         quick,
         started: SystemTime::now()
             .duration_since(UNIX_EPOCH)

@@ -82,6 +82,7 @@ fn a_diverged_level_is_reported_and_its_state_written() {
         quick: true,
         case: None,
         threads: 1,
+        jobs: 1,
         progress: false,
         cancel: None,
     })

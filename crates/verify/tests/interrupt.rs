@@ -13,6 +13,7 @@ fn opts(out: &std::path::Path, case: Option<&str>, cancel: Arc<AtomicBool>) -> S
         quick: true,
         case: case.map(String::from),
         threads: 1,
+        jobs: 1,
         progress: false,
         cancel: Some(cancel),
     }

@@ -20,7 +20,8 @@ fn quick_suite_passes_and_matches_snapshot() {
         out_dir: out.clone(),
         quick: true,
         case: None,
-        threads: 2,
+        threads: 1,
+        jobs: 2,
         progress: false,
         cancel: None,
     };

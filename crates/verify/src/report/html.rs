@@ -11,9 +11,10 @@ pub fn index_html(s: &Summary) -> String {
     };
     let mut out = String::from("<!doctype html><html><head><meta charset=\"utf-8\"><title>mpfv verification</title><style>body{font-family:sans-serif;margin:2em}table{border-collapse:collapse}td,th{border:1px solid #999;padding:4px 8px}td.FAIL{background:#f99}td.pass{background:#9f9}td.inconclusive{background:#ff9}img{max-width:45%}</style></head><body><h1>mpfv verification report</h1>");
     out.push_str(&format!(
-        "<p>Commit <code>{}</code>, {} cores, {} threads, {} suite.</p>",
+        "<p>Commit <code>{}</code>, {} cores, {} case(s) side by side on {} solver thread(s) each, {} suite.</p>",
         esc(&s.provenance.commit.clone().unwrap_or_default()),
         s.provenance.cores,
+        s.provenance.jobs,
         s.provenance.threads,
         if s.provenance.quick { "quick" } else { "full" }
     ));

@@ -82,9 +82,10 @@ pub fn index_md(s: &Summary) -> String {
     let mut out = String::new();
     out.push_str("# mpfv verification report\n\n");
     out.push_str(&format!(
-        "Commit `{}`, {} cores, {} threads, {} suite. Orders are least-squares slopes of the relative error against h over the finest three levels.\n\n",
+        "Commit `{}`, {} cores, {} case(s) side by side on {} solver thread(s) each, {} suite. Orders are least-squares slopes of the relative error against h over the finest three levels.\n\n",
         s.provenance.commit.clone().unwrap_or_else(|| "unknown".into()),
         s.provenance.cores,
+        s.provenance.jobs,
         s.provenance.threads,
         if s.provenance.quick { "quick" } else { "full" }
     ));

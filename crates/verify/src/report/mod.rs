@@ -18,8 +18,10 @@ pub struct Provenance {
     pub commit: Option<String>,
     /// Cores the machine reports.
     pub cores: usize,
-    /// Threads the solver used.
+    /// Threads the solver used, per case.
     pub threads: usize,
+    /// Cases run side by side.
+    pub jobs: usize,
     /// `--quick`.
     pub quick: bool,
     /// UNIX time of the start (s).

@@ -1,0 +1,82 @@
+//! Cases run side by side (`jobs`) give the same results as one at a time: the solver's bits do
+//! not depend on its thread count, and the scheduler only changes which worker runs a case.
+
+use mpfv_verify::{run_suite, SuiteOptions};
+
+/// The report's JSON without what depends on the machine's timing.
+fn without_timings(v: serde_json::Value) -> serde_json::Value {
+    match v {
+        serde_json::Value::Object(m) => m
+            .into_iter()
+            .filter(|(k, _)| !matches!(k.as_str(), "run_time" | "peak_memory" | "speed"))
+            .map(|(k, x)| (k, without_timings(x)))
+            .collect(),
+        serde_json::Value::Array(a) => a.into_iter().map(without_timings).collect(),
+        x => x,
+    }
+}
+
+fn results(dir: &std::path::Path, case: &str) -> serde_json::Value {
+    let path = dir.join(case).join("results.json");
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    without_timings(serde_json::from_str(&text).unwrap())
+}
+
+#[test]
+fn two_cases_side_by_side_give_the_results_of_one_at_a_time() {
+    let root = std::env::temp_dir().join(format!("mpfv-schedule-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    let cases = root.join("cases");
+    std::fs::create_dir_all(&cases).unwrap();
+    let names = ["mms_1d", "wave_standing_1d", "compression_1d"];
+    for n in names {
+        let from = concat!(env!("CARGO_MANIFEST_DIR"), "/../../verification");
+        std::fs::copy(
+            std::path::Path::new(from).join(format!("{n}.json")),
+            cases.join(format!("{n}.json")),
+        )
+        .unwrap();
+    }
+    let run = |jobs: usize, out: &str| {
+        let out = root.join(out);
+        let summary = run_suite(&SuiteOptions {
+            cases_dir: cases.clone(),
+            out_dir: out.clone(),
+            quick: true,
+            case: None,
+            threads: 1,
+            jobs,
+            progress: false,
+            cancel: None,
+        })
+        .unwrap();
+        assert_eq!(summary.provenance.jobs, jobs);
+        // The summary lists the cases in suite order (file names), whoever finished first.
+        let order: Vec<&str> = summary.cases.iter().map(|c| c.name.as_str()).collect();
+        assert_eq!(order, ["compression_1d", "mms_1d", "wave_standing_1d"]);
+        out
+    };
+    let one = run(1, "one");
+    let two = run(2, "two");
+    for n in names {
+        assert_eq!(results(&one, n), results(&two, n), "case {n}");
+    }
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+#[test]
+fn too_many_jobs_is_refused_with_the_limit() {
+    let err = run_suite(&SuiteOptions {
+        cases_dir: concat!(env!("CARGO_MANIFEST_DIR"), "/../../verification").into(),
+        out_dir: std::env::temp_dir().join("mpfv-schedule-never"),
+        quick: true,
+        case: None,
+        threads: 1,
+        jobs: 100_000,
+        progress: false,
+        cancel: None,
+    })
+    .unwrap_err()
+    .to_string();
+    assert!(err.contains("--jobs 100000: at most"), "{err}");
+}
