@@ -71,6 +71,13 @@ struct VerifyArgs {
     /// Solver threads per case (0: the cores shared among the jobs).
     #[arg(long, default_value_t = 0)]
     threads: usize,
+    /// Only this variant (repeat for several); a gate of a variant left out shows as NOT RUN.
+    #[arg(long = "variant", value_name = "NAME")]
+    variants: Vec<String>,
+    /// Only these levels: refinement factors of the case files' studies, comma-separated
+    /// (e.g. `1,2`).
+    #[arg(long, value_delimiter = ',', value_name = "R,R,...")]
+    levels: Vec<u32>,
     /// Cases run side by side, largest first (0: the cores divided by --threads; one thread
     /// each when neither is given). The results are the same for any value; wall times are not.
     #[arg(long, default_value_t = 0)]
@@ -287,14 +294,17 @@ fn verify(args: VerifyArgs) -> Result<ExitCode> {
         out,
         cases,
         threads: n,
+        variants,
+        levels,
         jobs,
         quiet,
         allow_large_memory,
         readme,
     } = args;
     mpfv_verify::allow_large_memory(allow_large_memory);
-    if readme.is_some() && (!quick || case.is_some()) {
-        anyhow::bail!("--readme needs --quick over the whole suite (no --case): the README table is the quick suite's");
+    if readme.is_some() && (!quick || case.is_some() || !variants.is_empty() || !levels.is_empty())
+    {
+        anyhow::bail!("--readme needs --quick over the whole suite (no --case, --variant or --levels): the README table is the quick suite's");
     }
     let cases_dir = cases.clone();
     let opts = mpfv_verify::SuiteOptions {
@@ -303,6 +313,8 @@ fn verify(args: VerifyArgs) -> Result<ExitCode> {
         quick,
         case,
         threads: n,
+        variants,
+        levels,
         jobs,
         progress: !quiet,
         cancel: Some(interrupt_flag()),

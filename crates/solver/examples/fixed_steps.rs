@@ -38,7 +38,8 @@ fn main() {
     let start = std::time::Instant::now();
     pool.install(|| {
         for _ in 0..steps {
-            sim.step_toward(1.0, &mut |_| {}).expect("the benchmark block steps");
+            sim.step_toward(1.0, &mut |_| {})
+                .expect("the benchmark block steps");
         }
     });
     let dt = start.elapsed().as_secs_f64();

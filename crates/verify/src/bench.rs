@@ -329,6 +329,8 @@ fn bench_work_precision(
         threads: opts.threads,
         // One case at a time: the work-precision curves are wall times, and a neighbour run
         // would be in them.
+        variants: Vec::new(),
+        levels: Vec::new(),
         jobs: 1,
         progress: opts.progress,
         cancel: opts.cancel.clone(),

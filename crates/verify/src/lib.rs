@@ -80,6 +80,11 @@ pub struct SuiteOptions {
     pub case: Option<String>,
     /// Solver threads per case (0: the cores shared among the jobs).
     pub threads: usize,
+    /// Only these variants (by name; empty: every variant). A gate of a variant left out shows
+    /// as NOT RUN.
+    pub variants: Vec<String>,
+    /// Only these levels (refinement factors of the case files' studies; empty: every level).
+    pub levels: Vec<u32>,
     /// Cases run side by side, each in its own pool of `threads` (0: the cores divided by
     /// `threads`, one thread each when both are 0). Results do not depend on it; wall times do.
     pub jobs: usize,
@@ -174,10 +179,20 @@ pub(crate) fn commit() -> Option<String> {
         .then(|| String::from_utf8_lossy(&out.stdout).trim().to_string())
 }
 
+/// Whether the work tree has uncommitted changes to tracked files (`None` outside git).
+pub(crate) fn dirty() -> Option<bool> {
+    let out = std::process::Command::new("git")
+        .args(["status", "--porcelain", "--untracked-files=no"])
+        .output()
+        .ok()?;
+    out.status.success().then_some(!out.stdout.is_empty())
+}
+
 /// Runs the suite and writes the reports; returns the summary.
 pub fn run_suite(opts: &SuiteOptions) -> Result<Summary, Error> {
     let cases = load_cases(&opts.cases_dir)?;
-    let selected = select_cases(&cases, opts)?;
+    let filtered = filter_cases(select_cases(&cases, opts)?, opts)?;
+    let selected: Vec<&Case> = filtered.iter().collect();
     let cores = std::thread::available_parallelism()
         .map(|n| n.get())
         .unwrap_or(1);
@@ -268,6 +283,60 @@ pub fn run_suite(opts: &SuiteOptions) -> Result<Summary, Error> {
     Ok(summary)
 }
 
+/// The selected cases with only the variants and levels `opts` names; an error names a variant
+/// or level none of them has, and the ones there are.
+fn filter_cases(selected: Vec<&Case>, opts: &SuiteOptions) -> Result<Vec<Case>, Error> {
+    let mut out: Vec<Case> = selected.into_iter().cloned().collect();
+    for name in &opts.variants {
+        if !out
+            .iter()
+            .any(|c| c.variants.iter().any(|v| &v.name == name))
+        {
+            let mut known: Vec<&str> = out
+                .iter()
+                .flat_map(|c| c.variants.iter().map(|v| v.name.as_str()))
+                .collect();
+            known.sort_unstable();
+            known.dedup();
+            return Err(Error::Input(format!(
+                "--variant {name}: no selected case has it; their variants: {}",
+                known.join(", ")
+            )));
+        }
+    }
+    for r in &opts.levels {
+        if !out.iter().any(|c| c.study.levels(opts.quick).contains(r)) {
+            let mut known: Vec<u32> = out
+                .iter()
+                .flat_map(|c| c.study.levels(opts.quick))
+                .collect();
+            known.sort_unstable();
+            known.dedup();
+            let known: Vec<String> = known.iter().map(|k| k.to_string()).collect();
+            return Err(Error::Input(format!(
+                "--levels {r}: no selected case has that refinement{}; theirs: {}",
+                if opts.quick {
+                    " in its quick levels"
+                } else {
+                    ""
+                },
+                known.join(", ")
+            )));
+        }
+    }
+    for c in &mut out {
+        if !opts.variants.is_empty() {
+            c.variants.retain(|v| opts.variants.contains(&v.name));
+        }
+        if !opts.levels.is_empty() {
+            c.study.only = Some(opts.levels.clone());
+        }
+    }
+    // A case left with nothing to run is not run.
+    out.retain(|c| !c.variants.is_empty() && !c.study.levels(opts.quick).is_empty());
+    Ok(out)
+}
+
 /// `--jobs`: at most [`MAX_THREADS_PER_CORE`] per core, like `--threads`.
 fn check_jobs(jobs: usize, cores: usize) -> Result<(), Error> {
     let max = MAX_THREADS_PER_CORE * cores;
@@ -324,6 +393,8 @@ fn provenance(quick: bool, plan: schedule::Plan) -> Provenance {
             .unwrap_or(1),
         threads: plan.threads,
         jobs: plan.jobs,
+        dirty: dirty(),
+        command: std::env::args().collect::<Vec<_>>().join(" "),
         quick,
         started: SystemTime::now()
             .duration_since(UNIX_EPOCH)

@@ -82,6 +82,8 @@ fn a_diverged_level_is_reported_and_its_state_written() {
         quick: true,
         case: None,
         threads: 1,
+        variants: Vec::new(),
+        levels: Vec::new(),
         jobs: 1,
         progress: false,
         cancel: None,

@@ -13,6 +13,8 @@ fn opts(out: &std::path::Path, case: Option<&str>, cancel: Arc<AtomicBool>) -> S
         quick: true,
         case: case.map(String::from),
         threads: 1,
+        variants: Vec::new(),
+        levels: Vec::new(),
         jobs: 1,
         progress: false,
         cancel: Some(cancel),

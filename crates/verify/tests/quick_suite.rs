@@ -21,6 +21,8 @@ fn quick_suite_passes_and_matches_snapshot() {
         quick: true,
         case: None,
         threads: 1,
+        variants: Vec::new(),
+        levels: Vec::new(),
         jobs: 2,
         progress: false,
         cancel: None,
@@ -56,6 +58,7 @@ fn quick_suite_passes_and_matches_snapshot() {
         summary.cases.len()
     );
     insta::assert_snapshot!("quick_suite_orders", report::snapshot_table(&summary));
+    every_chart_has_its_data(&out, &summary);
 
     let now = report::finest_errors(&summary);
     if std::env::var_os("MPFV_UPDATE_REFERENCE").is_some() {
@@ -74,6 +77,73 @@ fn quick_suite_passes_and_matches_snapshot() {
         diff.join("\n")
     );
     let _ = std::fs::remove_dir_all(&out);
+}
+
+/// Every chart of the report folder has its CSV and pgfplots `.tex` beside it, each CSV holds
+/// the series its header lists, each `.tex` reads its own CSV; every measure of a case has its
+/// convergence chart; the LaTeX tables are written.
+fn every_chart_has_its_data(out: &std::path::Path, summary: &mpfv_verify::report::Summary) {
+    let mut charts = 0;
+    let mut stack = vec![out.to_path_buf()];
+    while let Some(dir) = stack.pop() {
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.is_dir() {
+                stack.push(path);
+                continue;
+            }
+            if path.extension().is_none_or(|e| e != "png") {
+                continue;
+            }
+            charts += 1;
+            let stem = path.file_stem().unwrap().to_str().unwrap().to_string();
+            let csv = std::fs::read_to_string(path.with_extension("csv"))
+                .unwrap_or_else(|e| panic!("{}: no CSV beside it ({e})", path.display()));
+            let tex = std::fs::read_to_string(path.with_extension("tex"))
+                .unwrap_or_else(|e| panic!("{}: no .tex beside it ({e})", path.display()));
+            assert!(
+                csv.contains("# written by mpfv ") && csv.contains("commit"),
+                "{stem}.csv: no provenance"
+            );
+            let series = csv.lines().filter(|l| l.starts_with("# series ")).count();
+            let data: Vec<&str> = csv.lines().filter(|l| !l.starts_with('#')).collect();
+            assert!(
+                data[0].starts_with("series,x,y"),
+                "{stem}.csv: header {:?}",
+                data[0]
+            );
+            for row in &data[1..] {
+                let index: usize = row.split(',').next().unwrap().parse().unwrap();
+                assert!(
+                    index < series,
+                    "{stem}.csv: row of series {index} of {series}"
+                );
+            }
+            assert_eq!(
+                tex.matches(&format!("{{{stem}.csv}};")).count(),
+                series,
+                "{stem}.tex: one \\addplot per series of {stem}.csv"
+            );
+        }
+    }
+    assert!(
+        charts > 50,
+        "only {charts} charts in the quick suite's report"
+    );
+    for c in &summary.cases {
+        for m in report::other_measures(c) {
+            assert!(
+                out.join(&c.name)
+                    .join(format!("convergence_{m}.png"))
+                    .is_file(),
+                "{}: {m}",
+                c.name
+            );
+        }
+        assert!(out.join(&c.name).join("errors.tex").is_file(), "{}", c.name);
+    }
+    let orders = std::fs::read_to_string(out.join("orders.tex")).unwrap();
+    assert!(orders.contains("\\toprule") && orders.contains("\\end{longtable}"));
 }
 
 /// The regression guard can fail: a twofold error at the same order is caught, a change within

@@ -45,6 +45,8 @@ fn two_cases_side_by_side_give_the_results_of_one_at_a_time() {
             quick: true,
             case: None,
             threads: 1,
+            variants: Vec::new(),
+            levels: Vec::new(),
             jobs,
             progress: false,
             cancel: None,
@@ -72,6 +74,8 @@ fn too_many_jobs_is_refused_with_the_limit() {
         quick: true,
         case: None,
         threads: 1,
+        variants: Vec::new(),
+        levels: Vec::new(),
         jobs: 100_000,
         progress: false,
         cancel: None,
@@ -79,4 +83,56 @@ fn too_many_jobs_is_refused_with_the_limit() {
     .unwrap_err()
     .to_string();
     assert!(err.contains("--jobs 100000: at most"), "{err}");
+}
+
+fn filtered(
+    variants: &[&str],
+    levels: &[u32],
+    out: &str,
+) -> Result<mpfv_verify::report::Summary, String> {
+    run_suite(&SuiteOptions {
+        cases_dir: concat!(env!("CARGO_MANIFEST_DIR"), "/../../verification").into(),
+        out_dir: std::env::temp_dir().join(format!("mpfv-filter-{out}-{}", std::process::id())),
+        quick: true,
+        case: Some("wave_standing_1d".into()),
+        threads: 1,
+        variants: variants.iter().map(|s| s.to_string()).collect(),
+        levels: levels.to_vec(),
+        jobs: 1,
+        progress: false,
+        cancel: None,
+    })
+    .map_err(|e| e.to_string())
+}
+
+#[test]
+fn variant_and_level_filters_run_only_what_they_name() {
+    let s = filtered(&["improved", "compressible"], &[2, 4], "some").unwrap();
+    let c = &s.cases[0];
+    let names: Vec<&str> = c.variants.iter().map(|v| v.name.as_str()).collect();
+    assert_eq!(names, ["compressible", "improved"]);
+    for v in &c.variants {
+        let levels: Vec<u32> = v.levels.iter().map(|l| l.refinement).collect();
+        assert_eq!(levels, [2, 4], "{}", v.name);
+    }
+    // The gates of a variant left out are NOT RUN: a filtered run cannot pass as the suite.
+    let s = filtered(&["compressible"], &[1, 2], "one").unwrap();
+    let failures = mpfv_verify::report::gate_failures(&s, false);
+    assert!(
+        failures
+            .iter()
+            .any(|f| f.contains("improved") && f.contains("NOT RUN")),
+        "{failures:?}"
+    );
+}
+
+#[test]
+fn unknown_variants_and_levels_are_refused_with_what_there_is() {
+    let e = filtered(&["nope"], &[], "variant").unwrap_err();
+    assert!(
+        e.contains("--variant nope") && e.contains("improved"),
+        "{e}"
+    );
+    let e = filtered(&[], &[3], "level").unwrap_err();
+    assert!(e.contains("--levels 3") && e.contains("1, 2, 4"), "{e}");
 }

@@ -97,6 +97,10 @@ pub struct Study {
     /// Base time step for `time` and `both` studies (s).
     #[serde(default)]
     pub dt: Option<f64>,
+    /// Only these refinements run (`--levels`; not in the case file). The finest of
+    /// `refinements` still sets a time study's mesh.
+    #[serde(skip)]
+    pub only: Option<Vec<u32>>,
 }
 
 impl Study {
@@ -108,7 +112,12 @@ impl Study {
         } else {
             self.refinements.len()
         };
-        self.refinements.iter().copied().take(n.max(2)).collect()
+        self.refinements
+            .iter()
+            .copied()
+            .take(n.max(2))
+            .filter(|r| self.only.as_ref().is_none_or(|o| o.contains(r)))
+            .collect()
     }
 }
 

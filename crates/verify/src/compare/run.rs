@@ -67,7 +67,6 @@ fn cfl_limit<const D: usize>(
     cancel: &AtomicBool,
     progress: &mut dyn FnMut(&str, f64),
 ) -> Option<super::CflLimit> {
-    let r0 = *case.study.refinements.first()?;
     let variant = *variants
         .iter()
         .find(|v| v.name == result.variants[k].name)?;
@@ -76,6 +75,8 @@ fn cfl_limit<const D: usize>(
         .first()
         .filter(|l| l.error.is_none())
         .filter(|l| l.run_time <= super::MAX_BISECTION_LEVEL_TIME)?;
+    // The coarsest level that ran (the first of the study, unless `--levels` left it out).
+    let r0 = base.refinement;
     let label = format!("{} / {} / largest stable C", case.name, variant.name);
     let own_cfl = level_scene(case, variant, r0).ok()?.scheme.cfl;
     let mut run = |c: f64| -> Option<LevelResult> {

@@ -1,9 +1,11 @@
 //! Every chart of a case's report folder, and the paper-vs-improved charts.
 
+use super::data::{self, DataSeries, DataStyle, FigureData};
 use super::*;
 
-/// Writes every chart of a case as SVG and PNG into `dir`: `convergence` and `error_vs_time`
-/// (the first analysed measure), and where the case has them `profile` (1D), `history`,
+/// Writes every chart of a case as SVG and PNG into `dir`, each with its data as CSV and a
+/// pgfplots `.tex` ([`data`]): `convergence` and `error_vs_time` (the first analysed measure),
+/// `convergence_<measure>` for every other measure, and where the case has them `profile` (1D), `history`,
 /// `profiles_stress` and `profiles_density` (1D), `shape` (2D) and the paper-vs-improved charts.
 pub fn case_plots(dir: &Path, c: &CaseResult) -> Result<(), Box<dyn Error>> {
     register_font();
@@ -20,7 +22,12 @@ pub fn case_plots(dir: &Path, c: &CaseResult) -> Result<(), Box<dyn Error>> {
         StudyKind::Time => "time step Δt (s), fixed mesh",
         StudyKind::Space | StudyKind::Both => "cell size h (m)",
     };
-    convergence_plots(dir, c, &measure, xlab)?;
+    convergence_plots(dir, c, &measure, xlab, "convergence", true)?;
+    // Every other measure of the case has its own chart (`convergence` is the first's).
+    let others = crate::report::other_measures(c);
+    for m in &others {
+        convergence_plots(dir, c, m, xlab, &format!("convergence_{m}"), false)?;
+    }
     if !c.profiles.is_empty() {
         profile_plot(dir, c)?;
     }
@@ -37,6 +44,16 @@ pub fn case_plots(dir: &Path, c: &CaseResult) -> Result<(), Box<dyn Error>> {
             &data,
             c.history_reference
         ));
+        // The CSV holds every sample (the chart and the results file a thinned copy).
+        let full: Vec<(String, Vec<[f64; 2]>)> = data
+            .iter()
+            .map(|(k, v)| (k.clone(), c.histories_full.get(k).unwrap_or(v).clone()))
+            .collect();
+        data::write(
+            dir,
+            "history",
+            &history_data(&htitle, &full, c.history_reference),
+        )?;
     }
     snapshot_plots(dir, c)?;
     if let Some(cmp) = &c.comparison {
@@ -51,17 +68,33 @@ pub fn case_plots(dir: &Path, c: &CaseResult) -> Result<(), Box<dyn Error>> {
             &c.shape_reference,
             "2 x FE static tip, Euler-Bernoulli shape"
         ));
+        let mut fig = FigureData::new(&stitle, "x (m)", "y (m)");
+        fig.colour_label = Some("von Mises stress (Pa)".into());
+        fig.series.push(DataSeries {
+            label: format!("markers ({variant})"),
+            points: pts.iter().map(|p| (p[0], p[1])).collect(),
+            colour: pts.iter().map(|p| p[2]).collect(),
+            style: DataStyle::Scatter,
+        });
+        fig.series.push(DataSeries::new(
+            "2 x FE static tip, Euler-Bernoulli shape",
+            c.shape_reference.iter().map(|p| (p[0], p[1])).collect(),
+            DataStyle::Dashed,
+        ));
+        data::write(dir, "shape", &fig)?;
     }
     Ok(())
 }
 
-/// `convergence` (the measure's relative error against h or Δt, every variant) and
-/// `error_vs_time` (against run time).
+/// `stem` (the measure's relative error against h or Δt, every variant) and, `with_work`,
+/// `error_vs_time` (the first measure's error against run time).
 fn convergence_plots(
     dir: &Path,
     c: &CaseResult,
     measure: &str,
     xlab: &str,
+    stem: &str,
+    with_work: bool,
 ) -> Result<(), Box<dyn Error>> {
     let reference = c.functional_references.get(measure).map(|r| r.0);
     let rel = |v: f64| match reference {
@@ -89,9 +122,22 @@ fn convergence_plots(
         format!("relative {measure} error")
     };
     let title = format!("{}: {measure}", c.name);
-    svg_and_png!(dir, "convergence", |root| loglog(
+    svg_and_png!(dir, stem, |root| loglog(
         root, &title, xlab, &ylab, &conv, true
     ));
+    let mut fig = loglog_data(&title, xlab, &ylab, &conv);
+    for (p, line) in super::convergence::slope_lines(&conv, None) {
+        fig.series.push(DataSeries::new(
+            format!("slope {p}"),
+            line,
+            DataStyle::Dashed,
+        ));
+    }
+    data::write(dir, stem, &fig)?;
+    if !with_work {
+        return Ok(());
+    }
+    // The run-time chart shows the measure `work_series` picks (the first).
     let wtitle = format!("{}: error against run time", c.name);
     svg_and_png!(dir, "error_vs_time", |root| loglog(
         root,
@@ -101,6 +147,11 @@ fn convergence_plots(
         &work,
         false
     ));
+    data::write(
+        dir,
+        "error_vs_time",
+        &loglog_data(&wtitle, "wall time (s)", &ylab, &work),
+    )?;
     Ok(())
 }
 
@@ -125,6 +176,22 @@ fn profile_plot(dir: &Path, c: &CaseResult) -> Result<(), Box<dyn Error>> {
     };
     let ptitle = format!("{}: finest level at the end time", c.name);
     svg_and_png!(dir, "profile", |root| profile(root, &ptitle, unit, &data));
+    let mut fig = FigureData::new(&ptitle, "x (m)", unit);
+    if let Some((_, first)) = data.first() {
+        fig.series.push(DataSeries::new(
+            "exact",
+            first.iter().map(|p| (p[0], p[2])).collect(),
+            DataStyle::Line,
+        ));
+    }
+    for (name, pts) in &data {
+        fig.series.push(DataSeries::new(
+            name.clone(),
+            pts.iter().map(|p| (p[0], p[1])).collect(),
+            DataStyle::Marks,
+        ));
+    }
+    data::write(dir, "profile", &fig)?;
     Ok(())
 }
 
@@ -141,6 +208,22 @@ fn snapshot_plots(dir: &Path, c: &CaseResult) -> Result<(), Box<dyn Error>> {
             .collect()
     };
     let (stress, density) = (pick(1, 2), pick(3, 4));
+    let in_time = |title: &str, unit: &str, snaps: &[(f64, Vec<[f64; 3]>)]| {
+        let mut fig = FigureData::new(title, "x (m)", unit);
+        for (t, rows) in snaps {
+            fig.series.push(DataSeries::new(
+                format!("exact, t = {t:.3e} s"),
+                rows.iter().map(|r| (r[0], r[2])).collect(),
+                DataStyle::Line,
+            ));
+            fig.series.push(DataSeries::new(
+                format!("numeric, t = {t:.3e} s"),
+                rows.iter().map(|r| (r[0], r[1])).collect(),
+                DataStyle::Marks,
+            ));
+        }
+        fig
+    };
     let st = format!("{}: stress along the bar ({variant}, finest)", c.name);
     svg_and_png!(dir, "profiles_stress", |root| profiles_in_time(
         root,
@@ -148,6 +231,11 @@ fn snapshot_plots(dir: &Path, c: &CaseResult) -> Result<(), Box<dyn Error>> {
         "stress σ11 (Pa)",
         &stress
     ));
+    data::write(
+        dir,
+        "profiles_stress",
+        &in_time(&st, "stress σ11 (Pa)", &stress),
+    )?;
     let dt = format!("{}: density along the bar ({variant}, finest)", c.name);
     svg_and_png!(dir, "profiles_density", |root| profiles_in_time(
         root,
@@ -155,6 +243,11 @@ fn snapshot_plots(dir: &Path, c: &CaseResult) -> Result<(), Box<dyn Error>> {
         "density ρ (kg/m³)",
         &density
     ));
+    data::write(
+        dir,
+        "profiles_density",
+        &in_time(&dt, "density ρ (kg/m³)", &density),
+    )?;
     Ok(())
 }
 
@@ -208,6 +301,11 @@ fn comparison_plots(
         &conv,
         false
     ));
+    data::write(
+        dir,
+        "paper_vs_improved",
+        &loglog_data(&title, xlab, "relative error", &conv),
+    )?;
     let wtitle = format!("{}: error against run time", c.name);
     svg_and_png!(dir, "paper_vs_improved_time", |root| loglog(
         root,
@@ -217,5 +315,58 @@ fn comparison_plots(
         &work,
         false
     ));
+    data::write(
+        dir,
+        "paper_vs_improved_time",
+        &loglog_data(&wtitle, "wall time (s)", "relative error", &work),
+    )?;
     Ok(())
+}
+
+/// The data of a log-log chart of [`Series`]: solid lines with marks, or dashed.
+fn loglog_data(title: &str, x_label: &str, y_label: &str, series: &[Series]) -> FigureData {
+    let mut fig = FigureData::new(title, x_label, y_label).loglog();
+    fig.series = series
+        .iter()
+        .map(|s| {
+            let style = if s.dashed {
+                DataStyle::DashedMarks
+            } else {
+                DataStyle::LineMarks
+            };
+            DataSeries::new(s.label.clone(), s.points.clone(), style)
+        })
+        .collect();
+    fig
+}
+
+/// The data of the probe history chart: one line per variant, and the reference static value
+/// and twice it as dashed lines.
+fn history_data(
+    title: &str,
+    data: &[(String, Vec<[f64; 2]>)],
+    reference: Option<f64>,
+) -> FigureData {
+    let mut fig = FigureData::new(title, "time t (s)", "probe displacement (m)");
+    let t_max = data
+        .iter()
+        .flat_map(|d| d.1.iter().map(|p| p[0]))
+        .fold(0.0f64, f64::max);
+    if let Some(r) = reference {
+        for (value, label) in [(r, "reference static"), (2.0 * r, "2 x reference static")] {
+            fig.series.push(DataSeries::new(
+                label,
+                vec![(0.0, value), (t_max, value)],
+                DataStyle::Dashed,
+            ));
+        }
+    }
+    for (name, pts) in data {
+        fig.series.push(DataSeries::new(
+            format!("{name} (finest level)"),
+            pts.iter().map(|p| (p[0], p[1])).collect(),
+            DataStyle::Line,
+        ));
+    }
+    fig
 }

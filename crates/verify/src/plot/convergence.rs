@@ -113,28 +113,54 @@ fn draw_slopes<DB: DrawingBackend>(
 where
     DB::ErrorType: 'static,
 {
-    let Some(&(x0, y0)) = series.first().and_then(|s| {
-        s.points
-            .iter()
-            .filter(|p| p.1 > 0.0)
-            .min_by(|a, b| a.0.total_cmp(&b.0))
-    }) else {
-        return Ok(());
-    };
-    for (p, style) in [
-        (1.0, BLACK.stroke_width(1)),
-        (2.0, RGBColor(120, 120, 120).stroke_width(1)),
-    ] {
-        let line = vec![
-            (x0, y0 / 1.5),
-            (xmax / 1.2, y0 / 1.5 * (xmax / 1.2 / x0).powf(p)),
-        ];
+    for (p, line) in slope_lines(series, xmax) {
+        let style = if p == 1.0 {
+            BLACK.stroke_width(1)
+        } else {
+            RGBColor(120, 120, 120).stroke_width(1)
+        };
         chart
             .draw_series(DashedLineSeries::new(line, 6, 4, style))?
             .label(format!("slope {p}"))
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
     }
     Ok(())
+}
+
+/// The reference slopes (order, two points) of a convergence chart: orders 1 and 2 from just
+/// below the first series' finest point to `xmax` (the chart's right edge; `None`: the one
+/// [`loglog`] draws, 1.5 times the largest x).
+pub(super) fn slope_lines(
+    series: &[Series],
+    xmax: impl Into<Option<f64>>,
+) -> Vec<(f64, Vec<(f64, f64)>)> {
+    let Some(&(x0, y0)) = series.first().and_then(|s| {
+        s.points
+            .iter()
+            .filter(|p| p.1 > 0.0)
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+    }) else {
+        return Vec::new();
+    };
+    let xmax = xmax.into().unwrap_or_else(|| {
+        1.5 * series
+            .iter()
+            .flat_map(|s| s.points.iter())
+            .filter(|p| p.0 > 0.0 && p.1 > 0.0 && p.0.is_finite() && p.1.is_finite())
+            .fold(f64::MIN, |a, p| a.max(p.0))
+    });
+    [1.0, 2.0]
+        .into_iter()
+        .map(|p| {
+            (
+                p,
+                vec![
+                    (x0, y0 / 1.5),
+                    (xmax / 1.2, y0 / 1.5 * (xmax / 1.2 / x0).powf(p)),
+                ],
+            )
+        })
+        .collect()
 }
 
 /// Where the legend goes: errors falling with x (against run time) leave the upper right free,
@@ -227,5 +253,17 @@ pub fn loglog_plot(
             &series,
             false,
         )
-    })
+    })?;
+    let mut fig = super::data::FigureData::new(title, x_label, y_label).loglog();
+    fig.series = curves
+        .iter()
+        .map(|(label, points)| {
+            super::data::DataSeries::new(
+                label.clone(),
+                points.clone(),
+                super::data::DataStyle::LineMarks,
+            )
+        })
+        .collect();
+    super::data::write(dir, stem, &fig)
 }

@@ -22,12 +22,12 @@ const SIZE: (u32, u32) = (800, 560);
 /// different types, so a closure cannot serve both).
 macro_rules! svg_and_png {
     ($dir:expr, $stem:expr, |$root:ident| $draw:expr) => {{
-        crate::files::write_via_temp(&$dir.join(concat!($stem, ".svg")), |path| {
+        crate::files::write_via_temp(&$dir.join(format!("{}.svg", $stem)), |path| {
             let $root = SVGBackend::new(path, SIZE).into_drawing_area();
             $draw?;
             Ok::<(), Box<dyn Error>>(())
         })?;
-        crate::files::write_via_temp(&$dir.join(concat!($stem, ".png")), |path| {
+        crate::files::write_via_temp(&$dir.join(format!("{}.png", $stem)), |path| {
             let $root = BitMapBackend::new(path, SIZE).into_drawing_area();
             $draw?;
             Ok::<(), Box<dyn Error>>(())
@@ -151,6 +151,7 @@ impl Series {
 
 mod case;
 mod convergence;
+pub mod data;
 mod fields;
 mod xy;
 

@@ -150,5 +150,27 @@ pub fn xy_plot(dir: &Path, stem: &str, plot: &XyPlot) -> Result<(), Box<dyn Erro
     })?;
     crate::files::write_via_temp(&dir.join(format!("{stem}.png")), |p| {
         xy_draw(BitMapBackend::new(p, SIZE).into_drawing_area(), plot)
-    })
+    })?;
+    super::data::write(dir, stem, &xy_data(plot))
+}
+
+/// The data of an [`XyPlot`] (a log y axis is drawn as log10 of y; the CSV keeps y itself).
+fn xy_data(plot: &XyPlot) -> super::data::FigureData {
+    use super::data::{DataSeries, DataStyle, FigureData};
+    let mut fig = FigureData::new(&plot.title, &plot.x_label, &plot.y_label);
+    fig.log_y = plot.log_y;
+    fig.series = plot
+        .curves
+        .iter()
+        .map(|c| {
+            let style = match c.style {
+                CurveStyle::LineDots => DataStyle::LineMarks,
+                CurveStyle::Line => DataStyle::Line,
+                CurveStyle::Dashed => DataStyle::Dashed,
+                CurveStyle::Dots => DataStyle::Marks,
+            };
+            DataSeries::new(c.label.clone(), c.points.clone(), style)
+        })
+        .collect();
+    fig
 }

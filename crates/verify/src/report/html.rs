@@ -11,12 +11,15 @@ pub fn index_html(s: &Summary) -> String {
     };
     let mut out = String::from("<!doctype html><html><head><meta charset=\"utf-8\"><title>mpfv verification</title><style>body{font-family:sans-serif;margin:2em}table{border-collapse:collapse}td,th{border:1px solid #999;padding:4px 8px}td.FAIL{background:#f99}td.pass{background:#9f9}td.inconclusive{background:#ff9}img{max-width:45%}</style></head><body><h1>mpfv verification report</h1>");
     out.push_str(&format!(
-        "<p>Commit <code>{}</code>, {} cores, {} case(s) side by side on {} solver thread(s) each, {} suite.</p>",
+        "<p>Commit <code>{}</code>{}, {} cores, {} case(s) side by side on {} solver thread(s) each, {} suite; command <code>{}</code>; started {}.</p>",
         esc(&s.provenance.commit.clone().unwrap_or_default()),
+        if s.provenance.dirty == Some(true) { " (with uncommitted changes)" } else { "" },
         s.provenance.cores,
         s.provenance.jobs,
         s.provenance.threads,
-        if s.provenance.quick { "quick" } else { "full" }
+        if s.provenance.quick { "quick" } else { "full" },
+        esc(&s.provenance.command),
+        crate::plot::data::utc_of(s.provenance.started)
     ));
     out.push_str("<table><tr><th>case</th><th>variant</th><th>measure</th><th>observed order</th><th>expected</th><th>verdict</th><th>run time</th></tr>");
     for r in table_rows(s) {
@@ -40,6 +43,14 @@ pub fn index_html(s: &Summary) -> String {
     }
     for c in &s.cases {
         out.push_str(&format!("<h2 id=\"{0}\">{0}</h2><p>{1}</p><img src=\"{0}/convergence.svg\"><img src=\"{0}/error_vs_time.svg\">", esc(&c.name), esc(&c.description)));
+        for m in other_measures(c) {
+            out.push_str(&format!(
+                "<img src=\"{0}/convergence_{1}.svg\" alt=\"{1}\">",
+                esc(&c.name),
+                esc(&m)
+            ));
+        }
+        out.push_str(&format!("<p>{}</p>", esc(FIGURE_DATA)));
         if !c.profiles.is_empty() {
             out.push_str(&format!("<img src=\"{}/profile.svg\">", esc(&c.name)));
         }

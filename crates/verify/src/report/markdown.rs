@@ -82,12 +82,15 @@ pub fn index_md(s: &Summary) -> String {
     let mut out = String::new();
     out.push_str("# mpfv verification report\n\n");
     out.push_str(&format!(
-        "Commit `{}`, {} cores, {} case(s) side by side on {} solver thread(s) each, {} suite. Orders are least-squares slopes of the relative error against h over the finest three levels.\n\n",
+        "Commit `{}`{}, {} cores, {} case(s) side by side on {} solver thread(s) each, {} suite; command `{}`; started {}. Orders are least-squares slopes of the relative error against h over the finest three levels.\n\n",
         s.provenance.commit.clone().unwrap_or_else(|| "unknown".into()),
+        if s.provenance.dirty == Some(true) { " (with uncommitted changes)" } else { "" },
         s.provenance.cores,
         s.provenance.jobs,
         s.provenance.threads,
-        if s.provenance.quick { "quick" } else { "full" }
+        if s.provenance.quick { "quick" } else { "full" },
+        s.provenance.command,
+        crate::plot::data::utc_of(s.provenance.started)
     ));
     out.push_str(&format!("A gate checks the fitted order against its expected order minus a tolerance ({} unless the gate says why it needs another) and is inconclusive when the pairwise orders within the fit spread by more than twice the tolerance (not yet asymptotic). A *known failure* is a gate the code does not meet today, with its reason; `--gate` fails on FAIL and NOT RUN, `--strict` also on inconclusive, known failure and UNEXPECTED PASS.\n\n", crate::case::ORDER_TOLERANCE));
     out.push_str("| case | variant | measure | observed order | expected | checked | verdict | run time |\n|---|---|---|---|---|---|---|---|\n");
@@ -140,6 +143,15 @@ fn case_md(c: &CaseResult) -> String {
         "![convergence]({0}/convergence.svg) ![work-precision]({0}/error_vs_time.svg)\n\n",
         c.name
     ));
+    let others = other_measures(c);
+    if !others.is_empty() {
+        let imgs: Vec<String> = others
+            .iter()
+            .map(|m| format!("![{m}]({}/convergence_{m}.svg)", c.name))
+            .collect();
+        out.push_str(&format!("{}\n\n", imgs.join(" ")));
+    }
+    out.push_str(&format!("{FIGURE_DATA}\n\n"));
     if !c.profiles.is_empty() {
         out.push_str(&format!("![profile]({}/profile.svg)\n\n", c.name));
     }

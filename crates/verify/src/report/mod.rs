@@ -22,6 +22,10 @@ pub struct Provenance {
     pub threads: usize,
     /// Cases run side by side.
     pub jobs: usize,
+    /// The work tree had uncommitted changes (`None`: not a git checkout).
+    pub dirty: Option<bool>,
+    /// The command line.
+    pub command: String,
     /// `--quick`.
     pub quick: bool,
     /// UNIX time of the start (s).
@@ -50,6 +54,7 @@ pub struct Summary {
 pub fn write_case(dir: &Path, c: &CaseResult) -> Result<(), Error> {
     write_results(dir, c)?;
     let d = dir.join(&c.name);
+    write_named(&d.join("errors.tex"), latex::case_errors_tex(c).as_bytes())?;
     crate::plot::case_plots(&d, c).figure(format!("plots in {}", d.display()))
 }
 
@@ -73,6 +78,7 @@ pub fn write_results(dir: &Path, c: &CaseResult) -> Result<(), Error> {
 pub fn write_summary(dir: &Path, s: &Summary) -> Result<(), Error> {
     write_named(&dir.join("summary.json"), to_json(s).as_bytes())?;
     write_named(&dir.join("index.md"), index_md(s).as_bytes())?;
+    write_named(&dir.join("orders.tex"), latex::orders_tex(s).as_bytes())?;
     write_named(&dir.join("index.html"), index_html(s).as_bytes())
 }
 
@@ -90,13 +96,33 @@ fn fmt(x: f64) -> String {
 
 mod gates;
 mod html;
+mod latex;
 mod markdown;
 mod text;
 
 pub use gates::{gate_failures, known_failures};
 pub use html::index_html;
+pub use latex::{case_errors_tex, orders_tex};
 pub use markdown::{comparison_md, index_md, table_rows};
 pub use text::{
     compare_finest_errors, finest_errors, index_table_text, order_to_tenth, snapshot_table,
     REGRESSION_TOLERANCE,
 };
+
+/// What the reports say of the files beside each chart.
+pub const FIGURE_DATA: &str = "Beside every chart `<name>.png`/`.svg` of this folder: `<name>.csv`, the points it draws (header: axes with units, series, commit and command), and `<name>.tex`, a pgfplots picture that draws the same chart from that CSV.";
+
+/// The measures of a case after the first (the first is `convergence`; each other has its own
+/// `convergence_<measure>` chart).
+pub fn other_measures(c: &CaseResult) -> Vec<String> {
+    c.variants
+        .first()
+        .map(|v| {
+            v.analyses
+                .iter()
+                .skip(1)
+                .map(|a| a.measure.clone())
+                .collect()
+        })
+        .unwrap_or_default()
+}

@@ -19,8 +19,10 @@ use crate::solver::{RunError, Solver};
 pub(crate) struct LevelExtras {
     /// 1D profile at the end (x, numeric, exact).
     pub profile: Vec<[f64; 3]>,
-    /// First functional's probe history (t, displacement).
+    /// First functional's probe history (t, displacement), thinned for the results file.
     pub history: Vec<[f64; 2]>,
+    /// The same history, every sample (the figure's CSV).
+    pub history_full: Vec<[f64; 2]>,
     /// 2D: time and the markers (x, y, von Mises) at the output time nearest half the run.
     pub shape: Option<(f64, Vec<[f64; 3]>)>,
     /// 1D: (t, [x, σ, σ exact, ρ, ρ exact]) at a quarter, half, three quarters and the end, in
@@ -375,6 +377,11 @@ pub(crate) fn run_level<const D: usize>(
     let extras = LevelExtras {
         profile: if ok { run.profile() } else { Vec::new() },
         history: run.history(),
+        history_full: run
+            .probes
+            .first()
+            .map(|h| h.iter().map(|p| [p.0, p.1]).collect())
+            .unwrap_or_default(),
         shape: run.shape.take(),
         snapshots: std::mem::take(&mut run.snapshots),
         last_good,

@@ -171,6 +171,9 @@ pub struct CaseResult {
     /// History (t, displacement) of the first functional's probe on the finest level of each
     /// variant, thinned to at most 2000 points.
     pub histories: BTreeMap<String, Vec<[f64; 2]>>,
+    /// The same histories with every sample, for the figure's CSV (not in the results file).
+    #[serde(skip)]
+    pub histories_full: BTreeMap<String, Vec<[f64; 2]>>,
     /// The reference static displacement of that probe, when the first functional is a mean
     /// displacement (the histories oscillate about it, up to twice it under a sudden load).
     pub history_reference: Option<f64>,
@@ -265,6 +268,7 @@ fn empty_result(case: &Case) -> CaseResult {
         functional_references,
         profiles: BTreeMap::new(),
         histories: BTreeMap::new(),
+        histories_full: BTreeMap::new(),
         history_reference,
         shapes: BTreeMap::new(),
         shape_reference,
@@ -348,6 +352,9 @@ fn keep_extras(
     }
     if !extras.history.is_empty() {
         result.histories.insert(name.to_string(), extras.history);
+        result
+            .histories_full
+            .insert(name.to_string(), extras.history_full);
     }
     if let Some(shape) = extras.shape {
         result.shapes.insert(name.to_string(), shape);

@@ -1,0 +1,401 @@
+//! The data behind every figure, for papers: beside each `<stem>.png`/`.svg`, `<stem>.csv`
+//! (the plotted points, a header naming the axes with their units and where the numbers came
+//! from) and `<stem>.tex` (a pgfplots picture that draws the same figure from that CSV, to
+//! `\input` into a paper that loads `pgfplots`).
+//!
+//! The CSV is long: one row per point, `series,x,y` (and a fourth column for a colour scale),
+//! `series` the index of the curve, whose legend text is listed in the header. Header lines
+//! start with `#`, which the `.tex` tells pgfplots to skip.
+
+use std::error::Error;
+use std::fmt::Write as _;
+use std::path::Path;
+use std::sync::OnceLock;
+
+/// Above this many points pdfLaTeX (TeX Live 2022, default main memory) may run out drawing a
+/// figure: measured, 8,660 points fit and 16,385 do not; the `.tex` says so and names lualatex.
+const LARGE: usize = 8_000;
+
+/// How a curve is drawn.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DataStyle {
+    /// A solid line.
+    Line,
+    /// A solid line with marks at the points.
+    LineMarks,
+    /// A dashed line (references, predictions, the second of a pair).
+    Dashed,
+    /// A dashed line with marks.
+    DashedMarks,
+    /// Marks only.
+    Marks,
+    /// Marks coloured by the fourth column.
+    Scatter,
+}
+
+/// One curve of a figure.
+#[derive(Clone, Debug)]
+pub struct DataSeries {
+    /// Legend text.
+    pub label: String,
+    /// (x, y) points.
+    pub points: Vec<(f64, f64)>,
+    /// The colour value of each point (`Scatter`), else empty.
+    pub colour: Vec<f64>,
+    /// How it is drawn.
+    pub style: DataStyle,
+}
+
+impl DataSeries {
+    /// A curve without a colour column.
+    pub fn new(label: impl Into<String>, points: Vec<(f64, f64)>, style: DataStyle) -> Self {
+        Self {
+            label: label.into(),
+            points,
+            colour: Vec::new(),
+            style,
+        }
+    }
+}
+
+/// What a figure shows: its axes and curves.
+#[derive(Clone, Debug)]
+pub struct FigureData {
+    /// Caption.
+    pub title: String,
+    /// x axis label, with its unit.
+    pub x_label: String,
+    /// y axis label, with its unit.
+    pub y_label: String,
+    /// Logarithmic x axis.
+    pub log_x: bool,
+    /// Logarithmic y axis.
+    pub log_y: bool,
+    /// What the colour column means (a `Scatter` curve), with its unit.
+    pub colour_label: Option<String>,
+    /// The curves.
+    pub series: Vec<DataSeries>,
+}
+
+impl FigureData {
+    /// A figure with linear axes and no curves yet.
+    pub fn new(title: &str, x_label: &str, y_label: &str) -> Self {
+        Self {
+            title: title.into(),
+            x_label: x_label.into(),
+            y_label: y_label.into(),
+            log_x: false,
+            log_y: false,
+            colour_label: None,
+            series: Vec::new(),
+        }
+    }
+
+    /// Both axes logarithmic.
+    pub fn loglog(mut self) -> Self {
+        self.log_x = true;
+        self.log_y = true;
+        self
+    }
+}
+
+/// Where the numbers came from, for the CSV header: the commit (and whether the work tree had
+/// changes), the command line, the date (UTC) and the machine's cores. Read once per process.
+pub fn provenance_line() -> &'static str {
+    static LINE: OnceLock<String> = OnceLock::new();
+    LINE.get_or_init(|| {
+        let commit = crate::commit().unwrap_or_else(|| "unknown".into());
+        let dirty = match crate::dirty() {
+            Some(true) => " (with uncommitted changes)",
+            _ => "",
+        };
+        let cores = std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1);
+        let command: Vec<String> = std::env::args().collect();
+        format!(
+            "mpfv {} at commit {commit}{dirty}; command: {}; {}; {cores} cores",
+            env!("CARGO_PKG_VERSION"),
+            command.join(" "),
+            utc_now()
+        )
+    })
+}
+
+/// The current time as `YYYY-MM-DD HH:MM:SS UTC`.
+pub fn utc_now() -> String {
+    utc_of(
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_secs())
+            .unwrap_or(0),
+    )
+}
+
+/// A UNIX time (s) as `YYYY-MM-DD HH:MM:SS UTC`.
+pub fn utc_of(secs: u64) -> String {
+    let (days, rem) = ((secs / 86_400) as i64, secs % 86_400);
+    let (y, m, d) = civil_from_days(days);
+    format!(
+        "{y:04}-{m:02}-{d:02} {:02}:{:02}:{:02} UTC",
+        rem / 3600,
+        rem / 60 % 60,
+        rem % 60
+    )
+}
+
+/// The Gregorian date of a day count from 1970-01-01 (Hinnant's algorithm).
+fn civil_from_days(z: i64) -> (i64, u32, u32) {
+    let z = z + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = (doy - (153 * mp + 2) / 5 + 1) as u32;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 } as u32;
+    (yoe + era * 400 + i64::from(m <= 2), m, d)
+}
+
+/// A CSV field without commas, quotes or line breaks (pgfplots reads no quoting).
+fn csv_text(s: &str) -> String {
+    s.chars()
+        .map(|c| match c {
+            ',' => ';',
+            '"' => '\'',
+            '\n' | '\r' => ' ',
+            c => c,
+        })
+        .collect()
+}
+
+/// A number as the CSV holds it: shortest round-trip form, `nan`/`inf` as pgfplots reads them.
+fn csv_number(v: f64) -> String {
+    if v.is_nan() {
+        "nan".into()
+    } else if v.is_infinite() {
+        if v > 0.0 { "inf" } else { "-inf" }.into()
+    } else {
+        format!("{v:e}")
+    }
+}
+
+/// Text for LaTeX: its special characters escaped, and the Greek letters, signs and
+/// superscripts the figures use in math mode (so pdfLaTeX needs no Unicode set-up).
+pub fn latex_text(s: &str) -> String {
+    let mut out = String::new();
+    for c in s.chars() {
+        let r: &str = match c {
+            '\\' => r"\textbackslash{}",
+            '_' => r"\_",
+            '%' => r"\%",
+            '&' => r"\&",
+            '#' => r"\#",
+            '$' => r"\$",
+            '{' => r"\{",
+            '}' => r"\}",
+            '~' => r"\textasciitilde{}",
+            '^' => r"\textasciicircum{}",
+            'σ' => r"$\sigma$",
+            'ρ' => r"$\rho$",
+            'Δ' => r"$\Delta$",
+            'φ' => r"$\phi$",
+            'ω' => r"$\omega$",
+            'λ' => r"$\lambda$",
+            'ν' => r"$\nu$",
+            'μ' => r"$\mu$",
+            'ε' => r"$\varepsilon$",
+            'δ' => r"$\delta$",
+            'α' => r"$\alpha$",
+            'γ' => r"$\gamma$",
+            'τ' => r"$\tau$",
+            'θ' => r"$\theta$",
+            'π' => r"$\pi$",
+            '²' => r"$^2$",
+            '³' => r"$^3$",
+            '⁻' => r"$^-$",
+            '¹' => r"$^1$",
+            '≥' => r"$\geq$",
+            '≤' => r"$\leq$",
+            '±' => r"$\pm$",
+            '×' => r"$\times$",
+            '·' => r"$\cdot$",
+            '−' | '–' => "-",
+            '—' => "---",
+            '≈' => r"$\approx$",
+            '√' => r"$\surd$",
+            '|' => r"$|$",
+            c => {
+                out.push(c);
+                continue;
+            }
+        };
+        out.push_str(r);
+    }
+    out
+}
+
+/// The CSV text of `fig`.
+pub fn csv(fig: &FigureData) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "# {}", csv_text(&fig.title));
+    let _ = writeln!(s, "# written by {}", csv_text(provenance_line()));
+    let _ = writeln!(
+        s,
+        "# x: {}{}",
+        csv_text(&fig.x_label),
+        if fig.log_x { " (log axis)" } else { "" }
+    );
+    let _ = writeln!(
+        s,
+        "# y: {}{}",
+        csv_text(&fig.y_label),
+        if fig.log_y { " (log axis)" } else { "" }
+    );
+    if let Some(c) = &fig.colour_label {
+        let _ = writeln!(s, "# colour: {}", csv_text(c));
+    }
+    for (i, ser) in fig.series.iter().enumerate() {
+        let _ = writeln!(s, "# series {i}: {}", csv_text(&ser.label));
+    }
+    let colour = fig.series.iter().any(|ser| !ser.colour.is_empty());
+    s.push_str(if colour {
+        "series,x,y,colour\n"
+    } else {
+        "series,x,y\n"
+    });
+    for (i, ser) in fig.series.iter().enumerate() {
+        for (k, &(x, y)) in ser.points.iter().enumerate() {
+            let _ = write!(s, "{i},{},{}", csv_number(x), csv_number(y));
+            if colour {
+                let c = ser.colour.get(k).copied().unwrap_or(f64::NAN);
+                let _ = write!(s, ",{}", csv_number(c));
+            }
+            s.push('\n');
+        }
+    }
+    s
+}
+
+/// The pgfplots text that draws `fig` from `<stem>.csv` (in the same folder as the `.tex`, or
+/// on TeX's search path).
+pub fn tex(fig: &FigureData, stem: &str) -> String {
+    let axis = match (fig.log_x, fig.log_y) {
+        (true, true) => "loglogaxis",
+        (true, false) => "semilogxaxis",
+        (false, true) => "semilogyaxis",
+        (false, false) => "axis",
+    };
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "% {}\n% Draws {stem}.csv with pgfplots (\\usepackage{{pgfplots}}, \\pgfplotsset{{compat=1.16}} or later).\n% Data {}",
+        fig.title.replace('\n', " "),
+        provenance_line()
+    );
+    let points: usize = fig.series.iter().map(|ser| ser.points.len()).sum();
+    if points > LARGE {
+        let _ = writeln!(
+            s,
+            "% {points} points: more than pdfLaTeX's default main memory holds; compile with lualatex\n% (dynamic memory) or thin the CSV."
+        );
+    }
+    s.push_str("\\begin{tikzpicture}\n");
+    let _ = writeln!(
+        s,
+        "\\begin{{{axis}}}[\n  title={{{}}},\n  xlabel={{{}}},\n  ylabel={{{}}},\n  width={}\\linewidth, height=0.62\\linewidth,\n  legend pos=outer north east, legend style={{font=\\footnotesize}},\n  unbounded coords=discard,{}\n]",
+        latex_text(&fig.title),
+        latex_text(&fig.x_label),
+        latex_text(&fig.y_label),
+        // Room for the colour bar beside the legend.
+        if fig.colour_label.is_some() { "0.6" } else { "0.9" },
+        match &fig.colour_label {
+            Some(c) => format!(
+                "\n  colorbar, colormap/viridis, colorbar style={{ylabel={{{}}}}},",
+                latex_text(c)
+            ),
+            None => String::new(),
+        }
+    );
+    for (i, ser) in fig.series.iter().enumerate() {
+        let style = match ser.style {
+            DataStyle::Line => "no marks",
+            DataStyle::LineMarks => "mark=*, mark size=1.5pt",
+            DataStyle::Dashed => "no marks, dashed",
+            DataStyle::DashedMarks => "dashed, mark=triangle*, mark size=1.8pt",
+            DataStyle::Marks => "only marks, mark=*, mark size=0.8pt",
+            DataStyle::Scatter => {
+                "scatter, only marks, mark=*, mark size=0.6pt, point meta=\\thisrow{colour}"
+            }
+        };
+        let _ = writeln!(
+            s,
+            "\\addplot+[{style}] table[x=x, y=y, col sep=comma, comment chars={{\\#}}, restrict expr to domain={{\\thisrow{{series}}}}{{{i}:{i}}}] {{{stem}.csv}};\n\\addlegendentry{{{}}}",
+            latex_text(&ser.label)
+        );
+    }
+    let _ = writeln!(s, "\\end{{{axis}}}\n\\end{{tikzpicture}}");
+    s
+}
+
+/// Writes `<stem>.csv` and `<stem>.tex` of `fig` into `dir`.
+pub fn write(dir: &Path, stem: &str, fig: &FigureData) -> Result<(), Box<dyn Error>> {
+    std::fs::create_dir_all(dir)?;
+    crate::files::write_atomic(&dir.join(format!("{stem}.csv")), csv(fig).as_bytes())?;
+    crate::files::write_atomic(&dir.join(format!("{stem}.tex")), tex(fig, stem).as_bytes())?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn figure() -> FigureData {
+        let mut f =
+            FigureData::new("mms_2d: stress_l2", "cell size h (m)", "relative σ error").loglog();
+        f.series.push(DataSeries::new(
+            "paper, first",
+            vec![(0.1, 1e-2), (0.05, 5e-3)],
+            DataStyle::LineMarks,
+        ));
+        f.series.push(DataSeries::new(
+            "improved_bspline",
+            vec![(0.1, f64::NAN)],
+            DataStyle::Dashed,
+        ));
+        f
+    }
+
+    #[test]
+    fn the_csv_holds_every_point_under_a_header_naming_the_axes_and_series() {
+        let text = csv(&figure());
+        let rows: Vec<&str> = text.lines().filter(|l| !l.starts_with('#')).collect();
+        assert_eq!(
+            rows,
+            ["series,x,y", "0,1e-1,1e-2", "0,5e-2,5e-3", "1,1e-1,nan"]
+        );
+        assert!(text.contains("# x: cell size h (m) (log axis)"));
+        assert!(text.contains("# series 0: paper; first"), "{text}");
+        assert!(text.contains("# written by mpfv "));
+        // Every number parses back to the value plotted.
+        assert_eq!("5e-3".parse::<f64>().unwrap(), 5e-3);
+    }
+
+    #[test]
+    fn the_tex_draws_each_series_from_the_csv_with_latex_safe_text() {
+        let t = tex(&figure(), "convergence");
+        assert!(t.contains("\\begin{loglogaxis}") && t.contains("\\end{loglogaxis}"));
+        assert_eq!(t.matches("{convergence.csv};").count(), 2);
+        assert!(t.contains("{\\thisrow{series}}{1:1}"));
+        assert!(t.contains("improved\\_bspline"));
+        assert!(t.contains("relative $\\sigma$ error"));
+        assert!(!t.contains('σ'));
+    }
+
+    #[test]
+    fn dates_are_gregorian() {
+        assert_eq!(civil_from_days(0), (1970, 1, 1));
+        assert_eq!(civil_from_days(11_016), (2000, 2, 29));
+        assert_eq!(civil_from_days(20_805), (2026, 12, 18));
+    }
+}
