@@ -172,6 +172,16 @@ pub struct RunError {
     pub message: String,
 }
 
+impl RunError {
+    /// A scene the solver cannot run, with why.
+    pub fn scene(message: impl Into<String>) -> Self {
+        RunError {
+            kind: RunErrorKind::Scene,
+            message: message.into(),
+        }
+    }
+}
+
 impl From<SolverError> for RunError {
     fn from(e: SolverError) -> Self {
         let kind = match &e {

@@ -330,15 +330,50 @@ impl Measure {
     }
 }
 
-/// Which solver a study runs.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize, Default)]
-#[serde(rename_all = "snake_case")]
+/// Which solver a study runs: in a case file a name, `eulerian_marker` (the default),
+/// `lagrangian1d`, or one registered with [`crate::solver::register_solver`].
+#[derive(Clone, Debug, PartialEq, Eq, Default)]
 pub enum SolverKind {
     /// The paper's scheme (mpfv-solver).
     #[default]
     EulerianMarker,
     /// The 1D Lagrangian FE reference.
     Lagrangian1d,
+    /// A solver registered under this name by the program running the suite.
+    Registered(String),
+}
+
+impl SolverKind {
+    /// The name a case file gives it.
+    pub fn name(&self) -> &str {
+        match self {
+            SolverKind::EulerianMarker => "eulerian_marker",
+            SolverKind::Lagrangian1d => "lagrangian1d",
+            SolverKind::Registered(n) => n,
+        }
+    }
+
+    /// The solver a case file's name means.
+    pub fn from_name(name: &str) -> Self {
+        match name {
+            "eulerian_marker" => SolverKind::EulerianMarker,
+            "lagrangian1d" => SolverKind::Lagrangian1d,
+            other => SolverKind::Registered(other.to_string()),
+        }
+    }
+}
+
+impl Serialize for SolverKind {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
+    }
+}
+
+impl<'de> serde::Deserialize<'de> for SolverKind {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let name = String::deserialize(d)?;
+        Ok(SolverKind::from_name(&name))
+    }
 }
 
 /// The case file's `decomposition`: the rank counts to check.

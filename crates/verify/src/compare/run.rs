@@ -115,7 +115,7 @@ fn run_at_cfl<const D: usize>(
     let mut v = variant.clone();
     v.scheme.insert("cfl".into(), serde_json::Value::from(c));
     let scene = level_scene(case, &v, r0).ok()?;
-    let mut solver = build(v.solver, &scene).ok()?;
+    let mut solver = build(&v.solver, &scene).ok()?;
     let exact = exact_for::<D>(case, &scene).ok()?;
     let budget = (4.0 * base_steps as f64 * own_cfl / c) as u64 + 100;
     let stop = AtomicBool::new(false);

@@ -108,7 +108,7 @@ pub struct MeasureAnalysis {
 pub struct VariantResult {
     /// Variant name.
     pub name: String,
-    /// Solver name.
+    /// Solver name, as case files give it (`eulerian_marker`, `lagrangian1d` or a registered one).
     pub solver: String,
     /// Levels, coarse to fine.
     pub levels: Vec<LevelResult>,
@@ -219,7 +219,7 @@ pub(crate) fn run_study<'a, const D: usize>(
     for variant in &variants {
         let mut vr = VariantResult {
             name: variant.name.clone(),
-            solver: format!("{:?}", variant.solver),
+            solver: variant.solver.name().to_string(),
             levels: Vec::new(),
             analyses: Vec::new(),
         };
@@ -315,7 +315,7 @@ fn run_one_level<const D: usize>(
         Err(e) => return failed_level(r, e.to_string()),
         Ok(scene) => scene,
     };
-    let (mut solver, exact) = match (build(variant.solver, &scene), exact_for::<D>(case, &scene)) {
+    let (mut solver, exact) = match (build(&variant.solver, &scene), exact_for::<D>(case, &scene)) {
         (Err(e), _) => return failed_level(r, e.to_string()),
         (_, Err(e)) => return failed_level(r, format!("reference: {e}")),
         (Ok(solver), Ok(exact)) => (solver, exact),
