@@ -59,6 +59,14 @@ fn quick_suite_passes_and_matches_snapshot() {
     );
     insta::assert_snapshot!("quick_suite_orders", report::snapshot_table(&summary));
     every_chart_has_its_data(&out, &summary);
+    // The HTML index table: as many cells in each row as headings, the verdict coloured.
+    let html = std::fs::read_to_string(out.join("index.html")).unwrap();
+    let table = &html[html.find("<table>").unwrap()..html.find("</table>").unwrap()];
+    let headings = table.matches("<th>").count();
+    for row in table.split("<tr>").skip(2) {
+        assert_eq!(row.matches("<td").count(), headings, "row {row}");
+    }
+    assert!(table.contains("<td class=\"pass\">pass</td>"));
 
     let now = report::finest_errors(&summary);
     if std::env::var_os("MPFV_UPDATE_REFERENCE").is_some() {

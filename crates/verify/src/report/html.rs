@@ -9,7 +9,7 @@ pub fn index_html(s: &Summary) -> String {
             .replace('<', "&lt;")
             .replace('>', "&gt;")
     };
-    let mut out = String::from("<!doctype html><html><head><meta charset=\"utf-8\"><title>mpfv verification</title><style>body{font-family:sans-serif;margin:2em}table{border-collapse:collapse}td,th{border:1px solid #999;padding:4px 8px}td.FAIL{background:#f99}td.pass{background:#9f9}td.inconclusive{background:#ff9}img{max-width:45%}</style></head><body><h1>mpfv verification report</h1>");
+    let mut out = String::from("<!doctype html><html><head><meta charset=\"utf-8\"><title>mpfv verification</title><style>body{font-family:sans-serif;margin:2em}table{border-collapse:collapse}td,th{border:1px solid #999;padding:4px 8px}td.FAIL{background:#f99}td.pass{background:#9f9}td.inconclusive{background:#ff9}td.known{background:#fd9}td.NOT,td.UNEXPECTED{background:#f99}img{max-width:45%}</style></head><body><h1>mpfv verification report</h1>");
     out.push_str(&format!(
         "<p>Commit <code>{}</code>{}, {} cores, {} case(s) side by side on {} solver thread(s) each, {} suite; command <code>{}</code>; started {}.</p>",
         esc(&s.provenance.commit.clone().unwrap_or_default()),
@@ -21,11 +21,11 @@ pub fn index_html(s: &Summary) -> String {
         esc(&s.provenance.command),
         crate::plot::data::utc_of(s.provenance.started)
     ));
-    out.push_str("<table><tr><th>case</th><th>variant</th><th>measure</th><th>observed order</th><th>expected</th><th>verdict</th><th>run time</th></tr>");
+    out.push_str("<table><tr><th>case</th><th>variant</th><th>measure</th><th>observed order</th><th>expected</th><th>checked</th><th>verdict</th><th>run time</th></tr>");
     for r in table_rows(s) {
         out.push_str(&format!(
-            "<tr><td><a href=\"#{0}\">{0}</a></td><td>{1}</td><td>{2}</td><td>{3}</td><td>{4}</td><td class=\"{5}\">{5}</td><td>{6}</td></tr>",
-            esc(&r[0]), esc(&r[1]), esc(&r[2]), esc(&r[3]), esc(&r[4]), esc(&r[5]), esc(&r[6])
+            "<tr><td><a href=\"#{0}\">{0}</a></td><td>{1}</td><td>{2}</td><td>{3}</td><td>{4}</td><td>{5}</td><td class=\"{6}\">{6}</td><td>{7}</td></tr>",
+            esc(&r[0]), esc(&r[1]), esc(&r[2]), esc(&r[3]), esc(&r[4]), esc(&r[5]), esc(&r[6]), esc(&r[7])
         ));
     }
     out.push_str("</table>");
