@@ -192,6 +192,29 @@ impl<const D: usize> MotionMap<D> for AxisAligned {
     }
 }
 
+/// A shearing manufactured motion (ours): `u_x = u_y = A sin(2πX) sin(2πY) cos(c π t)` on the
+/// unit square, periodic in X and Y with period 1. Unlike [`AxisAligned`] each displacement
+/// varies along both axes, so F has off-diagonal terms and σ_xy ≠ 0: the stress divergence's
+/// cross derivatives and the markers' full velocity gradient are exercised. J = 1 + O(A), so
+/// for 2πA < 1 the motion stays invertible.
+#[derive(Clone, Copy, Debug)]
+pub struct Shear2d {
+    /// Amplitude A (m).
+    pub amplitude: f64,
+    /// Speed c (m/s) in the time factor (default sqrt(E/ρ0), as [`AxisAligned`]).
+    pub c: f64,
+}
+
+impl MotionMap<2> for Shear2d {
+    #[allow(non_snake_case)]
+    fn phi<T: Real>(&self, X: &[T; 2], t: T) -> [T; 2] {
+        let tau = T::cst(2.0 * std::f64::consts::PI);
+        let time = (T::cst(self.c * std::f64::consts::PI) * t).cos();
+        let u = T::cst(self.amplitude) * (tau * X[0]).sin() * (tau * X[1]).sin() * time;
+        [X[0] + u, X[1] + u]
+    }
+}
+
 /// Generalized vortex (after Kamojjala, Brannon, Sadeghirad & Guilkey 2013, "Verification tests
 /// in solid mechanics", Eng. Comput. 31): rings of radius R about `centre` rotate rigidly by
 /// `α(R, t) = A h(R) sin(π t / T)`, `h(R) = 1 − 32(R−1)² + 256(R−1)⁴` for 0.75 ≤ R ≤ 1.25 (zero

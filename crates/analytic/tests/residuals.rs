@@ -2,7 +2,7 @@
 //! (ratio ≈ 4 when δ halves) and are small against the equation's own scale.
 use mpfv_analytic::check::max_residuals;
 use mpfv_analytic::compression::{HomogeneousCompression, WallImpact};
-use mpfv_analytic::mms::{AxisAligned, GeneralizedVortex, Manufactured};
+use mpfv_analytic::mms::{AxisAligned, GeneralizedVortex, Manufactured, Shear2d};
 use mpfv_analytic::wave::{linear_validity_strain, ElasticWave1d, WaveKind};
 use mpfv_analytic::{Elastic, ExactSolution, Model};
 
@@ -169,6 +169,37 @@ fn wall_impact_satisfies_jump_conditions() {
             // Neo-Hookean stiffens in compression: the shock outruns the sound speed.
             assert!(u > m.p_wave_speed());
         }
+    }
+}
+
+#[test]
+fn the_shearing_manufactured_motion_balances_and_has_shear_stress() {
+    for model in MODELS {
+        let m = mat(model);
+        let c = (m.youngs_modulus() / m.rho0).sqrt();
+        let s = Manufactured::<_, 2> {
+            map: Shear2d { amplitude: 0.01, c },
+            material: m,
+        };
+        let t = 0.3 / c;
+        let pts: Vec<[f64; 2]> = (0..9)
+            .map(|i| [0.07 + i as f64 * 0.1, 0.91 - i as f64 * 0.09])
+            .collect();
+        assert_converging(
+            &format!("mms shear {model:?}"),
+            &s,
+            &pts,
+            t,
+            1e-3,
+            1e-3 / c,
+            (m.rho0 * 0.01 * c, m.rho0 * 0.01 * c * c),
+        );
+        // σ_xy of the order of the stress scale E·2πA (not round-off) where sin·cos terms live.
+        let sxy = s.state(&[0.1, 0.3], t).sigma[0][1];
+        assert!(
+            sxy.abs() > 1e-3 * m.youngs_modulus() * 0.01,
+            "{model:?}: σ_xy = {sxy}"
+        );
     }
 }
 

@@ -8,6 +8,7 @@
 //! | `uniaxial_compression` | `rate` (1/s, negative compresses), `fixed_point` (m)  | 1–3   |
 //! | `wall_impact`          | `speed` (m/s, towards the x_min wall)                | 1     |
 //! | `mms_axis_aligned`     | `amplitude` (m), optional `c` (m/s, default sqrt(E/ρ0)) | 1–3 |
+//! | `mms_shear`            | `amplitude` (m), optional `c` (m/s, default sqrt(E/ρ0)) | 2     |
 //! | `generalized_vortex`   | `amplitude` (rad), `half_period` (s), `centre` (m)   | 2     |
 //! | `self_weight_column`   | optional `axis` (default the last), `base` (m, default the first body's lower face on it); gravity from the scene | 1–3 |
 //!
@@ -17,7 +18,7 @@
 use std::sync::Arc;
 
 use mpfv_analytic::compression::{HomogeneousCompression, SelfWeightColumn, WallImpact};
-use mpfv_analytic::mms::{AxisAligned, GeneralizedVortex, Manufactured};
+use mpfv_analytic::mms::{AxisAligned, GeneralizedVortex, Manufactured, Shear2d};
 use mpfv_analytic::rigid::RigidRotation;
 use mpfv_analytic::wave::{ElasticWave1d, WaveKind};
 use mpfv_analytic::{Elastic, ExactSolution, Model};
@@ -99,7 +100,7 @@ pub fn solution<const D: usize>(field: &NamedField, scene: &Scene) -> Result<Exa
     let material = scene_material(scene)?;
     let p = &field.params;
     let known =
-        "elastic_wave_1d, uniaxial_compression, wall_impact, mms_axis_aligned, generalized_vortex, rigid_rotation, self_weight_column";
+        "elastic_wave_1d, uniaxial_compression, wall_impact, mms_axis_aligned, mms_shear, generalized_vortex, rigid_rotation, self_weight_column";
     let wrong_dim = |allowed: &str| {
         Err(format!(
             "'{}' is defined in {allowed}, not in {D}D",
@@ -146,6 +147,21 @@ pub fn solution<const D: usize>(field: &NamedField, scene: &Scene) -> Result<Exa
                 },
                 material,
             })
+        }
+        "mms_shear" => {
+            if D != 2 {
+                return wrong_dim("2D");
+            }
+            let c = num(
+                p,
+                "c",
+                Some((material.youngs_modulus() / material.rho0).sqrt()),
+            )?;
+            let map = Shear2d {
+                amplitude: num(p, "amplitude", None)?,
+                c,
+            };
+            cast::<2, D>(Arc::new(Manufactured::<_, 2> { map, material }))
         }
         "generalized_vortex" => {
             if D != 2 {
