@@ -95,6 +95,26 @@ pub struct SuiteOptions {
     pub cancel: Option<Arc<AtomicBool>>,
 }
 
+impl SuiteOptions {
+    /// The whole suite of `cases_dir` into `out_dir`: full levels, every variant and level, the
+    /// cores shared automatically, no progress bar, no cancel flag. Change fields as needed:
+    /// `SuiteOptions { quick: true, ..SuiteOptions::new(cases, out) }`.
+    pub fn new(cases_dir: impl Into<PathBuf>, out_dir: impl Into<PathBuf>) -> Self {
+        Self {
+            cases_dir: cases_dir.into(),
+            out_dir: out_dir.into(),
+            quick: false,
+            case: None,
+            threads: 0,
+            variants: Vec::new(),
+            levels: Vec::new(),
+            jobs: 0,
+            progress: false,
+            cancel: None,
+        }
+    }
+}
+
 /// Loads and validates every `*.json` case in `dir` (sorted by file name).
 pub fn load_cases(dir: &Path) -> Result<Vec<Case>, CaseError> {
     let err = |m: String| CaseError {

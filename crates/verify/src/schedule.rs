@@ -145,42 +145,16 @@ mod tests {
 
     #[test]
     fn automatic_plans_fill_the_cores() {
-        assert_eq!(
-            plan(0, 0, 2, 10),
-            Plan {
-                jobs: 2,
-                threads: 1
-            }
-        );
-        assert_eq!(
-            plan(0, 2, 2, 10),
-            Plan {
-                jobs: 1,
-                threads: 2
-            }
-        );
-        assert_eq!(
-            plan(1, 0, 2, 10),
-            Plan {
-                jobs: 1,
-                threads: 2
-            }
-        );
-        assert_eq!(
-            plan(3, 1, 2, 10),
-            Plan {
-                jobs: 3,
-                threads: 1
-            }
-        );
-        // Never more workers than cases.
-        assert_eq!(
-            plan(0, 0, 8, 1),
-            Plan {
-                jobs: 1,
-                threads: 1
-            }
-        );
+        // (jobs, threads, cores, cases) → (jobs, threads); never more workers than cases.
+        for ((j, t, cores, cases), (jobs, threads)) in [
+            ((0, 0, 2, 10), (2, 1)),
+            ((0, 2, 2, 10), (1, 2)),
+            ((1, 0, 2, 10), (1, 2)),
+            ((3, 1, 2, 10), (3, 1)),
+            ((0, 0, 8, 1), (1, 1)),
+        ] {
+            assert_eq!(plan(j, t, cores, cases), Plan { jobs, threads });
+        }
     }
 
     #[test]

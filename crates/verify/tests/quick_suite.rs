@@ -16,16 +16,13 @@ const REFERENCE: &str = concat!(
 fn quick_suite_passes_and_matches_snapshot() {
     let out = std::env::temp_dir().join(format!("mpfv-quick-{}", std::process::id()));
     let opts = SuiteOptions {
-        cases_dir: concat!(env!("CARGO_MANIFEST_DIR"), "/../../verification").into(),
-        out_dir: out.clone(),
         quick: true,
-        case: None,
         threads: 1,
-        variants: Vec::new(),
-        levels: Vec::new(),
         jobs: 2,
-        progress: false,
-        cancel: None,
+        ..SuiteOptions::new(
+            concat!(env!("CARGO_MANIFEST_DIR"), "/../../verification"),
+            &out,
+        )
     };
     let summary = run_suite(&opts).unwrap();
     assert!(out.join("summary.json").is_file() && out.join("index.html").is_file());

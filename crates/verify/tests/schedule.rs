@@ -3,6 +3,9 @@
 
 use mpfv_verify::{run_suite, SuiteOptions};
 
+/// The built-in suite's case files.
+const SUITE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../verification");
+
 /// The report's JSON without what depends on the machine's timing.
 fn without_timings(v: serde_json::Value) -> serde_json::Value {
     match v {
@@ -30,9 +33,8 @@ fn two_cases_side_by_side_give_the_results_of_one_at_a_time() {
     std::fs::create_dir_all(&cases).unwrap();
     let names = ["mms_1d", "wave_standing_1d", "compression_1d"];
     for n in names {
-        let from = concat!(env!("CARGO_MANIFEST_DIR"), "/../../verification");
         std::fs::copy(
-            std::path::Path::new(from).join(format!("{n}.json")),
+            std::path::Path::new(SUITE).join(format!("{n}.json")),
             cases.join(format!("{n}.json")),
         )
         .unwrap();
@@ -40,16 +42,10 @@ fn two_cases_side_by_side_give_the_results_of_one_at_a_time() {
     let run = |jobs: usize, out: &str| {
         let out = root.join(out);
         let summary = run_suite(&SuiteOptions {
-            cases_dir: cases.clone(),
-            out_dir: out.clone(),
             quick: true,
-            case: None,
             threads: 1,
-            variants: Vec::new(),
-            levels: Vec::new(),
             jobs,
-            progress: false,
-            cancel: None,
+            ..SuiteOptions::new(&cases, &out)
         })
         .unwrap();
         assert_eq!(summary.provenance.jobs, jobs);
@@ -69,16 +65,9 @@ fn two_cases_side_by_side_give_the_results_of_one_at_a_time() {
 #[test]
 fn too_many_jobs_is_refused_with_the_limit() {
     let err = run_suite(&SuiteOptions {
-        cases_dir: concat!(env!("CARGO_MANIFEST_DIR"), "/../../verification").into(),
-        out_dir: std::env::temp_dir().join("mpfv-schedule-never"),
         quick: true,
-        case: None,
-        threads: 1,
-        variants: Vec::new(),
-        levels: Vec::new(),
         jobs: 100_000,
-        progress: false,
-        cancel: None,
+        ..SuiteOptions::new(SUITE, std::env::temp_dir().join("mpfv-schedule-never"))
     })
     .unwrap_err()
     .to_string();
@@ -91,16 +80,16 @@ fn filtered(
     out: &str,
 ) -> Result<mpfv_verify::report::Summary, String> {
     run_suite(&SuiteOptions {
-        cases_dir: concat!(env!("CARGO_MANIFEST_DIR"), "/../../verification").into(),
-        out_dir: std::env::temp_dir().join(format!("mpfv-filter-{out}-{}", std::process::id())),
         quick: true,
         case: Some("wave_standing_1d".into()),
         threads: 1,
         variants: variants.iter().map(|s| s.to_string()).collect(),
         levels: levels.to_vec(),
         jobs: 1,
-        progress: false,
-        cancel: None,
+        ..SuiteOptions::new(
+            SUITE,
+            std::env::temp_dir().join(format!("mpfv-filter-{out}-{}", std::process::id())),
+        )
     })
     .map_err(|e| e.to_string())
 }
