@@ -78,6 +78,10 @@ struct VerifyArgs {
     /// (e.g. `1,2`).
     #[arg(long, value_delimiter = ',', value_name = "R,R,...")]
     levels: Vec<u32>,
+    /// Take every level an earlier run left in --out with the same scene, solver and code
+    /// (commit, no uncommitted changes) instead of running it again.
+    #[arg(long)]
+    resume: bool,
     /// Cases run side by side, largest first (0: the cores divided by --threads; one thread
     /// each when neither is given). The results are the same for any value; wall times are not.
     #[arg(long, default_value_t = 0)]
@@ -296,6 +300,7 @@ fn verify(args: VerifyArgs) -> Result<ExitCode> {
         threads: n,
         variants,
         levels,
+        resume,
         jobs,
         quiet,
         allow_large_memory,
@@ -315,6 +320,7 @@ fn verify(args: VerifyArgs) -> Result<ExitCode> {
         threads: n,
         variants,
         levels,
+        resume,
         jobs,
         progress: !quiet,
         cancel: Some(interrupt_flag()),

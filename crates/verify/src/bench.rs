@@ -322,18 +322,14 @@ fn bench_work_precision(
 ) -> Result<(), Error> {
     say("work-precision: running the verification suite");
     let suite = crate::SuiteOptions {
-        cases_dir: opts.cases_dir.clone(),
-        out_dir: opts.out_dir.join("suite"),
         quick: opts.quick,
-        case: None,
         threads: opts.threads,
         // One case at a time: the work-precision curves are wall times, and a neighbour run
         // would be in them.
-        variants: Vec::new(),
-        levels: Vec::new(),
         jobs: 1,
         progress: opts.progress,
         cancel: opts.cancel.clone(),
+        ..crate::SuiteOptions::new(&opts.cases_dir, opts.out_dir.join("suite"))
     };
     let t0 = Instant::now();
     let summary = crate::run_suite(&suite)?;

@@ -85,6 +85,9 @@ pub struct SuiteOptions {
     pub variants: Vec<String>,
     /// Only these levels (refinement factors of the case files' studies; empty: every level).
     pub levels: Vec<u32>,
+    /// Take every level an earlier run left in `out_dir` with the same scene, solver and code
+    /// (commit, no uncommitted changes) instead of running it again (`--resume`).
+    pub resume: bool,
     /// Cases run side by side, each in its own pool of `threads` (0: the cores divided by
     /// `threads`, one thread each when both are 0). Results do not depend on it; wall times do.
     pub jobs: usize,
@@ -109,6 +112,7 @@ impl SuiteOptions {
             variants: Vec::new(),
             levels: Vec::new(),
             jobs: 0,
+            resume: false,
             progress: false,
             cancel: None,
         }
@@ -253,10 +257,16 @@ pub fn run_suite(opts: &SuiteOptions) -> Result<Summary, Error> {
     };
     let run_one = |worker: usize, i: usize| -> Result<(), Error> {
         let case = selected[i];
+        let previous = if opts.resume {
+            study::resume::Previous::read(&out.join(&case.name).join("results.json"))
+        } else {
+            study::resume::Previous::default()
+        };
         let result = pools[worker].install(|| {
-            run_case(
+            run_case_resuming(
                 case,
                 opts.quick,
+                &previous,
                 cancel,
                 &mut |label, frac| {
                     if let Ok(mut f) = fractions.lock() {
@@ -454,22 +464,39 @@ pub fn run_case(
     progress: &mut dyn FnMut(&str, f64),
     on_level: &mut dyn FnMut(&study::CaseResult),
 ) -> study::CaseResult {
+    let nothing = study::resume::Previous::default();
+    run_case_resuming(case, quick, &nothing, cancel, progress, on_level)
+}
+
+/// [`run_case`], taking every level `previous` (an earlier run's `results.json`, read with
+/// [`study::resume::Previous::read`]) finished with the same scene, solver and code instead of
+/// running it again.
+pub fn run_case_resuming(
+    case: &Case,
+    quick: bool,
+    previous: &study::resume::Previous,
+    cancel: &AtomicBool,
+    progress: &mut dyn FnMut(&str, f64),
+    on_level: &mut dyn FnMut(&study::CaseResult),
+) -> study::CaseResult {
     match case.scene.dimension {
-        1 => run_case_d::<1>(case, quick, cancel, progress, on_level),
-        2 => run_case_d::<2>(case, quick, cancel, progress, on_level),
-        _ => run_case_d::<3>(case, quick, cancel, progress, on_level),
+        1 => run_case_d::<1>(case, quick, previous, cancel, progress, on_level),
+        2 => run_case_d::<2>(case, quick, previous, cancel, progress, on_level),
+        _ => run_case_d::<3>(case, quick, previous, cancel, progress, on_level),
     }
 }
 
 fn run_case_d<const D: usize>(
     case: &Case,
     quick: bool,
+    previous: &study::resume::Previous,
     cancel: &AtomicBool,
     progress: &mut dyn FnMut(&str, f64),
     on_level: &mut dyn FnMut(&study::CaseResult),
 ) -> study::CaseResult {
     let start = std::time::Instant::now();
-    let (mut result, variants) = study::run_study::<D>(case, quick, cancel, progress, on_level);
+    let (mut result, variants) =
+        study::run_study::<D>(case, quick, previous, cancel, progress, on_level);
     result.comparison = compare::comparison::<D>(case, &result, &variants, cancel, progress);
     result.run_time = start.elapsed().as_secs_f64();
     result

@@ -77,16 +77,10 @@ fn a_diverged_level_is_reported_and_its_state_written() {
     std::fs::write(cases.join("unstable.json"), case.to_string()).unwrap();
     let out = dir.join("reports");
     let summary = mpfv_verify::run_suite(&mpfv_verify::SuiteOptions {
-        cases_dir: cases,
-        out_dir: out.clone(),
         quick: true,
-        case: None,
         threads: 1,
-        variants: Vec::new(),
-        levels: Vec::new(),
         jobs: 1,
-        progress: false,
-        cancel: None,
+        ..mpfv_verify::SuiteOptions::new(cases, &out)
     })
     .unwrap();
     let level = &summary.cases[0].variants[0].levels[0];

@@ -8,16 +8,15 @@ use mpfv_verify::{run_suite, SuiteOptions};
 
 fn opts(out: &std::path::Path, case: Option<&str>, cancel: Arc<AtomicBool>) -> SuiteOptions {
     SuiteOptions {
-        cases_dir: concat!(env!("CARGO_MANIFEST_DIR"), "/../../verification").into(),
-        out_dir: out.to_path_buf(),
         quick: true,
         case: case.map(String::from),
         threads: 1,
-        variants: Vec::new(),
-        levels: Vec::new(),
         jobs: 1,
-        progress: false,
         cancel: Some(cancel),
+        ..SuiteOptions::new(
+            concat!(env!("CARGO_MANIFEST_DIR"), "/../../verification"),
+            out,
+        )
     }
 }
 

@@ -125,3 +125,38 @@ fn unknown_variants_and_levels_are_refused_with_what_there_is() {
     let e = filtered(&[], &[3], "level").unwrap_err();
     assert!(e.contains("--levels 3") && e.contains("1, 2, 4"), "{e}");
 }
+
+#[test]
+fn resume_takes_the_finished_levels_of_the_same_run() {
+    let out = std::env::temp_dir().join(format!("mpfv-resume-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let opts = |levels: &[u32], resume: bool| SuiteOptions {
+        quick: true,
+        case: Some("wave_standing_1d".into()),
+        threads: 1,
+        variants: vec!["compressible".into()],
+        levels: levels.to_vec(),
+        jobs: 1,
+        resume,
+        ..SuiteOptions::new(SUITE, &out)
+    };
+    let first = run_suite(&opts(&[1, 2], false)).unwrap();
+    let second = run_suite(&opts(&[1, 2, 4], true)).unwrap();
+    let levels = |s: &mpfv_verify::report::Summary| s.cases[0].variants[0].levels.clone();
+    let (a, b) = (levels(&first), levels(&second));
+    assert_eq!(b.len(), 3);
+    assert!(!b[2].reused, "a level the first run did not have runs");
+    if a[0].key.is_some() {
+        // A clean checkout: the code has an identity, and the two levels are taken as they were.
+        for k in 0..2 {
+            assert!(b[k].reused, "level x{}", b[k].refinement);
+            assert_eq!(a[k].key, b[k].key);
+            assert_eq!(a[k].errors, b[k].errors);
+            assert_eq!(a[k].run_time, b[k].run_time);
+        }
+    } else {
+        // Uncommitted changes: no code identity, so nothing can be taken.
+        assert!(b.iter().all(|l| !l.reused && l.key.is_none()));
+    }
+    let _ = std::fs::remove_dir_all(&out);
+}

@@ -352,6 +352,8 @@ mod tests {
             diverged: failure.is_some(),
             last_good_file: None,
             interrupted: false,
+            key: None,
+            reused: false,
         }
     }
 

@@ -373,6 +373,8 @@ pub(crate) fn run_level<const D: usize>(
         interrupted,
         error,
         energy: energy_range(&run.solver.diagnostics()),
+        key: None,
+        reused: false,
     };
     let extras = LevelExtras {
         profile: if ok { run.profile() } else { Vec::new() },

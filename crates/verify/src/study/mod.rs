@@ -17,6 +17,7 @@ mod functionals;
 mod gates;
 mod level;
 mod norms;
+pub mod resume;
 
 pub(crate) use level::run_level;
 use level::LevelExtras;
@@ -29,21 +30,26 @@ pub(crate) use norms::exact_for;
 pub const MIN_FRACTION: f64 = 0.99;
 
 /// One run of one variant on one level.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, serde::Deserialize)]
 pub struct LevelResult {
     /// Refinement factor.
     pub refinement: u32,
     /// Cell size along x (m).
+    #[serde(deserialize_with = "resume::f64_or_nan")]
     pub h: f64,
     /// Mean time step (s).
+    #[serde(deserialize_with = "resume::f64_or_nan")]
     pub dt: f64,
     /// Steps.
     pub steps: u64,
     /// Relative errors by measure name.
+    #[serde(deserialize_with = "resume::map_or_nan")]
     pub errors: BTreeMap<String, f64>,
     /// Functionals by name.
+    #[serde(deserialize_with = "resume::map_or_nan")]
     pub functionals: BTreeMap<String, f64>,
     /// Wall time (s).
+    #[serde(deserialize_with = "resume::f64_or_nan")]
     pub run_time: f64,
     /// Peak resident memory of the process during the run (bytes), where Linux reports it.
     pub peak_memory: Option<u64>,
@@ -59,7 +65,15 @@ pub struct LevelResult {
     pub interrupted: bool,
     /// Total energy (kinetic + strain) at the first output record and its largest over the run
     /// (J, per unit out-of-plane extent in 2D; NaN where the solver does not report it).
+    #[serde(deserialize_with = "resume::pair_or_nan")]
     pub energy: [f64; 2],
+    /// The run's identity for `--resume` (scene, solver, code; [`resume::level_key`]); absent
+    /// with uncommitted changes.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub key: Option<String>,
+    /// Taken from an earlier run's results by `--resume`, not run now.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub reused: bool,
 }
 
 /// The first and the largest total energy (kinetic + strain) in a solver's diagnostics history
@@ -207,6 +221,7 @@ pub struct CaseResult {
 pub(crate) fn run_study<'a, const D: usize>(
     case: &'a Case,
     quick: bool,
+    previous: &resume::Previous,
     cancel: &AtomicBool,
     progress: &mut dyn FnMut(&str, f64),
     on_level: &mut dyn FnMut(&CaseResult),
@@ -229,8 +244,23 @@ pub(crate) fn run_study<'a, const D: usize>(
                 continue;
             }
             let label = format!("{} / {} / x{r}", case.name, variant.name);
-            let mut cb = |f: f64| progress(&label, (done + f) / total);
-            let level = run_one_level::<D>(case, variant, r, cancel, &mut result, &mut cb);
+            let key = resume::level_key(case, variant, r);
+            let level = match previous.level(&variant.name, r, &key) {
+                Some(mut level) => {
+                    level.reused = true;
+                    if Some(&r) == refinements.last() {
+                        previous.restore_extras(&variant.name, &mut result);
+                    }
+                    level
+                }
+                None => {
+                    let mut cb = |f: f64| progress(&label, (done + f) / total);
+                    let mut level =
+                        run_one_level::<D>(case, variant, r, cancel, &mut result, &mut cb);
+                    level.key = key;
+                    level
+                }
+            };
             vr.levels.push(level);
             done += 1.0;
             progress(&label, done / total);
@@ -298,6 +328,8 @@ fn failed_level(refinement: u32, msg: String) -> LevelResult {
         last_good_file: None,
         interrupted: false,
         energy: [f64::NAN; 2],
+        key: None,
+        reused: false,
     }
 }
 
