@@ -338,12 +338,80 @@ pub fn tex(fig: &FigureData, stem: &str) -> String {
     s
 }
 
-/// Writes `<stem>.csv` and `<stem>.tex` of `fig` into `dir`.
+/// Writes `<stem>.csv` and `<stem>.tex` of `fig` into `dir`, and stamps the chart's
+/// `<stem>.svg` and `<stem>.png` there (written just before) with the title and where it came
+/// from: an XML comment before the SVG's root, `tEXt` chunks (`Title`, `Comment`) in the PNG.
 pub fn write(dir: &Path, stem: &str, fig: &FigureData) -> Result<(), Box<dyn Error>> {
     std::fs::create_dir_all(dir)?;
     crate::files::write_atomic(&dir.join(format!("{stem}.csv")), csv(fig).as_bytes())?;
     crate::files::write_atomic(&dir.join(format!("{stem}.tex")), tex(fig, stem).as_bytes())?;
+    let svg = dir.join(format!("{stem}.svg"));
+    if let Ok(text) = std::fs::read_to_string(&svg) {
+        if !text.starts_with("<!--") {
+            // XML comments may not hold "--" (a command line's options): "- -" reads the same.
+            let inner = format!(
+                "{}; data {stem}.csv; written by {}",
+                fig.title,
+                provenance_line()
+            )
+            .replace("--", "- -");
+            let note = format!("<!-- {inner} -->\n");
+            crate::files::write_atomic(&svg, (note + &text).as_bytes())?;
+        }
+    }
+    let png = dir.join(format!("{stem}.png"));
+    if let Ok(bytes) = std::fs::read(&png) {
+        if let Some(stamped) = png_with_text(
+            &bytes,
+            &[("Title", &fig.title), ("Comment", provenance_line())],
+        ) {
+            crate::files::write_atomic(&png, &stamped)?;
+        }
+    }
     Ok(())
+}
+
+/// The PNG `bytes` with a `tEXt` chunk per `(keyword, text)` after its header chunk (text outside
+/// Latin-1 as `?`); `None` if `bytes` is not a PNG that starts with its IHDR chunk.
+pub fn png_with_text(bytes: &[u8], texts: &[(&str, &str)]) -> Option<Vec<u8>> {
+    const SIGNATURE: [u8; 8] = [0x89, b'P', b'N', b'G', 0x0d, 0x0a, 0x1a, 0x0a];
+    // Signature, then IHDR: length 13, type, 13 bytes, CRC.
+    if bytes.len() < 33 || bytes[..8] != SIGNATURE || &bytes[12..16] != b"IHDR" {
+        return None;
+    }
+    let mut out = bytes[..33].to_vec();
+    for (keyword, text) in texts {
+        let mut data = b"tEXt".to_vec();
+        data.extend(keyword.bytes());
+        data.push(0);
+        data.extend(text.chars().map(|c| {
+            if (c as u32) < 256 && c != '\0' {
+                c as u8
+            } else {
+                b'?'
+            }
+        }));
+        out.extend(((data.len() - 4) as u32).to_be_bytes());
+        out.extend(&data);
+        out.extend(crc32(&data).to_be_bytes());
+    }
+    out.extend(&bytes[33..]);
+    Some(out)
+}
+
+/// CRC-32 (ISO-HDLC, the PNG chunk checksum).
+fn crc32(bytes: &[u8]) -> u32 {
+    !bytes.iter().fold(!0u32, |mut c, &b| {
+        c ^= u32::from(b);
+        for _ in 0..8 {
+            c = if c & 1 != 0 {
+                0xEDB8_8320 ^ (c >> 1)
+            } else {
+                c >> 1
+            };
+        }
+        c
+    })
 }
 
 #[cfg(test)]
@@ -390,6 +458,28 @@ mod tests {
         assert!(t.contains("improved\\_bspline"));
         assert!(t.contains("relative $\\sigma$ error"));
         assert!(!t.contains('σ'));
+    }
+
+    #[test]
+    fn png_text_chunks_follow_the_header_with_their_checksums() {
+        assert_eq!(crc32(b"123456789"), 0xCBF4_3926); // the CRC-32 check value
+        assert_eq!(crc32(b"IEND"), 0xAE42_6082); // every PNG's last chunk
+        let mut png = vec![0x89, b'P', b'N', b'G', 0x0d, 0x0a, 0x1a, 0x0a, 0, 0, 0, 13];
+        png.extend(b"IHDR");
+        png.extend([0u8; 17]);
+        png.extend([0, 0, 0, 0]);
+        png.extend(b"IEND");
+        png.extend(0xAE42_6082u32.to_be_bytes());
+        let out = png_with_text(&png, &[("Comment", "commit abc, σ")]).unwrap();
+        let chunk = &out[33..];
+        // "Comment", NUL, "commit abc, ?": 7 + 1 + 13 bytes.
+        assert_eq!(&chunk[..4], &21u32.to_be_bytes()[..]);
+        assert_eq!(&chunk[4..8], b"tEXt");
+        assert_eq!(&chunk[8..29], b"Comment\0commit abc, ?");
+        let crc = u32::from_be_bytes(chunk[29..33].try_into().unwrap());
+        assert_eq!(crc, crc32(&chunk[4..29]));
+        assert_eq!(&out[out.len() - 12..], &png[png.len() - 12..]);
+        assert!(png_with_text(b"not a png", &[]).is_none());
     }
 
     #[test]
