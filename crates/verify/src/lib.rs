@@ -45,6 +45,7 @@ pub mod guard;
 pub mod line_coverage;
 pub mod oscillation;
 pub mod plot;
+pub mod provenance;
 pub mod readme;
 pub mod references;
 pub mod report;
@@ -65,6 +66,7 @@ use std::time::{SystemTime, UNIX_EPOCH};
 use case::{Case, CaseError};
 pub use error::Error;
 use error::{At, Context};
+use provenance::{commit, dirty};
 use report::{Provenance, Summary};
 
 /// Options of a suite run.
@@ -191,25 +193,6 @@ pub fn read_text(path: &Path) -> Result<String, Error> {
             ),
         ),
     })
-}
-
-pub(crate) fn commit() -> Option<String> {
-    let out = std::process::Command::new("git")
-        .args(["rev-parse", "--short=12", "HEAD"])
-        .output()
-        .ok()?;
-    out.status
-        .success()
-        .then(|| String::from_utf8_lossy(&out.stdout).trim().to_string())
-}
-
-/// Whether the work tree has uncommitted changes to tracked files (`None` outside git).
-pub(crate) fn dirty() -> Option<bool> {
-    let out = std::process::Command::new("git")
-        .args(["status", "--porcelain", "--untracked-files=no"])
-        .output()
-        .ok()?;
-    out.status.success().then_some(!out.stdout.is_empty())
 }
 
 /// Runs the suite and writes the reports; returns the summary.

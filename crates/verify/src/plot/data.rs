@@ -10,7 +10,8 @@
 use std::error::Error;
 use std::fmt::Write as _;
 use std::path::Path;
-use std::sync::OnceLock;
+
+pub use crate::provenance::{line as provenance_line, utc_now, utc_of};
 
 /// Above this many points pdfLaTeX (TeX Live 2022, default main memory) may run out drawing a
 /// figure: measured, 8,660 points fit and 16,385 do not; the `.tex` says so and names lualatex.
@@ -97,64 +98,6 @@ impl FigureData {
         self.log_y = true;
         self
     }
-}
-
-/// Where the numbers came from, for the CSV header: the commit (and whether the work tree had
-/// changes), the command line, the date (UTC) and the machine's cores. Read once per process.
-pub fn provenance_line() -> &'static str {
-    static LINE: OnceLock<String> = OnceLock::new();
-    LINE.get_or_init(|| {
-        let commit = crate::commit().unwrap_or_else(|| "unknown".into());
-        let dirty = match crate::dirty() {
-            Some(true) => " (with uncommitted changes)",
-            _ => "",
-        };
-        let cores = std::thread::available_parallelism()
-            .map(|n| n.get())
-            .unwrap_or(1);
-        let command: Vec<String> = std::env::args().collect();
-        format!(
-            "mpfv {} at commit {commit}{dirty}; command: {}; {}; {cores} cores",
-            env!("CARGO_PKG_VERSION"),
-            command.join(" "),
-            utc_now()
-        )
-    })
-}
-
-/// The current time as `YYYY-MM-DD HH:MM:SS UTC`.
-pub fn utc_now() -> String {
-    utc_of(
-        std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map(|d| d.as_secs())
-            .unwrap_or(0),
-    )
-}
-
-/// A UNIX time (s) as `YYYY-MM-DD HH:MM:SS UTC`.
-pub fn utc_of(secs: u64) -> String {
-    let (days, rem) = ((secs / 86_400) as i64, secs % 86_400);
-    let (y, m, d) = civil_from_days(days);
-    format!(
-        "{y:04}-{m:02}-{d:02} {:02}:{:02}:{:02} UTC",
-        rem / 3600,
-        rem / 60 % 60,
-        rem % 60
-    )
-}
-
-/// The Gregorian date of a day count from 1970-01-01 (Hinnant's algorithm).
-fn civil_from_days(z: i64) -> (i64, u32, u32) {
-    let z = z + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z.rem_euclid(146_097);
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let d = (doy - (153 * mp + 2) / 5 + 1) as u32;
-    let m = if mp < 10 { mp + 3 } else { mp - 9 } as u32;
-    (yoe + era * 400 + i64::from(m <= 2), m, d)
 }
 
 /// A CSV field without commas, quotes or line breaks (pgfplots reads no quoting).
@@ -480,12 +423,5 @@ mod tests {
         assert_eq!(crc, crc32(&chunk[4..29]));
         assert_eq!(&out[out.len() - 12..], &png[png.len() - 12..]);
         assert!(png_with_text(b"not a png", &[]).is_none());
-    }
-
-    #[test]
-    fn dates_are_gregorian() {
-        assert_eq!(civil_from_days(0), (1970, 1, 1));
-        assert_eq!(civil_from_days(11_016), (2000, 2, 29));
-        assert_eq!(civil_from_days(20_805), (2026, 12, 18));
     }
 }

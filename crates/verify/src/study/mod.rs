@@ -171,6 +171,8 @@ pub struct CaseResult {
     pub name: String,
     /// Description.
     pub description: String,
+    /// Where it came from ([`crate::provenance::line`]: commit, changes, command, date, cores).
+    pub provenance: String,
     /// Study kind.
     pub study: StudyKind,
     /// Variants.
@@ -292,6 +294,7 @@ fn empty_result(case: &Case) -> CaseResult {
     CaseResult {
         name: case.name.clone(),
         description: case.description.clone(),
+        provenance: crate::provenance::line().to_string(),
         study: case.study.kind,
         variants: Vec::new(),
         gates: Vec::new(),
