@@ -213,10 +213,7 @@ pub fn run_suite(opts: &SuiteOptions) -> Result<Summary, Error> {
         cases: Vec::new(),
         missing: selected.iter().map(|c| c.name.clone()).collect(),
         interrupted: false,
-        coverage: coverage::matrix(
-            &selected.iter().map(|c| (*c).clone()).collect::<Vec<_>>(),
-            opts.quick,
-        ),
+        coverage: coverage::matrix(&filtered, opts.quick),
         // The whole suite checks its example scenes and refused inputs; one case does not.
         scene_checks: opts
             .case
@@ -232,12 +229,6 @@ pub fn run_suite(opts: &SuiteOptions) -> Result<Summary, Error> {
     // Each case's fraction done, for the bar; and how many have finished.
     let fractions = Mutex::new(vec![0.0; n]);
     let done = AtomicUsize::new(0);
-    let lock = |m: &Mutex<Vec<f64>>| -> f64 {
-        m.lock()
-            .unwrap_or_else(|p| p.into_inner())
-            .iter()
-            .sum::<f64>()
-    };
     let run_one = |worker: usize, i: usize| -> Result<(), Error> {
         let case = selected[i];
         let previous = if opts.resume {
@@ -252,11 +243,13 @@ pub fn run_suite(opts: &SuiteOptions) -> Result<Summary, Error> {
                 &previous,
                 cancel,
                 &mut |label, frac| {
-                    if let Ok(mut f) = fractions.lock() {
+                    let sum: f64 = {
+                        let mut f = fractions.lock().unwrap_or_else(|p| p.into_inner());
                         f[i] = frac.clamp(0.0, 1.0);
-                    }
+                        f.iter().sum()
+                    };
                     bar.set_message(format!("{}: {label}", case.name));
-                    bar.set_position((1000.0 * lock(&fractions) / n as f64) as u64);
+                    bar.set_position((1000.0 * sum / n as f64) as u64);
                 },
                 &mut |partial| {
                     // Level by level: nothing finished is lost if the run is interrupted.

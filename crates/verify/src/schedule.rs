@@ -49,9 +49,15 @@ pub fn estimated_work(case: &Case, quick: bool) -> f64 {
         .bodies
         .iter()
         .map(|b| {
-            let (e, nu, rho0) = (b.material.youngs_modulus, b.material.nu, b.material.rho0);
-            let m = e * (1.0 - nu) / ((1.0 + nu) * (1.0 - 2.0 * nu));
-            (m / rho0).sqrt()
+            // The speed at rest is the small-strain one for every model.
+            let m = &b.material;
+            mpfv_analytic::Elastic::from_e_nu(
+                mpfv_analytic::Model::Hookean,
+                m.youngs_modulus,
+                m.nu,
+                m.rho0,
+            )
+            .p_wave_speed()
         })
         .filter(|c| c.is_finite())
         .fold(0.0_f64, f64::max)
