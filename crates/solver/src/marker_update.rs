@@ -155,15 +155,9 @@ impl Stencil {
     }
 }
 
-/// One axis of a point's kernel stencil: the first padded index, the node count (2 or 3), and
-/// the weights and their x-derivatives.
+/// One axis of a point's kernel stencil ([`AxisStencil`]).
 #[inline]
-fn axis_stencil(
-    kernel: MarkerKernel,
-    s: f64,
-    n_pad: usize,
-    h: f64,
-) -> (usize, usize, [f64; 3], [f64; 3]) {
+fn axis_stencil(kernel: MarkerKernel, s: f64, n_pad: usize, h: f64) -> AxisStencil {
     match kernel {
         MarkerKernel::QuadraticBspline => {
             // Nearest centre i, ξ ∈ [−½, ½]: weights ½(½ − ξ)², ¾ − ξ², ½(½ + ξ)².
@@ -188,13 +182,17 @@ fn axis_stencil(
     }
 }
 
+/// One axis of a point's kernel stencil: the first padded index, the node count (2 or 3), and
+/// the weights and their x-derivatives.
+pub type AxisStencil = (usize, usize, [f64; 3], [f64; 3]);
+
 /// Per-axis stencils of x for a kernel (`locate`'s index space).
 #[inline]
-fn kernel_stencil<const D: usize>(
+pub fn kernel_stencil<const D: usize>(
     kernel: MarkerKernel,
     mesh: &Mesh<D>,
     x: &Vector<D>,
-) -> [(usize, usize, [f64; 3], [f64; 3]); D] {
+) -> [AxisStencil; D] {
     std::array::from_fn(|d| {
         let s = (x[d] - mesh.origin[d]) / mesh.h[d] - 0.5 + GHOST as f64 - mesh.offset[d] as f64;
         axis_stencil(kernel, s, mesh.n_pad[d], mesh.h[d])
@@ -203,11 +201,7 @@ fn kernel_stencil<const D: usize>(
 
 /// The x_j-derivative of a tensor-product weight at stencil node `node`.
 #[inline]
-fn weight_derivative<const D: usize>(
-    st: &[(usize, usize, [f64; 3], [f64; 3]); D],
-    node: &[usize; D],
-    j: usize,
-) -> f64 {
+fn weight_derivative<const D: usize>(st: &[AxisStencil; D], node: &[usize; D], j: usize) -> f64 {
     (0..D)
         .map(|d| {
             if d == j {
@@ -266,7 +260,16 @@ pub fn kernel_weight_gradient<const D: usize>(
     x: &Vector<D>,
     cell: [usize; D],
 ) -> Option<Vector<D>> {
-    let st = kernel_stencil(kernel, mesh, x);
+    stencil_weight_gradient(&kernel_stencil(kernel, mesh, x), cell)
+}
+
+/// [`kernel_weight_gradient`] from the point's stencil ([`kernel_stencil`]), for a caller that
+/// visits one point from several cells.
+#[inline]
+pub fn stencil_weight_gradient<const D: usize>(
+    st: &[AxisStencil; D],
+    cell: [usize; D],
+) -> Option<Vector<D>> {
     let mut node = [0usize; D];
     for d in 0..D {
         if cell[d] < st[d].0 || cell[d] >= st[d].0 + st[d].1 {
@@ -274,9 +277,7 @@ pub fn kernel_weight_gradient<const D: usize>(
         }
         node[d] = cell[d] - st[d].0;
     }
-    Some(Vector::<D>::from_fn(|j, _| {
-        weight_derivative(&st, &node, j)
-    }))
+    Some(Vector::<D>::from_fn(|j, _| weight_derivative(st, &node, j)))
 }
 
 /// Multilinear interpolation of a padded cell-centred field at x.

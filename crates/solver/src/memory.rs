@@ -15,6 +15,11 @@ use crate::scene::{SceneError, ValidScene};
 pub const BYTES_PER_CELL: [f64; 3] = [130.0, 235.0, 380.0];
 /// Heap bytes per marker (state and sort scratch; 145, 185 and 241 B measured), rounded up.
 pub const BYTES_PER_MARKER: [f64; 3] = [150.0, 190.0, 245.0];
+/// Heap bytes per marker of the adjoint force's per-marker stencils, with `stress_force: adjoint`
+/// and `marker_kernel: linear` or `quadratic_bspline` (counted on top of [`BYTES_PER_MARKER`]).
+pub fn adjoint_stencil_bytes<const D: usize>() -> f64 {
+    std::mem::size_of::<crate::stress_force::MarkerStencil<D>>() as f64
+}
 /// Heap bytes per cell of the fixed-velocity regions' cell list, counted for every cell when a
 /// scene has a region (an upper bound).
 pub const BYTES_PER_REGION_CELL: f64 = 8.0;
@@ -62,8 +67,16 @@ pub fn estimate<const D: usize>(scene: &ValidScene<D>) -> (f64, f64, f64) {
     let history = 2.0
         * outputs
         * (std::mem::size_of::<crate::Diagnostics>() + D * std::mem::size_of::<f64>()) as f64;
+    let scheme = &scene.scheme;
+    let stencils = if scheme.stress_force == crate::scene::StressForce::Adjoint
+        && scheme.marker_kernel != crate::scene::MarkerKernel::CellCentral
+    {
+        adjoint_stencil_bytes::<D>()
+    } else {
+        0.0
+    };
     let bytes = padded * BYTES_PER_CELL[D - 1]
-        + markers * BYTES_PER_MARKER[D - 1]
+        + markers * (BYTES_PER_MARKER[D - 1] + stencils)
         + regions
         + history
         + FIXED_BYTES;

@@ -23,6 +23,7 @@ use rayon::prelude::*;
 
 use crate::boundary::{GhostMap, RegionCells};
 use crate::extension::CellStatus;
+use crate::marker_update::{kernel_stencil, stencil_weight_gradient, AxisStencil};
 use crate::markers::Markers;
 use crate::mesh::{Mesh, Tensor, Vector, GHOST};
 use crate::scene::{Face, MarkerKernel, RegionBoundary, SchemeOptions, ValidShape};
@@ -49,20 +50,31 @@ impl<'a, const D: usize> RegionWalls<'a, D> {
     }
 }
 
+/// What the kernel adjoint reads of one marker, computed once per force evaluation: its kernel
+/// stencil, its volume `V_p = J_p V0_p`, and whether it is rigid (inside a region wall).
+pub type MarkerStencil<const D: usize> = ([AxisStencil; D], f64, bool);
+
 /// Reusable buffers.
 #[derive(Clone, Debug, Default)]
 pub struct AdjointScratch<const D: usize> {
     s: Vec<Tensor<D>>,
     layer: Vec<u32>,
     order: Vec<usize>,
+    /// Per marker, for `marker_kernel: linear` or `quadratic_bspline` (empty otherwise).
+    stencils: Vec<MarkerStencil<D>>,
 }
 
 impl<const D: usize> AdjointScratch<D> {
-    /// Heap bytes of the scratch.
+    /// Heap bytes of the per-cell scratch.
     pub fn heap_bytes(&self) -> usize {
         self.s.capacity() * std::mem::size_of::<Tensor<D>>()
             + self.layer.capacity() * 4
             + self.order.capacity() * std::mem::size_of::<usize>()
+    }
+
+    /// Heap bytes of the per-marker scratch.
+    pub fn marker_bytes(&self) -> usize {
+        self.stencils.capacity() * std::mem::size_of::<MarkerStencil<D>>()
     }
 }
 
@@ -188,22 +200,38 @@ fn kernel_adjoint<const D: usize>(
     scratch: &mut AdjointScratch<D>,
     f: &mut [Vector<D>],
 ) {
-    let AdjointScratch { layer, order, .. } = scratch;
+    let AdjointScratch {
+        layer,
+        order,
+        stencils,
+        ..
+    } = scratch;
     let rigid =
         |x: &Vector<D>| walls.is_some_and(|w| w.shapes.iter().any(|(sh, _)| sh.contains(x)));
+    // 0. Each marker's stencil, volume and rigidity once, not once for each of the 3^D cells
+    // that gather it (the stencil's rounding and divisions were half of a B-spline step).
+    stencils.clear();
+    stencils.resize(markers.len(), ([(0, 0, [0.0; 3], [0.0; 3]); D], 0.0, false));
+    stencils.par_iter_mut().enumerate().for_each(|(p, st)| {
+        let x = &markers.x[p];
+        *st = (
+            kernel_stencil(kernel, mesh, x),
+            markers.F[p].determinant() * markers.V0[p],
+            rigid(x),
+        );
+    });
+    let stencils = &*stencils;
     // 1. Gather per padded cell from the markers of the 3^D interior cells around it.
     f.par_iter_mut().enumerate().for_each(|(q, fq)| {
         let idx = mesh.unravel(q);
         let mut acc = Vector::<D>::zeros();
         for_markers_around(mesh, markers, idx, |p| {
-            let x = &markers.x[p];
-            if rigid(x) {
+            let (st, vp, rigid) = &stencils[p];
+            if *rigid {
                 return;
             }
-            if let Some(grad_w) = crate::marker_update::kernel_weight_gradient(kernel, mesh, x, idx)
-            {
-                let vp = markers.F[p].determinant() * markers.V0[p];
-                acc -= markers.sigma[p] * grad_w * vp;
+            if let Some(grad_w) = stencil_weight_gradient(st, idx) {
+                acc -= markers.sigma[p] * grad_w * *vp;
             }
         });
         *fq = acc;
@@ -247,7 +275,9 @@ pub fn adjoint_force<const D: usize>(
         );
         return;
     }
-    let AdjointScratch { s, layer, order } = scratch;
+    let AdjointScratch {
+        s, layer, order, ..
+    } = scratch;
     let rigid =
         |x: &Vector<D>| walls.is_some_and(|w| w.shapes.iter().any(|(sh, _)| sh.contains(x)));
     // 1. S_q = Σ_p N_q(x_p) V_p σ_p on every padded cell (markers sit in interior cells).

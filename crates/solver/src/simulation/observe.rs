@@ -76,7 +76,7 @@ impl<const D: usize> Simulation<D> {
             + b(&self.state.history);
         MemoryUse {
             marker_state,
-            marker_scratch,
+            marker_scratch: marker_scratch + self.scratch.adjoint_scratch.marker_bytes(),
             cells,
             other,
         }
