@@ -226,13 +226,12 @@ pub fn kernel_velocity<const D: usize>(
     let st = kernel_stencil(kernel, mesh, x);
     let count: usize = st.iter().map(|a| a.1).product();
     let (mut vel, mut l) = (Vector::<D>::zeros(), Tensor::<D>::zeros());
-    for k in 0..count {
-        let mut rem = k;
+    // The nodes in lexicographic order, axis 0 fastest, counted like an odometer (not by
+    // dividing a running index by the node counts: integer divisions were most of this loop).
+    let mut node = [0usize; D];
+    for _ in 0..count {
         let mut p = 0usize;
-        let mut node = [0usize; D];
         for d in 0..D {
-            node[d] = rem % st[d].1;
-            rem /= st[d].1;
             p += (st[d].0 + node[d]) * mesh.stride[d];
         }
         let mut w = 1.0;
@@ -245,6 +244,13 @@ pub fn kernel_velocity<const D: usize>(
             for i in 0..D {
                 l[(i, j)] += v[p][i] * dw;
             }
+        }
+        for d in 0..D {
+            node[d] += 1;
+            if node[d] < st[d].1 {
+                break;
+            }
+            node[d] = 0;
         }
     }
     (vel, l)
