@@ -176,6 +176,8 @@ impl<const D: usize> Simulation<D> {
     /// `dt`; the others leave the physical state as it is. Call [`Simulation::step`] for a step.
     pub fn run_phase(&mut self, phase: Phase, dt: f64) -> Result<(), SolverError> {
         let t = self.state.time;
+        // A phase run on its own computes what it times (no force kept from before).
+        self.scratch.force_current = false;
         match phase {
             Phase::Sort => self.state.markers.sort_by_cell(&self.setup.mesh),
             Phase::Transfer => self.transfer(self.setup.scene.scheme.density),

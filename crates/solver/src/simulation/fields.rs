@@ -56,6 +56,7 @@ impl<const D: usize> Simulation<D> {
     /// After the transfer: the ghosts' status and the void band (nothing to classify when every
     /// cell is solid).
     pub(super) fn classify(&mut self) {
+        self.scratch.force_current = false;
         let all_solid = {
             let (mesh, status) = (&self.setup.mesh, &self.fields.status);
             self.scratch.extension_scratch.active.is_full()
@@ -153,6 +154,7 @@ impl<const D: usize> Simulation<D> {
     /// below, `Void` at 0), whether a marker is within reach, ρ (the start density of `rule`),
     /// σ = φ σ̄ (zero outside solid: void carries no stress, DESIGN.md §3) and c.
     pub(super) fn transfer(&mut self, rule: DensityHandling) {
+        self.scratch.force_current = false;
         let ctx = transfer_context(
             &self.setup.mesh,
             &self.setup.scene,
@@ -253,7 +255,8 @@ impl<const D: usize> Simulation<D> {
     /// Rusanov advection residual and the stress divergence (central, or the adjoint force).
     pub(super) fn compute_residual(&mut self, advection: bool, stress: bool) {
         let adjoint = self.setup.scene.scheme.stress_force == StressForce::Adjoint;
-        if adjoint && stress {
+        if adjoint && stress && !self.scratch.force_current {
+            self.scratch.force_current = true;
             self.scratch
                 .force
                 .resize(self.setup.mesh.len_pad, Vector::<D>::zeros());

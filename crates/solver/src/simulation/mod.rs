@@ -180,6 +180,10 @@ struct Scratch<const D: usize> {
     extension_scratch: ExtensionScratch,
     /// Adjoint stress force per padded cell (option `stress_force: adjoint`).
     force: Vec<Vector<D>>,
+    /// Whether `force` is that of the current markers and cell status: it depends on nothing
+    /// else (not on the velocity), so the `verlet` step's first kick reuses the previous step's
+    /// second-kick force. Cleared by everything that changes the markers or the status.
+    force_current: bool,
     adjoint_scratch: AdjointScratch<D>,
     /// Markers flagged for removal by the face crossings.
     remove: Vec<bool>,
@@ -373,6 +377,7 @@ impl<const D: usize> Scratch<D> {
             status_scratch: Vec::new(),
             extension_scratch: ExtensionScratch::default(),
             force: Vec::new(),
+            force_current: false,
             adjoint_scratch: AdjointScratch::default(),
             remove: Vec::new(),
         }

@@ -40,6 +40,7 @@ impl<const D: usize> Simulation<D> {
     /// Step 6 without the face crossings: ∇v^{n+1}, then every marker's v, L, F, x, J, ρ, σ;
     /// returns the largest marker signal speed |v| + c.
     pub(super) fn update_markers(&mut self, t: f64, dt: f64) -> Result<f64, SolverError> {
+        self.scratch.force_current = false;
         if self.setup.scene.scheme.marker_kernel == MarkerKernel::CellCentral {
             velocity_gradient(
                 &self.setup.mesh,
@@ -92,6 +93,7 @@ impl<const D: usize> Simulation<D> {
 
     /// Markers past a face: wrapped (periodic), removed (outflow, prescribed) or an error (walls).
     pub(super) fn cross_faces(&mut self, t: f64) -> Result<(), SolverError> {
+        self.scratch.force_current = false;
         let (lo, hi) = (self.setup.scene.domain_min, self.setup.scene.domain_max);
         let outside = |x: &Vector<D>| (0..D).any(|a| x[a] < lo[a] || x[a] >= hi[a]);
         if !self.state.markers.x.par_iter().any(outside) {

@@ -30,6 +30,7 @@ impl<const D: usize> Simulation<D> {
     /// only to measure what skipping saves (`cargo bench --bench skip`); the results are the same
     /// bit for bit either way (`tests/skip.rs`).
     pub fn set_skip_unneeded(&mut self, on: bool) {
+        self.scratch.force_current = false;
         self.setup.skip_unneeded = on;
     }
 

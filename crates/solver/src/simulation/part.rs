@@ -57,6 +57,7 @@ impl<const D: usize> Simulation<D> {
     /// Sets compact cell `k` from the values [`Simulation::pack_cell`] handed out, taken from
     /// `get` in the same order.
     pub(crate) fn unpack_cell(&mut self, k: usize, get: &mut impl FnMut() -> f64) {
+        self.scratch.force_current = false;
         let mut input = Values(get);
         let p = self.setup.mesh.interior[k];
         input.get_into(self.state.v[p].iter_mut());
@@ -78,11 +79,13 @@ impl<const D: usize> Simulation<D> {
 
     /// The markers, to exchange them (then [`Simulation::resort_markers`]).
     pub(crate) fn markers_mut(&mut self) -> &mut Markers<D> {
+        self.scratch.force_current = false;
         &mut self.state.markers
     }
 
     /// Sorts the markers by cell again after an exchange changed the list.
     pub(crate) fn resort_markers(&mut self) {
+        self.scratch.force_current = false;
         self.state.markers.sort_by_cell(&self.setup.mesh);
     }
 
