@@ -186,6 +186,11 @@ fn axis_stencil(kernel: MarkerKernel, s: f64, n_pad: usize, h: f64) -> AxisStenc
 /// the weights and their x-derivatives.
 pub type AxisStencil = (usize, usize, [f64; 3], [f64; 3]);
 
+/// What the kernel adjoint reads of one marker, computed once per force evaluation: its kernel
+/// stencil, its volume `V_p = J_p V0_p`, and whether it is rigid (inside a region wall). The
+/// marker update reads the stencil again where the markers have not moved since.
+pub type MarkerStencil<const D: usize> = ([AxisStencil; D], f64, bool);
+
 /// Per-axis stencils of x for a kernel (`locate`'s index space).
 #[inline]
 pub fn kernel_stencil<const D: usize>(
@@ -223,7 +228,16 @@ pub fn kernel_velocity<const D: usize>(
     v: &[Vector<D>],
     x: &Vector<D>,
 ) -> (Vector<D>, Tensor<D>) {
-    let st = kernel_stencil(kernel, mesh, x);
+    stencil_velocity(&kernel_stencil(kernel, mesh, x), mesh, v)
+}
+
+/// [`kernel_velocity`] from the point's stencil ([`kernel_stencil`]).
+#[inline]
+pub fn stencil_velocity<const D: usize>(
+    st: &[AxisStencil; D],
+    mesh: &Mesh<D>,
+    v: &[Vector<D>],
+) -> (Vector<D>, Tensor<D>) {
     let count: usize = st.iter().map(|a| a.1).product();
     let (mut vel, mut l) = (Vector::<D>::zeros(), Tensor::<D>::zeros());
     // The nodes in lexicographic order, axis 0 fastest, counted like an odometer (not by
@@ -240,7 +254,7 @@ pub fn kernel_velocity<const D: usize>(
         }
         vel += v[p] * w;
         for j in 0..D {
-            let dw = weight_derivative(&st, &node, j);
+            let dw = weight_derivative(st, &node, j);
             for i in 0..D {
                 l[(i, j)] += v[p][i] * dw;
             }
@@ -305,6 +319,9 @@ pub struct MarkerUpdateInput<'a, const D: usize> {
     pub grad_v: &'a [Tensor<D>],
     /// Where the markers' L comes from.
     pub marker_kernel: MarkerKernel,
+    /// With a kernel: each marker's stencil at its current position, where the adjoint force
+    /// has just computed them (the same values [`kernel_stencil`] gives), or `None`.
+    pub stencils: Option<&'a [MarkerStencil<D>]>,
     /// Materials by index.
     pub materials: &'a [Material],
     /// Fixed-velocity regions.
@@ -407,6 +424,7 @@ fn update_one<const D: usize>(
     mat: &Material,
     x: &Vector<D>,
     F: &Matrix3<f64>,
+    stencil: Option<&[AxisStencil; D]>,
 ) -> Result<NewState<D>, Failure> {
     let region = inp.regions.iter().find(|(s, _)| s.contains(x));
     let rigid = inp.rigid_regions && region.is_some();
@@ -424,11 +442,16 @@ fn update_one<const D: usize>(
         (L, at.apply::<D, _>(inp.v))
     } else {
         // v and L from one kernel, at the midpoint of the path under `verlet`.
-        let mut point = *x;
-        if inp.midpoint_path && region.is_none() {
-            point += kernel_velocity(inp.marker_kernel, inp.mesh, inp.v, x).0 * (0.5 * inp.dt);
-        }
-        let (v, L) = kernel_velocity(inp.marker_kernel, inp.mesh, inp.v, &point);
+        let at_x = || match stencil {
+            Some(st) => stencil_velocity(st, inp.mesh, inp.v),
+            None => kernel_velocity(inp.marker_kernel, inp.mesh, inp.v, x),
+        };
+        let (v, L) = if inp.midpoint_path && region.is_none() {
+            let point = *x + at_x().0 * (0.5 * inp.dt);
+            kernel_velocity(inp.marker_kernel, inp.mesh, inp.v, &point)
+        } else {
+            at_x()
+        };
         (if rigid { Tensor::<D>::zeros() } else { L }, v)
     };
     // Clamped markers keep their place. With `region_boundary: cells` they strain with the
@@ -510,7 +533,8 @@ pub fn update_markers<const D: usize>(
         .enumerate()
         .map(|(i, (((((x, F), rho), sigma), c), vol))| {
             let mat = &inp.materials[material[i] as usize];
-            match update_one(inp, mat, x, F) {
+            let stencil = inp.stencils.map(|s| &s[i].0);
+            match update_one(inp, mat, x, F, stencil) {
                 Ok((x_new, F_new, J, r, s, cp, speed)) => {
                     *x = x_new;
                     *F = F_new;
@@ -539,8 +563,8 @@ pub fn update_markers<const D: usize>(
     }
     // The failed marker kept its state: evaluate it again for the report.
     let mat = &inp.materials[material[i] as usize];
-    let failure =
-        update_one(inp, mat, &x[i], &F[i]).expect_err("the marker failed on the same input");
+    let failure = update_one(inp, mat, &x[i], &F[i], inp.stencils.map(|s| &s[i].0))
+        .expect_err("the marker failed on the same input");
     let position = x[i].iter().copied().collect();
     Err(failure.into_error(inp.step, inp.time, i, position))
 }

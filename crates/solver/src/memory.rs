@@ -18,7 +18,7 @@ pub const BYTES_PER_MARKER: [f64; 3] = [150.0, 190.0, 245.0];
 /// Heap bytes per marker of the adjoint force's per-marker stencils, with `stress_force: adjoint`
 /// and `marker_kernel: linear` or `quadratic_bspline` (counted on top of [`BYTES_PER_MARKER`]).
 pub fn adjoint_stencil_bytes<const D: usize>() -> f64 {
-    std::mem::size_of::<crate::stress_force::MarkerStencil<D>>() as f64
+    std::mem::size_of::<crate::marker_update::MarkerStencil<D>>() as f64
 }
 /// Heap bytes per cell of the fixed-velocity regions' cell list, counted for every cell when a
 /// scene has a region (an upper bound).

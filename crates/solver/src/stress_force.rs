@@ -23,7 +23,7 @@ use rayon::prelude::*;
 
 use crate::boundary::{GhostMap, RegionCells};
 use crate::extension::CellStatus;
-use crate::marker_update::{kernel_stencil, stencil_weight_gradient, AxisStencil};
+use crate::marker_update::{kernel_stencil, stencil_weight_gradient, MarkerStencil};
 use crate::markers::Markers;
 use crate::mesh::{Mesh, Tensor, Vector, GHOST};
 use crate::scene::{Face, MarkerKernel, RegionBoundary, SchemeOptions, ValidShape};
@@ -50,10 +50,6 @@ impl<'a, const D: usize> RegionWalls<'a, D> {
     }
 }
 
-/// What the kernel adjoint reads of one marker, computed once per force evaluation: its kernel
-/// stencil, its volume `V_p = J_p V0_p`, and whether it is rigid (inside a region wall).
-pub type MarkerStencil<const D: usize> = ([AxisStencil; D], f64, bool);
-
 /// Reusable buffers.
 #[derive(Clone, Debug, Default)]
 pub struct AdjointScratch<const D: usize> {
@@ -70,6 +66,12 @@ impl<const D: usize> AdjointScratch<D> {
         self.s.capacity() * std::mem::size_of::<Tensor<D>>()
             + self.layer.capacity() * 4
             + self.order.capacity() * std::mem::size_of::<usize>()
+    }
+
+    /// The markers' stencils of the last force evaluation with a kernel (empty without one):
+    /// valid while the markers have not changed since.
+    pub fn stencils(&self) -> &[MarkerStencil<D>] {
+        &self.stencils
     }
 
     /// Heap bytes of the per-marker scratch.

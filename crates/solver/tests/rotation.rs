@@ -72,6 +72,7 @@ fn spin(f_update: FUpdate) -> (f64, f64) {
             v: &v,
             grad_v: &grad,
             marker_kernel: mpfv_solver::scene::MarkerKernel::CellCentral,
+            stencils: None,
             materials: &mats,
             regions: &[],
             dt,

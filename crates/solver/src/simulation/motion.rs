@@ -9,7 +9,7 @@ use crate::error::SolverError;
 use crate::extension::extrapolate_band;
 use crate::marker_update::{update_markers, velocity_gradient, MarkerUpdateInput};
 use crate::mesh::Vector;
-use crate::scene::{Face, MarkerKernel, RegionBoundary, TimeIntegrator, FACE_NAMES};
+use crate::scene::{Face, MarkerKernel, RegionBoundary, StressForce, TimeIntegrator, FACE_NAMES};
 
 use super::Simulation;
 
@@ -40,6 +40,12 @@ impl<const D: usize> Simulation<D> {
     /// Step 6 without the face crossings: ∇v^{n+1}, then every marker's v, L, F, x, J, ρ, σ;
     /// returns the largest marker signal speed |v| + c.
     pub(super) fn update_markers(&mut self, t: f64, dt: f64) -> Result<f64, SolverError> {
+        // The adjoint force's stencils are the markers' own while the force is current.
+        let stencils = self.scratch.adjoint_scratch.stencils();
+        let stencils = (self.scratch.force_current
+            && self.setup.scene.scheme.stress_force == StressForce::Adjoint
+            && stencils.len() == self.state.markers.len())
+        .then_some(stencils);
         self.scratch.force_current = false;
         if self.setup.scene.scheme.marker_kernel == MarkerKernel::CellCentral {
             velocity_gradient(
@@ -76,6 +82,8 @@ impl<const D: usize> Simulation<D> {
             },
             grad_v: &self.scratch.grad_v,
             marker_kernel: self.setup.scene.scheme.marker_kernel,
+            stencils: stencils
+                .filter(|_| self.setup.scene.scheme.marker_kernel != MarkerKernel::CellCentral),
             materials: &self.setup.materials,
             regions: &self.setup.regions,
             dt,
