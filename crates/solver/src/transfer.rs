@@ -126,6 +126,9 @@ pub struct TransferContext<'a, const D: usize> {
     /// The cells to gather (the others keep their samples: inert cells' are empty), or `None`
     /// for every cell.
     pub active: Option<&'a ActiveCells>,
+    /// Whether to gather σ̄. The step's transfer under the adjoint stress force leaves it out
+    /// (nothing in that step reads the cells' σ, see `Simulation::set_skip_unneeded`): σ̄ = 0.
+    pub stress: bool,
 }
 
 /// A neighbour cell offset the gather visits, and whether it lies in the hat's 3^D block.
@@ -213,8 +216,17 @@ impl<const D: usize> LinearMoments<D> {
         }
     }
 
+    /// Adds one marker (its σ where given: `None` when σ̄ is not gathered).
     #[inline]
-    fn add(&mut self, w: f64, dx: &Vector<D>, rho: f64, rho0: f64, c: f64, sigma: &Tensor<D>) {
+    fn add(
+        &mut self,
+        w: f64,
+        dx: &Vector<D>,
+        rho: f64,
+        rho0: f64,
+        c: f64,
+        sigma: Option<&Tensor<D>>,
+    ) {
         let wdx = dx * w;
         self.s += w;
         self.m += wdx;
@@ -227,9 +239,11 @@ impl<const D: usize> LinearMoments<D> {
             acc.0 += w * f;
             acc.1 += wdx * f;
         }
-        self.sigma.0 += sigma * w;
-        for d in 0..D {
-            self.sigma.1[d] += sigma * wdx[d];
+        if let Some(sigma) = sigma {
+            self.sigma.0 += sigma * w;
+            for d in 0..D {
+                self.sigma.1[d] += sigma * wdx[d];
+            }
         }
     }
 
@@ -313,6 +327,8 @@ struct Gather<'a, const D: usize> {
     /// Distance below which a marker sits at the centre (its values are taken as they are).
     eps: f64,
     linear: bool,
+    /// Whether σ̄ is gathered ([`TransferContext::stress`]).
+    stress: bool,
     /// Distances in the fit in units of R; the spread threshold h/5 in the same units.
     inv_r: f64,
     spread: f64,
@@ -352,6 +368,7 @@ impl<'a, const D: usize> Gather<'a, D> {
                 })),
             eps: 1e-12 * mesh.h_min(),
             linear: ctx.options.fit == TransferFit::Linear,
+            stress: ctx.stress,
             inv_r,
             spread: 0.2 * mesh.h_min() * inv_r,
             max_offset: ctx
@@ -428,6 +445,7 @@ impl<'a, const D: usize> Gather<'a, D> {
     /// inlined into the parallel loop), so its speed does not depend on how the caller inlines.
     #[inline(never)]
     fn cell(&self, idx: [usize; D]) -> CellSample<D> {
+        let stress = self.stress;
         let (ctx, markers, materials, mesh) =
             (self.ctx, self.markers, self.materials, self.ctx.mesh);
         let k = mesh.compact(idx);
@@ -485,7 +503,7 @@ impl<'a, const D: usize> Gather<'a, D> {
                             markers.rho[p],
                             rho0_p,
                             markers.c[p],
-                            &markers.sigma[p],
+                            stress.then_some(&markers.sigma[p]),
                         );
                     }
                 }
@@ -499,7 +517,9 @@ impl<'a, const D: usize> Gather<'a, D> {
                     wsum += w;
                     rho += w * markers.rho[p];
                     rho0 += w * materials[markers.material[p] as usize].rho0;
-                    sigma += markers.sigma[p] * w;
+                    if stress {
+                        sigma += markers.sigma[p] * w;
+                    }
                     c += w * markers.c[p];
                 }
             }
@@ -558,7 +578,11 @@ impl<'a, const D: usize> Gather<'a, D> {
                 phi,
                 rho_bar: self.markers.rho[p],
                 rho0_bar: self.materials[self.markers.material[p] as usize].rho0,
-                sigma_bar: self.markers.sigma[p],
+                sigma_bar: if self.stress {
+                    self.markers.sigma[p]
+                } else {
+                    Tensor::<D>::zeros()
+                },
                 c_bar: self.markers.c[p],
                 near: true,
             }

@@ -4,7 +4,8 @@
 //! extensions are skipped) and for bodies in void (the cells far from the body are left out of
 //! the active set): blocks in 2D and 3D, a clamped cantilever, and a ball flying across a
 //! periodic domain (cells enter and leave the set, the set wraps) with the paper's scheme, the
-//! improved options and every density handling.
+//! improved options, the adjoint force with the B-spline kernel (whose transfer leaves σ out)
+//! and every density handling.
 
 use mpfv_solver::{with_sim, AnySimulation, NoFields, Scene};
 
@@ -86,8 +87,22 @@ fn skipping_unneeded_passes_changes_no_bit() {
             false,
         ),
         ("flying ball", flying_ball(serde_json::json!({})), false),
-        ("flying ball, improved", flying_ball(improved), false),
+        (
+            "flying ball, improved",
+            flying_ball(improved.clone()),
+            false,
+        ),
     ]);
+    // The adjoint force (σ is not gathered into the cells when skipping), with the B-spline
+    // kernel and the improved options.
+    let mut adjoint = improved;
+    adjoint["stress_force"] = "adjoint".into();
+    adjoint["marker_kernel"] = "quadratic_bspline".into();
+    cases.push((
+        "flying ball, adjoint B-spline, improved",
+        flying_ball(adjoint),
+        false,
+    ));
     for density in [
         "nonconservative",
         "velocity_form",

@@ -78,6 +78,19 @@ fn transfer_with(
     fit: TransferFit,
     periodic: bool,
 ) -> Vec<CellSample<2>> {
+    transfer_gathering(mesh, m, mats, weight, fit, periodic, true)
+}
+
+/// The transfer, gathering σ̄ or not (`stress`).
+fn transfer_gathering(
+    mesh: &Mesh<2>,
+    m: &Markers<2>,
+    mats: &[Material],
+    weight: IdwWeight,
+    fit: TransferFit,
+    periodic: bool,
+    stress: bool,
+) -> Vec<CellSample<2>> {
     let options = TransferOptions {
         weight,
         fit,
@@ -92,6 +105,7 @@ fn transfer_with(
         markers_per_cell: 2,
         blocks: &blocks,
         active: None,
+        stress,
     };
     let mut out = vec![CellSample::default(); mesh.num_cells()];
     markers_to_mesh(&ctx, m, mats, &mut out);
@@ -177,6 +191,33 @@ fn linear_fit_reproduces_linear_fields_on_any_lattice() {
         avg_worst > 1e-3,
         "the IDW average was exact too: {avg_worst:e}"
     );
+}
+
+/// Leaving σ̄ out of the gather (the step under the adjoint force) leaves every other field of
+/// every cell as it was, bit for bit, for both fits, and σ̄ zero.
+#[test]
+fn gathering_without_stress_changes_only_stress() {
+    let f = |x: &Vector<2>| 2.0 + 0.7 * x[0] - 1.3 * x[1];
+    let (mesh, m, mats) = shifted_lattice(12, 2, [0.3, -0.2], 0.35, f);
+    for fit in [TransferFit::Constant, TransferFit::Linear] {
+        let with = transfer_gathering(&mesh, &m, &mats, IdwWeight::Franke, fit, false, true);
+        let without = transfer_gathering(&mesh, &m, &mats, IdwWeight::Franke, fit, false, false);
+        assert!(
+            with.iter().any(|s| s.sigma_bar.norm() > 1.0),
+            "{fit:?}: σ̄ gathered"
+        );
+        for (k, (a, b)) in with.iter().zip(&without).enumerate() {
+            let bits =
+                |s: &CellSample<2>| [s.phi, s.rho_bar, s.rho0_bar, s.c_bar].map(f64::to_bits);
+            assert_eq!(
+                bits(a),
+                bits(b),
+                "{fit:?}, cell {k}: a field other than σ̄ changed"
+            );
+            assert_eq!(a.near, b.near, "{fit:?}, cell {k}: near changed");
+            assert_eq!(b.sigma_bar.norm(), 0.0, "{fit:?}, cell {k}: σ̄ left zero");
+        }
+    }
 }
 
 /// A smooth periodic field on a shifted, jittered lattice: the linear fit's error at cell centres

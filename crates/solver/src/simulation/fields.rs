@@ -25,6 +25,7 @@ pub(super) fn transfer_context<'a, const D: usize>(
     scene: &ValidScene<D>,
     blocks: &'a [NeighbourBlock<D>],
     active: Option<&'a ActiveCells>,
+    stress: bool,
 ) -> TransferContext<'a, D> {
     TransferContext {
         mesh,
@@ -34,6 +35,7 @@ pub(super) fn transfer_context<'a, const D: usize>(
         markers_per_cell: scene.markers_per_cell,
         blocks,
         active,
+        stress,
     }
 }
 
@@ -146,20 +148,25 @@ impl<const D: usize> Simulation<D> {
             &self.setup.scene,
             &self.setup.transfer_blocks,
             None,
+            true,
         )
     }
 
     /// The markers → mesh transfer (markers sorted) straight into the active cells of the padded
     /// fields, no sample stored: status from φ (`Solid` at φ ≥ the void fraction, `Occupied`
     /// below, `Void` at 0), whether a marker is within reach, ρ (the start density of `rule`),
-    /// σ = φ σ̄ (zero outside solid: void carries no stress, DESIGN.md §3) and c.
+    /// σ = φ σ̄ (zero outside solid: void carries no stress, DESIGN.md §3) and c. Under the
+    /// adjoint stress force the residual reads the markers' σ, not the cells': σ is not gathered
+    /// and stays zero (unless skipping is off, [`Simulation::set_skip_unneeded`]).
     pub(super) fn transfer(&mut self, rule: DensityHandling) {
         self.scratch.force_current = false;
+        let adjoint = self.setup.scene.scheme.stress_force == StressForce::Adjoint;
         let ctx = transfer_context(
             &self.setup.mesh,
             &self.setup.scene,
             &self.setup.transfer_blocks,
             Some(&self.scratch.extension_scratch.active),
+            !(adjoint && self.setup.skip_unneeded),
         );
         let (mesh, carried) = (&self.setup.mesh, &self.state.rho_carried);
         let vf = self.setup.scene.scheme.void_fraction;
