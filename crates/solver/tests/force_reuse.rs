@@ -8,7 +8,7 @@
 use mpfv_solver::{with_sim, AnySimulation, NoFields, Scene};
 
 mod common;
-use common::marker_bits;
+use common::{flying_ball, marker_bits};
 
 /// Markers (x, F) and every cell's velocity, as bits, after `scene`'s whole run; with `clear`,
 /// the kept force is cleared before every step.
@@ -33,31 +33,19 @@ fn bits(scene: &Scene, clear: bool) -> Vec<u64> {
     out
 }
 
-fn flying_ball(scheme: serde_json::Value) -> Scene {
-    let j = serde_json::json!({
-        "dimension": 2,
-        "domain": { "min": [0.0, 0.0], "max": [1.0, 0.75], "cells": [40, 30] },
-        "boundaries": { "x_min": "periodic", "x_max": "periodic",
-                        "y_min": "periodic", "y_max": "periodic" },
-        "bodies": [{ "shape": { "ball": { "centre": [0.8, 0.6], "radius": 0.12 } },
-                     "material": { "E": 1.0e6, "nu": 0.3, "rho0": 1000.0 },
-                     "velocity": [30.0, 12.0] }],
-        "scheme": scheme,
-        "end_time": 0.03
-    });
-    Scene::from_json(&j.to_string()).expect("flying ball scene")
-}
-
 #[test]
 fn kept_adjoint_force_changes_nothing() {
     for integrator in ["ab2", "verlet"] {
         for kernel in ["quadratic_bspline", "cell_central"] {
-            let scene = flying_ball(serde_json::json!({
-                "stress_force": "adjoint",
-                "marker_kernel": kernel,
-                "time_integrator": integrator,
-                "transfer": { "fit": "linear" },
-            }));
+            let scene = flying_ball(
+                serde_json::json!({
+                    "stress_force": "adjoint",
+                    "marker_kernel": kernel,
+                    "time_integrator": integrator,
+                    "transfer": { "fit": "linear" },
+                }),
+                0.03,
+            );
             assert_eq!(
                 bits(&scene, false),
                 bits(&scene, true),

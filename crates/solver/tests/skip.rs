@@ -10,25 +10,7 @@
 use mpfv_solver::{with_sim, AnySimulation, NoFields, Scene};
 
 mod common;
-use common::{filled_periodic_2d, marker_bits, scene_file};
-
-/// A ball flying across a periodic 2D domain (wrapping on both axes: 1.2 domain lengths in x),
-/// so that cells enter and leave the active set every few steps and enter it again after the
-/// wrap, with the given scheme options.
-fn flying_ball(scheme: serde_json::Value) -> Scene {
-    let j = serde_json::json!({
-        "dimension": 2,
-        "domain": { "min": [0.0, 0.0], "max": [1.0, 0.75], "cells": [40, 30] },
-        "boundaries": { "x_min": "periodic", "x_max": "periodic",
-                        "y_min": "periodic", "y_max": "periodic" },
-        "bodies": [{ "shape": { "ball": { "centre": [0.8, 0.6], "radius": 0.12 } },
-                     "material": { "E": 1.0e6, "nu": 0.3, "rho0": 1000.0 },
-                     "velocity": [30.0, 12.0] }],
-        "scheme": scheme,
-        "end_time": 0.04
-    });
-    Scene::from_json(&j.to_string()).expect("flying ball scene")
-}
+use common::{filled_periodic_2d, flying_ball, marker_bits, scene_file};
 
 /// Everything a run leaves: markers (x, F), the mesh velocity of every cell, the step count and
 /// the diagnostics history, as bits.
@@ -86,10 +68,14 @@ fn skipping_unneeded_passes_changes_no_bit() {
             scene_file("cantilever_2d.json", Some(40), Some(0.002)),
             false,
         ),
-        ("flying ball", flying_ball(serde_json::json!({})), false),
+        (
+            "flying ball",
+            flying_ball(serde_json::json!({}), 0.04),
+            false,
+        ),
         (
             "flying ball, improved",
-            flying_ball(improved.clone()),
+            flying_ball(improved.clone(), 0.04),
             false,
         ),
     ]);
@@ -100,7 +86,7 @@ fn skipping_unneeded_passes_changes_no_bit() {
     adjoint["marker_kernel"] = "quadratic_bspline".into();
     cases.push((
         "flying ball, adjoint B-spline, improved",
-        flying_ball(adjoint),
+        flying_ball(adjoint, 0.04),
         false,
     ));
     for density in [
@@ -111,7 +97,7 @@ fn skipping_unneeded_passes_changes_no_bit() {
     ] {
         cases.push((
             "flying ball, density handling",
-            flying_ball(serde_json::json!({ "density": density })),
+            flying_ball(serde_json::json!({ "density": density }), 0.04),
             false,
         ));
     }
@@ -153,9 +139,12 @@ fn skipping_unneeded_passes_changes_no_bit() {
 #[test]
 fn ab2_history_holds_only_what_the_handling_reads() {
     let cells_bytes = |density: &str, integrator: &str| {
-        let scene = flying_ball(serde_json::json!({
-            "density": density, "time_integrator": integrator
-        }));
+        let scene = flying_ball(
+            serde_json::json!({
+                "density": density, "time_integrator": integrator
+            }),
+            0.04,
+        );
         let sim = AnySimulation::new(&scene, &NoFields).unwrap();
         (sim.memory().cells, sim.sizes().0)
     };

@@ -67,22 +67,11 @@ fn transfer(
     mats: &[Material],
     weight: IdwWeight,
 ) -> Vec<CellSample<2>> {
-    transfer_with(mesh, m, mats, weight, TransferFit::Constant, true)
-}
-
-fn transfer_with(
-    mesh: &Mesh<2>,
-    m: &Markers<2>,
-    mats: &[Material],
-    weight: IdwWeight,
-    fit: TransferFit,
-    periodic: bool,
-) -> Vec<CellSample<2>> {
-    transfer_gathering(mesh, m, mats, weight, fit, periodic, true)
+    transfer_with(mesh, m, mats, weight, TransferFit::Constant, true, true)
 }
 
 /// The transfer, gathering σ̄ or not (`stress`).
-fn transfer_gathering(
+fn transfer_with(
     mesh: &Mesh<2>,
     m: &Markers<2>,
     mats: &[Material],
@@ -168,6 +157,7 @@ fn linear_fit_reproduces_linear_fields_on_any_lattice() {
         IdwWeight::Franke,
         TransferFit::Linear,
         false,
+        true,
     );
     let avg = transfer_with(
         &mesh,
@@ -176,6 +166,7 @@ fn linear_fit_reproduces_linear_fields_on_any_lattice() {
         IdwWeight::Franke,
         TransferFit::Constant,
         false,
+        true,
     );
     let mut avg_worst: f64 = 0.0;
     for ((&p, s), a) in mesh.interior.iter().zip(&fit).zip(&avg) {
@@ -200,8 +191,8 @@ fn gathering_without_stress_changes_only_stress() {
     let f = |x: &Vector<2>| 2.0 + 0.7 * x[0] - 1.3 * x[1];
     let (mesh, m, mats) = shifted_lattice(12, 2, [0.3, -0.2], 0.35, f);
     for fit in [TransferFit::Constant, TransferFit::Linear] {
-        let with = transfer_gathering(&mesh, &m, &mats, IdwWeight::Franke, fit, false, true);
-        let without = transfer_gathering(&mesh, &m, &mats, IdwWeight::Franke, fit, false, false);
+        let with = transfer_with(&mesh, &m, &mats, IdwWeight::Franke, fit, false, true);
+        let without = transfer_with(&mesh, &m, &mats, IdwWeight::Franke, fit, false, false);
         assert!(
             with.iter().any(|s| s.sigma_bar.norm() > 1.0),
             "{fit:?}: σ̄ gathered"
@@ -233,7 +224,7 @@ fn linear_fit_is_second_order_where_idw_is_first() {
             .iter()
             .map(|&n| {
                 let (mesh, m, mats) = shifted_lattice(n, 2, [0.3, 0.15], 0.0, f);
-                let out = transfer_with(&mesh, &m, &mats, IdwWeight::Franke, fit, true);
+                let out = transfer_with(&mesh, &m, &mats, IdwWeight::Franke, fit, true, true);
                 mesh.interior
                     .iter()
                     .zip(&out)

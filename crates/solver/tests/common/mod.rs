@@ -98,6 +98,24 @@ pub fn filled_periodic_2d(end_time: f64) -> Scene {
     Scene::from_json(&j.to_string()).expect("filled periodic scene")
 }
 
+/// A ball flying across a periodic 2D domain (wrapping on both axes: 1.2 domain lengths in x),
+/// so that cells enter and leave the active set every few steps and enter it again after the
+/// wrap, with the given scheme options.
+pub fn flying_ball(scheme: serde_json::Value, end_time: f64) -> Scene {
+    let j = serde_json::json!({
+        "dimension": 2,
+        "domain": { "min": [0.0, 0.0], "max": [1.0, 0.75], "cells": [40, 30] },
+        "boundaries": { "x_min": "periodic", "x_max": "periodic",
+                        "y_min": "periodic", "y_max": "periodic" },
+        "bodies": [{ "shape": { "ball": { "centre": [0.8, 0.6], "radius": 0.12 } },
+                     "material": { "E": 1.0e6, "nu": 0.3, "rho0": 1000.0 },
+                     "velocity": [30.0, 12.0] }],
+        "scheme": scheme,
+        "end_time": end_time
+    });
+    Scene::from_json(&j.to_string()).expect("flying ball scene")
+}
+
 /// The bits of every marker's position and deformation gradient.
 pub fn marker_bits(sim: &AnySimulation) -> Vec<u64> {
     with_sim!(sim, s => {
