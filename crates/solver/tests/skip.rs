@@ -135,7 +135,8 @@ fn skipping_unneeded_passes_changes_no_bit() {
 
 /// The AB2 history holds only what the density handling reads: mass and momentum for the
 /// conservative handlings, momentum alone (8 bytes a cell less in 2D) for the velocity forms,
-/// none for `verlet` (whose half-step state takes its place).
+/// none for `verlet` (whose half-step state takes its place); only `mesh_density` keeps a
+/// carried density (8 bytes a cell).
 #[test]
 fn ab2_history_holds_only_what_the_handling_reads() {
     let cells_bytes = |density: &str, integrator: &str| {
@@ -153,7 +154,8 @@ fn ab2_history_holds_only_what_the_handling_reads() {
         let (momentum, _) = cells_bytes(density, "ab2");
         assert_eq!(full - momentum, 8 * n, "{density}: no mass history");
     }
-    assert_eq!(cells_bytes("mesh_density", "ab2").0, full);
+    // mesh_density: the full history and its carried density, which no other handling keeps.
+    assert_eq!(cells_bytes("mesh_density", "ab2").0, full + 8 * n);
     // verlet: no history, a half-step state of the same size as the full history.
     assert_eq!(cells_bytes("compressible", "verlet").0, full);
 }

@@ -21,8 +21,8 @@ pub fn halo_depth(integrator: TimeIntegrator, transfer_reach: usize) -> usize {
 }
 
 /// Values (`f64`, 8 bytes each) the exchange sends per halo cell under `scheme`: velocity (D),
-/// ρ, σ (D²), c, status, marker proximity, the carried density and the AB2 history (1 + D for the
-/// conservative handlings, D for the velocity forms, none under `verlet`).
+/// ρ, σ (D²), c, status, marker proximity, the carried density (`mesh_density` only) and the AB2
+/// history (1 + D for the conservative handlings, D for the velocity forms, none under `verlet`).
 pub fn cell_values(dimension: usize, scheme: &crate::scene::SchemeOptions) -> usize {
     let d = dimension;
     let history = match (scheme.time_integrator, scheme.density.is_conservative()) {
@@ -30,7 +30,8 @@ pub fn cell_values(dimension: usize, scheme: &crate::scene::SchemeOptions) -> us
         (TimeIntegrator::Ab2, true) => 1 + d,
         (TimeIntegrator::Ab2, false) => d,
     };
-    d + 1 + d * d + 1 + 1 + 1 + 1 + history
+    let carried = usize::from(scheme.density == crate::scene::DensityHandling::MeshDensity);
+    d + 1 + d * d + 1 + 1 + 1 + carried + history
 }
 
 /// Values (`f64`) the exchange sends per ghost or migrating marker: x and X (D each), F (9), V0,

@@ -11,7 +11,7 @@ use crate::mesh::Vector;
 use crate::scene::{BodyForce, DensityHandling};
 use crate::time_integration::{ab2_update, Ab2, Ab2History, HistoryCell};
 
-use super::iterate::{for_active_in_units, unit_cells};
+use super::iterate::{for_active_in_units, unit_cells, unit_chunks_or_dummy};
 use super::Simulation;
 
 impl<const D: usize> Simulation<D> {
@@ -89,13 +89,12 @@ impl<const D: usize> Simulation<D> {
             &mut dummy
         };
         let cu = unit_cells(mesh);
-        let compact =
-            carried
-                .par_chunks_mut(cu)
-                .zip(hist.par_chunks_mut(if keep { cu } else { 1 }));
+        let mut no_carried = std::mem::take(&mut self.scratch.unit_dummy);
+        let compact = unit_chunks_or_dummy(mesh, &mut carried, &mut no_carried)
+            .zip(hist.par_chunks_mut(if keep { cu } else { 1 }));
         for_active_in_units(mesh, active, &mut v, compact, |v_unit, chunks, c| {
             let (rho_unit, h_unit) = chunks;
-            let (v_cell, rho_out) = (&mut v_unit[c.q], &mut rho_unit[c.kc]);
+            let v_cell = &mut v_unit[c.q];
             let p = mesh.interior[c.k];
             let r = &(
                 res[c.k].0,
@@ -116,7 +115,7 @@ impl<const D: usize> Simulation<D> {
             let rho_n = rho[p];
             let u = ab2_update(handling, ab, dt, rho_n, v_cell, r, &rp, b);
             if handling == DensityHandling::MeshDensity {
-                *rho_out = u.rho_star;
+                rho_unit[c.kc] = u.rho_star;
             }
             if status[p] == CellStatus::Solid && u.divisor_ok {
                 *v_cell = recover_velocity(handling, rho_n, u.rho_star, &u.m_star);
@@ -124,5 +123,6 @@ impl<const D: usize> Simulation<D> {
         });
         self.state.v = v;
         self.state.rho_carried = carried;
+        self.scratch.unit_dummy = no_carried;
     }
 }

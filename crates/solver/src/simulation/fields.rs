@@ -198,7 +198,8 @@ impl<const D: usize> Simulation<D> {
                     CellStatus::Void
                 };
                 near[q] = s.near;
-                rho[q] = start_density(rule, &s, carried[k]);
+                // The carried density exists under `mesh_density` only (the only rule reading it).
+                rho[q] = start_density(rule, &s, carried.get(k).copied().unwrap_or(0.0));
                 sigma[q] = if solid {
                     s.sigma_bar * s.phi
                 } else {

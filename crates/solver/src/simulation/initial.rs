@@ -21,8 +21,10 @@ impl<const D: usize> Simulation<D> {
             h => h,
         });
         self.classify();
-        for (k, &p) in self.setup.mesh.interior.iter().enumerate() {
-            self.state.rho_carried[k] = self.fields.rho[p];
+        if handling == DensityHandling::MeshDensity {
+            for (k, &p) in self.setup.mesh.interior.iter().enumerate() {
+                self.state.rho_carried[k] = self.fields.rho[p];
+            }
         }
         let mesh = &self.setup.mesh;
         for (k, &p) in mesh.interior.iter().enumerate() {

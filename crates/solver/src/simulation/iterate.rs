@@ -37,6 +37,23 @@ pub(super) fn for_active_cells<T: Send>(
     });
 }
 
+/// A compact per-cell field's chunks, one per unit of [`Mesh::interior_units`]; where the field
+/// is not kept (empty: the carried density of a handling other than `mesh_density`), one
+/// value per unit of `dummy`, which nothing reads.
+pub(super) fn unit_chunks_or_dummy<'a, const D: usize>(
+    mesh: &Mesh<D>,
+    field: &'a mut [f64],
+    dummy: &'a mut Vec<f64>,
+) -> rayon::slice::ChunksMut<'a, f64> {
+    if field.is_empty() {
+        dummy.clear();
+        dummy.resize(mesh.interior_units().count, 0.0);
+        dummy.par_chunks_mut(1)
+    } else {
+        field.par_chunks_mut(unit_cells(mesh))
+    }
+}
+
 /// Compact cells per unit of [`Mesh::interior_units`].
 pub(super) fn unit_cells<const D: usize>(mesh: &Mesh<D>) -> usize {
     mesh.interior_units().rows * mesh.n[0]

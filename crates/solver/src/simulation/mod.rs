@@ -32,7 +32,9 @@ use crate::inflow::InflowFace;
 use crate::markers::Markers;
 use crate::material::Material;
 use crate::mesh::{Mesh, Tensor, Vector};
-use crate::scene::{BodyForce, Face, RegionBoundary, TimeIntegrator, ValidScene, ValidShape};
+use crate::scene::{
+    BodyForce, DensityHandling, Face, RegionBoundary, TimeIntegrator, ValidScene, ValidShape,
+};
 use crate::stress_force::AdjointScratch;
 use crate::time_integration::Ab2History;
 use crate::transfer::{neighbour_blocks, NeighbourBlock};
@@ -187,6 +189,9 @@ struct Scratch<const D: usize> {
     adjoint_scratch: AdjointScratch<D>,
     /// Markers flagged for removal by the face crossings.
     remove: Vec<bool>,
+    /// One value per unit that nothing reads: the stand-in for the carried density in the loops
+    /// over units outside `mesh_density` (kept, so that a step allocates nothing).
+    unit_dummy: Vec<f64>,
 }
 
 impl<const D: usize> Simulation<D> {
@@ -233,7 +238,12 @@ impl<const D: usize> Simulation<D> {
         let skip_unneeded = owned.is_none();
         let v = vec![Vector::<D>::zeros(); len];
         let ab2_history = Ab2History::new(n, scene.scheme.time_integrator, scene.scheme.density);
-        let rho_carried = vec![0.0; n];
+        // Only `mesh_density` carries a density of its own (8 bytes a cell).
+        let rho_carried = if scene.scheme.density == DensityHandling::MeshDensity {
+            vec![0.0; n]
+        } else {
+            Vec::new()
+        };
         let is_ghost = vec![true; len];
         let mut sim = Self {
             state: State {
@@ -380,6 +390,7 @@ impl<const D: usize> Scratch<D> {
             force_current: false,
             adjoint_scratch: AdjointScratch::default(),
             remove: Vec::new(),
+            unit_dummy: Vec::new(),
         }
     }
 }

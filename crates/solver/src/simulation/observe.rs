@@ -169,7 +169,10 @@ impl<const D: usize> Simulation<D> {
             rho: samples
                 .iter()
                 .enumerate()
-                .map(|(k, s)| start_density(handling, s, self.state.rho_carried[k]))
+                .map(|(k, s)| {
+                    let carried = self.state.rho_carried.get(k).copied().unwrap_or(0.0);
+                    start_density(handling, s, carried)
+                })
                 .collect(),
             v: mesh.interior.iter().map(|&p| self.state.v[p]).collect(),
             sigma: samples

@@ -33,7 +33,7 @@ impl<const D: usize> Simulation<D> {
     /// Hands the state a step carries in compact cell `k` to `put`, value by value, in a fixed
     /// order (the wire format of `crate::distributed` writes them): velocity, the last
     /// transfer's ρ, σ, c, status and marker proximity (a `verlet` step starts from them), the
-    /// carried density and the AB2 history.
+    /// carried density (`mesh_density` only) and the AB2 history.
     pub(crate) fn pack_cell(&self, k: usize, put: &mut impl FnMut(f64)) {
         let mut out = Values(put);
         let p = self.setup.mesh.interior[k];
@@ -43,7 +43,9 @@ impl<const D: usize> Simulation<D> {
         out.put(self.fields.c[p]);
         out.put(self.fields.status[p].to_wire());
         out.put(f64::from(u8::from(self.fields.near[p])));
-        out.put(self.state.rho_carried[k]);
+        if let Some(&rho) = self.state.rho_carried.get(k) {
+            out.put(rho);
+        }
         match &self.state.ab2_history {
             Ab2History::Full(h) => {
                 out.put(h[k].0);
@@ -66,7 +68,9 @@ impl<const D: usize> Simulation<D> {
         self.fields.c[p] = input.get();
         self.fields.status[p] = CellStatus::from_wire(input.get());
         self.fields.near[p] = input.get() != 0.0;
-        self.state.rho_carried[k] = input.get();
+        if let Some(rho) = self.state.rho_carried.get_mut(k) {
+            *rho = input.get();
+        }
         match &mut self.state.ab2_history {
             Ab2History::Full(h) => {
                 h[k].0 = input.get();

@@ -9,7 +9,7 @@ use crate::extension::CellStatus;
 use crate::scene::DensityHandling;
 use crate::time_integration::{first_kick, second_kick};
 
-use super::iterate::{commit_velocity, for_active_in_units, unit_cells};
+use super::iterate::{commit_velocity, for_active_in_units, unit_cells, unit_chunks_or_dummy};
 use super::Simulation;
 
 impl<const D: usize> Simulation<D> {
@@ -76,22 +76,18 @@ impl<const D: usize> Simulation<D> {
         let mut half = std::mem::take(&mut self.scratch.half);
         let mut v = std::mem::take(&mut self.state.v);
         let mut carried = std::mem::take(&mut self.state.rho_carried);
+        let mut no_carried = std::mem::take(&mut self.scratch.unit_dummy);
         let this = &*self;
         let (mesh, rho, status) = (&this.setup.mesh, &this.fields.rho, &this.fields.status);
         let cu = unit_cells(mesh);
         let compact = residual
             .par_chunks_mut(cu)
             .zip(half.par_chunks_mut(cu))
-            .zip(carried.par_chunks_mut(cu));
+            .zip(unit_chunks_or_dummy(mesh, &mut carried, &mut no_carried));
         let active = &this.scratch.extension_scratch.active;
         for_active_in_units(mesh, active, &mut v, compact, |v_unit, chunks, c| {
             let ((r_unit, h_unit), rc_unit) = chunks;
-            let (r, h, vh, rc) = (
-                &mut r_unit[c.kc],
-                &mut h_unit[c.kc],
-                &mut v_unit[c.q],
-                &mut rc_unit[c.kc],
-            );
+            let (r, h, vh) = (&mut r_unit[c.kc], &mut h_unit[c.kc], &mut v_unit[c.q]);
             let p = mesh.interior[c.k];
             let (rho_n, v_n) = (rho[p], *vh);
             let r_m = r.1 + this.body_force_at(p, rho_n, t);
@@ -106,7 +102,7 @@ impl<const D: usize> Simulation<D> {
                 *vh = k.v_half;
                 *r = (0.0, k.v_predicted);
                 if handling == DensityHandling::MeshDensity {
-                    *rc = k.rho_predicted;
+                    rc_unit[c.kc] = k.rho_predicted;
                 }
             }
         });
@@ -114,6 +110,7 @@ impl<const D: usize> Simulation<D> {
         self.scratch.half = half;
         self.state.v = v;
         self.state.rho_carried = carried;
+        self.scratch.unit_dummy = no_carried;
     }
 
     /// The `verlet` second half kick from the half-step state (`half`) and the residual after
@@ -123,13 +120,14 @@ impl<const D: usize> Simulation<D> {
         let handling = self.setup.scene.scheme.density;
         let mut v = std::mem::take(&mut self.state.v);
         let mut carried = std::mem::take(&mut self.state.rho_carried);
+        let mut no_carried = std::mem::take(&mut self.scratch.unit_dummy);
         let this = &*self;
         let (mesh, rho, status) = (&this.setup.mesh, &this.fields.rho, &this.fields.status);
         let (res, half) = (&this.scratch.residual, &this.scratch.half);
         let active = &this.scratch.extension_scratch.active;
-        let compact = carried.par_chunks_mut(unit_cells(mesh));
+        let compact = unit_chunks_or_dummy(mesh, &mut carried, &mut no_carried);
         for_active_in_units(mesh, active, &mut v, compact, |v_unit, rc_unit, c| {
-            let (vn, rc) = (&mut v_unit[c.q], &mut rc_unit[c.kc]);
+            let vn = &mut v_unit[c.q];
             let p = mesh.interior[c.k];
             let (r, h) = (&res[c.k], &half[c.k]);
             let rho_1 = rho[p];
@@ -140,11 +138,12 @@ impl<const D: usize> Simulation<D> {
             if let Some((v_new, rho_new)) = second_kick(handling, dt, rho_1, h, r.0, &r_m) {
                 *vn = v_new;
                 if handling == DensityHandling::MeshDensity {
-                    *rc = rho_new;
+                    rc_unit[c.kc] = rho_new;
                 }
             }
         });
         self.state.v = v;
         self.state.rho_carried = carried;
+        self.scratch.unit_dummy = no_carried;
     }
 }
