@@ -40,12 +40,14 @@ impl<const D: usize> Simulation<D> {
     /// Step 6 without the face crossings: ∇v^{n+1}, then every marker's v, L, F, x, J, ρ, σ;
     /// returns the largest marker signal speed |v| + c.
     pub(super) fn update_markers(&mut self, t: f64, dt: f64) -> Result<f64, SolverError> {
-        // The adjoint force's stencils are the markers' own while the force is current.
-        let stencils = self.scratch.adjoint_scratch.stencils();
+        // With a kernel, the adjoint force's stencils are the markers' own while the force is
+        // current (nothing has moved a marker since it was computed).
+        let scheme = &self.setup.scene.scheme;
         let stencils = (self.scratch.force_current
-            && self.setup.scene.scheme.stress_force == StressForce::Adjoint
-            && stencils.len() == self.state.markers.len())
-        .then_some(stencils);
+            && scheme.stress_force == StressForce::Adjoint
+            && scheme.marker_kernel != MarkerKernel::CellCentral)
+            .then(|| self.scratch.adjoint_scratch.stencils());
+        debug_assert!(stencils.is_none_or(|s| s.len() == self.state.markers.len()));
         self.scratch.force_current = false;
         if self.setup.scene.scheme.marker_kernel == MarkerKernel::CellCentral {
             velocity_gradient(
@@ -82,8 +84,7 @@ impl<const D: usize> Simulation<D> {
             },
             grad_v: &self.scratch.grad_v,
             marker_kernel: self.setup.scene.scheme.marker_kernel,
-            stencils: stencils
-                .filter(|_| self.setup.scene.scheme.marker_kernel != MarkerKernel::CellCentral),
+            stencils,
             materials: &self.setup.materials,
             regions: &self.setup.regions,
             dt,
