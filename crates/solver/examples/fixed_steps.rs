@@ -8,6 +8,9 @@
 //! cargo build --release -p mpfv-solver --example fixed_steps   # on each build, copied aside
 //! for i in 1 2 3 4 5; do ./fixed_steps_a 2 256 30 1; ./fixed_steps_b 2 256 30 1; done
 //! ```
+//!
+//! With `PHASES=1` set it also prints the residual and update, marker and transfer phases'
+//! time per step (the simulation's own timers).
 
 #[path = "../benches/common/mod.rs"]
 mod common;
@@ -35,6 +38,7 @@ fn main() {
     }
     let scene = common::scene(dim, n);
     let (pool, mut sim) = common::warmed(&scene, threads);
+    let before = sim.timings();
     let start = std::time::Instant::now();
     pool.install(|| {
         for _ in 0..steps {
@@ -47,4 +51,16 @@ fn main() {
         "{dim}D {n}^{dim}, {steps} steps on {threads} thread(s): {:.3} ms per step",
         1e3 * dt / steps.max(1) as f64
     );
+    if std::env::var_os("PHASES").is_some() {
+        let t = sim.timings();
+        let per = |a: f64, b: f64| 1e3 * (a - b) / steps.max(1) as f64;
+        println!(
+            "  residual+update {:.3} ms (residual {:.3}, update {:.3}), markers {:.3}, transfer {:.3}",
+            per(t.residual + t.update, before.residual + before.update),
+            per(t.residual, before.residual),
+            per(t.update, before.update),
+            per(t.markers, before.markers),
+            per(t.transfer, before.transfer)
+        );
+    }
 }

@@ -210,9 +210,8 @@ impl<const D: usize> RegionCells<D> {
     /// also the images of the free cells next to the regions.
     pub fn new(mesh: &Mesh<D>, regions: &[(ValidShape<D>, Vector<D>)], wall: bool) -> Self {
         let cells: Vec<(usize, Vector<D>)> = mesh
-            .interior
-            .iter()
-            .filter_map(|&p| {
+            .interior_cells()
+            .filter_map(|p| {
                 let x = mesh.centre_of(p);
                 regions
                     .iter()

@@ -46,9 +46,11 @@ pub struct PhaseTimes {
     pub transfer: f64,
     /// Ghost filling, band classification, regions, extension.
     pub boundaries: f64,
-    /// Advection + stress divergence residual.
+    /// Advection + stress divergence residual; for the `ab2` step in 2D and 3D, where one pass
+    /// computes each cell's residual and updates it, that whole pass (the update included).
     pub residual: f64,
-    /// AB2 + body force + density handling.
+    /// AB2 + body force + density handling (the `verlet` kicks; `ab2` where it is not fused
+    /// into the residual's pass: 1D, meshes of a few cells per axis, skipping off).
     pub update: f64,
     /// Velocity gradient and marker update, crossing, seeding.
     pub markers: f64,

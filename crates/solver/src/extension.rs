@@ -218,7 +218,7 @@ fn seed_layers<const D: usize>(
             }
         });
     pending.clear();
-    for (r, p0) in (0..mesh.num_cells() / n0).map(|r| (r, mesh.interior[r * n0])) {
+    for (r, p0) in (0..mesh.num_cells() / n0).map(|r| (r, mesh.padded(r * n0))) {
         pending.extend(
             active
                 .cols(r, n0)
@@ -283,10 +283,9 @@ fn extrapolated_cells<'a, const D: usize>(
     status: &'a [CellStatus],
     is_ghost: &'a [bool],
 ) -> impl Iterator<Item = (usize, [(usize, usize); 6], usize)> + 'a {
-    mesh.interior
-        .iter()
-        .filter(|&&p| status[p] == CellStatus::Extend)
-        .map(|&p| {
+    mesh.interior_cells()
+        .filter(|&p| status[p] == CellStatus::Extend)
+        .map(|p| {
             let (pairs, n) = extrapolation_pairs(mesh, status, is_ghost, p);
             (p, pairs, n)
         })

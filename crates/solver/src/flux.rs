@@ -67,23 +67,44 @@ pub fn slope(recon: Reconstruction, a: f64, b: f64) -> f64 {
     }
 }
 
+/// A padded per-cell field read by cell: a slice, or a view whose parts lie in different
+/// buffers (the fused time update's window of old velocities).
+pub trait PaddedField<T: Copy> {
+    /// The value at padded cell `p`.
+    fn at(&self, p: usize) -> T;
+}
+
+impl<T: Copy> PaddedField<T> for [T] {
+    #[inline]
+    fn at(&self, p: usize) -> T {
+        self[p]
+    }
+}
+
+impl<T: Copy> PaddedField<T> for Vec<T> {
+    #[inline]
+    fn at(&self, p: usize) -> T {
+        self[p]
+    }
+}
+
 /// The state of cell `q` extrapolated by `side` (±½) times its slope along the axis of stride
 /// `s`: ρ and each velocity component reconstructed, c the cell's.
-#[inline]
-fn face_state<const D: usize>(
+#[inline(always)]
+fn face_state<const D: usize, V: PaddedField<Vector<D>> + ?Sized>(
     recon: Reconstruction,
     q: usize,
     s: usize,
     side: f64,
     rho: &[f64],
-    v: &[Vector<D>],
+    v: &V,
     c: &[f64],
 ) -> FluxState<D> {
     let (lo, hi) = (q - s, q + s);
     let r = rho[q] + side * slope(recon, rho[q] - rho[lo], rho[hi] - rho[q]);
-    let vel = Vector::<D>::from_fn(|i, _| {
-        v[q][i] + side * slope(recon, v[q][i] - v[lo][i], v[hi][i] - v[q][i])
-    });
+    let (vq, vlo, vhi) = (v.at(q), v.at(lo), v.at(hi));
+    let vel =
+        Vector::<D>::from_fn(|i, _| vq[i] + side * slope(recon, vq[i] - vlo[i], vhi[i] - vq[i]));
     FluxState {
         rho: r,
         v: vel,
@@ -93,20 +114,20 @@ fn face_state<const D: usize>(
 
 /// The advection part of the residual at padded cell `p`: `−Σ_a (F̂_{a,+½} − F̂_{a,−½}) / h_a`,
 /// for mass and momentum. `rho`, `v`, `c` are padded fields with ghosts filled (two layers: the
-/// linear reconstruction reads `p ± 2` along each axis).
-#[inline]
-pub fn advection_residual<const D: usize>(
+/// linear reconstruction reads `p ± 2` along each axis, [`reach`]).
+#[inline(always)]
+pub fn advection_residual<const D: usize, V: PaddedField<Vector<D>> + ?Sized>(
     mesh: &Mesh<D>,
     p: usize,
     speed: RusanovSpeed,
     recon: Reconstruction,
     rho: &[f64],
-    v: &[Vector<D>],
+    v: &V,
     c: &[f64],
 ) -> (f64, Vector<D>) {
     let state = |q: usize| FluxState {
         rho: rho[q],
-        v: v[q],
+        v: v.at(q),
         c: c[q],
     };
     let centre = state(p);
@@ -132,6 +153,14 @@ pub fn advection_residual<const D: usize>(
         r_mom -= (p_hi - p_lo) * inv_h;
     }
     (r_mass, r_mom)
+}
+
+/// How many cells along each axis [`advection_residual`] reads on either side of the cell.
+pub fn reach(recon: Reconstruction) -> usize {
+    match recon {
+        Reconstruction::Constant => 1,
+        Reconstruction::VanLeer | Reconstruction::Unlimited => 2,
+    }
 }
 
 #[cfg(test)]
@@ -210,7 +239,7 @@ mod tests {
                     let v = vec![Vector::<1>::new(1.0); mesh.len_pad];
                     let c = vec![0.0; mesh.len_pad];
                     let (mut l1, mut linf) = (0.0, 0.0f64);
-                    for &p in &mesh.interior {
+                    for p in mesh.interior_cells() {
                         let (m, _) = advection_residual(
                             &mesh,
                             p,

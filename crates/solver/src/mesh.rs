@@ -23,8 +23,10 @@ pub struct Mesh<const D: usize> {
     pub stride: [usize; D],
     /// Total padded cells.
     pub len_pad: usize,
-    /// Padded index of every interior cell, in storage order (the compact ordering).
-    pub interior: Vec<usize>,
+    /// Padded index of every interior cell, in storage order (the compact ordering), 32 bits
+    /// (4 bytes a cell less): scene validation caps a mesh at 2^28 cells of at most 65,536 per
+    /// axis, so a padded index stays below 1.4·10^9 (read through [`Mesh::padded`]).
+    interior: Vec<u32>,
     /// Global index of this mesh's first interior cell per axis: zero for a whole mesh; for a
     /// part of a decomposed mesh (`crate::distributed`), where its box starts (below zero for a
     /// halo across a periodic face). `origin` and `h` stay the whole mesh's, so that every
@@ -69,7 +71,7 @@ impl<const D: usize> Mesh<D> {
                 rem /= n[d];
                 p += (i + GHOST) * stride[d];
             }
-            interior.push(p);
+            interior.push(u32::try_from(p).expect("a validated mesh has under 2^32 padded cells"));
         }
         Self {
             n,
@@ -120,6 +122,23 @@ impl<const D: usize> Mesh<D> {
     /// Number of interior cells.
     pub fn num_cells(&self) -> usize {
         self.interior.len()
+    }
+
+    /// Padded index of compact cell `k`.
+    #[inline(always)]
+    pub fn padded(&self, k: usize) -> usize {
+        self.interior[k] as usize
+    }
+
+    /// Padded index of every interior cell, in compact order.
+    #[inline]
+    pub fn interior_cells(&self) -> impl ExactSizeIterator<Item = usize> + Clone + '_ {
+        self.interior.iter().map(|&p| p as usize)
+    }
+
+    /// Heap bytes of the compact-to-padded index.
+    pub fn index_bytes(&self) -> usize {
+        self.interior.capacity() * std::mem::size_of::<u32>()
     }
 
     /// Cell volume (m^D).
@@ -334,7 +353,7 @@ mod tests {
             let mesh = Mesh::<D>::new(n, SVector::zeros(), SVector::repeat(0.1));
             let np0 = mesh.n_pad[0];
             let mut rows_with_interior = vec![false; mesh.len_pad / np0];
-            for (k, &p) in mesh.interior.iter().enumerate() {
+            for (k, p) in mesh.interior_cells().enumerate() {
                 assert_eq!(mesh.compact_of_padded(p), Some(k), "{D}D cell {k}");
                 let (r, i) = (p / np0, p % np0 - GHOST);
                 assert_eq!(mesh.interior_row(r), Some(k - i), "{D}D cell {k}");
@@ -353,7 +372,7 @@ mod tests {
                 for rr in 0..u.rows {
                     for i in 0..mesh.n[0] {
                         let p = unit * u.padded + u.row_offset(rr) + i;
-                        assert_eq!(mesh.interior[k], p, "{D}D unit {unit} row {rr} cell {i}");
+                        assert_eq!(mesh.padded(k), p, "{D}D unit {unit} row {rr} cell {i}");
                         k += 1;
                     }
                 }

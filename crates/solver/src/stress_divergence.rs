@@ -54,7 +54,7 @@ mod tests {
                     })
                 })
                 .collect();
-            for &p in &mesh.interior {
+            for p in mesh.interior_cells() {
                 let div = stress_divergence(&mesh, p, &sigma);
                 for i in 0..D {
                     let exact: f64 = (0..D).map(|j| b(j, i, j)).sum();

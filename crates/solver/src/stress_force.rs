@@ -142,7 +142,7 @@ fn extension_transpose<const D: usize, T>(
     let mut current = 0u32;
     loop {
         let start = order.len();
-        for &p in &mesh.interior {
+        for p in mesh.interior_cells() {
             if status[p] == CellStatus::Extend
                 && layer[p] == u32::MAX
                 && (0..D).any(|a| {
@@ -244,7 +244,7 @@ fn kernel_adjoint<const D: usize>(
     crate::extension::extrapolate_band_transpose(mesh, status, is_ghost, f);
     extension_transpose(mesh, status, is_ghost, layer, order, f);
     // Band and void cells hold no velocity of their own (extended, or zero).
-    for &p in &mesh.interior {
+    for p in mesh.interior_cells() {
         if status[p] != CellStatus::Solid {
             f[p] = Vector::<D>::zeros();
         }
@@ -443,7 +443,7 @@ mod tests {
         // cells), then the band.
         let mut status = vec![CellStatus::Void; mesh.len_pad];
         let mut is_ghost = vec![true; mesh.len_pad];
-        for (k, &p) in mesh.interior.iter().enumerate() {
+        for (k, p) in mesh.interior_cells().enumerate() {
             is_ghost[p] = false;
             if markers.cell_start[k + 1] > markers.cell_start[k] {
                 status[p] = if k % 7 == 3 {
@@ -466,7 +466,7 @@ mod tests {
         assert!(status.contains(&CellStatus::Extend) && status.contains(&CellStatus::Solid));
 
         let mut v = vec![Vector::<D>::zeros(); mesh.len_pad];
-        for &p in &mesh.interior {
+        for p in mesh.interior_cells() {
             v[p] = Vector::<D>::from_fn(|_, _| rng.next());
         }
         let mut lo = Vector::<D>::from_element(-1.0);
@@ -536,10 +536,9 @@ mod tests {
         );
         let fixed: Vec<usize> = cells.cells.iter().map(|c| c.0).collect();
         let work: f64 = mesh
-            .interior
-            .iter()
+            .interior_cells()
             .filter(|p| !fixed.contains(p))
-            .map(|&p| f[p].dot(&v[p]))
+            .map(|p| f[p].dot(&v[p]))
             .sum();
         for p in 0..mesh.len_pad {
             if is_ghost[p] {
@@ -549,7 +548,7 @@ mod tests {
         assert!(power.abs() > 1.0, "vacuous test: power {power}");
         if (work + power).abs() >= 1e-12 * power.abs() {
             // Name the cells whose force is not −∂P/∂v (P is linear in v: a unit step is exact).
-            for &p in mesh.interior.iter().filter(|p| !fixed.contains(p)) {
+            for p in mesh.interior_cells().filter(|p| !fixed.contains(p)) {
                 for i in 0..D {
                     let mut vp = v_free.clone();
                     vp[p][i] += 1.0;

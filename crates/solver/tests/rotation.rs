@@ -31,7 +31,7 @@ fn spin(f_update: FUpdate) -> (f64, f64) {
     let mut grad = vec![Tensor::<2>::zeros(); mesh.len_pad];
     let status = vec![mpfv_solver::extension::CellStatus::Solid; mesh.len_pad];
     let mut is_ghost = vec![true; mesh.len_pad];
-    for &p in &mesh.interior {
+    for p in mesh.interior_cells() {
         is_ghost[p] = false;
     }
     velocity_gradient(

@@ -59,6 +59,12 @@ fn skipping_unneeded_passes_changes_no_bit() {
             scene_file("bench_block_3d.json", Some(10), Some(0.002)),
             false,
         ),
+        // Large enough that the ab2 step fuses its residual into the update in 3D.
+        (
+            "3D block in void, fused update",
+            scene_file("bench_block_3d.json", Some(24), Some(0.0004)),
+            false,
+        ),
     ];
     // Bodies far from some face: the active set leaves cells out.
     let sparse_from = cases.len();
@@ -89,6 +95,17 @@ fn skipping_unneeded_passes_changes_no_bit() {
         flying_ball(adjoint, 0.04),
         false,
     ));
+    // The ab2 step's fused update with the linear reconstruction (reaching two cells).
+    for recon in ["van_leer", "unlimited"] {
+        cases.push((
+            "flying ball, ab2 with a linear reconstruction",
+            flying_ball(
+                serde_json::json!({ "reconstruction": recon, "density": "mesh_density" }),
+                0.04,
+            ),
+            false,
+        ));
+    }
     for density in [
         "nonconservative",
         "velocity_form",
@@ -136,7 +153,7 @@ fn skipping_unneeded_passes_changes_no_bit() {
 /// The AB2 history holds only what the density handling reads: mass and momentum for the
 /// conservative handlings, momentum alone (8 bytes a cell less in 2D) for the velocity forms,
 /// none for `verlet` (whose half-step state takes its place); only `mesh_density` keeps a
-/// carried density (8 bytes a cell).
+/// carried density (8 bytes a cell). Counted on the two-pass step (skipping off).
 #[test]
 fn ab2_history_holds_only_what_the_handling_reads() {
     let cells_bytes = |density: &str, integrator: &str| {
@@ -146,7 +163,9 @@ fn ab2_history_holds_only_what_the_handling_reads() {
             }),
             0.04,
         );
-        let sim = AnySimulation::new(&scene, &NoFields).unwrap();
+        let mut sim = AnySimulation::new(&scene, &NoFields).unwrap();
+        // The two-pass step: both integrators store the residual.
+        sim.set_skip_unneeded(false);
         (sim.memory().cells, sim.sizes().0)
     };
     let (full, n) = cells_bytes("compressible", "ab2");
@@ -158,4 +177,46 @@ fn ab2_history_holds_only_what_the_handling_reads() {
     assert_eq!(cells_bytes("mesh_density", "ab2").0, full + 8 * n);
     // verlet: no history, a half-step state of the same size as the full history.
     assert_eq!(cells_bytes("compressible", "verlet").0, full);
+}
+
+/// The `ab2` step in 2D fuses the residual into the time update and stores no residual field:
+/// on the 2D 256² benchmark block the cells hold at least 20 of the residual's 24 bytes a cell
+/// less than the two-pass step (the rest is the edges' and the ring's buffers), from the start
+/// and after steps; `verlet` stores it either way.
+#[test]
+fn the_fused_ab2_step_stores_no_residual() {
+    let scene = scene_file("bench_block_2d.json", None, None);
+    let bytes = |skip: bool| {
+        let mut sim = AnySimulation::new(&scene, &NoFields).unwrap();
+        sim.set_skip_unneeded(skip);
+        let start = sim.memory().cells;
+        for _ in 0..2 {
+            sim.step_toward(1.0, &mut |_| {}).unwrap();
+        }
+        assert_eq!(
+            sim.memory().cells,
+            start,
+            "a step allocates no cell storage"
+        );
+        (start, sim.sizes().0)
+    };
+    let ((fused, n), (two_pass, _)) = (bytes(true), bytes(false));
+    let saved = (two_pass - fused) as f64 / n as f64;
+    assert!(
+        (20.0..=24.0).contains(&saved),
+        "the fused step saves {saved:.2} B a cell (two-pass {two_pass} B, fused {fused} B, {n} cells)"
+    );
+    let mut verlet = serde_json::to_value(&scene).unwrap();
+    verlet["scheme"]["time_integrator"] = "verlet".into();
+    let verlet: mpfv_solver::Scene = serde_json::from_value(verlet).unwrap();
+    let held = |skip: bool| {
+        let mut sim = AnySimulation::new(&verlet, &NoFields).unwrap();
+        sim.set_skip_unneeded(skip);
+        sim.memory().cells
+    };
+    assert_eq!(
+        held(true),
+        held(false),
+        "verlet stores its residual either way"
+    );
 }

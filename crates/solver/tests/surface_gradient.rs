@@ -19,7 +19,7 @@ fn rigid_rotation_gradient_is_exact_up_to_the_surface() {
     let mut status = vec![CellStatus::Void; mesh.len_pad];
     let mut is_ghost = vec![true; mesh.len_pad];
     let mut v = vec![Vector::<2>::zeros(); mesh.len_pad];
-    for &p in &mesh.interior {
+    for p in mesh.interior_cells() {
         is_ghost[p] = false;
         let x = mesh.centre_of(p);
         // Solid below y = 0.5 (and away from the domain faces), one thin cell above it.
@@ -43,7 +43,7 @@ fn rigid_rotation_gradient_is_exact_up_to_the_surface() {
     );
     let exact = Tensor::<2>::new(0.0, -omega, omega, 0.0);
     let mut checked = 0;
-    for &p in &mesh.interior {
+    for p in mesh.interior_cells() {
         if status[p] == CellStatus::Solid || status[p] == CellStatus::Extend {
             assert!(
                 (grad[p] - exact).norm() < 1e-12,

@@ -125,10 +125,9 @@ fn idw_of_symmetric_lattice_is_second_order_at_centres() {
             .map(|&n| {
                 let (mesh, m, mats) = lattice(n, 2, f);
                 let out = transfer(&mesh, &m, &mats, w);
-                mesh.interior
-                    .iter()
+                mesh.interior_cells()
                     .zip(&out)
-                    .map(|(&p, s)| (s.rho_bar - f(&mesh.centre_of(p))).abs())
+                    .map(|(p, s)| (s.rho_bar - f(&mesh.centre_of(p))).abs())
                     .fold(0.0, f64::max)
             })
             .collect();
@@ -169,7 +168,7 @@ fn linear_fit_reproduces_linear_fields_on_any_lattice() {
         true,
     );
     let mut avg_worst: f64 = 0.0;
-    for ((&p, s), a) in mesh.interior.iter().zip(&fit).zip(&avg) {
+    for ((p, s), a) in mesh.interior_cells().zip(&fit).zip(&avg) {
         let exact = f(&mesh.centre_of(p));
         assert!(
             (s.rho_bar - exact).abs() < 1e-12 && (s.sigma_bar[(1, 0)] - exact).abs() < 1e-12,
@@ -225,10 +224,9 @@ fn linear_fit_is_second_order_where_idw_is_first() {
             .map(|&n| {
                 let (mesh, m, mats) = shifted_lattice(n, 2, [0.3, 0.15], 0.0, f);
                 let out = transfer_with(&mesh, &m, &mats, IdwWeight::Franke, fit, true, true);
-                mesh.interior
-                    .iter()
+                mesh.interior_cells()
                     .zip(&out)
-                    .map(|(&p, s)| (s.rho_bar - f(&mesh.centre_of(p))).abs())
+                    .map(|(p, s)| (s.rho_bar - f(&mesh.centre_of(p))).abs())
                     .fold(0.0, f64::max)
             })
             .collect()

@@ -7,7 +7,7 @@ use rayon::prelude::*;
 use crate::density::{convective_residual, recover_velocity};
 use crate::error::SolverError;
 use crate::extension::CellStatus;
-use crate::mesh::Vector;
+use crate::mesh::{Mesh, Vector};
 use crate::scene::{BodyForce, DensityHandling};
 use crate::time_integration::{ab2_update, Ab2, Ab2History, HistoryCell};
 
@@ -22,12 +22,16 @@ impl<const D: usize> Simulation<D> {
 
         // 2. Mesh residual R = −∇·F (Rusanov, piecewise constant) + ∇·D (central), where
         //    there is solid or band; cells far from every marker are skipped.
-        self.timed_residual();
-
         // 3.–4. AB2 on the residual, Euler on ρb; the density handling recovers v^{n+1}.
-        let tu = Instant::now();
-        self.time_update(t, dt);
-        self.timings.update += tu.elapsed().as_secs_f64();
+        // In 2D and 3D one pass does both, each cell's residual going straight into its update.
+        if self.fuses_update() {
+            self.residual_and_update(t, dt);
+        } else {
+            self.timed_residual();
+            let tu = Instant::now();
+            self.time_update(t, dt);
+            self.timings.update += tu.elapsed().as_secs_f64();
+        }
 
         // 5. Boundaries on the new velocity: fixed regions, extension into the void band, ghosts.
         let tb = Instant::now();
@@ -59,26 +63,20 @@ impl<const D: usize> Simulation<D> {
     }
 
     /// [`Simulation::time_update`] over a history of either kind (empty: Euler, nothing kept).
-    /// Without a mesh mass equation (the velocity-form handlings) ρ* is not formed: only ρ^n
-    /// divides.
     pub(super) fn time_update_with<H: HistoryCell<D>>(
         &mut self,
         t: f64,
         dt: f64,
         history: &mut [H],
     ) {
-        let handling = self.setup.scene.scheme.density;
         let keep = !history.is_empty();
-        let ab = if keep {
-            Ab2::new(dt, self.state.dt_prev)
-        } else {
-            Ab2::new(dt, None)
-        };
+        let mesh_density = self.setup.scene.scheme.density == DensityHandling::MeshDensity;
         let mut v = std::mem::take(&mut self.state.v);
         let mut carried = std::mem::take(&mut self.state.rho_carried);
-        let (mesh, rho, status) = (&self.setup.mesh, &self.fields.rho, &self.fields.status);
+        let mut no_carried = std::mem::take(&mut self.scratch.unit_dummy);
+        let mesh = &self.setup.mesh;
+        let cell = self.cell_update(t, dt, keep);
         let res = &self.scratch.residual;
-        let (body_force, wrap) = (&self.setup.scene.body_force, &self.setup.field_wrap);
         let active = &self.scratch.extension_scratch.active;
         // One history chunk per unit either way (an empty history: chunks of a dummy cell).
         let mut dummy: Vec<H> = Vec::new();
@@ -89,40 +87,101 @@ impl<const D: usize> Simulation<D> {
             &mut dummy
         };
         let cu = unit_cells(mesh);
-        let mut no_carried = std::mem::take(&mut self.scratch.unit_dummy);
         let compact = unit_chunks_or_dummy(mesh, &mut carried, &mut no_carried)
             .zip(hist.par_chunks_mut(if keep { cu } else { 1 }));
         for_active_in_units(mesh, active, &mut v, compact, |v_unit, chunks, c| {
             let (rho_unit, h_unit) = chunks;
-            let v_cell = &mut v_unit[c.q];
-            let p = mesh.interior[c.k];
-            let r = &(
-                res[c.k].0,
-                convective_residual(handling, v_cell, res[c.k].0, &res[c.k].1),
-            );
-            let rp = if keep {
-                let rp = h_unit[c.kc].get();
-                h_unit[c.kc].set(r);
-                rp
+            // The dummy chunks hold one value per unit: sinks stand in for them.
+            let (mut h_sink, mut c_sink) = (H::zero(), 0.0);
+            let h = if keep { &mut h_unit[c.kc] } else { &mut h_sink };
+            let carried = if mesh_density {
+                &mut rho_unit[c.kc]
             } else {
-                (0.0, Vector::<D>::zeros())
+                &mut c_sink
             };
-            let b = match body_force {
-                BodyForce::None => None,
-                BodyForce::Uniform(b) => Some(*b),
-                BodyForce::Field(f) => Some(f(&mesh.centre_wrapped(p, wrap), t)),
-            };
-            let rho_n = rho[p];
-            let u = ab2_update(handling, ab, dt, rho_n, v_cell, r, &rp, b);
-            if handling == DensityHandling::MeshDensity {
-                rho_unit[c.kc] = u.rho_star;
-            }
-            if status[p] == CellStatus::Solid && u.divisor_ok {
-                *v_cell = recover_velocity(handling, rho_n, u.rho_star, &u.m_star);
-            }
+            let v_cell = &mut v_unit[c.q];
+            *v_cell = cell.apply(mesh.padded(c.k), v_cell, res[c.k], h, carried);
         });
         self.state.v = v;
         self.state.rho_carried = carried;
         self.scratch.unit_dummy = no_carried;
+    }
+
+    /// What one cell's time update reads ([`CellUpdate::apply`]): AB2 weights from `dt` and the
+    /// previous step (Euler unless `keep`, the history kept).
+    pub(super) fn cell_update(&self, t: f64, dt: f64, keep: bool) -> CellUpdate<'_, D> {
+        CellUpdate {
+            mesh: &self.setup.mesh,
+            rho: &self.fields.rho,
+            status: &self.fields.status,
+            handling: self.setup.scene.scheme.density,
+            ab: if keep {
+                Ab2::new(dt, self.state.dt_prev)
+            } else {
+                Ab2::new(dt, None)
+            },
+            keep,
+            t,
+            dt,
+            body_force: &self.setup.scene.body_force,
+            wrap: &self.setup.field_wrap,
+        }
+    }
+}
+
+/// Steps 3–4 of one cell: what they read besides the cell's own velocity, residual and history.
+pub(super) struct CellUpdate<'a, const D: usize> {
+    mesh: &'a Mesh<D>,
+    rho: &'a [f64],
+    status: &'a [CellStatus],
+    handling: DensityHandling,
+    ab: Ab2,
+    keep: bool,
+    t: f64,
+    dt: f64,
+    body_force: &'a BodyForce<D>,
+    wrap: &'a [bool; D],
+}
+
+impl<const D: usize> CellUpdate<'_, D> {
+    /// The new velocity of padded cell `p` from its velocity `v_n` and residual `res` (the
+    /// advection part in conservative form): AB2 with the history `h` (which takes this step's
+    /// residual when kept), Euler on the body force; the carried density takes ρ* under
+    /// `mesh_density`. Without a mesh mass equation (the velocity-form handlings) ρ* is not
+    /// formed: only ρ^n divides. `v_n` comes back where the cell is not solid or a divisor is
+    /// not positive.
+    #[inline(always)]
+    pub(super) fn apply<H: HistoryCell<D>>(
+        &self,
+        p: usize,
+        v_n: &Vector<D>,
+        res: (f64, Vector<D>),
+        h: &mut H,
+        carried: &mut f64,
+    ) -> Vector<D> {
+        let handling = self.handling;
+        let r = &(res.0, convective_residual(handling, v_n, res.0, &res.1));
+        let rp = if self.keep {
+            let rp = h.get();
+            h.set(r);
+            rp
+        } else {
+            (0.0, Vector::<D>::zeros())
+        };
+        let b = match self.body_force {
+            BodyForce::None => None,
+            BodyForce::Uniform(b) => Some(*b),
+            BodyForce::Field(f) => Some(f(&self.mesh.centre_wrapped(p, self.wrap), self.t)),
+        };
+        let rho_n = self.rho[p];
+        let u = ab2_update(handling, self.ab, self.dt, rho_n, v_n, r, &rp, b);
+        if handling == DensityHandling::MeshDensity {
+            *carried = u.rho_star;
+        }
+        if self.status[p] == CellStatus::Solid && u.divisor_ok {
+            recover_velocity(handling, rho_n, u.rho_star, &u.m_star)
+        } else {
+            *v_n
+        }
     }
 }

@@ -17,10 +17,10 @@ impl<const D: usize> Simulation<D> {
         }
         let factor = (-gamma * dt).exp();
         let (status, active) = (&self.fields.status, &self.scratch.extension_scratch.active);
-        let (interior, n0) = (&self.setup.mesh.interior, self.setup.mesh.n[0]);
+        let (mesh, n0) = (&self.setup.mesh, self.setup.mesh.n[0]);
         for r in 0..self.setup.mesh.num_cells() / n0 {
             for k in active.cols(r, n0).map(|i| r * n0 + i) {
-                let p = interior[k];
+                let p = mesh.padded(k);
                 if status[p] == CellStatus::Solid {
                     self.state.v[p] *= factor;
                 }
@@ -57,11 +57,11 @@ impl<const D: usize> Simulation<D> {
             .into_par_iter()
             .find_map_first(|r| {
                 active.cols(r, n0).map(|i| r * n0 + i).find(|&k| {
-                    self.owns_cell(k) && !v[mesh.interior[k]].iter().all(|x| x.is_finite())
+                    self.owns_cell(k) && !v[mesh.padded(k)].iter().all(|x| x.is_finite())
                 })
             })
         {
-            let p = self.setup.mesh.interior[k];
+            let p = self.setup.mesh.padded(k);
             return Err(SolverError::NonFiniteCell {
                 step: self.state.step + 1,
                 time: t,

@@ -6,6 +6,7 @@ use rayon::prelude::*;
 
 use crate::error::{SolverError, RUNAWAY_FACTOR};
 use crate::markers::unravel_compact;
+use crate::mesh::Vector;
 
 use super::{Phase, Progress, Simulation};
 
@@ -24,7 +25,7 @@ impl<const D: usize> Simulation<D> {
                 active
                     .cols(r, n0)
                     .filter(|i| self.owns_cell(r * n0 + i))
-                    .map(|i| self.state.v[mesh.interior[r * n0 + i]].norm())
+                    .map(|i| self.state.v[mesh.padded(r * n0 + i)].norm())
                     .fold(0.0_f64, f64::max)
             })
             .reduce(|| 0.0, f64::max);
@@ -48,7 +49,7 @@ impl<const D: usize> Simulation<D> {
             let nc = self.setup.mesh.num_cells();
             let speed_of = |k: usize| {
                 if self.owns_cell(k) {
-                    self.state.v[self.setup.mesh.interior[k]].norm()
+                    self.state.v[self.setup.mesh.padded(k)].norm()
                 } else {
                     -1.0
                 }
@@ -56,7 +57,7 @@ impl<const D: usize> Simulation<D> {
             let k = (0..nc)
                 .max_by(|&a, &b| speed_of(a).total_cmp(&speed_of(b)).then(b.cmp(&a)))
                 .unwrap_or(0);
-            let p = self.setup.mesh.interior[k];
+            let p = self.setup.mesh.padded(k);
             return Err(SolverError::SpeedRunaway {
                 step: self.state.step + 1,
                 time: t,
@@ -183,7 +184,12 @@ impl<const D: usize> Simulation<D> {
             Phase::Transfer => self.transfer(self.setup.scene.scheme.density),
             Phase::Advection => self.compute_residual(true, false),
             Phase::StressDivergence => self.compute_residual(false, true),
-            Phase::TimeUpdate => self.time_update(t, dt),
+            Phase::TimeUpdate => {
+                // The residual the fused step does not store (zero unless a phase above ran).
+                let n = self.setup.mesh.num_cells();
+                self.scratch.residual.resize(n, (0.0, Vector::<D>::zeros()));
+                self.time_update(t, dt)
+            }
             Phase::MarkerUpdate => {
                 self.update_markers(t, dt)?;
             }

@@ -9,10 +9,10 @@ use crate::active::ActiveCells;
 use crate::boundary::{mirror_scalar, mirror_stress, mirror_velocity};
 use crate::density::start_density;
 use crate::extension::{classify_band, CellStatus};
-use crate::flux::advection_residual;
+use crate::flux::{advection_residual, PaddedField};
 use crate::markers::block;
 use crate::mesh::{Mesh, Tensor, Vector, GHOST};
-use crate::scene::{DensityHandling, Face, StressForce, ValidScene};
+use crate::scene::{DensityHandling, Face, Reconstruction, RusanovSpeed, StressForce, ValidScene};
 use crate::stress_divergence::stress_divergence;
 use crate::stress_force::{adjoint_force, RegionWalls};
 use crate::transfer::{markers_to_mesh_rows, NeighbourBlock, TransferContext};
@@ -64,7 +64,7 @@ impl<const D: usize> Simulation<D> {
             self.scratch.extension_scratch.active.is_full()
                 && (0..mesh.num_cells())
                     .into_par_iter()
-                    .all(|k| status[mesh.interior[k]] == CellStatus::Solid)
+                    .all(|k| status[mesh.padded(k)] == CellStatus::Solid)
         };
         // No void: no band to classify and nothing to extend (both would be the identity).
         let skip_band = all_solid && self.setup.skip_unneeded;
@@ -107,7 +107,9 @@ impl<const D: usize> Simulation<D> {
             self.setup.skip_unneeded,
             |r, cols| {
                 for k in r * n0 + cols.start..r * n0 + cols.end {
-                    residual[k] = (0.0, Vector::<D>::zeros());
+                    if let Some(r) = residual.get_mut(k) {
+                        *r = (0.0, Vector::<D>::zeros());
+                    }
                     history.clear(k);
                     if let Some(h) = half.get_mut(k) {
                         *h = (0.0, Vector::<D>::zeros());
@@ -259,9 +261,9 @@ impl<const D: usize> Simulation<D> {
             });
     }
 
-    /// Step 2, the residual of every cell with solid or band (zero far from every marker): the
-    /// Rusanov advection residual and the stress divergence (central, or the adjoint force).
-    pub(super) fn compute_residual(&mut self, advection: bool, stress: bool) {
+    /// Step 2's preparation: under the adjoint stress force (when `stress`), the force of the
+    /// current markers and status unless it is kept from before.
+    pub(super) fn prepare_residual(&mut self, stress: bool) {
         let adjoint = self.setup.scene.scheme.stress_force == StressForce::Adjoint;
         if adjoint && stress && !self.scratch.force_current {
             self.scratch.force_current = true;
@@ -285,36 +287,85 @@ impl<const D: usize> Simulation<D> {
                 &mut self.scratch.force,
             );
         }
-        let (force, inv_vc) = (&self.scratch.force, 1.0 / self.setup.mesh.cell_volume());
-        let (mesh, rho, v, c, sigma, status, near) = (
-            &self.setup.mesh,
-            &self.fields.rho,
-            &self.state.v,
-            &self.fields.c,
-            &self.fields.sigma,
-            &self.fields.status,
-            &self.fields.near,
-        );
-        let speed = self.setup.scene.scheme.rusanov_speed;
-        let recon = self.setup.scene.scheme.reconstruction;
-        let active = &self.scratch.extension_scratch.active;
-        for_active_cells(active, mesh.n[0], &mut self.scratch.residual, |k, r| {
-            let p = mesh.interior[k];
-            if status[p] == CellStatus::Void && !near[p] {
-                *r = (0.0, Vector::<D>::zeros());
-                return;
-            }
-            let (r_mass, r_adv) = if advection {
-                advection_residual(mesh, p, speed, recon, rho, v, c)
-            } else {
-                (0.0, Vector::<D>::zeros())
-            };
-            let r_stress = match (stress, adjoint) {
-                (false, _) => Vector::<D>::zeros(),
-                (true, true) => force[p] * inv_vc,
-                (true, false) => stress_divergence(mesh, p, sigma),
-            };
-            *r = (r_mass, r_adv + r_stress);
+    }
+
+    /// What one cell's residual reads besides the velocity ([`CellResidual::at`]); call
+    /// [`Simulation::prepare_residual`] first.
+    pub(super) fn cell_residual(&self, advection: bool, stress: bool) -> CellResidual<'_, D> {
+        CellResidual {
+            mesh: &self.setup.mesh,
+            rho: &self.fields.rho,
+            c: &self.fields.c,
+            sigma: &self.fields.sigma,
+            status: &self.fields.status,
+            near: &self.fields.near,
+            force: &self.scratch.force,
+            inv_vc: 1.0 / self.setup.mesh.cell_volume(),
+            speed: self.setup.scene.scheme.rusanov_speed,
+            recon: self.setup.scene.scheme.reconstruction,
+            advection,
+            stress,
+            adjoint: self.setup.scene.scheme.stress_force == StressForce::Adjoint,
+        }
+    }
+
+    /// Step 2, the residual of every cell with solid or band (zero far from every marker): the
+    /// Rusanov advection residual and the stress divergence (central, or the adjoint force),
+    /// into the residual field (allocated here if the step does not keep one).
+    pub(super) fn compute_residual(&mut self, advection: bool, stress: bool) {
+        self.prepare_residual(stress);
+        let mut residual = std::mem::take(&mut self.scratch.residual);
+        residual.resize(self.setup.mesh.num_cells(), (0.0, Vector::<D>::zeros()));
+        let cell = self.cell_residual(advection, stress);
+        let (v, active) = (&self.state.v, &self.scratch.extension_scratch.active);
+        for_active_cells(active, self.setup.mesh.n[0], &mut residual, |k, r| {
+            *r = cell.at(self.setup.mesh.padded(k), v);
         });
+        self.scratch.residual = residual;
+    }
+}
+
+/// What the residual of one cell reads besides the velocity: the padded mesh fields, the
+/// adjoint force and the scheme's options (step 2).
+pub(super) struct CellResidual<'a, const D: usize> {
+    mesh: &'a Mesh<D>,
+    rho: &'a [f64],
+    c: &'a [f64],
+    sigma: &'a [Tensor<D>],
+    status: &'a [CellStatus],
+    near: &'a [bool],
+    force: &'a [Vector<D>],
+    inv_vc: f64,
+    speed: RusanovSpeed,
+    recon: Reconstruction,
+    advection: bool,
+    stress: bool,
+    adjoint: bool,
+}
+
+impl<const D: usize> CellResidual<'_, D> {
+    /// The (mass, momentum) residual of padded cell `p` with velocity field `v`: zero in void
+    /// far from every marker, else the advection residual (if asked) plus the stress force
+    /// (if asked; the adjoint force per volume, or the central divergence of σ).
+    #[inline(always)]
+    pub(super) fn at<V: PaddedField<Vector<D>> + ?Sized>(
+        &self,
+        p: usize,
+        v: &V,
+    ) -> (f64, Vector<D>) {
+        if self.status[p] == CellStatus::Void && !self.near[p] {
+            return (0.0, Vector::<D>::zeros());
+        }
+        let (r_mass, r_adv) = if self.advection {
+            advection_residual(self.mesh, p, self.speed, self.recon, self.rho, v, self.c)
+        } else {
+            (0.0, Vector::<D>::zeros())
+        };
+        let r_stress = match (self.stress, self.adjoint) {
+            (false, _) => Vector::<D>::zeros(),
+            (true, true) => self.force[p] * self.inv_vc,
+            (true, false) => stress_divergence(self.mesh, p, self.sigma),
+        };
+        (r_mass, r_adv + r_stress)
     }
 }

@@ -22,12 +22,12 @@ impl<const D: usize> Simulation<D> {
         });
         self.classify();
         if handling == DensityHandling::MeshDensity {
-            for (k, &p) in self.setup.mesh.interior.iter().enumerate() {
+            for (k, p) in self.setup.mesh.interior_cells().enumerate() {
                 self.state.rho_carried[k] = self.fields.rho[p];
             }
         }
         let mesh = &self.setup.mesh;
-        for (k, &p) in mesh.interior.iter().enumerate() {
+        for (k, p) in mesh.interior_cells().enumerate() {
             if self.fields.status[p] != CellStatus::Solid {
                 continue;
             }
@@ -48,7 +48,7 @@ impl<const D: usize> Simulation<D> {
         self.impose_velocity_boundaries(0.0);
         let max_v = par::max(self.setup.mesh.num_cells(), |k| {
             if self.owns_cell(k) {
-                self.state.v[self.setup.mesh.interior[k]].norm()
+                self.state.v[self.setup.mesh.padded(k)].norm()
             } else {
                 0.0
             }
@@ -160,7 +160,7 @@ mod nearest_tests {
             );
         }
         m.sort_by_cell(&mesh);
-        for (k, &p) in mesh.interior.iter().enumerate() {
+        for (k, p) in mesh.interior_cells().enumerate() {
             let x = mesh.centre_of(p);
             let brute = (0..m.len()).min_by(|&a, &b| {
                 let da = (m.x[a] - x).norm_squared();
@@ -177,7 +177,7 @@ mod nearest_tests {
         let mut e = empty.clone();
         e.sort_by_cell(&mesh);
         assert_eq!(
-            nearest_marker(&mesh, &e, [0, 0], &mesh.centre_of(mesh.interior[0])),
+            nearest_marker(&mesh, &e, [0, 0], &mesh.centre_of(mesh.padded(0))),
             None
         );
     }

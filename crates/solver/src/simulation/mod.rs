@@ -16,6 +16,7 @@ mod ab2;
 mod boundaries;
 mod driver;
 mod fields;
+mod fused;
 mod initial;
 mod iterate;
 mod motion;
@@ -174,8 +175,11 @@ struct Scratch<const D: usize> {
     /// with the band next to the solid extrapolated linearly, ghosts filled.
     v_kernel: Vec<Vector<D>>,
     /// The residual (mass, momentum) per compact cell; after a `verlet` first kick, the
-    /// predicted velocity.
+    /// predicted velocity. Empty until a step stores one: the `ab2` step in 2D and 3D fuses
+    /// the residual into the time update (`fused.rs`).
     residual: Vec<(f64, Vector<D>)>,
+    /// The fused `ab2` update's buffers.
+    fused: fused::FusedScratch<D>,
     /// The `verlet` half-step state (empty for `ab2`).
     half: Vec<(f64, Vector<D>)>,
     status_scratch: Vec<CellStatus>,
@@ -284,10 +288,11 @@ impl<const D: usize> Simulation<D> {
                 scene,
             },
         };
-        for &p in &sim.setup.mesh.interior {
+        for p in sim.setup.mesh.interior_cells() {
             sim.setup.is_ghost[p] = false;
         }
         sim.initialise_mesh();
+        sim.size_step_scratch();
         sim
     }
 
@@ -379,7 +384,8 @@ impl<const D: usize> Scratch<D> {
         Self {
             grad_v: vec![Tensor::<D>::zeros(); len],
             v_kernel: Vec::new(),
-            residual: vec![(0.0, Vector::<D>::zeros()); n],
+            residual: Vec::new(),
+            fused: fused::FusedScratch::default(),
             half: match integrator {
                 TimeIntegrator::Verlet => vec![(0.0, Vector::<D>::zeros()); n],
                 TimeIntegrator::Ab2 => Vec::new(),

@@ -18,20 +18,21 @@ impl<const D: usize> Simulation<D> {
     pub fn cell_velocities(&self) -> Vec<Vector<D>> {
         self.setup
             .mesh
-            .interior
-            .iter()
-            .map(|&p| self.state.v[p])
+            .interior_cells()
+            .map(|p| self.state.v[p])
             .collect()
     }
 
     /// Whether to skip the passes a scene does not need (on by default): the cells outside the
     /// active set (far from every marker, [`crate::active`]) in every per-cell pass, and the void
-    /// band's classification and the velocity and gradient extensions when every cell is solid. Off
-    /// only to measure what skipping saves (`cargo bench --bench skip`); the results are the same
-    /// bit for bit either way (`tests/skip.rs`).
+    /// band's classification and the velocity and gradient extensions when every cell is solid,
+    /// the cells' σ under the adjoint force, and the residual field of the `ab2` step (fused
+    /// into the time update in 2D and 3D). Off only to measure what skipping saves (`cargo bench
+    /// --bench skip`); the results are the same bit for bit either way (`tests/skip.rs`).
     pub fn set_skip_unneeded(&mut self, on: bool) {
         self.scratch.force_current = false;
         self.setup.skip_unneeded = on;
+        self.size_step_scratch();
     }
 
     /// Whether the last transfer found every cell solid and so skipped the void band's
@@ -60,6 +61,7 @@ impl<const D: usize> Simulation<D> {
             + b(&self.scratch.grad_v)
             + b(&self.fields.near)
             + b(&self.scratch.residual)
+            + self.scratch.fused.heap_bytes()
             + self.state.ab2_history.heap_bytes()
             + b(&self.scratch.half)
             + b(&self.state.rho_carried)
@@ -67,7 +69,7 @@ impl<const D: usize> Simulation<D> {
             + self.scratch.extension_scratch.heap_bytes()
             + b(&self.setup.is_ghost)
             + b(&self.scratch.force)
-            + b(&self.setup.mesh.interior)
+            + self.setup.mesh.index_bytes()
             + self.scratch.adjoint_scratch.heap_bytes()
             + self.setup.ghosts.heap_bytes()
             + self.state.markers.cell_index_bytes();
@@ -92,7 +94,7 @@ impl<const D: usize> Simulation<D> {
         // The start density of the last transfer (the carried one for `mesh_density`).
         let rho_cell = |k: usize| match handling {
             DensityHandling::MeshDensity => self.state.rho_carried[k],
-            _ => self.fields.rho[mesh.interior[k]],
+            _ => self.fields.rho[mesh.padded(k)],
         };
         let nc = mesh.num_cells();
         // A part's own cells and markers (by the cell they are in now); all of a whole mesh's.
@@ -121,7 +123,7 @@ impl<const D: usize> Simulation<D> {
             }
         };
         let momentum: Vec<f64> = (0..D)
-            .map(|d| cell_sum(&|k| rho_cell(k) * self.state.v[mesh.interior[k]][d]) * vc)
+            .map(|d| cell_sum(&|k| rho_cell(k) * self.state.v[mesh.padded(k)][d]) * vc)
             .collect();
         Diagnostics {
             step: self.state.step,
@@ -133,7 +135,7 @@ impl<const D: usize> Simulation<D> {
             momentum,
             kinetic_energy: 0.5
                 * vc
-                * cell_sum(&|k| rho_cell(k) * self.state.v[mesh.interior[k]].norm_squared()),
+                * cell_sum(&|k| rho_cell(k) * self.state.v[mesh.padded(k)].norm_squared()),
             strain_energy: marker_sum(&|i| {
                 m.V0[i]
                     * self.setup.materials[m.material[i] as usize].strain_energy_density(&m.F[i])
@@ -142,7 +144,7 @@ impl<const D: usize> Simulation<D> {
             max_j: par::max(m.len(), |i| j_or(i, f64::NEG_INFINITY)),
             max_speed: par::max(nc, |k| {
                 if cell_in(k) {
-                    self.state.v[mesh.interior[k]].norm()
+                    self.state.v[mesh.padded(k)].norm()
                 } else {
                     0.0
                 }
@@ -164,7 +166,7 @@ impl<const D: usize> Simulation<D> {
         let handling = self.setup.scene.scheme.density;
         let vf = self.setup.scene.scheme.void_fraction;
         CellFields {
-            x: mesh.interior.iter().map(|&p| mesh.centre_of(p)).collect(),
+            x: mesh.interior_cells().map(|p| mesh.centre_of(p)).collect(),
             phi: samples.iter().map(|s| s.phi).collect(),
             rho: samples
                 .iter()
@@ -174,7 +176,7 @@ impl<const D: usize> Simulation<D> {
                     start_density(handling, s, carried)
                 })
                 .collect(),
-            v: mesh.interior.iter().map(|&p| self.state.v[p]).collect(),
+            v: mesh.interior_cells().map(|p| self.state.v[p]).collect(),
             sigma: samples
                 .iter()
                 .map(|s| {

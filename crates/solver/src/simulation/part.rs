@@ -36,7 +36,7 @@ impl<const D: usize> Simulation<D> {
     /// carried density (`mesh_density` only) and the AB2 history.
     pub(crate) fn pack_cell(&self, k: usize, put: &mut impl FnMut(f64)) {
         let mut out = Values(put);
-        let p = self.setup.mesh.interior[k];
+        let p = self.setup.mesh.padded(k);
         out.put_all(self.state.v[p].iter());
         out.put(self.fields.rho[p]);
         out.put_all(self.fields.sigma[p].iter());
@@ -61,7 +61,7 @@ impl<const D: usize> Simulation<D> {
     pub(crate) fn unpack_cell(&mut self, k: usize, get: &mut impl FnMut() -> f64) {
         self.scratch.force_current = false;
         let mut input = Values(get);
-        let p = self.setup.mesh.interior[k];
+        let p = self.setup.mesh.padded(k);
         input.get_into(self.state.v[p].iter_mut());
         self.fields.rho[p] = input.get();
         input.get_into(self.fields.sigma[p].iter_mut());

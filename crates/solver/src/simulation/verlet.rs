@@ -88,7 +88,7 @@ impl<const D: usize> Simulation<D> {
         for_active_in_units(mesh, active, &mut v, compact, |v_unit, chunks, c| {
             let ((r_unit, h_unit), rc_unit) = chunks;
             let (r, h, vh) = (&mut r_unit[c.kc], &mut h_unit[c.kc], &mut v_unit[c.q]);
-            let p = mesh.interior[c.k];
+            let p = mesh.padded(c.k);
             let (rho_n, v_n) = (rho[p], *vh);
             let r_m = r.1 + this.body_force_at(p, rho_n, t);
             let r_rho = r.0;
@@ -128,7 +128,7 @@ impl<const D: usize> Simulation<D> {
         let compact = unit_chunks_or_dummy(mesh, &mut carried, &mut no_carried);
         for_active_in_units(mesh, active, &mut v, compact, |v_unit, rc_unit, c| {
             let vn = &mut v_unit[c.q];
-            let p = mesh.interior[c.k];
+            let p = mesh.padded(c.k);
             let (r, h) = (&res[c.k], &half[c.k]);
             let rho_1 = rho[p];
             if status[p] != CellStatus::Solid {
