@@ -260,8 +260,6 @@ impl<const D: usize> Simulation<D> {
         let mesh_density = self.setup.scene.scheme.density == DensityHandling::MeshDensity;
 
         {
-            let mesh = &self.setup.mesh;
-            let active = &self.scratch.extension_scratch.active;
             let pass = Pass {
                 slabs,
                 active,
@@ -279,8 +277,11 @@ impl<const D: usize> Simulation<D> {
                 .take(layout.count + 1)
                 .enumerate()
                 .for_each(|(b, copy)| {
-                    let s0 = layout.first + b * layout.len;
-                    let s0 = if b == layout.count { layout.end } else { s0 };
+                    let s0 = if b == layout.count {
+                        layout.end
+                    } else {
+                        layout.block(b).0
+                    };
                     let from = (GHOST + s0) * slabs.sp;
                     copy.copy_from_slice(&v[from..from + g * slabs.sp]);
                 });
