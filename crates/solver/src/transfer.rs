@@ -307,7 +307,12 @@ pub fn markers_to_mesh_rows<const D: usize, R: Send>(
         for i in cols {
             let mut idx = row_idx;
             idx[0] = i;
-            write(&mut out_row, i, row_index * row + i, gather.cell(idx));
+            let sample = if gather.defaults {
+                gather.cell::<true>(idx)
+            } else {
+                gather.cell::<false>(idx)
+            };
+            write(&mut out_row, i, row_index * row + i, sample);
         }
     });
 }
@@ -327,6 +332,8 @@ struct Gather<'a, const D: usize> {
     /// Distance below which a marker sits at the centre (its values are taken as they are).
     eps: f64,
     linear: bool,
+    /// Whether the options are the default transfer's (see [`Gather::cell`]).
+    defaults: bool,
     /// Whether σ̄ is gathered ([`TransferContext::stress`]).
     stress: bool,
     /// Distances in the fit in units of R; the spread threshold h/5 in the same units.
@@ -368,6 +375,10 @@ impl<'a, const D: usize> Gather<'a, D> {
                 })),
             eps: 1e-12 * mesh.h_min(),
             linear: ctx.options.fit == TransferFit::Linear,
+            defaults: ctx.options.fit == TransferFit::Constant
+                && ctx.options.weight == IdwWeight::Franke
+                && ctx.options.exponent == 2.0
+                && ctx.stress,
             stress: ctx.stress,
             inv_r,
             spread: 0.2 * mesh.h_min() * inv_r,
@@ -384,7 +395,7 @@ impl<'a, const D: usize> Gather<'a, D> {
     /// The block at `offset` from cell `idx` (compact `k`); `inside`: the cell is at least
     /// `max_offset` from every face, so the block is a plain compact-index offset (the fast path).
     /// `None` beyond a non-periodic face farther than the hat's mirror images reach.
-    #[inline]
+    #[inline(always)]
     fn neighbour(
         &self,
         k: usize,
@@ -443,9 +454,21 @@ impl<'a, const D: usize> Gather<'a, D> {
     /// The sample of the cell with multi-index `idx`: every marker of the neighbour blocks within
     /// R (IDW or the linear fit) or the hat support (volume fraction). Compiled on its own (not
     /// inlined into the parallel loop), so its speed does not depend on how the caller inlines.
+    ///
+    /// `DEFAULTS`: the scheme's default transfer (Franke's weight, exponent 2, the constant fit,
+    /// σ̄ gathered) compiled as a copy of its own with these options as constants, which the
+    /// 2D benchmark block's transfer runs 15% faster (docs/decisions.md); the caller checks that
+    /// they hold ([`Gather::defaults`]).
     #[inline(never)]
-    fn cell(&self, idx: [usize; D]) -> CellSample<D> {
-        let stress = self.stress;
+    fn cell<const DEFAULTS: bool>(&self, idx: [usize; D]) -> CellSample<D> {
+        debug_assert!(!DEFAULTS || self.defaults);
+        // Constants in the `DEFAULTS` copy, folded into its loop.
+        let (linear, stress, weight, exponent) = if DEFAULTS {
+            (false, true, IdwWeight::Franke, 2.0)
+        } else {
+            let o = &self.ctx.options;
+            (self.linear, self.stress, o.weight, o.exponent)
+        };
         let (ctx, markers, materials, mesh) =
             (self.ctx, self.markers, self.materials, self.ctx.mesh);
         let k = mesh.compact(idx);
@@ -493,7 +516,7 @@ impl<'a, const D: usize> Gather<'a, D> {
                     continue;
                 }
                 let dist = dx.norm();
-                if self.linear {
+                if linear {
                     if let Some(w) = fit_kernel(dist * self.inv_r) {
                         near = true;
                         let rho0_p = materials[markers.material[p] as usize].rho0;
@@ -511,8 +534,7 @@ impl<'a, const D: usize> Gather<'a, D> {
                     exact.get_or_insert(p);
                     continue;
                 }
-                if let Some(w) = idw_weight(ctx.options.weight, dist, self.r, ctx.options.exponent)
-                {
+                if let Some(w) = idw_weight(weight, dist, self.r, exponent) {
                     near = true;
                     wsum += w;
                     rho += w * markers.rho[p];
