@@ -416,21 +416,49 @@ enum Failure {
 /// A marker's new state: x, F, J, ρ, σ, c and its signal speed |v| + c.
 type NewState<const D: usize> = (Vector<D>, Matrix3<f64>, f64, f64, Tensor<D>, f64, f64);
 
-/// One marker's update from x and F (unchanged on failure).
+/// Whether `inp` asks for the default marker update (see [`update_one`]).
+fn default_update<const D: usize>(inp: &MarkerUpdateInput<'_, D>) -> bool {
+    inp.marker_kernel == MarkerKernel::CellCentral
+        && !inp.midpoint_path
+        && inp.advection == MarkerAdvection::Euler
+        && inp.f_update == FUpdate::Cayley
+        && inp.regions.is_empty()
+}
+
+/// One marker's update from x and F (unchanged on failure). `DEFAULTS`: the scheme's default
+/// update (the cell-centred gradient, no midpoint path, Euler positions, the Cayley F update,
+/// no fixed-velocity regions; [`default_update`]) compiled as a copy with these as constants.
 #[allow(non_snake_case)]
 #[inline]
-fn update_one<const D: usize>(
+fn update_one<const D: usize, const DEFAULTS: bool>(
     inp: &MarkerUpdateInput<'_, D>,
     mat: &Material,
     x: &Vector<D>,
     F: &Matrix3<f64>,
     stencil: Option<&[AxisStencil; D]>,
 ) -> Result<NewState<D>, Failure> {
-    let region = inp.regions.iter().find(|(s, _)| s.contains(x));
+    let (marker_kernel, midpoint_path, advection, f_update, regions) = if DEFAULTS {
+        (
+            MarkerKernel::CellCentral,
+            false,
+            MarkerAdvection::Euler,
+            FUpdate::Cayley,
+            &[][..],
+        )
+    } else {
+        (
+            inp.marker_kernel,
+            inp.midpoint_path,
+            inp.advection,
+            inp.f_update,
+            inp.regions,
+        )
+    };
+    let region = regions.iter().find(|(s, _)| s.contains(x));
     let rigid = inp.rigid_regions && region.is_some();
-    let (L, v) = if inp.marker_kernel == MarkerKernel::CellCentral {
+    let (L, v) = if marker_kernel == MarkerKernel::CellCentral {
         let mut at = Stencil::at(inp.mesh, x);
-        if inp.midpoint_path && region.is_none() {
+        if midpoint_path && region.is_none() {
             let mid = *x + at.apply::<D, _>(inp.v) * (0.5 * inp.dt);
             at = Stencil::at(inp.mesh, &mid);
         }
@@ -444,11 +472,11 @@ fn update_one<const D: usize>(
         // v and L from one kernel, at the midpoint of the path under `verlet`.
         let at_x = || match stencil {
             Some(st) => stencil_velocity(st, inp.mesh, inp.v),
-            None => kernel_velocity(inp.marker_kernel, inp.mesh, inp.v, x),
+            None => kernel_velocity(marker_kernel, inp.mesh, inp.v, x),
         };
-        let (v, L) = if inp.midpoint_path && region.is_none() {
+        let (v, L) = if midpoint_path && region.is_none() {
             let point = *x + at_x().0 * (0.5 * inp.dt);
-            kernel_velocity(inp.marker_kernel, inp.mesh, inp.v, &point)
+            kernel_velocity(marker_kernel, inp.mesh, inp.v, &point)
         } else {
             at_x()
         };
@@ -463,15 +491,15 @@ fn update_one<const D: usize>(
         Some((_, vr)) => *vr,
         None => v,
     };
-    let F_new = update_F_block(inp.f_update, &L, F, inp.dt);
-    let x_new = match (inp.advection, region) {
+    let F_new = update_F_block(f_update, &L, F, inp.dt);
+    let x_new = match (advection, region) {
         (_, Some(_)) | (MarkerAdvection::Euler, None) => *x + v * inp.dt,
-        (_, None) if inp.midpoint_path => *x + v * inp.dt,
+        (_, None) if midpoint_path => *x + v * inp.dt,
         (MarkerAdvection::Midpoint, None) => {
             let mid = *x + v * (0.5 * inp.dt);
-            let v_mid = match inp.marker_kernel {
+            let v_mid = match marker_kernel {
                 MarkerKernel::QuadraticBspline => {
-                    kernel_velocity(inp.marker_kernel, inp.mesh, inp.v, &mid).0
+                    kernel_velocity(marker_kernel, inp.mesh, inp.v, &mid).0
                 }
                 _ => interpolate(inp.mesh, inp.v, &mid),
             };
@@ -523,6 +551,7 @@ pub fn update_markers<const D: usize>(
     let (material, V0, cell) = (&*material, &*V0, &*cell);
     let owned = |i: usize| inp.owned.is_none_or(|o| o[cell[i] as usize]);
     let first_failure = AtomicUsize::new(usize::MAX);
+    let defaults = default_update(inp);
     let speed = x
         .par_iter_mut()
         .zip(F.par_iter_mut())
@@ -534,7 +563,12 @@ pub fn update_markers<const D: usize>(
         .map(|(i, (((((x, F), rho), sigma), c), vol))| {
             let mat = &inp.materials[material[i] as usize];
             let stencil = inp.stencils.map(|s| &s[i].0);
-            match update_one(inp, mat, x, F, stencil) {
+            let new = if defaults {
+                update_one::<D, true>(inp, mat, x, F, stencil)
+            } else {
+                update_one::<D, false>(inp, mat, x, F, stencil)
+            };
+            match new {
                 Ok((x_new, F_new, J, r, s, cp, speed)) => {
                     *x = x_new;
                     *F = F_new;
@@ -563,7 +597,7 @@ pub fn update_markers<const D: usize>(
     }
     // The failed marker kept its state: evaluate it again for the report.
     let mat = &inp.materials[material[i] as usize];
-    let failure = update_one(inp, mat, &x[i], &F[i], inp.stencils.map(|s| &s[i].0))
+    let failure = update_one::<D, false>(inp, mat, &x[i], &F[i], inp.stencils.map(|s| &s[i].0))
         .expect_err("the marker failed on the same input");
     let position = x[i].iter().copied().collect();
     Err(failure.into_error(inp.step, inp.time, i, position))
