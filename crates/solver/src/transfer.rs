@@ -457,7 +457,7 @@ impl<'a, const D: usize> Gather<'a, D> {
     ///
     /// `DEFAULTS`: the scheme's default transfer (Franke's weight, exponent 2, the constant fit,
     /// σ̄ gathered) compiled as a copy of its own with these options as constants, which the
-    /// 2D benchmark block's transfer runs 15% faster (docs/decisions.md); the caller checks that
+    /// 2D benchmark block's transfer runs 14% faster (docs/decisions.md); the caller checks that
     /// they hold ([`Gather::defaults`]).
     #[inline(never)]
     fn cell<const DEFAULTS: bool>(&self, idx: [usize; D]) -> CellSample<D> {
