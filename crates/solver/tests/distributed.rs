@@ -104,6 +104,27 @@ fn check<const D: usize>(name: &str, scene: &Scene, ranks: &[usize]) -> Vec<Opti
         .collect()
 }
 
+/// `f` of each rank's part of `valid` on `ranks` thread ranks, in rank order.
+fn on_ranks<const D: usize, T: Send + 'static>(
+    valid: &ValidScene<D>,
+    ranks: usize,
+    f: fn(DistributedSimulation<D, ThreadComm>) -> T,
+) -> Vec<T> {
+    let handles: Vec<_> = ThreadComm::group(ranks)
+        .into_iter()
+        .map(|comm| {
+            let valid = valid.clone();
+            std::thread::spawn(move || {
+                f(DistributedSimulation::new(valid, comm, None).expect("part"))
+            })
+        })
+        .collect();
+    handles
+        .into_iter()
+        .map(|h| h.join().expect("a rank"))
+        .collect()
+}
+
 /// A ball flying through a box (2D, slip walls, or periodic on every face), crossing the
 /// middle of both axes, so that its markers migrate between the ranks of a 2×2 grid.
 fn flying_ball(scheme: serde_json::Value, periodic: bool) -> Scene {
@@ -168,6 +189,130 @@ fn non_periodic_scenes_are_bitwise_on_1_2_4_ranks() {
         diffs.iter().all(Option::is_none),
         "3D: not bitwise: {diffs:?}"
     );
+}
+
+/// `file` (cells per axis, end time) with `scheme`'s options set over the file's.
+fn scene_with(file: &str, cells: usize, end: f64, scheme: serde_json::Value) -> Scene {
+    let path = format!(
+        "{}/../../verification/scenes/{file}",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
+    let mut j: serde_json::Value = serde_json::from_str(&text).expect("scene JSON");
+    let dim = j["dimension"].as_u64().expect("dimension") as usize;
+    j["domain"]["cells"] = serde_json::json!(vec![cells; dim]);
+    j["end_time"] = serde_json::json!(end);
+    for (k, v) in scheme.as_object().expect("options") {
+        j["scheme"][k] = v.clone();
+    }
+    Scene::from_json(&j.to_string()).expect("scene")
+}
+
+/// The `ab2` step refreshes its halo after each phase: every option that changes a phase's
+/// stencil or the fields it writes (the adjoint force read from the markers, with the marker
+/// kernels and their extrapolated velocity, the face reconstructions, the linear and wider
+/// transfers, midpoint marker paths, damping, fixed regions as walls) gives the single
+/// process's bytes on 2 and 4 ranks with the default halo.
+#[test]
+fn per_phase_exchange_is_bitwise_for_every_ab2_option() {
+    let ball = |o: serde_json::Value| flying_ball(o, false);
+    let cases = [
+        (
+            "adjoint force",
+            ball(serde_json::json!({ "stress_force": "adjoint" })),
+        ),
+        (
+            "adjoint force, linear kernel",
+            ball(serde_json::json!({ "stress_force": "adjoint", "marker_kernel": "linear" })),
+        ),
+        (
+            "adjoint force, B-spline kernel",
+            ball(serde_json::json!({
+                "stress_force": "adjoint", "marker_kernel": "quadratic_bspline"
+            })),
+        ),
+        (
+            "van Leer",
+            ball(serde_json::json!({ "reconstruction": "van_leer" })),
+        ),
+        (
+            "unlimited",
+            ball(serde_json::json!({ "reconstruction": "unlimited" })),
+        ),
+        (
+            "linear fit, sound speed",
+            ball(serde_json::json!({
+                "transfer": { "fit": "linear" }, "rusanov_speed": "advective_plus_sound"
+            })),
+        ),
+        (
+            "Shepard, radius 2.6",
+            ball(serde_json::json!({ "transfer": { "weight": "shepard", "radius": 2.6 } })),
+        ),
+        (
+            "midpoint paths, damping",
+            ball(serde_json::json!({
+                "advection": "midpoint", "damping": 50.0, "f_update": "explicit_euler"
+            })),
+        ),
+        (
+            "cantilever, wall regions",
+            scene_with(
+                "cantilever_2d.json",
+                48,
+                0.002,
+                serde_json::json!({ "region_boundary": "wall" }),
+            ),
+        ),
+    ];
+    for (name, scene) in &cases {
+        let diffs = check::<2>(name, scene, &[2, 4]);
+        assert!(
+            diffs.iter().all(Option::is_none),
+            "{name}: not bitwise: {diffs:?}"
+        );
+    }
+}
+
+/// The communication model counts what the exchange sends: rank 0 of a ball split in two along
+/// x (one neighbour, a slab of H × 48 cells per exchange) sends `cell_values` per cell at the
+/// start, then per step `stage_values` (`ab2`, refreshed per phase) or `cell_values` again
+/// (`verlet`, once after the step).
+#[test]
+fn the_exchange_sends_the_modelled_cell_values() {
+    use distributed::{cell_values, halo_depth, stage_values};
+    let schemes = [
+        serde_json::json!({}),
+        serde_json::json!({ "density": "mesh_density" }),
+        serde_json::json!({ "stress_force": "adjoint", "marker_kernel": "linear" }),
+        improved(),
+    ];
+    for scheme in schemes {
+        let valid = flying_ball(scheme.clone(), false)
+            .validate::<2>(&NoFields)
+            .expect("scene");
+        let runs = on_ranks(&valid, 2, |mut d| {
+            d.run(&mut |_| {}).expect("run");
+            (d.bytes_sent().0, d.steps(), d.decomposition())
+        });
+        let (bytes, steps, layout) = runs[0];
+        assert_eq!(layout.dims, [2, 1], "{scheme}");
+        let h = halo_depth(
+            valid.scheme.time_integrator,
+            mpfv_solver::transfer::block_reach(&valid),
+        );
+        assert_eq!(layout.halo, h);
+        let per_step = match stage_values(2, &valid.scheme) {
+            0 => cell_values(2, &valid.scheme),
+            v => v,
+        };
+        let values = cell_values(2, &valid.scheme) + steps as usize * per_step;
+        assert_eq!(
+            bytes as usize,
+            8 * h * 48 * values,
+            "{scheme}: {steps} steps"
+        );
+    }
 }
 
 /// Periodic on every face (a cut periodic axis): the same to 1e-10 relative.
@@ -278,18 +423,10 @@ fn a_failing_rank_stops_every_rank_at_the_same_step() {
     let serial = sim.run(&mut |_| {}).expect_err("C = 2 diverges");
     let when = serial.to_string();
     let when = &when[..when.find(" s:").expect("step and time")];
-    let handles: Vec<_> = ThreadComm::group(2)
-        .into_iter()
-        .map(|comm| {
-            let valid = valid.clone();
-            std::thread::spawn(move || {
-                let mut d = DistributedSimulation::new(valid, comm, None).expect("parts");
-                let e = d.run(&mut |_| {}).expect_err("diverges on some rank");
-                (d.steps(), e)
-            })
-        })
-        .collect();
-    let results: Vec<_> = handles.into_iter().map(|h| h.join().unwrap()).collect();
+    let results = on_ranks(&valid, 2, |mut d| {
+        let e = d.run(&mut |_| {}).expect_err("diverges on some rank");
+        (d.steps(), e)
+    });
     let mut own = 0;
     for (rank, (steps, e)) in results.iter().enumerate() {
         assert_eq!(

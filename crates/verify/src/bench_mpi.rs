@@ -12,22 +12,27 @@
 //! # The model
 //!
 //! A rank owns a block of `n_a` cells per axis and computes it with `H` halo layers towards
-//! every neighbour ([`mpfv_solver::distributed::halo_depth`]), once per step exchanging, axis by
-//! axis, `H` layers per face: `H Π_{b≠a} (n_b + 2H)` cells of `8 v_c` bytes
-//! ([`mpfv_solver::distributed::cell_values`]) and the markers in them, `m^D φ` per cell (`m`
-//! markers per cell per axis, `φ` the solid fraction) of `8 v_m` bytes
-//! ([`mpfv_solver::distributed::marker_values`]). A step then costs
-//! `t_cell Π (n_a + 2H)` of compute (`t_cell` the measured single-thread cost per cell-step,
-//! markers included) plus `6 α + bytes / β` of communication (`α` latency, `β` bandwidth per
-//! rank), against `t_cell Π n_a` on one rank per block: the efficiency is their ratio. The model's
-//! byte counts are checked against the bytes the 2-rank runs sent.
+//! every neighbour ([`mpfv_solver::distributed::halo_depth`]). Per step it makes `E` exchanges
+//! ([`mpfv_solver::distributed::exchanges_per_step`]: `ab2` refreshes its halo after each of five
+//! phases and then sends the markers, `verlet` exchanges once), each axis by axis, `H` layers per
+//! face: `H Π_{b≠a} (n_b + 2H)` cells, sending `v_c` values (8 bytes) per cell over the step
+//! ([`mpfv_solver::distributed::stage_values`] for `ab2`,
+//! [`mpfv_solver::distributed::cell_values`] for `verlet`) and the markers in them once, `m^D φ`
+//! per cell (`m` markers per cell per axis, `φ` the solid fraction) of `8 v_m` bytes
+//! ([`mpfv_solver::distributed::marker_values`]). A step then costs `t_cell Π (n_a + 2H)` of
+//! compute (`t_cell` the measured single-thread cost per cell-step, markers included) plus
+//! `6 E α + bytes / β` of communication in 3D (`α` latency, `β` bandwidth per rank), against
+//! `t_cell Π n_a` on one rank per block: the efficiency is their ratio. The model's byte counts
+//! are checked against the bytes the 2-rank runs sent.
 
 use crate::error::At;
 use crate::Error;
 use std::path::PathBuf;
 use std::process::Command;
 
-use mpfv_solver::distributed::{cell_values, halo_depth, marker_values};
+use mpfv_solver::distributed::{
+    cell_values, exchanges_per_step, halo_depth, marker_values, stage_values,
+};
 use serde::Serialize;
 
 use crate::files::{to_json, write_atomic};
@@ -62,9 +67,9 @@ pub struct MpiRun {
     pub step_time: f64,
     /// Rank 0's exchange and reduction time per step (s).
     pub comm_time: f64,
-    /// Rank 0's cell-state bytes sent per exchange.
+    /// Rank 0's cell-state bytes sent per step (the first exchange's spread over the steps).
     pub cell_bytes: f64,
-    /// Rank 0's marker bytes sent per exchange.
+    /// Rank 0's marker bytes sent per step (likewise).
     pub marker_bytes: f64,
     /// Ranks along each axis.
     pub dims: Vec<usize>,
@@ -109,9 +114,10 @@ pub struct MpiBenchReport {
 /// Latency per message (s) in the model.
 const LATENCY: f64 = 2e-6;
 
-/// Bytes per rank per step the exchange sends for a block of `owned` cells per axis on a grid
+/// Bytes per rank per step the exchanges send for a block of `owned` cells per axis on a grid
 /// of `dims` ranks (every axis with more than one rank has neighbours on both sides: the interior
-/// of a large grid), with halo `h`, `vc`/`vm` values per cell/marker and `markers` per cell.
+/// of a large grid), with halo `h`, `vc` values per halo cell over the step, `vm` per marker and
+/// `markers` per cell (sent once per step).
 pub fn exchange_bytes(
     owned: &[f64],
     dims: &[usize],
@@ -140,12 +146,14 @@ pub fn exchange_bytes(
     cells * 8.0 * (vc as f64 + markers * vm as f64)
 }
 
-/// The model for `cells` per axis on `dims` ranks per axis at bandwidth `beta` (bytes/s).
+/// The model for `cells` per axis on `dims` ranks per axis at bandwidth `beta` (bytes/s), with
+/// `exchanges` per step.
 #[allow(clippy::too_many_arguments)]
 pub fn estimate(
     cells: &[usize],
     dims: &[usize],
     h: usize,
+    exchanges: usize,
     vc: usize,
     vm: usize,
     markers: f64,
@@ -164,7 +172,7 @@ pub fn estimate(
         .product();
     let owned_cells: f64 = owned.iter().product();
     let bytes = exchange_bytes(&owned, dims, h, vc, vm, markers);
-    let messages = 2 * dims.iter().filter(|&&k| k > 1).count();
+    let messages = 2 * exchanges * dims.iter().filter(|&&k| k > 1).count();
     let comm = messages as f64 * LATENCY + bytes / beta;
     let (owned_compute, compute) = (t_cell * owned_cells, t_cell * with_halo);
     ModelEstimate {
@@ -176,6 +184,15 @@ pub fn estimate(
         bytes,
         comm,
         efficiency: owned_compute / (compute + comm),
+    }
+}
+
+/// Values per halo cell a step's exchanges send: the stage refreshes' (`ab2`) or the whole
+/// cell state once (`verlet`).
+fn step_values(dimension: usize, scheme: &mpfv_solver::scene::SchemeOptions) -> usize {
+    match stage_values(dimension, scheme) {
+        0 => cell_values(dimension, scheme),
+        v => v,
     }
 }
 
@@ -234,7 +251,7 @@ fn run_one(
             out.display()
         )));
     }
-    let per_exchange = |x: &serde_json::Value| x.as_f64().unwrap_or(0.0) / (steps + 1) as f64;
+    let per_step = |x: &serde_json::Value| x.as_f64().unwrap_or(0.0) / steps as f64;
     Ok(MpiRun {
         scene: scene.to_string(),
         cells: v["cells"].as_u64().unwrap_or(0) as usize,
@@ -243,8 +260,8 @@ fn run_one(
         steps,
         step_time: v["wall_time"].as_f64().unwrap_or(f64::NAN) / steps as f64,
         comm_time: d["comm_time"].as_f64().unwrap_or(0.0) / steps as f64,
-        cell_bytes: per_exchange(&d["cell_bytes_sent"]),
-        marker_bytes: per_exchange(&d["marker_bytes_sent"]),
+        cell_bytes: per_step(&d["cell_bytes_sent"]),
+        marker_bytes: per_step(&d["marker_bytes_sent"]),
         dims: d["dims"]
             .as_array()
             .map(|a| {
@@ -290,7 +307,8 @@ pub fn run_mpi_bench(opts: &MpiBenchOptions) -> Result<(MpiBenchReport, String),
         valid3.scheme.time_integrator,
         mpfv_solver::transfer::block_reach(&valid3),
     );
-    let (vc, vm) = (cell_values(3, &valid3.scheme), marker_values(3));
+    let (vc, vm) = (step_values(3, &valid3.scheme), marker_values(3));
+    let exchanges = exchanges_per_step(valid3.scheme.time_integrator);
     let m3 = (valid3.markers_per_cell as f64).powi(3);
     // The exchange as implemented, measured: bytes over rank 0's exchange time in the 3D 2-rank
     // run (packing, copying, unpacking and waiting for the partner included).
@@ -298,7 +316,11 @@ pub fn run_mpi_bench(opts: &MpiBenchOptions) -> Result<(MpiBenchReport, String),
     let measured_rate = (two.cell_bytes + two.marker_bytes) / two.comm_time.max(1e-12);
     let estimates: Vec<ModelEstimate> = [10e9, 1e9, measured_rate]
         .iter()
-        .map(|&beta| estimate(&[1024; 3], &[10; 3], h, vc, vm, m3, t_cell_3d, beta))
+        .map(|&beta| {
+            estimate(
+                &[1024; 3], &[10; 3], h, exchanges, vc, vm, m3, t_cell_3d, beta,
+            )
+        })
         .collect();
     let report = MpiBenchReport {
         runs,
@@ -306,7 +328,7 @@ pub fn run_mpi_bench(opts: &MpiBenchOptions) -> Result<(MpiBenchReport, String),
         markers_per_cell_3d: m3,
         estimates,
     };
-    let md = markdown(&report, opts, h, vc, vm)?;
+    let md = markdown(&report, opts, (h, exchanges, vc, vm))?;
     std::fs::create_dir_all(&opts.out_dir).at(&opts.out_dir)?;
     let (jp, mp) = (opts.out_dir.join("mpi.json"), opts.out_dir.join("mpi.md"));
     write_atomic(&jp, to_json(&report).as_bytes()).at(&jp)?;
@@ -319,9 +341,7 @@ pub fn run_mpi_bench(opts: &MpiBenchOptions) -> Result<(MpiBenchReport, String),
 fn markdown(
     r: &MpiBenchReport,
     opts: &MpiBenchOptions,
-    h3: usize,
-    vc3: usize,
-    vm3: usize,
+    model3: (usize, usize, usize, usize),
 ) -> Result<String, Error> {
     let mut s = String::new();
     s += "# Distributed runs: scaling on this machine and the communication model\n\n";
@@ -331,7 +351,7 @@ fn markdown(
     s += &runs_table(r);
     s += &efficiency_table(r);
     s += &model_table(r, opts)?;
-    s += &estimate_section(r, h3, vc3, vm3);
+    s += &estimate_section(r, model3);
     Ok(s)
 }
 
@@ -442,21 +462,26 @@ fn model_table(r: &MpiBenchReport, opts: &MpiBenchOptions) -> Result<String, Err
     let mut s = String::new();
     let find = |scene: &str, ranks: usize, threads: usize| find(&r.runs, scene, ranks, threads);
     s += "\n## The model against the measured exchange\n\n";
-    s += "Per exchange, rank 0 of the 2-rank runs sends one halo slab (it has one neighbour): \
-          `H Π_{b≠a} n_b` cells of `8 v_c` bytes and the markers in them, `m^D` per solid cell, \
-          the bench block covering 0.8 of each other axis at the cut.\n\n\
-          | scene | H | v_c | v_m | cells predicted | measured | markers predicted | measured |\n\
-          |---|---:|---:|---:|---:|---:|---:|---:|\n";
+    s += "Per step, rank 0 of the 2-rank runs sends one halo slab per exchange (it has one \
+          neighbour): `H Π_{b≠a} n_b` cells, `8 v_c` bytes each over the step, and the markers \
+          in them once, `m^D` per solid cell, the bench block covering 0.8 of each other axis at \
+          the cut; the first exchange (every cell's whole state, `v_0` values, and the markers) \
+          spread over the run's steps.\n\n\
+          | scene | H | exchanges per step | v_c | v_0 | v_m | cells predicted | measured | \
+          markers predicted | measured |\n\
+          |---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
     for (dim, d) in [("2d", 2usize), ("3d", 3)] {
         let scene = load_scene(&opts.scenes_dir.join(format!("strong_{dim}.json")))?;
         let two = find(&format!("strong_{dim}"), 2, 1);
         let cut = two.dims.iter().position(|&k| k > 1).unwrap_or(0);
         let (cells_per_axis, scheme) = shape(&scene)?;
-        let (vc, vm, mpc) = (
+        let (vc, v0, vm, mpc) = (
+            step_values(d, &scheme),
             cell_values(d, &scheme),
             marker_values(d),
             scene.markers_per_cell,
         );
+        let first = 1.0 / two.steps as f64;
         let face: usize = (0..d)
             .filter(|&b| b != cut)
             .map(|b| cells_per_axis[b])
@@ -464,11 +489,13 @@ fn model_table(r: &MpiBenchReport, opts: &MpiBenchOptions) -> Result<String, Err
         let cells = (two.halo * face) as f64;
         let markers = cells * (mpc as f64).powi(d as i32) * 0.8_f64.powi(d as i32 - 1);
         s += &format!(
-            "| strong_{dim} | {} | {vc} | {vm} | {:.3} MB | {:.3} MB | {:.3} MB | {:.3} MB |\n",
+            "| strong_{dim} | {} | {} | {vc} | {v0} | {vm} | {:.3} MB | {:.3} MB | {:.3} MB | \
+             {:.3} MB |\n",
             two.halo,
-            cells * 8.0 * vc as f64 / 1e6,
+            exchanges_per_step(scheme.time_integrator),
+            cells * 8.0 * (vc as f64 + first * v0 as f64) / 1e6,
             two.cell_bytes / 1e6,
-            markers * 8.0 * vm as f64 / 1e6,
+            markers * 8.0 * vm as f64 * (1.0 + first) / 1e6,
             two.marker_bytes / 1e6
         );
     }
@@ -476,18 +503,21 @@ fn model_table(r: &MpiBenchReport, opts: &MpiBenchOptions) -> Result<String, Err
 }
 
 /// The 1024³ estimate on 1,000 ranks at three bandwidths.
-fn estimate_section(r: &MpiBenchReport, h3: usize, vc3: usize, vm3: usize) -> String {
+fn estimate_section(r: &MpiBenchReport, model3: (usize, usize, usize, usize)) -> String {
+    let (h3, e3, vc3, vm3) = model3;
     let mut s = String::new();
     s += &format!(
         "\n## 1024³ on 1,000 ranks\n\nA 10 × 10 × 10 grid of 102.4³-cell blocks, filled with \
          solid ({:.0} markers per cell), the paper's scheme (`ab2`, compressible): halo H = {h3}, \
-         v_c = {vc3}, v_m = {vm3}; t_cell = {:.2} µs per cell-step (the 64³ block on one thread \
-         here, markers included); {:.0} µs latency per message, 6 messages per step.\n\n\
+         {e3} exchanges per step, v_c = {vc3} over the step, v_m = {vm3}; t_cell = {:.2} µs per \
+         cell-step (the 64³ block on one thread here, markers included); {:.0} µs latency per \
+         message, {} messages per step.\n\n\
          | bandwidth per rank | compute, owned block | compute with halo | sent per step | \
          communication | efficiency |\n|---:|---:|---:|---:|---:|---:|\n",
         r.markers_per_cell_3d,
         1e6 * r.t_cell_3d,
-        1e6 * LATENCY
+        1e6 * LATENCY,
+        6 * e3
     );
     for (i, e) in r.estimates.iter().enumerate() {
         s += &format!(
@@ -590,7 +620,7 @@ mod tests {
             exe: PathBuf::new(),
             progress: false,
         };
-        let md = markdown(&report, &opts, 17, 12, 30).unwrap();
+        let md = markdown(&report, &opts, (17, 1, 12, 30)).unwrap();
         if std::env::var_os("MPFV_PRINT").is_some() {
             println!("{md}");
         }

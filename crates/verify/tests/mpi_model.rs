@@ -1,8 +1,11 @@
-//! The communication model's byte count (`bench_mpi::exchange_bytes`) is what the exchange sends:
+//! The communication model's byte count (`bench_mpi::exchange_bytes`) is what the exchanges send:
 //! the middle rank of three (two neighbours, like the interior of a large grid) in a domain
-//! filled with solid, against the bytes it counted sending.
+//! filled with solid, against the bytes it counted sending — the first exchange (every cell's
+//! whole state and the markers) and then per step the `ab2` stage refreshes and the markers.
 
-use mpfv_solver::distributed::{cell_values, marker_values, DistributedSimulation, ThreadComm};
+use mpfv_solver::distributed::{
+    cell_values, marker_values, stage_values, DistributedSimulation, ThreadComm,
+};
 use mpfv_solver::{NoFields, Scene};
 use mpfv_verify::bench_mpi::exchange_bytes;
 
@@ -14,7 +17,7 @@ fn model_bytes_are_the_bytes_sent() {
         "boundaries": { "x_min": "slip", "x_max": "slip", "y_min": "slip", "y_max": "slip" },
         "bodies": [{ "shape": { "box": { "min": [0.0, 0.0], "max": [1.0, 1.0] } },
                      "material": { "E": 1.0e6, "nu": 0.3, "rho0": 1000.0 } }],
-        "end_time": 1e-4
+        "end_time": 1e-3
     });
     let scene = Scene::from_json(&j.to_string()).unwrap();
     let valid = scene.validate::<2>(&NoFields).unwrap();
@@ -26,22 +29,32 @@ fn model_bytes_are_the_bytes_sent() {
                 let mut d = DistributedSimulation::new(valid, comm, None).unwrap();
                 d.run(&mut |_| {}).unwrap();
                 let (c, m) = d.bytes_sent();
-                let exchanges = (d.steps() + 1) as f64;
-                (d.decomposition(), (c + m) as f64 / exchanges)
+                (d.decomposition(), (c + m) as f64, d.steps() as f64)
             })
         })
         .collect();
     let results: Vec<_> = handles.into_iter().map(|h| h.join().unwrap()).collect();
-    let (layout, middle) = results[1];
+    let (layout, middle, steps) = results[1];
     assert_eq!(layout.dims, [1, 3]);
+    assert!(steps >= 2.0, "{steps} steps");
     let markers = (valid.markers_per_cell as f64).powi(2);
-    let model = exchange_bytes(
-        &[48.0, 16.0],
-        &layout.dims,
-        layout.halo,
-        cell_values(2, &valid.scheme),
-        marker_values(2),
-        markers,
+    let model = |vc: usize| {
+        exchange_bytes(
+            &[48.0, 16.0],
+            &layout.dims,
+            layout.halo,
+            vc,
+            marker_values(2),
+            markers,
+        )
+    };
+    let (first, per_step) = (
+        model(cell_values(2, &valid.scheme)),
+        model(stage_values(2, &valid.scheme)),
     );
-    assert_eq!(middle, model, "bytes per exchange of the middle rank");
+    assert_eq!(
+        middle,
+        first + steps * per_step,
+        "bytes the middle rank sent over {steps} steps"
+    );
 }

@@ -3,21 +3,31 @@
 
 use super::*;
 
-/// The halo depth (cells) a step needs: the longest chain of stencils a step applies, so that
-/// what the cut faces get wrong (the transfer misses the markers beyond them, the ghosts beyond
-/// them are outflow copies) never reaches an owned cell before the exchange. In cells from the
-/// cut: the transfer's neighbour blocks (`transfer_reach`), the void band's classification (2),
-/// the reconstruction of the residual (2), the velocity extension into the band (2), the
-/// gradient and its extension (1 + 2), the markers' interpolation stencil (1) and their motion
-/// within the step (under one cell at C ≤ 1). `verlet` starts from exchanged mesh fields but adds
-/// a second residual after its drift: residual (2), extension (2), gradient (3), markers (2),
-/// transfer, band (2), residual (2), extension (2). `tests/distributed.rs` finds the results
-/// differ with a shallower halo.
+/// The halo depth (cells) a step needs, so that what the cut faces get wrong (the transfer
+/// misses the markers beyond them, the ghosts beyond them are outflow copies) never reaches an
+/// owned cell before the halo is refreshed.
+///
+/// `ab2` refreshes the halo after each phase (`Stage`), so the depth is the deepest single
+/// phase's stencil: the transfer's neighbour blocks (`transfer_reach`), the band's
+/// classification (2), the residual's reconstruction (2), the extension into the band (2), the
+/// gradient and its extension (1 + 2); the markers that may enter the owned cells (within one
+/// cell of them at C ≤ 1) interpolate within one cell more, from refreshed fields.
+///
+/// `verlet` computes the halo deep and exchanges once per step, so the depth is the step's whole
+/// chain of stencils: residual (2), extension (2), gradient (3), markers (2), transfer, band (2),
+/// residual (2), extension (2). `tests/distributed.rs` finds the results differ with a
+/// shallower halo.
 pub fn halo_depth(integrator: TimeIntegrator, transfer_reach: usize) -> usize {
     match integrator {
-        TimeIntegrator::Ab2 => transfer_reach + 2 + 2 + 2 + 3 + 2,
+        TimeIntegrator::Ab2 => transfer_reach.max(3),
         TimeIntegrator::Verlet => 2 + 2 + 3 + 2 + transfer_reach + 2 + 2 + 2,
     }
+}
+
+/// Whether a step with `integrator` has its halo refreshed after every phase (`ab2`: five
+/// stages, then the markers) rather than computed deep and exchanged once (`verlet`).
+pub fn exchanges_per_phase(integrator: TimeIntegrator) -> bool {
+    integrator == TimeIntegrator::Ab2
 }
 
 /// Values (`f64`, 8 bytes each) the exchange sends per halo cell under `scheme`: velocity (D),
@@ -32,6 +42,34 @@ pub fn cell_values(dimension: usize, scheme: &crate::scene::SchemeOptions) -> us
     };
     let carried = usize::from(scheme.density == crate::scene::DensityHandling::MeshDensity);
     d + 1 + d * d + 1 + 1 + 1 + carried + history
+}
+
+/// Values (`f64`, 8 bytes each) the stage refreshes of one `ab2` step send per halo cell, all
+/// stages together: after the transfer ρ, σ (D²), c, status and marker proximity; after the
+/// band's classification the status; after the update the velocity (D) and the carried
+/// density (`mesh_density` only); after the boundaries the velocity; after the gradient ∇v
+/// (D², or the kernels' velocity, D). None for `verlet`, which exchanges [`cell_values`] once.
+pub fn stage_values(dimension: usize, scheme: &crate::scene::SchemeOptions) -> usize {
+    if !exchanges_per_phase(scheme.time_integrator) {
+        return 0;
+    }
+    let d = dimension;
+    let carried = usize::from(scheme.density == crate::scene::DensityHandling::MeshDensity);
+    let gradient = match scheme.marker_kernel {
+        crate::scene::MarkerKernel::CellCentral => d * d,
+        _ => d,
+    };
+    (1 + d * d + 1 + 1 + 1) + 1 + (d + carried) + d + gradient
+}
+
+/// Exchanges (each one message per neighbour) a step makes: the five stage refreshes and the
+/// markers' for `ab2`, one for `verlet`.
+pub fn exchanges_per_step(integrator: TimeIntegrator) -> usize {
+    if exchanges_per_phase(integrator) {
+        6
+    } else {
+        1
+    }
 }
 
 /// Values (`f64`) the exchange sends per ghost or migrating marker: x and X (D each), F (9), V0,

@@ -1,5 +1,6 @@
 //! Distributed runs: the mesh split into blocks, one per rank, each run by an ordinary
-//! [`Simulation`] on its block and a halo, and made whole after every step by one exchange.
+//! [`Simulation`] on its block and a halo, the halo refreshed from its owners during the step
+//! (`ab2`) or once after it (`verlet`).
 //!
 //! # The decomposition
 //!
@@ -9,20 +10,31 @@
 //! and global cell indices ([`Mesh::part`]), so that every coordinate, every seeded marker and
 //! every stencil in the owned cells is computed from the same numbers as on the whole mesh.
 //!
-//! # One exchange per step
+//! # Refreshing the halo
 //!
 //! Inside a step the halo is computed like any other cell, but its outer cells miss what lies
 //! beyond the block (the cut faces act as outflow faces, and markers leaving through them are
-//! dropped uncounted). The error this makes travels at most one stencil reach per phase, so it
-//! stays inside the halo for the whole step when the halo is deep enough ([`halo_depth`]: every
-//! phase's reach added up). After the step the owners overwrite it:
+//! dropped uncounted). The error this makes travels at most one stencil reach per phase.
+//!
+//! - **`ab2`, per phase.** The step hands its state to the driver after each phase whose stencil
+//!   reaches into the halo (`Stage`: transfer, band classification, residual and update,
+//!   boundaries, gradient), and the owners' values of the fields that phase wrote
+//!   (`Simulation::pack_stage`) overwrite the halo; the ghosts of walls and uncut periodic faces
+//!   are filled again from the refreshed cells. The halo need only be as deep as the deepest
+//!   single phase ([`halo_depth`]: 3 cells with the default transfer). A step that fails part-way
+//!   still visits its later stages, so that every rank takes part in every refresh.
+//! - **`verlet`, once per step.** The halo is as deep as the step's whole chain of stencils
+//!   ([`halo_depth`]), so the error stays inside it for the whole step, and the state a step
+//!   carries in a cell (`Simulation::pack_cell`) is exchanged after the step.
+//!
+//! After every step (and with the whole cell state at the start):
 //!
 //! 1. every rank drops the markers outside its owned cells;
 //! 2. axis by axis (so that edges and corners come along in the later axes), each rank sends
-//!    the `halo` layers of cells next to each neighbour — the state a step carries in a cell
-//!    ([`Simulation::pack_cell`]) and the markers in those cells, ghost markers in the
-//!    receiver's halo — and takes the neighbour's into its halo; markers that moved into a
-//!    neighbour's owned cells migrate this way too, since they are in its halo here;
+//!    the `halo` layers of cells next to each neighbour — for `verlet` their state, and the
+//!    markers in those cells, ghost markers in the receiver's halo — and takes the neighbour's
+//!    into its halo; markers that moved into a neighbour's owned cells migrate this way too,
+//!    since they are in its halo here;
 //! 3. the markers are sorted by cell again.
 //!
 //! Across a periodic face that is cut, the markers are sent shifted by the period.
@@ -63,7 +75,10 @@ mod part;
 mod wire;
 
 pub use comm::{all_max, run_on_threads, Comm, ThreadComm, ThreadRun};
-pub use decomposition::{cell_values, halo_depth, marker_values, Decomposition};
+pub use decomposition::{
+    cell_values, exchanges_per_phase, exchanges_per_step, halo_depth, marker_values, stage_values,
+    Decomposition,
+};
 pub use image::{diagnostics_difference, image_difference, state_image};
 pub use part::DistributedSimulation;
 pub use wire::{Wire, WireReader};

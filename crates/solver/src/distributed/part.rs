@@ -8,6 +8,7 @@ use super::comm::all_f64;
 use super::image::{assemble_image, local_records};
 use super::wire::{pack_markers, unpack_markers};
 use super::*;
+use crate::simulation::Stage;
 
 /// One rank's block: the cells it owns and its neighbours.
 #[derive(Clone, Debug)]
@@ -116,6 +117,8 @@ pub struct DistributedSimulation<const D: usize, C: Comm> {
     sent: (u64, u64),
     /// Wall time in the exchanges and reductions (s).
     comm_time: f64,
+    /// Whether the halo is refreshed at every stage of a step (`ab2`) rather than once after it.
+    per_phase: bool,
 }
 
 impl<const D: usize, C: Comm> DistributedSimulation<D, C> {
@@ -125,6 +128,7 @@ impl<const D: usize, C: Comm> DistributedSimulation<D, C> {
         let periodic: [bool; D] =
             std::array::from_fn(|a| matches!(scene.faces[a][0], Face::Periodic));
         let reach = crate::transfer::block_reach(&scene);
+        let per_phase = exchanges_per_phase(scene.scheme.time_integrator);
         let halo = halo.unwrap_or_else(|| halo_depth(scene.scheme.time_integrator, reach));
         let layout = Decomposition::new(scene.cells, periodic, comm.size(), halo)?;
         let (part, owned_lo) = Part::new(&layout, comm.rank(), scene.cells, periodic);
@@ -149,8 +153,9 @@ impl<const D: usize, C: Comm> DistributedSimulation<D, C> {
             part,
             sent: (0, 0),
             comm_time: 0.0,
+            per_phase,
         };
-        this.exchange();
+        this.exchange(What::Everything);
         if periodic.iter().zip(&layout.dims).any(|(&p, &k)| p && k > 1) {
             // A cut periodic face: the part's halo beyond it lies outside the domain, where no
             // marker is seeded, so the first transfer missed the markers across the face in the
@@ -158,7 +163,7 @@ impl<const D: usize, C: Comm> DistributedSimulation<D, C> {
             // carried density of `mesh_density` keeps the error). The exchange has brought those
             // markers: initialise again with them, and make the halo whole again.
             this.sim.initialise_mesh();
-            this.exchange();
+            this.exchange(What::Everything);
         }
         let speed = all_max(&this.comm, this.sim.signal_speed());
         this.sim.set_signal_speed(speed, true);
@@ -225,9 +230,13 @@ impl<const D: usize, C: Comm> DistributedSimulation<D, C> {
         // every rank, so every rank takes the same steps.
         while let Some((dt, next_output)) = self.sim.plan_step(target)? {
             let t = self.sim.time();
-            let result = self.sim.step(dt);
+            let result = self.step(dt);
             self.agree(&result)?;
-            self.exchange();
+            self.exchange(if self.per_phase {
+                What::Markers
+            } else {
+                What::Everything
+            });
             let tc = Instant::now();
             let speed = all_max(&self.comm, self.sim.signal_speed());
             self.comm_time += tc.elapsed().as_secs_f64();
@@ -306,90 +315,147 @@ impl<const D: usize, C: Comm> DistributedSimulation<D, C> {
         d
     }
 
-    /// The exchange after a step (see the module doc).
-    fn exchange(&mut self) {
+    /// The exchange after a step (see the module doc): the markers, and the cells' whole state
+    /// where the step does not exchange per phase (and at the start).
+    fn exchange(&mut self, what: What) {
         let tc = Instant::now();
-        let halo = self.layout.halo;
-        // 1. Only the owned cells' markers stay.
-        {
-            let sim = &mut self.sim;
-            let remove: Vec<bool> = {
-                let (mesh, m) = (sim.mesh(), sim.markers());
-                m.x.par_iter()
-                    .map(|x| !sim.owns_cell(mesh.compact(mesh.cell_of(x))))
-                    .collect()
-            };
-            if remove.iter().any(|&r| r) {
-                sim.markers_mut().remove_flagged(&remove);
-            }
-        }
-        // 2. Axis by axis, towards the lower neighbour and then the upper one.
-        for a in 0..D {
-            if self.layout.dims[a] == 1 {
-                continue;
-            }
-            let (lo, n) = (self.part.halo[a][0], self.part.owned_n[a]);
-            for dir in 0..2 {
-                let to = self.part.neighbour[a][dir];
-                let from = self.part.neighbour[a][1 - dir];
-                // The owned layers next to `to`, and the halo layers `from` fills.
-                let send = if dir == 0 {
-                    lo..lo + halo
-                } else {
-                    lo + n - halo..lo + n
-                };
-                let recv = if dir == 0 {
-                    lo + n..lo + n + halo
-                } else {
-                    lo.saturating_sub(halo)..lo
-                };
-                // One message: the cell part's length, the cells, the markers.
-                let mut message = Wire(vec![0; 8]);
-                if to.is_some() {
-                    let mesh = self.sim.mesh();
-                    for k in slab_cells(mesh, a, &send) {
-                        self.sim.pack_cell(k, &mut |x| message.put(x));
-                    }
-                    let cell_bytes = message.0.len() - 8;
-                    message.0[..8].copy_from_slice(&(cell_bytes as u64).to_le_bytes());
-                    // Sent below across the lower periodic face: the receiver's halo is a
-                    // period up; and the other way round.
-                    let shift = match (self.part.wraps[a][dir], dir) {
-                        (false, _) => 0.0,
-                        (true, 0) => 1.0,
-                        (true, _) => -1.0,
-                    } * mesh.h[a]
-                        * mesh.global_n[a] as f64;
-                    pack_markers(mesh, self.sim.markers(), a, &send, shift, &mut message);
-                    self.sent.0 += cell_bytes as u64;
-                    self.sent.1 += (message.0.len() - 8 - cell_bytes) as u64;
-                }
-                if let Some(got) = self.comm.send_receive(to, &message.0, from) {
-                    let split =
-                        8 + u64::from_le_bytes(got[..8].try_into().expect("8 bytes")) as usize;
-                    let mut r = WireReader::new(&got[8..split]);
-                    for k in slab_cells(self.sim.mesh(), a, &recv) {
-                        self.sim.unpack_cell(k, &mut || r.get());
-                    }
-                    debug_assert!(r.done(), "halo slab sizes agree");
-                    unpack_markers(self.sim.markers_mut(), &got[split..]);
-                }
-            }
-        }
-        // 3. `verlet` starts its next step from the mesh fields without a sort: the markers'
-        //    cells for the new list now (`ab2` sorts first thing).
+        swap(
+            &mut self.sim,
+            &self.comm,
+            &self.part,
+            self.layout,
+            &mut self.sent,
+            what,
+        );
+        // `verlet` starts its next step from the mesh fields without a sort: the markers'
+        // cells for the new list now (`ab2` sorts first thing).
         if self.sim.scene().scheme.time_integrator == TimeIntegrator::Verlet {
             self.sim.resort_markers();
         }
         self.comm_time += tc.elapsed().as_secs_f64();
     }
 
+    /// One step, its halo refreshed at every stage of an `ab2` step (see the module doc).
+    fn step(&mut self, dt: f64) -> Result<(), SolverError> {
+        if !self.per_phase {
+            return self.sim.step(dt);
+        }
+        let (comm, part, layout) = (&self.comm, &self.part, self.layout);
+        let (sent, comm_time) = (&mut self.sent, &mut self.comm_time);
+        self.sim.step_with(dt, &mut |stage, sim| {
+            let tc = Instant::now();
+            swap(sim, comm, part, layout, sent, What::Stage(stage));
+            *comm_time += tc.elapsed().as_secs_f64();
+        })
+    }
     /// The state image of the whole run ([`state_image`]'s bytes), assembled on rank 0 (`None`
     /// on the others).
     pub fn state_image(&self) -> Option<Vec<u8>> {
         let mine = local_records(&self.sim);
         let all = self.comm.all_gather(&mine);
         (self.comm.rank() == 0).then(|| assemble_image(&self.sim, self.sim.mesh().global_n, &all))
+    }
+}
+
+/// What an exchange sends per halo cell.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum What {
+    /// The state a step carries ([`Simulation::pack_cell`]) and the markers.
+    Everything,
+    /// The markers only (after a step exchanged per phase).
+    Markers,
+    /// The fields a stage of the step wrote ([`Simulation::pack_stage`]), no markers.
+    Stage(Stage),
+}
+
+/// Refreshes `sim`'s halo from the neighbours' owned cells: axis by axis, towards the lower
+/// neighbour and then the upper one, the `layout.halo` owned layers next to each (including the
+/// halo layers of the axes before, so that edges and corners come along). With the markers:
+/// first only the owned cells' markers stay, then the neighbours' come in as ghosts (a marker
+/// that moved into a neighbour's owned cell is in this part's halo: dropped here, kept there).
+fn swap<const D: usize, C: Comm>(
+    sim: &mut Simulation<D>,
+    comm: &C,
+    part: &Part<D>,
+    layout: Decomposition<D>,
+    sent: &mut (u64, u64),
+    what: What,
+) {
+    let halo = layout.halo;
+    let markers = !matches!(what, What::Stage(_));
+    if markers {
+        let remove: Vec<bool> = {
+            let (mesh, m) = (sim.mesh(), sim.markers());
+            m.x.par_iter()
+                .map(|x| !sim.owns_cell(mesh.compact(mesh.cell_of(x))))
+                .collect()
+        };
+        if remove.iter().any(|&r| r) {
+            sim.markers_mut().remove_flagged(&remove);
+        }
+    }
+    for a in 0..D {
+        if layout.dims[a] == 1 {
+            continue;
+        }
+        let (lo, n) = (part.halo[a][0], part.owned_n[a]);
+        for dir in 0..2 {
+            let to = part.neighbour[a][dir];
+            let from = part.neighbour[a][1 - dir];
+            // The owned layers next to `to`, and the halo layers `from` fills.
+            let send = if dir == 0 {
+                lo..lo + halo
+            } else {
+                lo + n - halo..lo + n
+            };
+            let recv = if dir == 0 {
+                lo + n..lo + n + halo
+            } else {
+                lo.saturating_sub(halo)..lo
+            };
+            // One message: the cell part's length, the cells, the markers.
+            let mut message = Wire(vec![0; 8]);
+            if to.is_some() {
+                let mesh = sim.mesh();
+                for k in slab_cells(mesh, a, &send) {
+                    match what {
+                        What::Everything => sim.pack_cell(k, &mut |x| message.put(x)),
+                        What::Markers => {}
+                        What::Stage(stage) => sim.pack_stage(stage, k, &mut |x| message.put(x)),
+                    }
+                }
+                let cell_bytes = message.0.len() - 8;
+                message.0[..8].copy_from_slice(&(cell_bytes as u64).to_le_bytes());
+                if markers {
+                    // Sent below across the lower periodic face: the receiver's halo is a
+                    // period up; and the other way round.
+                    let shift = match (part.wraps[a][dir], dir) {
+                        (false, _) => 0.0,
+                        (true, 0) => 1.0,
+                        (true, _) => -1.0,
+                    } * mesh.h[a]
+                        * mesh.global_n[a] as f64;
+                    pack_markers(mesh, sim.markers(), a, &send, shift, &mut message);
+                }
+                sent.0 += cell_bytes as u64;
+                sent.1 += (message.0.len() - 8 - cell_bytes) as u64;
+            }
+            if let Some(got) = comm.send_receive(to, &message.0, from) {
+                let split = 8 + u64::from_le_bytes(got[..8].try_into().expect("8 bytes")) as usize;
+                let mut r = WireReader::new(&got[8..split]);
+                for k in slab_cells(sim.mesh(), a, &recv) {
+                    match what {
+                        What::Everything => sim.unpack_cell(k, &mut || r.get()),
+                        What::Markers => {}
+                        What::Stage(stage) => sim.unpack_stage(stage, k, &mut || r.get()),
+                    }
+                }
+                debug_assert!(r.done(), "halo slab sizes agree");
+                if markers {
+                    unpack_markers(sim.markers_mut(), &got[split..]);
+                }
+            }
+        }
     }
 }
 

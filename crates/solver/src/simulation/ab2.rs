@@ -12,13 +12,18 @@ use crate::scene::{BodyForce, DensityHandling};
 use crate::time_integration::{ab2_update, Ab2, Ab2History, HistoryCell};
 
 use super::iterate::{for_active_in_units, unit_cells, unit_chunks_or_dummy};
-use super::Simulation;
+use super::{Refresh, Simulation, Stage};
 
 impl<const D: usize> Simulation<D> {
     /// The paper's step; returns the markers' largest signal speed.
-    pub(super) fn step_ab2(&mut self, t: f64, dt: f64) -> Result<f64, SolverError> {
+    pub(super) fn step_ab2(
+        &mut self,
+        t: f64,
+        dt: f64,
+        refresh: &mut Refresh<D>,
+    ) -> Result<f64, SolverError> {
         // 1. Markers → mesh: σ_c = φ σ̄, ρ_c = φ ρ̄ (or the handling's density), status.
-        self.markers_to_mesh_fields(t);
+        self.markers_to_mesh_fields(t, refresh);
 
         // 2. Mesh residual R = −∇·F (Rusanov, piecewise constant) + ∇·D (central), where
         //    there is solid or band; cells far from every marker are skipped.
@@ -32,16 +37,26 @@ impl<const D: usize> Simulation<D> {
             self.time_update(t, dt);
             self.timings.update += tu.elapsed().as_secs_f64();
         }
+        refresh(Stage::Updated, self);
 
         // 5. Boundaries on the new velocity: fixed regions, extension into the void band, ghosts.
         let tb = Instant::now();
         self.damp(dt);
-        self.velocity_boundaries(t, dt)?;
+        let bounded = self.velocity_boundaries(t, dt);
         self.timings.boundaries += tb.elapsed().as_secs_f64();
+        refresh(Stage::Bounded, self);
+        if self.part.is_part() {
+            // The ghosts of a refreshed halo's cells (walls, uncut periodic faces) anew.
+            self.fill_velocity_ghosts(t + dt);
+        }
+        if let Err(e) = bounded {
+            refresh(Stage::Gradient, self);
+            return Err(e);
+        }
 
         // 6. Markers: interpolate v^{n+1} and ∇v^{n+1}, update F and x, then J, ρ, σ.
         self.state.mesh_current = false;
-        self.move_markers(t, dt)
+        self.move_markers(t, dt, refresh)
     }
 
     /// Steps 3–4: AB2 on the residual, Euler on the body force, the density handling's new

@@ -191,7 +191,7 @@ impl<const D: usize> Simulation<D> {
                 self.time_update(t, dt)
             }
             Phase::MarkerUpdate => {
-                self.update_markers(t, dt)?;
+                self.update_markers(t, dt, &mut |_, _| {})?;
             }
         }
         Ok(())

@@ -91,6 +91,29 @@ pub enum Phase {
     MarkerUpdate,
 }
 
+/// The points of an `ab2` step where a part of a distributed run (`crate::distributed`) has its
+/// halo refreshed from its neighbours' owned cells: after each phase whose stencil reaches into
+/// the halo, the fields that phase wrote. Each phase then needs a halo as deep as its own
+/// stencil, not the step's whole chain of them. A single process refreshes nothing.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Stage {
+    /// After the transfer (reach: the transfer's blocks): ρ, σ, c, status, marker proximity.
+    Transferred,
+    /// After the void band's classification (2 cells): status.
+    Classified,
+    /// After the residual and time update (2): v and the carried density.
+    Updated,
+    /// After damping, fixed regions and the extension into the band (2): v.
+    Bounded,
+    /// After the velocity gradient and its extension (3), or the kernels' extrapolated
+    /// velocity: ∇v, or the kernels' velocity. The markers' interpolation (1) and motion (under
+    /// a cell) follow; the markers are exchanged after the step.
+    Gradient,
+}
+
+/// What a step calls at each [`Stage`].
+pub(crate) type Refresh<'a, const D: usize> = dyn FnMut(Stage, &mut Simulation<D>) + 'a;
+
 /// A running simulation in D dimensions: what the scene fixed at the start (`Setup`), which
 /// cells it owns (`Partition`), the state a step carries to the next (`State`), the mesh
 /// fields of the last transfer (`MeshFields`), the per-step scratch (`Scratch`) and the wall
@@ -305,9 +328,20 @@ impl<const D: usize> Simulation<D> {
     /// One step of size `dt` (s) with the scene's time integrator: DESIGN.md §3 steps 1–6 in
     /// order (`ab2`, the paper's), or kick–drift–kick (`verlet`, see [`TimeIntegrator`]).
     pub fn step(&mut self, dt: f64) -> Result<(), SolverError> {
+        self.step_with(dt, &mut |_, _| {})
+    }
+
+    /// [`Simulation::step`], handing the state to `refresh` at every [`Stage`] of an `ab2` step
+    /// (a `verlet` step has none). A step that fails part-way still visits every later stage,
+    /// computing nothing more, so that the parts of a distributed run exchange in step.
+    pub(crate) fn step_with(
+        &mut self,
+        dt: f64,
+        refresh: &mut Refresh<D>,
+    ) -> Result<(), SolverError> {
         let t = self.state.time;
         let speed = match self.setup.scene.scheme.time_integrator {
-            TimeIntegrator::Ab2 => self.step_ab2(t, dt)?,
+            TimeIntegrator::Ab2 => self.step_ab2(t, dt, refresh)?,
             TimeIntegrator::Verlet => self.step_verlet(t, dt)?,
         };
         self.finish_step(t, dt, speed)

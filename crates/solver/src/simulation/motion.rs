@@ -11,14 +11,19 @@ use crate::marker_update::{update_markers, velocity_gradient, MarkerUpdateInput}
 use crate::mesh::Vector;
 use crate::scene::{Face, MarkerKernel, RegionBoundary, StressForce, TimeIntegrator, FACE_NAMES};
 
-use super::Simulation;
+use super::{Refresh, Simulation, Stage};
 
 impl<const D: usize> Simulation<D> {
     /// Step 6's marker part, shared by the integrators: ∇v and the marker update, face
     /// crossings, inflow seeding. Returns the markers' largest signal speed.
-    pub(super) fn move_markers(&mut self, t: f64, dt: f64) -> Result<f64, SolverError> {
+    pub(super) fn move_markers(
+        &mut self,
+        t: f64,
+        dt: f64,
+        refresh: &mut Refresh<D>,
+    ) -> Result<f64, SolverError> {
         let tm = Instant::now();
-        let speed = self.update_markers(t, dt)?;
+        let speed = self.update_markers(t, dt, refresh)?;
         self.cross_faces(t)?;
         let handling = self.setup.scene.scheme.density;
         let (mesh, owned) = (&self.setup.mesh, self.part.owned_mask());
@@ -39,15 +44,18 @@ impl<const D: usize> Simulation<D> {
 
     /// Step 6 without the face crossings: ∇v^{n+1}, then every marker's v, L, F, x, J, ρ, σ;
     /// returns the largest marker signal speed |v| + c.
-    pub(super) fn update_markers(&mut self, t: f64, dt: f64) -> Result<f64, SolverError> {
+    pub(super) fn update_markers(
+        &mut self,
+        t: f64,
+        dt: f64,
+        refresh: &mut Refresh<D>,
+    ) -> Result<f64, SolverError> {
         // With a kernel, the adjoint force's stencils are the markers' own while the force is
         // current (nothing has moved a marker since it was computed).
         let scheme = &self.setup.scene.scheme;
-        let stencils = (self.scratch.force_current
+        let keep_stencils = self.scratch.force_current
             && scheme.stress_force == StressForce::Adjoint
-            && scheme.marker_kernel != MarkerKernel::CellCentral)
-            .then(|| self.scratch.adjoint_scratch.stencils());
-        debug_assert!(stencils.is_none_or(|s| s.len() == self.state.markers.len()));
+            && scheme.marker_kernel != MarkerKernel::CellCentral;
         self.scratch.force_current = false;
         if self.setup.scene.scheme.marker_kernel == MarkerKernel::CellCentral {
             velocity_gradient(
@@ -66,15 +74,19 @@ impl<const D: usize> Simulation<D> {
                 &self.state.v,
                 &mut self.scratch.v_kernel,
             );
-            let t1 = t + dt;
-            self.setup.ghosts.fill(
-                &self.setup.mesh,
-                &self.setup.scene.faces,
-                &mut self.scratch.v_kernel,
-                mirror_velocity,
-                |f, x| f(x, t1).v,
-            );
+            self.fill_kernel_ghosts(t + dt);
         }
+        let tr = Instant::now();
+        refresh(Stage::Gradient, self);
+        // The markers' timer (in `move_markers`) counts no exchange: that is the caller's.
+        self.timings.markers -= tr.elapsed().as_secs_f64();
+        if self.part.is_part() && self.setup.scene.scheme.marker_kernel != MarkerKernel::CellCentral
+        {
+            // The ghosts of a refreshed halo's cells anew (∇v's ghosts come from v's).
+            self.fill_kernel_ghosts(t + dt);
+        }
+        let stencils = keep_stencils.then(|| self.scratch.adjoint_scratch.stencils());
+        debug_assert!(stencils.is_none_or(|s| s.len() == self.state.markers.len()));
         let input = MarkerUpdateInput {
             mesh: &self.setup.mesh,
             v: if self.setup.scene.scheme.marker_kernel == MarkerKernel::CellCentral {
@@ -98,6 +110,17 @@ impl<const D: usize> Simulation<D> {
             owned: self.part.owned_mask(),
         };
         update_markers(&input, &mut self.state.markers)
+    }
+
+    /// The ghosts of the marker kernels' velocity at time `t1`.
+    fn fill_kernel_ghosts(&mut self, t1: f64) {
+        self.setup.ghosts.fill(
+            &self.setup.mesh,
+            &self.setup.scene.faces,
+            &mut self.scratch.v_kernel,
+            mirror_velocity,
+            |f, x| f(x, t1).v,
+        );
     }
 
     /// Markers past a face: wrapped (periodic), removed (outflow, prescribed) or an error (walls).

@@ -18,7 +18,7 @@ impl<const D: usize> Simulation<D> {
     /// transfer on the first step and after an `ab2` step).
     pub(super) fn step_verlet(&mut self, t: f64, dt: f64) -> Result<f64, SolverError> {
         if !self.state.mesh_current {
-            self.markers_to_mesh_fields(t);
+            self.markers_to_mesh_fields(t, &mut |_, _| {});
         }
         // Kick: R^n, then the half-step velocity (to drift with), the half-step state (kept in
         // `half`) and the Euler-predicted velocity (kept in `residual`, for the second advection
@@ -32,10 +32,10 @@ impl<const D: usize> Simulation<D> {
         self.timings.boundaries += tb.elapsed().as_secs_f64();
 
         // Drift: the markers move over Δt with the half-step velocity at their path's midpoint.
-        let speed = self.move_markers(t, dt)?;
+        let speed = self.move_markers(t, dt, &mut |_, _| {})?;
 
         // The moved markers on the mesh (this transfer also starts the next step).
-        self.transfer_and_classify();
+        self.transfer_and_classify(&mut |_, _| {});
         let tb = Instant::now();
         self.fill_mesh_ghosts(t + dt);
         commit_velocity(
