@@ -683,6 +683,78 @@ mod tests {
         assert!(Fe.determinant() > 1.09);
     }
 
+    /// The default update's own copy (`update_one::<D, true>`, options as constants) gives the
+    /// general update's bytes, on a smooth non-affine velocity with its gradient, for markers
+    /// spread over a mesh (walls' ghost layers included), in 2D and 3D, every material model.
+    #[test]
+    #[allow(non_snake_case)]
+    fn the_default_copy_is_the_general_update() {
+        fn check<const D: usize>(model: crate::material::MaterialModel) {
+            let mesh = Mesh::<D>::new([6; D], Vector::<D>::zeros(), Vector::<D>::from_element(0.1));
+            let v: Vec<Vector<D>> = (0..mesh.len_pad)
+                .map(|p| {
+                    let x = mesh.centre_of(p);
+                    Vector::<D>::from_fn(|i, _| (3.0 * x[(i + 1) % D] + 0.7 * i as f64).sin())
+                })
+                .collect();
+            let grad_v: Vec<Tensor<D>> = (0..mesh.len_pad)
+                .map(|p| {
+                    Tensor::<D>::from_fn(|i, j| 0.2 * (p as f64 * 0.37 + (i + 2 * j) as f64).cos())
+                })
+                .collect();
+            let materials = [Material::new(model, 1e6, 0.3, 1000.0).unwrap()];
+            let inp = MarkerUpdateInput {
+                mesh: &mesh,
+                v: &v,
+                grad_v: &grad_v,
+                marker_kernel: MarkerKernel::CellCentral,
+                stencils: None,
+                materials: &materials,
+                regions: &[],
+                dt: 1e-3,
+                f_update: FUpdate::Cayley,
+                advection: MarkerAdvection::Euler,
+                midpoint_path: false,
+                rigid_regions: false,
+                density: DensityHandling::Compressible,
+                step: 1,
+                time: 0.0,
+                owned: None,
+            };
+            assert!(default_update(&inp));
+            let mut compared = 0;
+            for i in 0..200 {
+                let x = Vector::<D>::from_fn(|d, _| {
+                    0.6 * ((i * (7 + 3 * d)) as f64 * 0.6180339887).fract()
+                });
+                let mut F = Matrix3::identity();
+                F[(0, 0)] += 0.02 * (i as f64).sin();
+                F[(D - 1, 0)] += 0.03 * (i as f64 * 1.3).cos();
+                let a = update_one::<D, true>(&inp, &materials[0], &x, &F, None);
+                let b = update_one::<D, false>(&inp, &materials[0], &x, &F, None);
+                let (a, b) = (a.expect("updates"), b.expect("updates"));
+                let bits = |s: &NewState<D>| {
+                    let mut out: Vec<u64> = s.0.iter().map(|x| x.to_bits()).collect();
+                    out.extend(s.1.iter().map(|x| x.to_bits()));
+                    out.extend([s.2, s.3, s.5, s.6].map(f64::to_bits));
+                    out.extend(s.4.iter().map(|x| x.to_bits()));
+                    out
+                };
+                assert_eq!(bits(&a), bits(&b), "{D}D {model:?}, marker {i} at {x:?}");
+                compared += 1;
+            }
+            assert_eq!(compared, 200);
+        }
+        for model in [
+            crate::material::MaterialModel::NeoHookean,
+            crate::material::MaterialModel::SaintVenantKirchhoff,
+            crate::material::MaterialModel::Hookean,
+        ] {
+            check::<2>(model);
+            check::<3>(model);
+        }
+    }
+
     /// Multilinear interpolation reproduces an affine field exactly.
     #[test]
     fn interpolation_is_exact_for_affine_fields() {

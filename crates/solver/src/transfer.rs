@@ -626,3 +626,90 @@ impl<'a, const D: usize> Gather<'a, D> {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::material::MaterialModel;
+    use crate::scene::DensityHandling;
+    use nalgebra::Matrix3;
+
+    /// A fixed pseudo-random value in [-1, 1) for the integers `i`, `j`, `k`.
+    fn hash(i: usize, j: usize, k: usize) -> f64 {
+        let z = (i * 7919 + j * 104_729 + k * 1_299_709) as u64;
+        let z = z.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 11;
+        2.0 * (z as f64 / (1u64 << 53) as f64) - 1.0
+    }
+
+    /// Every value of a sample, as bits.
+    fn bits<const D: usize>(s: &CellSample<D>) -> Vec<u64> {
+        let mut b = vec![
+            s.phi.to_bits(),
+            s.rho_bar.to_bits(),
+            s.rho0_bar.to_bits(),
+            s.c_bar.to_bits(),
+            u64::from(s.near),
+        ];
+        b.extend(s.sigma_bar.iter().map(|x| x.to_bits()));
+        b
+    }
+
+    /// The default transfer's own copy of the gather (`cell::<true>`, options as constants)
+    /// gives the general gather's bytes in every cell: a jittered, strained disc of markers in
+    /// void, next to walls and across a periodic face.
+    #[test]
+    fn the_default_copy_is_the_general_gather() {
+        let n = [14, 11];
+        let h = 1.0 / 14.0;
+        let mesh = Mesh::<2>::new(n, Vector::<2>::zeros(), Vector::<2>::from_element(h));
+        let mat = Material::new(MaterialModel::NeoHookean, 1e6, 0.3, 1000.0).unwrap();
+        let mut m = Markers::<2>::default();
+        let s = h / 2.0;
+        for i in 0..2 * n[0] {
+            for j in 0..2 * n[1] {
+                let x = Vector::<2>::new(
+                    (i as f64 + 0.5 + 0.3 * hash(i, j, 0)) * s,
+                    (j as f64 + 0.5 + 0.3 * hash(i, j, 1)) * s,
+                );
+                // A disc crossing the periodic face x = 0 and touching the wall y = 0.
+                let c = Vector::<2>::new(0.1, 0.3);
+                if (x - c).norm() > 0.3 {
+                    continue;
+                }
+                let mut f = Matrix3::identity();
+                f[(0, 0)] += 0.05 * hash(i, j, 2);
+                f[(0, 1)] += 0.05 * hash(i, j, 3);
+                f[(1, 1)] -= 0.04 * hash(i, j, 4);
+                m.push(x, x, f, s * s, 0, &mat, DensityHandling::Compressible);
+            }
+        }
+        m.sort_by_cell(&mesh);
+        let options = TransferOptions::default();
+        let blocks = neighbour_blocks(&mesh, &options);
+        let ctx = TransferContext {
+            mesh: &mesh,
+            periodic: [true, false],
+            options,
+            volume_fraction: VolumeFraction::default(),
+            markers_per_cell: 2,
+            blocks: &blocks,
+            active: None,
+            stress: true,
+        };
+        let mats = [mat];
+        let gather = Gather::new(&ctx, &m, &mats);
+        assert!(gather.defaults);
+        let (mut solid, mut empty) = (0, 0);
+        for k in 0..mesh.num_cells() {
+            let idx = unravel_compact(&mesh, k);
+            let (a, b) = (gather.cell::<true>(idx), gather.cell::<false>(idx));
+            assert_eq!(bits(&a), bits(&b), "cell {idx:?}: {a:?} against {b:?}");
+            solid += usize::from(a.phi > 0.5);
+            empty += usize::from(!a.near);
+        }
+        assert!(
+            solid > 10 && empty > 10,
+            "{solid} solid, {empty} empty cells"
+        );
+    }
+}
