@@ -249,7 +249,21 @@ impl<const D: usize> Markers<D> {
         self.x.is_empty()
     }
 
-    /// Appends one marker and evaluates its derived state.
+    /// Room for `additional` more markers in every list.
+    pub fn reserve(&mut self, additional: usize) {
+        self.x.reserve(additional);
+        self.X.reserve(additional);
+        self.F.reserve(additional);
+        self.V0.reserve(additional);
+        self.volume.reserve(additional);
+        self.material.reserve(additional);
+        self.rho.reserve(additional);
+        self.sigma.reserve(additional);
+        self.c.reserve(additional);
+        self.cell.reserve(additional);
+    }
+
+    /// Appends one marker and evaluates its derived state (current volume, ρ, σ, c) from F.
     #[allow(clippy::too_many_arguments)]
     #[allow(non_snake_case)]
     pub fn push(

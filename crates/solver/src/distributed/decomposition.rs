@@ -72,9 +72,16 @@ pub fn exchanges_per_step(integrator: TimeIntegrator) -> usize {
     }
 }
 
-/// Values (`f64`) the exchange sends per ghost or migrating marker: x and X (D each), F (9), V0,
-/// the current volume, the material, ρ, σ (D²) and c.
+/// Values (`f64`) the exchange sends per ghost or migrating marker, its independent state: x and
+/// X (D each), F (9), V0 and the material. The receiver computes the rest from F as the marker
+/// update does (the current volume J V0, ρ, σ and c: `Markers::push`), the same bytes.
 pub fn marker_values(dimension: usize) -> usize {
+    2 * dimension + 9 + 2
+}
+
+/// Values (`f64`) of a marker's record in a state image, its whole state: x and X (D each), F
+/// (9), V0, the current volume, the material, ρ, σ (D²) and c.
+pub fn record_values(dimension: usize) -> usize {
     2 * dimension + 9 + 5 + dimension * dimension
 }
 

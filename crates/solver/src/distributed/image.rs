@@ -39,7 +39,7 @@ pub(super) fn assemble_image<const D: usize>(
     let total: usize = global_n.iter().product();
     let mut v = vec![0.0; total * D];
     let mut markers: Vec<(usize, usize, usize, Vec<f64>)> = Vec::new();
-    let rl = marker_values(D);
+    let rl = record_values(D);
     for (rank, bytes) in parts.iter().enumerate() {
         let mut r = WireReader::new(bytes);
         let nc = r.get() as usize;
@@ -229,7 +229,7 @@ mod tests {
                 );
                 let mut w = Wire::default();
                 put_marker(sim.markers(), 0, &sim.markers().x[0], &mut w);
-                assert_eq!(w.0.len(), 8 * marker_values(D), "{D}D");
+                assert_eq!(w.0.len(), 8 * record_values(D), "{D}D");
             }
         }
         check::<1>();

@@ -32,9 +32,10 @@
 //! 1. every rank drops the markers outside its owned cells;
 //! 2. axis by axis (so that edges and corners come along in the later axes), each rank sends
 //!    the `halo` layers of cells next to each neighbour — for `verlet` their state, and the
-//!    markers in those cells, ghost markers in the receiver's halo — and takes the neighbour's
-//!    into its halo; markers that moved into a neighbour's owned cells migrate this way too,
-//!    since they are in its halo here;
+//!    markers in those cells as their independent state ([`marker_values`]; the receiver computes
+//!    the rest from F as the marker update does), ghost markers in the receiver's halo — and takes
+//!    the neighbour's into its halo; markers that moved into a neighbour's owned cells migrate
+//!    this way too, since they are in its halo here;
 //! 3. the markers are sorted by cell again.
 //!
 //! Across a periodic face that is cut, the markers are sent shifted by the period.
@@ -76,8 +77,8 @@ mod wire;
 
 pub use comm::{all_max, run_on_threads, Comm, ThreadComm, ThreadRun};
 pub use decomposition::{
-    cell_values, exchanges_per_phase, exchanges_per_step, halo_depth, marker_values, stage_values,
-    Decomposition,
+    cell_values, exchanges_per_phase, exchanges_per_step, halo_depth, marker_values, record_values,
+    stage_values, Decomposition,
 };
 pub use image::{diagnostics_difference, image_difference, state_image};
 pub use part::DistributedSimulation;

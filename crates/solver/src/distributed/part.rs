@@ -452,7 +452,8 @@ fn swap<const D: usize, C: Comm>(
                 }
                 debug_assert!(r.done(), "halo slab sizes agree");
                 if markers {
-                    unpack_markers(sim.markers_mut(), &got[split..]);
+                    let (m, materials, density) = sim.markers_to_receive();
+                    unpack_markers(m, materials, density, &got[split..]);
                 }
             }
         }

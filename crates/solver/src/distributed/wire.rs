@@ -4,6 +4,8 @@
 use rayon::prelude::*;
 
 use super::*;
+use crate::material::Material;
+use crate::scene::DensityHandling;
 
 /// A little-endian byte buffer of `f64`s.
 #[derive(Default)]
@@ -61,8 +63,8 @@ impl<'a> WireReader<'a> {
     }
 }
 
-/// Appends the markers in cells whose index on axis `a` is in `layers` (list order), their
-/// position on that axis shifted by `shift`.
+/// Appends the independent state ([`marker_values`]) of the markers in cells whose index on axis
+/// `a` is in `layers` (list order), their position on that axis shifted by `shift`.
 pub(super) fn pack_markers<const D: usize>(
     mesh: &Mesh<D>,
     m: &Markers<D>,
@@ -82,11 +84,15 @@ pub(super) fn pack_markers<const D: usize>(
         if shift != 0.0 {
             x[a] += shift;
         }
-        put_marker(m, i, &x, out);
+        out.put_all(x.iter());
+        out.put_all(m.X[i].iter());
+        out.put_all(m.F[i].iter());
+        out.put(m.V0[i]);
+        out.put(f64::from(m.material[i]));
     }
 }
 
-/// Marker `i`'s state with position `x`.
+/// Marker `i`'s whole state with position `x` (a state image's record, [`record_values`]).
 pub(super) fn put_marker<const D: usize>(m: &Markers<D>, i: usize, x: &Vector<D>, out: &mut Wire) {
     out.put_all(x.iter());
     out.put_all(m.X[i].iter());
@@ -99,19 +105,16 @@ pub(super) fn put_marker<const D: usize>(m: &Markers<D>, i: usize, x: &Vector<D>
     out.put(m.c[i]);
 }
 
-/// Appends the markers [`pack_markers`] wrote (exactly as sent: nothing is recomputed).
-pub(super) fn unpack_markers<const D: usize>(m: &mut Markers<D>, bytes: &[u8]) {
+/// Appends the markers [`pack_markers`] wrote, their current volume, ρ, σ and c computed from F
+/// by [`Markers::push`] — the function the marker update's values come from, so the same bytes.
+pub(super) fn unpack_markers<const D: usize>(
+    m: &mut Markers<D>,
+    materials: &[Material],
+    density: DensityHandling,
+    bytes: &[u8],
+) {
     let count = bytes.len() / (8 * marker_values(D));
-    m.x.reserve(count);
-    m.X.reserve(count);
-    m.F.reserve(count);
-    m.V0.reserve(count);
-    m.volume.reserve(count);
-    m.material.reserve(count);
-    m.rho.reserve(count);
-    m.sigma.reserve(count);
-    m.c.reserve(count);
-    m.cell.reserve(count);
+    m.reserve(count);
     let mut r = WireReader::new(bytes);
     while !r.done() {
         let mut x = Vector::<D>::zeros();
@@ -120,17 +123,16 @@ pub(super) fn unpack_markers<const D: usize>(m: &mut Markers<D>, bytes: &[u8]) {
         r.get_into(xr.iter_mut());
         let mut f = nalgebra::Matrix3::<f64>::zeros();
         r.get_into(f.iter_mut());
-        m.x.push(x);
-        m.X.push(xr);
-        m.F.push(f);
-        m.V0.push(r.get());
-        m.volume.push(r.get());
-        m.material.push(r.get() as u16);
-        m.rho.push(r.get());
-        let mut s = crate::mesh::Tensor::<D>::zeros();
-        r.get_into(s.iter_mut());
-        m.sigma.push(s);
-        m.c.push(r.get());
-        m.cell.push(0);
+        let v0 = r.get();
+        let material = r.get() as u16;
+        m.push(
+            x,
+            xr,
+            f,
+            v0,
+            material,
+            &materials[material as usize],
+            density,
+        );
     }
 }

@@ -6,7 +6,7 @@ use crate::extension::CellStatus;
 use crate::markers::Markers;
 use crate::time_integration::Ab2History;
 
-use crate::scene::MarkerKernel;
+use crate::scene::{DensityHandling, MarkerKernel};
 
 use super::{Simulation, Stage};
 
@@ -137,6 +137,23 @@ impl<const D: usize> Simulation<D> {
                 _ => input.get_into(self.scratch.v_kernel[p].iter_mut()),
             },
         }
+    }
+
+    /// The markers with what a received marker's derived state is computed from: the materials
+    /// and the density handling.
+    pub(crate) fn markers_to_receive(
+        &mut self,
+    ) -> (
+        &mut Markers<D>,
+        &[crate::material::Material],
+        DensityHandling,
+    ) {
+        self.scratch.force_current = false;
+        (
+            &mut self.state.markers,
+            &self.setup.materials,
+            self.setup.scene.scheme.density,
+        )
     }
 
     /// The markers, to exchange them (then [`Simulation::resort_markers`]).
