@@ -208,13 +208,13 @@ fn scene_with(file: &str, cells: usize, end: f64, scheme: serde_json::Value) -> 
     Scene::from_json(&j.to_string()).expect("scene")
 }
 
-/// The `ab2` step refreshes its halo after each phase: every option that changes a phase's
-/// stencil or the fields it writes (the adjoint force read from the markers, with the marker
-/// kernels and their extrapolated velocity, the face reconstructions, the linear and wider
-/// transfers, midpoint marker paths, damping, fixed regions as walls) gives the single
-/// process's bytes on 2 and 4 ranks with the default halo.
+/// A step refreshes its halo after each phase: every option that changes a phase's stencil or
+/// the fields it writes (the adjoint force read from the markers, with the marker kernels and
+/// their extrapolated velocity, the face reconstructions, the linear and wider transfers,
+/// midpoint marker paths, damping, fixed regions as walls; `verlet` with its half kick, drift and
+/// closing transfer) gives the single process's bytes on 2 and 4 ranks with the default halo.
 #[test]
-fn per_phase_exchange_is_bitwise_for_every_ab2_option() {
+fn per_phase_exchange_is_bitwise_for_every_option() {
     let ball = |o: serde_json::Value| flying_ball(o, false);
     let cases = [
         (
@@ -264,6 +264,34 @@ fn per_phase_exchange_is_bitwise_for_every_ab2_option() {
                 serde_json::json!({ "region_boundary": "wall" }),
             ),
         ),
+        (
+            "verlet",
+            ball(serde_json::json!({ "time_integrator": "verlet" })),
+        ),
+        (
+            "verlet, improved, mesh density",
+            ball({
+                let mut o = improved();
+                o["density"] = serde_json::json!("mesh_density");
+                o
+            }),
+        ),
+        (
+            "verlet, adjoint force, B-spline kernel, damping",
+            ball(serde_json::json!({
+                "time_integrator": "verlet", "stress_force": "adjoint",
+                "marker_kernel": "quadratic_bspline", "damping": 50.0
+            })),
+        ),
+        (
+            "cantilever, verlet, wall regions",
+            scene_with(
+                "cantilever_2d.json",
+                48,
+                0.002,
+                serde_json::json!({ "time_integrator": "verlet", "region_boundary": "wall" }),
+            ),
+        ),
     ];
     for (name, scene) in &cases {
         let diffs = check::<2>(name, scene, &[2, 4]);
@@ -276,11 +304,11 @@ fn per_phase_exchange_is_bitwise_for_every_ab2_option() {
 
 /// The communication model counts what the exchange sends: rank 0 of a ball split in two along
 /// x (one neighbour, a slab of H × 48 cells per exchange) sends `cell_values` per cell at the
-/// start, then per step `stage_values` (`ab2`, refreshed per phase) or `cell_values` again
-/// (`verlet`, once after the step).
+/// start, then per step `stage_values` (and a `verlet` run's first step its opening transfer's).
 #[test]
 fn the_exchange_sends_the_modelled_cell_values() {
-    use distributed::{cell_values, halo_depth, stage_values};
+    use distributed::{cell_values, halo_depth, opening_transfer_values, stage_values};
+    use mpfv_solver::scene::TimeIntegrator;
     let schemes = [
         serde_json::json!({}),
         serde_json::json!({ "density": "mesh_density" }),
@@ -297,16 +325,16 @@ fn the_exchange_sends_the_modelled_cell_values() {
         });
         let (bytes, steps, layout) = runs[0];
         assert_eq!(layout.dims, [2, 1], "{scheme}");
-        let h = halo_depth(
-            valid.scheme.time_integrator,
-            mpfv_solver::transfer::block_reach(&valid),
-        );
+        let h = halo_depth(mpfv_solver::transfer::block_reach(&valid));
         assert_eq!(layout.halo, h);
-        let per_step = match stage_values(2, &valid.scheme) {
-            0 => cell_values(2, &valid.scheme),
-            v => v,
+        // The first `verlet` step also refreshes after its opening transfer.
+        let opening = match valid.scheme.time_integrator {
+            TimeIntegrator::Verlet => opening_transfer_values(2),
+            TimeIntegrator::Ab2 => 0,
         };
-        let values = cell_values(2, &valid.scheme) + steps as usize * per_step;
+        let values = cell_values(2, &valid.scheme)
+            + opening
+            + steps as usize * stage_values(2, &valid.scheme);
         assert_eq!(
             bytes as usize,
             8 * h * 48 * values,

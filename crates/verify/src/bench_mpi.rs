@@ -13,11 +13,10 @@
 //!
 //! A rank owns a block of `n_a` cells per axis and computes it with `H` halo layers towards
 //! every neighbour ([`mpfv_solver::distributed::halo_depth`]). Per step it makes `E` exchanges
-//! ([`mpfv_solver::distributed::exchanges_per_step`]: `ab2` refreshes its halo after each of five
-//! phases and then sends the markers, `verlet` exchanges once), each axis by axis, `H` layers per
-//! face: `H Π_{b≠a} (n_b + 2H)` cells, sending `v_c` values (8 bytes) per cell over the step
-//! ([`mpfv_solver::distributed::stage_values`] for `ab2`,
-//! [`mpfv_solver::distributed::cell_values`] for `verlet`) and the markers in them once, `m^D φ`
+//! ([`mpfv_solver::distributed::exchanges_per_step`]: the halo refreshed after each phase, five
+//! for `ab2` and eight for `verlet`, and the markers sent once), each axis by axis, `H` layers
+//! per face: `H Π_{b≠a} (n_b + 2H)` cells, sending `v_c` values (8 bytes) per cell over the step
+//! ([`mpfv_solver::distributed::stage_values`]) and the markers in them once, `m^D φ`
 //! per cell (`m` markers per cell per axis, `φ` the solid fraction) of `8 v_m` bytes
 //! ([`mpfv_solver::distributed::marker_values`]). A step then costs `t_cell Π (n_a + 2H)` of
 //! compute (`t_cell` the measured single-thread cost per cell-step, markers included) plus
@@ -187,15 +186,6 @@ pub fn estimate(
     }
 }
 
-/// Values per halo cell a step's exchanges send: the stage refreshes' (`ab2`) or the whole
-/// cell state once (`verlet`).
-fn step_values(dimension: usize, scheme: &mpfv_solver::scene::SchemeOptions) -> usize {
-    match stage_values(dimension, scheme) {
-        0 => cell_values(dimension, scheme),
-        v => v,
-    }
-}
-
 /// Runs one configuration: `ranks` = 0 for one process without `mpirun`.
 fn run_one(
     opts: &MpiBenchOptions,
@@ -303,11 +293,8 @@ pub fn run_mpi_bench(opts: &MpiBenchOptions) -> Result<(MpiBenchReport, String),
     let valid3 = scene3
         .validate::<3>(&mpfv_solver::NoFields)
         .at("strong_3d.json")?;
-    let h = halo_depth(
-        valid3.scheme.time_integrator,
-        mpfv_solver::transfer::block_reach(&valid3),
-    );
-    let (vc, vm) = (step_values(3, &valid3.scheme), marker_values(3));
+    let h = halo_depth(mpfv_solver::transfer::block_reach(&valid3));
+    let (vc, vm) = (stage_values(3, &valid3.scheme), marker_values(3));
     let exchanges = exchanges_per_step(valid3.scheme.time_integrator);
     let m3 = (valid3.markers_per_cell as f64).powi(3);
     // The exchange as implemented, measured: bytes over rank 0's exchange time in the 3D 2-rank
@@ -476,7 +463,7 @@ fn model_table(r: &MpiBenchReport, opts: &MpiBenchOptions) -> Result<String, Err
         let cut = two.dims.iter().position(|&k| k > 1).unwrap_or(0);
         let (cells_per_axis, scheme) = shape(&scene)?;
         let (vc, v0, vm, mpc) = (
-            step_values(d, &scheme),
+            stage_values(d, &scheme),
             cell_values(d, &scheme),
             marker_values(d),
             scene.markers_per_cell,

@@ -88,7 +88,7 @@ pub fn level_for<const D: usize>(
         let periodic: [bool; D] =
             std::array::from_fn(|a| matches!(valid.faces[a][0], Face::Periodic));
         let reach = mpfv_solver::transfer::block_reach(&valid);
-        let halo = distributed::halo_depth(valid.scheme.time_integrator, reach);
+        let halo = distributed::halo_depth(reach);
         match Decomposition::new(valid.cells, periodic, ranks, halo) {
             Ok(layout) => return Ok((r, valid, layout)),
             Err(e) => last = format!("x{r}: {e}"),
@@ -374,6 +374,15 @@ mod tests {
     use crate::case::Case;
 
     fn with_decomposition(spec: serde_json::Value) -> Result<Case, String> {
+        with_decomposition_on(spec, None)
+    }
+
+    /// The wall impact case with `spec` as its decomposition, on `cells` cells at its first
+    /// level when given.
+    fn with_decomposition_on(
+        spec: serde_json::Value,
+        cells: Option<usize>,
+    ) -> Result<Case, String> {
         let text = std::fs::read_to_string(concat!(
             env!("CARGO_MANIFEST_DIR"),
             "/../../verification/wall_impact_1d.json"
@@ -381,6 +390,9 @@ mod tests {
         .expect("case file");
         let mut j: serde_json::Value = serde_json::from_str(&text).expect("JSON");
         j["decomposition"] = spec;
+        if let Some(n) = cells {
+            j["scene"]["domain"]["cells"] = serde_json::json!([n]);
+        }
         crate::load_case("wall_impact_1d.json", &j.to_string()).map_err(|e| e.to_string())
     }
 
@@ -432,9 +444,11 @@ mod tests {
 
     #[test]
     fn a_mesh_too_small_for_the_ranks_is_refused_at_load() {
-        // 8 ranks along the quick levels (32, 64, 128 cells) leave at most 16 cells per part,
-        // under the improved variant's halo of 17.
-        let e = with_decomposition(serde_json::json!({ "ranks": [8] })).expect_err("too small");
+        // 8 ranks along quick levels of 4, 8 and 16 cells leave at most 2 cells per part, under
+        // the halo of 3; the case's own levels (32, 64, 128 cells) split.
+        let spec = serde_json::json!({ "ranks": [8] });
+        let e = with_decomposition_on(spec.clone(), Some(4)).expect_err("too small");
         assert!(e.contains("no level splits into 8 ranks"), "{e}");
+        assert!(with_decomposition(spec).is_ok());
     }
 }

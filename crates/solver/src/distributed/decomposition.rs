@@ -5,32 +5,64 @@ use super::*;
 
 /// The halo depth (cells) a step needs, so that what the cut faces get wrong (the transfer
 /// misses the markers beyond them, the ghosts beyond them are outflow copies) never reaches an
-/// owned cell before the halo is refreshed.
-///
-/// `ab2` refreshes the halo after each phase (`Stage`), so the depth is the deepest single
-/// phase's stencil: the transfer's neighbour blocks (`transfer_reach`), the band's
-/// classification (2), the residual's reconstruction (2), the extension into the band (2), the
-/// gradient and its extension (1 + 2); the markers that may enter the owned cells (within one
-/// cell of them at C ≤ 1) interpolate within one cell more, from refreshed fields.
-///
-/// `verlet` computes the halo deep and exchanges once per step, so the depth is the step's whole
-/// chain of stencils: residual (2), extension (2), gradient (3), markers (2), transfer, band (2),
-/// residual (2), extension (2). `tests/distributed.rs` finds the results differ with a
-/// shallower halo.
-pub fn halo_depth(integrator: TimeIntegrator, transfer_reach: usize) -> usize {
-    match integrator {
-        TimeIntegrator::Ab2 => transfer_reach.max(3),
-        TimeIntegrator::Verlet => 2 + 2 + 3 + 2 + transfer_reach + 2 + 2 + 2,
+/// owned cell before the halo is refreshed. The halo is refreshed after each phase (`Stage`), so
+/// the depth is the deepest single phase's stencil: the transfer's neighbour blocks
+/// (`transfer_reach`), the band's classification (2), the residual's reconstruction (2), the
+/// extension into the band (2), the gradient and its extension (1 + 2); the markers that may
+/// enter the owned cells (within one cell of them at C ≤ 1) interpolate within one cell more
+/// (`verlet`: at their path's midpoint, half a cell on), from refreshed fields. The same for both
+/// integrators; `tests/distributed.rs` finds the results differ with a shallower halo.
+pub fn halo_depth(transfer_reach: usize) -> usize {
+    transfer_reach.max(3)
+}
+
+/// Values per halo cell of the refreshes after a transfer and after the band's classification:
+/// ρ, σ (D²), c, status and marker proximity; the status.
+fn transfer_values(dimension: usize) -> usize {
+    (1 + dimension * dimension + 1 + 1 + 1) + 1
+}
+
+/// Values (`f64`, 8 bytes each) the stage refreshes of one step send per halo cell, all stages
+/// together (`Stage`). `ab2`: the transfer's and the classification's ([`transfer_values`]), the
+/// velocity (D) and the carried density (`mesh_density` only) after the update, the velocity after
+/// the boundaries, ∇v (D², or the kernels' velocity, D) after the gradient. `verlet`: after the
+/// half kick the half-step and the predicted velocity and the carried density, the velocity after
+/// the boundaries, the gradient's, the closing transfer's and classification's, the velocity after
+/// the boundaries, after the second kick and after the boundaries again. A `verlet` step whose
+/// mesh fields are not current (the first) adds an opening transfer's
+/// ([`opening_transfer_values`]).
+pub fn stage_values(dimension: usize, scheme: &crate::scene::SchemeOptions) -> usize {
+    let d = dimension;
+    let carried = usize::from(scheme.density == crate::scene::DensityHandling::MeshDensity);
+    let gradient = match scheme.marker_kernel {
+        crate::scene::MarkerKernel::CellCentral => d * d,
+        _ => d,
+    };
+    match scheme.time_integrator {
+        TimeIntegrator::Ab2 => transfer_values(d) + (d + carried) + d + gradient,
+        TimeIntegrator::Verlet => {
+            (2 * d + carried) + d + gradient + transfer_values(d) + d + (d + carried) + d
+        }
     }
 }
 
-/// Whether a step with `integrator` has its halo refreshed after every phase (`ab2`: five
-/// stages, then the markers) rather than computed deep and exchanged once (`verlet`).
-pub fn exchanges_per_phase(integrator: TimeIntegrator) -> bool {
-    integrator == TimeIntegrator::Ab2
+/// Values per halo cell a `verlet` step starting without current mesh fields adds to
+/// [`stage_values`]: its opening transfer's and classification's.
+pub fn opening_transfer_values(dimension: usize) -> usize {
+    transfer_values(dimension)
 }
 
-/// Values (`f64`, 8 bytes each) the exchange sends per halo cell under `scheme`: velocity (D),
+/// Exchanges (each one message per neighbour) a step makes: its stage refreshes and the
+/// markers' (`ab2` 6, `verlet` 9, 11 on a step with an opening transfer).
+pub fn exchanges_per_step(integrator: TimeIntegrator) -> usize {
+    match integrator {
+        TimeIntegrator::Ab2 => 6,
+        TimeIntegrator::Verlet => 9,
+    }
+}
+
+/// Values (`f64`, 8 bytes each) the first exchange sends per halo cell under `scheme`, the state
+/// a step carries in a cell: velocity (D),
 /// ρ, σ (D²), c, status, marker proximity, the carried density (`mesh_density` only) and the AB2
 /// history (1 + D for the conservative handlings, D for the velocity forms, none under `verlet`).
 pub fn cell_values(dimension: usize, scheme: &crate::scene::SchemeOptions) -> usize {
@@ -42,34 +74,6 @@ pub fn cell_values(dimension: usize, scheme: &crate::scene::SchemeOptions) -> us
     };
     let carried = usize::from(scheme.density == crate::scene::DensityHandling::MeshDensity);
     d + 1 + d * d + 1 + 1 + 1 + carried + history
-}
-
-/// Values (`f64`, 8 bytes each) the stage refreshes of one `ab2` step send per halo cell, all
-/// stages together: after the transfer ρ, σ (D²), c, status and marker proximity; after the
-/// band's classification the status; after the update the velocity (D) and the carried
-/// density (`mesh_density` only); after the boundaries the velocity; after the gradient ∇v
-/// (D², or the kernels' velocity, D). None for `verlet`, which exchanges [`cell_values`] once.
-pub fn stage_values(dimension: usize, scheme: &crate::scene::SchemeOptions) -> usize {
-    if !exchanges_per_phase(scheme.time_integrator) {
-        return 0;
-    }
-    let d = dimension;
-    let carried = usize::from(scheme.density == crate::scene::DensityHandling::MeshDensity);
-    let gradient = match scheme.marker_kernel {
-        crate::scene::MarkerKernel::CellCentral => d * d,
-        _ => d,
-    };
-    (1 + d * d + 1 + 1 + 1) + 1 + (d + carried) + d + gradient
-}
-
-/// Exchanges (each one message per neighbour) a step makes: the five stage refreshes and the
-/// markers' for `ab2`, one for `verlet`.
-pub fn exchanges_per_step(integrator: TimeIntegrator) -> usize {
-    if exchanges_per_phase(integrator) {
-        6
-    } else {
-        1
-    }
 }
 
 /// Values (`f64`) the exchange sends per ghost or migrating marker, its independent state: x and

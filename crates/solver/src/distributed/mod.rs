@@ -1,12 +1,12 @@
 //! Distributed runs: the mesh split into blocks, one per rank, each run by an ordinary
-//! [`Simulation`] on its block and a halo, the halo refreshed from its owners during the step
-//! (`ab2`) or once after it (`verlet`).
+//! [`Simulation`] on its block and a halo, the halo refreshed from its owners after each phase
+//! of a step.
 //!
 //! # The decomposition
 //!
 //! The ranks form a Cartesian grid ([`Decomposition`]): each axis is cut into `dims[a]` nearly
 //! equal slabs, so rank `r` owns a box of cells. Its simulation runs on that box widened by
-//! `halo` cells towards every neighbour (a deep halo), with the whole mesh's origin, cell size
+//! `halo` cells towards every neighbour, with the whole mesh's origin, cell size
 //! and global cell indices ([`Mesh::part`]), so that every coordinate, every seeded marker and
 //! every stencil in the owned cells is computed from the same numbers as on the whole mesh.
 //!
@@ -16,27 +16,24 @@
 //! beyond the block (the cut faces act as outflow faces, and markers leaving through them are
 //! dropped uncounted). The error this makes travels at most one stencil reach per phase.
 //!
-//! - **`ab2`, per phase.** The step hands its state to the driver after each phase whose stencil
-//!   reaches into the halo (`Stage`: transfer, band classification, residual and update,
-//!   boundaries, gradient), and the owners' values of the fields that phase wrote
-//!   (`Simulation::pack_stage`) overwrite the halo; the ghosts of walls and uncut periodic faces
-//!   are filled again from the refreshed cells. The halo need only be as deep as the deepest
-//!   single phase ([`halo_depth`]: 3 cells with the default transfer). A step that fails part-way
-//!   still visits its later stages, so that every rank takes part in every refresh.
-//! - **`verlet`, once per step.** The halo is as deep as the step's whole chain of stencils
-//!   ([`halo_depth`]), so the error stays inside it for the whole step, and the state a step
-//!   carries in a cell (`Simulation::pack_cell`) is exchanged after the step.
+//! The step hands its state to the driver after each phase whose stencil reaches into the halo
+//! (`Stage`: a transfer, the band's classification, an update or kick, the boundaries, the
+//! gradient; the plan per integrator is `Stage::plan`), and the owners' values of the fields that
+//! phase wrote (`Simulation::pack_stage`) overwrite the halo; the ghosts of walls and uncut
+//! periodic faces are filled again from the refreshed cells. The halo need only be as deep as the
+//! deepest single phase ([`halo_depth`]: 3 cells with the default transfer). A step that fails
+//! part-way still visits its plan's later stages, so that every rank takes part in every refresh.
 //!
-//! After every step (and with the whole cell state at the start):
+//! After the markers move (and with the whole cell state, `Simulation::pack_cell`, at the start):
 //!
 //! 1. every rank drops the markers outside its owned cells;
 //! 2. axis by axis (so that edges and corners come along in the later axes), each rank sends
-//!    the `halo` layers of cells next to each neighbour — for `verlet` their state, and the
-//!    markers in those cells as their independent state ([`marker_values`]; the receiver computes
-//!    the rest from F as the marker update does), ghost markers in the receiver's halo — and takes
-//!    the neighbour's into its halo; markers that moved into a neighbour's owned cells migrate
-//!    this way too, since they are in its halo here;
-//! 3. the markers are sorted by cell again.
+//!    the markers in the `halo` layers of cells next to each neighbour as their independent
+//!    state ([`marker_values`]; the receiver computes the rest from F as the marker update
+//!    does), ghost markers in the receiver's halo, and takes the neighbour's into its halo;
+//!    markers that moved into a neighbour's owned cells migrate this way too, since they are in
+//!    its halo here;
+//! 3. the next transfer sorts the markers by cell again.
 //!
 //! Across a periodic face that is cut, the markers are sent shifted by the period.
 //! At the start, a part whose halo crosses a cut periodic face has no markers there (it lies
@@ -77,8 +74,8 @@ mod wire;
 
 pub use comm::{all_max, run_on_threads, Comm, ThreadComm, ThreadRun};
 pub use decomposition::{
-    cell_values, exchanges_per_phase, exchanges_per_step, halo_depth, marker_values, record_values,
-    stage_values, Decomposition,
+    cell_values, exchanges_per_step, halo_depth, marker_values, opening_transfer_values,
+    record_values, stage_values, Decomposition,
 };
 pub use image::{diagnostics_difference, image_difference, state_image};
 pub use part::DistributedSimulation;

@@ -117,8 +117,6 @@ pub struct DistributedSimulation<const D: usize, C: Comm> {
     sent: (u64, u64),
     /// Wall time in the exchanges and reductions (s).
     comm_time: f64,
-    /// Whether the halo is refreshed at every stage of a step (`ab2`) rather than once after it.
-    per_phase: bool,
 }
 
 impl<const D: usize, C: Comm> DistributedSimulation<D, C> {
@@ -128,8 +126,7 @@ impl<const D: usize, C: Comm> DistributedSimulation<D, C> {
         let periodic: [bool; D] =
             std::array::from_fn(|a| matches!(scene.faces[a][0], Face::Periodic));
         let reach = crate::transfer::block_reach(&scene);
-        let per_phase = exchanges_per_phase(scene.scheme.time_integrator);
-        let halo = halo.unwrap_or_else(|| halo_depth(scene.scheme.time_integrator, reach));
+        let halo = halo.unwrap_or_else(|| halo_depth(reach));
         let layout = Decomposition::new(scene.cells, periodic, comm.size(), halo)?;
         let (part, owned_lo) = Part::new(&layout, comm.rank(), scene.cells, periodic);
         let offset: [isize; D] =
@@ -153,9 +150,8 @@ impl<const D: usize, C: Comm> DistributedSimulation<D, C> {
             part,
             sent: (0, 0),
             comm_time: 0.0,
-            per_phase,
         };
-        this.exchange(What::Everything);
+        this.first_exchange();
         if periodic.iter().zip(&layout.dims).any(|(&p, &k)| p && k > 1) {
             // A cut periodic face: the part's halo beyond it lies outside the domain, where no
             // marker is seeded, so the first transfer missed the markers across the face in the
@@ -163,7 +159,7 @@ impl<const D: usize, C: Comm> DistributedSimulation<D, C> {
             // carried density of `mesh_density` keeps the error). The exchange has brought those
             // markers: initialise again with them, and make the halo whole again.
             this.sim.initialise_mesh();
-            this.exchange(What::Everything);
+            this.first_exchange();
         }
         let speed = all_max(&this.comm, this.sim.signal_speed());
         this.sim.set_signal_speed(speed, true);
@@ -232,11 +228,6 @@ impl<const D: usize, C: Comm> DistributedSimulation<D, C> {
             let t = self.sim.time();
             let result = self.step(dt);
             self.agree(&result)?;
-            self.exchange(if self.per_phase {
-                What::Markers
-            } else {
-                What::Everything
-            });
             let tc = Instant::now();
             let speed = all_max(&self.comm, self.sim.signal_speed());
             self.comm_time += tc.elapsed().as_secs_f64();
@@ -315,9 +306,9 @@ impl<const D: usize, C: Comm> DistributedSimulation<D, C> {
         d
     }
 
-    /// The exchange after a step (see the module doc): the markers, and the cells' whole state
-    /// where the step does not exchange per phase (and at the start).
-    fn exchange(&mut self, what: What) {
+    /// The exchange at the start (see the module doc): every halo cell's whole state and the
+    /// markers, then sorted by cell as after a transfer.
+    fn first_exchange(&mut self) {
         let tc = Instant::now();
         swap(
             &mut self.sim,
@@ -325,26 +316,23 @@ impl<const D: usize, C: Comm> DistributedSimulation<D, C> {
             &self.part,
             self.layout,
             &mut self.sent,
-            what,
+            What::Everything,
         );
-        // `verlet` starts its next step from the mesh fields without a sort: the markers'
-        // cells for the new list now (`ab2` sorts first thing).
-        if self.sim.scene().scheme.time_integrator == TimeIntegrator::Verlet {
-            self.sim.resort_markers();
-        }
+        self.sim.resort_markers();
         self.comm_time += tc.elapsed().as_secs_f64();
     }
 
-    /// One step, its halo refreshed at every stage of an `ab2` step (see the module doc).
+    /// One step, its halo refreshed at every stage (see the module doc).
     fn step(&mut self, dt: f64) -> Result<(), SolverError> {
-        if !self.per_phase {
-            return self.sim.step(dt);
-        }
         let (comm, part, layout) = (&self.comm, &self.part, self.layout);
         let (sent, comm_time) = (&mut self.sent, &mut self.comm_time);
         self.sim.step_with(dt, &mut |stage, sim| {
             let tc = Instant::now();
-            swap(sim, comm, part, layout, sent, What::Stage(stage));
+            let what = match stage {
+                Stage::Moved => What::Markers,
+                _ => What::Stage(stage),
+            };
+            swap(sim, comm, part, layout, sent, what);
             *comm_time += tc.elapsed().as_secs_f64();
         })
     }
@@ -362,7 +350,7 @@ impl<const D: usize, C: Comm> DistributedSimulation<D, C> {
 enum What {
     /// The state a step carries ([`Simulation::pack_cell`]) and the markers.
     Everything,
-    /// The markers only (after a step exchanged per phase).
+    /// The markers only (after the markers move).
     Markers,
     /// The fields a stage of the step wrote ([`Simulation::pack_stage`]), no markers.
     Stage(Stage),

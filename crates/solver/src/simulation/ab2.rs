@@ -42,21 +42,24 @@ impl<const D: usize> Simulation<D> {
         // 5. Boundaries on the new velocity: fixed regions, extension into the void band, ghosts.
         let tb = Instant::now();
         self.damp(dt);
-        let bounded = self.velocity_boundaries(t, dt);
+        self.velocity_boundaries(t, dt)?;
         self.timings.boundaries += tb.elapsed().as_secs_f64();
-        refresh(Stage::Bounded, self);
-        if self.part.is_part() {
-            // The ghosts of a refreshed halo's cells (walls, uncut periodic faces) anew.
-            self.fill_velocity_ghosts(t + dt);
-        }
-        if let Err(e) = bounded {
-            refresh(Stage::Gradient, self);
-            return Err(e);
-        }
+        self.refresh_velocity(t + dt, refresh);
 
         // 6. Markers: interpolate v^{n+1} and ∇v^{n+1}, update F and x, then J, ρ, σ.
         self.state.mesh_current = false;
-        self.move_markers(t, dt, refresh)
+        let speed = self.move_markers(t, dt, refresh)?;
+        refresh(Stage::Moved, self);
+        Ok(speed)
+    }
+
+    /// The [`Stage::Bounded`] refresh of the velocity imposed at time `t`, with the ghosts of
+    /// the refreshed cells (walls, uncut periodic faces) filled anew.
+    pub(super) fn refresh_velocity(&mut self, t: f64, refresh: &mut Refresh<D>) {
+        refresh(Stage::Bounded, self);
+        if self.part.is_part() {
+            self.fill_velocity_ghosts(t);
+        }
     }
 
     /// Steps 3–4: AB2 on the residual, Euler on the body force, the density handling's new

@@ -91,24 +91,59 @@ pub enum Phase {
     MarkerUpdate,
 }
 
-/// The points of an `ab2` step where a part of a distributed run (`crate::distributed`) has its
-/// halo refreshed from its neighbours' owned cells: after each phase whose stencil reaches into
-/// the halo, the fields that phase wrote. Each phase then needs a halo as deep as its own
-/// stencil, not the step's whole chain of them. A single process refreshes nothing.
+/// The points of a step where a part of a distributed run (`crate::distributed`) has its halo
+/// refreshed from its neighbours' owned cells: after each phase whose stencil reaches into the
+/// halo, the fields that phase wrote; after the markers move, the markers. Each phase then needs
+/// a halo as deep as its own stencil, not the step's whole chain of them. A single process
+/// refreshes nothing.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) enum Stage {
     /// After the transfer (reach: the transfer's blocks): ρ, σ, c, status, marker proximity.
     Transferred,
     /// After the void band's classification (2 cells): status.
     Classified,
-    /// After the residual and time update (2): v and the carried density.
+    /// After the residual and time update (2), `ab2`'s or `verlet`'s second kick: v and the
+    /// carried density.
     Updated,
+    /// After `verlet`'s first half kick (2): the half-step v, the predicted v (kept in the
+    /// residual) and the carried density.
+    HalfKicked,
     /// After damping, fixed regions and the extension into the band (2): v.
     Bounded,
     /// After the velocity gradient and its extension (3), or the kernels' extrapolated
-    /// velocity: ∇v, or the kernels' velocity. The markers' interpolation (1) and motion (under
-    /// a cell) follow; the markers are exchanged after the step.
+    /// velocity: ∇v, or the kernels' velocity. The markers' interpolation (1, at the midpoint of
+    /// their path under `verlet`) and motion (under a cell) follow.
     Gradient,
+    /// After the markers moved: the ghost and migrating markers.
+    Moved,
+}
+
+impl Stage {
+    /// The stages of a step, in order: `ab2`'s; `verlet`'s, which starts with a transfer
+    /// unless the previous step's closing transfer is current (`mesh_current`).
+    fn plan(integrator: TimeIntegrator, mesh_current: bool) -> &'static [Stage] {
+        use Stage::*;
+        const AB2: &[Stage] = &[Transferred, Classified, Updated, Bounded, Gradient, Moved];
+        // The opening transfer's two stages, then the step's own.
+        const VERLET: &[Stage] = &[
+            Transferred,
+            Classified,
+            HalfKicked,
+            Bounded,
+            Gradient,
+            Moved,
+            Transferred,
+            Classified,
+            Bounded,
+            Updated,
+            Bounded,
+        ];
+        match (integrator, mesh_current) {
+            (TimeIntegrator::Ab2, _) => AB2,
+            (TimeIntegrator::Verlet, true) => &VERLET[2..],
+            (TimeIntegrator::Verlet, false) => VERLET,
+        }
+    }
 }
 
 /// What a step calls at each [`Stage`].
@@ -331,20 +366,36 @@ impl<const D: usize> Simulation<D> {
         self.step_with(dt, &mut |_, _| {})
     }
 
-    /// [`Simulation::step`], handing the state to `refresh` at every [`Stage`] of an `ab2` step
-    /// (a `verlet` step has none). A step that fails part-way still visits every later stage,
-    /// computing nothing more, so that the parts of a distributed run exchange in step.
+    /// [`Simulation::step`], handing the state to `refresh` at every [`Stage`] of the step. A
+    /// step that fails part-way still visits every later stage of its plan, computing nothing
+    /// more, so that the parts of a distributed run exchange in step until they agree on the
+    /// failure.
     pub(crate) fn step_with(
         &mut self,
         dt: f64,
         refresh: &mut Refresh<D>,
     ) -> Result<(), SolverError> {
         let t = self.state.time;
-        let speed = match self.setup.scene.scheme.time_integrator {
-            TimeIntegrator::Ab2 => self.step_ab2(t, dt, refresh)?,
-            TimeIntegrator::Verlet => self.step_verlet(t, dt)?,
+        let integrator = self.setup.scene.scheme.time_integrator;
+        let plan = Stage::plan(integrator, self.state.mesh_current);
+        let mut visited = 0;
+        let mut counted = |stage: Stage, sim: &mut Simulation<D>| {
+            debug_assert_eq!(plan.get(visited), Some(&stage), "the step follows its plan");
+            visited += 1;
+            refresh(stage, sim)
         };
-        self.finish_step(t, dt, speed)
+        let speed = match integrator {
+            TimeIntegrator::Ab2 => self.step_ab2(t, dt, &mut counted),
+            TimeIntegrator::Verlet => self.step_verlet(t, dt, &mut counted),
+        };
+        debug_assert!(
+            speed.is_err() || visited == plan.len(),
+            "every stage visited"
+        );
+        for &stage in &plan[visited..] {
+            refresh(stage, self);
+        }
+        self.finish_step(t, dt, speed?)
     }
 
     /// `ρ b` at padded cell `p` and time `t`.

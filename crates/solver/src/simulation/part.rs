@@ -102,11 +102,20 @@ impl<const D: usize> Simulation<D> {
                     out.put(rho);
                 }
             }
+            Stage::HalfKicked => {
+                out.put_all(self.state.v[p].iter());
+                out.put_all(self.scratch.residual[k].1.iter());
+                if let Some(&rho) = self.state.rho_carried.get(k) {
+                    out.put(rho);
+                }
+            }
             Stage::Bounded => out.put_all(self.state.v[p].iter()),
             Stage::Gradient => match self.setup.scene.scheme.marker_kernel {
                 MarkerKernel::CellCentral => out.put_all(self.scratch.grad_v[p].iter()),
                 _ => out.put_all(self.scratch.v_kernel[p].iter()),
             },
+            // The markers, not a cell's fields (`crate::distributed` sends them).
+            Stage::Moved => {}
         }
     }
 
@@ -131,11 +140,19 @@ impl<const D: usize> Simulation<D> {
                     *rho = input.get();
                 }
             }
+            Stage::HalfKicked => {
+                input.get_into(self.state.v[p].iter_mut());
+                input.get_into(self.scratch.residual[k].1.iter_mut());
+                if let Some(rho) = self.state.rho_carried.get_mut(k) {
+                    *rho = input.get();
+                }
+            }
             Stage::Bounded => input.get_into(self.state.v[p].iter_mut()),
             Stage::Gradient => match self.setup.scene.scheme.marker_kernel {
                 MarkerKernel::CellCentral => input.get_into(self.scratch.grad_v[p].iter_mut()),
                 _ => input.get_into(self.scratch.v_kernel[p].iter_mut()),
             },
+            Stage::Moved => {}
         }
     }
 

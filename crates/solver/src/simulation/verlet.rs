@@ -10,15 +10,20 @@ use crate::scene::DensityHandling;
 use crate::time_integration::{first_kick, second_kick};
 
 use super::iterate::{commit_velocity, for_active_in_units, unit_cells, unit_chunks_or_dummy};
-use super::Simulation;
+use super::{Refresh, Simulation, Stage};
 
 impl<const D: usize> Simulation<D> {
     /// The `verlet` step (kick–drift–kick); returns the markers' largest signal speed. The mesh
     /// fields at the start are those the previous step's closing transfer left (or a fresh
     /// transfer on the first step and after an `ab2` step).
-    pub(super) fn step_verlet(&mut self, t: f64, dt: f64) -> Result<f64, SolverError> {
+    pub(super) fn step_verlet(
+        &mut self,
+        t: f64,
+        dt: f64,
+        refresh: &mut Refresh<D>,
+    ) -> Result<f64, SolverError> {
         if !self.state.mesh_current {
-            self.markers_to_mesh_fields(t, &mut |_, _| {});
+            self.markers_to_mesh_fields(t, refresh);
         }
         // Kick: R^n, then the half-step velocity (to drift with), the half-step state (kept in
         // `half`) and the Euler-predicted velocity (kept in `residual`, for the second advection
@@ -27,15 +32,18 @@ impl<const D: usize> Simulation<D> {
         let tu = Instant::now();
         self.half_kick(t, dt);
         self.timings.update += tu.elapsed().as_secs_f64();
+        refresh(Stage::HalfKicked, self);
         let tb = Instant::now();
         self.velocity_boundaries(t, 0.5 * dt)?;
         self.timings.boundaries += tb.elapsed().as_secs_f64();
+        self.refresh_velocity(t + 0.5 * dt, refresh);
 
         // Drift: the markers move over Δt with the half-step velocity at their path's midpoint.
-        let speed = self.move_markers(t, dt, &mut |_, _| {})?;
+        let speed = self.move_markers(t, dt, refresh)?;
+        refresh(Stage::Moved, self);
 
         // The moved markers on the mesh (this transfer also starts the next step).
-        self.transfer_and_classify(&mut |_, _| {});
+        self.transfer_and_classify(refresh);
         let tb = Instant::now();
         self.fill_mesh_ghosts(t + dt);
         commit_velocity(
@@ -46,12 +54,14 @@ impl<const D: usize> Simulation<D> {
         );
         self.velocity_boundaries(t, dt)?;
         self.timings.boundaries += tb.elapsed().as_secs_f64();
+        self.refresh_velocity(t + dt, refresh);
 
         // Kick: the residual with the new stress and the predicted velocity's advection.
         self.timed_residual();
         let tu = Instant::now();
         self.second_kick(t + dt, dt);
         self.timings.update += tu.elapsed().as_secs_f64();
+        refresh(Stage::Updated, self);
         let tb = Instant::now();
         if self.setup.scene.scheme.density == DensityHandling::MeshDensity {
             // The mesh density was the predictor's for the second residual; now the new one.
@@ -61,6 +71,7 @@ impl<const D: usize> Simulation<D> {
         self.damp(dt);
         self.velocity_boundaries(t, dt)?;
         self.timings.boundaries += tb.elapsed().as_secs_f64();
+        self.refresh_velocity(t + dt, refresh);
         self.state.mesh_current = true;
         Ok(speed)
     }
