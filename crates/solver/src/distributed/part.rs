@@ -336,6 +336,7 @@ impl<const D: usize, C: Comm> DistributedSimulation<D, C> {
             *comm_time += tc.elapsed().as_secs_f64();
         })
     }
+
     /// The state image of the whole run ([`state_image`]'s bytes), assembled on rank 0 (`None`
     /// on the others).
     pub fn state_image(&self) -> Option<Vec<u8>> {
