@@ -406,12 +406,15 @@ fn swap<const D: usize, C: Comm>(
             let mut message = Wire(vec![0; 8]);
             if to.is_some() {
                 let mesh = sim.mesh();
-                for k in slab_cells(mesh, a, &send) {
-                    match what {
-                        What::Everything => sim.pack_cell(k, &mut |x| message.put(x)),
-                        What::Markers => {}
-                        What::Stage(stage) => sim.pack_stage(stage, k, &mut |x| message.put(x)),
+                let put = &mut |x| message.put(x);
+                match what {
+                    What::Everything => {
+                        slab_cells(mesh, a, &send).for_each(|k| sim.pack_cell(k, put))
                     }
+                    What::Stage(stage) => {
+                        slab_cells(mesh, a, &send).for_each(|k| sim.pack_stage(stage, k, put))
+                    }
+                    What::Markers => {}
                 }
                 let cell_bytes = message.0.len() - 8;
                 message.0[..8].copy_from_slice(&(cell_bytes as u64).to_le_bytes());
@@ -432,12 +435,14 @@ fn swap<const D: usize, C: Comm>(
             if let Some(got) = comm.send_receive(to, &message.0, from) {
                 let split = 8 + u64::from_le_bytes(got[..8].try_into().expect("8 bytes")) as usize;
                 let mut r = WireReader::new(&got[8..split]);
-                for k in slab_cells(sim.mesh(), a, &recv) {
-                    match what {
-                        What::Everything => sim.unpack_cell(k, &mut || r.get()),
-                        What::Markers => {}
-                        What::Stage(stage) => sim.unpack_stage(stage, k, &mut || r.get()),
+                let get = &mut || r.get();
+                match what {
+                    What::Everything => {
+                        slab_cells(sim.mesh(), a, &recv).for_each(|k| sim.unpack_cell(k, get))
                     }
+                    What::Stage(stage) => slab_cells(sim.mesh(), a, &recv)
+                        .for_each(|k| sim.unpack_stage(stage, k, get)),
+                    What::Markers => {}
                 }
                 debug_assert!(r.done(), "halo slab sizes agree");
                 if markers {

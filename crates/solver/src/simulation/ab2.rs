@@ -53,15 +53,6 @@ impl<const D: usize> Simulation<D> {
         Ok(speed)
     }
 
-    /// The [`Stage::Bounded`] refresh of the velocity imposed at time `t`, with the ghosts of
-    /// the refreshed cells (walls, uncut periodic faces) filled anew.
-    pub(super) fn refresh_velocity(&mut self, t: f64, refresh: &mut Refresh<D>) {
-        refresh(Stage::Bounded, self);
-        if self.part.is_part() {
-            self.fill_velocity_ghosts(t);
-        }
-    }
-
     /// Steps 3–4: AB2 on the residual, Euler on the body force, the density handling's new
     /// velocity into `v` in place (every cell reads only its own velocity) and the carried
     /// density into `rho_carried`; the history takes the current residual.
