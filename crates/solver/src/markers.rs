@@ -7,7 +7,7 @@
 use nalgebra::Matrix3;
 use rayon::prelude::*;
 
-use crate::material::Material;
+use crate::material::{is_plane_strain, Material};
 use crate::mesh::{Mesh, Tensor, Vector};
 use crate::scene::{DensityHandling, SceneError, ValidScene};
 
@@ -477,11 +477,34 @@ pub fn derived_state<const D: usize>(
     material: &Material,
     density: DensityHandling,
 ) -> (f64, Tensor<D>, f64) {
-    let J = F.determinant();
+    derived_state_with_jacobian(F, F.determinant(), material, density)
+}
+
+/// [`derived_state`] with `J = det F` already computed (the marker update's, which checks it).
+/// A 2D plane-strain F with the neo-Hookean model takes the 2×2 path
+/// ([`Material::plane_neo_hookean`], the same bits).
+#[allow(non_snake_case)]
+#[inline]
+pub fn derived_state_with_jacobian<const D: usize>(
+    F: &Matrix3<f64>,
+    J: f64,
+    material: &Material,
+    density: DensityHandling,
+) -> (f64, Tensor<D>, f64) {
     let rho = match density {
         DensityHandling::Incompressible => material.rho0,
         _ => material.rho0 / J,
     };
+    if D == 2 && is_plane_strain(F) {
+        if let Some(([s00, s01, s11], c)) = material.plane_neo_hookean(F, J) {
+            let sigma = Tensor::<D>::from_fn(|i, j| match (i, j) {
+                (0, 0) => s00,
+                (1, 1) => s11,
+                _ => s01,
+            });
+            return (rho, sigma, c);
+        }
+    }
     let (sigma, c) = material.stress_and_wave_speed(F);
     (rho, block::<D>(&sigma), c)
 }

@@ -51,6 +51,15 @@ pub struct MaterialError {
     pub allowed: &'static str,
 }
 
+/// Whether `F` is a plane-strain deformation gradient: its third row and column those of the
+/// identity (`F13 = F23 = F31 = F32 = 0`, either sign of zero, and `F33 = 1`), as the 2D marker
+/// update keeps them.
+#[allow(non_snake_case)]
+#[inline]
+pub fn is_plane_strain(F: &Matrix3<f64>) -> bool {
+    F[(0, 2)] == 0.0 && F[(1, 2)] == 0.0 && F[(2, 0)] == 0.0 && F[(2, 1)] == 0.0 && F[(2, 2)] == 1.0
+}
+
 /// Smallest squared principal stretch at which Saint Venant–Kirchhoff stays hyperbolic in
 /// uniaxial compression: `dP11/dλ1 = (λ + 2μ)(3λ1² − 1)/2 > 0` needs `λ1² > 1/3`.
 pub const SVK_MIN_STRETCH_SQUARED: f64 = 1.0 / 3.0;
@@ -140,6 +149,43 @@ impl Material {
     pub fn stress_and_wave_speed(&self, F: &Matrix3<f64>) -> (Matrix3<f64>, f64) {
         let inv = self.invariants(F);
         (self.stress_from(F, &inv), self.wave_speed_from(&inv))
+    }
+
+    /// [`Material::stress_and_wave_speed`] of a plane-strain `F` (third row and column those of
+    /// the identity, [`is_plane_strain`]) with `J = det F` given: σ's 2×2 block `(σ11, σ12, σ22)`
+    /// (σ21 = σ12) and c, for the neo-Hookean model (`None` for the others). The same operations
+    /// on the same values as the 3×3 path, minus the ones whose results the plane structure fixes
+    /// (a product with an exact zero added to a sum that stays the same, B33 = 1), so the same
+    /// bits (`plane_strain_path_is_bitwise_the_general_one`): the 2D marker update's stress at a
+    /// third of the 3×3 arithmetic.
+    #[allow(non_snake_case)]
+    #[inline]
+    pub fn plane_neo_hookean(&self, F: &Matrix3<f64>, J: f64) -> Option<([f64; 3], f64)> {
+        if self.model != MaterialModel::NeoHookean {
+            return None;
+        }
+        let (f00, f01, f02) = (F[(0, 0)], F[(0, 1)], F[(0, 2)]);
+        let (f10, f11, f12) = (F[(1, 0)], F[(1, 1)], F[(1, 2)]);
+        // B = F Fᵀ, summed over k = 1, 2, 3 as the matrix product does. The k = 3 terms of the
+        // diagonal are squares of a zero (+0, which leaves a sum ≥ +0 unchanged); the one of
+        // B12 is kept, since it can decide the sign of a zero.
+        let b00 = f00 * f00 + f01 * f01;
+        let b01 = f00 * f10 + f01 * f11 + f02 * f12;
+        let b11 = f10 * f10 + f11 * f11;
+        let ln_J = J.ln();
+        let (k, s) = (self.mu / J, self.lambda * ln_J / J);
+        let sigma = [
+            (b00 - 1.0) * k + s,
+            (b01 - 0.0) * k + 0.0 * s,
+            (b11 - 1.0) * k + s,
+        ];
+        // Gershgorin's row sums of |B|: the third row's is 1 (B33 = 1, the others ±0), the
+        // first two's third terms are +0.
+        let b_max = [b00.abs() + b01.abs(), b01.abs() + b11.abs(), 1.0]
+            .into_iter()
+            .fold(0.0_f64, f64::max);
+        let c2 = (self.mu * (1.0 + b_max) + self.lambda * (1.0 - ln_J).abs()) / self.rho0;
+        Some((sigma, c2.sqrt()))
     }
 
     #[allow(non_snake_case)]
@@ -242,6 +288,87 @@ mod tests {
 
     fn mat(model: MaterialModel) -> Material {
         Material::new(model, 1.0e6, 0.3, 1000.0).unwrap()
+    }
+
+    /// The plane-strain neo-Hookean path gives the general 3×3 path's bits, σ's block and c, on
+    /// random plane F (stretches, shears, rotations past 90°) and on the ones whose zeros have
+    /// signs to lose: diagonal F with negative entries, -0 in the third row and column.
+    #[test]
+    #[allow(non_snake_case)]
+    fn plane_strain_path_is_bitwise_the_general_one() {
+        let m = mat(MaterialModel::NeoHookean);
+        let mut seed = 0x2545_f491_4f6c_dd1d_u64;
+        let mut uniform = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut cases = Vec::new();
+        for _ in 0..20_000 {
+            let (a, t) = (0.5 + uniform(), 7.0 * uniform());
+            let (sx, sy, g) = (
+                0.6 + 0.8 * uniform(),
+                0.6 + 0.8 * uniform(),
+                uniform() - 0.5,
+            );
+            let (c, s) = (t.cos(), t.sin());
+            // A rotation by t of a stretch with shear g, scaled by a.
+            let u = [[a * sx, a * g], [0.0, a * sy]];
+            let f = |i: usize, j: usize| {
+                let r = [[c, -s], [s, c]];
+                r[i][0] * u[0][j] + r[i][1] * u[1][j]
+            };
+            cases.push(Matrix3::new(
+                f(0, 0),
+                f(0, 1),
+                0.0,
+                f(1, 0),
+                f(1, 1),
+                0.0,
+                0.0,
+                0.0,
+                1.0,
+            ));
+        }
+        for (a, b) in [
+            (1.0, 1.0),
+            (-1.0, -1.0),
+            (-0.9, -1.2),
+            (1.1, 0.9),
+            (0.8, 1.3),
+        ] {
+            for z in [0.0, -0.0] {
+                cases.push(Matrix3::new(a, z, z, z, b, -0.0, z, -0.0, 1.0));
+                cases.push(Matrix3::new(z, a, 0.0, -b, z, z, -0.0, z, 1.0));
+            }
+        }
+        for F in cases {
+            assert!(is_plane_strain(&F));
+            let J = F.determinant();
+            let (sigma, c) = m.stress_and_wave_speed(&F);
+            let (plane, c_plane) = m.plane_neo_hookean(&F, J).unwrap();
+            let general = [
+                sigma[(0, 0)],
+                sigma[(0, 1)],
+                sigma[(1, 1)],
+                sigma[(1, 0)],
+                c,
+            ];
+            let fast = [plane[0], plane[1], plane[2], plane[1], c_plane];
+            for (g, p) in general.iter().zip(&fast) {
+                assert_eq!(g.to_bits(), p.to_bits(), "F = {F}: {general:?} vs {fast:?}");
+            }
+        }
+        assert!(mat(MaterialModel::Hookean)
+            .plane_neo_hookean(&Matrix3::identity(), 1.0)
+            .is_none());
+        assert!(!is_plane_strain(&Matrix3::new(
+            1.0, 0.0, 0.1, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0
+        )));
+        assert!(!is_plane_strain(&Matrix3::new(
+            1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.1
+        )));
     }
 
     /// Uniaxial strain F = diag(a, 1, 1): hand-derived closed forms, independent of the
