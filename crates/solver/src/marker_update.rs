@@ -16,7 +16,7 @@ use crate::error::SolverError;
 use crate::extension::{extend_field, CellStatus, ExtensionScratch};
 use crate::markers::{derived_state_with_jacobian, Markers};
 use crate::material::{Material, SVK_MIN_STRETCH_SQUARED};
-use crate::mesh::{Mesh, Tensor, Vector, GHOST};
+use crate::mesh::{floor_clamped, round_clamped, Mesh, Tensor, Vector, GHOST};
 use crate::scene::{DensityHandling, FUpdate, MarkerAdvection, MarkerKernel, ValidShape};
 
 /// Velocity gradient `L_ij = ∂v_i/∂x_j` at cell centres: central differences
@@ -99,7 +99,7 @@ fn locate<const D: usize>(mesh: &Mesh<D>, x: &Vector<D>) -> ([usize; D], [f64; D
         // Global index space, then the part's offset (exact: the mesh-part results are bitwise
         // the whole mesh's).
         let s = (x[d] - mesh.origin[d]) / mesh.h[d] - 0.5 + GHOST as f64 - mesh.offset[d] as f64;
-        let i = s.floor().clamp(1.0, (mesh.n_pad[d] - 3) as f64);
+        let i = floor_clamped(s, 1.0, (mesh.n_pad[d] - 3) as f64);
         base[d] = i as usize;
         frac[d] = (s - i).clamp(0.0, 1.0);
     }
@@ -161,7 +161,7 @@ fn axis_stencil(kernel: MarkerKernel, s: f64, n_pad: usize, h: f64) -> AxisStenc
     match kernel {
         MarkerKernel::QuadraticBspline => {
             // Nearest centre i, ξ ∈ [−½, ½]: weights ½(½ − ξ)², ¾ − ξ², ½(½ + ξ)².
-            let i = s.round().clamp(1.0, (n_pad - 2) as f64);
+            let i = round_clamped(s, 1.0, (n_pad - 2) as f64);
             let xi = (s - i).clamp(-0.5, 0.5);
             (
                 i as usize - 1,
@@ -175,7 +175,7 @@ fn axis_stencil(kernel: MarkerKernel, s: f64, n_pad: usize, h: f64) -> AxisStenc
             )
         }
         _ => {
-            let i = s.floor().clamp(1.0, (n_pad - 3) as f64);
+            let i = floor_clamped(s, 1.0, (n_pad - 3) as f64);
             let f = (s - i).clamp(0.0, 1.0);
             (i as usize, 2, [1.0 - f, f, 0.0], [-1.0 / h, 1.0 / h, 0.0])
         }

@@ -242,7 +242,7 @@ impl<const D: usize> Mesh<D> {
     pub fn cell_of(&self, x: &SVector<f64, D>) -> [usize; D] {
         let mut out = [0; D];
         for d in 0..D {
-            let f = ((x[d] - self.origin[d]) / self.h[d]).floor() - self.offset[d] as f64;
+            let f = floor((x[d] - self.origin[d]) / self.h[d]) - self.offset[d] as f64;
             out[d] = f.clamp(0.0, (self.n[d] - 1) as f64) as usize;
         }
         out
@@ -340,9 +340,119 @@ pub type Vector<const D: usize> = SVector<f64, D>;
 /// D×D matrix alias.
 pub type Tensor<const D: usize> = nalgebra::SMatrix<f64, D, D>;
 
+/// `v.floor()`, the same value for every `v` (NaN, infinities and the sign of zero included),
+/// without a call to libm's `floor` (x86-64's baseline has no rounding instruction, and the
+/// call was 3–4% of a 2D step): below 2⁵² in magnitude the truncation to an integer is exact
+/// and one less where it rounded up; from 2⁵² on every double is whole.
+#[inline(always)]
+pub fn floor(v: f64) -> f64 {
+    if v.abs() < 4_503_599_627_370_496.0 {
+        let t = v as i64 as f64;
+        (if t > v { t - 1.0 } else { t }).copysign(v)
+    } else {
+        v
+    }
+}
+
+/// `s.floor().clamp(lo, hi)` for whole bounds `1 ≤ lo ≤ hi`, without libm's `floor`: clamping
+/// first and truncating the positive result is the same value (the floor is monotone and the
+/// bounds are whole; `lo ≥ 1` leaves no −0), and a NaN `s` gives 0 as the floor's NaN cast to
+/// an index does.
+#[inline(always)]
+pub fn floor_clamped(s: f64, lo: f64, hi: f64) -> f64 {
+    debug_assert!(lo >= 1.0 && lo.fract() == 0.0 && hi.fract() == 0.0 && lo <= hi);
+    s.clamp(lo, hi) as i64 as f64
+}
+
+/// `s.round().clamp(lo, hi)` (halves away from zero) for whole bounds `1 ≤ lo ≤ hi`, without
+/// libm's `round`: the clamped value's floor f, plus one where its fraction (exact: f ≥ 1 and
+/// the value are within a factor of two) is at least ½.
+#[inline(always)]
+pub fn round_clamped(s: f64, lo: f64, hi: f64) -> f64 {
+    debug_assert!(lo >= 1.0 && lo.fract() == 0.0 && hi.fract() == 0.0 && lo <= hi);
+    let t = s.clamp(lo, hi);
+    let f = t as i64 as f64;
+    if t - f >= 0.5 {
+        f + 1.0
+    } else {
+        f
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The inline floor is `f64::floor`, bit for bit, and the clamped floor and round the
+    /// library's clamped: whole numbers, halves and their
+    /// neighbours, both zeros, the 2^52 threshold, infinities, NaN, and a spread of magnitudes.
+    #[test]
+    fn floor_is_the_library_floor() {
+        let mut values = vec![
+            0.0,
+            -0.0,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            f64::MAX,
+        ];
+        for k in -6..=6 {
+            let k = k as f64;
+            for v in [k, k + 0.5, k - 0.5, k + 1e-16, k - 1e-16] {
+                values.extend([
+                    v,
+                    f64::from_bits(v.to_bits() + 1),
+                    f64::from_bits(v.to_bits() - 1),
+                ]);
+            }
+        }
+        for e in [-40, -3, 0, 10, 31, 51, 52, 53, 62, 63, 64, 200] {
+            let big = 2f64.powi(e);
+            for v in [big, big + 0.5, big * 1.7, big - 1.0] {
+                values.extend([
+                    v,
+                    -v,
+                    f64::from_bits(v.to_bits() - 1),
+                    -f64::from_bits(v.to_bits() - 1),
+                ]);
+            }
+        }
+        for v in values {
+            assert_eq!(floor(v).to_bits(), v.floor().to_bits(), "floor({v:e})");
+            for (lo, hi) in [
+                (1.0, 9.0),
+                (1.0, 253.0),
+                (3.0, 3.0),
+                (1.0, 4_503_599_627_370_496.0),
+            ] {
+                let (f, r) = (v.floor().clamp(lo, hi), v.round().clamp(lo, hi));
+                // Both are used as an index, where NaN and 0 are the same.
+                let index = |x: f64| x as usize;
+                assert_eq!(
+                    index(floor_clamped(v, lo, hi)),
+                    index(f),
+                    "floor({v:e}) in [{lo}, {hi}]"
+                );
+                assert_eq!(
+                    index(round_clamped(v, lo, hi)),
+                    index(r),
+                    "round({v:e}) in [{lo}, {hi}]"
+                );
+                if !v.is_nan() {
+                    assert_eq!(
+                        floor_clamped(v, lo, hi).to_bits(),
+                        f.to_bits(),
+                        "floor({v:e})"
+                    );
+                    assert_eq!(
+                        round_clamped(v, lo, hi).to_bits(),
+                        r.to_bits(),
+                        "round({v:e})"
+                    );
+                }
+            }
+        }
+    }
 
     /// `interior_row` gives the compact index of every interior cell from its padded row, in 1D,
     /// 2D and 3D, and `None` exactly for the rows without interior cells; `compact_of_padded`
