@@ -116,7 +116,7 @@ pub struct Stencil {
 
 impl Stencil {
     /// The stencil of x on the padded mesh.
-    #[inline]
+    #[inline(always)]
     pub fn at<const D: usize>(mesh: &Mesh<D>, x: &Vector<D>) -> Self {
         let (base, frac) = locate(mesh, x);
         let p0 = mesh.ravel(base);

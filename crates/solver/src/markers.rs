@@ -484,7 +484,7 @@ pub fn derived_state<const D: usize>(
 /// A 2D plane-strain F with the neo-Hookean model takes the 2×2 path
 /// ([`Material::plane_neo_hookean`], the same bits).
 #[allow(non_snake_case)]
-#[inline]
+#[inline(always)]
 pub fn derived_state_with_jacobian<const D: usize>(
     F: &Matrix3<f64>,
     J: f64,

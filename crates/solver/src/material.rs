@@ -270,6 +270,7 @@ impl Material {
     /// Smallest eigenvalue of `C = FᵀF` for Saint Venant–Kirchhoff, which must stay above
     /// [`SVK_MIN_STRETCH_SQUARED`]; `None` for the models that have no such limit.
     #[allow(non_snake_case)]
+    #[inline]
     pub fn hyperbolicity_margin(&self, F: &Matrix3<f64>) -> Option<f64> {
         match self.model {
             MaterialModel::SaintVenantKirchhoff => {
