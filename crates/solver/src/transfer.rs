@@ -494,8 +494,18 @@ impl<'a, const D: usize> Gather<'a, D> {
                 support_full = false;
             }
             let mirrored = nb.mirror.iter().any(Option::is_some);
-            for p in s..e {
-                let mut xp = markers.x[p] + nb.shift;
+            // The block's markers as slices of one length, so that the loop's reads carry no
+            // bounds checks of their own.
+            let (xs, vols, rhos, mats) = (
+                &markers.x[s..e],
+                &markers.volume[s..e],
+                &markers.rho[s..e],
+                &markers.material[s..e],
+            );
+            let (sigmas, cs) = (&markers.sigma[s..e], &markers.c[s..e]);
+            for j in 0..xs.len() {
+                let p = s + j;
+                let mut xp = xs[j] + nb.shift;
                 // Tested per block, not per marker and axis: inside the mesh no block is
                 // mirrored, and the marker loop stays free of the per-axis test.
                 if mirrored {
@@ -509,7 +519,7 @@ impl<'a, const D: usize> Gather<'a, D> {
                     }
                     if hat > 0.0 {
                         near = true;
-                        vol += markers.volume[p] * hat;
+                        vol += vols[j] * hat;
                     }
                 }
                 if mirrored {
@@ -519,14 +529,14 @@ impl<'a, const D: usize> Gather<'a, D> {
                 if linear {
                     if let Some(w) = fit_kernel(dist * self.inv_r) {
                         near = true;
-                        let rho0_p = materials[markers.material[p] as usize].rho0;
+                        let rho0_p = materials[mats[j] as usize].rho0;
                         lin.add(
                             w,
                             &(dx * self.inv_r),
-                            markers.rho[p],
+                            rhos[j],
                             rho0_p,
-                            markers.c[p],
-                            stress.then_some(&markers.sigma[p]),
+                            cs[j],
+                            stress.then_some(&sigmas[j]),
                         );
                     }
                 }
@@ -537,12 +547,12 @@ impl<'a, const D: usize> Gather<'a, D> {
                 if let Some(w) = idw_weight(weight, dist, self.r, exponent) {
                     near = true;
                     wsum += w;
-                    rho += w * markers.rho[p];
-                    rho0 += w * materials[markers.material[p] as usize].rho0;
+                    rho += w * rhos[j];
+                    rho0 += w * materials[mats[j] as usize].rho0;
                     if stress {
-                        sigma += markers.sigma[p] * w;
+                        sigma += sigmas[j] * w;
                     }
-                    c += w * markers.c[p];
+                    c += w * cs[j];
                 }
             }
         }
