@@ -14,7 +14,7 @@ use rayon::prelude::*;
 
 use crate::error::SolverError;
 use crate::extension::{extend_field, CellStatus, ExtensionScratch};
-use crate::markers::{derived_state_with_jacobian, Markers};
+use crate::markers::{derived_state, Markers};
 use crate::material::{Material, SVK_MIN_STRETCH_SQUARED};
 use crate::mesh::{floor_clamped, round_clamped, Mesh, Tensor, Vector, GHOST};
 use crate::scene::{DensityHandling, FUpdate, MarkerAdvection, MarkerKernel, ValidShape};
@@ -521,7 +521,7 @@ fn update_one<const D: usize, const DEFAULTS: bool>(
             return Err(Failure::Hyperbolicity(c_min));
         }
     }
-    let (r, s, cp) = derived_state_with_jacobian::<D>(&F_new, J, mat, inp.density);
+    let (r, s, cp) = derived_state::<D>(&F_new, J, mat, inp.density);
     if !(r.is_finite() && cp.is_finite() && s.iter().all(|v| v.is_finite())) {
         return Err(Failure::NonFinite("stress or density"));
     }

@@ -276,12 +276,13 @@ impl<const D: usize> Markers<D> {
         material: &Material,
         density: DensityHandling,
     ) {
-        let (rho, sigma, c) = derived_state(&F, material, density);
+        let J = F.determinant();
+        let (rho, sigma, c) = derived_state(&F, J, material, density);
         self.x.push(x);
         self.X.push(X);
         self.F.push(F);
         self.V0.push(V0);
-        self.volume.push(F.determinant() * V0);
+        self.volume.push(J * V0);
         self.material.push(material_index);
         self.rho.push(rho);
         self.sigma.push(sigma);
@@ -469,23 +470,12 @@ impl<const D: usize> Markers<D> {
     }
 }
 
-/// ρ, σ (D×D) and c of a marker with deformation F.
-#[allow(non_snake_case)]
-#[inline]
-pub fn derived_state<const D: usize>(
-    F: &Matrix3<f64>,
-    material: &Material,
-    density: DensityHandling,
-) -> (f64, Tensor<D>, f64) {
-    derived_state_with_jacobian(F, F.determinant(), material, density)
-}
-
-/// [`derived_state`] with `J = det F` already computed (the marker update's, which checks it).
-/// A 2D plane-strain F with the neo-Hookean model takes the 2×2 path
-/// ([`Material::plane_neo_hookean`], the same bits).
+/// ρ, σ (D×D) and c of a marker with deformation F and `J = det F` (computed once by the caller,
+/// which also needs it for the volume or checks it). A 2D plane-strain F with the neo-Hookean
+/// model takes the 2×2 path ([`Material::plane_neo_hookean`], the same bits).
 #[allow(non_snake_case)]
 #[inline(always)]
-pub fn derived_state_with_jacobian<const D: usize>(
+pub fn derived_state<const D: usize>(
     F: &Matrix3<f64>,
     J: f64,
     material: &Material,

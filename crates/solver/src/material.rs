@@ -174,6 +174,8 @@ impl Material {
         let b11 = f10 * f10 + f11 * f11;
         let ln_J = J.ln();
         let (k, s) = (self.mu / J, self.lambda * ln_J / J);
+        // (B − I)·μ/J + I·λ ln J/J entry by entry, the identity's zeros included: they decide
+        // the sign of a zero σ12 as in the 3×3 path.
         let sigma = [
             (b00 - 1.0) * k + s,
             (b01 - 0.0) * k + 0.0 * s,

@@ -341,9 +341,10 @@ pub type Vector<const D: usize> = SVector<f64, D>;
 pub type Tensor<const D: usize> = nalgebra::SMatrix<f64, D, D>;
 
 /// `v.floor()`, the same value for every `v` (NaN, infinities and the sign of zero included),
-/// without a call to libm's `floor` (x86-64's baseline has no rounding instruction, and the
-/// call was 3–4% of a 2D step): below 2⁵² in magnitude the truncation to an integer is exact
-/// and one less where it rounded up; from 2⁵² on every double is whole.
+/// without a call to libm's `floor` (x86-64's baseline has no rounding instruction): below 2⁵²
+/// in magnitude the truncation to an integer is exact and one less where it rounded up; from
+/// 2⁵² on every double is whole. [`Mesh::cell_of`]'s; the marker stencils, whose bounds allow
+/// a cheaper form, use [`floor_clamped`].
 #[inline(always)]
 pub fn floor(v: f64) -> f64 {
     if v.abs() < 4_503_599_627_370_496.0 {
@@ -383,9 +384,9 @@ pub fn round_clamped(s: f64, lo: f64, hi: f64) -> f64 {
 mod tests {
     use super::*;
 
-    /// The inline floor is `f64::floor`, bit for bit, and the clamped floor and round the
-    /// library's clamped: whole numbers, halves and their
-    /// neighbours, both zeros, the 2^52 threshold, infinities, NaN, and a spread of magnitudes.
+    /// The inline floor is `f64::floor`, bit for bit, and the clamped floor and round are the
+    /// library's clamped: whole numbers, halves and their neighbours, both zeros, the 2^52
+    /// threshold, infinities, NaN, and a spread of magnitudes.
     #[test]
     fn floor_is_the_library_floor() {
         let mut values = vec![
