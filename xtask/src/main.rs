@@ -39,6 +39,9 @@ enum Command {
     /// Compare two runs of one scene (say one process and `mpirun -np N`): their diagnostics to
     /// a tolerance and, with --states, their state images (bitwise with --bitwise).
     CompareRuns(CompareRunsArgs),
+    /// Whether the paper-scale results kept in reports/full/ are current: a solver source file
+    /// changed since they were made makes them stale (exit 1).
+    FullStatus,
     /// Summarise mpfv-solver's line coverage from an `llvm-cov export` JSON (written by
     /// `scripts/coverage`): per-file lines, the total against the target, the functions that
     /// never ran.
@@ -48,9 +51,15 @@ enum Command {
 /// Arguments of `verify`.
 #[derive(clap::Args)]
 struct VerifyArgs {
-    /// The CI-sized suite (fewer levels and cases).
-    #[arg(long)]
+    /// The CI-sized suite (fewer levels and cases; about 2 minutes on 2 cores).
+    #[arg(long, conflicts_with = "full")]
     quick: bool,
+    /// The paper-scale suite: every case, variant and level (hours; resumable with --resume;
+    /// runs into reports/full/run/ unless --out says otherwise, and a complete run's results
+    /// and provenance are then kept in reports/full/, which is tracked). Without --quick or --full: the
+    /// default suite, every case family in about 10 minutes.
+    #[arg(long)]
+    full: bool,
     /// Exit non-zero if any gate fails or did not run, or no case ran, with a table of
     /// what failed (known failures do not fail it).
     #[arg(long)]
@@ -62,9 +71,9 @@ struct VerifyArgs {
     /// Run only the case with this name.
     #[arg(long)]
     case: Option<String>,
-    /// Output folder.
-    #[arg(long, default_value = "reports")]
-    out: PathBuf,
+    /// Output folder (default reports/, with --full reports/full/run/).
+    #[arg(long)]
+    out: Option<PathBuf>,
     /// Folder with the case files.
     #[arg(long, default_value = "verification")]
     cases: PathBuf,
@@ -92,8 +101,11 @@ struct VerifyArgs {
     /// Run scenes whose memory estimate exceeds the memory available.
     #[arg(long)]
     allow_large_memory: bool,
-    /// With --quick over the whole suite: `update` writes the gated orders into README.md,
-    /// `check` fails if the README's table differs from this run.
+    /// Run scenes that imply more than 1e8 steps or 1e6 output frames.
+    #[arg(long)]
+    allow_long_run: bool,
+    /// With --quick over the whole suite: `update` writes the gated orders into
+    /// docs/verification.md, `check` fails if its table differs from this run.
     #[arg(long, value_enum)]
     readme: Option<ReadmeMode>,
 }
@@ -187,6 +199,9 @@ struct RunArgs {
     /// Run even when the memory estimate exceeds the memory available.
     #[arg(long)]
     allow_large_memory: bool,
+    /// Run even when the scene implies more than 1e8 steps or 1e6 output frames.
+    #[arg(long)]
+    allow_long_run: bool,
     /// Also write a VTK time series (cells .vti, markers .vtp, one .pvd each) into this
     /// folder, at t = 0 and every output interval of the scene.
     #[arg(long, value_name = "DIR")]
@@ -285,6 +300,18 @@ fn real_main() -> Result<ExitCode> {
         Command::BenchMpi(args) => bench_mpi(args),
         Command::CompareRuns(args) => compare_runs(args),
         Command::LineCoverage(args) => line_coverage(args),
+        Command::FullStatus => {
+            let s = mpfv_verify::full_store::status(
+                std::path::Path::new("reports/full"),
+                std::path::Path::new("."),
+            )
+            .map_err(anyhow::Error::msg)?;
+            println!("{s}");
+            Ok(match s {
+                mpfv_verify::full_store::FullStatus::Current { .. } => ExitCode::SUCCESS,
+                _ => ExitCode::FAILURE,
+            })
+        }
     }
 }
 
@@ -292,6 +319,7 @@ fn real_main() -> Result<ExitCode> {
 fn verify(args: VerifyArgs) -> Result<ExitCode> {
     let VerifyArgs {
         quick,
+        full,
         gate,
         strict,
         case,
@@ -304,18 +332,27 @@ fn verify(args: VerifyArgs) -> Result<ExitCode> {
         jobs,
         quiet,
         allow_large_memory,
+        allow_long_run,
         readme,
     } = args;
     mpfv_verify::allow_large_memory(allow_large_memory);
+    mpfv_verify::allow_long_runs(allow_long_run);
     if readme.is_some() && (!quick || case.is_some() || !variants.is_empty() || !levels.is_empty())
     {
         anyhow::bail!("--readme needs --quick over the whole suite (no --case, --variant or --levels): the README table is the quick suite's");
     }
+    let suite = match (quick, full) {
+        (true, _) => mpfv_verify::Suite::Quick,
+        (_, true) => mpfv_verify::Suite::Full,
+        _ => mpfv_verify::Suite::Default,
+    };
+    let out =
+        out.unwrap_or_else(|| PathBuf::from(if full { "reports/full/run" } else { "reports" }));
     let cases_dir = cases.clone();
     let opts = mpfv_verify::SuiteOptions {
         cases_dir: cases,
         out_dir: out.clone(),
-        quick,
+        suite,
         case,
         threads: n,
         variants,
@@ -348,6 +385,24 @@ fn verify(args: VerifyArgs) -> Result<ExitCode> {
     if let Some(mode) = readme {
         readme_table(mode, &summary, &cases_dir)?;
     }
+    let full_dir = std::path::Path::new("reports/full");
+    if full
+        && out == full_dir.join("run")
+        && opts.case.is_none()
+        && opts.variants.is_empty()
+        && opts.levels.is_empty()
+    {
+        match mpfv_verify::full_store::store(&out, full_dir, std::path::Path::new("."), &summary) {
+            Ok(()) => println!(
+                "the complete --full run is kept in {}/ (with provenance.json)",
+                full_dir.display()
+            ),
+            Err(e) => eprintln!("not kept in {}/: {e}", full_dir.display()),
+        }
+    }
+    if let Ok(s) = mpfv_verify::full_store::status(full_dir, std::path::Path::new(".")) {
+        println!("{s}");
+    }
     let known = mpfv_verify::report::known_failures(&summary);
     if !known.is_empty() {
         println!(
@@ -373,7 +428,8 @@ fn verify(args: VerifyArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// `--readme`: writes the quick suite's gated orders into README.md, or checks them.
+/// `--readme`: writes the quick suite's gated orders into docs/verification.md (linked from the
+/// README's correctness summary), or checks them.
 fn readme_table(
     mode: ReadmeMode,
     summary: &mpfv_verify::report::Summary,
@@ -381,18 +437,19 @@ fn readme_table(
 ) -> Result<()> {
     let all = mpfv_verify::load_cases(cases_dir).map_err(anyhow::Error::msg)?;
     let table = mpfv_verify::readme::orders_table(summary, &all);
-    let path = std::path::Path::new("README.md");
+    let path = std::path::Path::new(mpfv_verify::readme::TABLE_FILE);
     match mode {
         ReadmeMode::Update => {
             let changed = mpfv_verify::readme::update(path, &table).map_err(anyhow::Error::msg)?;
             println!(
-                "README.md table {}",
+                "{} table {}",
+                path.display(),
                 if changed { "updated" } else { "unchanged" }
             );
         }
         ReadmeMode::Check => {
             mpfv_verify::readme::check(path, &table).map_err(anyhow::Error::msg)?;
-            println!("README.md table is current");
+            println!("{} table is current", path.display());
         }
     }
     Ok(())
@@ -513,10 +570,12 @@ fn run(args: RunArgs) -> Result<ExitCode> {
         quiet,
         threads: n,
         allow_large_memory,
+        allow_long_run,
         vtk,
         state,
     } = args;
     mpfv_verify::allow_large_memory(allow_large_memory);
+    mpfv_verify::allow_long_runs(allow_long_run);
     let out = out.unwrap_or_else(|| {
         let stem = scene
             .file_stem()

@@ -224,9 +224,29 @@ fn bad_scenes_fail_cleanly_naming_path_and_allowed() {
                     json!({ "box": { "min": [0.0, 0.0, 0.0], "max": [1.0, 1.0, 1.0] } });
             },
             &[
-                "domain.cells: 2.683e8 cells",
+                "markers_per_cell: the scene needs about",
+                "2.683e8 cells",
+                "(domain.cells)",
                 "GiB available",
                 "--allow-large-memory",
+            ],
+        ),
+        (
+            "an end time that implies 1e12 steps",
+            |s| s["end_time"] = json!(1.0e9),
+            &[
+                "end_time: 1e9 s at the Courant number",
+                "steps, more than the limit of 1e8",
+                "--allow-long-run",
+            ],
+        ),
+        (
+            "an output interval of 1e-12 s",
+            |s| s["output"] = json!({ "interval": 1.0e-12 }),
+            &[
+                "output.interval: 1e-12 s with end_time",
+                "frames, more than the limit of 1e6",
+                "--allow-long-run",
             ],
         ),
         (
@@ -412,13 +432,13 @@ fn bad_case_files_fail_cleanly_naming_path_and_allowed() {
         ),
         (
             "comparison of an unknown variant",
-            |c| c["comparison"]["improved"] = json!("better"),
-            &["comparison.improved: 'better' is not one of the case's variants"],
+            |c| c["comparison"]["recommended"] = json!("better"),
+            &["comparison.recommended: 'better' is not one of the case's variants"],
         ),
         (
             "comparison with an unknown key",
             |c| c["comparison"]["baseline"] = json!("compressible"),
-            &["comparison.baseline: unknown field `baseline`, expected one of `paper`, `improved`, `options`"],
+            &["comparison.baseline: unknown field `baseline`, expected one of `paper`, `recommended`, `options`"],
         ),
         (
             "wrong type",

@@ -50,6 +50,7 @@ pub mod error;
 pub mod extension;
 pub mod flux;
 pub mod inflow;
+pub mod limits;
 pub mod marker_update;
 pub mod markers;
 pub mod material;
@@ -96,6 +97,24 @@ macro_rules! with_sim {
     };
 }
 
+/// Why the adjoint stress force may fail at a prescribed face (measured on the built-in
+/// `compression_1d`).
+const ADJOINT_AT_PRESCRIBED_FACE: &str = "the adjoint stress force (the preset \"recommended\") does not balance \
+    the stress at a prescribed face: on the built-in uniaxial compression (verification/compression_1d.json) its \
+    errors stay near 50% under refinement while the preset \"paper\" (the divergence force) converges at first \
+    order (5.7e-4, 2.6e-4, 1.2e-4); use \"scheme\": {\"preset\": \"paper\"} for scenes driven through a prescribed face";
+
+/// The markers the probes of a scene follow, by dimension ([`AnySimulation::probe_targets`]).
+#[derive(Clone, Debug)]
+pub enum ProbeTargets {
+    /// 1D.
+    D1(Vec<Option<mesh::Vector<1>>>),
+    /// 2D.
+    D2(Vec<Option<mesh::Vector<2>>>),
+    /// 3D.
+    D3(Vec<Option<mesh::Vector<3>>>),
+}
+
 impl AnySimulation {
     /// Validates `scene` for its dimension with `resolver` and builds the simulation.
     pub fn new<R>(scene: &Scene, resolver: &R) -> Result<Self, SceneError>
@@ -113,6 +132,58 @@ impl AnySimulation {
                 ))
             }
         })
+    }
+
+    /// The measured reason the scene's scheme may fail, and the preset that does not: when the
+    /// scene asks for the `paper` preset with its divergence stress force and a body borders
+    /// void ([`scene::Preset::body_in_void_warning`]), or runs the adjoint stress force (the
+    /// `recommended` preset's) with a prescribed face; `None` otherwise.
+    pub fn scheme_warning(&self) -> Option<&'static str> {
+        with_sim!(self, s => {
+            let sc = s.scene();
+            let prescribed = sc
+                .faces
+                .iter()
+                .flatten()
+                .any(|f| matches!(f, scene::Face::Prescribed(_)));
+            if sc.scheme.stress_force == scene::StressForce::Divergence && sc.has_body_in_void() {
+                sc.preset.body_in_void_warning()
+            } else if sc.scheme.stress_force == scene::StressForce::Adjoint && prescribed {
+                Some(ADJOINT_AT_PRESCRIBED_FACE)
+            } else {
+                None
+            }
+        })
+    }
+
+    /// Each probe of the scene: its name and its columns with their units (after time).
+    pub fn probe_columns(&self) -> Vec<(String, Vec<(String, &'static str)>)> {
+        with_sim!(self, s => s
+            .scene()
+            .probes
+            .iter()
+            .map(|p| (p.name.clone(), simulation::probe::probe_columns(p)))
+            .collect())
+    }
+
+    /// What the marker probes follow: call at the start ([`Simulation::probe_targets`]).
+    pub fn probe_targets(&self) -> ProbeTargets {
+        match self {
+            AnySimulation::D1(s) => ProbeTargets::D1(s.probe_targets()),
+            AnySimulation::D2(s) => ProbeTargets::D2(s.probe_targets()),
+            AnySimulation::D3(s) => ProbeTargets::D3(s.probe_targets()),
+        }
+    }
+
+    /// Every probe's values now ([`Simulation::probe_values`]); empty rows when `targets`
+    /// came from a simulation of another dimension.
+    pub fn probe_values(&self, targets: &ProbeTargets) -> Vec<Vec<f64>> {
+        match (self, targets) {
+            (AnySimulation::D1(s), ProbeTargets::D1(t)) => s.probe_values(t),
+            (AnySimulation::D2(s), ProbeTargets::D2(t)) => s.probe_values(t),
+            (AnySimulation::D3(s), ProbeTargets::D3(t)) => s.probe_values(t),
+            _ => Vec::new(),
+        }
     }
 
     /// The dimension.

@@ -34,11 +34,35 @@ pub fn allow_large_memory(yes: bool) {
     ALLOW.store(yes, Ordering::Relaxed);
 }
 
+/// A scene's estimated heap bytes by what drives them.
+#[derive(Clone, Copy, Debug)]
+pub struct MemoryParts {
+    /// Padded cells × bytes per cell (driven by `domain.cells`).
+    pub cells: f64,
+    /// Markers × bytes per marker (driven by `markers_per_cell` and the bodies' sizes).
+    pub markers: f64,
+    /// The diagnostics history (driven by `end_time / output.interval`).
+    pub history: f64,
+    /// The regions' cell list and what does not scale.
+    pub other: f64,
+    /// Interior cells.
+    pub n_cells: f64,
+    /// Markers (from the bodies' bounding boxes).
+    pub n_markers: f64,
+}
+
+impl MemoryParts {
+    /// Total bytes.
+    pub fn total(&self) -> f64 {
+        self.cells + self.markers + self.history + self.other
+    }
+}
+
 /// Estimated heap bytes of a simulation of `scene`, an upper bound: padded cells × bytes per
 /// cell + markers × bytes per marker (markers counted from the bodies' bounding boxes), the
 /// regions' cell list, and the diagnostics history (one entry per output, with a vector's
-/// doubling). Returns (bytes, interior cells, markers).
-pub fn estimate<const D: usize>(scene: &ValidScene<D>) -> (f64, f64, f64) {
+/// doubling).
+pub fn estimate_parts<const D: usize>(scene: &ValidScene<D>) -> MemoryParts {
     let cells: f64 = scene.cells.iter().map(|&n| n as f64).product();
     let padded: f64 = scene
         .cells
@@ -75,12 +99,20 @@ pub fn estimate<const D: usize>(scene: &ValidScene<D>) -> (f64, f64, f64) {
     } else {
         0.0
     };
-    let bytes = padded * BYTES_PER_CELL[D - 1]
-        + markers * (BYTES_PER_MARKER[D - 1] + stencils)
-        + regions
-        + history
-        + FIXED_BYTES;
-    (bytes, cells, markers)
+    MemoryParts {
+        cells: padded * BYTES_PER_CELL[D - 1],
+        markers: markers * (BYTES_PER_MARKER[D - 1] + stencils),
+        history,
+        other: regions + FIXED_BYTES,
+        n_cells: cells,
+        n_markers: markers,
+    }
+}
+
+/// [`estimate_parts`] as (total bytes, interior cells, markers).
+pub fn estimate<const D: usize>(scene: &ValidScene<D>) -> (f64, f64, f64) {
+    let p = estimate_parts(scene);
+    (p.total(), p.n_cells, p.n_markers)
 }
 
 /// Available memory (bytes): Linux's `MemAvailable`; None where it cannot be read.
@@ -91,24 +123,55 @@ pub fn available() -> Option<f64> {
     Some(kb * 1024.0)
 }
 
-/// Refuses a scene whose estimate exceeds the available memory (unless allowed).
+/// Refuses a scene whose estimate exceeds the available memory (unless allowed), naming the
+/// field behind the largest part and listing every part with its fields.
 pub fn check<const D: usize>(scene: &ValidScene<D>) -> Result<(), SceneError> {
     if ALLOW.load(Ordering::Relaxed) {
         return Ok(());
     }
-    let (bytes, cells, markers) = estimate(scene);
     let Some(free) = available() else {
         return Ok(());
     };
+    refuse_over(scene, free)
+}
+
+/// The refusal of [`check`] against `free` bytes.
+pub fn refuse_over<const D: usize>(scene: &ValidScene<D>, free: f64) -> Result<(), SceneError> {
+    let p = estimate_parts(scene);
+    let bytes = p.total();
     if bytes <= free {
         return Ok(());
     }
+    let size = |b: f64| {
+        if b >= (1u64 << 30) as f64 {
+            format!("{:.2} GiB", b / (1u64 << 30) as f64)
+        } else {
+            format!("{:.2} MiB", b / (1u64 << 20) as f64)
+        }
+    };
+    let parts = [
+        ("domain.cells", p.cells),
+        ("markers_per_cell", p.markers),
+        ("output.interval", p.history),
+    ];
+    let path = parts
+        .iter()
+        .fold(parts[0], |m, &x| if x.1 > m.1 { x } else { m })
+        .0;
     Err(SceneError::new(
-        "domain.cells",
+        path,
         format!(
-            "{cells:.3e} cells and about {markers:.3e} markers need about {:.1} GiB, more than the {:.1} GiB available; use fewer cells (domain.cells), fewer markers (markers_per_cell) or smaller bodies, or allow it anyway (--allow-large-memory)",
-            bytes / (1u64 << 30) as f64,
-            free / (1u64 << 30) as f64
+            "the scene needs about {}, more than the {} available: {:.3e} cells {} (domain.cells), \
+             about {:.3e} markers {} (markers_per_cell and the bodies' sizes), {:.3e} output records {} \
+             (end_time / output.interval); reduce the largest, or allow it anyway (--allow-large-memory)",
+            size(bytes),
+            size(free),
+            p.n_cells,
+            size(p.cells),
+            p.n_markers,
+            size(p.markers),
+            (scene.end_time / scene.output_interval).ceil() + 1.0,
+            size(p.history),
         ),
     ))
 }

@@ -402,8 +402,8 @@ mod tests {
             for v in [k, k + 0.5, k - 0.5, k + 1e-16, k - 1e-16] {
                 values.extend([
                     v,
-                    f64::from_bits(v.to_bits() + 1),
-                    f64::from_bits(v.to_bits() - 1),
+                    f64::from_bits(v.to_bits().wrapping_add(1)),
+                    f64::from_bits(v.to_bits().wrapping_sub(1)),
                 ]);
             }
         }
@@ -413,8 +413,8 @@ mod tests {
                 values.extend([
                     v,
                     -v,
-                    f64::from_bits(v.to_bits() - 1),
-                    -f64::from_bits(v.to_bits() - 1),
+                    f64::from_bits(v.to_bits().wrapping_sub(1)),
+                    -f64::from_bits(v.to_bits().wrapping_sub(1)),
                 ]);
             }
         }

@@ -13,11 +13,12 @@ impl Scene {
     ) -> Result<ValidScene<D>, SceneError> {
         let (domain_min, domain_max, cells) = self.valid_domain::<D>()?;
         let faces = self.valid_faces(resolver)?;
-        let bodies = self.valid_bodies(&domain_min, &domain_max)?;
+        let bodies = self.valid_bodies(&domain_min, &domain_max, resolver)?;
+        let probes = self.valid_probes(&domain_min, &domain_max)?;
         let regions = self.valid_regions(&domain_min, &domain_max)?;
         self.check_markers()?;
         let (initial, body_force) = self.valid_fields(resolver)?;
-        let output_interval = self.check_scheme_and_output()?;
+        let (scheme, output_interval) = self.check_scheme_and_output()?;
         let valid = ValidScene {
             domain_min,
             domain_max,
@@ -29,11 +30,16 @@ impl Scene {
             marker_jitter: self.marker_jitter,
             initial,
             body_force,
-            scheme: self.scheme,
+            scheme,
+            preset: self.scheme.preset_in_force(),
+            probes,
             end_time: self.end_time,
             output_interval,
         };
-        // Memory first: the body checks walk the marker lattice.
+        // The run's length first (a long end_time or a short output interval also costs
+        // memory, and the memory guard would name the cells), then memory: the body checks
+        // walk the marker lattice.
+        crate::limits::check(&valid)?;
         crate::memory::check(&valid)?;
         crate::markers::check_bodies(&valid)?;
         Ok(valid)

@@ -41,8 +41,13 @@ fn bad_scenes_name_the_path_and_the_allowed_range() {
         ("\"end_time\": 0.001", "\"end_time\": 0.001, \"scheme\": { \"region_boundary\": \"glue\" }", "scheme.region_boundary: unknown variant `glue`, expected `cells` or `wall`"),
         ("\"end_time\": 0.001", "\"end_time\": 0.001, \"scheme\": { \"reconstruction\": \"minmod\" }", "scheme.reconstruction: unknown variant `minmod`, expected one of `constant`, `van_leer`, `unlimited`"),
         ("\"end_time\": 0.001", "\"end_time\": 0.001, \"scheme\": { \"transfer\": { \"fit\": \"quadratic\" } }", "scheme.transfer.fit: unknown variant `quadratic`, expected `constant` or `linear`"),
-        ("\"end_time\": 0.001", "\"end_time\": 0.001, \"scheme\": { \"marker_kernel\": \"quadratic_bspline\" }", "scheme.marker_kernel: 'linear' and 'quadratic_bspline' need \"stress_force\": \"adjoint\""),
+        ("\"end_time\": 0.001", "\"end_time\": 0.001, \"scheme\": { \"preset\": \"paper\", \"marker_kernel\": \"quadratic_bspline\" }", "scheme.marker_kernel: 'linear' and 'quadratic_bspline' need \"stress_force\": \"adjoint\""),
+        ("\"end_time\": 0.001", "\"end_time\": 0.001, \"scheme\": { \"stress_force\": \"divergence\" }", "scheme.stress_force: 'linear' and 'quadratic_bspline' need \"stress_force\": \"adjoint\""),
+        ("\"end_time\": 0.001", "\"end_time\": 0.001, \"scheme\": { \"preset\": \"best\" }", "scheme.preset: unknown variant `best`, expected `paper` or `recommended`"),
         ("\"end_time\": 0.001", "\"end_time\": 0.001, \"scheme\": { \"marker_kernel\": \"cubic\" }", "scheme.marker_kernel: unknown variant `cubic`, expected one of `cell_central`, `linear`, `quadratic_bspline`"),
+        ("\"end_time\": 0.001", "\"end_time\": 1.0e9", "end_time: 1e9 s at the Courant number 0.3 (scheme.cfl) on cells of 1.250e-1 m (domain.cells) means at least 9.78"),
+        ("\"end_time\": 0.001", "\"end_time\": 0.001, \"output\": { \"interval\": 1.0e-12 }", "output.interval: 1e-12 s with end_time 1e-3 s means 1.000e9 frames, more than the limit of 1e6"),
+        ("\"end_time\": 0.001", "\"end_time\": 10.0, \"scheme\": { \"dt\": 1.0e-8 }", "scheme.dt: 1e-8 s with end_time 1e1 s means 1.000e9 steps, more than the limit of 1e8"),
         ("\"max\": [1.0] } }", "\"max\": [1.5] } }", "bodies[0].shape: extends over [0, 1.5] on axis 0, outside the domain [0, 1]"),
     ];
     for (from, to, expected) in cases {
@@ -53,8 +58,44 @@ fn bad_scenes_name_the_path_and_the_allowed_range() {
             "for {to}:\n  got      {got}\n  expected {expected}"
         );
     }
+    // A kernel that comes from the preset is named with it.
+    let got = error_of(&GOOD.replacen(
+        "\"end_time\": 0.001",
+        "\"end_time\": 0.001, \"scheme\": { \"stress_force\": \"divergence\" }",
+        1,
+    ));
+    assert!(
+        got.contains("the marker kernel 'quadratic_bspline' comes from the preset 'recommended'"),
+        "{got}"
+    );
     assert!(error_of("").contains("empty input"));
     assert!(error_of("{\"dimension\": \"two\"}").starts_with("dimension: invalid type"));
+}
+
+/// The memory guard names the field behind the largest part of the estimate.
+#[test]
+fn the_memory_refusal_names_what_drives_the_memory() {
+    let big = GOOD
+        .replacen("\"cells\": [8]", "\"cells\": [4096]", 1)
+        .replacen("\"max\": [1.0] } }", "\"max\": [0.25] } }", 1);
+    let scene = Scene::from_json(&big).unwrap();
+    let valid = scene.validate::<1>(&NoFields).unwrap();
+    let e = mpfv_solver::memory::refuse_over(&valid, 1.0e3).unwrap_err();
+    assert_eq!(e.path, "domain.cells", "{e}");
+    assert!(
+        e.message.contains("(domain.cells)") && e.message.contains("(end_time / output.interval)"),
+        "{e}"
+    );
+    let scene = Scene::from_json(&GOOD.replacen(
+        "\"end_time\": 0.001",
+        "\"end_time\": 0.001, \"output\": { \"interval\": 1.0e-8 }",
+        1,
+    ))
+    .unwrap();
+    let valid = scene.validate::<1>(&NoFields).unwrap();
+    let e = mpfv_solver::memory::refuse_over(&valid, 1.0e3).unwrap_err();
+    assert_eq!(e.path, "output.interval", "{e}");
+    assert!(mpfv_solver::memory::refuse_over(&valid, 1.0e12).is_ok());
 }
 
 /// Found by the fuzzer: an unstable run (C = 1.17 with the sound-speed Rusanov flux, limit 1/4
@@ -68,7 +109,7 @@ fn a_speed_runaway_stops_with_where_and_when() {
         "boundaries":{"x_max":"no_slip","x_min":"traction_free","y_max":"periodic","y_min":"periodic"},
         "dimension":2,"domain":{"cells":[2,2],"max":[1.7686753037594833,0.47841105231500375],"min":[0.0,0.0]},
         "end_time":0.2798850894090382,"markers_per_cell":3,
-        "scheme":{"advection":"euler","cfl":1.1700611348951504,"density":"mesh_density","f_update":"cayley",
+        "scheme":{"preset":"paper","advection":"euler","cfl":1.1700611348951504,"density":"mesh_density","f_update":"cayley",
                   "rusanov_speed":"advective_plus_sound","stress_force":"divergence"}}"#;
     let scene = Scene::from_json(text).unwrap();
     let mut sim = AnySimulation::new(&scene, &NoFields).unwrap();
@@ -76,4 +117,26 @@ fn a_speed_runaway_stops_with_where_and_when() {
     assert_eq!(err.kind(), "speed_runaway", "{err}");
     assert!(sim.steps() < 100, "caught after {} steps", sim.steps());
     assert!(err.to_string().contains("fastest cell ["), "{err}");
+}
+
+/// The paper's preset on a body in void warns at the start, with the reason and the preset that
+/// does not fail; a body that fills the domain, or the recommended preset, does not.
+#[test]
+fn the_paper_preset_on_a_body_in_void_warns() {
+    let sim = |json: &str| AnySimulation::new(&Scene::from_json(json).unwrap(), &NoFields).unwrap();
+    let paper = GOOD.replacen(
+        "\"end_time\": 0.001",
+        "\"end_time\": 0.001, \"scheme\": { \"preset\": \"paper\" }",
+        1,
+    );
+    assert_eq!(
+        sim(&paper).scheme_warning(),
+        None,
+        "the body fills the domain"
+    );
+    let in_void = paper.replacen("\"max\": [1.0] } }", "\"max\": [0.5] } }", 1);
+    let w = sim(&in_void).scheme_warning().expect("a warning");
+    assert!(w.contains("\"recommended\""), "{w}");
+    let recommended = GOOD.replacen("\"max\": [1.0] } }", "\"max\": [0.5] } }", 1);
+    assert_eq!(sim(&recommended).scheme_warning(), None);
 }

@@ -55,9 +55,13 @@ fn run_with(file: &str, end_time: f64, threads: usize, scheme: Option<&str>) -> 
     })
 }
 
+/// The paper's scheme exactly.
+const PAPER: &str = r#"{ "preset": "paper" }"#;
+
+/// The default (`recommended`), the paper's scheme, and the improved options over the default.
 #[test]
 fn one_and_two_threads_are_bitwise_identical() {
-    for scheme in [None, Some(IMPROVED)] {
+    for scheme in [None, Some(PAPER), Some(IMPROVED)] {
         identical_for(scheme);
     }
 }

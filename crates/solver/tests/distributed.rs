@@ -127,7 +127,11 @@ fn on_ranks<const D: usize, T: Send + 'static>(
 
 /// A ball flying through a box (2D, slip walls, or periodic on every face), crossing the
 /// middle of both axes, so that its markers migrate between the ranks of a 2×2 grid.
-fn flying_ball(scheme: serde_json::Value, periodic: bool) -> Scene {
+/// The scheme's options are over the paper's preset unless they name one.
+fn flying_ball(mut scheme: serde_json::Value, periodic: bool) -> Scene {
+    if scheme.get("preset").is_none() {
+        scheme["preset"] = serde_json::json!("paper");
+    }
     let face = if periodic { "periodic" } else { "slip" };
     let j = serde_json::json!({
         "dimension": 2,
@@ -164,6 +168,10 @@ fn non_periodic_scenes_are_bitwise_on_1_2_4_ranks() {
         ),
         ("flying ball", flying_ball(serde_json::json!({}), false)),
         ("flying ball, improved", flying_ball(improved(), false)),
+        (
+            "flying ball, recommended",
+            flying_ball(serde_json::json!({ "preset": "recommended" }), false),
+        ),
     ];
     for density in [
         "nonconservative",
@@ -428,6 +436,10 @@ fn a_shallower_halo_changes_the_results() {
     for (name, scene) in [
         ("flying ball", flying_ball(serde_json::json!({}), false)),
         ("flying ball, improved", flying_ball(improved(), false)),
+        (
+            "flying ball, recommended",
+            flying_ball(serde_json::json!({ "preset": "recommended" }), false),
+        ),
     ] {
         let valid = scene.validate::<2>(&NoFields).expect("scene");
         let (image, _) = serial(&valid);

@@ -6,7 +6,7 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use mpfv_solver::scene::{Reconstruction, TimeIntegrator, TransferFit};
+use mpfv_solver::scene::{Reconstruction, TimeIntegrator, TransferFit, TransferSpec};
 use mpfv_solver::{with_sim, AnySimulation, NoFields, Scene};
 
 mod common;
@@ -80,9 +80,12 @@ fn a_step_does_not_allocate() {
         ),
         ("bench_block_2d.json, second-order options", {
             let mut s = scene_file("bench_block_2d.json", Some(24), None);
-            s.scheme.time_integrator = TimeIntegrator::Verlet;
-            s.scheme.reconstruction = Reconstruction::VanLeer;
-            s.scheme.transfer.fit = TransferFit::Linear;
+            s.scheme.time_integrator = Some(TimeIntegrator::Verlet);
+            s.scheme.reconstruction = Some(Reconstruction::VanLeer);
+            s.scheme.transfer = Some(TransferSpec {
+                fit: Some(TransferFit::Linear),
+                ..TransferSpec::default()
+            });
             s
         }),
     ];

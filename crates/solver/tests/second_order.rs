@@ -5,15 +5,17 @@
 mod common;
 
 use common::*;
-use mpfv_solver::scene::TimeIntegrator;
+use mpfv_solver::scene::{Preset, TimeIntegrator};
 use mpfv_solver::Simulation;
 
 /// Marker positions and mesh velocities after 16 steps of `dt0`, taken in steps of `dt0 / r`.
 fn state_after(integrator: TimeIntegrator, r: u32) -> (Vec<f64>, Vec<f64>) {
     let dt0 = 4e-4; // C ≈ 0.47 at 32 cells
     let mut scene = periodic_bar(32, "hookean", 16.0 * dt0);
-    scene.scheme.time_integrator = integrator;
-    scene.scheme.cfl = 1.0;
+    // The paper's scheme with the integrator swapped: the order is the integrator's.
+    scene.scheme.preset = Some(Preset::Paper);
+    scene.scheme.time_integrator = Some(integrator);
+    scene.scheme.cfl = Some(1.0);
     scene.scheme.dt = Some(dt0 / r as f64);
     let mut sim = Simulation::new(scene.validate::<1>(&sine_fields(1e-5)).unwrap());
     sim.run(&mut |_| {}).unwrap();

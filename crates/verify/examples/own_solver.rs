@@ -148,7 +148,17 @@ pub fn run(out: &std::path::Path, quick: bool) -> Result<mpfv_verify::study::Cas
     case["decomposition"] = serde_json::Value::Null;
     let case = mpfv_verify::load_case("wave_standing_1d.json (own solver)", &case.to_string())?;
     let never = std::sync::atomic::AtomicBool::new(false);
-    let result = mpfv_verify::run_case(&case, quick, &never, &mut |_, _| {}, &mut |_| {});
+    let result = mpfv_verify::run_case(
+        &case,
+        if quick {
+            mpfv_verify::Suite::Quick
+        } else {
+            mpfv_verify::Suite::Default
+        },
+        &never,
+        &mut |_, _| {},
+        &mut |_| {},
+    );
     mpfv_verify::report::write_case(out, &result)?;
     Ok(result)
 }

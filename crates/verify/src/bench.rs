@@ -322,7 +322,11 @@ fn bench_work_precision(
 ) -> Result<(), Error> {
     say("work-precision: running the verification suite");
     let suite = crate::SuiteOptions {
-        quick: opts.quick,
+        suite: if opts.quick {
+            crate::Suite::Quick
+        } else {
+            crate::Suite::Default
+        },
         threads: opts.threads,
         // One case at a time: the work-precision curves are wall times, and a neighbour run
         // would be in them.

@@ -120,6 +120,11 @@ pub fn choice_rows() -> Vec<String> {
             .into_iter()
             .map(|b| format!("body_force = {b}")),
     );
+    rows.extend(
+        mpfv_solver::scene::Preset::ALL
+            .iter()
+            .map(|p| format!("scheme.preset = {}", p.name())),
+    );
     let defaults = serde_json::to_value(SchemeOptions::default()).unwrap_or_default();
     for (path, value) in flatten("scheme", &defaults) {
         if !value.is_string() {
@@ -191,7 +196,11 @@ fn scene_choices(scene: &mpfv_solver::Scene) -> Vec<String> {
         Some(BodyForceSpec::Gravity(_)) => "body_force = gravity".into(),
         Some(BodyForceSpec::Field(_)) => "body_force = field".into(),
     });
-    let scheme = serde_json::to_value(scene.scheme).unwrap_or_default();
+    out.push(format!(
+        "scheme.preset = {}",
+        scene.scheme.preset_in_force().name()
+    ));
+    let scheme = serde_json::to_value(scene.scheme.resolve()).unwrap_or_default();
     for (path, value) in flatten("scheme", &scheme) {
         // How a region meets the body is a choice only a scene with a region makes.
         if path == "scheme.region_boundary" && scene.regions.is_empty() {
@@ -205,15 +214,15 @@ fn scene_choices(scene: &mpfv_solver::Scene) -> Vec<String> {
 }
 
 /// The matrix of `cases` (the quick suite's when `quick`: its cases and variants).
-pub fn matrix(cases: &[Case], quick: bool) -> Matrix {
-    let cases: Vec<&Case> = cases.iter().filter(|c| !quick || c.quick).collect();
+pub fn matrix(cases: &[Case], suite: crate::case::Suite) -> Matrix {
+    let cases: Vec<&Case> = cases.iter().filter(|c| c.in_suite(suite)).collect();
     let rows = choice_rows();
     let mut cells: BTreeMap<&str, Vec<Cover>> = rows
         .iter()
         .map(|r| (r.as_str(), vec![Cover::None; cases.len()]))
         .collect();
     for (k, case) in cases.iter().enumerate() {
-        for v in case.variants.iter().filter(|v| !quick || v.quick) {
+        for v in case.variants.iter().filter(|v| v.in_suite(suite)) {
             if v.solver != crate::solver::SolverKind::EulerianMarker {
                 continue;
             }

@@ -101,14 +101,14 @@ pub fn level_for<const D: usize>(
 }
 
 /// The marker-scheme variants a decomposition check runs: those it names, or all.
-pub fn checked_variants(case: &Case, quick: bool) -> Vec<&Variant> {
+pub fn checked_variants(case: &Case, suite: crate::case::Suite) -> Vec<&Variant> {
     let named = case
         .decomposition
         .as_ref()
         .and_then(|d| d.variants.as_ref());
     case.variants
         .iter()
-        .filter(|v| v.solver == SolverKind::EulerianMarker && (!quick || v.quick))
+        .filter(|v| v.solver == SolverKind::EulerianMarker && v.in_suite(suite))
         .filter(|v| named.is_none_or(|n| n.contains(&v.name)))
         .collect()
 }
@@ -116,7 +116,7 @@ pub fn checked_variants(case: &Case, quick: bool) -> Vec<&Variant> {
 /// Runs the case's decomposition checks (none when it names no rank counts).
 pub fn check<const D: usize>(
     case: &Case,
-    quick: bool,
+    suite: crate::case::Suite,
     refinements: &[u32],
     cancel: &AtomicBool,
     progress: &mut dyn FnMut(&str),
@@ -125,7 +125,7 @@ pub fn check<const D: usize>(
         return Vec::new();
     };
     let mut rows = Vec::new();
-    for variant in checked_variants(case, quick) {
+    for variant in checked_variants(case, suite) {
         for &ranks in &spec.ranks {
             if cancel.load(Ordering::Relaxed) {
                 return rows;
@@ -335,7 +335,7 @@ pub fn validate(case: &Case) -> Result<(), (String, String)> {
     }
     for (name, why) in &spec.known_failures {
         let path = format!("decomposition.known_failures.{name}");
-        if !checked_variants(case, false)
+        if !checked_variants(case, crate::case::Suite::Full)
             .iter()
             .any(|v| &v.name == name)
         {
@@ -348,15 +348,19 @@ pub fn validate(case: &Case) -> Result<(), (String, String)> {
             return Err((path, "empty: a known failure needs its reason".into()));
         }
     }
-    if checked_variants(case, false).is_empty() {
+    if checked_variants(case, crate::case::Suite::Full).is_empty() {
         return Err((
             "decomposition".into(),
             "the case has no variant of the marker scheme to run on several ranks".into(),
         ));
     }
     // The quick suite runs the coarsest levels: the check must find a level among them.
-    let refinements = case.study.levels(case.quick);
-    for v in checked_variants(case, false) {
+    let refinements = case.study.levels(if case.quick {
+        crate::case::Suite::Quick
+    } else {
+        crate::case::Suite::Default
+    });
+    for v in checked_variants(case, crate::case::Suite::Full) {
         for &n in &spec.ranks {
             let found = match case.scene.dimension {
                 1 => level_for::<1>(case, v, &refinements, n).map(|_| ()),

@@ -100,7 +100,7 @@ pub fn solution<const D: usize>(field: &NamedField, scene: &Scene) -> Result<Exa
     let material = scene_material(scene)?;
     let p = &field.params;
     let known =
-        "elastic_wave_1d, uniaxial_compression, wall_impact, mms_axis_aligned, mms_shear, generalized_vortex, rigid_rotation, self_weight_column";
+        "elastic_wave_1d, uniaxial_compression, wall_impact, mms_axis_aligned, mms_shear, generalized_vortex, rigid_rotation, self_weight_column (and, as an initial velocity only, cantilever_mode)";
     let wrong_dim = |allowed: &str| {
         Err(format!(
             "'{}' is defined in {allowed}, not in {D}D",
@@ -239,6 +239,69 @@ pub fn self_weight_column<const D: usize>(
     })
 }
 
+/// `cantilever_mode`: the velocity of a cantilever's bending mode (Euler–Bernoulli,
+/// `mpfv_analytic::cantilever::Cantilever::mode_shape`), the body undeformed: along axis 1,
+/// `v = tip_speed · φ_n(x − clamp) / φ_n(L)` for x beyond the clamp face, zero before it.
+/// Params: `tip_speed` (m/s), `mode` (default 1), `clamp` (default 0: the clamp's face along
+/// axis 0) and `length` (default the first body's extent beyond the clamp). Started so, the
+/// beam vibrates in that mode from the first step (the FE mode differs from Euler–Bernoulli's
+/// by the shear and the plane-strain section, a few per cent of its energy in higher modes at
+/// H/L = 0.1).
+pub fn cantilever_mode<const D: usize>(p: &Value, scene: &Scene) -> Result<CantileverMode, String> {
+    if D < 2 {
+        return Err("'cantilever_mode' is defined in 2D and 3D, not in 1D".into());
+    }
+    let tip_speed = num(p, "tip_speed", None)?;
+    let mode = num(p, "mode", Some(1.0))?;
+    if !((1.0..=8.0).contains(&mode) && mode.fract() == 0.0) {
+        return Err(format!("params.mode: {mode} is not a mode number in 1..=8"));
+    }
+    let clamp = num(p, "clamp", Some(0.0))?;
+    let (_, end) = body_extent_x(scene)?;
+    let length = num(p, "length", Some(end - clamp))?;
+    if length.is_nan() || length <= 0.0 {
+        return Err(format!("params.length: {length} is not in (0, inf)"));
+    }
+    let beam = mpfv_analytic::cantilever::Cantilever {
+        length,
+        height: 1.0,
+        width: 1.0,
+        youngs_modulus: 1.0,
+        poisson_ratio: 0.0,
+        rho0: 1.0,
+        section: mpfv_analytic::cantilever::Section::PlaneStrain,
+    };
+    Ok(CantileverMode {
+        beam,
+        mode: mode as usize,
+        clamp,
+        scale: tip_speed / beam.mode_shape(mode as usize, length),
+    })
+}
+
+/// The initial state of [`cantilever_mode`].
+pub struct CantileverMode {
+    beam: mpfv_analytic::cantilever::Cantilever,
+    mode: usize,
+    clamp: f64,
+    scale: f64,
+}
+
+impl<const D: usize> InitialCondition<D> for CantileverMode {
+    #[allow(non_snake_case)]
+    fn placement(&self, X: &SVector<f64, D>) -> (SVector<f64, D>, Matrix3<f64>) {
+        (*X, Matrix3::identity())
+    }
+    fn velocity(&self, x: &SVector<f64, D>) -> SVector<f64, D> {
+        let mut v = SVector::<f64, D>::zeros();
+        let s = x[0] - self.clamp;
+        if s > 0.0 {
+            v[1] = self.scale * self.beam.mode_shape(self.mode, s.min(self.beam.length));
+        }
+        v
+    }
+}
+
 /// `ramped_gravity`: `b = g · min(t / ramp, 1)` with `params.g` (D numbers, m/s²) and
 /// `params.ramp` (s, > 0): a load applied slowly, for quasi-static answers from a dynamic
 /// solver (the residual oscillation is about T/(π ramp) of the static response for a period T).
@@ -365,6 +428,9 @@ impl<const D: usize> Resolver<D> for AnalyticFields {
         field: &NamedField,
         scene: &Scene,
     ) -> Result<Arc<dyn InitialCondition<D>>, String> {
+        if field.name == "cantilever_mode" {
+            return Ok(Arc::new(cantilever_mode::<D>(&field.params, scene)?));
+        }
         Ok(Arc::new(Initial(solution::<D>(field, scene)?)))
     }
 }

@@ -27,7 +27,7 @@
 //! let text = include_str!("../../../verification/wave_standing_1d.json");
 //! let case = mpfv_verify::load_case("wave_standing_1d.json", text).unwrap();
 //! assert_eq!(case.scene.dimension, 1);
-//! assert!(case.study.levels(true).len() >= 2);
+//! assert!(case.study.levels(mpfv_verify::Suite::Quick).len() >= 2);
 //! ```
 
 pub mod analysis;
@@ -41,6 +41,7 @@ pub mod decomposition;
 pub mod error;
 pub mod fields;
 pub mod files;
+pub mod full_store;
 pub mod guard;
 pub mod line_coverage;
 pub mod oscillation;
@@ -63,6 +64,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{SystemTime, UNIX_EPOCH};
 
+pub use case::Suite;
 use case::{Case, CaseError};
 pub use error::Error;
 use error::{At, Context};
@@ -76,8 +78,8 @@ pub struct SuiteOptions {
     pub cases_dir: PathBuf,
     /// Output folder.
     pub out_dir: PathBuf,
-    /// CI-sized suite.
-    pub quick: bool,
+    /// Which suite: `--quick`, the default, `--full`.
+    pub suite: Suite,
     /// Only this case.
     pub case: Option<String>,
     /// Solver threads per case (0: the cores shared among the jobs).
@@ -103,12 +105,12 @@ pub struct SuiteOptions {
 impl SuiteOptions {
     /// The whole suite of `cases_dir` into `out_dir`: full levels, every variant and level, the
     /// cores shared automatically, no progress bar, no cancel flag. Change fields as needed:
-    /// `SuiteOptions { quick: true, ..SuiteOptions::new(cases, out) }`.
+    /// `SuiteOptions { suite: Suite::Quick, ..SuiteOptions::new(cases, out) }`.
     pub fn new(cases_dir: impl Into<PathBuf>, out_dir: impl Into<PathBuf>) -> Self {
         Self {
             cases_dir: cases_dir.into(),
             out_dir: out_dir.into(),
-            quick: false,
+            suite: Suite::Default,
             case: None,
             threads: 0,
             variants: Vec::new(),
@@ -179,6 +181,12 @@ pub fn allow_large_memory(yes: bool) {
     mpfv_solver::memory::allow_large_memory(yes);
 }
 
+/// Lets scenes through that imply more than `mpfv_solver::limits::MAX_STEPS` steps or
+/// `MAX_FRAMES` output frames.
+pub fn allow_long_runs(yes: bool) {
+    mpfv_solver::limits::allow_long_runs(yes);
+}
+
 /// Reads a text file; errors name the file, and text that is not UTF-8 names the byte where it
 /// stops being so.
 pub fn read_text(path: &Path) -> Result<String, Error> {
@@ -209,11 +217,11 @@ pub fn run_suite(opts: &SuiteOptions) -> Result<Summary, Error> {
         .map(|_| pool(plan.threads))
         .collect::<Result<Vec<_>, _>>()?;
     let summary = Mutex::new(Summary {
-        provenance: provenance(opts.quick, plan),
+        provenance: provenance(opts.suite, plan),
         cases: Vec::new(),
         missing: selected.iter().map(|c| c.name.clone()).collect(),
         interrupted: false,
-        coverage: coverage::matrix(&filtered, opts.quick),
+        coverage: coverage::matrix(&filtered, opts.suite),
         // The whole suite checks its example scenes and refused inputs; one case does not.
         scene_checks: opts
             .case
@@ -226,9 +234,27 @@ pub fn run_suite(opts: &SuiteOptions) -> Result<Summary, Error> {
     let n = selected.len();
     let never = AtomicBool::new(false);
     let cancel: &AtomicBool = opts.cancel.as_deref().unwrap_or(&never);
-    // Each case's fraction done, for the bar; and how many have finished.
+    // Each case's fraction done, weighted by its estimated work (so that the bar's rate, and
+    // its ETA, are the measured cost of the work already run); how many cases have finished,
+    // and how many levels (one variant on one refinement) of how many.
     let fractions = Mutex::new(vec![0.0; n]);
+    let work: Vec<f64> = selected
+        .iter()
+        .map(|c| schedule::estimated_work(c, opts.suite).max(1e-9))
+        .collect();
+    let total_work: f64 = work.iter().sum();
     let done = AtomicUsize::new(0);
+    let total_levels: usize = selected
+        .iter()
+        .map(|c| {
+            c.variants.iter().filter(|v| v.in_suite(opts.suite)).count()
+                * c.study.levels(opts.suite).len()
+        })
+        .sum();
+    let levels_done = Mutex::new(vec![0usize; n]);
+    let prefix = |cases_done: usize, levels: usize| {
+        format!("{cases_done}/{n}, level {levels}/{total_levels}")
+    };
     let run_one = |worker: usize, i: usize| -> Result<(), Error> {
         let case = selected[i];
         let previous = if opts.resume {
@@ -239,19 +265,25 @@ pub fn run_suite(opts: &SuiteOptions) -> Result<Summary, Error> {
         let result = pools[worker].install(|| {
             run_case_resuming(
                 case,
-                opts.quick,
+                opts.suite,
                 &previous,
                 cancel,
                 &mut |label, frac| {
                     let sum: f64 = {
                         let mut f = fractions.lock().unwrap_or_else(|p| p.into_inner());
                         f[i] = frac.clamp(0.0, 1.0);
-                        f.iter().sum()
+                        f.iter().zip(&work).map(|(f, w)| f * w).sum()
                     };
                     bar.set_message(format!("{}: {label}", case.name));
-                    bar.set_position((1000.0 * sum / n as f64) as u64);
+                    bar.set_position((1000.0 * sum / total_work) as u64);
                 },
                 &mut |partial| {
+                    let levels = {
+                        let mut l = levels_done.lock().unwrap_or_else(|p| p.into_inner());
+                        l[i] = partial.variants.iter().map(|v| v.levels.len()).sum();
+                        l.iter().sum()
+                    };
+                    bar.set_prefix(prefix(done.load(Ordering::Relaxed), levels));
                     // Level by level: nothing finished is lost if the run is interrupted.
                     let _ = report::write_results(out, partial);
                 },
@@ -264,7 +296,12 @@ pub fn run_suite(opts: &SuiteOptions) -> Result<Summary, Error> {
                 .variants
                 .iter()
                 .all(|v| v.levels.iter().all(|l| !l.interrupted));
-        bar.set_prefix(format!("{}/{n}", done.fetch_add(1, Ordering::Relaxed) + 1));
+        let levels = levels_done
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .iter()
+            .sum();
+        bar.set_prefix(prefix(done.fetch_add(1, Ordering::Relaxed) + 1, levels));
         let mut s = summary.lock().unwrap_or_else(|p| p.into_inner());
         if finished {
             s.missing.retain(|m| m != &case.name);
@@ -272,9 +309,9 @@ pub fn run_suite(opts: &SuiteOptions) -> Result<Summary, Error> {
         s.cases.push(result);
         report::write_summary(out, &s).context("writing the summary")
     };
-    bar.set_prefix(format!("0/{n}"));
+    bar.set_prefix(prefix(0, 0));
     schedule::run_ordered(
-        &schedule::order(&selected, opts.quick),
+        &schedule::order(&selected, opts.suite),
         plan.jobs,
         cancel,
         &run_one,
@@ -311,20 +348,20 @@ fn filter_cases(selected: Vec<&Case>, opts: &SuiteOptions) -> Result<Vec<Case>, 
         }
     }
     for r in &opts.levels {
-        if !out.iter().any(|c| c.study.levels(opts.quick).contains(r)) {
+        if !out.iter().any(|c| c.study.levels(opts.suite).contains(r)) {
             let mut known: Vec<u32> = out
                 .iter()
-                .flat_map(|c| c.study.levels(opts.quick))
+                .flat_map(|c| c.study.levels(opts.suite))
                 .collect();
             known.sort_unstable();
             known.dedup();
             let known: Vec<String> = known.iter().map(|k| k.to_string()).collect();
             return Err(Error::Input(format!(
                 "--levels {r}: no selected case has that refinement{}; theirs: {}",
-                if opts.quick {
-                    " in its quick levels"
-                } else {
-                    ""
+                match opts.suite {
+                    Suite::Quick => " in its quick levels",
+                    Suite::Default => " in its default-suite levels (--full runs them all)",
+                    Suite::Full => "",
                 },
                 known.join(", ")
             )));
@@ -339,7 +376,7 @@ fn filter_cases(selected: Vec<&Case>, opts: &SuiteOptions) -> Result<Vec<Case>, 
         }
     }
     // A case left with nothing to run is not run.
-    out.retain(|c| !c.variants.is_empty() && !c.study.levels(opts.quick).is_empty());
+    out.retain(|c| !c.variants.is_empty() && !c.study.levels(opts.suite).is_empty());
     Ok(out)
 }
 
@@ -362,7 +399,7 @@ fn select_cases<'a>(cases: &'a [Case], opts: &SuiteOptions) -> Result<Vec<&'a Ca
         .iter()
         .filter(|c| match &opts.case {
             Some(n) => &c.name == n,
-            None => !opts.quick || c.quick,
+            None => c.in_suite(opts.suite),
         })
         .collect();
     if cases.is_empty() {
@@ -373,8 +410,9 @@ fn select_cases<'a>(cases: &'a [Case], opts: &SuiteOptions) -> Result<Vec<&'a Ca
     }
     if selected.is_empty() && opts.case.is_none() {
         return Err(Error::Input(format!(
-            "{}: no case is marked `\"quick\": true`; the quick suite would run nothing (known: {})",
+            "{}: no case is in the {} suite (`\"quick\": true` for --quick, not `\"full_only\"` for the default); it would run nothing (known: {})",
             opts.cases_dir.display(),
+            opts.suite.name(),
             names.join(", ")
         )));
     }
@@ -391,7 +429,7 @@ fn select_cases<'a>(cases: &'a [Case], opts: &SuiteOptions) -> Result<Vec<&'a Ca
 
 /// Where and how this run ran: commit, cores, solver threads, cases side by side, quick, start
 /// time.
-fn provenance(quick: bool, plan: schedule::Plan) -> Provenance {
+fn provenance(suite: Suite, plan: schedule::Plan) -> Provenance {
     Provenance {
         commit: commit(),
         cores: std::thread::available_parallelism()
@@ -401,7 +439,7 @@ fn provenance(quick: bool, plan: schedule::Plan) -> Provenance {
         jobs: plan.jobs,
         dirty: dirty(),
         command: std::env::args().collect::<Vec<_>>().join(" "),
-        quick,
+        suite,
         started: SystemTime::now()
             .duration_since(UNIX_EPOCH)
             .map(|d| d.as_secs())
@@ -418,7 +456,7 @@ fn progress_bar(progress: bool) -> Result<indicatif::ProgressBar, Error> {
     };
     bar.set_style(
         indicatif::ProgressStyle::with_template(
-            "{elapsed_precise} [{bar:30}] {percent:>3}% case {prefix} {msg}",
+            "{elapsed_precise} [{bar:30}] {percent:>3}% ETA {eta} case {prefix} {msg}",
         )
         .map_err(|e| Error::Plot {
             figure: "the progress bar".into(),
@@ -430,18 +468,18 @@ fn progress_bar(progress: bool) -> Result<indicatif::ProgressBar, Error> {
 }
 
 /// Runs a case: its study (every variant on every level, the analyses, the gates, the
-/// decomposition check), then its "paper vs improved" comparison. `quick` runs the quick levels
+/// decomposition check), then its "paper vs recommended" comparison. `quick` runs the quick levels
 /// and variants; `progress(message, fraction)` is called as it goes; `on_level` after every
 /// finished level (to write results incrementally).
 pub fn run_case(
     case: &Case,
-    quick: bool,
+    suite: Suite,
     cancel: &AtomicBool,
     progress: &mut dyn FnMut(&str, f64),
     on_level: &mut dyn FnMut(&study::CaseResult),
 ) -> study::CaseResult {
     let nothing = study::resume::Previous::default();
-    run_case_resuming(case, quick, &nothing, cancel, progress, on_level)
+    run_case_resuming(case, suite, &nothing, cancel, progress, on_level)
 }
 
 /// [`run_case`], taking every level `previous` (an earlier run's `results.json`, read with
@@ -449,22 +487,22 @@ pub fn run_case(
 /// running it again.
 pub fn run_case_resuming(
     case: &Case,
-    quick: bool,
+    suite: Suite,
     previous: &study::resume::Previous,
     cancel: &AtomicBool,
     progress: &mut dyn FnMut(&str, f64),
     on_level: &mut dyn FnMut(&study::CaseResult),
 ) -> study::CaseResult {
     match case.scene.dimension {
-        1 => run_case_d::<1>(case, quick, previous, cancel, progress, on_level),
-        2 => run_case_d::<2>(case, quick, previous, cancel, progress, on_level),
-        _ => run_case_d::<3>(case, quick, previous, cancel, progress, on_level),
+        1 => run_case_d::<1>(case, suite, previous, cancel, progress, on_level),
+        2 => run_case_d::<2>(case, suite, previous, cancel, progress, on_level),
+        _ => run_case_d::<3>(case, suite, previous, cancel, progress, on_level),
     }
 }
 
 fn run_case_d<const D: usize>(
     case: &Case,
-    quick: bool,
+    suite: Suite,
     previous: &study::resume::Previous,
     cancel: &AtomicBool,
     progress: &mut dyn FnMut(&str, f64),
@@ -472,7 +510,7 @@ fn run_case_d<const D: usize>(
 ) -> study::CaseResult {
     let start = std::time::Instant::now();
     let (mut result, variants) =
-        study::run_study::<D>(case, quick, previous, cancel, progress, on_level);
+        study::run_study::<D>(case, suite, previous, cancel, progress, on_level);
     result.comparison = compare::comparison::<D>(case, &result, &variants, cancel, progress);
     result.run_time = start.elapsed().as_secs_f64();
     result

@@ -141,6 +141,9 @@ fn announce(path: &Path, sim: &AnySimulation, scene: &Scene, quiet: bool) {
             scene.end_time
         );
     }
+    if let Some(why) = sim.scheme_warning() {
+        eprintln!("warning: {why}");
+    }
     let estimated = scene.end_time / sim.stable_dt();
     if estimated > MANY_STEPS {
         eprintln!(
@@ -197,6 +200,7 @@ fn progress_line(quiet: bool, end: f64, start: Instant) -> impl FnMut(&mpfv_solv
 fn advance_run(
     guarded: &mut crate::guard::Guarded,
     mut series: Option<&mut VtkSeries>,
+    mut probes: Option<&mut ProbeRecorder>,
     opts: &RunOptions<'_>,
     start: Instant,
 ) -> Result<(Result<(), mpfv_solver::SolverError>, bool), Error> {
@@ -215,12 +219,12 @@ fn advance_run(
                 }
             }
         };
-    let Some(series) = series.as_mut() else {
+    if series.is_none() && probes.is_none() {
         return Ok(match advance(guarded, end) {
             Ok(done) => (Ok(()), !done),
             Err(e) => (Err(e), false),
         });
-    };
+    }
     let mut k = 1u64;
     loop {
         // k·interval, not a running sum: the last frame lands on the end time exactly once.
@@ -229,7 +233,12 @@ fn advance_run(
             target = end;
         }
         let r = advance(guarded, target);
-        series.write(&guarded.sim)?;
+        if let Some(s) = series.as_mut() {
+            s.write(&guarded.sim)?;
+        }
+        if let Some(p) = probes.as_mut() {
+            p.record(&guarded.sim);
+        }
         if let Ok(false) = r {
             return Ok((Ok(()), true));
         }
@@ -237,6 +246,149 @@ fn advance_run(
             return Ok((r.map(|_| ()), false));
         }
         k += 1;
+    }
+}
+
+/// The scene's probe histories, one row per output time (t = 0 first), written as one CSV per
+/// probe beside the results.
+pub struct ProbeRecorder {
+    targets: mpfv_solver::ProbeTargets,
+    columns: Vec<(String, Vec<(String, &'static str)>)>,
+    where_: Vec<String>,
+    rows: Vec<Vec<Vec<f64>>>,
+}
+
+impl ProbeRecorder {
+    /// The recorder of `sim`'s probes with the first row (`None` without probes).
+    pub fn new(sim: &AnySimulation) -> Option<Self> {
+        let columns = sim.probe_columns();
+        if columns.is_empty() {
+            return None;
+        }
+        let targets = sim.probe_targets();
+        let where_ = mpfv_solver::with_sim!(sim, s => {
+            let t = s.probe_targets();
+            s.scene()
+                .probes
+                .iter()
+                .zip(&t)
+                .map(|(p, x0)| match x0 {
+                    Some(x0) => format!(
+                        "the marker whose reference position {:?} m is nearest {:?} m",
+                        x0.as_slice(),
+                        p.at.as_slice()
+                    ),
+                    None => format!("the fixed point {:?} m of the mesh", p.at.as_slice()),
+                })
+                .collect::<Vec<_>>()
+        });
+        let mut r = Self {
+            targets,
+            rows: vec![Vec::new(); columns.len()],
+            columns,
+            where_,
+        };
+        r.record(sim);
+        Some(r)
+    }
+
+    /// One row per probe at the current time.
+    pub fn record(&mut self, sim: &AnySimulation) {
+        let t = sim.time();
+        for (rows, v) in self.rows.iter_mut().zip(sim.probe_values(&self.targets)) {
+            let mut row = vec![t];
+            row.extend(v);
+            rows.push(row);
+        }
+    }
+
+    /// Writes `<out stem>_probe_<name>.csv` beside `out` for every probe, and a chart of its
+    /// first quantity against time (`<out stem>_probe_<name>_chart.svg`, `.png`); returns the
+    /// CSV files.
+    pub fn write(&self, scene: &Path, out: &Path) -> Result<Vec<std::path::PathBuf>, Error> {
+        let stem = out
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "run".into());
+        let mut files = Vec::new();
+        for (((name, cols), rows), where_) in self.columns.iter().zip(&self.rows).zip(&self.where_)
+        {
+            let f = out.with_file_name(format!("{stem}_probe_{name}.csv"));
+            let mut text = format!(
+                "# probe {name} of {}: {where_}, at every output time; {}\n",
+                scene.display(),
+                crate::provenance::line()
+            );
+            text.push_str("t (s)");
+            for (c, unit) in cols {
+                text.push_str(&format!(",{c} ({unit})"));
+            }
+            text.push('\n');
+            for row in rows {
+                let cells: Vec<String> = row.iter().map(|x| format!("{x:e}")).collect();
+                text.push_str(&cells.join(","));
+                text.push('\n');
+            }
+            write_atomic(&f, text.as_bytes()).at(&f)?;
+            self.chart(&f, name, cols, rows)?;
+            files.push(f);
+        }
+        Ok(files)
+    }
+}
+
+impl ProbeRecorder {
+    /// The chart of the first quantity's columns (those sharing the first column's unit).
+    fn chart(
+        &self,
+        csv: &Path,
+        name: &str,
+        cols: &[(String, &'static str)],
+        rows: &[Vec<f64>],
+    ) -> Result<(), Error> {
+        let Some((_, unit)) = cols.first() else {
+            return Ok(());
+        };
+        let curves = cols
+            .iter()
+            .enumerate()
+            .take_while(|(_, (_, u))| u == unit)
+            .map(|(k, (c, _))| crate::plot::Curve {
+                label: c.clone(),
+                points: rows
+                    .iter()
+                    .filter(|r| r[k + 1].is_finite())
+                    .map(|r| (r[0], r[k + 1]))
+                    .collect(),
+                style: crate::plot::CurveStyle::Line,
+            })
+            .collect();
+        let plot = crate::plot::XyPlot {
+            title: format!("probe {name}"),
+            x_label: "t (s)".into(),
+            y_label: format!(
+                "{} ({unit})",
+                match cols[0].0.split('_').next() {
+                    Some("u") => "displacement",
+                    Some("v") => "velocity",
+                    Some("sigma") => "stress",
+                    Some("rho") => "density",
+                    _ => "J",
+                }
+            ),
+            log_y: false,
+            curves,
+        };
+        let dir = csv.parent().unwrap_or(Path::new("."));
+        // `<probe csv stem>_chart.{svg,png}` (and the chart's own data and pgfplots files).
+        let stem = csv
+            .file_stem()
+            .map(|s| format!("{}_chart", s.to_string_lossy()))
+            .unwrap_or_default();
+        crate::plot::xy_plot(dir, &stem, &plot).map_err(|e| Error::Plot {
+            figure: stem.clone(),
+            message: e.to_string(),
+        })
     }
 }
 
@@ -253,7 +405,16 @@ pub fn run_scene(path: &Path, out: &Path, opts: &RunOptions<'_>) -> Result<RunRe
     announce(path, &guarded.sim, &scene, quiet);
     let start = Instant::now();
     let mut series = open_series(path, opts.vtk, &scene, &guarded.sim)?;
-    let (res, interrupted) = advance_run(&mut guarded, series.as_mut(), opts, start)?;
+    let mut probes = ProbeRecorder::new(&guarded.sim);
+    let (res, interrupted) =
+        advance_run(&mut guarded, series.as_mut(), probes.as_mut(), opts, start)?;
+    if let Some(p) = &probes {
+        for f in p.write(path, out)? {
+            if !quiet {
+                println!("probe history: {}", f.display());
+            }
+        }
+    }
     if !quiet {
         eprintln!();
     }

@@ -43,7 +43,7 @@ pub fn plan(jobs: usize, threads: usize, cores: usize, cases: usize) -> Plan {
 /// An estimate of a case's cost (cell-steps over its levels and variants), to start the
 /// largest first. Steps: end time over Δt, with Δt = CFL·h/c (c the fastest body's P-wave
 /// speed at rest) or the study's fixed Δt. Only the order of the estimates matters.
-pub fn estimated_work(case: &Case, quick: bool) -> f64 {
+pub fn estimated_work(case: &Case, suite: crate::case::Suite) -> f64 {
     let scene = &case.scene;
     let c = scene
         .bodies
@@ -69,11 +69,11 @@ pub fn estimated_work(case: &Case, quick: bool) -> f64 {
         })
         .fold(f64::INFINITY, f64::min);
     let cells: f64 = scene.domain.cells.iter().map(|&n| n as f64).product();
-    let variants = case.variants.iter().filter(|v| !quick || v.quick).count() as f64;
+    let variants = case.variants.iter().filter(|v| v.in_suite(suite)).count() as f64;
     let finest = *case.study.refinements.last().unwrap_or(&1) as f64;
     let levels: f64 = case
         .study
-        .levels(quick)
+        .levels(suite)
         .iter()
         .map(|&r| {
             let r = r as f64;
@@ -84,7 +84,7 @@ pub fn estimated_work(case: &Case, quick: bool) -> f64 {
             };
             let dt = match case.study.dt.or(scene.scheme.dt) {
                 Some(dt) => dt / time,
-                None => scene.scheme.cfl * h / space / c,
+                None => scene.scheme.resolve().cfl * h / space / c,
             };
             cells * space.powi(scene.dimension as i32) * scene.end_time / dt
         })
@@ -93,8 +93,8 @@ pub fn estimated_work(case: &Case, quick: bool) -> f64 {
 }
 
 /// The order in which the cases start: largest estimate first, ties in suite order.
-pub fn order(cases: &[&Case], quick: bool) -> Vec<usize> {
-    let work: Vec<f64> = cases.iter().map(|c| estimated_work(c, quick)).collect();
+pub fn order(cases: &[&Case], suite: crate::case::Suite) -> Vec<usize> {
+    let work: Vec<f64> = cases.iter().map(|c| estimated_work(c, suite)).collect();
     let mut idx: Vec<usize> = (0..cases.len()).collect();
     idx.sort_by(|&a, &b| work[b].total_cmp(&work[a]).then(a.cmp(&b)));
     idx

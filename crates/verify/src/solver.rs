@@ -357,20 +357,23 @@ fn initial_nodes(scene: &Scene, X: &[f64]) -> Result<(Vec<f64>, Vec<f64>), Strin
         Some(f) => Some(solution::<1>(f, scene)?),
         None => None,
     };
+    let uniform = match &scene.bodies[0].velocity {
+        None => 0.0,
+        Some(mpfv_solver::scene::VelocitySpec::Uniform(v)) => v.first().copied().unwrap_or(0.0),
+        Some(_) => {
+            return Err(
+                "bodies[0].velocity: the 1D Lagrangian reference takes a uniform velocity only"
+                    .into(),
+            )
+        }
+    };
     Ok(X.iter()
         .map(|&xr| match &ic {
             Some(s) => {
                 let p = s.state_at_reference(&[xr], 0.0);
                 (p.x[0], p.v[0])
             }
-            None => (
-                xr,
-                scene.bodies[0]
-                    .velocity
-                    .as_ref()
-                    .map(|v| v[0])
-                    .unwrap_or(0.0),
-            ),
+            None => (xr, uniform),
         })
         .collect())
 }

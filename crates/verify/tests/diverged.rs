@@ -77,7 +77,7 @@ fn a_diverged_level_is_reported_and_its_state_written() {
     std::fs::write(cases.join("unstable.json"), case.to_string()).unwrap();
     let out = dir.join("reports");
     let summary = mpfv_verify::run_suite(&mpfv_verify::SuiteOptions {
-        quick: true,
+        suite: mpfv_verify::Suite::Quick,
         threads: 1,
         jobs: 1,
         ..mpfv_verify::SuiteOptions::new(cases, &out)

@@ -8,7 +8,7 @@ use mpfv_verify::{run_suite, SuiteOptions};
 
 fn opts(out: &std::path::Path, case: Option<&str>, cancel: Arc<AtomicBool>) -> SuiteOptions {
     SuiteOptions {
-        quick: true,
+        suite: mpfv_verify::Suite::Quick,
         case: case.map(String::from),
         threads: 1,
         jobs: 1,

@@ -37,7 +37,7 @@ fn run(mut c: Case, variants: &[&str], gates: Vec<Gate>) -> CaseResult {
     c.comparison = None;
     run_case(
         &c,
-        true,
+        mpfv_verify::Suite::Quick,
         &AtomicBool::new(false),
         &mut |_, _| {},
         &mut |_| {},

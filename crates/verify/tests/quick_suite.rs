@@ -16,7 +16,7 @@ const REFERENCE: &str = concat!(
 fn quick_suite_passes_and_matches_snapshot() {
     let out = std::env::temp_dir().join(format!("mpfv-quick-{}", std::process::id()));
     let opts = SuiteOptions {
-        quick: true,
+        suite: mpfv_verify::Suite::Quick,
         threads: 1,
         jobs: 2,
         ..SuiteOptions::new(
@@ -29,7 +29,7 @@ fn quick_suite_passes_and_matches_snapshot() {
     assert!(summary.missing.is_empty());
     let failed = report::gate_failures(&summary, false);
     assert!(failed.is_empty(), "failed gates:\n{}", failed.join("\n"));
-    // Every built-in case compares the paper's scheme with the improved options.
+    // Every built-in case compares the paper's scheme with the recommended options.
     for c in &summary.cases {
         let cmp = c
             .comparison
@@ -37,13 +37,13 @@ fn quick_suite_passes_and_matches_snapshot() {
             .unwrap_or_else(|| panic!("{}: no comparison", c.name));
         assert!(!cmp.measures.is_empty(), "{}: nothing compared", c.name);
         assert!(
-            out.join(&c.name).join("paper_vs_improved.svg").is_file(),
+            out.join(&c.name).join("paper_vs_recommended.svg").is_file(),
             "{}",
             c.name
         );
         assert!(
             out.join(&c.name)
-                .join("paper_vs_improved_time.svg")
+                .join("paper_vs_recommended_time.svg")
                 .is_file(),
             "{}",
             c.name
@@ -51,7 +51,7 @@ fn quick_suite_passes_and_matches_snapshot() {
     }
     let index = std::fs::read_to_string(out.join("index.md")).unwrap();
     assert_eq!(
-        index.matches("### Paper vs improved").count(),
+        index.matches("### Paper vs recommended").count(),
         summary.cases.len()
     );
     insta::assert_snapshot!("quick_suite_orders", report::snapshot_table(&summary));

@@ -42,7 +42,7 @@ fn two_cases_side_by_side_give_the_results_of_one_at_a_time() {
     let run = |jobs: usize, out: &str| {
         let out = root.join(out);
         let summary = run_suite(&SuiteOptions {
-            quick: true,
+            suite: mpfv_verify::Suite::Quick,
             threads: 1,
             jobs,
             ..SuiteOptions::new(&cases, &out)
@@ -65,7 +65,7 @@ fn two_cases_side_by_side_give_the_results_of_one_at_a_time() {
 #[test]
 fn too_many_jobs_is_refused_with_the_limit() {
     let err = run_suite(&SuiteOptions {
-        quick: true,
+        suite: mpfv_verify::Suite::Quick,
         jobs: 100_000,
         ..SuiteOptions::new(SUITE, std::env::temp_dir().join("mpfv-schedule-never"))
     })
@@ -80,7 +80,7 @@ fn filtered(
     out: &str,
 ) -> Result<mpfv_verify::report::Summary, String> {
     run_suite(&SuiteOptions {
-        quick: true,
+        suite: mpfv_verify::Suite::Quick,
         case: Some("wave_standing_1d".into()),
         threads: 1,
         variants: variants.iter().map(|s| s.to_string()).collect(),
@@ -131,7 +131,7 @@ fn resume_takes_the_finished_levels_of_the_same_run() {
     let out = std::env::temp_dir().join(format!("mpfv-resume-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
     let opts = |levels: &[u32], resume: bool| SuiteOptions {
-        quick: true,
+        suite: mpfv_verify::Suite::Quick,
         case: Some("wave_standing_1d".into()),
         threads: 1,
         variants: vec!["compressible".into()],

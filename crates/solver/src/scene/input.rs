@@ -30,14 +30,64 @@ pub struct Scene {
     /// Body force per unit mass (m/s²).
     #[serde(default)]
     pub body_force: Option<BodyForceSpec>,
-    /// Scheme options (DESIGN.md §3); every field has the paper's default.
+    /// The scheme: a preset (default `recommended`) and single options over it.
     #[serde(default)]
-    pub scheme: SchemeOptions,
+    pub scheme: SchemeSpec,
     /// End time (s).
     pub end_time: f64,
     /// Output control.
     #[serde(default)]
     pub output: OutputSpec,
+    /// Point histories: `cargo xtask run` writes one CSV per probe at every output time.
+    #[serde(default)]
+    pub probes: Vec<ProbeSpec>,
+}
+
+/// A probe: where, how, and what it records at every output time.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProbeSpec {
+    /// Name (letters, digits, `_`, `-`): the CSV is `<out stem>_probe_<name>.csv`.
+    pub name: String,
+    /// The point (m): a reference position for a `marker` probe, a spatial one for `point`.
+    pub at: Vec<f64>,
+    /// `marker` (default): the marker whose reference position is nearest `at`, followed as
+    /// it moves; `point`: the fixed spatial point, read from the mesh.
+    #[serde(default)]
+    pub kind: ProbeKind,
+    /// What to record.
+    pub quantities: Vec<ProbeQuantity>,
+}
+
+/// How a probe reads the state.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ProbeKind {
+    /// The marker nearest the reference point, followed.
+    #[default]
+    Marker,
+    /// A fixed spatial point of the mesh.
+    Point,
+}
+
+/// A quantity a probe records.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ProbeQuantity {
+    /// Displacement x − X (m); a marker probe only.
+    #[serde(rename = "displacement")]
+    Displacement,
+    /// Velocity (m/s): the mesh velocity at the marker or point (multilinear).
+    #[serde(rename = "velocity")]
+    Velocity,
+    /// Cauchy stress (Pa): the marker's, or the cell's (φ σ̄) at a point.
+    #[serde(rename = "stress")]
+    Stress,
+    /// Volume ratio J = det F: the marker's, or the cell's ρ̄0/ρ̄ at a point.
+    #[serde(rename = "J")]
+    J,
+    /// Density (kg/m³): the marker's ρ0/J, or the cell's at a point.
+    #[serde(rename = "density")]
+    Density,
 }
 
 fn default_markers_per_cell() -> usize {
@@ -141,9 +191,57 @@ pub struct Body {
     pub shape: Shape,
     /// Material.
     pub material: MaterialSpec,
-    /// Uniform initial velocity (m/s), default zero.
+    /// Initial velocity (m/s), default zero: uniform (`[vx, vy]`), an expression of the
+    /// position per component (`{"expression": ["0", "0.01 * math::sin(pi * x)"]}`), or the
+    /// velocity of a named field with its parameters (`{"field": {"name": "cantilever_mode",
+    /// "params": {...}}}`).
     #[serde(default)]
-    pub velocity: Option<Vec<f64>>,
+    pub velocity: Option<VelocitySpec>,
+}
+
+/// A body's initial velocity as written.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum VelocitySpec {
+    /// Uniform (m/s).
+    Uniform(Vec<f64>),
+    /// One expression per component, of the position `x`, `y`, `z` (m) and the constant `pi`
+    /// (the `evalexpr` crate's syntax: `math::sin`, `math::cos`, `math::exp`, `^` for powers).
+    Expression {
+        /// The components.
+        expression: Vec<String>,
+    },
+    /// The velocity of a named initial field.
+    Field {
+        /// The field.
+        field: NamedField,
+    },
+}
+
+impl<'de> Deserialize<'de> for VelocitySpec {
+    fn deserialize<De: serde::Deserializer<'de>>(d: De) -> Result<Self, De::Error> {
+        use serde::de::Error as _;
+        let v = serde_json::Value::deserialize(d)?;
+        const ALLOWED: &str = "expected a vector [vx, ...], {\"expression\": [\"...\", ...]} or {\"field\": {\"name\": ..., \"params\": {...}}}";
+        match &v {
+            serde_json::Value::Array(_) => serde_json::from_value(v)
+                .map(VelocitySpec::Uniform)
+                .map_err(|e| De::Error::custom(format!("{e}; {ALLOWED}"))),
+            serde_json::Value::Object(o) if o.len() == 1 && o.contains_key("expression") => {
+                serde_json::from_value(o["expression"].clone())
+                    .map(|expression| VelocitySpec::Expression { expression })
+                    .map_err(|e| De::Error::custom(format!("expression: {e}; {ALLOWED}")))
+            }
+            serde_json::Value::Object(o) if o.len() == 1 && o.contains_key("field") => {
+                serde_json::from_value(o["field"].clone())
+                    .map(|field| VelocitySpec::Field { field })
+                    .map_err(|e| De::Error::custom(format!("field: {e}; {ALLOWED}")))
+            }
+            other => Err(De::Error::custom(format!(
+                "{other} is not an initial velocity; {ALLOWED}"
+            ))),
+        }
+    }
 }
 
 /// A geometric shape.

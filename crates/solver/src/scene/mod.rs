@@ -6,7 +6,7 @@
 //! [`FieldMap`] of closures in the Rust API): mpfv-solver itself knows no solutions.
 //!
 //! The module in parts: [`input`] the serde form, [`options`] the scheme options with their
-//! documented defaults, [`parse`] reading JSON with errors that name the path, [`resolve`] named
+//! documented defaults, [`preset`] the presets and the scheme as a scene writes it, [`parse`] reading JSON with errors that name the path, [`resolve`] named
 //! fields, [`valid`] the checks and the checked form.
 
 use std::collections::BTreeMap;
@@ -17,14 +17,17 @@ use serde::{Deserialize, Serialize};
 
 use crate::material::{Material, MaterialModel};
 
+mod expression;
 pub mod input;
 pub mod options;
 pub mod parse;
+pub mod preset;
 pub mod resolve;
 pub mod valid;
 
 pub use input::*;
 pub use options::*;
 pub use parse::*;
+pub use preset::*;
 pub use resolve::*;
 pub use valid::*;

@@ -243,8 +243,10 @@ pub enum MarkerKernel {
     QuadraticBspline,
 }
 
-/// Scheme options (DESIGN.md §3). Defaults are the paper's choices where it makes one and ours,
-/// documented, where it is silent.
+/// Scheme options, resolved: what the solver runs with (a scene writes a [`SchemeSpec`], a
+/// preset and single options over it). Each enum's `Default` is the paper's choice where the
+/// paper makes one and ours, documented, where it is silent; [`SchemeOptions::paper`] is all of
+/// them, and `SchemeOptions::default()` the `recommended` preset a scene gets when it names none.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SchemeOptions {
@@ -287,24 +289,38 @@ pub struct SchemeOptions {
     pub damping: f64,
 }
 
-impl Default for SchemeOptions {
-    fn default() -> Self {
+impl SchemeOptions {
+    /// The seed paper's scheme: every option at the paper's choice, and at our documented
+    /// choice where the paper is silent (the `paper` preset, [`Preset::Paper`]).
+    pub const fn paper() -> Self {
         Self {
-            density: DensityHandling::default(),
-            transfer: TransferOptions::default(),
-            volume_fraction: VolumeFraction::default(),
-            rusanov_speed: RusanovSpeed::default(),
-            stress_force: StressForce::default(),
-            region_boundary: RegionBoundary::default(),
-            marker_kernel: MarkerKernel::default(),
-            f_update: FUpdate::default(),
-            advection: MarkerAdvection::default(),
-            time_integrator: TimeIntegrator::default(),
-            reconstruction: Reconstruction::default(),
+            density: DensityHandling::Compressible,
+            transfer: TransferOptions {
+                weight: IdwWeight::Franke,
+                fit: TransferFit::Constant,
+                radius: 1.5,
+                exponent: 2.0,
+            },
+            volume_fraction: VolumeFraction::Volume,
+            rusanov_speed: RusanovSpeed::Advective,
+            stress_force: StressForce::Divergence,
+            region_boundary: RegionBoundary::Cells,
+            marker_kernel: MarkerKernel::CellCentral,
+            f_update: FUpdate::Cayley,
+            advection: MarkerAdvection::Euler,
+            time_integrator: TimeIntegrator::Ab2,
+            reconstruction: Reconstruction::Constant,
             cfl: 0.3,
             dt: None,
             void_fraction: 0.1,
             damping: 0.0,
         }
+    }
+}
+
+impl Default for SchemeOptions {
+    /// What a scene that names nothing gets: the `recommended` preset ([`Preset::default`]).
+    fn default() -> Self {
+        Preset::default().options()
     }
 }

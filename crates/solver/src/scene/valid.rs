@@ -70,14 +70,41 @@ impl<const D: usize> ValidShape<D> {
 }
 
 /// A checked body.
-#[derive(Clone, Debug)]
+#[derive(Clone)]
 pub struct ValidBody<const D: usize> {
     /// Geometry in the reference configuration.
     pub shape: ValidShape<D>,
     /// Material.
     pub material: Material,
-    /// Uniform initial velocity.
+    /// Uniform initial velocity (zero when a field gives it).
     pub velocity: SVector<f64, D>,
+    /// The initial velocity as a field of the position (an expression or a named field), if
+    /// the scene gives one.
+    pub velocity_field: Option<VectorFn<D>>,
+}
+
+impl<const D: usize> std::fmt::Debug for ValidBody<D> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ValidBody")
+            .field("shape", &self.shape)
+            .field("material", &self.material)
+            .field("velocity", &self.velocity)
+            .field("velocity_field", &self.velocity_field.is_some())
+            .finish()
+    }
+}
+
+/// A checked probe.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ValidProbe<const D: usize> {
+    /// Name.
+    pub name: String,
+    /// The point (m).
+    pub at: SVector<f64, D>,
+    /// Marker or point.
+    pub kind: ProbeKind,
+    /// What it records, in the scene's order.
+    pub quantities: Vec<ProbeQuantity>,
 }
 
 /// A checked fixed-velocity region.
@@ -124,8 +151,12 @@ pub struct ValidScene<const D: usize> {
     pub initial: Option<Arc<dyn InitialCondition<D>>>,
     /// Body force.
     pub body_force: BodyForce<D>,
-    /// Scheme options.
+    /// Scheme options, resolved from the scene's preset and single options.
     pub scheme: SchemeOptions,
+    /// The preset the scene's options start from.
+    pub preset: Preset,
+    /// Probes.
+    pub probes: Vec<ValidProbe<D>>,
     /// End time (s).
     pub end_time: f64,
     /// Output interval (s).
@@ -140,6 +171,24 @@ impl<const D: usize> ValidScene<D> {
             h[d] /= self.cells[d] as f64;
         }
         h
+    }
+
+    /// Whether a body borders void at the start: some cell centre lies in no body (the scan
+    /// stops at the first such cell).
+    pub fn has_body_in_void(&self) -> bool {
+        if self.bodies.is_empty() {
+            return false;
+        }
+        let h = self.cell_size();
+        let total: usize = self.cells.iter().product();
+        (0..total).any(|mut i| {
+            let mut x = self.domain_min;
+            for d in 0..D {
+                x[d] += ((i % self.cells[d]) as f64 + 0.5) * h[d];
+                i /= self.cells[d];
+            }
+            !self.bodies.iter().any(|b| b.shape.contains(&x))
+        })
     }
 }
 
@@ -331,6 +380,7 @@ impl Scene {
         &self,
         domain_min: &SVector<f64, D>,
         domain_max: &SVector<f64, D>,
+        resolver: &dyn Resolver<D>,
     ) -> Result<Vec<ValidBody<D>>, SceneError> {
         if self.bodies.is_empty() {
             return Err(SceneError::new(
@@ -362,14 +412,32 @@ impl Scene {
                     format!("{} is not in {}", e.value, e.allowed),
                 )
             })?;
-            let velocity = match &b.velocity {
-                Some(v) => vector::<D>(&format!("{path}.velocity"), v)?,
-                None => SVector::zeros(),
+            let vpath = format!("{path}.velocity");
+            let (velocity, velocity_field) = match &b.velocity {
+                Some(VelocitySpec::Uniform(v)) => (vector::<D>(&vpath, v)?, None),
+                Some(VelocitySpec::Expression { expression }) => (
+                    SVector::zeros(),
+                    Some(super::expression::velocity_field::<D>(
+                        &format!("{vpath}.expression"),
+                        expression,
+                        &(0.5 * (lo + hi)),
+                    )?),
+                ),
+                Some(VelocitySpec::Field { field }) => {
+                    let ic = resolver
+                        .initial_condition(field, self)
+                        .map_err(|m| SceneError::new(format!("{vpath}.field.name"), m))?;
+                    let f: VectorFn<D> =
+                        Arc::new(move |x: &SVector<f64, D>, _t: f64| ic.velocity(x));
+                    (SVector::zeros(), Some(f))
+                }
+                None => (SVector::zeros(), None),
             };
             bodies.push(ValidBody {
                 shape: s,
                 material,
                 velocity,
+                velocity_field,
             });
         }
         Ok(bodies)
@@ -402,6 +470,68 @@ impl Scene {
             regions.push(ValidRegion { shape: s, velocity });
         }
         Ok(regions)
+    }
+
+    /// The probes: unique names a file can carry, a point inside the domain, at least one
+    /// quantity, and displacement only on a marker probe.
+    pub(crate) fn valid_probes<const D: usize>(
+        &self,
+        domain_min: &SVector<f64, D>,
+        domain_max: &SVector<f64, D>,
+    ) -> Result<Vec<ValidProbe<D>>, SceneError> {
+        let mut out: Vec<ValidProbe<D>> = Vec::with_capacity(self.probes.len());
+        for (i, p) in self.probes.iter().enumerate() {
+            let path = format!("probes[{i}]");
+            if p.name.is_empty()
+                || !p
+                    .name
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+            {
+                return Err(SceneError::new(
+                    format!("{path}.name"),
+                    format!("'{}' is not a name: use letters, digits, '_' and '-' (it names the probe's CSV file)", p.name),
+                ));
+            }
+            if out.iter().any(|q| q.name == p.name) {
+                return Err(SceneError::new(
+                    format!("{path}.name"),
+                    format!(
+                        "'{}' names two probes; each probe writes its own file",
+                        p.name
+                    ),
+                ));
+            }
+            let at = vector::<D>(&format!("{path}.at"), &p.at)?;
+            if let Some(d) = (0..D).find(|&d| at[d] < domain_min[d] || at[d] > domain_max[d]) {
+                return Err(SceneError::new(
+                    format!("{path}.at"),
+                    format!(
+                        "{} on axis {d} is outside the domain [{}, {}]",
+                        at[d], domain_min[d], domain_max[d]
+                    ),
+                ));
+            }
+            if p.quantities.is_empty() {
+                return Err(SceneError::new(
+                    format!("{path}.quantities"),
+                    "is empty; list some of \"displacement\", \"velocity\", \"stress\", \"J\", \"density\"",
+                ));
+            }
+            if p.kind == ProbeKind::Point && p.quantities.contains(&ProbeQuantity::Displacement) {
+                return Err(SceneError::new(
+                    format!("{path}.quantities"),
+                    "\"displacement\" needs \"kind\": \"marker\" (a fixed point of the mesh has no displacement); a point probe records \"velocity\", \"stress\", \"J\", \"density\"",
+                ));
+            }
+            out.push(ValidProbe {
+                name: p.name.clone(),
+                at,
+                kind: p.kind,
+                quantities: p.quantities.clone(),
+            });
+        }
+        Ok(out)
     }
 
     /// The marker lattice: jitter and markers per cell in range.
@@ -451,10 +581,11 @@ impl Scene {
         Ok((initial, body_force))
     }
 
-    /// The scheme's numbers and combinations, the end time and the output; returns the output
-    /// interval.
-    pub(crate) fn check_scheme_and_output(&self) -> Result<f64, SceneError> {
-        let s = &self.scheme;
+    /// The scheme's numbers and combinations, the end time and the output; returns the resolved
+    /// options and the output interval.
+    pub(crate) fn check_scheme_and_output(&self) -> Result<(SchemeOptions, f64), SceneError> {
+        let resolved = self.scheme.resolve();
+        let s = &resolved;
         let check = |path: &str, v: f64, ok: bool, allowed: &str| -> Result<(), SceneError> {
             if ok && v.is_finite() {
                 Ok(())
@@ -493,11 +624,26 @@ impl Scene {
             check("scheme.dt", dt, dt > 0.0, "(0, inf)")?;
         }
         if s.marker_kernel != MarkerKernel::CellCentral && s.stress_force != StressForce::Adjoint {
+            let (path, from) = if self.scheme.marker_kernel_from_preset() {
+                (
+                    "scheme.stress_force",
+                    format!(
+                        " (the marker kernel '{}' comes from the preset '{}': with \"stress_force\": \"divergence\" also set \"marker_kernel\": \"cell_central\", or name \"preset\": \"paper\")",
+                        serde_json::to_value(s.marker_kernel)
+                            .ok()
+                            .and_then(|v| v.as_str().map(str::to_string))
+                            .unwrap_or_default(),
+                        self.scheme.preset_in_force().name()
+                    ),
+                )
+            } else {
+                ("scheme.marker_kernel", String::new())
+            };
             return Err(SceneError::new(
-                "scheme.marker_kernel",
-                "'linear' and 'quadratic_bspline' need \"stress_force\": \"adjoint\" (the force that is its transpose: with the \
+                path,
+                format!("'linear' and 'quadratic_bspline' need \"stress_force\": \"adjoint\" (the force that is its transpose: with the \
                  paper's divergence force the odd-even velocity mode strains the markers and no force \
-                 resists it; a self-weight column diverges within 0.5 s); allowed with the divergence force: 'cell_central'",
+                 resists it; a self-weight column diverges within 0.5 s); allowed with the divergence force: 'cell_central'{from}"),
             ));
         }
         check("end_time", self.end_time, self.end_time > 0.0, "(0, inf)")?;
@@ -516,6 +662,6 @@ impl Scene {
                 ));
             }
         }
-        Ok(output_interval)
+        Ok((resolved, output_interval))
     }
 }

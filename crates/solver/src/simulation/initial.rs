@@ -35,11 +35,15 @@ impl<const D: usize> Simulation<D> {
             self.state.v[p] = match &self.setup.scene.initial {
                 Some(ic) => ic.velocity(&x),
                 None => {
-                    // Uniform body velocity of the body owning the nearest marker.
+                    // The velocity (uniform or a field) of the body owning the nearest marker.
                     nearest_marker(mesh, &self.state.markers, unravel_compact(mesh, k), &x)
                         .map(|i| {
-                            self.setup.scene.bodies[self.state.markers.material[i] as usize]
-                                .velocity
+                            let b =
+                                &self.setup.scene.bodies[self.state.markers.material[i] as usize];
+                            match &b.velocity_field {
+                                Some(f) => f(&x, 0.0),
+                                None => b.velocity,
+                            }
                         })
                         .unwrap_or_else(Vector::<D>::zeros)
                 }

@@ -23,6 +23,7 @@ mod motion;
 mod observe;
 mod part;
 mod partition;
+pub mod probe;
 mod verlet;
 
 use crate::boundary::{GhostMap, RegionCells};

@@ -41,10 +41,13 @@ pub struct Case {
     /// Part of the CI-sized suite (`--quick`).
     #[serde(default)]
     pub quick: bool,
+    /// Only in the paper-scale suite (`--full`), not in the default one.
+    #[serde(default)]
+    pub full_only: bool,
     /// Output samples over the run for time-integrated norms (default 8).
     #[serde(default = "default_samples")]
     pub time_samples: usize,
-    /// The paper's scheme against the improved options, side by side in the report.
+    /// The paper's scheme against the recommended options, side by side in the report.
     #[serde(default)]
     pub comparison: Option<Comparison>,
     /// Runs on several ranks against the single process (see [`crate::decomposition`]).
@@ -52,17 +55,18 @@ pub struct Case {
     pub decomposition: Option<DecompositionSpec>,
 }
 
-/// Two of the case's variants compared in the report's "paper vs improved" section:
+/// Two of the case's variants compared in the report's "paper vs recommended" section:
 /// convergence, observed orders, error against run time and the largest stable Courant number.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Comparison {
-    /// The paper's scheme (a variant with the default options).
+    /// The paper's scheme (a variant on the preset `paper`).
     pub paper: String,
-    /// The improved options together.
-    pub improved: String,
-    /// Variants that add one option each to the paper's scheme, shown beside both so that the
-    /// report attributes each gain or loss.
+    /// The preset `recommended` (a variant naming it).
+    pub recommended: String,
+    /// Other variants shown beside both: the paper's scheme with one option added each (so
+    /// that the report attributes each gain or loss), and the second-order options together
+    /// (`improved`).
     #[serde(default)]
     pub options: Vec<String>,
 }
@@ -94,6 +98,10 @@ pub struct Study {
     /// How many of the coarsest levels the quick suite runs (default all).
     #[serde(default)]
     pub quick_levels: Option<usize>,
+    /// How many of the coarsest levels the default suite runs (default all; `--full` runs
+    /// all).
+    #[serde(default)]
+    pub default_levels: Option<usize>,
     /// Base time step for `time` and `both` studies (s).
     #[serde(default)]
     pub dt: Option<f64>,
@@ -104,13 +112,14 @@ pub struct Study {
 }
 
 impl Study {
-    /// The refinements run: all of them, or under `--quick` the `quick_levels` coarsest (at
-    /// least two).
-    pub fn levels(&self, quick: bool) -> Vec<u32> {
-        let n = if quick {
-            self.quick_levels.unwrap_or(self.refinements.len())
-        } else {
-            self.refinements.len()
+    /// The refinements `suite` runs: the `quick_levels` coarsest (`--quick`), the
+    /// `default_levels` coarsest (the default suite), or all of them (`--full`); at least two.
+    pub fn levels(&self, suite: Suite) -> Vec<u32> {
+        let all = self.refinements.len();
+        let n = match suite {
+            Suite::Quick => self.quick_levels.unwrap_or(all),
+            Suite::Default => self.default_levels.unwrap_or(all),
+            Suite::Full => all,
         };
         self.refinements
             .iter()
@@ -136,10 +145,61 @@ pub struct Variant {
     /// Run in the quick suite (default true).
     #[serde(default = "yes")]
     pub quick: bool,
+    /// Only in the paper-scale suite (`--full`).
+    #[serde(default)]
+    pub full_only: bool,
 }
 
 fn yes() -> bool {
     true
+}
+
+/// The three suites, each containing the one before: `--quick` (the CI gate, minutes), the
+/// default (every case family at levels that give a clean order, at most 10 minutes on 2
+/// cores), `--full` (the paper-scale levels, hours; resumable).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Suite {
+    /// `--quick`: the cases and variants marked `quick`, their `quick_levels`.
+    Quick,
+    /// The default: every case and variant not `full_only`, their `default_levels`.
+    #[default]
+    Default,
+    /// `--full`: every case, variant and level.
+    Full,
+}
+
+impl Suite {
+    /// The name in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Suite::Quick => "quick",
+            Suite::Default => "default",
+            Suite::Full => "full",
+        }
+    }
+}
+
+impl Case {
+    /// Whether `suite` runs the case.
+    pub fn in_suite(&self, suite: Suite) -> bool {
+        match suite {
+            Suite::Quick => self.quick,
+            Suite::Default => self.quick || !self.full_only,
+            Suite::Full => true,
+        }
+    }
+}
+
+impl Variant {
+    /// Whether `suite` runs the variant (of a case it runs).
+    pub fn in_suite(&self, suite: Suite) -> bool {
+        match suite {
+            Suite::Quick => self.quick,
+            Suite::Default => !self.full_only,
+            Suite::Full => true,
+        }
+    }
 }
 
 /// A scalar functional measured from a probe's displacement history.
@@ -415,6 +475,7 @@ impl Case {
                         .into_iter()
                         .collect(),
                     quick: true,
+                    full_only: false,
                 })
                 .collect();
         }

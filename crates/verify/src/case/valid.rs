@@ -4,7 +4,9 @@
 //! the decomposition are checked after these by [`crate::load_case`].
 
 use super::SolverKind;
-use super::{Case, FunctionalKind, FunctionalSpec, Gate, Measure, StudyKind, ORDER_TOLERANCE};
+use super::{
+    Case, FunctionalKind, FunctionalSpec, Gate, Measure, StudyKind, Suite, ORDER_TOLERANCE,
+};
 
 /// A fault: (JSON path, what is wrong and what is allowed).
 pub(super) type Fault = (String, String);
@@ -85,6 +87,19 @@ fn check_study(case: &Case) -> Result<(), Fault> {
             "study.refinements",
             format!("{r:?} must be at least two ascending positive factors"),
         ));
+    }
+    if let Some(q) = case.study.default_levels {
+        if q < 2 || q > r.len() || case.study.quick_levels.is_some_and(|k| k > q) {
+            return Err(fault(
+                "study.default_levels",
+                format!(
+                    "{q} is not in [{}, {}] (at least two levels and the quick ones, at most the {} refinements)",
+                    case.study.quick_levels.unwrap_or(2).max(2),
+                    r.len(),
+                    r.len()
+                ),
+            ));
+        }
     }
     if let Some(q) = case.study.quick_levels {
         if q < 2 || q > r.len() {
@@ -172,6 +187,10 @@ fn check_gate_target(case: &Case, i: usize, g: &Gate) -> Result<(), Fault> {
             format!("gates[{i}].variant"),
             format!("'{}' does not run in the quick suite, which runs this case and would report the gate as not run; make the variant quick or the case full-suite only", g.variant),
         )),
+        Some(v) if case.in_suite(Suite::Default) && v.full_only => Err(fault(
+            format!("gates[{i}].variant"),
+            format!("'{}' is full_only, but the default suite runs this case and would report the gate as not run; drop full_only from the variant or make the case full_only", g.variant),
+        )),
         Some(_) => Ok(()),
     }
 }
@@ -258,7 +277,7 @@ fn check_comparison(case: &Case) -> Result<(), Fault> {
     };
     let keys = [
         ("paper".to_string(), &c.paper),
-        ("improved".to_string(), &c.improved),
+        ("recommended".to_string(), &c.recommended),
     ];
     let options = c
         .options

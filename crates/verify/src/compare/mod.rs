@@ -1,5 +1,5 @@
-//! "Paper vs improved": two variants of a case side by side. Observed orders and
-//! finest errors per measure, error against run time (is the improved scheme at least as fast to
+//! "Paper vs recommended": two variants of a case side by side. Observed orders and
+//! finest errors per measure, error against run time (is the recommended scheme at least as fast to
 //! every error below [`SPEED_ERRORS_BELOW`]?), and the largest stable Courant number of each on
 //! the coarsest level, by bisection.
 //!
@@ -25,7 +25,7 @@ pub use crate::study::comparison::{
 mod run;
 pub use run::comparison;
 
-/// Errors below this (relative) are where the improved scheme must be at least as fast.
+/// Errors below this (relative) are where the recommended scheme must be at least as fast.
 pub const SPEED_ERRORS_BELOW: f64 = 1e-3;
 /// A run is stable while its total energy stays within this fraction above the reference
 /// energy (see the module docs): 1%, the growth an instability passes within a few e-foldings
@@ -39,13 +39,14 @@ pub const ENERGY_GROWTH_TOL: f64 = 0.01;
 pub fn von_neumann_prediction(scene: &mpfv_solver::Scene) -> Option<f64> {
     use crate::von_neumann::{max_stable_courant, Operator};
     use mpfv_solver::scene::{RusanovSpeed, TimeIntegrator};
-    if scene.dimension > 2 || scene.scheme.time_integrator != TimeIntegrator::Ab2 {
+    let scheme = scene.scheme.resolve();
+    if scene.dimension > 2 || scheme.time_integrator != TimeIntegrator::Ab2 {
         return None;
     }
     let nu = scene.bodies.first()?.material.nu;
     let op = Operator {
         dimension: scene.dimension,
-        kappa: match scene.scheme.rusanov_speed {
+        kappa: match scheme.rusanov_speed {
             RusanovSpeed::Advective => 0.0,
             RusanovSpeed::AdvectivePlusSound => 1.0,
         },
@@ -124,14 +125,14 @@ pub fn measures(
     case: &Case,
     result: &CaseResult,
     paper: usize,
-    improved: usize,
+    recommended: usize,
 ) -> Vec<MeasureComparison> {
     let names = case
         .measures
         .iter()
         .cloned()
         .chain(case.functionals.iter().map(|f| f.name.clone()));
-    let (p, i) = (&result.variants[paper], &result.variants[improved]);
+    let (p, i) = (&result.variants[paper], &result.variants[recommended]);
     names
         .map(|m| {
             let reference = result.functional_references.get(&m).map(|r| r.0);
@@ -312,26 +313,26 @@ mod tests {
 
     #[test]
     fn verdicts_respect_upper_bounds() {
-        let point = |paper: (f64, TimeToError), improved: (f64, TimeToError)| SpeedPoint {
+        let point = |paper: (f64, TimeToError), recommended: (f64, TimeToError)| SpeedPoint {
             error: 1e-4,
-            times: [paper, improved],
+            times: [paper, recommended],
         };
         use TimeToError::*;
         let cases = [
             ((2.0, Interpolated), (1.0, Extrapolated), Faster::Yes),
             ((1.0, Interpolated), (2.0, Interpolated), Faster::No),
-            // The improved time is at most 2 s: it may still beat the paper's 1 s.
+            // The recommended time is at most 2 s: it may still beat the paper's 1 s.
             ((1.0, Interpolated), (2.0, AtMost), Faster::Inconclusive),
             ((3.0, Interpolated), (2.0, AtMost), Faster::Yes),
             // The paper's time is at most 1 s: 2 s is slower for sure.
             ((1.0, AtMost), (2.0, Interpolated), Faster::No),
             ((1.0, AtMost), (0.5, AtMost), Faster::Inconclusive),
         ];
-        for (paper, improved, expected) in cases {
+        for (paper, recommended, expected) in cases {
             assert_eq!(
-                point(paper, improved).faster(),
+                point(paper, recommended).faster(),
                 expected,
-                "{paper:?} {improved:?}"
+                "{paper:?} {recommended:?}"
             );
         }
     }
@@ -366,6 +367,7 @@ mod tests {
             solver: Default::default(),
             scheme: Default::default(),
             quick: true,
+            full_only: false,
         };
         let cancel = AtomicBool::new(false);
         let limit = cfl_limit(

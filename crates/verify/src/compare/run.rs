@@ -1,4 +1,4 @@
-//! The "paper vs improved" section of a case: orders, errors and run times from the study, and
+//! The "paper vs recommended" section of a case: orders, errors and run times from the study, and
 //! the largest stable C of both variants on the coarsest level.
 
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -19,7 +19,7 @@ pub fn comparison<const D: usize>(
 ) -> Option<super::ComparisonResult> {
     let spec = case.comparison.as_ref()?;
     let index = |name: &str| result.variants.iter().position(|v| v.name == name);
-    let (p, i) = (index(&spec.paper)?, index(&spec.improved)?);
+    let (p, i) = (index(&spec.paper)?, index(&spec.recommended)?);
     let measures = super::measures(case, result, p, i);
     let first = first_measure(case)?;
     case.study.refinements.first()?;
@@ -33,7 +33,7 @@ pub fn comparison<const D: usize>(
         }
     };
     Some(super::ComparisonResult {
-        variants: [spec.paper.clone(), spec.improved.clone()],
+        variants: [spec.paper.clone(), spec.recommended.clone()],
         options: spec
             .options
             .iter()
@@ -78,7 +78,7 @@ fn cfl_limit<const D: usize>(
     // The coarsest level that ran (the first of the study, unless `--levels` left it out).
     let r0 = base.refinement;
     let label = format!("{} / {} / largest stable C", case.name, variant.name);
-    let own_cfl = level_scene(case, variant, r0).ok()?.scheme.cfl;
+    let own_cfl = level_scene(case, variant, r0).ok()?.scheme.resolve().cfl;
     let mut run = |c: f64| -> Option<LevelResult> {
         progress(&label, 1.0);
         run_at_cfl::<D>(case, variant, r0, c, base.steps, own_cfl, cancel)

@@ -1,4 +1,4 @@
-//! Every chart of a case's report folder, and the paper-vs-improved charts.
+//! Every chart of a case's report folder, and the paper-vs-recommended charts.
 
 use super::data::{self, DataSeries, DataStyle, FigureData};
 use super::*;
@@ -6,7 +6,7 @@ use super::*;
 /// Writes every chart of a case as SVG and PNG into `dir`, each with its data as CSV and a
 /// pgfplots `.tex` ([`data`]): `convergence` and `error_vs_time` (the first analysed measure),
 /// `convergence_<measure>` for every other measure, and where the case has them `profile` (1D), `history`,
-/// `profiles_stress` and `profiles_density` (1D), `shape` (2D) and the paper-vs-improved charts.
+/// `profiles_stress` and `profiles_density` (1D), `shape` (2D) and the paper-vs-recommended charts.
 pub fn case_plots(dir: &Path, c: &CaseResult) -> Result<(), Box<dyn Error>> {
     register_font();
     std::fs::create_dir_all(dir)?;
@@ -251,8 +251,8 @@ fn snapshot_plots(dir: &Path, c: &CaseResult) -> Result<(), Box<dyn Error>> {
     Ok(())
 }
 
-/// `paper_vs_improved` (every measure's error against h or Δt, the paper's solid, the improved
-/// dashed, one colour per measure) and `paper_vs_improved_time` (the same against run time).
+/// `paper_vs_recommended` (every measure's error against h or Δt, the paper's solid, the recommended
+/// dashed, one colour per measure) and `paper_vs_recommended_time` (the same against run time).
 fn comparison_plots(
     dir: &Path,
     c: &CaseResult,
@@ -293,7 +293,7 @@ fn comparison_plots(
         "{}: {} (solid) vs {} (dashed)",
         c.name, cmp.variants[0], cmp.variants[1]
     );
-    svg_and_png!(dir, "paper_vs_improved", |root| loglog(
+    svg_and_png!(dir, "paper_vs_recommended", |root| loglog(
         root,
         &title,
         xlab,
@@ -303,11 +303,11 @@ fn comparison_plots(
     ));
     data::write(
         dir,
-        "paper_vs_improved",
+        "paper_vs_recommended",
         &loglog_data(&title, xlab, "relative error", &conv),
     )?;
     let wtitle = format!("{}: error against run time", c.name);
-    svg_and_png!(dir, "paper_vs_improved_time", |root| loglog(
+    svg_and_png!(dir, "paper_vs_recommended_time", |root| loglog(
         root,
         &wtitle,
         "wall time (s)",
@@ -317,7 +317,7 @@ fn comparison_plots(
     ));
     data::write(
         dir,
-        "paper_vs_improved_time",
+        "paper_vs_recommended_time",
         &loglog_data(&wtitle, "wall time (s)", "relative error", &work),
     )?;
     Ok(())

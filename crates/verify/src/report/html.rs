@@ -17,7 +17,7 @@ pub fn index_html(s: &Summary) -> String {
         s.provenance.cores,
         s.provenance.jobs,
         s.provenance.threads,
-        if s.provenance.quick { "quick" } else { "full" },
+        s.provenance.suite.name(),
         esc(&s.provenance.command),
         crate::plot::data::utc_of(s.provenance.started)
     ));

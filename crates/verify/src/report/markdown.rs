@@ -1,5 +1,5 @@
 //! `index.md`: the gated table, coverage, scene files, known failures and every case's
-//! section, and the paper-vs-improved section of a case.
+//! section, and the paper-vs-recommended section of a case.
 
 use super::*;
 
@@ -88,7 +88,7 @@ pub fn index_md(s: &Summary) -> String {
         s.provenance.cores,
         s.provenance.jobs,
         s.provenance.threads,
-        if s.provenance.quick { "quick" } else { "full" },
+        s.provenance.suite.name(),
         s.provenance.command,
         crate::plot::data::utc_of(s.provenance.started)
     ));
@@ -198,18 +198,18 @@ fn case_md(c: &CaseResult) -> String {
     out
 }
 
-/// A case's "paper vs improved" section (empty when it has none).
+/// A case's "paper vs recommended" section (empty when it has none).
 pub fn comparison_md(c: &CaseResult) -> String {
     let Some(cmp) = &c.comparison else {
         return String::new();
     };
-    let [paper, improved] = &cmp.variants;
+    let [paper, recommended] = &cmp.variants;
     let mut out = format!(
-        "### Paper vs improved: `{paper}` against `{improved}`\n\n![paper vs improved]({0}/paper_vs_improved.svg) ![error against run time]({0}/paper_vs_improved_time.svg)\n\n",
+        "### Paper vs recommended: `{paper}` against `{recommended}`\n\n![paper vs recommended]({0}/paper_vs_recommended.svg) ![error against run time]({0}/paper_vs_recommended_time.svg)\n\n",
         c.name
     );
     out.push_str(&format!(
-        "| measure | order {paper} | order {improved} | finest error {paper} | finest error {improved} | at least as fast below {:.0e} |\n|---|---|---|---|---|---|\n",
+        "| measure | order {paper} | order {recommended} | finest error {paper} | finest error {recommended} | at least as fast below {:.0e} |\n|---|---|---|---|---|---|\n",
         crate::compare::SPEED_ERRORS_BELOW
     ));
     for m in &cmp.measures {
@@ -254,7 +254,7 @@ pub fn comparison_md(c: &CaseResult) -> String {
     }
     match &cmp.cfl {
         Some([a, b]) => out.push_str(&format!(
-            "\nLargest stable Courant number: `{paper}` {}, `{improved}` {} ({}).\n\n",
+            "\nLargest stable Courant number: `{paper}` {}, `{recommended}` {} ({}).\n\n",
             crate::compare::fmt_cfl(a),
             crate::compare::fmt_cfl(b),
             cmp.cfl_criterion
@@ -281,7 +281,7 @@ fn finest_relative(c: &CaseResult, variant: usize, measure: &str) -> f64 {
 }
 
 /// Each option alone: the observed order and finest error of every compared measure for the
-/// paper's scheme, each single-option variant and the improved one, and the finest error over
+/// paper's scheme, each single-option variant and the recommended one, and the finest error over
 /// the paper's.
 fn single_options_md(c: &CaseResult, cmp: &crate::compare::ComparisonResult) -> String {
     let names: Vec<&String> = std::iter::once(&cmp.variants[0])
@@ -289,7 +289,7 @@ fn single_options_md(c: &CaseResult, cmp: &crate::compare::ComparisonResult) -> 
         .chain(std::iter::once(&cmp.variants[1]))
         .collect();
     let index = |n: &str| c.variants.iter().position(|v| v.name == n);
-    let mut out = String::from("\nEach option alone on top of the paper's scheme (order / finest error, and the finest error over the paper's):\n\n| measure |");
+    let mut out = String::from("\nThe paper's scheme, each option alone on top of it, the second-order options together and the recommended preset (order / finest error, and the finest error over the paper's):\n\n| measure |");
     for n in &names {
         out.push_str(&format!(" `{n}` |"));
     }

@@ -26,8 +26,8 @@ pub struct Provenance {
     pub dirty: Option<bool>,
     /// The command line.
     pub command: String,
-    /// `--quick`.
-    pub quick: bool,
+    /// The suite (`--quick`, default, `--full`).
+    pub suite: crate::case::Suite,
     /// UNIX time of the start (s).
     pub started: u64,
 }

@@ -63,11 +63,23 @@ impl Ctx {
         }
     }
 
-    /// A base scene from the scenes folder, as JSON to modify.
+    /// A base scene from the scenes folder, as JSON to modify: on the preset `paper` unless it
+    /// names one (the studies' variants add options to the paper's scheme, as the case files'
+    /// do), and without its probes (a study reads its own).
     pub fn base_scene(&self, file: &str) -> Result<Value, Error> {
         let path = self.scenes_dir.join(file);
         let text = crate::read_text(&path)?;
-        serde_json::from_str(&text).at(&path)
+        let mut scene: Value = serde_json::from_str(&text).at(&path)?;
+        if let Some(o) = scene.as_object_mut() {
+            o.remove("probes");
+            let scheme = o
+                .entry("scheme")
+                .or_insert_with(|| Value::Object(Default::default()));
+            if let Some(s) = scheme.as_object_mut() {
+                s.entry("preset").or_insert_with(|| Value::from("paper"));
+            }
+        }
+        Ok(scene)
     }
 
     /// The scene of a case file in the cases folder, as JSON to modify.

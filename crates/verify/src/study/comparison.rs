@@ -1,4 +1,4 @@
-//! The "paper vs improved" section's results (computed by [`crate::compare`]): per measure the
+//! The "paper vs recommended" section's results (computed by [`crate::compare`]): per measure the
 //! orders, finest errors and time to each error of both variants, and the largest stable Courant
 //! number of each.
 
@@ -9,9 +9,9 @@ use serde::Serialize;
 pub struct MeasureComparison {
     /// Measure or functional name.
     pub measure: String,
-    /// Fitted observed orders (paper, improved).
+    /// Fitted observed orders (paper, recommended).
     pub orders: [f64; 2],
-    /// Relative errors on the finest level (paper, improved).
+    /// Relative errors on the finest level (paper, recommended).
     pub finest_errors: [f64; 2],
     /// The run-time comparison at errors below [`SPEED_ERRORS_BELOW`].
     pub speed: Vec<SpeedPoint>,
@@ -34,12 +34,12 @@ pub enum TimeToError {
 pub struct SpeedPoint {
     /// Relative error.
     pub error: f64,
-    /// Run time (s) of the paper's scheme and of the improved one, and how each was obtained.
+    /// Run time (s) of the paper's scheme and of the recommended one, and how each was obtained.
     pub times: [(f64, TimeToError); 2],
 }
 
 impl SpeedPoint {
-    /// The improved scheme's time over the paper's.
+    /// The recommended scheme's time over the paper's.
     pub fn ratio(&self) -> f64 {
         self.times[1].0 / self.times[0].0
     }
@@ -78,7 +78,7 @@ pub struct CflLimit {
 /// The comparison section of a case.
 #[derive(Clone, Debug, Serialize)]
 pub struct ComparisonResult {
-    /// The paper's variant and the improved one.
+    /// The paper's variant and the recommended one.
     pub variants: [String; 2],
     /// The single-option variants that ran (each one option on top of the paper's scheme).
     pub options: Vec<String>,
@@ -90,7 +90,7 @@ pub struct ComparisonResult {
     pub cfl_criterion: String,
 }
 
-/// Whether the improved scheme is at least as fast to an error.
+/// Whether the recommended scheme is at least as fast to an error.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Faster {
@@ -106,9 +106,9 @@ pub enum Faster {
 impl SpeedPoint {
     /// The verdict at this error.
     pub fn faster(&self) -> Faster {
-        let [(_, paper), (_, improved)] = self.times;
+        let [(_, paper), (_, recommended)] = self.times;
         let r = self.ratio();
-        match (paper, improved) {
+        match (paper, recommended) {
             (TimeToError::AtMost, TimeToError::AtMost) => Faster::Inconclusive,
             (TimeToError::AtMost, _) if r > 1.0 => Faster::No,
             (TimeToError::AtMost, _) => Faster::Inconclusive,

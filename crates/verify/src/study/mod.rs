@@ -210,7 +210,7 @@ pub struct CaseResult {
     /// beside `results.json` (not inside it).
     #[serde(skip)]
     pub last_good: Vec<(String, serde_json::Value)>,
-    /// The "paper vs improved" section, when the case names the two variants.
+    /// The "paper vs recommended" section, when the case names the two variants.
     pub comparison: Option<comparison::ComparisonResult>,
     /// Runs on several ranks against the single process.
     pub decomposition: Vec<crate::decomposition::DecompositionRow>,
@@ -222,14 +222,14 @@ pub struct CaseResult {
 /// after every finished level (to write results incrementally).
 pub(crate) fn run_study<'a, const D: usize>(
     case: &'a Case,
-    quick: bool,
+    suite: crate::case::Suite,
     previous: &resume::Previous,
     cancel: &AtomicBool,
     progress: &mut dyn FnMut(&str, f64),
     on_level: &mut dyn FnMut(&CaseResult),
 ) -> (CaseResult, Vec<&'a Variant>) {
-    let refinements = case.study.levels(quick);
-    let variants: Vec<&Variant> = case.variants.iter().filter(|v| !quick || v.quick).collect();
+    let refinements = case.study.levels(suite);
+    let variants: Vec<&Variant> = case.variants.iter().filter(|v| v.in_suite(suite)).collect();
     let mut result = empty_result(case);
     let total = (variants.len() * refinements.len()) as f64;
     let mut done = 0.0;
@@ -275,7 +275,7 @@ pub(crate) fn run_study<'a, const D: usize>(
     }
     result.gates = gates::gates(case, &result);
     result.decomposition =
-        crate::decomposition::check::<D>(case, quick, &refinements, cancel, &mut |label| {
+        crate::decomposition::check::<D>(case, suite, &refinements, cancel, &mut |label| {
             progress(label, 1.0)
         });
     (result, variants)
