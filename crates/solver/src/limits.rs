@@ -52,22 +52,12 @@ fn h_min<const D: usize>(scene: &ValidScene<D>) -> f64 {
     (0..D).map(|d| h[d]).fold(f64::INFINITY, f64::min)
 }
 
-/// Refuses a scene over [`MAX_FRAMES`] (naming `output.interval`) or [`MAX_STEPS`] (naming
-/// `end_time`, or `scheme.dt` when it is fixed), unless allowed.
+/// Refuses a scene over [`MAX_STEPS`] (naming `end_time`, or `scheme.dt` when it is fixed) or
+/// [`MAX_FRAMES`] (naming `output.interval`), unless allowed. The steps first: an `end_time`
+/// far too long also means too many frames, and the field to name is then `end_time`.
 pub fn check<const D: usize>(scene: &ValidScene<D>) -> Result<(), SceneError> {
     if ALLOW.load(Ordering::Relaxed) {
         return Ok(());
-    }
-    let frames = frames(scene);
-    if frames > MAX_FRAMES {
-        return Err(SceneError::new(
-            "output.interval",
-            format!(
-                "{:e} s with end_time {:e} s means {frames:.3e} frames, more than the limit of {MAX_FRAMES:.0e}; \
-                 raise output.interval (or lower end_time), or allow it anyway (--allow-long-run)",
-                scene.output_interval, scene.end_time
-            ),
-        ));
     }
     if let Some(steps) = steps_lower_bound(scene) {
         if steps > MAX_STEPS {
@@ -94,6 +84,17 @@ pub fn check<const D: usize>(scene: &ValidScene<D>) -> Result<(), SceneError> {
                 ),
             ));
         }
+    }
+    let frames = frames(scene);
+    if frames > MAX_FRAMES {
+        return Err(SceneError::new(
+            "output.interval",
+            format!(
+                "{:e} s with end_time {:e} s means {frames:.3e} frames, more than the limit of {MAX_FRAMES:.0e}; \
+                 raise output.interval (or lower end_time), or allow it anyway (--allow-long-run)",
+                scene.output_interval, scene.end_time
+            ),
+        ));
     }
     Ok(())
 }

@@ -46,6 +46,7 @@ fn bad_scenes_name_the_path_and_the_allowed_range() {
         ("\"end_time\": 0.001", "\"end_time\": 0.001, \"scheme\": { \"preset\": \"best\" }", "scheme.preset: unknown variant `best`, expected `paper` or `recommended`"),
         ("\"end_time\": 0.001", "\"end_time\": 0.001, \"scheme\": { \"marker_kernel\": \"cubic\" }", "scheme.marker_kernel: unknown variant `cubic`, expected one of `cell_central`, `linear`, `quadratic_bspline`"),
         ("\"end_time\": 0.001", "\"end_time\": 1.0e9", "end_time: 1e9 s at the Courant number 0.3 (scheme.cfl) on cells of 1.250e-1 m (domain.cells) means at least 9.78"),
+        ("\"end_time\": 0.001", "\"end_time\": 1.0e9, \"output\": { \"interval\": 0.001 }", "end_time: 1e9 s at the Courant number 0.3 (scheme.cfl)"),
         ("\"end_time\": 0.001", "\"end_time\": 0.001, \"output\": { \"interval\": 1.0e-12 }", "output.interval: 1e-12 s with end_time 1e-3 s means 1.000e9 frames, more than the limit of 1e6"),
         ("\"end_time\": 0.001", "\"end_time\": 10.0, \"scheme\": { \"dt\": 1.0e-8 }", "scheme.dt: 1e-8 s with end_time 1e1 s means 1.000e9 steps, more than the limit of 1e8"),
         ("\"max\": [1.0] } }", "\"max\": [1.5] } }", "bodies[0].shape: extends over [0, 1.5] on axis 0, outside the domain [0, 1]"),

@@ -228,7 +228,7 @@ fn fmt_c(x: Option<f64>, below: bool) -> String {
 fn setups(ctx: &Ctx) -> Result<[Setup; 2], Error> {
     let wave = ctx.base_scene("standing_wave_1d.json")?;
     let c_wave = super::p_wave_speed(&wave)?;
-    let mut cant = ctx.base_scene("cantilever_2d.json")?;
+    let mut cant = ctx.cantilever_scene()?;
     cant.as_object_mut().map(|o| o.remove("body_force"));
     cant["bodies"][0]["velocity"] = json!([0.0, -0.1]);
     cant["domain"]["cells"] = if ctx.quick {

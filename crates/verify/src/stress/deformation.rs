@@ -403,7 +403,7 @@ fn elastica(
     notes: &mut Vec<String>,
     open: &mut Vec<String>,
 ) -> Result<bool, Error> {
-    let mut cant = ctx.base_scene("cantilever_2d.json")?;
+    let mut cant = ctx.cantilever_scene()?;
     let nx = if ctx.quick() { 42 } else { 70 };
     let h = 1.4 / nx as f64;
     // Room below for the swing to twice the static deflection.

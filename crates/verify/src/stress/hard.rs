@@ -305,7 +305,7 @@ fn lattice_rows(ctx: &Ctx, wave: &Value, cant: &Value, table: &mut Table) -> Res
 pub fn run(ctx: &Ctx) -> Result<StudyReport, Error> {
     let mut table = Table::new(&["parameter", "scene", "measured", "verdict"]);
     let wave = ctx.base_scene("standing_wave_1d.json")?;
-    let mut cant = ctx.base_scene("cantilever_2d.json")?;
+    let mut cant = ctx.cantilever_scene()?;
     cant["domain"]["cells"] = json!([42, 18]);
     let mut ok = nu_rows(ctx, &cant, &mut table)?;
     let mut open = Vec::new();

@@ -82,6 +82,16 @@ impl Ctx {
         Ok(scene)
     }
 
+    /// The built-in cantilever (`cantilever_2d.json`) on the scheme the studies were designed
+    /// on: the paper's with the adjoint stress force at C = 0.3 (the scene itself names no
+    /// option, so that `cargo xtask run` shows the default preset; the studies keep theirs).
+    pub fn cantilever_scene(&self) -> Result<Value, Error> {
+        let mut cant = self.base_scene("cantilever_2d.json")?;
+        cant["scheme"] =
+            serde_json::json!({ "preset": "paper", "stress_force": "adjoint", "cfl": 0.3 });
+        Ok(cant)
+    }
+
     /// The scene of a case file in the cases folder, as JSON to modify.
     pub fn case_scene(&self, file: &str) -> Result<Value, Error> {
         let path = self.cases_dir.join(file);

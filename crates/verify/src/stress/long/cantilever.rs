@@ -27,7 +27,7 @@ pub(super) fn cantilever(
     notes: &mut Vec<String>,
 ) -> Result<CantileverRun, Error> {
     let quick = ctx.quick();
-    let mut cant = ctx.base_scene("cantilever_2d.json")?;
+    let mut cant = ctx.cantilever_scene()?;
     // 3 cells through the beam's height in the quick run, 5 in the full one (the verification
     // case's coarsest level).
     cant["domain"]["cells"] = if quick {
