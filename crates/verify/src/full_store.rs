@@ -11,7 +11,7 @@
 //! quick suites print the status at the end, and `cargo xtask full-status` prints it alone.
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
@@ -224,17 +224,6 @@ pub fn status(full_dir: &Path, root: &Path) -> Result<FullStatus, Error> {
             changed,
         }
     })
-}
-
-/// The workspace root: the folder above `crates/` of this crate's manifest (at build time),
-/// else the current folder.
-pub fn workspace_root() -> PathBuf {
-    let here = Path::new(env!("CARGO_MANIFEST_DIR"));
-    here.parent()
-        .and_then(Path::parent)
-        .filter(|r| r.join("crates/solver").is_dir())
-        .map(Path::to_path_buf)
-        .unwrap_or_else(|| PathBuf::from("."))
 }
 
 #[cfg(test)]
