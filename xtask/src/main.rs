@@ -104,6 +104,10 @@ struct VerifyArgs {
     /// Run scenes that imply more than 1e8 steps or 1e6 output frames.
     #[arg(long)]
     allow_long_run: bool,
+    /// Run scenes whose material or initial motion is beyond any solid's (a P-wave speed over
+    /// 1e5 m/s, an initial speed over 10 times it).
+    #[arg(long)]
+    allow_extreme: bool,
     /// With --quick over the whole suite: `update` writes the gated orders into
     /// docs/verification.md, `check` fails if its table differs from this run.
     #[arg(long, value_enum)]
@@ -202,6 +206,10 @@ struct RunArgs {
     /// Run even when the scene implies more than 1e8 steps or 1e6 output frames.
     #[arg(long)]
     allow_long_run: bool,
+    /// Run even when the material or the initial motion is beyond any solid's (a P-wave speed
+    /// over 1e5 m/s, an initial speed over 10 times it).
+    #[arg(long)]
+    allow_extreme: bool,
     /// Also write a VTK time series (cells .vti, markers .vtp, one .pvd each) into this
     /// folder, at t = 0 and every output interval of the scene.
     #[arg(long, value_name = "DIR")]
@@ -333,10 +341,12 @@ fn verify(args: VerifyArgs) -> Result<ExitCode> {
         quiet,
         allow_large_memory,
         allow_long_run,
+        allow_extreme,
         readme,
     } = args;
     mpfv_verify::allow_large_memory(allow_large_memory);
     mpfv_verify::allow_long_runs(allow_long_run);
+    mpfv_verify::allow_extremes(allow_extreme);
     if readme.is_some() && (!quick || case.is_some() || !variants.is_empty() || !levels.is_empty())
     {
         anyhow::bail!("--readme needs --quick over the whole suite (no --case, --variant or --levels): the README table is the quick suite's");
@@ -518,7 +528,7 @@ fn bench(args: BenchArgs) -> Result<ExitCode> {
         peer_script,
     } = args;
     if let Some(Peer::Taichi) = peer {
-        let opts = mpfv_verify::bench_peer::PeerOptions {
+        let opts = mpfv_verify::bench::peer::PeerOptions {
             scenes_dir: scenes,
             out_dir: out.clone(),
             python: peer_python,
@@ -533,8 +543,8 @@ fn bench(args: BenchArgs) -> Result<ExitCode> {
             progress: !quiet,
             cancel: Some(interrupt_flag()),
         };
-        let report = mpfv_verify::bench_peer::run_peer_bench(&opts)?;
-        println!("{}", mpfv_verify::bench_peer::table(&report));
+        let report = mpfv_verify::bench::peer::run_peer_bench(&opts)?;
+        println!("{}", mpfv_verify::bench::peer::table(&report));
         println!("results written to {}/peer.json", out.display());
         return Ok(if report.interrupted {
             ExitCode::from(130)
@@ -571,11 +581,13 @@ fn run(args: RunArgs) -> Result<ExitCode> {
         threads: n,
         allow_large_memory,
         allow_long_run,
+        allow_extreme,
         vtk,
         state,
     } = args;
     mpfv_verify::allow_large_memory(allow_large_memory);
     mpfv_verify::allow_long_runs(allow_long_run);
+    mpfv_verify::allow_extremes(allow_extreme);
     let out = out.unwrap_or_else(|| {
         let stem = scene
             .file_stem()
@@ -632,13 +644,13 @@ fn bench_mpi(args: BenchMpiArgs) -> Result<ExitCode> {
              --release -p xtask --features mpi` and run target/release/xtask bench-mpi"
         );
     }
-    let opts = mpfv_verify::bench_mpi::MpiBenchOptions {
+    let opts = mpfv_verify::bench::mpi::MpiBenchOptions {
         scenes_dir: scenes,
         out_dir: out.clone(),
         exe: std::env::current_exe()?,
         progress: !quiet,
     };
-    let (_, md) = mpfv_verify::bench_mpi::run_mpi_bench(&opts).map_err(anyhow::Error::msg)?;
+    let (_, md) = mpfv_verify::bench::mpi::run_mpi_bench(&opts).map_err(anyhow::Error::msg)?;
     println!("{md}");
     println!("written to {}/mpi.md", out.display());
     Ok(ExitCode::SUCCESS)
@@ -675,9 +687,13 @@ fn line_coverage(args: LineCoverageArgs) -> Result<ExitCode> {
     if !(0.0..=1.0).contains(&target) {
         anyhow::bail!("--target {target}: must be a fraction in [0, 1]");
     }
-    let (c, _) =
-        mpfv_verify::line_coverage::summarize_solver_file(&export, &out, target, commit.as_deref())
-            .map_err(anyhow::Error::msg)?;
+    let (c, _) = mpfv_verify::coverage::lines::summarize_solver_file(
+        &export,
+        &out,
+        target,
+        commit.as_deref(),
+    )
+    .map_err(anyhow::Error::msg)?;
     let met = c.fraction() >= target;
     println!(
         "mpfv-solver line coverage by the quick gate: {:.1}% ({} of {} lines; target {:.0}%: {}); {} functions never ran; written to {}",

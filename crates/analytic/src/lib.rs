@@ -1,7 +1,7 @@
 #![warn(missing_docs)]
 //! # mpfv-analytic
 //!
-//! Exact and reference solutions for verifying Eulerian solid solvers (DESIGN.md §5), as plain
+//! Exact and reference solutions for verifying Eulerian solid solvers (docs/design.md §5), as plain
 //! functions of (x, t) in Eulerian coordinates (and of (X, t) where useful): density, velocity,
 //! deformation gradient, Cauchy stress, displacement, and scalar functionals. Each is checked by
 //! its own tests (PDE residuals by finite differences of the exact fields). This crate knows

@@ -1,4 +1,4 @@
-//! Step 5, boundaries (DESIGN.md §3.5, §4): ghost cells filled per domain face, and fixed-velocity
+//! Step 5, boundaries (docs/design.md §3.5, §4): ghost cells filled per domain face, and fixed-velocity
 //! regions inside the domain.
 //!
 //! Ghost values mirror the interior with a parity per field and face (our choice, the paper is

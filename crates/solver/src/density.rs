@@ -1,4 +1,4 @@
-//! Step 4, density handling (DESIGN.md §3.4): how the new velocity is recovered from the
+//! Step 4, density handling (docs/design.md §3.4): how the new velocity is recovered from the
 //! updated conserved variables, and what the mesh density is at the start of the next step.
 
 use crate::mesh::Vector;

@@ -1,5 +1,5 @@
-//! Diagnostics reported every output step (DESIGN.md §3): mass on markers and mesh, momentum,
-//! kinetic and strain energy, J range, max |v|, Δt, and wall time per phase.
+//! Diagnostics reported every output step (docs/design.md §3): mass on markers and mesh, momentum,
+//! kinetic, strain and body-force potential energy, J range, max |v|, Δt, and wall time per phase.
 
 use serde::Serialize;
 
@@ -25,6 +25,11 @@ pub struct Diagnostics {
     pub kinetic_energy: f64,
     /// Σ V0 W(F) over markers.
     pub strain_energy: f64,
+    /// Potential of a uniform body force g over markers, `−Σ m_p g·(x_p − X_p)` (zero in the
+    /// reference configuration; 0 without a body force, NaN for a body-force field b(x, t),
+    /// which has no potential in general). Kinetic + strain + potential is the total energy an
+    /// elastic body in fixed walls conserves.
+    pub potential_energy: f64,
     /// Smallest J = det F over markers.
     pub min_j: f64,
     /// Largest J over markers.

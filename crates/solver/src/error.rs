@@ -1,4 +1,4 @@
-//! Typed runtime failures (DESIGN.md §7): what happened, where (cell or marker, position) and
+//! Typed runtime failures (docs/design.md §7): what happened, where (cell or marker, position) and
 //! when (step, time).
 
 /// Why a run stopped.
@@ -111,6 +111,23 @@ pub enum SolverError {
         /// Its centre (m).
         position: Vec<f64>,
     },
+    /// An invariant the run watches ([`crate::watchdog`]) passed its stop tolerance: the
+    /// numbers are finite but wrong.
+    #[error("step {step}, t = {time:.6e} s: {invariant} = {value:.3e}, past the stop tolerance {tolerance:e}{at} (the run is broken: see docs/invariants.md)")]
+    InvariantBroken {
+        /// Step number.
+        step: u64,
+        /// Time (s).
+        time: f64,
+        /// Which invariant, with its definition.
+        invariant: &'static str,
+        /// Its value.
+        value: f64,
+        /// The stop tolerance it passed.
+        tolerance: f64,
+        /// Where the run is worst (`; on marker …` or `; in cell …`), empty where unknown.
+        at: String,
+    },
     /// Another rank of a distributed run failed (every rank stops at the same step).
     #[error("rank {rank} stopped: {message}")]
     Distributed {
@@ -136,6 +153,7 @@ impl SolverError {
             SolverError::MarkerLeftDomain { .. } => "marker_left_domain",
             SolverError::TimeStepCollapsed { .. } => "time_step_collapsed",
             SolverError::SpeedRunaway { .. } => "speed_runaway",
+            SolverError::InvariantBroken { .. } => "invariant_broken",
             SolverError::Distributed { .. } => "distributed",
         }
     }

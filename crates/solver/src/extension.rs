@@ -1,4 +1,4 @@
-//! Void handling (DESIGN.md §3): velocity extended from the solid into a band of two cells, so
+//! Void handling (docs/design.md §3): velocity extended from the solid into a band of two cells, so
 //! that markers near a free surface see the solid's velocity; cells beyond the band get zero.
 //!
 //! Cells are `Solid` (φ ≥ void fraction: velocity from the momentum update), `Extend` (thin

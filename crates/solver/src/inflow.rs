@@ -1,4 +1,4 @@
-//! Marker seeding through `prescribed` faces (DESIGN.md §4): material that the exact solution
+//! Marker seeding through `prescribed` faces (docs/design.md §4): material that the exact solution
 //! carries into the domain is given markers with the exact state.
 //!
 //! Our construction (the paper has no inflow): the markers form columns normal to the face, one

@@ -18,7 +18,7 @@
 //! This crate knows nothing of exact solutions, cases or plots: named fields in a scene are
 //! resolved by the caller through [`scene::Resolver`].
 //!
-//! A scene is JSON (DESIGN.md §4); here a 1D bar moving at 1 m/s towards a free end, run for a
+//! A scene is JSON (docs/design.md §4); here a 1D bar moving at 1 m/s towards a free end, run for a
 //! millisecond. The markers carry the mass, so it is conserved to rounding:
 //!
 //! ```
@@ -59,6 +59,7 @@ pub mod mesh;
 #[cfg(feature = "mpi")]
 pub mod mpi_comm;
 pub mod par;
+pub mod sanity;
 pub mod scene;
 pub mod simulation;
 pub mod stress_divergence;
@@ -66,6 +67,7 @@ pub mod stress_force;
 pub mod time_integration;
 pub mod transfer;
 mod validate;
+pub mod watchdog;
 
 pub use diagnostics::{Diagnostics, MemoryUse, PhaseTimes};
 pub use error::SolverError;
@@ -243,6 +245,16 @@ impl AnySimulation {
         with_sim!(self, s => s.history())
     }
 
+    /// The worst value each watched invariant reached so far ([`watchdog`]).
+    pub fn invariants(&self) -> watchdog::Worst {
+        with_sim!(self, s => s.invariants())
+    }
+
+    /// The watchdog's warnings so far.
+    pub fn invariant_warnings(&self) -> &[String] {
+        with_sim!(self, s => s.invariant_warnings())
+    }
+
     /// Wall time per phase.
     pub fn timings(&self) -> PhaseTimes {
         with_sim!(self, s => s.timings())
@@ -268,17 +280,34 @@ impl AnySimulation {
 pub struct NoFields;
 
 impl<const D: usize> Resolver<D> for NoFields {
-    fn body_force(&self, f: &scene::NamedField, _: &Scene) -> Result<scene::VectorFn<D>, String> {
-        Err(format!("named field '{}' needs a resolver (run the scene through mpfv-verify / cargo xtask run)", f.name))
+    fn body_force(
+        &self,
+        f: &scene::NamedField,
+        _: &Scene,
+    ) -> Result<scene::VectorFn<D>, scene::FieldError> {
+        Err(scene::FieldError::NoResolver {
+            kind: "field",
+            name: f.name.clone(),
+        })
     }
-    fn exact_state(&self, f: &scene::NamedField, _: &Scene) -> Result<scene::StateFn<D>, String> {
-        Err(format!("named solution '{}' needs a resolver (run the scene through mpfv-verify / cargo xtask run)", f.name))
+    fn exact_state(
+        &self,
+        f: &scene::NamedField,
+        _: &Scene,
+    ) -> Result<scene::StateFn<D>, scene::FieldError> {
+        Err(scene::FieldError::NoResolver {
+            kind: "solution",
+            name: f.name.clone(),
+        })
     }
     fn initial_condition(
         &self,
         f: &scene::NamedField,
         _: &Scene,
-    ) -> Result<std::sync::Arc<dyn scene::InitialCondition<D>>, String> {
-        Err(format!("named initial condition '{}' needs a resolver (run the scene through mpfv-verify / cargo xtask run)", f.name))
+    ) -> Result<std::sync::Arc<dyn scene::InitialCondition<D>>, scene::FieldError> {
+        Err(scene::FieldError::NoResolver {
+            kind: "initial condition",
+            name: f.name.clone(),
+        })
     }
 }

@@ -1,8 +1,8 @@
-//! Step 6, markers (DESIGN.md §3.6; paper §3(2)): velocity and velocity gradient interpolated to
+//! Step 6, markers (docs/design.md §3.6; paper §3(2)): velocity and velocity gradient interpolated to
 //! the markers, deformation gradient and position advanced, then `J`, `ρ = ρ0/J`, `σ(F)`.
 //!
 //! - Interpolation: multilinear from cell centres; `L = ∇v` from central differences at cell
-//!   centres, `L_ij = ∂v_i/∂x_j` (our choice, DESIGN.md §3.6).
+//!   centres, `L_ij = ∂v_i/∂x_j` (our choice, docs/design.md §3.6).
 //! - `dF/dt = L F`: Cayley `F ← (I − ΔtL/2)⁻¹ (I + ΔtL/2) F` (default) or explicit Euler
 //!   `F ← (I + ΔtL) F`.
 //! - Position: Euler `x ← x + Δt v^{n+1}(x)` or midpoint `x ← x + Δt v^{n+1}(x + ½Δt v^{n+1}(x))`.
@@ -23,7 +23,7 @@ use crate::scene::{DensityHandling, FUpdate, MarkerAdvection, MarkerKernel, Vali
 /// `(v_i[c+e_j] − v_i[c−e_j]) / (2h_j)` where both neighbours carry a velocity of the solid
 /// (`Solid` cells, or ghosts, which hold the boundary values), one-sided differences towards the
 /// solid at a free surface, computed in `Solid` cells and extended into the void band by
-/// `extension::extend_field`; zero elsewhere (DESIGN.md §3.6, our choice at the surface).
+/// `extension::extend_field`; zero elsewhere (docs/design.md §3.6, our choice at the surface).
 ///
 /// Why one-sided at the surface: the band's velocity is a constant extension (∂v/∂n = 0 beyond
 /// the surface), so a central difference across the surface sees half the normal gradient, a

@@ -1,4 +1,4 @@
-//! Lagrangian marker particles, stored struct-of-arrays and sorted by cell (DESIGN.md §3, §6).
+//! Lagrangian marker particles, stored struct-of-arrays and sorted by cell (docs/design.md §3, §6).
 //!
 //! Each marker carries its position `x`, reference position `X`, deformation gradient `F`
 //! (embedded 3×3), reference volume `V0`, material, and the derived `ρ = ρ0/J`, Cauchy stress

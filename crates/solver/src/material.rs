@@ -1,4 +1,4 @@
-//! Constitutive laws (DESIGN.md §2). Every law sees the embedded 3×3 deformation gradient
+//! Constitutive laws (docs/design.md §2). Every law sees the embedded 3×3 deformation gradient
 //! `F`; 1D is uniaxial strain (`F = diag(F11, 1, 1)`) and 2D is plane strain (`F33 = 1`).
 //!
 //! Units: Young's modulus `E` and Lamé parameters in Pa, density in kg/m³, wave speeds in m/s.

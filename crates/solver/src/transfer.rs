@@ -1,4 +1,4 @@
-//! Step 1, markers → mesh (DESIGN.md §3.1; paper §3(2)).
+//! Step 1, markers → mesh (docs/design.md §3.1; paper §3(2)).
 //!
 //! Cell stress and density by inverse-distance weighting (IDW) of the markers within radius R of
 //! the cell centre, `σ̄_c = Σ w_p σ_p / Σ w_p`, with Franke's modified Shepard weight

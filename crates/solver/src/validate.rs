@@ -35,10 +35,14 @@ impl Scene {
             probes,
             end_time: self.end_time,
             output_interval,
+            invariants: self.output.invariants,
         };
-        // The run's length first (a long end_time or a short output interval also costs
+        // The material and the initial motion first (an absurd sound speed also implies an
+        // absurd number of steps, and the field to name is then the material's), the run's
+        // length next (a long end_time or a short output interval also costs
         // memory, and the memory guard would name the cells), then memory: the body checks
         // walk the marker lattice.
+        crate::sanity::check(&valid)?;
         crate::limits::check(&valid)?;
         crate::memory::check(&valid)?;
         crate::markers::check_bodies(&valid)?;

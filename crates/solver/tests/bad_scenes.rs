@@ -101,9 +101,11 @@ fn the_memory_refusal_names_what_drives_the_memory() {
 
 /// Found by the fuzzer: an unstable run (C = 1.17 with the sound-speed Rusanov flux, limit 1/4
 /// in 2D) whose speed grows without a NaN or J <= 0; the CFL step then shrinks step after step
-/// and the run looks hung. It must stop as a runaway, saying where.
+/// and the run looks hung. It must stop, saying what and when: the watchdog's mesh mass
+/// (`crates/solver/src/watchdog.rs`) sees it at the first output, before the speed has run
+/// away (the runaway check itself: `simulation::driver`'s unit test).
 #[test]
-fn a_speed_runaway_stops_with_where_and_when() {
+fn an_unstable_run_stops_with_what_and_when() {
     let text = r#"{"bodies":[{"material":{"E":1000.0,"model":"neo_hookean","nu":0.0,"rho0":10.0},
         "shape":{"box":{"max":[1.7586379769189198,0.2883460227536478],"min":[0.26991123865061667,0.15989767488777262]}},
         "velocity":[0.0,0.49573510734980153]}],"body_force":{"gravity":[0.0,-35.7289486950321]},
@@ -115,9 +117,13 @@ fn a_speed_runaway_stops_with_where_and_when() {
     let scene = Scene::from_json(text).unwrap();
     let mut sim = AnySimulation::new(&scene, &NoFields).unwrap();
     let err = sim.run(&mut |_| {}).expect_err("diverges");
-    assert_eq!(err.kind(), "speed_runaway", "{err}");
+    assert_eq!(err.kind(), "invariant_broken", "{err}");
     assert!(sim.steps() < 100, "caught after {} steps", sim.steps());
-    assert!(err.to_string().contains("fastest cell ["), "{err}");
+    let text = err.to_string();
+    assert!(
+        text.contains("mesh mass") && text.contains("step "),
+        "{err}"
+    );
 }
 
 /// The paper's preset on a body in void warns at the start, with the reason and the preset that

@@ -15,7 +15,7 @@ const IMPACT_1D: &str = r#"{
     "end_time": 1.0
 }"#;
 
-/// The second-order options together (DESIGN.md §3, ours): Verlet, Van Leer MUSCL with the
+/// The second-order options together (docs/design.md §3, ours): Verlet, Van Leer MUSCL with the
 /// sound speed in the Rusanov flux, the linear-fit transfer.
 const IMPROVED: &str = r#"{ "time_integrator": "verlet", "reconstruction": "van_leer",
     "rusanov_speed": "advective_plus_sound", "transfer": { "fit": "linear" } }"#;

@@ -141,7 +141,10 @@ fn flying_ball(mut scheme: serde_json::Value, periodic: bool) -> Scene {
                      "material": { "E": 1.0e6, "nu": 0.3, "rho0": 1000.0 },
                      "velocity": [30.0, 12.0] }],
         "scheme": scheme,
-        "end_time": 0.01
+        "end_time": 0.01,
+        // The nonconservative and incompressible handlings break this flight (J grows to 7–9,
+        // the energy by 60–80%: the watchdog stops them); the exchange is checked all the same.
+        "output": { "invariants": "warn" }
     });
     Scene::from_json(&j.to_string()).expect("flying ball scene")
 }

@@ -5,7 +5,7 @@
 //!   cargo run --release -p mpfv-verify --example beam_probe -- N PERIODS '{"stress_force":"adjoint"}' ['{scene overrides}']
 
 use mpfv_analytic::fe::convergence_study;
-use mpfv_verify::oscillation::fit_damped_sinusoid;
+use mpfv_verify::analysis::oscillation::fit_damped_sinusoid;
 use mpfv_verify::stress::driver::{run_through, simulate_then};
 use mpfv_verify::stress::scene_from;
 use serde_json::Value;

@@ -52,7 +52,8 @@ impl LaxWendroff {
             .initial
             .as_ref()
             .ok_or_else(|| refuse("needs a named initial field"))?;
-        let exact = mpfv_verify::fields::solution::<1>(initial, scene).map_err(|m| refuse(&m))?;
+        let exact = mpfv_verify::fields::solution::<1>(initial, scene)
+            .map_err(|m| refuse(&m.to_string()))?;
         let (mut v, mut s) = (vec![0.0; n], vec![0.0; n]);
         for i in 0..n {
             let state = exact.state(&[x0 + (i as f64 + 0.5) * h], 0.0);

@@ -377,7 +377,7 @@ pub fn validate(case: &Case) -> Result<(), (String, String)> {
 mod tests {
     use crate::case::Case;
 
-    fn with_decomposition(spec: serde_json::Value) -> Result<Case, String> {
+    fn with_decomposition(spec: serde_json::Value) -> Result<Case, crate::case::CaseError> {
         with_decomposition_on(spec, None)
     }
 
@@ -386,7 +386,7 @@ mod tests {
     fn with_decomposition_on(
         spec: serde_json::Value,
         cells: Option<usize>,
-    ) -> Result<Case, String> {
+    ) -> Result<Case, crate::case::CaseError> {
         let text = std::fs::read_to_string(concat!(
             env!("CARGO_MANIFEST_DIR"),
             "/../../verification/wall_impact_1d.json"
@@ -397,7 +397,7 @@ mod tests {
         if let Some(n) = cells {
             j["scene"]["domain"]["cells"] = serde_json::json!([n]);
         }
-        crate::load_case("wall_impact_1d.json", &j.to_string()).map_err(|e| e.to_string())
+        crate::load_case("wall_impact_1d.json", &j.to_string())
     }
 
     #[test]
@@ -441,7 +441,9 @@ mod tests {
             ),
         ];
         for (spec, path, words) in cases {
-            let e = with_decomposition(spec.clone()).expect_err(&spec.to_string());
+            let e = with_decomposition(spec.clone())
+                .expect_err(&spec.to_string())
+                .to_string();
             assert!(e.contains(path) && e.contains(words), "{spec}: {e}");
         }
     }
@@ -451,7 +453,9 @@ mod tests {
         // 8 ranks along quick levels of 4, 8 and 16 cells leave at most 2 cells per part, under
         // the halo of 3; the case's own levels (32, 64, 128 cells) split.
         let spec = serde_json::json!({ "ranks": [8] });
-        let e = with_decomposition_on(spec.clone(), Some(4)).expect_err("too small");
+        let e = with_decomposition_on(spec.clone(), Some(4))
+            .expect_err("too small")
+            .to_string();
         assert!(e.contains("no level splits into 8 ranks"), "{e}");
         assert!(with_decomposition(spec).is_ok());
     }

@@ -64,6 +64,9 @@ pub enum Error {
     /// An argument, option or parameter outside what is allowed (the message says both).
     #[error("{0}")]
     Input(String),
+    /// A named field (an exact solution, a body force, an initial field) that does not resolve.
+    #[error("{0}")]
+    Field(#[from] mpfv_solver::scene::FieldError),
     /// A check that did not pass: two runs that differ, a README table out of date.
     #[error("{0}")]
     Mismatch(String),
@@ -136,6 +139,8 @@ pub enum RunErrorKind {
     TimeStepCollapsed,
     /// The largest speed grew without bound.
     SpeedRunaway,
+    /// A watched invariant (mass, energy, J) passed its stop tolerance.
+    InvariantBroken,
     /// A distributed run failed.
     Distributed,
 }
@@ -151,6 +156,7 @@ impl RunErrorKind {
             RunErrorKind::MarkerLeftDomain => "marker_left_domain",
             RunErrorKind::TimeStepCollapsed => "time_step_collapsed",
             RunErrorKind::SpeedRunaway => "speed_runaway",
+            RunErrorKind::InvariantBroken => "invariant_broken",
             RunErrorKind::Distributed => "distributed",
         }
     }
@@ -182,6 +188,13 @@ impl RunError {
     }
 }
 
+impl From<mpfv_solver::scene::FieldError> for RunError {
+    /// A named field the scene cannot have: the scene does not build.
+    fn from(e: mpfv_solver::scene::FieldError) -> Self {
+        RunError::scene(e.to_string())
+    }
+}
+
 impl From<SolverError> for RunError {
     fn from(e: SolverError) -> Self {
         let kind = match &e {
@@ -193,6 +206,7 @@ impl From<SolverError> for RunError {
             SolverError::MarkerLeftDomain { .. } => RunErrorKind::MarkerLeftDomain,
             SolverError::TimeStepCollapsed { .. } => RunErrorKind::TimeStepCollapsed,
             SolverError::SpeedRunaway { .. } => RunErrorKind::SpeedRunaway,
+            SolverError::InvariantBroken { .. } => RunErrorKind::InvariantBroken,
             SolverError::Distributed { .. } => RunErrorKind::Distributed,
         };
         RunError {

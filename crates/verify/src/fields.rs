@@ -1,4 +1,4 @@
-//! Resolves the names a scene uses for exact solutions (DESIGN.md §4) into mpfv-analytic objects,
+//! Resolves the names a scene uses for exact solutions (docs/design.md §4) into mpfv-analytic objects,
 //! and hands the solver plain functions of (x, t). The material of a named solution is the
 //! scene's first body's.
 //!
@@ -23,7 +23,7 @@ use mpfv_analytic::rigid::RigidRotation;
 use mpfv_analytic::wave::{ElasticWave1d, WaveKind};
 use mpfv_analytic::{Elastic, ExactSolution, Model};
 use mpfv_solver::scene::{
-    ExactState, InitialCondition, NamedField, Resolver, Scene, Shape, StateFn, VectorFn,
+    ExactState, FieldError, InitialCondition, NamedField, Resolver, Scene, Shape, StateFn, VectorFn,
 };
 use nalgebra::{Matrix3, SVector};
 use serde_json::Value;
@@ -32,10 +32,15 @@ use serde_json::Value;
 pub type Exact<const D: usize> = Arc<dyn ExactSolution<D>>;
 
 /// The analytic material of the scene's first body.
-pub fn scene_material(scene: &Scene) -> Result<Elastic, String> {
-    let b = scene.bodies.first().ok_or("the scene has no body")?;
-    let name = serde_json::to_value(b.material.model).map_err(|e| e.to_string())?;
-    let model = Model::from_name(name.as_str().unwrap_or("")).ok_or("unknown material model")?;
+pub fn scene_material(scene: &Scene) -> Result<Elastic, FieldError> {
+    let b = scene
+        .bodies
+        .first()
+        .ok_or_else(|| FieldError::scene("the scene has no body"))?;
+    let name = serde_json::to_value(b.material.model)
+        .map_err(|e| FieldError::scene(format!("material model: {e}")))?;
+    let model = Model::from_name(name.as_str().unwrap_or(""))
+        .ok_or_else(|| FieldError::scene("unknown material model"))?;
     Ok(Elastic::from_e_nu(
         model,
         b.material.youngs_modulus,
@@ -44,27 +49,27 @@ pub fn scene_material(scene: &Scene) -> Result<Elastic, String> {
     ))
 }
 
-fn num(params: &Value, key: &str, default: Option<f64>) -> Result<f64, String> {
+fn num(params: &Value, key: &str, default: Option<f64>) -> Result<f64, FieldError> {
     match params.get(key) {
         Some(v) => v
             .as_f64()
             .filter(|x| x.is_finite())
-            .ok_or_else(|| format!("params.{key}: {v} is not a finite number")),
-        None => default.ok_or_else(|| format!("params.{key}: missing")),
+            .ok_or_else(|| FieldError::param(key, format!("{v} is not a finite number"))),
+        None => default.ok_or_else(|| FieldError::param(key, "missing")),
     }
 }
 
-fn body_extent_x(scene: &Scene) -> Result<(f64, f64), String> {
+fn body_extent_x(scene: &Scene) -> Result<(f64, f64), FieldError> {
     match &scene.bodies[0].shape {
         Shape::Box { min, max } if !min.is_empty() && !max.is_empty() => {
             Ok((min[0], max[0] - min[0]))
         }
-        _ => Err("needs the first body to be a box".into()),
+        _ => Err(FieldError::scene("needs the first body to be a box")),
     }
 }
 
 /// The 1D elastic wave of `params` (kind, mode, amplitude) on the scene's first body.
-fn elastic_wave(p: &Value, scene: &Scene, material: Elastic) -> Result<ElasticWave1d, String> {
+fn elastic_wave(p: &Value, scene: &Scene, material: Elastic) -> Result<ElasticWave1d, FieldError> {
     let kind = match p
         .get("kind")
         .and_then(Value::as_str)
@@ -75,14 +80,18 @@ fn elastic_wave(p: &Value, scene: &Scene, material: Elastic) -> Result<ElasticWa
         "free_free" => WaveKind::FreeFree,
         "fixed_free" => WaveKind::FixedFree,
         k => {
-            return Err(format!(
-                "params.kind: '{k}' is not one of standing, travelling, free_free, fixed_free"
+            return Err(FieldError::param(
+                "kind",
+                format!("'{k}' is not one of standing, travelling, free_free, fixed_free"),
             ))
         }
     };
     let mode = num(p, "mode", Some(1.0))?;
     if mode < 1.0 || mode.fract() != 0.0 {
-        return Err(format!("params.mode: {mode} is not a whole number >= 1"));
+        return Err(FieldError::param(
+            "mode",
+            format!("{mode} is not a whole number >= 1"),
+        ));
     }
     let (x0, length) = body_extent_x(scene)?;
     Ok(ElasticWave1d {
@@ -96,16 +105,16 @@ fn elastic_wave(p: &Value, scene: &Scene, material: Elastic) -> Result<ElasticWa
 }
 
 /// The named exact solution for dimension D.
-pub fn solution<const D: usize>(field: &NamedField, scene: &Scene) -> Result<Exact<D>, String> {
+pub fn solution<const D: usize>(field: &NamedField, scene: &Scene) -> Result<Exact<D>, FieldError> {
     let material = scene_material(scene)?;
     let p = &field.params;
     let known =
         "elastic_wave_1d, uniaxial_compression, wall_impact, mms_axis_aligned, mms_shear, generalized_vortex, rigid_rotation, self_weight_column (and, as an initial velocity only, cantilever_mode)";
     let wrong_dim = |allowed: &str| {
-        Err(format!(
+        Err(FieldError::scene(format!(
             "'{}' is defined in {allowed}, not in {D}D",
             field.name
-        ))
+        )))
     };
     let out: Exact<D> = match field.name.as_str() {
         "elastic_wave_1d" => {
@@ -126,7 +135,10 @@ pub fn solution<const D: usize>(field: &NamedField, scene: &Scene) -> Result<Exa
             let (_, length) = body_extent_x(scene)?;
             let speed = num(p, "speed", None)?;
             if speed <= 0.0 {
-                return Err(format!("params.speed: {speed} is not in (0, inf)"));
+                return Err(FieldError::param(
+                    "speed",
+                    format!("{speed} is not in (0, inf)"),
+                ));
             }
             cast::<1, D>(Arc::new(WallImpact {
                 speed,
@@ -185,7 +197,13 @@ pub fn solution<const D: usize>(field: &NamedField, scene: &Scene) -> Result<Exa
             }))
         }
         "self_weight_column" => Arc::new(self_weight_column::<D>(p, scene, material)?),
-        other => return Err(format!("unknown solution '{other}'; known: {known}")),
+        other => {
+            return Err(FieldError::Unknown {
+                kind: "solution",
+                name: other.to_string(),
+                known: known.to_string(),
+            })
+        }
     };
     Ok(out)
 }
@@ -197,38 +215,43 @@ pub fn self_weight_column<const D: usize>(
     p: &Value,
     scene: &Scene,
     material: Elastic,
-) -> Result<SelfWeightColumn, String> {
+) -> Result<SelfWeightColumn, FieldError> {
     let axis = num(p, "axis", Some((D - 1) as f64))?;
     if axis < 0.0 || axis.fract() != 0.0 || axis as usize >= D {
-        return Err(format!(
-            "params.axis: {axis} is not an axis of a {D}D scene (0 to {})",
-            D - 1
+        return Err(FieldError::param(
+            "axis",
+            format!("{axis} is not an axis of a {D}D scene (0 to {})", D - 1),
         ));
     }
     let axis = axis as usize;
     let (lower, upper) = match &scene.bodies[0].shape {
         Shape::Box { min, max } if min.len() == D && max.len() == D => (min[axis], max[axis]),
-        _ => return Err("self_weight_column needs the first body to be a box".into()),
+        _ => {
+            return Err(FieldError::scene(
+                "self_weight_column needs the first body to be a box",
+            ))
+        }
     };
     let base = num(p, "base", Some(lower))?;
     if !(base >= lower && base < upper) {
-        return Err(format!(
-            "params.base: {base} is not inside the body's extent [{lower}, {upper}) along axis {axis}"
+        return Err(FieldError::param(
+            "base",
+            format!("{base} is not inside the body's extent [{lower}, {upper}) along axis {axis}"),
         ));
     }
     let g = match &scene.body_force {
         Some(mpfv_solver::scene::BodyForceSpec::Gravity(g)) if g.len() == D => g.clone(),
         _ => {
-            return Err(
-                "self_weight_column needs the scene's body_force to be a gravity vector".into(),
-            )
+            return Err(FieldError::scene(
+                "self_weight_column needs the scene's body_force to be a gravity vector",
+            ))
         }
     };
     let along = -g[axis];
     if along.is_nan() || along <= 0.0 || g.iter().enumerate().any(|(d, x)| d != axis && *x != 0.0) {
-        return Err(format!(
+        return Err(FieldError::scene(format!(
             "self_weight_column needs gravity along -axis {axis} only; the scene has {g:?}"
-        ));
+        )));
     }
     Ok(SelfWeightColumn {
         axis,
@@ -247,20 +270,31 @@ pub fn self_weight_column<const D: usize>(
 /// beam vibrates in that mode from the first step (the FE mode differs from Euler–Bernoulli's
 /// by the shear and the plane-strain section, a few per cent of its energy in higher modes at
 /// H/L = 0.1).
-pub fn cantilever_mode<const D: usize>(p: &Value, scene: &Scene) -> Result<CantileverMode, String> {
+pub fn cantilever_mode<const D: usize>(
+    p: &Value,
+    scene: &Scene,
+) -> Result<CantileverMode, FieldError> {
     if D < 2 {
-        return Err("'cantilever_mode' is defined in 2D and 3D, not in 1D".into());
+        return Err(FieldError::scene(
+            "'cantilever_mode' is defined in 2D and 3D, not in 1D",
+        ));
     }
     let tip_speed = num(p, "tip_speed", None)?;
     let mode = num(p, "mode", Some(1.0))?;
     if !((1.0..=8.0).contains(&mode) && mode.fract() == 0.0) {
-        return Err(format!("params.mode: {mode} is not a mode number in 1..=8"));
+        return Err(FieldError::param(
+            "mode",
+            format!("{mode} is not a mode number in 1..=8"),
+        ));
     }
     let clamp = num(p, "clamp", Some(0.0))?;
     let (_, end) = body_extent_x(scene)?;
     let length = num(p, "length", Some(end - clamp))?;
     if length.is_nan() || length <= 0.0 {
-        return Err(format!("params.length: {length} is not in (0, inf)"));
+        return Err(FieldError::param(
+            "length",
+            format!("{length} is not in (0, inf)"),
+        ));
     }
     let beam = mpfv_analytic::cantilever::Cantilever {
         length,
@@ -305,17 +339,28 @@ impl<const D: usize> InitialCondition<D> for CantileverMode {
 /// `ramped_gravity`: `b = g · min(t / ramp, 1)` with `params.g` (D numbers, m/s²) and
 /// `params.ramp` (s, > 0): a load applied slowly, for quasi-static answers from a dynamic
 /// solver (the residual oscillation is about T/(π ramp) of the static response for a period T).
-fn ramped_gravity<const D: usize>(p: &Value) -> Result<VectorFn<D>, String> {
+fn ramped_gravity<const D: usize>(p: &Value) -> Result<VectorFn<D>, FieldError> {
     let g: Vec<f64> = match p.get("g").and_then(Value::as_array) {
         Some(a) => a.iter().map(|v| v.as_f64().unwrap_or(f64::NAN)).collect(),
-        None => return Err("params.g: missing; expected D numbers (m/s^2)".into()),
+        None => {
+            return Err(FieldError::param(
+                "g",
+                "missing; expected D numbers (m/s^2)",
+            ))
+        }
     };
     if g.len() != D || g.iter().any(|x| !x.is_finite()) {
-        return Err(format!("params.g: {g:?} is not {D} finite numbers"));
+        return Err(FieldError::param(
+            "g",
+            format!("{g:?} is not {D} finite numbers"),
+        ));
     }
     let ramp = num(p, "ramp", None)?;
     if !(ramp.is_finite() && ramp > 0.0) {
-        return Err(format!("params.ramp: {ramp} is not in (0, inf)"));
+        return Err(FieldError::param(
+            "ramp",
+            format!("{ramp} is not in (0, inf)"),
+        ));
     }
     let g = SVector::<f64, D>::from_iterator(g);
     Ok(Arc::new(move |_x: &SVector<f64, D>, t: f64| {
@@ -324,7 +369,7 @@ fn ramped_gravity<const D: usize>(p: &Value) -> Result<VectorFn<D>, String> {
 }
 
 /// `params.centre` as two numbers (default the origin).
-fn centre_2d(p: &Value) -> Result<[f64; 2], String> {
+fn centre_2d(p: &Value) -> Result<[f64; 2], FieldError> {
     match p.get("centre") {
         None => Ok([0.0, 0.0]),
         Some(c) => match c
@@ -334,7 +379,10 @@ fn centre_2d(p: &Value) -> Result<[f64; 2], String> {
             Some(v) if v.len() == 2 && v.iter().all(|x| x.is_some_and(f64::is_finite)) => {
                 Ok([v[0].unwrap_or(0.0), v[1].unwrap_or(0.0)])
             }
-            _ => Err(format!("params.centre: {c} is not two finite numbers")),
+            _ => Err(FieldError::param(
+                "centre",
+                format!("{c} is not two finite numbers"),
+            )),
         },
     }
 }
@@ -404,7 +452,7 @@ impl<const D: usize> InitialCondition<D> for Initial<D> {
 }
 
 impl<const D: usize> Resolver<D> for AnalyticFields {
-    fn body_force(&self, field: &NamedField, scene: &Scene) -> Result<VectorFn<D>, String> {
+    fn body_force(&self, field: &NamedField, scene: &Scene) -> Result<VectorFn<D>, FieldError> {
         if field.name == "ramped_gravity" {
             return ramped_gravity::<D>(&field.params);
         }
@@ -413,7 +461,7 @@ impl<const D: usize> Resolver<D> for AnalyticFields {
             SVector::from_iterator(s.body_force(&arr(x), t))
         }))
     }
-    fn exact_state(&self, field: &NamedField, scene: &Scene) -> Result<StateFn<D>, String> {
+    fn exact_state(&self, field: &NamedField, scene: &Scene) -> Result<StateFn<D>, FieldError> {
         let s = solution::<D>(field, scene)?;
         Ok(Arc::new(move |x: &SVector<f64, D>, t: f64| {
             let p = s.state(&arr(x), t);
@@ -427,7 +475,7 @@ impl<const D: usize> Resolver<D> for AnalyticFields {
         &self,
         field: &NamedField,
         scene: &Scene,
-    ) -> Result<Arc<dyn InitialCondition<D>>, String> {
+    ) -> Result<Arc<dyn InitialCondition<D>>, FieldError> {
         if field.name == "cantilever_mode" {
             return Ok(Arc::new(cantilever_mode::<D>(&field.params, scene)?));
         }

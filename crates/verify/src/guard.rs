@@ -1,7 +1,7 @@
 //! Stepping that keeps what a failure needs: after a run diverges, the *last good state* (the
 //! state after the last step that passed every check) is recovered and written beside the
 //! results, so the user sees what the fields were just before the first non-finite value or
-//! J ≤ 0 (DESIGN.md §7).
+//! J ≤ 0 (docs/design.md §7).
 //!
 //! A copy of the simulation is kept every [`CHECKPOINT_EVERY`] steps with the targets of the
 //! steps since; after a failure the copy is replayed through those targets, which takes exactly

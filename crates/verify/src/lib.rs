@@ -1,7 +1,7 @@
 #![warn(missing_docs)]
 //! # mpfv-verify
 //!
-//! The verification harness (DESIGN.md §5): the [`solver::Solver`] trait with the Eulerian
+//! The verification harness (docs/design.md §5): the [`solver::Solver`] trait with the Eulerian
 //! marker scheme and an independent 1D Lagrangian reference as implementations, case files,
 //! refinement studies, error norms, observed orders, Richardson/GCI, gates, and reports with
 //! plots. It joins mpfv-solver and mpfv-analytic; neither knows the other.
@@ -32,8 +32,6 @@
 
 pub mod analysis;
 pub mod bench;
-pub mod bench_mpi;
-pub mod bench_peer;
 pub mod case;
 pub mod compare;
 pub mod coverage;
@@ -43,8 +41,6 @@ pub mod fields;
 pub mod files;
 pub mod full_store;
 pub mod guard;
-pub mod line_coverage;
-pub mod oscillation;
 pub mod plot;
 pub mod provenance;
 pub mod readme;
@@ -56,7 +52,7 @@ pub mod schedule;
 pub mod solver;
 pub mod stress;
 pub mod study;
-pub mod von_neumann;
+pub mod tex;
 pub mod vtk;
 
 use std::path::{Path, PathBuf};
@@ -185,6 +181,12 @@ pub fn allow_large_memory(yes: bool) {
 /// `MAX_FRAMES` output frames.
 pub fn allow_long_runs(yes: bool) {
     mpfv_solver::limits::allow_long_runs(yes);
+}
+
+/// Lets scenes through whose material or initial motion is beyond any solid's
+/// (`mpfv_solver::sanity`).
+pub fn allow_extremes(yes: bool) {
+    mpfv_solver::sanity::allow_extremes(yes);
 }
 
 /// Reads a text file; errors name the file, and text that is not UTF-8 names the byte where it

@@ -22,12 +22,34 @@ fn clamp_x(case: &Case) -> f64 {
 
 /// Reference value and a sentence on its source, by functional name.
 pub fn functional_reference(case: &Case) -> BTreeMap<String, (f64, String)> {
-    match case.reference.name.as_str() {
+    let mut out = match case.reference.name.as_str() {
         "elastic_wave_1d" => wave_speed_reference(case),
         "self_weight_column" => column_reference(case),
         "cantilever_self_weight" if !case.functionals.is_empty() => cantilever_reference(case),
         _ => BTreeMap::new(),
-    }
+    };
+    out.extend(dissipation_reference(case));
+    out
+}
+
+/// The dissipation functionals' exact values: the material laws are hyperelastic and the walls
+/// and clamps do no work, so the exact motion keeps its energy and its amplitude (λ = 0, the
+/// whole amplitude kept, no drift). Their gates measure the error absolutely (a reference of 0
+/// has no relative error).
+fn dissipation_reference(case: &Case) -> BTreeMap<String, (f64, String)> {
+    const EXACT: &str = "exact: a hyperelastic body between walls that do no work keeps its energy";
+    case.functionals
+        .iter()
+        .filter_map(|f| {
+            let value = match f.kind {
+                FunctionalKind::DecayFit | FunctionalKind::DecayPeaks => 0.0,
+                FunctionalKind::AmplitudeKept => 1.0,
+                FunctionalKind::EnergyDrift => 0.0,
+                _ => return None,
+            };
+            Some((f.name.clone(), (value, format!("{EXACT} ({value})"))))
+        })
+        .collect()
 }
 
 /// The elastic wave's speed functionals: the linear P-wave speed of the scene's material.
@@ -132,6 +154,14 @@ fn cantilever_reference(case: &Case) -> BTreeMap<String, (f64, String)> {
                 (1.0 / f_eb, "Euler-Bernoulli (FE failed)".into())
             }
             (FunctionalKind::WaveSpeed, _) => continue,
+            // Exact for any elastic body ([`dissipation_reference`]).
+            (
+                FunctionalKind::DecayFit
+                | FunctionalKind::DecayPeaks
+                | FunctionalKind::AmplitudeKept
+                | FunctionalKind::EnergyDrift,
+                _,
+            ) => continue,
         };
         out.insert(f.name.clone(), value);
     }

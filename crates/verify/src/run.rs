@@ -33,6 +33,10 @@ pub struct RunResult {
     pub phases: mpfv_solver::PhaseTimes,
     /// Diagnostics at every output time.
     pub diagnostics: Vec<Diagnostics>,
+    /// The worst value of each watched invariant (`mpfv_solver::watchdog`).
+    pub invariants: mpfv_solver::watchdog::Worst,
+    /// The watchdog's warnings.
+    pub invariant_warnings: Vec<String>,
     /// The failure, if the run stopped early (what was computed up to it is kept).
     pub error: Option<String>,
     /// With a failure: the file holding the state after the last good step.
@@ -87,6 +91,10 @@ fn finish(out: &Path, result: &RunResult, quiet: bool) -> Result<(), Error> {
         for d in &result.diagnostics {
             println!("{}", diagnostics_row(d));
         }
+        println!("{}", invariants_line(&result.invariants));
+        for w in &result.invariant_warnings {
+            println!("warning: {w}");
+        }
         println!(
             "{} steps in {:.2} s; results in {}",
             result.steps,
@@ -95,6 +103,20 @@ fn finish(out: &Path, result: &RunResult, quiet: bool) -> Result<(), Error> {
         );
     }
     write_atomic(out, to_json(result).as_bytes()).at(out)
+}
+
+/// The run's worst value of each watched invariant against its stop tolerance.
+pub fn invariants_line(w: &mpfv_solver::watchdog::Worst) -> String {
+    use mpfv_solver::watchdog::{ENERGY_GROWTH, MARKER_MASS, MAX_J, MESH_MASS, MIN_J};
+    let energy = if w.energy_growth.is_nan() {
+        "not checked (a face, region or body-force field does work)".to_string()
+    } else {
+        format!("{:.2e} (stop {:e})", w.energy_growth, ENERGY_GROWTH.stop)
+    };
+    format!(
+        "worst invariants: marker mass budget {:.2e} (stop {:e}), mesh/marker mass gap {:.2e} (stop {:e}), energy growth {energy}, J in [{:.4}, {:.4}] (stop outside [{}, {}])",
+        w.marker_mass, MARKER_MASS.stop, w.mesh_mass, MESH_MASS.stop, w.min_j, w.max_j, MIN_J.stop, MAX_J.stop
+    )
 }
 
 /// Whether this process was started by `mpirun` (Open MPI, MPICH or a PMIx launcher), and with
@@ -434,6 +456,8 @@ pub fn run_scene(path: &Path, out: &Path, opts: &RunOptions<'_>) -> Result<RunRe
         wall_time: start.elapsed().as_secs_f64(),
         phases: sim.timings(),
         diagnostics: sim.history().to_vec(),
+        invariants: sim.invariants(),
+        invariant_warnings: sim.invariant_warnings().to_vec(),
         error: stop.as_ref().map(|e| e.message.clone()),
         last_good_file: last_good_file.as_ref().map(|f| f.display().to_string()),
         interrupted,
@@ -523,6 +547,8 @@ fn run_mpi_d<const D: usize>(
         wall_time: start.elapsed().as_secs_f64(),
         phases: sim.local().timings(),
         diagnostics: sim.history().to_vec(),
+        invariants: sim.local().invariants(),
+        invariant_warnings: sim.local().invariant_warnings().to_vec(),
         error: stop.as_ref().map(|e| e.message.clone()),
         last_good_file: None,
         interrupted: false,

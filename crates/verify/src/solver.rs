@@ -1,4 +1,4 @@
-//! The [`Solver`] trait (DESIGN.md §5) and its implementations: the Eulerian marker scheme
+//! The [`Solver`] trait (docs/design.md §5) and its implementations: the Eulerian marker scheme
 //! (mpfv-solver) and an independent 1D Lagrangian finite-element reference for uniaxial strain,
 //! which runs in the same studies to show the harness is pluggable on real work.
 
@@ -110,6 +110,11 @@ pub trait Solver {
     fn last_good_state(&self) -> Option<serde_json::Value> {
         None
     }
+    /// The worst value of each invariant the solver watches, if it watches any (mpfv-solver:
+    /// `mpfv_solver::watchdog::Worst`).
+    fn invariants(&self) -> Option<serde_json::Value> {
+        None
+    }
 }
 
 pub use crate::case::SolverKind;
@@ -121,9 +126,7 @@ pub fn build(kind: &SolverKind, scene: &Scene) -> Result<Box<dyn Solver>, RunErr
             AnySimulation::new(scene, &AnalyticFields)
                 .map_err(|e| RunError::scene(e.to_string()))?,
         )))),
-        SolverKind::Lagrangian1d => {
-            Ok(Box::new(Lagrangian1d::new(scene).map_err(RunError::scene)?))
-        }
+        SolverKind::Lagrangian1d => Ok(Box::new(Lagrangian1d::new(scene)?)),
         SolverKind::Registered(name) => {
             let factory = registry()
                 .read()
@@ -315,6 +318,9 @@ impl Solver for EulerianMarker {
     fn diagnostics(&self) -> serde_json::Value {
         serde_json::to_value(self.0.sim.history()).unwrap_or_default()
     }
+    fn invariants(&self) -> Option<serde_json::Value> {
+        serde_json::to_value(self.0.sim.invariants()).ok()
+    }
 }
 
 /// A 1D Lagrangian finite-element solver for uniaxial strain, independent of mpfv-solver's scheme:
@@ -352,7 +358,7 @@ enum FixedEnd {
 /// The nodes' initial positions and velocities: the scene's initial solution at each reference
 /// position, else the reference position and the body's velocity.
 #[allow(non_snake_case)]
-fn initial_nodes(scene: &Scene, X: &[f64]) -> Result<(Vec<f64>, Vec<f64>), String> {
+fn initial_nodes(scene: &Scene, X: &[f64]) -> Result<(Vec<f64>, Vec<f64>), RunError> {
     let ic = match &scene.initial {
         Some(f) => Some(solution::<1>(f, scene)?),
         None => None,
@@ -361,10 +367,9 @@ fn initial_nodes(scene: &Scene, X: &[f64]) -> Result<(Vec<f64>, Vec<f64>), Strin
         None => 0.0,
         Some(mpfv_solver::scene::VelocitySpec::Uniform(v)) => v.first().copied().unwrap_or(0.0),
         Some(_) => {
-            return Err(
-                "bodies[0].velocity: the 1D Lagrangian reference takes a uniform velocity only"
-                    .into(),
-            )
+            return Err(RunError::scene(
+                "bodies[0].velocity: the 1D Lagrangian reference takes a uniform velocity only",
+            ))
         }
     };
     Ok(X.iter()
@@ -380,9 +385,9 @@ fn initial_nodes(scene: &Scene, X: &[f64]) -> Result<(Vec<f64>, Vec<f64>), Strin
 
 /// The fixed ends of a non-periodic bar from `a` to `b`: a wall or a prescribed motion where
 /// the bar's end touches a `no_slip`/`slip` or `prescribed` domain face.
-fn fixed_ends(scene: &Scene, a: f64, b: f64) -> Result<[Option<FixedEnd>; 2], String> {
+fn fixed_ends(scene: &Scene, a: f64, b: f64) -> Result<[Option<FixedEnd>; 2], RunError> {
     let tol = 1e-9 * (b - a);
-    let end = |spec: &Option<BoundarySpec>, at_wall: bool| -> Result<Option<FixedEnd>, String> {
+    let end = |spec: &Option<BoundarySpec>, at_wall: bool| -> Result<Option<FixedEnd>, RunError> {
         Ok(match spec {
             Some(BoundarySpec::NoSlip | BoundarySpec::Slip) if at_wall => Some(FixedEnd::Wall),
             Some(BoundarySpec::Prescribed(f)) if at_wall => {
@@ -405,20 +410,20 @@ fn fixed_ends(scene: &Scene, a: f64, b: f64) -> Result<[Option<FixedEnd>; 2], St
 
 impl Lagrangian1d {
     /// Builds from a 1D scene; the error says what of the scene this solver cannot take.
-    pub fn new(scene: &Scene) -> Result<Self, String> {
+    pub fn new(scene: &Scene) -> Result<Self, RunError> {
         if scene.dimension != 1 {
-            return Err(format!(
+            return Err(RunError::scene(format!(
                 "lagrangian_1d needs a 1D scene, got {}D",
                 scene.dimension
-            ));
+            )));
         }
         if scene.bodies.len() != 1 {
-            return Err("lagrangian_1d supports exactly one body".into());
+            return Err(RunError::scene("lagrangian_1d supports exactly one body"));
         }
         let material = scene_material(scene)?;
         let (a, b) = match &scene.bodies[0].shape {
             Shape::Box { min, max } if min.len() == 1 && max.len() == 1 => (min[0], max[0]),
-            _ => return Err("lagrangian_1d needs a box body".into()),
+            _ => return Err(RunError::scene("lagrangian_1d needs a box body")),
         };
         let h = (scene.domain.max[0] - scene.domain.min[0]) / scene.domain.cells[0] as f64;
         let n_el = (((b - a) / h) * scene.markers_per_cell as f64)
@@ -670,7 +675,7 @@ pub fn check_case_scenes(case: &crate::case::Case) -> Result<(), (String, String
             2 => crate::fields::solution::<2>(&case.reference, &case.scene).map(|_| ()),
             _ => crate::fields::solution::<3>(&case.reference, &case.scene).map(|_| ()),
         };
-        known.map_err(|e| ("reference".to_string(), e))?;
+        known.map_err(|e| ("reference".to_string(), e.to_string()))?;
     }
     Ok(())
 }

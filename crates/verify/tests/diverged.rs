@@ -6,8 +6,8 @@ use mpfv_verify::fields::AnalyticFields;
 use mpfv_verify::guard::Guarded;
 use serde_json::json;
 
-/// The standing wave far past its stable Courant number, with a large amplitude: J ≤ 0 within a
-/// few dozen steps.
+/// The standing wave far past its stable Courant number, with a large amplitude: its energy
+/// grows past the watchdog's stop level within ten steps (J ≤ 0 would follow a few dozen later).
 fn unstable_scene() -> serde_json::Value {
     let text = std::fs::read_to_string(concat!(
         env!("CARGO_MANIFEST_DIR"),
@@ -33,7 +33,7 @@ fn the_last_good_state_is_the_step_before_the_failure_exactly() {
     let msg = err.to_string();
     assert!(msg.starts_with("step "), "{msg}");
     assert!(
-        msg.contains("on marker") || msg.contains("in cell"),
+        msg.contains("energy growth") && msg.contains("the fastest cell ["),
         "{msg}"
     );
     let good = g.last_good().expect("recovered");
@@ -94,7 +94,7 @@ fn a_diverged_level_is_reported_and_its_state_written() {
         written["error"]
             .as_str()
             .unwrap()
-            .contains("<= 0 on marker"),
+            .contains("past the stop tolerance"),
         "{}",
         written["error"]
     );
@@ -103,7 +103,7 @@ fn a_diverged_level_is_reported_and_its_state_written() {
         .is_some_and(|m| !m.is_empty()));
     let index = std::fs::read_to_string(out.join("index.md")).unwrap();
     assert!(
-        index.contains("diverged: non_positive_jacobian: step"),
+        index.contains("diverged: invariant_broken: step"),
         "{index}"
     );
     assert!(

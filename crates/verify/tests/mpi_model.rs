@@ -1,4 +1,4 @@
-//! The communication model's byte count (`bench_mpi::exchange_bytes`) is what the exchanges send:
+//! The communication model's byte count (`bench::mpi::exchange_bytes`) is what the exchanges send:
 //! the middle rank of three (two neighbours, like the interior of a large grid) in a domain
 //! filled with solid, against the bytes it counted sending — the first exchange (every cell's
 //! whole state and the markers) and then per step the `ab2` stage refreshes and the markers.
@@ -7,7 +7,7 @@ use mpfv_solver::distributed::{
     cell_values, marker_values, stage_values, DistributedSimulation, ThreadComm,
 };
 use mpfv_solver::{NoFields, Scene};
-use mpfv_verify::bench_mpi::exchange_bytes;
+use mpfv_verify::bench::mpi::exchange_bytes;
 
 #[test]
 fn model_bytes_are_the_bytes_sent() {

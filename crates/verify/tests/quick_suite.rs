@@ -136,7 +136,7 @@ fn every_chart_has_its_data(out: &std::path::Path, summary: &mpfv_verify::report
         "only {charts} charts in the quick suite's report"
     );
     for c in &summary.cases {
-        for m in report::other_measures(c) {
+        for m in c.other_measures() {
             assert!(
                 out.join(&c.name)
                     .join(format!("convergence_{m}.png"))

@@ -78,7 +78,7 @@ fn filtered(
     variants: &[&str],
     levels: &[u32],
     out: &str,
-) -> Result<mpfv_verify::report::Summary, String> {
+) -> Result<mpfv_verify::report::Summary, mpfv_verify::Error> {
     run_suite(&SuiteOptions {
         suite: mpfv_verify::Suite::Quick,
         case: Some("wave_standing_1d".into()),
@@ -91,7 +91,6 @@ fn filtered(
             std::env::temp_dir().join(format!("mpfv-filter-{out}-{}", std::process::id())),
         )
     })
-    .map_err(|e| e.to_string())
 }
 
 #[test]
@@ -117,12 +116,12 @@ fn variant_and_level_filters_run_only_what_they_name() {
 
 #[test]
 fn unknown_variants_and_levels_are_refused_with_what_there_is() {
-    let e = filtered(&["nope"], &[], "variant").unwrap_err();
+    let e = filtered(&["nope"], &[], "variant").unwrap_err().to_string();
     assert!(
         e.contains("--variant nope") && e.contains("improved"),
         "{e}"
     );
-    let e = filtered(&[], &[3], "level").unwrap_err();
+    let e = filtered(&[], &[3], "level").unwrap_err().to_string();
     assert!(e.contains("--levels 3") && e.contains("1, 2, 4"), "{e}");
 }
 

@@ -152,7 +152,12 @@ pub fn diagnostics_difference(a: &[Diagnostics], b: &[Diagnostics]) -> Result<f6
     // mass times the largest speed (it is zero to rounding in a standing or manufactured motion).
     type Kind = fn(&Diagnostics) -> (Vec<f64>, f64);
     let kinds: [Kind; 7] = [
-        |d| (vec![d.kinetic_energy, d.strain_energy], 0.0),
+        |d| {
+            (
+                vec![d.kinetic_energy, d.strain_energy, d.potential_energy],
+                0.0,
+            )
+        },
         |d| {
             (
                 vec![d.marker_mass, d.mesh_mass, d.inflow_mass, d.outflow_mass],

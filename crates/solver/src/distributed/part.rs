@@ -164,7 +164,8 @@ impl<const D: usize, C: Comm> DistributedSimulation<D, C> {
         let speed = all_max(&this.comm, this.sim.signal_speed());
         this.sim.set_signal_speed(speed, true);
         let d = this.diagnostics(0.0);
-        this.sim.push_history(d);
+        // The reference record: never an error (see `Watchdog::observe`).
+        let _reference = this.sim.push_history(d);
         Ok(this)
     }
 
@@ -237,8 +238,10 @@ impl<const D: usize, C: Comm> DistributedSimulation<D, C> {
             if self.sim.output_due(target, next_output) {
                 let td = Instant::now();
                 let d = self.diagnostics(dt);
-                self.sim.push_history(d);
+                // The same combined record on every rank: every rank stops together.
+                let checked = self.sim.push_history(d);
                 self.sim.add_diagnostics_time(td.elapsed().as_secs_f64());
+                checked?;
             }
             progress(&Progress {
                 step: self.sim.steps(),
@@ -283,6 +286,7 @@ impl<const D: usize, C: Comm> DistributedSimulation<D, C> {
             d.min_j,
             d.max_j,
             d.max_speed,
+            d.potential_energy,
         ];
         x.extend(&d.momentum);
         let all = all_f64(&self.comm, &x);
@@ -299,8 +303,9 @@ impl<const D: usize, C: Comm> DistributedSimulation<D, C> {
         d.min_j = min(7);
         d.max_j = max(8);
         d.max_speed = max(9);
+        d.potential_energy = sum(10);
         for (a, m) in d.momentum.iter_mut().enumerate() {
-            *m = sum(10 + a);
+            *m = sum(11 + a);
         }
         self.comm_time += tc.elapsed().as_secs_f64();
         d

@@ -310,4 +310,18 @@ pub struct OutputSpec {
     /// Folder for a VTK time series at every output interval (relative to the working
     /// directory). The solver only validates it; `cargo xtask run` writes the files.
     pub vtk: Option<String>,
+    /// What a broken invariant does at an output (`crate::watchdog`): `stop` the run (default)
+    /// or only `warn`, to watch a known-broken run evolve.
+    pub invariants: InvariantAction,
+}
+
+/// What the watchdog does when an invariant passes its stop level.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum InvariantAction {
+    /// Stop the run like a divergence (the default).
+    #[default]
+    Stop,
+    /// Record a warning and go on.
+    Warn,
 }

@@ -1,4 +1,4 @@
-//! Scenes (DESIGN.md §4): the raw JSON form ([`Scene`], serde with `deny_unknown_fields`)
+//! Scenes (docs/design.md §4): the raw JSON form ([`Scene`], serde with `deny_unknown_fields`)
 //! and the checked form ([`ValidScene`]) the solver runs on. The solver never sees raw input.
 //!
 //! Names in a scene that refer to exact solutions (a `prescribed` face, a body-force field,

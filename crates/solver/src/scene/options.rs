@@ -3,7 +3,7 @@
 
 use super::*;
 
-/// Density handling (DESIGN.md §3 step 4): the study the harness exists for.
+/// Density handling (docs/design.md §3 step 4): the study the harness exists for.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum DensityHandling {

@@ -30,18 +30,67 @@ pub trait InitialCondition<const D: usize>: Send + Sync {
     fn velocity(&self, x: &SVector<f64, D>) -> SVector<f64, D>;
 }
 
-/// Resolves named fields into plain functions. Errors are messages; the caller adds the path.
+/// Why a named field could not be resolved (the caller adds the JSON path of the name).
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum FieldError {
+    /// No field of that name; the names the resolver knows.
+    #[error("unknown {kind} '{name}'; known: {known}")]
+    Unknown {
+        /// What was looked up (`exact solution`, `body-force field`, ...).
+        kind: &'static str,
+        /// The name asked for.
+        name: String,
+        /// The known names, listed.
+        known: String,
+    },
+    /// The resolver knows no named fields at all ([`crate::NoFields`]).
+    #[error("named {kind} '{name}' needs a resolver (run the scene through mpfv-verify / cargo xtask run)")]
+    NoResolver {
+        /// What was looked up.
+        kind: &'static str,
+        /// The name asked for.
+        name: String,
+    },
+    /// A parameter is missing or outside its range.
+    #[error("params.{key}: {message}")]
+    Param {
+        /// The parameter's name inside `params`.
+        key: String,
+        /// What is wrong and what is allowed.
+        message: String,
+    },
+    /// The field is not defined for this scene (its dimension, its bodies, its material).
+    #[error("{0}")]
+    Scene(String),
+}
+
+impl FieldError {
+    /// A bad parameter `key` with what is wrong and allowed.
+    pub fn param(key: &str, message: impl Into<String>) -> Self {
+        Self::Param {
+            key: key.to_string(),
+            message: message.into(),
+        }
+    }
+
+    /// A field the scene cannot have, with why.
+    pub fn scene(message: impl Into<String>) -> Self {
+        Self::Scene(message.into())
+    }
+}
+
+/// Resolves named fields into plain functions; the caller adds the JSON path to an error.
 pub trait Resolver<const D: usize> {
     /// A body force per unit mass b(x, t).
-    fn body_force(&self, field: &NamedField, scene: &Scene) -> Result<VectorFn<D>, String>;
+    fn body_force(&self, field: &NamedField, scene: &Scene) -> Result<VectorFn<D>, FieldError>;
     /// An exact state for a prescribed face.
-    fn exact_state(&self, field: &NamedField, scene: &Scene) -> Result<StateFn<D>, String>;
+    fn exact_state(&self, field: &NamedField, scene: &Scene) -> Result<StateFn<D>, FieldError>;
     /// Initial fields.
     fn initial_condition(
         &self,
         field: &NamedField,
         scene: &Scene,
-    ) -> Result<Arc<dyn InitialCondition<D>>, String>;
+    ) -> Result<Arc<dyn InitialCondition<D>>, FieldError>;
 }
 
 /// A [`Resolver`] of closures registered by name: the Rust API's way to supply fields.
@@ -64,20 +113,28 @@ impl<const D: usize> Default for FieldMap<D> {
     }
 }
 
-fn unknown<T>(kind: &str, name: &str, known: impl Iterator<Item = String>) -> Result<T, String> {
+fn unknown<T>(
+    kind: &'static str,
+    name: &str,
+    known: impl Iterator<Item = String>,
+) -> Result<T, FieldError> {
     let known: Vec<String> = known.collect();
-    Err(format!(
-        "unknown {kind} '{name}'; known: [{}]",
-        if known.is_empty() {
-            "none".to_string()
-        } else {
-            known.join(", ")
-        }
-    ))
+    Err(FieldError::Unknown {
+        kind,
+        name: name.to_string(),
+        known: format!(
+            "[{}]",
+            if known.is_empty() {
+                "none".to_string()
+            } else {
+                known.join(", ")
+            }
+        ),
+    })
 }
 
 impl<const D: usize> Resolver<D> for FieldMap<D> {
-    fn body_force(&self, field: &NamedField, _: &Scene) -> Result<VectorFn<D>, String> {
+    fn body_force(&self, field: &NamedField, _: &Scene) -> Result<VectorFn<D>, FieldError> {
         match self.body_forces.get(&field.name) {
             Some(f) => Ok(f.clone()),
             None => unknown(
@@ -87,7 +144,7 @@ impl<const D: usize> Resolver<D> for FieldMap<D> {
             ),
         }
     }
-    fn exact_state(&self, field: &NamedField, _: &Scene) -> Result<StateFn<D>, String> {
+    fn exact_state(&self, field: &NamedField, _: &Scene) -> Result<StateFn<D>, FieldError> {
         match self.exact_states.get(&field.name) {
             Some(f) => Ok(f.clone()),
             None => unknown(
@@ -101,7 +158,7 @@ impl<const D: usize> Resolver<D> for FieldMap<D> {
         &self,
         field: &NamedField,
         _: &Scene,
-    ) -> Result<Arc<dyn InitialCondition<D>>, String> {
+    ) -> Result<Arc<dyn InitialCondition<D>>, FieldError> {
         match self.initial_conditions.get(&field.name) {
             Some(f) => Ok(f.clone()),
             None => unknown(

@@ -161,6 +161,8 @@ pub struct ValidScene<const D: usize> {
     pub end_time: f64,
     /// Output interval (s).
     pub output_interval: f64,
+    /// What a broken invariant does (`output.invariants`).
+    pub invariants: InvariantAction,
 }
 
 impl<const D: usize> ValidScene<D> {
@@ -347,7 +349,7 @@ impl Scene {
                         BoundarySpec::TractionFree => Face::TractionFree,
                         BoundarySpec::Prescribed(f) => {
                             Face::Prescribed(resolver.exact_state(f, self).map_err(|m| {
-                                SceneError::new(format!("{path}.prescribed.name"), m)
+                                SceneError::new(format!("{path}.prescribed.name"), m.to_string())
                             })?)
                         }
                     });
@@ -424,9 +426,9 @@ impl Scene {
                     )?),
                 ),
                 Some(VelocitySpec::Field { field }) => {
-                    let ic = resolver
-                        .initial_condition(field, self)
-                        .map_err(|m| SceneError::new(format!("{vpath}.field.name"), m))?;
+                    let ic = resolver.initial_condition(field, self).map_err(|m| {
+                        SceneError::new(format!("{vpath}.field.name"), m.to_string())
+                    })?;
                     let f: VectorFn<D> =
                         Arc::new(move |x: &SVector<f64, D>, _t: f64| ic.velocity(x));
                     (SVector::zeros(), Some(f))
@@ -563,7 +565,7 @@ impl Scene {
             Some(f) => Some(
                 resolver
                     .initial_condition(f, self)
-                    .map_err(|m| SceneError::new("initial.name", m))?,
+                    .map_err(|m| SceneError::new("initial.name", m.to_string()))?,
             ),
             None => None,
         };
@@ -575,7 +577,7 @@ impl Scene {
             Some(BodyForceSpec::Field(f)) => BodyForce::Field(
                 resolver
                     .body_force(f, self)
-                    .map_err(|m| SceneError::new("body_force.field.name", m))?,
+                    .map_err(|m| SceneError::new("body_force.field.name", m.to_string()))?,
             ),
         };
         Ok((initial, body_force))

@@ -115,8 +115,9 @@ impl<const D: usize> Simulation<D> {
         if self.output_due(target, next_output) {
             let td = Instant::now();
             let d = self.diagnostics_now(dt);
-            self.state.history.push(d);
+            let checked = self.push_history(d);
             self.timings.diagnostics += td.elapsed().as_secs_f64();
+            checked?;
         }
         progress(&Progress {
             step: self.state.step,
@@ -195,5 +196,33 @@ impl<const D: usize> Simulation<D> {
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::{NoFields, Scene};
+
+    /// A signal speed past `RUNAWAY_FACTOR` times its start stops the run as a runaway, naming
+    /// the fastest cell and its position; below it, nothing.
+    #[test]
+    fn a_runaway_speed_names_the_fastest_cell() {
+        let scene = Scene::from_json(
+            r#"{"dimension": 1, "domain": {"min": [0.0], "max": [1.0], "cells": [8]},
+                "boundaries": {"x_min": "slip", "x_max": "slip"},
+                "bodies": [{"shape": {"box": {"min": [0.0], "max": [1.0]}},
+                            "material": {"E": 1e6, "nu": 0.3, "rho0": 1000.0}}],
+                "end_time": 0.01}"#,
+        )
+        .unwrap();
+        let mut sim = super::Simulation::<1>::new(scene.validate::<1>(&NoFields).unwrap());
+        let start = sim.signal_speed();
+        assert!(sim.check_runaway(0.0).is_ok());
+        sim.set_signal_speed(start * 0.5 * crate::error::RUNAWAY_FACTOR, false);
+        assert!(sim.check_runaway(0.0).is_ok());
+        sim.set_signal_speed(start * 2.0 * crate::error::RUNAWAY_FACTOR, false);
+        let err = sim.check_runaway(0.0).unwrap_err();
+        assert_eq!(err.kind(), "speed_runaway", "{err}");
+        assert!(err.to_string().contains("fastest cell ["), "{err}");
     }
 }

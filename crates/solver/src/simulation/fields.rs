@@ -161,7 +161,7 @@ impl<const D: usize> Simulation<D> {
     /// The markers → mesh transfer (markers sorted) straight into the active cells of the padded
     /// fields, no sample stored: status from φ (`Solid` at φ ≥ the void fraction, `Occupied`
     /// below, `Void` at 0), whether a marker is within reach, ρ (the start density of `rule`),
-    /// σ = φ σ̄ (zero outside solid: void carries no stress, DESIGN.md §3) and c. Under the
+    /// σ = φ σ̄ (zero outside solid: void carries no stress, docs/design.md §3) and c. Under the
     /// adjoint stress force the residual reads the markers' σ, not the cells': σ is not gathered
     /// and stays zero (unless skipping is off, [`Simulation::set_skip_unneeded`]).
     pub(super) fn transfer(&mut self, rule: DensityHandling) {

@@ -67,7 +67,8 @@ impl<const D: usize> Simulation<D> {
         self.state.signal_speed = max_v.max(0.0) + max_c.max(0.0);
         self.state.initial_signal_speed = self.state.signal_speed;
         if !self.part.is_part() {
-            self.state.history.push(self.diagnostics_now(0.0));
+            // The reference record: never an error (see `Watchdog::observe`).
+            let _reference = self.push_history(self.diagnostics_now(0.0));
         }
     }
 }

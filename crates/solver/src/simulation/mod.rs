@@ -1,4 +1,4 @@
-//! The step pipeline (DESIGN.md §3): [`Simulation::step`] calls the scheme's kernels in the
+//! The step pipeline (docs/design.md §3): [`Simulation::step`] calls the scheme's kernels in the
 //! paper's order, top to bottom.
 //!
 //! State carried between steps: the markers (x, X, F, V0, material; ρ, σ, c derived), the mesh
@@ -35,11 +35,13 @@ use crate::markers::Markers;
 use crate::material::Material;
 use crate::mesh::{Mesh, Tensor, Vector};
 use crate::scene::{
-    BodyForce, DensityHandling, Face, RegionBoundary, TimeIntegrator, ValidScene, ValidShape,
+    BodyForce, DensityHandling, Face, InvariantAction, RegionBoundary, TimeIntegrator, ValidScene,
+    ValidShape,
 };
 use crate::stress_force::AdjointScratch;
 use crate::time_integration::Ab2History;
 use crate::transfer::{neighbour_blocks, NeighbourBlock};
+use crate::watchdog::Watchdog;
 
 use self::partition::Partition;
 
@@ -210,6 +212,8 @@ struct State<const D: usize> {
     inflow_mass: f64,
     outflow_mass: f64,
     history: Vec<Diagnostics>,
+    /// The watch over the records' invariants.
+    watchdog: Watchdog,
     /// Whether the mesh fields are those of the current markers (after a `verlet` step, whose
     /// closing transfer then starts the next step).
     mesh_current: bool,
@@ -323,6 +327,16 @@ impl<const D: usize> Simulation<D> {
                 inflow_mass: 0.0,
                 outflow_mass: 0.0,
                 history: Vec::new(),
+                watchdog: {
+                    let w = Watchdog::new(
+                        energy_budget_closed(&scene),
+                        scene.scheme.density != DensityHandling::Incompressible,
+                    );
+                    match scene.invariants {
+                        InvariantAction::Stop => w,
+                        InvariantAction::Warn => w.warn_only(),
+                    }
+                },
                 mesh_current: false,
             },
             fields: MeshFields::new(len),
@@ -361,7 +375,7 @@ impl<const D: usize> Simulation<D> {
         self.part.owns(k)
     }
 
-    /// One step of size `dt` (s) with the scene's time integrator: DESIGN.md §3 steps 1–6 in
+    /// One step of size `dt` (s) with the scene's time integrator: docs/design.md §3 steps 1–6 in
     /// order (`ab2`, the paper's), or kick–drift–kick (`verlet`, see [`TimeIntegrator`]).
     pub fn step(&mut self, dt: f64) -> Result<(), SolverError> {
         self.step_with(dt, &mut |_, _| {})
@@ -485,4 +499,17 @@ impl<const D: usize> Scratch<D> {
             unit_dummy: Vec::new(),
         }
     }
+}
+
+/// Whether nothing outside the bodies does work on them: walls, periodic and traction-free faces
+/// only, regions at rest, no body-force field, no prescribed or outflow face (the energy the
+/// watchdog checks is then the whole budget).
+fn energy_budget_closed<const D: usize>(scene: &ValidScene<D>) -> bool {
+    scene.faces.iter().flatten().all(|f| {
+        matches!(
+            f,
+            Face::Periodic | Face::NoSlip | Face::Slip | Face::TractionFree
+        )
+    }) && scene.regions.iter().all(|r| r.velocity.norm() == 0.0)
+        && !matches!(scene.body_force, BodyForce::Field(_))
 }

@@ -8,7 +8,7 @@ use crate::markers::Markers;
 use crate::material::Material;
 use crate::mesh::{Mesh, Tensor, Vector};
 use crate::par;
-use crate::scene::{DensityHandling, ValidScene};
+use crate::scene::{BodyForce, DensityHandling, ValidScene};
 use crate::transfer::{markers_to_mesh, CellSample};
 
 use super::{CellFields, Simulation};
@@ -140,6 +140,13 @@ impl<const D: usize> Simulation<D> {
                 m.V0[i]
                     * self.setup.materials[m.material[i] as usize].strain_energy_density(&m.F[i])
             }),
+            potential_energy: match &self.setup.scene.body_force {
+                BodyForce::None => 0.0,
+                BodyForce::Uniform(g) => {
+                    -marker_sum(&|i| m.mass(i, &self.setup.materials) * g.dot(&(m.x[i] - m.X[i])))
+                }
+                BodyForce::Field(_) => f64::NAN,
+            },
             min_j: par::min(m.len(), |i| j_or(i, f64::INFINITY)),
             max_j: par::max(m.len(), |i| j_or(i, f64::NEG_INFINITY)),
             max_speed: par::max(nc, |k| {

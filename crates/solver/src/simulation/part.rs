@@ -2,6 +2,7 @@
 //! on the wire, its markers, the signal speed and the combined diagnostics.
 
 use crate::diagnostics::Diagnostics;
+use crate::error::SolverError;
 use crate::extension::CellStatus;
 use crate::markers::Markers;
 use crate::time_integration::Ab2History;
@@ -199,9 +200,85 @@ impl<const D: usize> Simulation<D> {
         }
     }
 
-    /// Records diagnostics (a distributed run's combined ones).
-    pub(crate) fn push_history(&mut self, d: Diagnostics) {
+    /// Records diagnostics (a distributed run's combined ones) and checks their invariants
+    /// ([`crate::watchdog`]); the record is kept when one breaks.
+    pub(crate) fn push_history(&mut self, d: Diagnostics) -> Result<(), SolverError> {
+        let checked = self.state.watchdog.observe(&d);
         self.state.history.push(d);
+        checked.map_err(|e| self.locate(e))
+    }
+
+    /// A broken invariant with where the run is worst: the marker of the extreme J, else the
+    /// fastest cell (where an energy or mass error grows). A part of a distributed run names
+    /// its own.
+    fn locate(&self, e: SolverError) -> SolverError {
+        let SolverError::InvariantBroken {
+            step,
+            time,
+            invariant,
+            value,
+            tolerance,
+            ..
+        } = e
+        else {
+            return e;
+        };
+        let m = &self.state.markers;
+        let at = if invariant.ends_with(" J") && !m.is_empty() {
+            let j = |i: usize| m.F[i].determinant();
+            let smallest = invariant.starts_with("smallest");
+            let i = (0..m.len())
+                .min_by(|&a, &b| {
+                    let o = j(a).total_cmp(&j(b));
+                    if smallest {
+                        o
+                    } else {
+                        o.reverse()
+                    }
+                })
+                .unwrap_or(0);
+            format!(
+                "; on marker {i} at x = {:?} (J = {:.3e})",
+                m.x[i].iter().collect::<Vec<_>>(),
+                j(i)
+            )
+        } else {
+            let mesh = &self.setup.mesh;
+            let speed = |k: usize| {
+                if self.owns_cell(k) {
+                    self.state.v[mesh.padded(k)].norm()
+                } else {
+                    -1.0
+                }
+            };
+            let k = (0..mesh.num_cells())
+                .max_by(|&a, &b| speed(a).total_cmp(&speed(b)).then(b.cmp(&a)))
+                .unwrap_or(0);
+            format!(
+                "; the fastest cell {:?} at x = {:?} (|v| = {:.3e} m/s)",
+                self.global_cell(k),
+                mesh.centre_of(mesh.padded(k)).iter().collect::<Vec<_>>(),
+                speed(k)
+            )
+        };
+        SolverError::InvariantBroken {
+            step,
+            time,
+            invariant,
+            value,
+            tolerance,
+            at,
+        }
+    }
+
+    /// The watchdog's worst values so far.
+    pub fn invariants(&self) -> crate::watchdog::Worst {
+        self.state.watchdog.worst()
+    }
+
+    /// The watchdog's warnings so far.
+    pub fn invariant_warnings(&self) -> &[String] {
+        self.state.watchdog.warnings()
     }
 
     /// Adds to the diagnostics' wall time (s).

@@ -232,12 +232,26 @@ pub enum FunctionalKind {
     /// up-crossing of the mean at `probe` to the next one at `probe2`.
     WaveSpeed,
     /// Period of a least-squares damped-sinusoid fit over the whole history
-    /// ([`crate::oscillation`]); NaN unless the history spans at least
-    /// [`crate::oscillation::MIN_PERIODS`] of its own fitted periods.
+    /// ([`crate::analysis::oscillation`]); NaN unless the history spans at least
+    /// [`crate::analysis::oscillation::MIN_PERIODS`] of its own fitted periods.
     PeriodFit,
     /// Centre of the same fit: the position the oscillation is about (the static deflection
     /// under a suddenly applied load), unbiased by where the run ends.
     CentreFit,
+    /// Decay rate λ (1/s) of the same fit: the numerical dissipation of an elastic body, whose
+    /// exact λ is 0. NaN unless the history spans [`crate::analysis::oscillation::MIN_PERIODS`] periods.
+    DecayFit,
+    /// The decay rate measured a second way: minus the least-squares slope of the logarithm of
+    /// the successive peak-to-peak swings of the history ([`crate::analysis::oscillation::peak_decay`]);
+    /// checks [`FunctionalKind::DecayFit`] without the fit's model of the centre.
+    DecayPeaks,
+    /// The amplitude kept over one period, `exp(−λ T)` of the fit (exact 1).
+    AmplitudeKept,
+    /// The drift of the body's total energy (kinetic + strain + potential of a uniform body
+    /// force) per fitted period, relative to its largest kinetic energy: the least-squares
+    /// slope of the total energy over the run times the period (exact 0; negative is
+    /// dissipation, about `−2 λ T` for a decaying mode).
+    EnergyDrift,
     /// The probe displacement at the end of the run: the static state of a damped run
     /// (`scheme.damping`) that has settled; NaN unless it has (over the last fifth of the run the
     /// displacement stays within [`SETTLED_TOL`] of its final value, relative to it).
@@ -355,32 +369,42 @@ pub enum Norm {
     Linf,
 }
 
+/// Why a measure name does not parse.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum MeasureError {
+    /// Not of the form FIELD_NORM[_time].
+    #[error("'{0}' is not FIELD_NORM[_time]")]
+    Form(String),
+    /// An unknown field.
+    #[error("field '{0}' is not one of velocity, stress, density, displacement")]
+    Field(String),
+    /// An unknown norm.
+    #[error("norm '{0}' is not one of l1, l2, linf")]
+    Norm(String),
+}
+
 impl Measure {
     /// Parses `velocity_l2`, `stress_linf_time`, ...
-    pub fn parse(s: &str) -> Result<Measure, String> {
+    pub fn parse(s: &str) -> Result<Measure, MeasureError> {
         let (base, time_integrated) = match s.strip_suffix("_time") {
             Some(b) => (b, true),
             None => (s, false),
         };
         let (field, norm) = base
             .rsplit_once('_')
-            .ok_or_else(|| format!("'{s}' is not FIELD_NORM[_time]"))?;
+            .ok_or_else(|| MeasureError::Form(s.to_string()))?;
         let field = match field {
             "velocity" => Field::Velocity,
             "stress" => Field::Stress,
             "density" => Field::Density,
             "displacement" => Field::Displacement,
-            f => {
-                return Err(format!(
-                    "field '{f}' is not one of velocity, stress, density, displacement"
-                ))
-            }
+            f => return Err(MeasureError::Field(f.to_string())),
         };
         let norm = match norm {
             "l1" => Norm::L1,
             "l2" => Norm::L2,
             "linf" => Norm::Linf,
-            n => return Err(format!("norm '{n}' is not one of l1, l2, linf")),
+            n => return Err(MeasureError::Norm(n.to_string())),
         };
         Ok(Measure {
             field,

@@ -45,7 +45,7 @@ pub(super) fn check(case: &Case) -> Result<(), Fault> {
     check_name(&case.name)?;
     check_study(case)?;
     for (i, m) in case.measures.iter().enumerate() {
-        Measure::parse(m).map_err(|e| fault(format!("measures[{i}]"), e))?;
+        Measure::parse(m).map_err(|e| fault(format!("measures[{i}]"), e.to_string()))?;
     }
     for (i, f) in case.functionals.iter().enumerate() {
         check_functional(i, f, case.scene.dimension)?;
@@ -151,6 +151,10 @@ fn check_functional(i: usize, f: &FunctionalSpec, dim: usize) -> Result<(), Faul
             | FunctionalKind::Period
             | FunctionalKind::PeriodFit
             | FunctionalKind::CentreFit
+            | FunctionalKind::DecayFit
+            | FunctionalKind::DecayPeaks
+            | FunctionalKind::AmplitudeKept
+            | FunctionalKind::EnergyDrift
             | FunctionalKind::FinalDisplacement,
         ) => return Err(fault(path("probe2"), "is only used by wave_speed")),
         _ => {}

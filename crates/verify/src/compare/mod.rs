@@ -33,11 +33,11 @@ pub const SPEED_ERRORS_BELOW: f64 = 1e-3;
 pub const ENERGY_GROWTH_TOL: f64 = 0.01;
 
 /// The von Neumann prediction of the largest stable C for a scene
-/// ([`crate::von_neumann`]): the linearised AB2 step with central stress differences and
+/// ([`crate::analysis::von_neumann`]): the linearised AB2 step with central stress differences and
 /// the Rusanov damping of the scene's speed option, P and S branches in 2D. None where the
 /// analysis does not apply (3D, the `verlet` integrator).
 pub fn von_neumann_prediction(scene: &mpfv_solver::Scene) -> Option<f64> {
-    use crate::von_neumann::{max_stable_courant, Operator};
+    use crate::analysis::von_neumann::{max_stable_courant, Operator};
     use mpfv_solver::scene::{RusanovSpeed, TimeIntegrator};
     let scheme = scene.scheme.resolve();
     if scene.dimension > 2 || scheme.time_integrator != TimeIntegrator::Ab2 {
@@ -137,7 +137,7 @@ pub fn measures(
         .map(|m| {
             let reference = result.functional_references.get(&m).map(|r| r.0);
             let rel = move |v: f64| match reference {
-                Some(r) => ((v - r) / r).abs(),
+                Some(r) => crate::study::functional_error_of(v, r),
                 None => v,
             };
             let order = |v: &VariantResult| {
@@ -340,6 +340,7 @@ mod tests {
     fn level(error: f64, energy: f64, failure: Option<&str>) -> LevelResult {
         LevelResult {
             energy: [1.0, energy],
+            invariants: None,
             refinement: 1,
             h: 0.1,
             dt: 0.01,

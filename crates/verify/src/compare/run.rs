@@ -85,7 +85,7 @@ fn cfl_limit<const D: usize>(
     };
     let reference = result.functional_references.get(first).map(|r| r.0);
     let rel = |v: f64| match reference {
-        Some(r) => ((v - r) / r).abs(),
+        Some(r) => crate::study::functional_error_of(v, r),
         None => v,
     };
     let b = &case.scene.boundaries;

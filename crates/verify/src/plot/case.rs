@@ -5,7 +5,7 @@ use super::*;
 
 /// Writes every chart of a case as SVG and PNG into `dir`, each with its data as CSV and a
 /// pgfplots `.tex` ([`data`]): `convergence` and `error_vs_time` (the first analysed measure),
-/// `convergence_<measure>` for every other measure, and where the case has them `profile` (1D), `history`,
+/// `convergence_<measure>` for every other measure, and where the case has them `profile` (1D), `history`, `energy`,
 /// `profiles_stress` and `profiles_density` (1D), `shape` (2D) and the paper-vs-recommended charts.
 pub fn case_plots(dir: &Path, c: &CaseResult) -> Result<(), Box<dyn Error>> {
     register_font();
@@ -24,7 +24,7 @@ pub fn case_plots(dir: &Path, c: &CaseResult) -> Result<(), Box<dyn Error>> {
     };
     convergence_plots(dir, c, &measure, xlab, "convergence", true)?;
     // Every other measure of the case has its own chart (`convergence` is the first's).
-    let others = crate::report::other_measures(c);
+    let others = c.other_measures();
     for m in &others {
         convergence_plots(dir, c, m, xlab, &format!("convergence_{m}"), false)?;
     }
@@ -41,6 +41,7 @@ pub fn case_plots(dir: &Path, c: &CaseResult) -> Result<(), Box<dyn Error>> {
         svg_and_png!(dir, "history", |root| history(
             root,
             &htitle,
+            "probe displacement (m)",
             &data,
             c.history_reference
         ));
@@ -54,6 +55,27 @@ pub fn case_plots(dir: &Path, c: &CaseResult) -> Result<(), Box<dyn Error>> {
             "history",
             &history_data(&htitle, &full, c.history_reference),
         )?;
+    }
+    if !c.energies.is_empty() {
+        let data: Vec<(String, Vec<[f64; 2]>)> = c
+            .energies
+            .iter()
+            .map(|(k, v)| (k.clone(), v.clone()))
+            .collect();
+        let title = format!("{}: total energy change (exact: 0)", c.name);
+        let ylabel = "(E - E(0)) / largest kinetic energy";
+        svg_and_png!(dir, "energy", |root| history(
+            root, &title, ylabel, &data, None
+        ));
+        let mut fig = FigureData::new(&title, "time t (s)", ylabel);
+        for (name, pts) in &data {
+            fig.series.push(DataSeries::new(
+                format!("{name} (finest level)"),
+                pts.iter().map(|p| (p[0], p[1])).collect(),
+                DataStyle::Line,
+            ));
+        }
+        data::write(dir, "energy", &fig)?;
     }
     snapshot_plots(dir, c)?;
     if let Some(cmp) = &c.comparison {
@@ -98,7 +120,7 @@ fn convergence_plots(
 ) -> Result<(), Box<dyn Error>> {
     let reference = c.functional_references.get(measure).map(|r| r.0);
     let rel = |v: f64| match reference {
-        Some(r) => ((v - r) / r).abs(),
+        Some(r) => crate::study::functional_error_of(v, r),
         None => v,
     };
     let conv: Vec<Series> = (0..c.variants.len())
@@ -268,7 +290,7 @@ fn comparison_plots(
     for (k, m) in cmp.measures.iter().enumerate() {
         let reference = c.functional_references.get(&m.measure).map(|r| r.0);
         let rel = |v: f64| match reference {
-            Some(r) => ((v - r) / r).abs(),
+            Some(r) => crate::study::functional_error_of(v, r),
             None => v,
         };
         for (j, v) in [p, i].into_iter().enumerate() {

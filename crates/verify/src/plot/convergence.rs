@@ -186,7 +186,7 @@ pub fn work_series(c: &CaseResult) -> Option<(String, String, Vec<(String, Vec<(
     let measure = c.variants.first()?.analyses.first()?.measure.clone();
     let reference = c.functional_references.get(&measure).map(|r| r.0);
     let rel = |v: f64| match reference {
-        Some(r) => ((v - r) / r).abs(),
+        Some(r) => crate::study::functional_error_of(v, r),
         None => v,
     };
     let curves = c

@@ -50,11 +50,13 @@ where
     Ok(())
 }
 
-/// Probe displacement against time, one line per variant, with the reference static value and
-/// twice it (the peak of an undamped response to a suddenly applied load) when there is one.
+/// A quantity against time (`ylabel`: the probe displacement, the energy change), one line per
+/// variant, with the reference static value and twice it (the peak of an undamped response to a
+/// suddenly applied load) when there is one.
 pub(super) fn history<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
     title: &str,
+    ylabel: &str,
     data: &[(String, Vec<[f64; 2]>)],
     reference: Option<f64>,
 ) -> Result<(), Box<dyn Error>>
@@ -80,7 +82,7 @@ where
         80,
         0.0..t_max,
         (lo - pad)..(hi + pad),
-        ("time t (s)", "probe displacement (m)"),
+        ("time t (s)", ylabel),
         Ticks::Sci(2),
     )?;
     if let Some(r) = reference {

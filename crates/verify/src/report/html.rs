@@ -19,7 +19,7 @@ pub fn index_html(s: &Summary) -> String {
         s.provenance.threads,
         s.provenance.suite.name(),
         esc(&s.provenance.command),
-        crate::plot::data::utc_of(s.provenance.started)
+        crate::provenance::utc_of(s.provenance.started)
     ));
     out.push_str("<table><tr><th>case</th><th>variant</th><th>measure</th><th>observed order</th><th>expected</th><th>checked</th><th>verdict</th><th>run time</th></tr>");
     for r in table_rows(s) {
@@ -43,7 +43,7 @@ pub fn index_html(s: &Summary) -> String {
     }
     for c in &s.cases {
         out.push_str(&format!("<h2 id=\"{0}\">{0}</h2><p>{1}</p><img src=\"{0}/convergence.svg\"><img src=\"{0}/error_vs_time.svg\">", esc(&c.name), esc(&c.description)));
-        for m in other_measures(c) {
+        for m in c.other_measures() {
             out.push_str(&format!(
                 "<img src=\"{0}/convergence_{1}.svg\" alt=\"{1}\">",
                 esc(&c.name),
@@ -56,6 +56,9 @@ pub fn index_html(s: &Summary) -> String {
         }
         if !c.histories.is_empty() {
             out.push_str(&format!("<img src=\"{}/history.svg\">", esc(&c.name)));
+        }
+        if !c.energies.is_empty() {
+            out.push_str(&format!("<img src=\"{}/energy.svg\">", esc(&c.name)));
         }
         if !c.shapes.is_empty() {
             out.push_str(&format!("<img src=\"{}/shape.svg\">", esc(&c.name)));

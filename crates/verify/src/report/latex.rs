@@ -4,7 +4,8 @@
 //! longtable}`, then `\input` them.
 
 use super::*;
-use crate::plot::data::{latex_text, provenance_line};
+use crate::provenance::line as provenance_line;
+use crate::tex::latex_text;
 
 /// A number for a table: 3 significant digits, `--` when not finite.
 fn num(x: f64) -> String {

@@ -90,7 +90,7 @@ pub fn index_md(s: &Summary) -> String {
         s.provenance.threads,
         s.provenance.suite.name(),
         s.provenance.command,
-        crate::plot::data::utc_of(s.provenance.started)
+        crate::provenance::utc_of(s.provenance.started)
     ));
     out.push_str(&format!("A gate checks the fitted order against its expected order minus a tolerance ({} unless the gate says why it needs another) and is inconclusive when the pairwise orders within the fit spread by more than twice the tolerance (not yet asymptotic). A *known failure* is a gate the code does not meet today, with its reason; `--gate` fails on FAIL and NOT RUN, `--strict` also on inconclusive, known failure and UNEXPECTED PASS.\n\n", crate::case::ORDER_TOLERANCE));
     out.push_str("| case | variant | measure | observed order | expected | checked | verdict | run time |\n|---|---|---|---|---|---|---|---|\n");
@@ -143,7 +143,7 @@ fn case_md(c: &CaseResult) -> String {
         "![convergence]({0}/convergence.svg) ![work-precision]({0}/error_vs_time.svg)\n\n",
         c.name
     ));
-    let others = other_measures(c);
+    let others = c.other_measures();
     if !others.is_empty() {
         let imgs: Vec<String> = others
             .iter()
@@ -157,6 +157,9 @@ fn case_md(c: &CaseResult) -> String {
     }
     if !c.histories.is_empty() {
         out.push_str(&format!("![probe history]({}/history.svg)\n\n", c.name));
+    }
+    if !c.energies.is_empty() {
+        out.push_str(&format!("![energy]({}/energy.svg)\n\n", c.name));
     }
     if !c.shapes.is_empty() {
         out.push_str(&format!("![deformed shape]({}/shape.svg)\n\n", c.name));
@@ -275,7 +278,7 @@ fn finest_relative(c: &CaseResult, variant: usize, measure: &str) -> f64 {
         .copied()
         .unwrap_or(f64::NAN);
     match c.functional_references.get(measure) {
-        Some((r, _)) => ((last - r) / r).abs(),
+        Some((r, _)) => crate::study::functional_error_of(last, *r),
         None => last,
     }
 }

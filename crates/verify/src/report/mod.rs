@@ -1,4 +1,4 @@
-//! Reports (DESIGN.md §5): `summary.json`, `index.md`, `index.html`, and per case
+//! Reports (docs/design.md §5): `summary.json`, `index.md`, `index.html`, and per case
 //! `results.json` and plots. Every file is written atomically (write, then rename).
 
 use std::path::Path;
@@ -111,18 +111,3 @@ pub use text::{
 
 /// What the reports say of the files beside each chart.
 pub const FIGURE_DATA: &str = "Beside every chart `<name>.png`/`.svg` of this folder: `<name>.csv`, the points it draws (header: axes with units, series, commit and command), and `<name>.tex`, a pgfplots picture that draws the same chart from that CSV.";
-
-/// The measures of a case after the first (the first is `convergence`; each other has its own
-/// `convergence_<measure>` chart).
-pub fn other_measures(c: &CaseResult) -> Vec<String> {
-    c.variants
-        .first()
-        .map(|v| {
-            v.analyses
-                .iter()
-                .skip(1)
-                .map(|a| a.measure.clone())
-                .collect()
-        })
-        .unwrap_or_default()
-}

@@ -79,11 +79,11 @@ pub(super) fn row(
                 .clone();
             let mut words = Vec::new();
             for (path, value) in &c.set {
-                *slot(&mut v, path, true).map_err(Error::Input)? = value.clone();
+                *slot(&mut v, path, true)? = value.clone();
                 words.push(format!("set {path} = {value}"));
             }
             for path in &c.remove {
-                remove(&mut v, path).map_err(Error::Input)?;
+                remove(&mut v, path)?;
                 words.push(format!("remove {path}"));
             }
             let mut text = v.to_string();
@@ -140,7 +140,7 @@ enum Step {
 }
 
 /// `bodies[0].material.nu` as steps.
-fn steps(path: &str) -> Result<Vec<Step>, String> {
+fn steps(path: &str) -> Result<Vec<Step>, Error> {
     let mut out = Vec::new();
     for part in path.split('.') {
         let (key, mut rest) = match part.find('[') {
@@ -148,28 +148,29 @@ fn steps(path: &str) -> Result<Vec<Step>, String> {
             None => (part, ""),
         };
         if key.is_empty() {
-            return Err(format!("path '{path}': empty key"));
+            return Err(Error::Input(format!("path '{path}': empty key")));
         }
         out.push(Step::Key(key.to_string()));
         while let Some(r) = rest.strip_prefix('[') {
             let (n, tail) = r
                 .split_once(']')
-                .ok_or_else(|| format!("path '{path}': '[' without ']'"))?;
-            out.push(Step::Index(
-                n.parse()
-                    .map_err(|_| format!("path '{path}': '{n}' is not an index"))?,
-            ));
+                .ok_or_else(|| Error::Input(format!("path '{path}': '[' without ']'")))?;
+            out.push(Step::Index(n.parse().map_err(|_| {
+                Error::Input(format!("path '{path}': '{n}' is not an index"))
+            })?));
             rest = tail;
         }
         if !rest.is_empty() {
-            return Err(format!("path '{path}': '{rest}' after an index"));
+            return Err(Error::Input(format!(
+                "path '{path}': '{rest}' after an index"
+            )));
         }
     }
     Ok(out)
 }
 
 /// The value at `path`; with `create`, missing keys are added (objects on the way).
-fn slot<'a>(v: &'a mut Value, path: &str, create: bool) -> Result<&'a mut Value, String> {
+fn slot<'a>(v: &'a mut Value, path: &str, create: bool) -> Result<&'a mut Value, Error> {
     let mut at = v;
     for s in steps(path)? {
         at = match s {
@@ -177,21 +178,25 @@ fn slot<'a>(v: &'a mut Value, path: &str, create: bool) -> Result<&'a mut Value,
                 if at.is_null() && create {
                     *at = Value::Object(Default::default());
                 }
-                let obj = at
-                    .as_object_mut()
-                    .ok_or_else(|| format!("path '{path}': '{k}' is not in an object"))?;
+                let obj = at.as_object_mut().ok_or_else(|| {
+                    Error::Input(format!("path '{path}': '{k}' is not in an object"))
+                })?;
                 if !obj.contains_key(&k) && !create {
-                    return Err(format!("path '{path}': no key '{k}' in the base"));
+                    return Err(Error::Input(format!(
+                        "path '{path}': no key '{k}' in the base"
+                    )));
                 }
                 obj.entry(k).or_insert(Value::Null)
             }
             Step::Index(i) => {
-                let arr = at
-                    .as_array_mut()
-                    .ok_or_else(|| format!("path '{path}': [{i}] is not in an array"))?;
+                let arr = at.as_array_mut().ok_or_else(|| {
+                    Error::Input(format!("path '{path}': [{i}] is not in an array"))
+                })?;
                 let n = arr.len();
                 arr.get_mut(i).ok_or_else(|| {
-                    format!("path '{path}': [{i}] is past the array's {n} entries")
+                    Error::Input(format!(
+                        "path '{path}': [{i}] is past the array's {n} entries"
+                    ))
                 })?
             }
         };
@@ -200,7 +205,7 @@ fn slot<'a>(v: &'a mut Value, path: &str, create: bool) -> Result<&'a mut Value,
 }
 
 /// Removes the key at `path` (it must exist).
-fn remove(v: &mut Value, path: &str) -> Result<(), String> {
+fn remove(v: &mut Value, path: &str) -> Result<(), Error> {
     let (parent, key) = match path.rsplit_once('.') {
         Some((p, k)) => (Some(p), k),
         None => (None, path),
@@ -210,10 +215,10 @@ fn remove(v: &mut Value, path: &str) -> Result<(), String> {
         None => v,
     }
     .as_object_mut()
-    .ok_or_else(|| format!("remove '{path}': the parent is not an object"))?;
+    .ok_or_else(|| Error::Input(format!("remove '{path}': the parent is not an object")))?;
     obj.remove(key)
         .map(|_| ())
-        .ok_or_else(|| format!("remove '{path}': no such key in the base"))
+        .ok_or_else(|| Error::Input(format!("remove '{path}': no such key in the base")))
 }
 
 #[cfg(test)]
@@ -233,12 +238,15 @@ mod tests {
         assert_eq!(v, serde_json::json!({"a": [{"c": {"d": 7}}, {"b": 5}]}));
         assert!(slot(&mut v, "a[2].b", true)
             .unwrap_err()
+            .to_string()
             .contains("past the array"));
         assert!(slot(&mut v, "a[0].x", false)
             .unwrap_err()
+            .to_string()
             .contains("no key 'x'"));
         assert!(remove(&mut v, "a[1].zz")
             .unwrap_err()
+            .to_string()
             .contains("no such key"));
         assert!(steps("a[x]").is_err() && steps("a..b").is_err() && steps("a[0").is_err());
     }

@@ -9,9 +9,9 @@ use serde_json::{json, Value};
 
 use super::driver::{energy_above, simulate, Trace};
 use super::{scene_from, Ctx, StudyReport, Table};
+use crate::analysis::von_neumann::{growth, max_growth, max_stable_courant, Operator};
 use crate::compare::{bisect_stable_c, C_HI, C_LO};
 use crate::plot::{Curve, CurveStyle, XyPlot};
-use crate::von_neumann::{growth, max_growth, max_stable_courant, Operator};
 
 /// Stability is the harness's one definition ([`crate::compare::energy_stable`]); these scenes
 /// are free of body forces and prescribed faces, so the reference energy is the first sample.

@@ -63,7 +63,7 @@ fn compression(ctx: &Ctx, table: &mut Table, notes: &mut Vec<String>) -> Result<
         .map(|d| {
             let j = with_density(&base, d);
             let scene = scene_from(&j)?;
-            let exact = solution::<1>(&field, &scene).map_err(Error::Input)?;
+            let exact = solution::<1>(&field, &scene).map_err(Error::Field)?;
             let mut cells = Vec::new();
             let t = simulate_then(&scene, end / 10.0, None, &run_through, &mut |s| {
                 cells = cells_1d(s)
@@ -241,7 +241,7 @@ fn disc_runs(
             let mut j = base.clone();
             j["scheme"] = scheme.clone();
             let scene = scene_from(&j)?;
-            let exact = solution::<2>(&NamedField { name: "rigid_rotation".into(), params: field["params"].clone() }, &scene).map_err(Error::Input)?;
+            let exact = solution::<2>(&NamedField { name: "rigid_rotation".into(), params: field["params"].clone() }, &scene).map_err(Error::Field)?;
             let mut pos_err = f64::NAN;
             let t = simulate_then(&scene, revolution / 40.0, None, &run_through, &mut |s| {
                 with_sim!(s, s => {
@@ -308,7 +308,7 @@ fn shock(
     notes: &mut Vec<String>,
 ) -> Result<(bool, Vec<Curve>), Error> {
     let mut base = ctx.case_scene("wall_impact_1d.json")?;
-    let material = scene_material(&scene_from(&base)?).map_err(Error::Input)?;
+    let material = scene_material(&scene_from(&base)?).map_err(Error::Field)?;
     let speed = 0.25 * material.p_wave_speed();
     let exact = WallImpact {
         speed,

@@ -1,4 +1,4 @@
-//! `cargo xtask stress` (DESIGN.md §7): numerical-stability studies of the scheme, each
+//! `cargo xtask stress` (docs/design.md §7): numerical-stability studies of the scheme, each
 //! with a stated pass criterion, results and plots in `reports/stress/<study>/`, and a summary in
 //! `reports/stress/index.md` and `stress.json`. Scenes are built from the user-facing scenes in
 //! `verification/scenes/` with the study's changes applied; every scene a study ran can be

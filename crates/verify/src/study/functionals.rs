@@ -1,6 +1,7 @@
 //! Functionals of a probe's displacement history: its time mean, the period (crossings of the
-//! mean, or a damped-sinusoid fit), the fitted centre, the settled final value, and the wave
-//! speed between two probes.
+//! mean, or a damped-sinusoid fit), the fitted centre and decay (and the decay a second way,
+//! from the peaks), the amplitude kept per period, the energy drift per period, the settled
+//! final value, and the wave speed between two probes.
 
 use crate::case::FunctionalKind;
 
@@ -22,12 +23,39 @@ fn up_crossings(t: &[f64], u: &[f64]) -> Vec<f64> {
         .collect()
 }
 
+/// The least-squares slope of y against x.
+fn slope(x: &[f64], y: &[f64]) -> f64 {
+    let n = x.len() as f64;
+    let (mx, my) = (x.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
+    let sxy: f64 = x.iter().zip(y).map(|(a, b)| (a - mx) * (b - my)).sum();
+    let sxx: f64 = x.iter().map(|a| (a - mx) * (a - mx)).sum();
+    sxy / sxx
+}
+
+/// The energy drift per `period` relative to the largest kinetic energy, from records
+/// (t, total, kinetic); NaN with fewer than 3 finite records.
+fn energy_drift(energy: &[[f64; 3]], period: f64) -> f64 {
+    let finite: Vec<&[f64; 3]> = energy
+        .iter()
+        .filter(|e| e.iter().all(|x| x.is_finite()))
+        .collect();
+    let kinetic_max = finite.iter().fold(0.0f64, |m, e| m.max(e[2]));
+    if finite.len() < 3 || finite.len() < energy.len() || kinetic_max <= 0.0 {
+        return f64::NAN;
+    }
+    let t: Vec<f64> = finite.iter().map(|e| e[0]).collect();
+    let total: Vec<f64> = finite.iter().map(|e| e[1]).collect();
+    slope(&t, &total) * period / kinetic_max
+}
+
 /// Mean of the probe history (trapezoid); the period from crossings of the mean; the wave speed
-/// `distance / lag` from each up-crossing at the first probe to the next at the second.
+/// `distance / lag` from each up-crossing at the first probe to the next at the second; the
+/// energy drift from `energy`, records (t, total energy, kinetic energy) at the output times.
 pub(super) fn functional_value(
     kind: FunctionalKind,
     history: &[(f64, f64, f64)],
     distance: f64,
+    energy: &[[f64; 3]],
 ) -> f64 {
     if history.len() < 2 {
         return f64::NAN;
@@ -48,17 +76,24 @@ pub(super) fn functional_value(
             }
             2.0 * (crossings.last().unwrap() - crossings[0]) / (crossings.len() - 1) as f64
         }
-        FunctionalKind::PeriodFit | FunctionalKind::CentreFit => {
-            match crate::oscillation::fit_damped_sinusoid(&t, &u) {
-                Some(f) if f.periods >= crate::oscillation::MIN_PERIODS => {
-                    if kind == FunctionalKind::PeriodFit {
-                        f.period
-                    } else {
-                        f.centre
-                    }
-                }
+        FunctionalKind::PeriodFit
+        | FunctionalKind::CentreFit
+        | FunctionalKind::DecayFit
+        | FunctionalKind::AmplitudeKept
+        | FunctionalKind::EnergyDrift => {
+            match crate::analysis::oscillation::fit_damped_sinusoid(&t, &u) {
+                Some(f) if f.periods >= crate::analysis::oscillation::MIN_PERIODS => match kind {
+                    FunctionalKind::PeriodFit => f.period,
+                    FunctionalKind::CentreFit => f.centre,
+                    FunctionalKind::DecayFit => f.decay,
+                    FunctionalKind::AmplitudeKept => (-f.decay * f.period).exp(),
+                    _ => energy_drift(energy, f.period),
+                },
                 _ => f64::NAN,
             }
+        }
+        FunctionalKind::DecayPeaks => {
+            crate::analysis::oscillation::peak_decay(&t, &u).unwrap_or(f64::NAN)
         }
         FunctionalKind::FinalDisplacement => {
             let (t_end, u_end) = (t[t.len() - 1], u[u.len() - 1]);
@@ -108,21 +143,38 @@ mod tests {
                 (t, offset + (w * t).sin(), offset + (w * (t - d / c)).sin())
             })
             .collect();
-        let mean = functional_value(FunctionalKind::MeanDisplacement, &history, f64::NAN);
+        let mean = functional_value(FunctionalKind::MeanDisplacement, &history, f64::NAN, &[]);
         assert!((mean - offset).abs() < 1e-6, "{mean}");
-        let p = functional_value(FunctionalKind::Period, &history, f64::NAN);
+        let p = functional_value(FunctionalKind::Period, &history, f64::NAN, &[]);
         assert!((p - period).abs() < 1e-6, "{p}");
         // The fit: over 4 periods (0.8 s) exact; over one period (the first 0.2 s) refused.
-        let pf = functional_value(FunctionalKind::PeriodFit, &history, f64::NAN);
+        let pf = functional_value(FunctionalKind::PeriodFit, &history, f64::NAN, &[]);
         assert!((pf - period).abs() < 1e-8, "{pf}");
-        let cf = functional_value(FunctionalKind::CentreFit, &history, f64::NAN);
+        let cf = functional_value(FunctionalKind::CentreFit, &history, f64::NAN, &[]);
         assert!((cf - offset).abs() < 1e-8, "{cf}");
         let short: Vec<_> = history.iter().take(1001).copied().collect();
-        assert!(functional_value(FunctionalKind::PeriodFit, &short, f64::NAN).is_nan());
-        let speed = functional_value(FunctionalKind::WaveSpeed, &history, d);
+        assert!(functional_value(FunctionalKind::PeriodFit, &short, f64::NAN, &[]).is_nan());
+        // Undamped: no decay either way, the whole amplitude kept, and the energy drift of
+        // records whose total falls by 1% of the largest kinetic energy per second is that
+        // times the period.
+        let decay = functional_value(FunctionalKind::DecayFit, &history, f64::NAN, &[]);
+        assert!(decay.abs() < 1e-8, "{decay}");
+        let peaks = functional_value(FunctionalKind::DecayPeaks, &history, f64::NAN, &[]);
+        assert!(peaks.abs() < 1e-3, "{peaks}");
+        let kept = functional_value(FunctionalKind::AmplitudeKept, &history, f64::NAN, &[]);
+        assert!((kept - 1.0).abs() < 1e-8, "{kept}");
+        let energy: Vec<[f64; 3]> = (0..=80)
+            .map(|k| {
+                let t = 0.01 * k as f64;
+                [t, 3.0 - 0.02 * t, 2.0 * (w * t).sin().powi(2)]
+            })
+            .collect();
+        let drift = functional_value(FunctionalKind::EnergyDrift, &history, f64::NAN, &energy);
+        assert!((drift + 0.01 * period).abs() < 1e-9, "{drift}");
+        let speed = functional_value(FunctionalKind::WaveSpeed, &history, d, &[]);
         assert!((speed - c).abs() < 1e-4 * c, "{speed}");
         // Without a second probe there is no speed.
         let single: Vec<_> = history.iter().map(|h| (h.0, h.1, f64::NAN)).collect();
-        assert!(functional_value(FunctionalKind::WaveSpeed, &single, d).is_nan());
+        assert!(functional_value(FunctionalKind::WaveSpeed, &single, d, &[]).is_nan());
     }
 }

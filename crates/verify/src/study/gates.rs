@@ -9,15 +9,25 @@ use crate::analysis::{
 };
 use crate::case::Case;
 
-/// Relative errors of a functional's values against its reference (none without one).
+/// Errors of a functional's values against its reference (none without one): relative, or
+/// absolute against a reference of 0 (a decay rate, an energy drift).
 fn functional_error(case: &CaseResult, name: &str, values: &[f64]) -> Option<Vec<f64>> {
     let (reference, _) = case.functional_references.get(name)?;
     Some(
         values
             .iter()
-            .map(|v| ((v - reference) / reference).abs())
+            .map(|v| functional_error_of(*v, *reference))
             .collect(),
     )
+}
+
+/// The error of one value against its reference: relative, or absolute when the reference is 0.
+pub(crate) fn functional_error_of(value: f64, reference: f64) -> f64 {
+    if reference == 0.0 {
+        value.abs()
+    } else {
+        ((value - reference) / reference).abs()
+    }
 }
 
 /// Observed orders of every measure, and GCI of every functional, of one variant.
@@ -189,8 +199,12 @@ fn gate_check(
         if !met {
             verdict = Verdict::Fail;
         }
+        let what = match result.functional_references.get(&g.measure) {
+            Some((r, _)) if *r == 0.0 => "finest error (absolute: the exact value is 0)",
+            _ => "finest relative error",
+        };
         detail.push(format!(
-            "finest relative error {last:.3e} {} {max:.3e} ({})",
+            "{what} {last:.3e} {} {max:.3e} ({})",
             if met { "<=" } else { ">" },
             g.max_error_source.as_deref().unwrap_or("")
         ));
@@ -211,5 +225,15 @@ mod tests {
         let g = crate::analysis::gci(&vals, &h).unwrap();
         assert!(gci_band_note(1.0, vals[2], &g).contains(" inside "));
         assert!(gci_band_note(0.5, vals[2], &g).contains(" OUTSIDE "));
+    }
+
+    /// Against a reference of 0 (a decay rate, an energy drift) the error is the value's
+    /// magnitude, a growth counting like a decay; against any other, the relative error.
+    #[test]
+    fn a_zero_reference_is_measured_absolutely() {
+        assert_eq!(functional_error_of(0.0074, 0.0), 0.0074);
+        assert_eq!(functional_error_of(-0.002, 0.0), 0.002);
+        assert!((functional_error_of(0.99, 1.0) - 0.01).abs() < 1e-15);
+        assert!((functional_error_of(-0.0134, -0.0135) - 0.1 / 13.5).abs() < 1e-12);
     }
 }

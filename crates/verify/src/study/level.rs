@@ -11,7 +11,7 @@ use mpfv_solver::scene::{BoundarySpec, Scene};
 
 use super::functionals::functional_value;
 use super::norms::{field_errors, relative_errors, FieldErrors};
-use super::{energy_range, LevelResult, Snapshot1d, MIN_FRACTION};
+use super::{energy_range, energy_records, LevelResult, Snapshot1d, MIN_FRACTION};
 use crate::case::{Case, Field, FunctionalSpec, Measure};
 use crate::solver::{RunError, Solver};
 
@@ -23,6 +23,9 @@ pub(crate) struct LevelExtras {
     pub history: Vec<[f64; 2]>,
     /// The same history, every sample (the figure's CSV).
     pub history_full: Vec<[f64; 2]>,
+    /// The total energy's change since the first output record over the largest kinetic
+    /// energy, (t, (E − E(0)) / K_max), when the case measures an energy drift.
+    pub energy: Vec<[f64; 2]>,
     /// 2D: time and the markers (x, y, von Mises) at the output time nearest half the run.
     pub shape: Option<(f64, Vec<[f64; 3]>)>,
     /// 1D: (t, [x, σ, σ exact, ρ, ρ exact]) at a quarter, half, three quarters and the end, in
@@ -269,14 +272,15 @@ impl<'a, const D: usize> LevelRun<'a, D> {
         }
     }
 
-    /// The functionals from the probe histories.
+    /// The functionals from the probe histories (and the energy records).
     fn functionals(&self) -> BTreeMap<String, f64> {
+        let energy = energy_records(&self.solver.diagnostics());
         self.case
             .functionals
             .iter()
             .enumerate()
             .map(|(k, f)| {
-                let v = functional_value(f.kind, &self.probes[k], probe_distance(f));
+                let v = functional_value(f.kind, &self.probes[k], probe_distance(f), &energy);
                 (f.name.clone(), v)
             })
             .collect()
@@ -321,6 +325,18 @@ impl<'a, const D: usize> LevelRun<'a, D> {
             }
             _ => Vec::new(),
         }
+    }
+}
+
+/// (t, (E − E(0)) / K_max) of energy records (t, E, K); empty without a kinetic energy.
+fn energy_change(records: &[[f64; 3]]) -> Vec<[f64; 2]> {
+    let k_max = records.iter().fold(0.0f64, |m, r| m.max(r[2]));
+    match records.first() {
+        Some(first) if k_max > 0.0 => records
+            .iter()
+            .map(|r| [r[0], (r[1] - first[1]) / k_max])
+            .collect(),
+        _ => Vec::new(),
     }
 }
 
@@ -373,6 +389,7 @@ pub(crate) fn run_level<const D: usize>(
         interrupted,
         error,
         energy: energy_range(&run.solver.diagnostics()),
+        invariants: run.solver.invariants(),
         key: None,
         reused: false,
     };
@@ -384,6 +401,15 @@ pub(crate) fn run_level<const D: usize>(
             .first()
             .map(|h| h.iter().map(|p| [p.0, p.1]).collect())
             .unwrap_or_default(),
+        energy: if case
+            .functionals
+            .iter()
+            .any(|f| f.kind == crate::case::FunctionalKind::EnergyDrift)
+        {
+            energy_change(&energy_records(&run.solver.diagnostics()))
+        } else {
+            Vec::new()
+        },
         shape: run.shape.take(),
         snapshots: std::mem::take(&mut run.snapshots),
         last_good,

@@ -19,6 +19,7 @@ mod level;
 mod norms;
 pub mod resume;
 
+pub(crate) use gates::functional_error_of;
 pub(crate) use level::run_level;
 use level::LevelExtras;
 pub use level::STEP_BUDGET_FACTOR;
@@ -67,6 +68,10 @@ pub struct LevelResult {
     /// (J, per unit out-of-plane extent in 2D; NaN where the solver does not report it).
     #[serde(deserialize_with = "resume::pair_or_nan")]
     pub energy: [f64; 2],
+    /// The worst value of each invariant the solver watched (`mpfv_solver::watchdog::Worst`:
+    /// marker mass budget, mesh/marker mass gap, energy growth, J range), if it watches any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub invariants: Option<serde_json::Value>,
     /// The run's identity for `--resume` (scene, solver, code; [`resume::level_key`]); absent
     /// with uncommitted changes.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -74,6 +79,31 @@ pub struct LevelResult {
     /// Taken from an earlier run's results by `--resume`, not run now.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub reused: bool,
+}
+
+/// (t, kinetic + strain + potential, kinetic) of every record of a solver's diagnostics history
+/// (records without a potential count it as 0: the solver has no body force).
+pub(crate) fn energy_records(diagnostics: &serde_json::Value) -> Vec<[f64; 3]> {
+    diagnostics
+        .as_array()
+        .map(|records| {
+            records
+                .iter()
+                .filter_map(|r| {
+                    let (k, w) = (
+                        r.get("kinetic_energy")?.as_f64()?,
+                        r.get("strain_energy")?.as_f64()?,
+                    );
+                    // serde writes NaN as null: a body-force field's potential stays NaN.
+                    let p = match r.get("potential_energy") {
+                        None => 0.0,
+                        Some(v) => v.as_f64().unwrap_or(f64::NAN),
+                    };
+                    Some([r.get("time")?.as_f64()?, k + w + p, k])
+                })
+                .collect()
+        })
+        .unwrap_or_default()
 }
 
 /// The first and the largest total energy (kinetic + strain) in a solver's diagnostics history
@@ -187,6 +217,10 @@ pub struct CaseResult {
     /// History (t, displacement) of the first functional's probe on the finest level of each
     /// variant, thinned to at most 2000 points.
     pub histories: BTreeMap<String, Vec<[f64; 2]>>,
+    /// The total energy's change over the largest kinetic energy, (t, (E − E(0)) / K_max), on
+    /// the finest level of each variant, when the case measures an energy drift.
+    #[serde(default)]
+    pub energies: BTreeMap<String, Vec<[f64; 2]>>,
     /// The same histories with every sample, for the figure's CSV (not in the results file).
     #[serde(skip)]
     pub histories_full: BTreeMap<String, Vec<[f64; 2]>>,
@@ -302,6 +336,7 @@ fn empty_result(case: &Case) -> CaseResult {
         profiles: BTreeMap::new(),
         histories: BTreeMap::new(),
         histories_full: BTreeMap::new(),
+        energies: BTreeMap::new(),
         history_reference,
         shapes: BTreeMap::new(),
         shape_reference,
@@ -331,6 +366,7 @@ fn failed_level(refinement: u32, msg: String) -> LevelResult {
         last_good_file: None,
         interrupted: false,
         energy: [f64::NAN; 2],
+        invariants: None,
         key: None,
         reused: false,
     }
@@ -391,6 +427,9 @@ fn keep_extras(
             .histories_full
             .insert(name.to_string(), extras.history_full);
     }
+    if !extras.energy.is_empty() {
+        result.energies.insert(name.to_string(), extras.energy);
+    }
     if let Some(shape) = extras.shape {
         result.shapes.insert(name.to_string(), shape);
     }
@@ -407,6 +446,21 @@ fn keep_extras(
 }
 
 impl CaseResult {
+    /// The measures after the first (the first is `convergence`; each other has its own
+    /// `convergence_<measure>` chart).
+    pub fn other_measures(&self) -> Vec<String> {
+        self.variants
+            .first()
+            .map(|v| {
+                v.analyses
+                    .iter()
+                    .skip(1)
+                    .map(|a| a.measure.clone())
+                    .collect()
+            })
+            .unwrap_or_default()
+    }
+
     /// Series (h, value) of a measure or functional of variant number `variant` (see
     /// [`series`]).
     pub fn measure_series(&self, variant: usize, measure: &str) -> (Vec<f64>, Vec<f64>) {

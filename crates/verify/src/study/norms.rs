@@ -172,6 +172,6 @@ pub(crate) fn exact_for<const D: usize>(
     } else {
         solution::<D>(&case.reference, scene)
             .map(Some)
-            .map_err(Error::Input)
+            .map_err(Error::Field)
     }
 }

@@ -79,7 +79,7 @@ impl Previous {
     }
 
     /// Copies the earlier run's plot data of `variant` (its finest level's profile, history,
-    /// shape and snapshots) into `result`: the full-resolution history is not kept, so the CSV
+    /// energy, shape and snapshots) into `result`: the full-resolution history is not kept, so the CSV
     /// of a reused history has the thinned one.
     pub fn restore_extras(&self, variant: &str, result: &mut CaseResult) {
         let get = |field: &str| self.extras[field].get(variant).cloned();
@@ -88,6 +88,9 @@ impl Previous {
         }
         if let Some(h) = get("histories").and_then(|v| serde_json::from_value(v).ok()) {
             result.histories.insert(variant.to_string(), h);
+        }
+        if let Some(e) = get("energies").and_then(|v| serde_json::from_value(v).ok()) {
+            result.energies.insert(variant.to_string(), e);
         }
         if let Some(s) = get("shapes").and_then(|v| serde_json::from_value(v).ok()) {
             result.shapes.insert(variant.to_string(), s);

@@ -5,9 +5,9 @@ use crate::Error;
 use serde_json::json;
 
 use super::{continuation_row, windows, Window, DECAY_TOL, GROWTH_TOL, SAMPLES};
+use crate::analysis::von_neumann::principal_root;
 use crate::stress::driver::{run_through, simulate, Trace};
 use crate::stress::{p_wave_speed, scene_from, Ctx, Table};
-use crate::von_neumann::principal_root;
 
 /// The standing wave's scene and what follows from it.
 pub(super) struct WaveSetup {

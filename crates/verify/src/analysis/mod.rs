@@ -1,5 +1,8 @@
 //! Observed orders, Richardson extrapolation, the Grid Convergence Index, and gate verdicts.
 
+pub mod oscillation;
+pub mod von_neumann;
+
 use serde::Serialize;
 
 /// Pairwise observed orders `p_i = ln(e_i / e_{i+1}) / ln(h_i / h_{i+1})`.

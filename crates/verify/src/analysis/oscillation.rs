@@ -194,6 +194,51 @@ pub fn fit_damped_sinusoid(t: &[f64], u: &[f64]) -> Option<OscillationFit> {
     })
 }
 
+/// The decay rate of an oscillation from its swings, a second way beside the fit: the extreme
+/// of each whole half-cycle between successive crossings of the history's mean, the swing
+/// `|u_{k+1} − u_k|` between successive extremes at the mean of their times, and λ minus the
+/// least-squares slope of ln(swing) against that time. Exact for a damped sinusoid about a fixed
+/// centre (its swings fall as `e^{−λt}` wherever the centre is), and free of the fit's model.
+/// None with fewer than 3 swings.
+pub fn peak_decay(t: &[f64], u: &[f64]) -> Option<f64> {
+    if t.len() != u.len() || u.iter().any(|x| !x.is_finite()) || u.is_empty() {
+        return None;
+    }
+    let mean = u.iter().sum::<f64>() / u.len() as f64;
+    let crossings: Vec<usize> = (1..u.len())
+        .filter(|&i| (u[i - 1] - mean) * (u[i] - mean) < 0.0)
+        .collect();
+    // The extreme of each whole half-cycle (the parts before the first crossing and after the
+    // last are not whole).
+    let extremes: Vec<(f64, f64)> = crossings
+        .windows(2)
+        .filter_map(|w| {
+            (w[0]..w[1])
+                .max_by(|&i, &j| (u[i] - mean).abs().total_cmp(&(u[j] - mean).abs()))
+                .map(|i| (t[i], u[i]))
+        })
+        .collect();
+    let (times, logs): (Vec<f64>, Vec<f64>) = extremes
+        .windows(2)
+        .filter_map(|w| {
+            let swing = (w[1].1 - w[0].1).abs();
+            (swing > 0.0).then(|| (0.5 * (w[0].0 + w[1].0), swing.ln()))
+        })
+        .unzip();
+    if times.len() < 3 {
+        return None;
+    }
+    let n = times.len() as f64;
+    let (mt, ml) = (times.iter().sum::<f64>() / n, logs.iter().sum::<f64>() / n);
+    let sxy: f64 = times
+        .iter()
+        .zip(&logs)
+        .map(|(a, b)| (a - mt) * (b - ml))
+        .sum();
+    let sxx: f64 = times.iter().map(|a| (a - mt) * (a - mt)).sum();
+    Some(-sxy / sxx)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -248,6 +293,30 @@ mod tests {
         assert!((fit.period / period - 1.0).abs() < 1e-3, "{fit:?}");
         assert!((fit.centre - c).abs() < 2e-3, "{fit:?}");
         assert!((fit.residual - 0.02).abs() < 0.003, "{fit:?}");
+    }
+
+    /// The decay from the swings agrees with the fit on a damped sinusoid about an offset
+    /// centre (the history's mean is not the centre), is ~0 for an undamped one and negative for
+    /// a growing one; a ramp has none.
+    #[test]
+    fn peak_decay_measures_the_decay_a_second_way() {
+        let (c, a, period) = (-0.0134, 0.012, 0.2);
+        let w = 2.0 * std::f64::consts::PI / period;
+        for decay in [0.8, 0.0, -0.3] {
+            let (t, u) = history(6000, 6.3 * period, |t| {
+                c - a * (-decay * t).exp() * (w * t).cos()
+            });
+            let fitted = fit_damped_sinusoid(&t, &u).unwrap().decay;
+            let peaks = peak_decay(&t, &u).unwrap();
+            // One sample in 950 per period: the extremes' values are exact to ~(π/950)² a.
+            assert!((peaks - decay).abs() < 1e-3 * w, "{decay}: {peaks}");
+            assert!(
+                (peaks - fitted).abs() < 1e-3 * w,
+                "{decay}: {peaks} {fitted}"
+            );
+        }
+        let (t, u) = history(100, 1.0, |t| 2.0 * t);
+        assert!(peak_decay(&t, &u).is_none());
     }
 
     /// Not an oscillation: no fit.

@@ -7,6 +7,8 @@
 //! from serde's own list (the message it gives for an unknown value), so a new option value
 //! appears as a row, empty until a case covers it.
 
+pub mod lines;
+
 use std::collections::BTreeMap;
 
 use mpfv_solver::scene::{BodyForceSpec, BoundarySpec, SchemeOptions};

@@ -1,4 +1,4 @@
-//! `cargo xtask bench` (DESIGN.md §6): how fast the solver is, measured on this machine.
+//! `cargo xtask bench` (docs/design.md §6): how fast the solver is, measured on this machine.
 //!
 //! 1. Work-precision: the verification suite runs (quick or full), and for every case the error
 //!    of its first measure against the wall time of each level, one series per variant (the
@@ -18,6 +18,9 @@
 //! `<out>/work_precision/<case>.{svg,png}`, and the suite's own reports to `<out>/suite/`. The
 //! performance targets (docs/benchmarks.md) are listed with the measured numbers and whether they are met; they are
 //! reported, never asserted (timings belong to benchmarks, not tests).
+
+pub mod mpi;
+pub mod peer;
 
 use crate::error::{At, Drawn};
 use crate::Error;

@@ -333,7 +333,7 @@ fn markdown(
     let mut s = String::new();
     s += "# Distributed runs: scaling on this machine and the communication model\n\n";
     s += "Written by `target/release/xtask bench-mpi` (built with `--features mpi`; see \
-          `crates/verify/src/bench_mpi.rs`). 2 cores: the 2-rank runs use one solver thread \
+          `crates/verify/src/bench/mpi.rs`). 2 cores: the 2-rank runs use one solver thread \
           per rank.\n\n";
     s += &runs_table(r);
     s += &efficiency_table(r);

@@ -350,7 +350,7 @@ mod tests {
     /// sources) is named; files that exist, and relative names, are not.
     #[test]
     fn a_stale_source_file_is_named() {
-        let here = concat!(env!("CARGO_MANIFEST_DIR"), "/src/line_coverage.rs");
+        let here = concat!(env!("CARGO_MANIFEST_DIR"), "/src/coverage/lines.rs");
         let gone = concat!(env!("CARGO_MANIFEST_DIR"), "/src/no_such_file_any_more.rs");
         let export = |names: &[&str]| {
             let files: Vec<Value> = names
