@@ -26,9 +26,46 @@ pub fn functional_reference(case: &Case) -> BTreeMap<String, (f64, String)> {
         "elastic_wave_1d" => wave_speed_reference(case),
         "self_weight_column" => column_reference(case),
         "cantilever_self_weight" if !case.functionals.is_empty() => cantilever_reference(case),
+        "free_free_bar" => free_free_reference(case),
         _ => BTreeMap::new(),
     };
     out.extend(dissipation_reference(case));
+    out
+}
+
+/// A bar free at both ends in uniaxial strain (the first body, a box, between slip walls), in
+/// its free-free mode `params.mode` (default 1): the exact period `2 L / (m c_p)` with
+/// `c_p = sqrt(M / ρ0)` of the body's material at small strain, for the period functionals.
+fn free_free_reference(case: &Case) -> BTreeMap<String, (f64, String)> {
+    let mut out = BTreeMap::new();
+    let mode = case
+        .reference
+        .params
+        .get("mode")
+        .and_then(|v| v.as_f64())
+        .unwrap_or(1.0);
+    let (Ok(m), Some(Shape::Box { min, max })) = (
+        crate::fields::scene_material(&case.scene),
+        case.scene.bodies.first().map(|b| &b.shape),
+    ) else {
+        return out;
+    };
+    let length = max[0] - min[0];
+    let c = m.p_wave_speed();
+    let period = 2.0 * length / (mode * c);
+    for f in case
+        .functionals
+        .iter()
+        .filter(|f| matches!(f.kind, FunctionalKind::Period | FunctionalKind::PeriodFit))
+    {
+        out.insert(
+            f.name.clone(),
+            (
+                period,
+                format!("exact free-free period 2L/(m c_p) = {period:.6e} s (L = {length} m, m = {mode}, c_p = {c:.6e} m/s, uniaxial strain)"),
+            ),
+        );
+    }
     out
 }
 
