@@ -579,7 +579,11 @@ fn bad_case_files_fail_cleanly_naming_path_and_allowed() {
     assert_clean_error(
         "an unknown case",
         r,
-        &["--case nope: no such case; known: cantilever_2d"],
+        &[
+            "--case nope: no such case; known: ",
+            "cantilever_2d,",
+            "wave_travelling_1d",
+        ],
     );
 }
 
