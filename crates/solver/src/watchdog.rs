@@ -92,7 +92,8 @@ pub struct Watchdog {
     /// Whether the energy budget is closed (see [`ENERGY_GROWTH`]).
     energy_closed: bool,
     /// Whether the mesh mass reconstructs the markers' (not under `incompressible`, which
-    /// holds the mesh density at ρ0 whatever the markers' J: its mesh mass is not theirs).
+    /// holds the mesh density at ρ0 whatever the markers' J, nor under `mesh_density`, which
+    /// carries a density of its own on the mesh: their mesh mass is not the markers').
     mesh_mass_checked: bool,
     /// Whether a stop level only warns (`output.invariants: warn`).
     warn_only: bool,

@@ -330,7 +330,10 @@ impl<const D: usize> Simulation<D> {
                 watchdog: {
                     let w = Watchdog::new(
                         energy_budget_closed(&scene),
-                        scene.scheme.density != DensityHandling::Incompressible,
+                        !matches!(
+                            scene.scheme.density,
+                            DensityHandling::Incompressible | DensityHandling::MeshDensity
+                        ),
                     );
                     match scene.invariants {
                         InvariantAction::Stop => w,
