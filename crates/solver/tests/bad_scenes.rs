@@ -101,9 +101,9 @@ fn the_memory_refusal_names_what_drives_the_memory() {
 
 /// Found by the fuzzer: an unstable run (C = 1.17 with the sound-speed Rusanov flux, limit 1/4
 /// in 2D) whose speed grows without a NaN or J <= 0; the CFL step then shrinks step after step
-/// and the run looks hung. It must stop, saying what and when: the watchdog's mesh mass
-/// (`crates/solver/src/watchdog.rs`) sees it at the first output, before the speed has run
-/// away (the runaway check itself: `simulation::driver`'s unit test).
+/// and the run looks hung. It must stop, saying what, where and when: the watchdog's energy
+/// growth (`crates/solver/src/watchdog.rs`) sees it within a few steps, before the speed has
+/// run away (the runaway check itself: `simulation::driver`'s unit test).
 #[test]
 fn an_unstable_run_stops_with_what_and_when() {
     let text = r#"{"bodies":[{"material":{"E":1000.0,"model":"neo_hookean","nu":0.0,"rho0":10.0},
@@ -121,7 +121,7 @@ fn an_unstable_run_stops_with_what_and_when() {
     assert!(sim.steps() < 100, "caught after {} steps", sim.steps());
     let text = err.to_string();
     assert!(
-        text.contains("mesh mass") && text.contains("step "),
+        text.contains("energy growth") && text.contains("the fastest cell ["),
         "{err}"
     );
 }
