@@ -11,7 +11,7 @@
 //! 3, dispatched once when a scene is loaded ([`AnySimulation`]).
 //!
 //! The step pipeline is [`Simulation::step`]; one module per step of the scheme:
-//! [`transfer`] (markers → mesh), [`flux`] (Rusanov advection), [`stress_divergence`],
+//! [`transfer`] (markers → mesh), [`flux`] (Rusanov advection), [`force`] (the stress force, one type per option),
 //! [`time_integration`] (AB2), [`density`] (density handling), [`boundary`] and [`extension`]
 //! (faces, regions, void band), [`marker_update`] and [`inflow`] (markers).
 //!
@@ -49,6 +49,7 @@ pub mod distributed;
 pub mod error;
 pub mod extension;
 pub mod flux;
+pub mod force;
 pub mod inflow;
 pub mod limits;
 pub mod marker_update;
@@ -62,8 +63,6 @@ pub mod par;
 pub mod sanity;
 pub mod scene;
 pub mod simulation;
-pub mod stress_divergence;
-pub mod stress_force;
 pub mod time_integration;
 pub mod transfer;
 mod validate;

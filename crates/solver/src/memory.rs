@@ -92,7 +92,7 @@ pub fn estimate_parts<const D: usize>(scene: &ValidScene<D>) -> MemoryParts {
         * outputs
         * (std::mem::size_of::<crate::Diagnostics>() + D * std::mem::size_of::<f64>()) as f64;
     let scheme = &scene.scheme;
-    let stencils = if scheme.stress_force == crate::scene::StressForce::Adjoint
+    let stencils = if scheme.stress_force.traits().transposes_kernels
         && scheme.marker_kernel != crate::scene::MarkerKernel::CellCentral
     {
         adjoint_stencil_bytes::<D>()

@@ -133,17 +133,7 @@ pub enum RusanovSpeed {
     AdvectivePlusSound,
 }
 
-/// How the mesh force of the stress is formed.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum StressForce {
-    /// Central divergence of the transferred cell stress (the paper's; default).
-    #[default]
-    Divergence,
-    /// The exact adjoint of the markers' velocity gradient: `f_c = −∂/∂v_c Σ_p V_p σ_p : L_p`
-    /// (our addition; conserves the semi-discrete energy, see `stress_force`).
-    Adjoint,
-}
+pub use crate::force::StressForce;
 
 /// How a fixed-velocity region (a clamp) meets the body's free cells.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]

@@ -625,7 +625,9 @@ impl Scene {
         if let Some(dt) = s.dt {
             check("scheme.dt", dt, dt > 0.0, "(0, inf)")?;
         }
-        if s.marker_kernel != MarkerKernel::CellCentral && s.stress_force != StressForce::Adjoint {
+        if s.marker_kernel != MarkerKernel::CellCentral
+            && !s.stress_force.traits().transposes_kernels
+        {
             let (path, from) = if self.scheme.marker_kernel_from_preset() {
                 (
                     "scheme.stress_force",

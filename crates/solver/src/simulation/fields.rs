@@ -10,11 +10,10 @@ use crate::boundary::{mirror_scalar, mirror_stress, mirror_velocity};
 use crate::density::start_density;
 use crate::extension::{classify_band, CellStatus};
 use crate::flux::{advection_residual, PaddedField};
+use crate::force::{CellInputs, MarkerInputs, RegionWalls, StressForceKind, WithForce};
 use crate::markers::block;
 use crate::mesh::{Mesh, Tensor, Vector, GHOST};
-use crate::scene::{DensityHandling, Face, Reconstruction, RusanovSpeed, StressForce, ValidScene};
-use crate::stress_divergence::stress_divergence;
-use crate::stress_force::{adjoint_force, RegionWalls};
+use crate::scene::{DensityHandling, Face, Reconstruction, RusanovSpeed, ValidScene};
 use crate::transfer::{markers_to_mesh_rows, NeighbourBlock, TransferContext};
 
 use super::iterate::for_active_cells;
@@ -166,13 +165,19 @@ impl<const D: usize> Simulation<D> {
     /// and stays zero (unless skipping is off, [`Simulation::set_skip_unneeded`]).
     pub(super) fn transfer(&mut self, rule: DensityHandling) {
         self.scratch.force_current = false;
-        let adjoint = self.setup.scene.scheme.stress_force == StressForce::Adjoint;
+        let reads_stress = self
+            .setup
+            .scene
+            .scheme
+            .stress_force
+            .traits()
+            .reads_cell_stress;
         let ctx = transfer_context(
             &self.setup.mesh,
             &self.setup.scene,
             &self.setup.transfer_blocks,
             Some(&self.scratch.extension_scratch.active),
-            !(adjoint && self.setup.skip_unneeded),
+            reads_stress || !self.setup.skip_unneeded,
         );
         let (mesh, carried) = (&self.setup.mesh, &self.state.rho_carried);
         let vf = self.setup.scene.scheme.void_fraction;
@@ -265,62 +270,88 @@ impl<const D: usize> Simulation<D> {
             });
     }
 
-    /// Step 2's preparation: under the adjoint stress force (when `stress`), the force of the
-    /// current markers and status unless it is kept from before.
-    pub(super) fn prepare_residual(&mut self, stress: bool) {
-        let adjoint = self.setup.scene.scheme.stress_force == StressForce::Adjoint;
-        if adjoint && stress && !self.scratch.force_current {
+    /// Step 2's preparation: a force with a pass over the markers (the adjoint) runs it, when
+    /// `stress`, on the current markers and status unless its result is kept from before.
+    pub(super) fn prepare_residual<F: StressForceKind>(&mut self, stress: bool) {
+        if F::MARKER_PASS && stress && !self.scratch.force_current {
             self.scratch.force_current = true;
-            self.scratch
-                .force
-                .resize(self.setup.mesh.len_pad, Vector::<D>::zeros());
-            adjoint_force(
-                self.setup.scene.scheme.marker_kernel,
-                &self.setup.mesh,
-                &self.state.markers,
-                &self.fields.status,
-                &self.setup.is_ghost,
-                &self.setup.ghosts,
-                &self.setup.scene.faces,
-                RegionWalls::of(
+            let inputs = MarkerInputs {
+                kernel: self.setup.scene.scheme.marker_kernel,
+                mesh: &self.setup.mesh,
+                markers: &self.state.markers,
+                status: &self.fields.status,
+                is_ghost: &self.setup.is_ghost,
+                ghosts: &self.setup.ghosts,
+                faces: &self.setup.scene.faces,
+                walls: RegionWalls::of(
                     &self.setup.scene.scheme,
                     &self.setup.regions,
                     &self.setup.region_cells,
                 ),
+            };
+            F::prepare(
+                &inputs,
                 &mut self.scratch.adjoint_scratch,
                 &mut self.scratch.force,
             );
         }
     }
 
-    /// What one cell's residual reads besides the velocity ([`CellResidual::at`]); call
-    /// [`Simulation::prepare_residual`] first.
-    pub(super) fn cell_residual(&self, advection: bool, stress: bool) -> CellResidual<'_, D> {
+    /// What one cell's residual reads besides the velocity ([`CellResidual::at`]), under force
+    /// `F`; call [`Simulation::prepare_residual`] first.
+    pub(super) fn cell_residual<F: StressForceKind>(
+        &self,
+        advection: bool,
+        stress: bool,
+    ) -> CellResidual<'_, D, F> {
         CellResidual {
-            mesh: &self.setup.mesh,
-            rho: &self.fields.rho,
-            c: &self.fields.c,
-            sigma: &self.fields.sigma,
-            status: &self.fields.status,
+            cell: CellInputs {
+                mesh: &self.setup.mesh,
+                sigma: &self.fields.sigma,
+                rho: &self.fields.rho,
+                c: &self.fields.c,
+                status: &self.fields.status,
+                force: &self.scratch.force,
+                inv_vc: 1.0 / self.setup.mesh.cell_volume(),
+            },
             near: &self.fields.near,
-            force: &self.scratch.force,
-            inv_vc: 1.0 / self.setup.mesh.cell_volume(),
             speed: self.setup.scene.scheme.rusanov_speed,
             recon: self.setup.scene.scheme.reconstruction,
             advection,
             stress,
-            adjoint: self.setup.scene.scheme.stress_force == StressForce::Adjoint,
+            force: std::marker::PhantomData,
         }
     }
 
     /// Step 2, the residual of every cell with solid or band (zero far from every marker): the
-    /// Rusanov advection residual and the stress divergence (central, or the adjoint force),
-    /// into the residual field (allocated here if the step does not keep one).
+    /// Rusanov advection residual and the stress force, into the residual field (allocated here
+    /// if the step does not keep one). The scheme's force is dispatched here, once.
     pub(super) fn compute_residual(&mut self, advection: bool, stress: bool) {
-        self.prepare_residual(stress);
+        struct Job<'s, const D: usize> {
+            sim: &'s mut Simulation<D>,
+            advection: bool,
+            stress: bool,
+        }
+        impl<const D: usize> WithForce for Job<'_, D> {
+            type Output = ();
+            fn run<F: StressForceKind>(self) {
+                self.sim
+                    .compute_residual_with::<F>(self.advection, self.stress);
+            }
+        }
+        let force = self.setup.scene.scheme.stress_force;
+        force.dispatch(Job {
+            sim: self,
+            advection,
+            stress,
+        });
+    }
+
+    fn compute_residual_with<F: StressForceKind>(&mut self, advection: bool, stress: bool) {
+        self.prepare_residual::<F>(stress);
         let mut residual = std::mem::take(&mut self.scratch.residual);
         residual.resize(self.setup.mesh.num_cells(), (0.0, Vector::<D>::zeros()));
-        let cell = self.cell_residual(advection, stress);
+        let cell = self.cell_residual::<F>(advection, stress);
         let (v, active) = (&self.state.v, &self.scratch.extension_scratch.active);
         for_active_cells(active, self.setup.mesh.n[0], &mut residual, |k, r| {
             *r = cell.at(self.setup.mesh.padded(k), v);
@@ -330,45 +361,40 @@ impl<const D: usize> Simulation<D> {
 }
 
 /// What the residual of one cell reads besides the velocity: the padded mesh fields, the
-/// adjoint force and the scheme's options (step 2).
-pub(super) struct CellResidual<'a, const D: usize> {
-    mesh: &'a Mesh<D>,
-    rho: &'a [f64],
-    c: &'a [f64],
-    sigma: &'a [Tensor<D>],
-    status: &'a [CellStatus],
+/// force's inputs and the scheme's options (step 2), for stress force `F`.
+pub(super) struct CellResidual<'a, const D: usize, F> {
+    cell: CellInputs<'a, D>,
     near: &'a [bool],
-    force: &'a [Vector<D>],
-    inv_vc: f64,
     speed: RusanovSpeed,
     recon: Reconstruction,
     advection: bool,
     stress: bool,
-    adjoint: bool,
+    force: std::marker::PhantomData<fn() -> F>,
 }
 
-impl<const D: usize> CellResidual<'_, D> {
+impl<const D: usize, F: StressForceKind> CellResidual<'_, D, F> {
     /// The (mass, momentum) residual of padded cell `p` with velocity field `v`: zero in void
     /// far from every marker, else the advection residual (if asked) plus the stress force
-    /// (if asked; the adjoint force per volume, or the central divergence of σ).
+    /// (if asked).
     #[inline(always)]
     pub(super) fn at<V: PaddedField<Vector<D>> + ?Sized>(
         &self,
         p: usize,
         v: &V,
     ) -> (f64, Vector<D>) {
-        if self.status[p] == CellStatus::Void && !self.near[p] {
+        let c = &self.cell;
+        if c.status[p] == CellStatus::Void && !self.near[p] {
             return (0.0, Vector::<D>::zeros());
         }
         let (r_mass, r_adv) = if self.advection {
-            advection_residual(self.mesh, p, self.speed, self.recon, self.rho, v, self.c)
+            advection_residual(c.mesh, p, self.speed, self.recon, c.rho, v, c.c)
         } else {
             (0.0, Vector::<D>::zeros())
         };
-        let r_stress = match (self.stress, self.adjoint) {
-            (false, _) => Vector::<D>::zeros(),
-            (true, true) => self.force[p] * self.inv_vc,
-            (true, false) => stress_divergence(self.mesh, p, self.sigma),
+        let r_stress = if self.stress {
+            F::at(c, p, v)
+        } else {
+            Vector::<D>::zeros()
         };
         (r_mass, r_adv + r_stress)
     }

@@ -25,6 +25,7 @@ use rayon::prelude::*;
 
 use crate::active::ActiveCells;
 use crate::flux::{reach, PaddedField};
+use crate::force::{StressForceKind, WithForce};
 use crate::mesh::{InteriorUnits, Mesh, Vector, GHOST};
 use crate::scene::{DensityHandling, TimeIntegrator};
 use crate::time_integration::{Ab2History, HistoryCell};
@@ -223,21 +224,43 @@ impl<const D: usize> Simulation<D> {
         }
     }
 
-    /// Steps 2–4 in one pass, timed as the residual.
+    /// Steps 2–4 in one pass, timed as the residual; the scheme's stress force is dispatched
+    /// here, once.
     pub(super) fn residual_and_update(&mut self, t: f64, dt: f64) {
-        let tr = Instant::now();
-        self.prepare_residual(true);
-        let mut history = std::mem::replace(&mut self.state.ab2_history, Ab2History::None);
-        match &mut history {
-            Ab2History::Full(h) => self.fused_with(t, dt, h),
-            Ab2History::Momentum(h) => self.fused_with(t, dt, h),
-            Ab2History::None => unreachable!("the ab2 step keeps a history"),
+        struct Job<'s, const D: usize> {
+            sim: &'s mut Simulation<D>,
+            t: f64,
+            dt: f64,
         }
-        self.state.ab2_history = history;
+        impl<const D: usize> WithForce for Job<'_, D> {
+            type Output = ();
+            fn run<F: StressForceKind>(self) {
+                self.sim.residual_and_update_with::<F>(self.t, self.dt);
+            }
+        }
+        let tr = Instant::now();
+        let force = self.setup.scene.scheme.stress_force;
+        force.dispatch(Job { sim: self, t, dt });
         self.timings.residual += tr.elapsed().as_secs_f64();
     }
 
-    fn fused_with<H: HistoryCell<D>>(&mut self, t: f64, dt: f64, history: &mut [H]) {
+    fn residual_and_update_with<F: StressForceKind>(&mut self, t: f64, dt: f64) {
+        self.prepare_residual::<F>(true);
+        let mut history = std::mem::replace(&mut self.state.ab2_history, Ab2History::None);
+        match &mut history {
+            Ab2History::Full(h) => self.fused_with::<F, _>(t, dt, h),
+            Ab2History::Momentum(h) => self.fused_with::<F, _>(t, dt, h),
+            Ab2History::None => unreachable!("the ab2 step keeps a history"),
+        }
+        self.state.ab2_history = history;
+    }
+
+    fn fused_with<F: StressForceKind, H: HistoryCell<D>>(
+        &mut self,
+        t: f64,
+        dt: f64,
+        history: &mut [H],
+    ) {
         let mesh = &self.setup.mesh;
         let slabs = Slabs::of(mesh);
         let active = &self.scratch.extension_scratch.active;
@@ -264,7 +287,7 @@ impl<const D: usize> Simulation<D> {
                 slabs,
                 active,
                 mesh,
-                cell_res: self.cell_residual(true, true),
+                cell_res: self.cell_residual::<F>(true, true),
                 cell_upd: self.cell_update(t, dt, true),
                 mesh_density,
             };
@@ -388,16 +411,16 @@ impl<const D: usize> Simulation<D> {
 }
 
 /// What every slab of the pass reads.
-struct Pass<'a, const D: usize> {
+struct Pass<'a, const D: usize, F> {
     slabs: Slabs,
     active: &'a ActiveCells,
     mesh: &'a Mesh<D>,
-    cell_res: CellResidual<'a, D>,
+    cell_res: CellResidual<'a, D, F>,
     cell_upd: CellUpdate<'a, D>,
     mesh_density: bool,
 }
 
-impl<const D: usize> Pass<'_, D> {
+impl<const D: usize, F: StressForceKind> Pass<'_, D, F> {
     /// Steps 2–4 for the active cells of slab `s` of the block from slab `s0`, reading the old
     /// velocities from `v`: their new velocities into `out` (one compact slab), their history
     /// and carried density into the block's chunks `hist` and `carried` (one dummy value

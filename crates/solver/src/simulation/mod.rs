@@ -30,6 +30,7 @@ use crate::boundary::{GhostMap, RegionCells};
 use crate::diagnostics::{Diagnostics, PhaseTimes};
 use crate::error::SolverError;
 use crate::extension::{CellStatus, ExtensionScratch, BAND_LAYERS};
+use crate::force::AdjointScratch;
 use crate::inflow::InflowFace;
 use crate::markers::Markers;
 use crate::material::Material;
@@ -38,7 +39,6 @@ use crate::scene::{
     BodyForce, DensityHandling, Face, InvariantAction, RegionBoundary, TimeIntegrator, ValidScene,
     ValidShape,
 };
-use crate::stress_force::AdjointScratch;
 use crate::time_integration::Ab2History;
 use crate::transfer::{neighbour_blocks, NeighbourBlock};
 use crate::watchdog::Watchdog;

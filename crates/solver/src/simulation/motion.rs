@@ -9,7 +9,7 @@ use crate::error::SolverError;
 use crate::extension::extrapolate_band;
 use crate::marker_update::{update_markers, velocity_gradient, MarkerUpdateInput};
 use crate::mesh::Vector;
-use crate::scene::{Face, MarkerKernel, RegionBoundary, StressForce, TimeIntegrator, FACE_NAMES};
+use crate::scene::{Face, MarkerKernel, RegionBoundary, TimeIntegrator, FACE_NAMES};
 
 use super::{Refresh, Simulation, Stage};
 
@@ -54,7 +54,7 @@ impl<const D: usize> Simulation<D> {
         // current (nothing has moved a marker since it was computed).
         let scheme = &self.setup.scene.scheme;
         let keep_stencils = self.scratch.force_current
-            && scheme.stress_force == StressForce::Adjoint
+            && scheme.stress_force.traits().transposes_kernels
             && scheme.marker_kernel != MarkerKernel::CellCentral;
         self.scratch.force_current = false;
         if self.setup.scene.scheme.marker_kernel == MarkerKernel::CellCentral {

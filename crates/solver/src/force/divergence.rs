@@ -1,7 +1,28 @@
-//! Step 2b, stress divergence `∇·D_i` by second-order central differences (paper §3(1)):
+//! Step 2b, option `stress_force: divergence` (the paper's, §3(1)): the stress divergence by
+//! second-order central differences of the transferred cell stress,
 //! `(∇·σ)_i ≈ Σ_j (σ_ji[c + e_j] − σ_ji[c − e_j]) / (2 h_j)`.
 
+use super::{CellInputs, StressForceKind};
+use crate::flux::PaddedField;
 use crate::mesh::{Mesh, Tensor, Vector};
+
+/// The paper's force: the central divergence of the cell stress.
+pub struct Divergence;
+
+impl StressForceKind for Divergence {
+    const READS_CELL_STRESS: bool = true;
+    const MARKER_PASS: bool = false;
+    const TRANSPOSES_KERNELS: bool = false;
+
+    #[inline(always)]
+    fn at<const D: usize, V: PaddedField<Vector<D>> + ?Sized>(
+        cell: &CellInputs<'_, D>,
+        p: usize,
+        _v: &V,
+    ) -> Vector<D> {
+        stress_divergence(cell.mesh, p, cell.sigma)
+    }
+}
 
 /// Central-difference divergence of the padded stress field at padded cell `p`.
 #[inline]

@@ -21,12 +21,46 @@
 
 use rayon::prelude::*;
 
+use super::{CellInputs, MarkerInputs, StressForceKind};
+use crate::flux::PaddedField;
+
 use crate::boundary::{GhostMap, RegionCells};
 use crate::extension::CellStatus;
 use crate::marker_update::{kernel_stencil, stencil_weight_gradient, MarkerStencil};
 use crate::markers::Markers;
 use crate::mesh::{Mesh, Tensor, Vector, GHOST};
 use crate::scene::{Face, MarkerKernel, RegionBoundary, SchemeOptions, ValidShape};
+
+/// The adjoint force: the transpose of the markers' strain rate, formed by a pass over the
+/// markers before the residual.
+pub struct Adjoint;
+
+impl StressForceKind for Adjoint {
+    const READS_CELL_STRESS: bool = false;
+    const MARKER_PASS: bool = true;
+    const TRANSPOSES_KERNELS: bool = true;
+
+    fn prepare<const D: usize>(
+        i: &MarkerInputs<'_, D>,
+        scratch: &mut AdjointScratch<D>,
+        force: &mut Vec<Vector<D>>,
+    ) {
+        force.resize(i.mesh.len_pad, Vector::<D>::zeros());
+        adjoint_force(
+            i.kernel, i.mesh, i.markers, i.status, i.is_ghost, i.ghosts, i.faces, i.walls, scratch,
+            force,
+        );
+    }
+
+    #[inline(always)]
+    fn at<const D: usize, V: PaddedField<Vector<D>> + ?Sized>(
+        cell: &CellInputs<'_, D>,
+        p: usize,
+        _v: &V,
+    ) -> Vector<D> {
+        cell.force[p] * cell.inv_vc
+    }
+}
 
 /// `region_boundary: wall` in the adjoint: the markers inside a region are rigid (no stress
 /// power: left out of `S`), and the region cells' image of the free cells is transposed.
