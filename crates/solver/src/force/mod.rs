@@ -74,6 +74,8 @@ pub trait StressForceKind: 'static {
     /// `quadratic_bspline`), which then need it; its marker pass forms each marker's kernel
     /// stencil, which the marker update may reuse.
     const TRANSPOSES_KERNELS: bool;
+    /// How many cells along each axis [`Self::at`] reads the velocity (0: it does not).
+    const VELOCITY_REACH: usize = 0;
 
     /// The pass over the markers, into `force` (one value per padded cell).
     fn prepare<const D: usize>(
@@ -108,6 +110,8 @@ pub struct ForceTraits {
     pub marker_pass: bool,
     /// [`StressForceKind::TRANSPOSES_KERNELS`].
     pub transposes_kernels: bool,
+    /// [`StressForceKind::VELOCITY_REACH`].
+    pub velocity_reach: usize,
 }
 
 /// The registry: each line a variant of [`StressForce`] (its scene name the variant's in
@@ -142,6 +146,7 @@ macro_rules! stress_forces {
                         reads_cell_stress: <$module::$ty as StressForceKind>::READS_CELL_STRESS,
                         marker_pass: <$module::$ty as StressForceKind>::MARKER_PASS,
                         transposes_kernels: <$module::$ty as StressForceKind>::TRANSPOSES_KERNELS,
+                        velocity_reach: <$module::$ty as StressForceKind>::VELOCITY_REACH,
                     }, )+
                 }
             }

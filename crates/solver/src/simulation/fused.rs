@@ -205,17 +205,21 @@ impl<const D: usize> Simulation<D> {
         D >= 2
             && self.setup.scene.scheme.time_integrator == TimeIntegrator::Ab2
             && self.setup.skip_unneeded
-            && FusedScratch::saves_memory(
-                &self.setup.mesh,
-                reach(self.setup.scene.scheme.reconstruction),
-            )
+            && FusedScratch::saves_memory(&self.setup.mesh, self.velocity_reach())
+    }
+
+    /// How many cells along each axis a cell's residual reads the velocity: the advection's
+    /// reach or the stress force's, the larger.
+    fn velocity_reach(&self) -> usize {
+        let scheme = &self.setup.scene.scheme;
+        reach(scheme.reconstruction).max(scheme.stress_force.traits().velocity_reach)
     }
 
     /// Sizes the step's scratch for the path it takes: the fused pass's buffers or the residual
     /// field (so that the memory accounting holds from the start and a step allocates nothing).
     pub(super) fn size_step_scratch(&mut self) {
         if self.fuses_update() {
-            let g = reach(self.setup.scene.scheme.reconstruction);
+            let g = self.velocity_reach();
             self.scratch.fused.size_for(&self.setup.mesh, g);
         } else {
             let n = self.setup.mesh.num_cells();
@@ -272,7 +276,7 @@ impl<const D: usize> Simulation<D> {
             return;
         };
         let end = (0..n_last).rev().find(nonempty).map_or(first, |s| s + 1);
-        let g = reach(self.setup.scene.scheme.reconstruction);
+        let g = self.velocity_reach();
         let layout = Layout::new(first, end, g);
 
         let mut v = std::mem::take(&mut self.state.v);
