@@ -243,6 +243,12 @@ fn per_phase_exchange_is_bitwise_for_every_option() {
             })),
         ),
         (
+            "divergence with the null-mode control",
+            ball(serde_json::json!({
+                "preset": "paper", "stress_force": "divergence_hourglass"
+            })),
+        ),
+        (
             "van Leer",
             ball(serde_json::json!({ "reconstruction": "van_leer" })),
         ),

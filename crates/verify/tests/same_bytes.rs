@@ -114,6 +114,10 @@ fn cases() -> Vec<Case> {
         ("unlimited", r#"{"reconstruction": "unlimited"}"#),
         ("damping", r#"{"damping": 5.0}"#),
         (
+            "divergence_hourglass",
+            r#"{"preset": "paper", "stress_force": "divergence_hourglass"}"#,
+        ),
+        (
             "second_order",
             r#"{"time_integrator": "verlet", "reconstruction": "van_leer", "transfer": {"fit": "linear"}}"#,
         ),

@@ -161,4 +161,7 @@ stress_forces! {
     /// The exact adjoint of the markers' velocity gradient: `f_c = −∂/∂v_c Σ_p V_p σ_p : L_p`
     /// (our addition; conserves the semi-discrete energy, see `force/adjoint.rs`).
     Adjoint => adjoint::Adjoint,
+    /// The paper's divergence with a control of its odd–even null mode (ours, see
+    /// `force/hourglass.rs`).
+    DivergenceHourglass => hourglass::DivergenceHourglass,
 }
