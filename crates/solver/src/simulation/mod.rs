@@ -14,6 +14,7 @@
 
 mod ab2;
 mod boundaries;
+mod dispatch;
 mod driver;
 mod fields;
 mod fused;
