@@ -9,14 +9,13 @@ use crate::active::ActiveCells;
 use crate::boundary::{mirror_scalar, mirror_stress, mirror_velocity};
 use crate::density::start_density;
 use crate::extension::{classify_band, CellStatus};
-use crate::flux::{advection_residual_with, FaceReconstruction, PaddedField, SignalSpeed};
-use crate::force::{CellInputs, MarkerInputs, RegionWalls, StressForceKind};
+use crate::flux::{advection_residual, PaddedField};
+use crate::force::{CellInputs, MarkerInputs, RegionWalls, StressForceKind, WithForce};
 use crate::markers::block;
 use crate::mesh::{Mesh, Tensor, Vector, GHOST};
-use crate::scene::{DensityHandling, Face, ValidScene};
+use crate::scene::{DensityHandling, Face, Reconstruction, RusanovSpeed, ValidScene};
 use crate::transfer::{markers_to_mesh_rows, NeighbourBlock, TransferContext};
 
-use super::dispatch::{self, WithResidual};
 use super::iterate::for_active_cells;
 use super::{Refresh, Simulation, Stage};
 
@@ -299,12 +298,12 @@ impl<const D: usize> Simulation<D> {
     }
 
     /// What one cell's residual reads besides the velocity ([`CellResidual::at`]), under force
-    /// `F`, reconstruction `R` and signal speed `S`; call [`Simulation::prepare_residual`] first.
-    pub(super) fn cell_residual<F: StressForceKind, R: FaceReconstruction, S: SignalSpeed>(
+    /// `F`; call [`Simulation::prepare_residual`] first.
+    pub(super) fn cell_residual<F: StressForceKind>(
         &self,
         advection: bool,
         stress: bool,
-    ) -> CellResidual<'_, D, F, R, S> {
+    ) -> CellResidual<'_, D, F> {
         CellResidual {
             cell: CellInputs {
                 mesh: &self.setup.mesh,
@@ -316,48 +315,43 @@ impl<const D: usize> Simulation<D> {
                 inv_vc: 1.0 / self.setup.mesh.cell_volume(),
             },
             near: &self.fields.near,
+            speed: self.setup.scene.scheme.rusanov_speed,
+            recon: self.setup.scene.scheme.reconstruction,
             advection,
             stress,
-            kinds: std::marker::PhantomData,
+            force: std::marker::PhantomData,
         }
     }
 
     /// Step 2, the residual of every cell with solid or band (zero far from every marker): the
     /// Rusanov advection residual and the stress force, into the residual field (allocated here
-    /// if the step does not keep one). The residual's options are dispatched here, once.
+    /// if the step does not keep one). The scheme's force is dispatched here, once.
     pub(super) fn compute_residual(&mut self, advection: bool, stress: bool) {
         struct Job<'s, const D: usize> {
             sim: &'s mut Simulation<D>,
             advection: bool,
             stress: bool,
         }
-        impl<const D: usize> WithResidual for Job<'_, D> {
+        impl<const D: usize> WithForce for Job<'_, D> {
             type Output = ();
-            fn run<F: StressForceKind, R: FaceReconstruction, S: SignalSpeed>(self) {
+            fn run<F: StressForceKind>(self) {
                 self.sim
-                    .compute_residual_with::<F, R, S>(self.advection, self.stress);
+                    .compute_residual_with::<F>(self.advection, self.stress);
             }
         }
-        let scheme = self.setup.scene.scheme;
-        dispatch::residual(
-            &scheme,
-            Job {
-                sim: self,
-                advection,
-                stress,
-            },
-        );
+        let force = self.setup.scene.scheme.stress_force;
+        force.dispatch(Job {
+            sim: self,
+            advection,
+            stress,
+        });
     }
 
-    fn compute_residual_with<F: StressForceKind, R: FaceReconstruction, S: SignalSpeed>(
-        &mut self,
-        advection: bool,
-        stress: bool,
-    ) {
+    fn compute_residual_with<F: StressForceKind>(&mut self, advection: bool, stress: bool) {
         self.prepare_residual::<F>(stress);
         let mut residual = std::mem::take(&mut self.scratch.residual);
         residual.resize(self.setup.mesh.num_cells(), (0.0, Vector::<D>::zeros()));
-        let cell = self.cell_residual::<F, R, S>(advection, stress);
+        let cell = self.cell_residual::<F>(advection, stress);
         let (v, active) = (&self.state.v, &self.scratch.extension_scratch.active);
         for_active_cells(active, self.setup.mesh.n[0], &mut residual, |k, r| {
             *r = cell.at(self.setup.mesh.padded(k), v);
@@ -367,18 +361,18 @@ impl<const D: usize> Simulation<D> {
 }
 
 /// What the residual of one cell reads besides the velocity: the padded mesh fields, the
-/// force's inputs (step 2), for stress force `F`, reconstruction `R` and signal speed `S`.
-pub(super) struct CellResidual<'a, const D: usize, F, R, S> {
+/// force's inputs and the scheme's options (step 2), for stress force `F`.
+pub(super) struct CellResidual<'a, const D: usize, F> {
     cell: CellInputs<'a, D>,
     near: &'a [bool],
+    speed: RusanovSpeed,
+    recon: Reconstruction,
     advection: bool,
     stress: bool,
-    kinds: dispatch::Kinds<F, R, S>,
+    force: std::marker::PhantomData<fn() -> F>,
 }
 
-impl<const D: usize, F: StressForceKind, R: FaceReconstruction, S: SignalSpeed>
-    CellResidual<'_, D, F, R, S>
-{
+impl<const D: usize, F: StressForceKind> CellResidual<'_, D, F> {
     /// The (mass, momentum) residual of padded cell `p` with velocity field `v`: zero in void
     /// far from every marker, else the advection residual (if asked) plus the stress force
     /// (if asked).
@@ -393,7 +387,7 @@ impl<const D: usize, F: StressForceKind, R: FaceReconstruction, S: SignalSpeed>
             return (0.0, Vector::<D>::zeros());
         }
         let (r_mass, r_adv) = if self.advection {
-            advection_residual_with::<R, S, D, V>(c.mesh, p, c.rho, v, c.c)
+            advection_residual(c.mesh, p, self.speed, self.recon, c.rho, v, c.c)
         } else {
             (0.0, Vector::<D>::zeros())
         };

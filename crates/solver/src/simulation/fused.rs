@@ -25,14 +25,12 @@ use rayon::prelude::*;
 
 use crate::active::ActiveCells;
 use crate::flux::{reach, PaddedField};
-use crate::flux::{FaceReconstruction, SignalSpeed};
-use crate::force::StressForceKind;
+use crate::force::{StressForceKind, WithForce};
 use crate::mesh::{InteriorUnits, Mesh, Vector, GHOST};
 use crate::scene::{DensityHandling, TimeIntegrator};
 use crate::time_integration::{Ab2History, HistoryCell};
 
 use super::ab2::CellUpdate;
-use super::dispatch::{self, WithResidual};
 use super::fields::CellResidual;
 use super::Simulation;
 
@@ -238,35 +236,30 @@ impl<const D: usize> Simulation<D> {
             t: f64,
             dt: f64,
         }
-        impl<const D: usize> WithResidual for Job<'_, D> {
+        impl<const D: usize> WithForce for Job<'_, D> {
             type Output = ();
-            fn run<F: StressForceKind, R: FaceReconstruction, S: SignalSpeed>(self) {
-                self.sim
-                    .residual_and_update_with::<F, R, S>(self.t, self.dt);
+            fn run<F: StressForceKind>(self) {
+                self.sim.residual_and_update_with::<F>(self.t, self.dt);
             }
         }
         let tr = Instant::now();
-        let scheme = self.setup.scene.scheme;
-        dispatch::residual(&scheme, Job { sim: self, t, dt });
+        let force = self.setup.scene.scheme.stress_force;
+        force.dispatch(Job { sim: self, t, dt });
         self.timings.residual += tr.elapsed().as_secs_f64();
     }
 
-    fn residual_and_update_with<F: StressForceKind, R: FaceReconstruction, S: SignalSpeed>(
-        &mut self,
-        t: f64,
-        dt: f64,
-    ) {
+    fn residual_and_update_with<F: StressForceKind>(&mut self, t: f64, dt: f64) {
         self.prepare_residual::<F>(true);
         let mut history = std::mem::replace(&mut self.state.ab2_history, Ab2History::None);
         match &mut history {
-            Ab2History::Full(h) => self.fused_with::<F, R, S, _>(t, dt, h),
-            Ab2History::Momentum(h) => self.fused_with::<F, R, S, _>(t, dt, h),
+            Ab2History::Full(h) => self.fused_with::<F, _>(t, dt, h),
+            Ab2History::Momentum(h) => self.fused_with::<F, _>(t, dt, h),
             Ab2History::None => unreachable!("the ab2 step keeps a history"),
         }
         self.state.ab2_history = history;
     }
 
-    fn fused_with<F: StressForceKind, R: FaceReconstruction, S: SignalSpeed, H: HistoryCell<D>>(
+    fn fused_with<F: StressForceKind, H: HistoryCell<D>>(
         &mut self,
         t: f64,
         dt: f64,
@@ -298,7 +291,7 @@ impl<const D: usize> Simulation<D> {
                 slabs,
                 active,
                 mesh,
-                cell_res: self.cell_residual::<F, R, S>(true, true),
+                cell_res: self.cell_residual::<F>(true, true),
                 cell_upd: self.cell_update(t, dt, true),
                 mesh_density,
             };
@@ -422,18 +415,16 @@ impl<const D: usize> Simulation<D> {
 }
 
 /// What every slab of the pass reads.
-struct Pass<'a, const D: usize, F, R, S> {
+struct Pass<'a, const D: usize, F> {
     slabs: Slabs,
     active: &'a ActiveCells,
     mesh: &'a Mesh<D>,
-    cell_res: CellResidual<'a, D, F, R, S>,
+    cell_res: CellResidual<'a, D, F>,
     cell_upd: CellUpdate<'a, D>,
     mesh_density: bool,
 }
 
-impl<const D: usize, F: StressForceKind, R: FaceReconstruction, S: SignalSpeed>
-    Pass<'_, D, F, R, S>
-{
+impl<const D: usize, F: StressForceKind> Pass<'_, D, F> {
     /// Steps 2–4 for the active cells of slab `s` of the block from slab `s0`, reading the old
     /// velocities from `v`: their new velocities into `out` (one compact slab), their history
     /// and carried density into the block's chunks `hist` and `carried` (one dummy value

@@ -14,7 +14,6 @@
 
 mod ab2;
 mod boundaries;
-mod dispatch;
 mod driver;
 mod fields;
 mod fused;

@@ -10,14 +10,8 @@
 //! limited by Van Leer's harmonic limiter `δ = 2ab/(a+b)` for `ab > 0` (else 0), or the unlimited
 //! central slope `δ = (a+b)/2`, where `a = u_i − u_{i−1}`, `b = u_{i+1} − u_i`.
 
-pub mod reconstruction;
-pub mod speed;
-
 use crate::mesh::{Mesh, Vector};
 use crate::scene::{Reconstruction, RusanovSpeed};
-
-pub use reconstruction::{FaceReconstruction, WithReconstruction};
-pub use speed::{SignalSpeed, WithSpeed};
 
 /// A cell state seen by the flux: density ρ (kg/m³), velocity v (m/s), P-wave speed c (m/s).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -37,15 +31,18 @@ pub fn physical_flux<const D: usize>(axis: usize, s: &FluxState<D>) -> (f64, Vec
     (mass, s.v * mass)
 }
 
-/// The Rusanov numerical flux across a face normal to `axis`, left state `l`, right state `r`,
-/// with signal speed `S`.
-#[inline(always)]
-pub fn rusanov_with<S: SignalSpeed, const D: usize>(
+/// The Rusanov numerical flux across a face normal to `axis`, left state `l`, right state `r`.
+#[inline]
+pub fn rusanov<const D: usize>(
     axis: usize,
+    speed: RusanovSpeed,
     l: &FluxState<D>,
     r: &FluxState<D>,
 ) -> (f64, Vector<D>) {
-    let s = S::of(axis, l, r);
+    let s = match speed {
+        RusanovSpeed::Advective => l.v[axis].abs().max(r.v[axis].abs()),
+        RusanovSpeed::AdvectivePlusSound => (l.v[axis].abs() + l.c).max(r.v[axis].abs() + r.c),
+    };
     let (ml, pl) = physical_flux(axis, l);
     let (mr, pr) = physical_flux(axis, r);
     (
@@ -54,34 +51,20 @@ pub fn rusanov_with<S: SignalSpeed, const D: usize>(
     )
 }
 
-/// [`rusanov_with`] for the option's value (one dispatch per call: for tests and one-off use).
-pub fn rusanov<const D: usize>(
-    axis: usize,
-    speed: RusanovSpeed,
-    l: &FluxState<D>,
-    r: &FluxState<D>,
-) -> (f64, Vector<D>) {
-    struct Job<'a, const D: usize>(usize, &'a FluxState<D>, &'a FluxState<D>);
-    impl<const D: usize> WithSpeed for Job<'_, D> {
-        type Output = (f64, Vector<D>);
-        fn run<S: SignalSpeed>(self) -> Self::Output {
-            rusanov_with::<S, D>(self.0, self.1, self.2)
-        }
-    }
-    speed.dispatch(Job(axis, l, r))
-}
-
-/// The slope of a cell from its neighbours' differences `a = u_i − u_{i−1}`, `b = u_{i+1} − u_i`
-/// for the option's value (one dispatch per call: for tests and one-off use).
+/// The slope of a cell from its neighbours' differences `a = u_i − u_{i−1}`, `b = u_{i+1} − u_i`.
+#[inline]
 pub fn slope(recon: Reconstruction, a: f64, b: f64) -> f64 {
-    struct Job(f64, f64);
-    impl WithReconstruction for Job {
-        type Output = f64;
-        fn run<R: FaceReconstruction>(self) -> f64 {
-            R::slope(self.0, self.1)
+    match recon {
+        Reconstruction::Constant => 0.0,
+        Reconstruction::VanLeer => {
+            if a * b > 0.0 {
+                2.0 * a * b / (a + b)
+            } else {
+                0.0
+            }
         }
+        Reconstruction::Unlimited => 0.5 * (a + b),
     }
-    recon.dispatch(Job(a, b))
 }
 
 /// A padded per-cell field read by cell: a slice, or a view whose parts lie in different
@@ -108,7 +91,8 @@ impl<T: Copy> PaddedField<T> for Vec<T> {
 /// The state of cell `q` extrapolated by `side` (±½) times its slope along the axis of stride
 /// `s`: ρ and each velocity component reconstructed, c the cell's.
 #[inline(always)]
-fn face_state<R: FaceReconstruction, const D: usize, V: PaddedField<Vector<D>> + ?Sized>(
+fn face_state<const D: usize, V: PaddedField<Vector<D>> + ?Sized>(
+    recon: Reconstruction,
     q: usize,
     s: usize,
     side: f64,
@@ -117,9 +101,10 @@ fn face_state<R: FaceReconstruction, const D: usize, V: PaddedField<Vector<D>> +
     c: &[f64],
 ) -> FluxState<D> {
     let (lo, hi) = (q - s, q + s);
-    let r = rho[q] + side * R::slope(rho[q] - rho[lo], rho[hi] - rho[q]);
+    let r = rho[q] + side * slope(recon, rho[q] - rho[lo], rho[hi] - rho[q]);
     let (vq, vlo, vhi) = (v.at(q), v.at(lo), v.at(hi));
-    let vel = Vector::<D>::from_fn(|i, _| vq[i] + side * R::slope(vq[i] - vlo[i], vhi[i] - vq[i]));
+    let vel =
+        Vector::<D>::from_fn(|i, _| vq[i] + side * slope(recon, vq[i] - vlo[i], vhi[i] - vq[i]));
     FluxState {
         rho: r,
         v: vel,
@@ -131,14 +116,11 @@ fn face_state<R: FaceReconstruction, const D: usize, V: PaddedField<Vector<D>> +
 /// for mass and momentum. `rho`, `v`, `c` are padded fields with ghosts filled (two layers: the
 /// linear reconstruction reads `p ± 2` along each axis, [`reach`]).
 #[inline(always)]
-pub fn advection_residual_with<
-    R: FaceReconstruction,
-    S: SignalSpeed,
-    const D: usize,
-    V: PaddedField<Vector<D>> + ?Sized,
->(
+pub fn advection_residual<const D: usize, V: PaddedField<Vector<D>> + ?Sized>(
     mesh: &Mesh<D>,
     p: usize,
+    speed: RusanovSpeed,
+    recon: Reconstruction,
     rho: &[f64],
     v: &V,
     c: &[f64],
@@ -153,17 +135,17 @@ pub fn advection_residual_with<
     let mut r_mom = Vector::<D>::zeros();
     for a in 0..D {
         let s = mesh.stride[a];
-        let ((m_lo, p_lo), (m_hi, p_hi)) = if R::CONSTANT {
+        let ((m_lo, p_lo), (m_hi, p_hi)) = if recon == Reconstruction::Constant {
             (
-                rusanov_with::<S, D>(a, &state(p - s), &centre),
-                rusanov_with::<S, D>(a, &centre, &state(p + s)),
+                rusanov(a, speed, &state(p - s), &centre),
+                rusanov(a, speed, &centre, &state(p + s)),
             )
         } else {
-            let f = |q: usize, side: f64| face_state::<R, D, V>(q, s, side, rho, v, c);
+            let f = |q: usize, side: f64| face_state(recon, q, s, side, rho, v, c);
             let (minus, plus) = (f(p, -0.5), f(p, 0.5));
             (
-                rusanov_with::<S, D>(a, &f(p - s, 0.5), &minus),
-                rusanov_with::<S, D>(a, &plus, &f(p + s, -0.5)),
+                rusanov(a, speed, &f(p - s, 0.5), &minus),
+                rusanov(a, speed, &plus, &f(p + s, -0.5)),
             )
         };
         let inv_h = 1.0 / mesh.h[a];
@@ -173,55 +155,12 @@ pub fn advection_residual_with<
     (r_mass, r_mom)
 }
 
-/// [`advection_residual_with`] for the options' values (one dispatch per call: for tests and
-/// one-off use; the step's loops call the typed one).
-pub fn advection_residual<const D: usize, V: PaddedField<Vector<D>> + ?Sized>(
-    mesh: &Mesh<D>,
-    p: usize,
-    speed: RusanovSpeed,
-    recon: Reconstruction,
-    rho: &[f64],
-    v: &V,
-    c: &[f64],
-) -> (f64, Vector<D>) {
-    struct Job<'a, const D: usize, V: ?Sized>(
-        &'a Mesh<D>,
-        usize,
-        RusanovSpeed,
-        &'a [f64],
-        &'a V,
-        &'a [f64],
-    );
-    struct Inner<'a, R, const D: usize, V: ?Sized>(Job<'a, D, V>, std::marker::PhantomData<R>);
-    impl<const D: usize, V: PaddedField<Vector<D>> + ?Sized> WithReconstruction for Job<'_, D, V> {
-        type Output = (f64, Vector<D>);
-        fn run<R: FaceReconstruction>(self) -> Self::Output {
-            let speed = self.2;
-            speed.dispatch(Inner::<R, D, V>(self, std::marker::PhantomData))
-        }
-    }
-    impl<R: FaceReconstruction, const D: usize, V: PaddedField<Vector<D>> + ?Sized> WithSpeed
-        for Inner<'_, R, D, V>
-    {
-        type Output = (f64, Vector<D>);
-        fn run<S: SignalSpeed>(self) -> Self::Output {
-            let j = self.0;
-            advection_residual_with::<R, S, D, V>(j.0, j.1, j.3, j.4, j.5)
-        }
-    }
-    recon.dispatch(Job(mesh, p, speed, rho, v, c))
-}
-
 /// How many cells along each axis [`advection_residual`] reads on either side of the cell.
 pub fn reach(recon: Reconstruction) -> usize {
-    struct Job;
-    impl WithReconstruction for Job {
-        type Output = usize;
-        fn run<R: FaceReconstruction>(self) -> usize {
-            R::REACH
-        }
+    match recon {
+        Reconstruction::Constant => 1,
+        Reconstruction::VanLeer | Reconstruction::Unlimited => 2,
     }
-    recon.dispatch(Job)
 }
 
 #[cfg(test)]
