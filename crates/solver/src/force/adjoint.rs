@@ -24,12 +24,12 @@ use rayon::prelude::*;
 use super::{CellInputs, MarkerInputs, StressForceKind};
 use crate::flux::PaddedField;
 
-use crate::boundary::{GhostMap, RegionCells};
+use crate::boundary::RegionCells;
 use crate::extension::CellStatus;
 use crate::marker_update::{kernel_stencil, stencil_weight_gradient, MarkerStencil};
 use crate::markers::Markers;
 use crate::mesh::{Mesh, Tensor, Vector, GHOST};
-use crate::scene::{Face, MarkerKernel, RegionBoundary, SchemeOptions, ValidShape};
+use crate::scene::{MarkerKernel, RegionBoundary, SchemeOptions, ValidShape};
 
 /// The adjoint force: the transpose of the markers' strain rate, formed by a pass over the
 /// markers before the residual.
@@ -46,10 +46,7 @@ impl StressForceKind for Adjoint {
         force: &mut Vec<Vector<D>>,
     ) {
         force.resize(i.mesh.len_pad, Vector::<D>::zeros());
-        adjoint_force(
-            i.kernel, i.mesh, i.markers, i.status, i.is_ghost, i.ghosts, i.faces, i.walls, scratch,
-            force,
-        );
+        adjoint_force(i, scratch, force);
     }
 
     #[inline(always)]
@@ -73,6 +70,11 @@ pub struct RegionWalls<'a, const D: usize> {
 }
 
 impl<'a, const D: usize> RegionWalls<'a, D> {
+    /// Whether a marker at `x` is rigid: inside a region of `walls`, if any.
+    fn rigid(walls: Option<Self>, x: &Vector<D>) -> bool {
+        walls.is_some_and(|w| w.shapes.iter().any(|(sh, _)| sh.contains(x)))
+    }
+
     /// The walls of a scheme with `region_boundary: wall` and at least one region, else none.
     pub fn of(
         scheme: &SchemeOptions,
@@ -223,27 +225,28 @@ fn extension_transpose<const D: usize, T>(
 /// `f_q = −Σ_p V_p σ_p ∇w_q(x_p)`, `w_q` the kernel weight of cell q in the marker's stencil
 /// (exactly the weights that move it), then the transposes of the ghost fill, the extension and
 /// the region image.
-#[allow(clippy::too_many_arguments)]
 fn kernel_adjoint<const D: usize>(
-    kernel: MarkerKernel,
-    mesh: &Mesh<D>,
-    markers: &Markers<D>,
-    status: &[CellStatus],
-    is_ghost: &[bool],
-    ghosts: &GhostMap,
-    faces: &[[Face<D>; 2]; D],
-    walls: Option<RegionWalls<'_, D>>,
+    i: &MarkerInputs<'_, D>,
     scratch: &mut AdjointScratch<D>,
     f: &mut [Vector<D>],
 ) {
+    let MarkerInputs {
+        kernel,
+        mesh,
+        markers,
+        status,
+        is_ghost,
+        ghosts,
+        faces,
+        walls,
+    } = *i;
     let AdjointScratch {
         layer,
         order,
         stencils,
         ..
     } = scratch;
-    let rigid =
-        |x: &Vector<D>| walls.is_some_and(|w| w.shapes.iter().any(|(sh, _)| sh.contains(x)));
+    let rigid = |x: &Vector<D>| RegionWalls::rigid(walls, x);
     // 0. Each marker's stencil, volume and rigidity once, not once for each of the 3^D cells
     // that gather it (the stencil's rounding and divisions were half of a B-spline step).
     stencils.clear();
@@ -292,30 +295,29 @@ fn kernel_adjoint<const D: usize>(
 
 /// Computes the adjoint force `f` (N per cell, padded, zero outside the dynamic cells' reach)
 /// of the markers' velocity gradient under `kernel`.
-#[allow(clippy::too_many_arguments)]
 pub fn adjoint_force<const D: usize>(
-    kernel: MarkerKernel,
-    mesh: &Mesh<D>,
-    markers: &Markers<D>,
-    status: &[CellStatus],
-    is_ghost: &[bool],
-    ghosts: &GhostMap,
-    faces: &[[Face<D>; 2]; D],
-    walls: Option<RegionWalls<'_, D>>,
+    i: &MarkerInputs<'_, D>,
     scratch: &mut AdjointScratch<D>,
     f: &mut [Vector<D>],
 ) {
-    if kernel != MarkerKernel::CellCentral {
-        kernel_adjoint(
-            kernel, mesh, markers, status, is_ghost, ghosts, faces, walls, scratch, f,
-        );
+    if i.kernel != MarkerKernel::CellCentral {
+        kernel_adjoint(i, scratch, f);
         return;
     }
+    let MarkerInputs {
+        mesh,
+        markers,
+        status,
+        is_ghost,
+        ghosts,
+        faces,
+        walls,
+        ..
+    } = *i;
     let AdjointScratch {
         s, layer, order, ..
     } = scratch;
-    let rigid =
-        |x: &Vector<D>| walls.is_some_and(|w| w.shapes.iter().any(|(sh, _)| sh.contains(x)));
+    let rigid = |x: &Vector<D>| RegionWalls::rigid(walls, x);
     // 1. S_q = Σ_p N_q(x_p) V_p σ_p on every padded cell (markers sit in interior cells).
     s.clear();
     s.resize(mesh.len_pad, Tensor::<D>::zeros());
@@ -402,7 +404,8 @@ fn gradient_transpose<const D: usize>(
 mod tests {
     use super::*;
     use crate::active::ActiveCells;
-    use crate::boundary::mirror_velocity;
+    use crate::boundary::{mirror_velocity, GhostMap};
+    use crate::scene::Face;
     use crate::extension::{classify_band, CellStatus};
     use crate::marker_update::{interpolate, kernel_velocity, velocity_gradient};
     use crate::material::{Material, MaterialModel};
@@ -553,21 +556,20 @@ mod tests {
 
         let mut f = vec![Vector::<D>::zeros(); mesh.len_pad];
         let mut s = AdjointScratch::default();
-        adjoint_force(
-            gradient,
-            &mesh,
-            &markers,
-            &status,
-            &is_ghost,
-            &ghosts,
-            &faces,
-            wall.then_some(RegionWalls {
+        let inputs = MarkerInputs {
+            kernel: gradient,
+            mesh: &mesh,
+            markers: &markers,
+            status: &status,
+            is_ghost: &is_ghost,
+            ghosts: &ghosts,
+            faces: &faces,
+            walls: wall.then_some(RegionWalls {
                 shapes: &regions,
                 cells: &cells,
             }),
-            &mut s,
-            &mut f,
-        );
+        };
+        adjoint_force(&inputs, &mut s, &mut f);
         let fixed: Vec<usize> = cells.cells.iter().map(|c| c.0).collect();
         let work: f64 = mesh
             .interior_cells()

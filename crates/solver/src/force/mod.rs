@@ -24,6 +24,7 @@ use crate::scene::{Face, MarkerKernel};
 pub use adjoint::{AdjointScratch, RegionWalls};
 
 /// What a force's pass over the markers reads ([`StressForceKind::prepare`]).
+#[derive(Clone, Copy)]
 pub struct MarkerInputs<'a, const D: usize> {
     /// The markers' velocity kernel (the adjoint transposes it).
     pub kernel: MarkerKernel,
