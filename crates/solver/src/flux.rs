@@ -3,7 +3,11 @@
 //!
 //! For `U = (ρ, ρv)` and `F_a(U) = (ρ v_a, ρ v_a v)` the face flux between left state L and right
 //! state R along axis a is `F̂ = ½(F_a(U_L) + F_a(U_R)) − ½ s (U_R − U_L)` with the signal speed
-//! `s = max(|v_L,a|, |v_R,a|)` (default) or `max(|v_L,a| + c_L, |v_R,a| + c_R)`.
+//! `s = max(|v_L,a|, |v_R,a|)` (default) or `max(|v_L,a| + c_L, |v_R,a| + c_R)`, or (ours,
+//! `advective_plus_sound_inside`) `max(|v_L,a|, |v_R,a|) + min(c_L, c_R)` with `c` zero in every
+//! cell that is not full (φ < 1): the sound-speed term inside a body, where the reconstruction's
+//! jumps are O(h²), and the advective speed alone on a face beside a free surface, where the
+//! jumps are not small and the term damps a body's free vibration (`docs/presets.md`).
 //!
 //! Option (ours, `reconstruction`): L and R from piecewise-linear (MUSCL) reconstruction of ρ and
 //! each velocity component, `u_L = u_i + ½ δ_i`, `u_R = u_{i+1} − ½ δ_{i+1}`, with the slope δ
@@ -24,6 +28,19 @@ pub struct FluxState<const D: usize> {
     pub c: f64,
 }
 
+/// The sound speed cell's `c` field holds for the flux, from its volume fraction `phi` and its
+/// transferred P-wave speed `c_bar`: `c_bar`, except under `advective_plus_sound_inside` in a
+/// cell that is not full, where it is 0 (so that `min(c_L, c_R)` keeps the term between full
+/// cells only).
+#[inline]
+pub fn cell_sound_speed(speed: RusanovSpeed, phi: f64, c_bar: f64) -> f64 {
+    if speed == RusanovSpeed::AdvectivePlusSoundInside && phi < 1.0 {
+        0.0
+    } else {
+        c_bar
+    }
+}
+
 /// The physical flux `F_a(U) = (ρ v_a, ρ v_a v)`.
 #[inline]
 pub fn physical_flux<const D: usize>(axis: usize, s: &FluxState<D>) -> (f64, Vector<D>) {
@@ -42,6 +59,9 @@ pub fn rusanov<const D: usize>(
     let s = match speed {
         RusanovSpeed::Advective => l.v[axis].abs().max(r.v[axis].abs()),
         RusanovSpeed::AdvectivePlusSound => (l.v[axis].abs() + l.c).max(r.v[axis].abs() + r.c),
+        RusanovSpeed::AdvectivePlusSoundInside => {
+            l.v[axis].abs().max(r.v[axis].abs()) + l.c.min(r.c)
+        }
     };
     let (ml, pl) = physical_flux(axis, l);
     let (mr, pr) = physical_flux(axis, r);
@@ -175,7 +195,11 @@ mod tests {
             v: Vector::<3>::new(0.3, -1.7, 2.2),
             c: 50.0,
         };
-        for speed in [RusanovSpeed::Advective, RusanovSpeed::AdvectivePlusSound] {
+        for speed in [
+            RusanovSpeed::Advective,
+            RusanovSpeed::AdvectivePlusSound,
+            RusanovSpeed::AdvectivePlusSoundInside,
+        ] {
             for a in 0..3 {
                 let (m, p) = rusanov(a, speed, &s, &s);
                 let (me, pe) = physical_flux(a, &s);
@@ -201,6 +225,33 @@ mod tests {
         };
         let (m, _) = rusanov(0, RusanovSpeed::Advective, &l, &r);
         assert_eq!(m, 2.0);
+    }
+
+    /// `advective_plus_sound_inside`: between two full cells the dissipation of
+    /// `advective_plus_sound` (the same speed for equal normal velocities and sound speeds); on a
+    /// face beside a cell that is not full (its `c` is 0 in the field) that of `advective`.
+    #[test]
+    fn inside_speed_adds_the_sound_speed_between_full_cells_only() {
+        let state = |rho: f64, c: f64| FluxState::<2> {
+            rho,
+            v: Vector::<2>::new(0.5, -0.2),
+            c,
+        };
+        let inside = RusanovSpeed::AdvectivePlusSoundInside;
+        let full = |rho| state(rho, cell_sound_speed(inside, 1.0, 40.0));
+        let partial = |rho| state(rho, cell_sound_speed(inside, 0.6, 40.0));
+        assert_eq!(
+            rusanov(0, inside, &full(3.0), &full(2.0)),
+            rusanov(0, RusanovSpeed::AdvectivePlusSound, &full(3.0), &full(2.0))
+        );
+        assert_eq!(
+            rusanov(0, inside, &full(3.0), &partial(2.0)),
+            rusanov(0, RusanovSpeed::Advective, &full(3.0), &partial(2.0))
+        );
+        assert_eq!(
+            cell_sound_speed(RusanovSpeed::AdvectivePlusSound, 0.6, 40.0),
+            40.0
+        );
     }
 
     /// Van Leer: no slope at an extremum or a flat side, the harmonic mean otherwise (between the

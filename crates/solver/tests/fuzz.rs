@@ -223,7 +223,7 @@ fn valid_scene() -> impl Strategy<Value = Value> {
         (1usize..=3, prop::option::of(0.0f64..0.45), any::<u64>()),
         (
             prop::sample::select(vec!["compressible", "nonconservative", "velocity_form", "incompressible", "mesh_density"]),
-            prop::sample::select(vec!["advective", "advective_plus_sound"]),
+            prop::sample::select(vec!["advective", "advective_plus_sound", "advective_plus_sound_inside"]),
             prop::sample::select(vec!["divergence", "adjoint"]),
             prop::sample::select(vec!["cayley", "explicit_euler"]),
             prop::sample::select(vec!["euler", "midpoint"]),

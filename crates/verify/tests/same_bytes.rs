@@ -122,6 +122,10 @@ fn cases() -> Vec<Case> {
             r#"{"time_integrator": "verlet", "reconstruction": "van_leer", "transfer": {"fit": "linear"}}"#,
         ),
         (
+            "second_order_sound_inside",
+            r#"{"time_integrator": "verlet", "reconstruction": "van_leer", "transfer": {"fit": "linear"}, "rusanov_speed": "advective_plus_sound_inside"}"#,
+        ),
+        (
             "paper_verlet_van_leer",
             r#"{"preset": "paper", "time_integrator": "verlet", "reconstruction": "van_leer"}"#,
         ),

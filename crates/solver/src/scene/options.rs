@@ -131,6 +131,9 @@ pub enum RusanovSpeed {
     Advective,
     /// `a = max(|v_L·n| + c_L, |v_R·n| + c_R)` with the P-wave speed.
     AdvectivePlusSound,
+    /// `a = max(|v_L·n|, |v_R·n|) + min(c_L, c_R)` on a face between two full cells (φ = 1),
+    /// the advective speed alone on every other face (ours, issue 42).
+    AdvectivePlusSoundInside,
 }
 
 pub use crate::force::StressForce;

@@ -7,7 +7,9 @@
 //! suite measures best on every built-in scene, bodies in void included (docs/presets.md holds
 //! the measurements): the paper's steps with three of our options, the quadratic B-spline
 //! marker kernel, its adjoint stress force, and the clamp as a wall. A scene that names no
-//! preset gets `recommended`.
+//! preset gets `recommended`. `second_order` is `recommended` with the second-order options
+//! (Verlet, Van Leer MUSCL, the linear-fit transfer) and the sound speed in the Rusanov wave
+//! speed on faces between full cells only, which keeps a body's free vibration undamped.
 
 use super::*;
 
@@ -23,30 +25,46 @@ pub enum Preset {
     /// the quadratic B-spline marker kernel, the adjoint stress force and the wall clamp.
     #[default]
     Recommended,
+    /// `recommended` with the second-order options: the Verlet integrator, Van Leer MUSCL faces,
+    /// the linear-fit transfer and the sound speed in the Rusanov wave speed between full cells
+    /// only (`advective_plus_sound_inside`).
+    SecondOrder,
 }
 
 impl Preset {
     /// Every preset, in the order the README's table lists them.
-    pub const ALL: [Preset; 2] = [Preset::Paper, Preset::Recommended];
+    pub const ALL: [Preset; 3] = [Preset::Paper, Preset::Recommended, Preset::SecondOrder];
 
     /// The name scenes use.
     pub fn name(self) -> &'static str {
         match self {
             Preset::Paper => "paper",
             Preset::Recommended => "recommended",
+            Preset::SecondOrder => "second_order",
         }
     }
 
     /// The options of the preset.
     pub fn options(self) -> SchemeOptions {
         let paper = SchemeOptions::paper();
+        let recommended = SchemeOptions {
+            stress_force: StressForce::Adjoint,
+            marker_kernel: MarkerKernel::QuadraticBspline,
+            region_boundary: RegionBoundary::Wall,
+            ..paper
+        };
         match self {
             Preset::Paper => paper,
-            Preset::Recommended => SchemeOptions {
-                stress_force: StressForce::Adjoint,
-                marker_kernel: MarkerKernel::QuadraticBspline,
-                region_boundary: RegionBoundary::Wall,
-                ..paper
+            Preset::Recommended => recommended,
+            Preset::SecondOrder => SchemeOptions {
+                time_integrator: TimeIntegrator::Verlet,
+                reconstruction: Reconstruction::VanLeer,
+                rusanov_speed: RusanovSpeed::AdvectivePlusSoundInside,
+                transfer: TransferOptions {
+                    fit: TransferFit::Linear,
+                    ..recommended.transfer
+                },
+                ..recommended
             },
         }
     }
@@ -63,7 +81,7 @@ impl Preset {
                  (B-spline kernel, adjoint force, wall clamp) runs it to the end within 0.4% of \
                  the FE reference",
             ),
-            Preset::Recommended => None,
+            Preset::Recommended | Preset::SecondOrder => None,
         }
     }
 }
@@ -243,6 +261,22 @@ mod tests {
         assert_eq!(o.reconstruction, Reconstruction::Constant);
         assert_eq!(o.rusanov_speed, RusanovSpeed::Advective);
         assert_eq!(o.transfer.fit, TransferFit::Constant);
+    }
+
+    /// `second_order` differs from `recommended` in its four second-order options only, the same
+    /// as writing them beside `recommended`.
+    #[test]
+    fn the_second_order_preset_is_recommended_with_four_options() {
+        let written: SchemeSpec = serde_json::from_str(
+            r#"{"time_integrator": "verlet", "reconstruction": "van_leer",
+                "rusanov_speed": "advective_plus_sound_inside", "transfer": {"fit": "linear"}}"#,
+        )
+        .unwrap();
+        let o = SchemeSpec::preset(Preset::SecondOrder).resolve();
+        assert_eq!(o, written.resolve());
+        assert_ne!(o, Preset::Recommended.options());
+        assert_eq!(o.stress_force, StressForce::Adjoint);
+        assert_eq!(o.marker_kernel, MarkerKernel::QuadraticBspline);
     }
 
     #[test]

@@ -650,6 +650,17 @@ impl Scene {
                  resists it; a self-weight column diverges within 0.5 s); allowed with the divergence force: 'cell_central'{from}"),
             ));
         }
+        if s.rusanov_speed == RusanovSpeed::AdvectivePlusSoundInside
+            && s.stress_force == StressForce::DivergenceHourglass
+        {
+            return Err(SceneError::new(
+                "scheme.rusanov_speed",
+                "'advective_plus_sound_inside' keeps the cells' sound speed in full cells only, \
+                 and 'divergence_hourglass' scales its control by the sound speed of the cells at \
+                 the surface too; with 'divergence_hourglass' allowed: 'advective', \
+                 'advective_plus_sound'",
+            ));
+        }
         check("end_time", self.end_time, self.end_time > 0.0, "(0, inf)")?;
         let output_interval = match self.output.interval {
             Some(i) => {

@@ -181,6 +181,7 @@ impl<const D: usize> Simulation<D> {
         );
         let (mesh, carried) = (&self.setup.mesh, &self.state.rho_carried);
         let vf = self.setup.scene.scheme.void_fraction;
+        let speed = self.setup.scene.scheme.rusanov_speed;
         let (n0, np0) = (mesh.n[0], mesh.n_pad[0]);
         let rows = self
             .fields
@@ -216,7 +217,7 @@ impl<const D: usize> Simulation<D> {
                 } else {
                     Tensor::<D>::zeros()
                 };
-                c[q] = s.c_bar;
+                c[q] = crate::flux::cell_sound_speed(speed, s.phi, s.c_bar);
             },
         );
     }

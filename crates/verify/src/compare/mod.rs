@@ -48,7 +48,8 @@ pub fn von_neumann_prediction(scene: &mpfv_solver::Scene) -> Option<f64> {
         dimension: scene.dimension,
         kappa: match scheme.rusanov_speed {
             RusanovSpeed::Advective => 0.0,
-            RusanovSpeed::AdvectivePlusSound => 1.0,
+            // The interior of a filled body, where both speeds add the sound speed.
+            RusanovSpeed::AdvectivePlusSound | RusanovSpeed::AdvectivePlusSoundInside => 1.0,
         },
         shear_ratio: ((1.0 - 2.0 * nu) / (2.0 * (1.0 - nu))).sqrt(),
     };

@@ -89,6 +89,7 @@ fn variants(quick: bool, other_force: &str) -> Vec<Variant> {
         ));
     }
     out.push(improved("advective_plus_sound"));
+    out.push(improved("advective_plus_sound_inside"));
     out.push(improved("advective"));
     out
 }
