@@ -28,7 +28,7 @@ pub struct FluxState<const D: usize> {
     pub c: f64,
 }
 
-/// The sound speed cell's `c` field holds for the flux, from its volume fraction `phi` and its
+/// The sound speed a cell's `c` field holds for the flux, from its volume fraction `phi` and its
 /// transferred P-wave speed `c_bar`: `c_bar`, except under `advective_plus_sound_inside` in a
 /// cell that is not full, where it is 0 (so that `min(c_L, c_R)` keeps the term between full
 /// cells only).
