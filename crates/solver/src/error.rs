@@ -128,6 +128,15 @@ pub enum SolverError {
         /// Where the run is worst (`; on marker …` or `; in cell …`), empty where unknown.
         at: String,
     },
+    /// A phase run alone (`Simulation::run_phase`, the benchmarks) that no step of this
+    /// simulation runs.
+    #[error("phase {phase} is not in a step with time_integrator {integrator} (see the schedule in crates/solver/src/simulation/schedule.rs)")]
+    PhaseNotInStep {
+        /// The phase asked for.
+        phase: String,
+        /// The scene's time integrator.
+        integrator: &'static str,
+    },
     /// Another rank of a distributed run failed (every rank stops at the same step).
     #[error("rank {rank} stopped: {message}")]
     Distributed {
@@ -154,6 +163,7 @@ impl SolverError {
             SolverError::TimeStepCollapsed { .. } => "time_step_collapsed",
             SolverError::SpeedRunaway { .. } => "speed_runaway",
             SolverError::InvariantBroken { .. } => "invariant_broken",
+            SolverError::PhaseNotInStep { .. } => "phase_not_in_step",
             SolverError::Distributed { .. } => "distributed",
         }
     }

@@ -208,6 +208,9 @@ impl From<SolverError> for RunError {
             SolverError::SpeedRunaway { .. } => RunErrorKind::SpeedRunaway,
             SolverError::InvariantBroken { .. } => RunErrorKind::InvariantBroken,
             SolverError::Distributed { .. } => RunErrorKind::Distributed,
+            // A phase asked of a simulation whose step does not run it: what was asked does not
+            // fit the scene (runs never ask; the benchmarks do).
+            SolverError::PhaseNotInStep { .. } => RunErrorKind::Scene,
         };
         RunError {
             kind,

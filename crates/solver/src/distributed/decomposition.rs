@@ -2,10 +2,12 @@
 //! marker an exchange sends (the communication model).
 
 use super::*;
+use crate::simulation::step_schedule;
 
 /// The halo depth (cells) a step needs, so that what the cut faces get wrong (the transfer
 /// misses the markers beyond them, the ghosts beyond them are outflow copies) never reaches an
-/// owned cell before the halo is refreshed. The halo is refreshed after each phase (`Stage`), so
+/// owned cell before the halo is refreshed. The halo is refreshed after each phase with one
+/// (`Phase::halo`, the step's schedule), so
 /// the depth is the deepest single phase's stencil: the transfer's neighbour blocks
 /// (`transfer_reach`), the band's classification (2), the residual's reconstruction (2), the
 /// extension into the band (2), the gradient and its extension (1 + 2); the markers that may
@@ -16,49 +18,59 @@ pub fn halo_depth(transfer_reach: usize) -> usize {
     transfer_reach.max(3)
 }
 
-/// Values per halo cell of the refreshes after a transfer and after the band's classification:
-/// ρ, σ (D²), c, status and marker proximity; the status.
-fn transfer_values(dimension: usize) -> usize {
-    (1 + dimension * dimension + 1 + 1 + 1) + 1
+/// Values (`f64`, 8 bytes each) the halo refreshes of one step send per halo cell, all of them
+/// together: each phase's of the step's schedule ([`crate::simulation::Halo::values`]). `ab2`:
+/// after the transfer ρ, σ (D²), c, status and marker proximity, after the classification the
+/// status, the velocity (D) and the carried density (`mesh_density` only) after the update, the
+/// velocity after the boundaries, ∇v (D², or the kernels' velocity, D) after the gradient.
+/// `verlet`: after the half kick the half-step and the predicted velocity and the carried
+/// density, the velocity after the boundaries, the gradient's, the closing transfer's and
+/// classification's, the velocity after the boundaries, after the second kick and after the
+/// boundaries again. A `verlet` step whose mesh fields are not current (the first) adds an
+/// opening transfer's ([`opening_transfer_values`]).
+pub fn stage_values(dimension: usize, scheme: &crate::scene::SchemeOptions) -> usize {
+    halo_values(
+        step_schedule(scheme.time_integrator, true, false),
+        dimension,
+        scheme,
+    )
 }
 
-/// Values (`f64`, 8 bytes each) the stage refreshes of one step send per halo cell, all stages
-/// together (`Stage`). `ab2`: the transfer's and the classification's ([`transfer_values`]), the
-/// velocity (D) and the carried density (`mesh_density` only) after the update, the velocity after
-/// the boundaries, ∇v (D², or the kernels' velocity, D) after the gradient. `verlet`: after the
-/// half kick the half-step and the predicted velocity and the carried density, the velocity after
-/// the boundaries, the gradient's, the closing transfer's and classification's, the velocity after
-/// the boundaries, after the second kick and after the boundaries again. A `verlet` step whose
-/// mesh fields are not current (the first) adds an opening transfer's
-/// ([`opening_transfer_values`]).
-pub fn stage_values(dimension: usize, scheme: &crate::scene::SchemeOptions) -> usize {
-    let d = dimension;
-    let carried = usize::from(scheme.density == crate::scene::DensityHandling::MeshDensity);
-    let gradient = match scheme.marker_kernel {
-        crate::scene::MarkerKernel::CellCentral => d * d,
-        _ => d,
-    };
-    match scheme.time_integrator {
-        TimeIntegrator::Ab2 => transfer_values(d) + (d + carried) + d + gradient,
-        TimeIntegrator::Verlet => {
-            (2 * d + carried) + d + gradient + transfer_values(d) + d + (d + carried) + d
-        }
-    }
+/// What the halo refreshes after the phases of `phases` send per halo cell.
+fn halo_values(
+    phases: &[crate::simulation::Phase],
+    dimension: usize,
+    scheme: &crate::scene::SchemeOptions,
+) -> usize {
+    phases
+        .iter()
+        .filter_map(|p| p.halo())
+        .map(|h| h.values(dimension, scheme))
+        .sum()
 }
 
 /// Values per halo cell a `verlet` step starting without current mesh fields adds to
 /// [`stage_values`]: its opening transfer's and classification's.
 pub fn opening_transfer_values(dimension: usize) -> usize {
-    transfer_values(dimension)
+    let scheme = crate::scene::SchemeOptions {
+        time_integrator: TimeIntegrator::Verlet,
+        ..Default::default()
+    };
+    let all = halo_values(
+        step_schedule(TimeIntegrator::Verlet, true, true),
+        dimension,
+        &scheme,
+    );
+    all - stage_values(dimension, &scheme)
 }
 
-/// Exchanges (each one message per neighbour) a step makes: its stage refreshes and the
-/// markers' (`ab2` 6, `verlet` 9, 11 on a step with an opening transfer).
+/// Exchanges (each one message per neighbour) a step makes: its schedule's halo refreshes, the
+/// markers' among them (`ab2` 6, `verlet` 9, 11 on a step with an opening transfer).
 pub fn exchanges_per_step(integrator: TimeIntegrator) -> usize {
-    match integrator {
-        TimeIntegrator::Ab2 => 6,
-        TimeIntegrator::Verlet => 9,
-    }
+    step_schedule(integrator, true, false)
+        .iter()
+        .filter(|p| p.halo().is_some())
+        .count()
 }
 
 /// Values (`f64`, 8 bytes each) the first exchange sends per halo cell under `scheme`, the state

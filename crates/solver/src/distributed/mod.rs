@@ -17,12 +17,13 @@
 //! dropped uncounted). The error this makes travels at most one stencil reach per phase.
 //!
 //! The step hands its state to the driver after each phase whose stencil reaches into the halo
-//! (`Stage`: a transfer, the band's classification, an update or kick, the boundaries, the
-//! gradient; the plan per integrator is `Stage::plan`), and the owners' values of the fields that
-//! phase wrote (`Simulation::pack_stage`) overwrite the halo; the ghosts of walls and uncut
+//! (`Phase::halo` in the step's schedule, `simulation/schedule.rs`: a transfer, the band's
+//! classification, an update or kick, the boundaries, the gradient, the markers' move), and the
+//! owners' values of the fields that phase wrote (`Simulation::pack_halo`) overwrite the halo; the ghosts of walls and uncut
 //! periodic faces are filled again from the refreshed cells. The halo need only be as deep as the
 //! deepest single phase ([`halo_depth`]: 3 cells with the default transfer). A step that fails
-//! part-way still visits its plan's later stages, so that every rank takes part in every refresh.
+//! part-way still refreshes its schedule's later halos, so that every rank takes part in every
+//! refresh.
 //!
 //! After the markers move (and with the whole cell state, `Simulation::pack_cell`, at the start):
 //!

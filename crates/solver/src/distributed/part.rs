@@ -8,7 +8,7 @@ use super::comm::all_f64;
 use super::image::{assemble_image, local_records};
 use super::wire::{pack_markers, unpack_markers};
 use super::*;
-use crate::simulation::Stage;
+use crate::simulation::Halo;
 
 /// One rank's block: the cells it owns and its neighbours.
 #[derive(Clone, Debug)]
@@ -334,8 +334,8 @@ impl<const D: usize, C: Comm> DistributedSimulation<D, C> {
         self.sim.step_with(dt, &mut |stage, sim| {
             let tc = Instant::now();
             let what = match stage {
-                Stage::Moved => What::Markers,
-                _ => What::Stage(stage),
+                Halo::Moved => What::Markers,
+                _ => What::Halo(stage),
             };
             swap(sim, comm, part, layout, sent, what);
             *comm_time += tc.elapsed().as_secs_f64();
@@ -358,8 +358,8 @@ enum What {
     Everything,
     /// The markers only (after the markers move).
     Markers,
-    /// The fields a stage of the step wrote ([`Simulation::pack_stage`]), no markers.
-    Stage(Stage),
+    /// The fields a stage of the step wrote ([`Simulation::pack_halo`]), no markers.
+    Halo(Halo),
 }
 
 /// Refreshes `sim`'s halo from the neighbours' owned cells: axis by axis, towards the lower
@@ -376,7 +376,7 @@ fn swap<const D: usize, C: Comm>(
     what: What,
 ) {
     let halo = layout.halo;
-    let markers = !matches!(what, What::Stage(_));
+    let markers = !matches!(what, What::Halo(_));
     if markers {
         let remove: Vec<bool> = {
             let (mesh, m) = (sim.mesh(), sim.markers());
@@ -416,8 +416,8 @@ fn swap<const D: usize, C: Comm>(
                     What::Everything => {
                         slab_cells(mesh, a, &send).for_each(|k| sim.pack_cell(k, put))
                     }
-                    What::Stage(stage) => {
-                        slab_cells(mesh, a, &send).for_each(|k| sim.pack_stage(stage, k, put))
+                    What::Halo(stage) => {
+                        slab_cells(mesh, a, &send).for_each(|k| sim.pack_halo(stage, k, put))
                     }
                     What::Markers => {}
                 }
@@ -445,8 +445,8 @@ fn swap<const D: usize, C: Comm>(
                     What::Everything => {
                         slab_cells(sim.mesh(), a, &recv).for_each(|k| sim.unpack_cell(k, get))
                     }
-                    What::Stage(stage) => slab_cells(sim.mesh(), a, &recv)
-                        .for_each(|k| sim.unpack_stage(stage, k, get)),
+                    What::Halo(stage) => slab_cells(sim.mesh(), a, &recv)
+                        .for_each(|k| sim.unpack_halo(stage, k, get)),
                     What::Markers => {}
                 }
                 debug_assert!(r.done(), "halo slab sizes agree");

@@ -1,58 +1,18 @@
-//! The paper's step (`time_integrator: ab2`) and its time update (steps 3–4).
-
-use std::time::Instant;
+//! The paper's time update (`time_integrator: ab2`, steps 3–4; the step's order is
+//! `schedule.rs`).
 
 use rayon::prelude::*;
 
 use crate::density::{convective_residual, recover_velocity};
-use crate::error::SolverError;
 use crate::extension::CellStatus;
 use crate::mesh::{Mesh, Vector};
 use crate::scene::{BodyForce, DensityHandling};
 use crate::time_integration::{ab2_update, Ab2, Ab2History, HistoryCell};
 
 use super::iterate::{for_active_in_units, unit_cells, unit_chunks_or_dummy};
-use super::{Refresh, Simulation, Stage};
+use super::Simulation;
 
 impl<const D: usize> Simulation<D> {
-    /// The paper's step; returns the markers' largest signal speed.
-    pub(super) fn step_ab2(
-        &mut self,
-        t: f64,
-        dt: f64,
-        refresh: &mut Refresh<D>,
-    ) -> Result<f64, SolverError> {
-        // 1. Markers → mesh: σ_c = φ σ̄, ρ_c = φ ρ̄ (or the handling's density), status.
-        self.markers_to_mesh_fields(t, refresh);
-
-        // 2. Mesh residual R = −∇·F (Rusanov, piecewise constant) + ∇·D (central), where
-        //    there is solid or band; cells far from every marker are skipped.
-        // 3.–4. AB2 on the residual, Euler on ρb; the density handling recovers v^{n+1}.
-        // In 2D and 3D one pass does both, each cell's residual going straight into its update.
-        if self.fuses_update() {
-            self.residual_and_update(t, dt);
-        } else {
-            self.timed_residual();
-            let tu = Instant::now();
-            self.time_update(t, dt);
-            self.timings.update += tu.elapsed().as_secs_f64();
-        }
-        refresh(Stage::Updated, self);
-
-        // 5. Boundaries on the new velocity: fixed regions, extension into the void band, ghosts.
-        let tb = Instant::now();
-        self.damp(dt);
-        self.velocity_boundaries(t, dt)?;
-        self.timings.boundaries += tb.elapsed().as_secs_f64();
-        self.refresh_velocity(t + dt, refresh);
-
-        // 6. Markers: interpolate v^{n+1} and ∇v^{n+1}, update F and x, then J, ρ, σ.
-        self.state.mesh_current = false;
-        let speed = self.move_markers(t, dt, refresh)?;
-        refresh(Stage::Moved, self);
-        Ok(speed)
-    }
-
     /// Steps 3–4: AB2 on the residual, Euler on the body force, the density handling's new
     /// velocity into `v` in place (every cell reads only its own velocity) and the carried
     /// density into `rho_carried`; the history takes the current residual.
@@ -61,7 +21,7 @@ impl<const D: usize> Simulation<D> {
         match &mut history {
             Ab2History::Full(h) => self.time_update_with(t, dt, h),
             Ab2History::Momentum(h) => self.time_update_with(t, dt, h),
-            // `verlet` steps never come here; `run_phase(TimeUpdate)` does: Euler, no history
+            // `verlet` steps never come here; `run_phase(TimeUpdate)` may: Euler, no history
             // (and a per-row dummy allocated for it).
             Ab2History::None => {
                 let mut none: Vec<Vector<D>> = Vec::new();

@@ -5,7 +5,7 @@ use rayon::prelude::*;
 use crate::error::SolverError;
 use crate::extension::{extend_velocity, CellStatus};
 
-use super::{Refresh, Simulation, Stage};
+use super::Simulation;
 
 impl<const D: usize> Simulation<D> {
     /// The scheme's mass-proportional damping over a step (`scheme.damping`): the new velocity
@@ -45,15 +45,6 @@ impl<const D: usize> Simulation<D> {
             &mut self.scratch.extension_scratch,
         );
         self.fill_velocity_ghosts(t);
-    }
-
-    /// The [`Stage::Bounded`] refresh of the velocity imposed at time `t`, with the ghosts of
-    /// the refreshed cells (walls, uncut periodic faces) filled anew.
-    pub(super) fn refresh_velocity(&mut self, t: f64, refresh: &mut Refresh<D>) {
-        refresh(Stage::Bounded, self);
-        if self.part.is_part() {
-            self.fill_velocity_ghosts(t);
-        }
     }
 
     /// Step 5: fixed regions, extension into the void band, ghosts; a non-finite velocity is an

@@ -7,6 +7,7 @@ use rayon::prelude::*;
 use crate::error::{SolverError, RUNAWAY_FACTOR};
 use crate::markers::unravel_compact;
 use crate::mesh::Vector;
+use crate::scene::TimeIntegrator;
 
 use super::{Phase, Progress, Simulation};
 
@@ -170,32 +171,34 @@ impl<const D: usize> Simulation<D> {
         self.advance_to(end, progress)
     }
 
-    /// Runs one phase of a step again on the current state, for the per-phase benchmarks: the
-    /// phases the step runs, in isolation (`Sort` and `Transfer` as in step 1, `Advection` and
-    /// `StressDivergence` each alone into the residual that step 2 computes fused, `TimeUpdate`
-    /// as steps 3–4, `MarkerUpdate` as step 6 without the face crossings). The time update
-    /// changes the mesh velocity and the AB2 history, the marker update moves the markers by
-    /// `dt`; the others leave the physical state as it is. Call [`Simulation::step`] for a step.
+    /// Runs one phase of a step again on the current state, for the per-phase benchmarks: what
+    /// the step's schedule runs for it (`schedule.rs`), untimed, no halo refreshed, with no force
+    /// kept from before; `Advection` and `StressDivergence` each alone into the residual. The
+    /// time update changes the mesh velocity and the AB2 history, the marker update moves the
+    /// markers by `dt`; the others leave the physical state as it is. A phase that no step of
+    /// this simulation runs (a kick under `ab2`) is an error. Call [`Simulation::step`] for a
+    /// step.
     pub fn run_phase(&mut self, phase: Phase, dt: f64) -> Result<(), SolverError> {
-        let t = self.state.time;
-        // A phase run on its own computes what it times (no force kept from before).
-        self.scratch.force_current = false;
-        match phase {
-            Phase::Sort => self.state.markers.sort_by_cell(&self.setup.mesh),
-            Phase::Transfer => self.transfer(self.setup.scene.scheme.density),
-            Phase::Advection => self.compute_residual(true, false),
-            Phase::StressDivergence => self.compute_residual(false, true),
-            Phase::TimeUpdate => {
-                // The residual the fused step does not store (zero unless a phase above ran).
-                let n = self.setup.mesh.num_cells();
-                self.scratch.residual.resize(n, (0.0, Vector::<D>::zeros()));
-                self.time_update(t, dt)
-            }
-            Phase::MarkerUpdate => {
-                self.update_markers(t, dt, &mut |_, _| {})?;
-            }
+        if !self.schedules(phase) {
+            return Err(SolverError::PhaseNotInStep {
+                phase: format!("{phase:?}"),
+                integrator: match self.setup.scene.scheme.time_integrator {
+                    TimeIntegrator::Ab2 => "ab2",
+                    TimeIntegrator::Verlet => "verlet",
+                },
+            });
         }
-        Ok(())
+        let t = self.state.time;
+        self.scratch.force_current = false;
+        if matches!(
+            phase,
+            Phase::TimeUpdate | Phase::Advection | Phase::StressDivergence
+        ) {
+            // The residual the fused step does not store (zero unless a phase above ran).
+            let n = self.setup.mesh.num_cells();
+            self.scratch.residual.resize(n, (0.0, Vector::<D>::zeros()));
+        }
+        self.run_scheduled(phase, t, dt).map(|_| ())
     }
 }
 

@@ -1,8 +1,6 @@
 //! Steps 1–2: the markers → mesh transfer (ρ, σ, c, status), the mesh ghosts, and the
 //! residual (advection and stress force) of every cell with solid or band.
 
-use std::time::Instant;
-
 use rayon::prelude::*;
 
 use crate::active::ActiveCells;
@@ -17,7 +15,7 @@ use crate::scene::{DensityHandling, Face, Reconstruction, RusanovSpeed, ValidSce
 use crate::transfer::{markers_to_mesh_rows, NeighbourBlock, TransferContext};
 
 use super::iterate::for_active_cells;
-use super::{Refresh, Simulation, Stage};
+use super::Simulation;
 
 pub(super) fn transfer_context<'a, const D: usize>(
     mesh: &'a Mesh<D>,
@@ -39,25 +37,6 @@ pub(super) fn transfer_context<'a, const D: usize>(
 }
 
 impl<const D: usize> Simulation<D> {
-    /// Sorts the markers, transfers them to the mesh (the active cells' status, ρ, σ, c), and
-    /// classifies solid, band and void cells.
-    pub(super) fn transfer_and_classify(&mut self, refresh: &mut Refresh<D>) {
-        let t0 = Instant::now();
-        self.state.markers.sort_by_cell(&self.setup.mesh);
-        self.update_active();
-        let t1 = Instant::now();
-        self.transfer(self.setup.scene.scheme.density);
-        let t2 = Instant::now();
-        refresh(Stage::Transferred, self);
-        let t3 = Instant::now();
-        self.classify();
-        let t4 = Instant::now();
-        refresh(Stage::Classified, self);
-        self.timings.sort += (t1 - t0).as_secs_f64();
-        self.timings.transfer += (t2 - t1).as_secs_f64();
-        self.timings.boundaries += (t4 - t3).as_secs_f64();
-    }
-
     /// After the transfer: the ghosts' status and the void band (nothing to classify when every
     /// cell is solid).
     pub(super) fn classify(&mut self) {
@@ -130,21 +109,6 @@ impl<const D: usize> Simulation<D> {
             mirror_velocity,
             |f, x| f(x, t).v,
         );
-    }
-
-    /// Step 1 for a step at time `t`: sort, transfer, classify, and the mesh fields with ghosts.
-    pub(super) fn markers_to_mesh_fields(&mut self, t: f64, refresh: &mut Refresh<D>) {
-        self.transfer_and_classify(refresh);
-        let tb = Instant::now();
-        self.fill_mesh_ghosts(t);
-        self.timings.boundaries += tb.elapsed().as_secs_f64();
-    }
-
-    /// Step 2, timed.
-    pub(super) fn timed_residual(&mut self) {
-        let tr = Instant::now();
-        self.compute_residual(true, true);
-        self.timings.residual += tr.elapsed().as_secs_f64();
     }
 
     pub(super) fn transfer_context(&self) -> TransferContext<'_, D> {

@@ -19,8 +19,6 @@
 //! (`tests/skip.rs` compares them through `set_skip_unneeded(false)`, which takes the
 //! two-pass path).
 
-use std::time::Instant;
-
 use rayon::prelude::*;
 
 use crate::active::ActiveCells;
@@ -242,10 +240,8 @@ impl<const D: usize> Simulation<D> {
                 self.sim.residual_and_update_with::<F>(self.t, self.dt);
             }
         }
-        let tr = Instant::now();
         let force = self.setup.scene.scheme.stress_force;
         force.dispatch(Job { sim: self, t, dt });
-        self.timings.residual += tr.elapsed().as_secs_f64();
     }
 
     fn residual_and_update_with<F: StressForceKind>(&mut self, t: f64, dt: f64) {

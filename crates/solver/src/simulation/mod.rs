@@ -1,5 +1,5 @@
-//! The step pipeline (docs/design.md §3): [`Simulation::step`] calls the scheme's kernels in the
-//! paper's order, top to bottom.
+//! The step pipeline (docs/design.md §3): [`Simulation::step`] runs the phases of its schedule
+//! (`schedule.rs`, one list per time integrator) in the paper's order.
 //!
 //! State carried between steps: the markers (x, X, F, V0, material; ρ, σ, c derived), the mesh
 //! velocity v^n, the previous residual R^{n−1} for AB2 and, for `mesh_density`, the mesh density.
@@ -24,6 +24,7 @@ mod observe;
 mod part;
 mod partition;
 pub mod probe;
+mod schedule;
 mod verlet;
 
 use crate::boundary::{GhostMap, RegionCells};
@@ -44,6 +45,8 @@ use crate::transfer::{neighbour_blocks, NeighbourBlock};
 use crate::watchdog::Watchdog;
 
 use self::partition::Partition;
+pub(crate) use self::schedule::{step_schedule, Halo};
+pub use self::schedule::{At, Phase};
 
 /// Where a running advance is, handed to the progress callback.
 #[derive(Clone, Copy, Debug)]
@@ -76,81 +79,6 @@ pub struct CellFields<const D: usize> {
     /// Volume ratio `J = ρ̄0 / ρ̄` of the IDW averages; NaN where no marker is within reach.
     pub j: Vec<f64>,
 }
-
-/// The timed parts of a step (the per-phase timers of [`Simulation::timings`]).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Phase {
-    /// Markers re-sorted by cell.
-    Sort,
-    /// Markers → mesh transfer (IDW averages and volume fraction).
-    Transfer,
-    /// Rusanov advection residual.
-    Advection,
-    /// Stress divergence (central, or the adjoint force).
-    StressDivergence,
-    /// AB2 time update with the body force and the density handling.
-    TimeUpdate,
-    /// Velocity gradient and marker update (F, x, J, ρ, σ).
-    MarkerUpdate,
-}
-
-/// The points of a step where a part of a distributed run (`crate::distributed`) has its halo
-/// refreshed from its neighbours' owned cells: after each phase whose stencil reaches into the
-/// halo, the fields that phase wrote; after the markers move, the markers. Each phase then needs
-/// a halo as deep as its own stencil, not the step's whole chain of them. A single process
-/// refreshes nothing.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(crate) enum Stage {
-    /// After the transfer (reach: the transfer's blocks): ρ, σ, c, status, marker proximity.
-    Transferred,
-    /// After the void band's classification (2 cells): status.
-    Classified,
-    /// After the residual and time update (2), `ab2`'s or `verlet`'s second kick: v and the
-    /// carried density.
-    Updated,
-    /// After `verlet`'s first half kick (2): the half-step v, the predicted v (kept in the
-    /// residual) and the carried density.
-    HalfKicked,
-    /// After damping, fixed regions and the extension into the band (2): v.
-    Bounded,
-    /// After the velocity gradient and its extension (3), or the kernels' extrapolated
-    /// velocity: ∇v, or the kernels' velocity. The markers' interpolation (1, at the midpoint of
-    /// their path under `verlet`) and motion (under a cell) follow.
-    Gradient,
-    /// After the markers moved: the ghost and migrating markers.
-    Moved,
-}
-
-impl Stage {
-    /// The stages of a step, in order: `ab2`'s; `verlet`'s, which starts with a transfer
-    /// unless the previous step's closing transfer is current (`mesh_current`).
-    fn plan(integrator: TimeIntegrator, mesh_current: bool) -> &'static [Stage] {
-        use Stage::*;
-        const AB2: &[Stage] = &[Transferred, Classified, Updated, Bounded, Gradient, Moved];
-        // The opening transfer's two stages, then the step's own.
-        const VERLET: &[Stage] = &[
-            Transferred,
-            Classified,
-            HalfKicked,
-            Bounded,
-            Gradient,
-            Moved,
-            Transferred,
-            Classified,
-            Bounded,
-            Updated,
-            Bounded,
-        ];
-        match (integrator, mesh_current) {
-            (TimeIntegrator::Ab2, _) => AB2,
-            (TimeIntegrator::Verlet, true) => &VERLET[2..],
-            (TimeIntegrator::Verlet, false) => VERLET,
-        }
-    }
-}
-
-/// What a step calls at each [`Stage`].
-pub(crate) type Refresh<'a, const D: usize> = dyn FnMut(Stage, &mut Simulation<D>) + 'a;
 
 /// A running simulation in D dimensions: what the scene fixed at the start (`Setup`), which
 /// cells it owns (`Partition`), the state a step carries to the next (`State`), the mesh
@@ -378,42 +306,11 @@ impl<const D: usize> Simulation<D> {
         self.part.owns(k)
     }
 
-    /// One step of size `dt` (s) with the scene's time integrator: docs/design.md §3 steps 1–6 in
-    /// order (`ab2`, the paper's), or kick–drift–kick (`verlet`, see [`TimeIntegrator`]).
+    /// One step of size `dt` (s) with the scene's time integrator: the phases of its schedule
+    /// (`schedule.rs`) in order, docs/design.md §3 steps 1–6 (`ab2`, the paper's) or
+    /// kick–drift–kick (`verlet`, see [`TimeIntegrator`]).
     pub fn step(&mut self, dt: f64) -> Result<(), SolverError> {
         self.step_with(dt, &mut |_, _| {})
-    }
-
-    /// [`Simulation::step`], handing the state to `refresh` at every [`Stage`] of the step. A
-    /// step that fails part-way still visits every later stage of its plan, computing nothing
-    /// more, so that the parts of a distributed run exchange in step until they agree on the
-    /// failure.
-    pub(crate) fn step_with(
-        &mut self,
-        dt: f64,
-        refresh: &mut Refresh<D>,
-    ) -> Result<(), SolverError> {
-        let t = self.state.time;
-        let integrator = self.setup.scene.scheme.time_integrator;
-        let plan = Stage::plan(integrator, self.state.mesh_current);
-        let mut visited = 0;
-        let mut counted = |stage: Stage, sim: &mut Simulation<D>| {
-            debug_assert_eq!(plan.get(visited), Some(&stage), "the step follows its plan");
-            visited += 1;
-            refresh(stage, sim)
-        };
-        let speed = match integrator {
-            TimeIntegrator::Ab2 => self.step_ab2(t, dt, &mut counted),
-            TimeIntegrator::Verlet => self.step_verlet(t, dt, &mut counted),
-        };
-        debug_assert!(
-            speed.is_err() || visited == plan.len(),
-            "every stage visited"
-        );
-        for &stage in &plan[visited..] {
-            refresh(stage, self);
-        }
-        self.finish_step(t, dt, speed?)
     }
 
     /// `ρ b` at padded cell `p` and time `t`.

@@ -1,7 +1,5 @@
 //! Step 6: the markers move with the mesh velocity; face crossings; inflow seeding.
 
-use std::time::Instant;
-
 use rayon::prelude::*;
 
 use crate::boundary::mirror_velocity;
@@ -11,19 +9,13 @@ use crate::marker_update::{update_markers, velocity_gradient, MarkerUpdateInput}
 use crate::mesh::Vector;
 use crate::scene::{Face, MarkerKernel, RegionBoundary, TimeIntegrator, FACE_NAMES};
 
-use super::{Refresh, Simulation, Stage};
+use super::Simulation;
 
 impl<const D: usize> Simulation<D> {
-    /// Step 6's marker part, shared by the integrators: ∇v and the marker update, face
-    /// crossings, inflow seeding. Returns the markers' largest signal speed.
-    pub(super) fn move_markers(
-        &mut self,
-        t: f64,
-        dt: f64,
-        refresh: &mut Refresh<D>,
-    ) -> Result<f64, SolverError> {
-        let tm = Instant::now();
-        let speed = self.update_markers(t, dt, refresh)?;
+    /// Step 6's marker part, after the gradient ([`Simulation::marker_gradient`]): the marker
+    /// update, face crossings, inflow seeding. Returns the markers' largest signal speed.
+    pub(super) fn move_markers(&mut self, t: f64, dt: f64) -> Result<f64, SolverError> {
+        let speed = self.update_markers(t, dt)?;
         self.cross_faces(t)?;
         let handling = self.setup.scene.scheme.density;
         let (mesh, owned) = (&self.setup.mesh, self.part.owned_mask());
@@ -38,25 +30,12 @@ impl<const D: usize> Simulation<D> {
                 &counts,
             );
         }
-        self.timings.markers += tm.elapsed().as_secs_f64();
         Ok(speed)
     }
 
-    /// Step 6 without the face crossings: ∇v^{n+1}, then every marker's v, L, F, x, J, ρ, σ;
-    /// returns the largest marker signal speed |v| + c.
-    pub(super) fn update_markers(
-        &mut self,
-        t: f64,
-        dt: f64,
-        refresh: &mut Refresh<D>,
-    ) -> Result<f64, SolverError> {
-        // With a kernel, the adjoint force's stencils are the markers' own while the force is
-        // current (nothing has moved a marker since it was computed).
-        let scheme = &self.setup.scene.scheme;
-        let keep_stencils = self.scratch.force_current
-            && scheme.stress_force.traits().transposes_kernels
-            && scheme.marker_kernel != MarkerKernel::CellCentral;
-        self.scratch.force_current = false;
+    /// Step 6's mesh part: ∇v^{n+1} at the cells (`cell_central`), or the velocity the kernels
+    /// read, extrapolated into the band, with its ghosts at `t + dt`.
+    pub(super) fn marker_gradient(&mut self, t: f64, dt: f64) {
         if self.setup.scene.scheme.marker_kernel == MarkerKernel::CellCentral {
             velocity_gradient(
                 &self.setup.mesh,
@@ -76,15 +55,18 @@ impl<const D: usize> Simulation<D> {
             );
             self.fill_kernel_ghosts(t + dt);
         }
-        let tr = Instant::now();
-        refresh(Stage::Gradient, self);
-        // The markers' timer (in `move_markers`) counts no exchange: that is the caller's.
-        self.timings.markers -= tr.elapsed().as_secs_f64();
-        if self.part.is_part() && self.setup.scene.scheme.marker_kernel != MarkerKernel::CellCentral
-        {
-            // The ghosts of a refreshed halo's cells anew (∇v's ghosts come from v's).
-            self.fill_kernel_ghosts(t + dt);
-        }
+    }
+
+    /// Step 6 without the face crossings, after the gradient: every marker's v, L, F, x, J, ρ,
+    /// σ; returns the largest marker signal speed |v| + c.
+    pub(super) fn update_markers(&mut self, t: f64, dt: f64) -> Result<f64, SolverError> {
+        // With a kernel, the adjoint force's stencils are the markers' own while the force is
+        // current (nothing has moved a marker since it was computed).
+        let scheme = &self.setup.scene.scheme;
+        let keep_stencils = self.scratch.force_current
+            && scheme.stress_force.traits().transposes_kernels
+            && scheme.marker_kernel != MarkerKernel::CellCentral;
+        self.scratch.force_current = false;
         let stencils = keep_stencils.then(|| self.scratch.adjoint_scratch.stencils());
         debug_assert!(stencils.is_none_or(|s| s.len() == self.state.markers.len()));
         let input = MarkerUpdateInput {
@@ -113,7 +95,7 @@ impl<const D: usize> Simulation<D> {
     }
 
     /// The ghosts of the marker kernels' velocity at time `t1`.
-    fn fill_kernel_ghosts(&mut self, t1: f64) {
+    pub(super) fn fill_kernel_ghosts(&mut self, t1: f64) {
         self.setup.ghosts.fill(
             &self.setup.mesh,
             &self.setup.scene.faces,

@@ -9,7 +9,7 @@ use crate::time_integration::Ab2History;
 
 use crate::scene::{DensityHandling, MarkerKernel};
 
-use super::{Simulation, Stage};
+use super::{Halo, Simulation};
 
 /// A stream of values: `put` side (pack) or `get` side (unpack).
 struct Values<F>(F);
@@ -84,76 +84,76 @@ impl<const D: usize> Simulation<D> {
         }
     }
 
-    /// Hands the fields stage `stage` of a step wrote in compact cell `k` to `put` ([`Stage`]).
-    pub(crate) fn pack_stage(&self, stage: Stage, k: usize, put: &mut impl FnMut(f64)) {
+    /// Hands the fields stage `stage` of a step wrote in compact cell `k` to `put` ([`Halo`]).
+    pub(crate) fn pack_halo(&self, stage: Halo, k: usize, put: &mut impl FnMut(f64)) {
         let mut out = Values(put);
         let p = self.setup.mesh.padded(k);
         match stage {
-            Stage::Transferred => {
+            Halo::Transferred => {
                 out.put(self.fields.rho[p]);
                 out.put_all(self.fields.sigma[p].iter());
                 out.put(self.fields.c[p]);
                 out.put(self.fields.status[p].to_wire());
                 out.put(f64::from(u8::from(self.fields.near[p])));
             }
-            Stage::Classified => out.put(self.fields.status[p].to_wire()),
-            Stage::Updated => {
+            Halo::Classified => out.put(self.fields.status[p].to_wire()),
+            Halo::Updated => {
                 out.put_all(self.state.v[p].iter());
                 if let Some(&rho) = self.state.rho_carried.get(k) {
                     out.put(rho);
                 }
             }
-            Stage::HalfKicked => {
+            Halo::HalfKicked => {
                 out.put_all(self.state.v[p].iter());
                 out.put_all(self.scratch.residual[k].1.iter());
                 if let Some(&rho) = self.state.rho_carried.get(k) {
                     out.put(rho);
                 }
             }
-            Stage::Bounded => out.put_all(self.state.v[p].iter()),
-            Stage::Gradient => match self.setup.scene.scheme.marker_kernel {
+            Halo::Bounded => out.put_all(self.state.v[p].iter()),
+            Halo::Gradient => match self.setup.scene.scheme.marker_kernel {
                 MarkerKernel::CellCentral => out.put_all(self.scratch.grad_v[p].iter()),
                 _ => out.put_all(self.scratch.v_kernel[p].iter()),
             },
             // The markers, not a cell's fields (`crate::distributed` sends them).
-            Stage::Moved => {}
+            Halo::Moved => {}
         }
     }
 
     /// Sets compact cell `k`'s fields of stage `stage` from the values
-    /// [`Simulation::pack_stage`] handed out. The markers do not change: a force computed from
+    /// [`Simulation::pack_halo`] handed out. The markers do not change: a force computed from
     /// them stays current.
-    pub(crate) fn unpack_stage(&mut self, stage: Stage, k: usize, get: &mut impl FnMut() -> f64) {
+    pub(crate) fn unpack_halo(&mut self, stage: Halo, k: usize, get: &mut impl FnMut() -> f64) {
         let mut input = Values(get);
         let p = self.setup.mesh.padded(k);
         match stage {
-            Stage::Transferred => {
+            Halo::Transferred => {
                 self.fields.rho[p] = input.get();
                 input.get_into(self.fields.sigma[p].iter_mut());
                 self.fields.c[p] = input.get();
                 self.fields.status[p] = CellStatus::from_wire(input.get());
                 self.fields.near[p] = input.get() != 0.0;
             }
-            Stage::Classified => self.fields.status[p] = CellStatus::from_wire(input.get()),
-            Stage::Updated => {
+            Halo::Classified => self.fields.status[p] = CellStatus::from_wire(input.get()),
+            Halo::Updated => {
                 input.get_into(self.state.v[p].iter_mut());
                 if let Some(rho) = self.state.rho_carried.get_mut(k) {
                     *rho = input.get();
                 }
             }
-            Stage::HalfKicked => {
+            Halo::HalfKicked => {
                 input.get_into(self.state.v[p].iter_mut());
                 input.get_into(self.scratch.residual[k].1.iter_mut());
                 if let Some(rho) = self.state.rho_carried.get_mut(k) {
                     *rho = input.get();
                 }
             }
-            Stage::Bounded => input.get_into(self.state.v[p].iter_mut()),
-            Stage::Gradient => match self.setup.scene.scheme.marker_kernel {
+            Halo::Bounded => input.get_into(self.state.v[p].iter_mut()),
+            Halo::Gradient => match self.setup.scene.scheme.marker_kernel {
                 MarkerKernel::CellCentral => input.get_into(self.scratch.grad_v[p].iter_mut()),
                 _ => input.get_into(self.scratch.v_kernel[p].iter_mut()),
             },
-            Stage::Moved => {}
+            Halo::Moved => {}
         }
     }
 

@@ -1,81 +1,15 @@
-//! The `verlet` step (ours): kick–drift–kick, with the two kicks.
-
-use std::time::Instant;
+//! The `verlet` step's two kicks (ours: kick–drift–kick; the step's order is `schedule.rs`).
 
 use rayon::prelude::*;
 
-use crate::error::SolverError;
 use crate::extension::CellStatus;
 use crate::scene::DensityHandling;
 use crate::time_integration::{first_kick, second_kick};
 
-use super::iterate::{commit_velocity, for_active_in_units, unit_cells, unit_chunks_or_dummy};
-use super::{Refresh, Simulation, Stage};
+use super::iterate::{for_active_in_units, unit_cells, unit_chunks_or_dummy};
+use super::Simulation;
 
 impl<const D: usize> Simulation<D> {
-    /// The `verlet` step (kick–drift–kick); returns the markers' largest signal speed. The mesh
-    /// fields at the start are those the previous step's closing transfer left (or a fresh
-    /// transfer on the first step and after an `ab2` step).
-    pub(super) fn step_verlet(
-        &mut self,
-        t: f64,
-        dt: f64,
-        refresh: &mut Refresh<D>,
-    ) -> Result<f64, SolverError> {
-        if !self.state.mesh_current {
-            self.markers_to_mesh_fields(t, refresh);
-        }
-        // Kick: R^n, then the half-step velocity (to drift with), the half-step state (kept in
-        // `half`) and the Euler-predicted velocity (kept in `residual`, for the second advection
-        // residual).
-        self.timed_residual();
-        let tu = Instant::now();
-        self.half_kick(t, dt);
-        self.timings.update += tu.elapsed().as_secs_f64();
-        refresh(Stage::HalfKicked, self);
-        let tb = Instant::now();
-        self.velocity_boundaries(t, 0.5 * dt)?;
-        self.timings.boundaries += tb.elapsed().as_secs_f64();
-        self.refresh_velocity(t + 0.5 * dt, refresh);
-
-        // Drift: the markers move over Δt with the half-step velocity at their path's midpoint.
-        let speed = self.move_markers(t, dt, refresh)?;
-        refresh(Stage::Moved, self);
-
-        // The moved markers on the mesh (this transfer also starts the next step).
-        self.transfer_and_classify(refresh);
-        let tb = Instant::now();
-        self.fill_mesh_ghosts(t + dt);
-        commit_velocity(
-            &self.setup.mesh,
-            &self.scratch.extension_scratch.active,
-            &mut self.state.v,
-            |k| self.scratch.residual[k].1,
-        );
-        self.velocity_boundaries(t, dt)?;
-        self.timings.boundaries += tb.elapsed().as_secs_f64();
-        self.refresh_velocity(t + dt, refresh);
-
-        // Kick: the residual with the new stress and the predicted velocity's advection.
-        self.timed_residual();
-        let tu = Instant::now();
-        self.second_kick(t + dt, dt);
-        self.timings.update += tu.elapsed().as_secs_f64();
-        refresh(Stage::Updated, self);
-        let tb = Instant::now();
-        if self.setup.scene.scheme.density == DensityHandling::MeshDensity {
-            // The mesh density was the predictor's for the second residual; now the new one.
-            self.reload_carried_density();
-            self.fill_mesh_ghosts(t + dt);
-        }
-        self.damp(dt);
-        self.velocity_boundaries(t, dt)?;
-        self.timings.boundaries += tb.elapsed().as_secs_f64();
-        self.refresh_velocity(t + dt, refresh);
-        self.state.mesh_current = true;
-        Ok(speed)
-    }
-
     /// The `verlet` first half kick from `R^n` (in `residual`) in Solid cells: `v` ← the
     /// half-step velocity (in place), `half` ← the half-step state (ρ, and ρv for the
     /// conservative handlings or v for the velocity-form ones; ρ = 0 marks a cell that was not
