@@ -15,12 +15,13 @@ use mpfv_solver::Phase;
 mod common;
 use common::{scene, warmed};
 
-const PHASES: [(Phase, &str); 6] = [
+const PHASES: [(Phase, &str); 7] = [
     (Phase::Sort, "sort"),
     (Phase::Transfer, "transfer"),
     (Phase::Advection, "advection"),
     (Phase::StressDivergence, "stress_divergence"),
     (Phase::TimeUpdate, "time_update"),
+    (Phase::Gradient, "gradient"),
     (Phase::MarkerUpdate, "marker_update"),
 ];
 

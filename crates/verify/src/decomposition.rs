@@ -191,11 +191,9 @@ fn compare<const D: usize>(
         row.steps = sim.history().last().map(|d| d.step).unwrap_or(0);
         let (image, history, _) = distributed::run_on_threads(&valid, ranks, None)
             .map_err(|e| Error::Distributed(format!("the run on {ranks} ranks: {e}")))?;
-        row.state_difference = distributed::image_difference(&state_image(&sim), &image)
-            .map_err(Error::Distributed)?
-            .unwrap_or(0.0);
-        row.diagnostics_difference = distributed::diagnostics_difference(sim.history(), &history)
-            .map_err(Error::Distributed)?;
+        row.state_difference =
+            distributed::image_difference(&state_image(&sim), &image)?.unwrap_or(0.0);
+        row.diagnostics_difference = distributed::diagnostics_difference(sim.history(), &history)?;
         Ok(())
     })();
     row.run_time = start.elapsed().as_secs_f64();

@@ -85,6 +85,9 @@ pub enum Error {
     /// read.
     #[error("{0}")]
     Distributed(String),
+    /// The solver's own distributed failure (set-up, a rank's run, comparing two runs).
+    #[error(transparent)]
+    DistributedRun(#[from] mpfv_solver::distributed::DistributedError),
     /// An outside program (`mpirun`) that could not start or failed.
     #[error("{0}")]
     Process(String),

@@ -123,19 +123,24 @@ pub fn run_on_threads<const D: usize>(
     scene: &ValidScene<D>,
     ranks: usize,
     halo: Option<usize>,
-) -> Result<ThreadRun<D>, String> {
+) -> Result<ThreadRun<D>, DistributedError> {
     let handles: Vec<_> = ThreadComm::group(ranks)
         .into_iter()
-        .map(|comm| {
+        .enumerate()
+        .map(|(rank, comm)| {
             let scene = scene.clone();
-            std::thread::spawn(move || -> Result<Option<ThreadRun<D>>, String> {
+            std::thread::spawn(move || -> Result<Option<ThreadRun<D>>, DistributedError> {
                 let pool = rayon::ThreadPoolBuilder::new()
                     .num_threads(1)
                     .build()
-                    .map_err(|e| format!("a rank's thread pool: {e}"))?;
+                    .map_err(|e| DistributedError::Rank {
+                        rank,
+                        what: format!("its thread pool: {e}"),
+                    })?;
                 pool.install(|| {
                     let mut d = DistributedSimulation::new(scene, comm, halo)?;
-                    d.run(&mut |_| {}).map_err(|e| e.to_string())?;
+                    d.run(&mut |_| {})
+                        .map_err(|source| DistributedError::Run { rank, source })?;
                     let layout = d.decomposition();
                     Ok(d.state_image()
                         .map(|image| (image, d.history().to_vec(), layout)))
@@ -150,16 +155,19 @@ pub fn run_on_threads<const D: usize>(
             Ok(Ok(Some(run))) => out = Some(run),
             Ok(Ok(None)) => {}
             Ok(Err(e)) => {
-                first_error.get_or_insert(format!("rank {rank}: {e}"));
+                first_error.get_or_insert(e);
             }
             Err(_) => {
-                first_error.get_or_insert(format!("rank {rank}: its thread panicked"));
+                first_error.get_or_insert(DistributedError::Rank {
+                    rank,
+                    what: "its thread panicked".into(),
+                });
             }
         }
     }
     match (first_error, out) {
         (Some(e), _) => Err(e),
         (None, Some(run)) => Ok(run),
-        (None, None) => Err("no rank assembled the state image".into()),
+        (None, None) => Err(DistributedError::NoImage),
     }
 }

@@ -121,9 +121,9 @@ impl<const D: usize> Decomposition<D> {
         periodic: [bool; D],
         ranks: usize,
         halo: usize,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, DistributedError> {
         if ranks == 0 {
-            return Err("a distributed run needs at least one rank".into());
+            return Err(DistributedError::NoRanks);
         }
         let mut primes = Vec::new();
         let mut m = ranks;
@@ -147,11 +147,10 @@ impl<const D: usize> Decomposition<D> {
             };
             let axis = longest(&|a| !periodic[a] && part(a) >= 2 * halo)
                 .or_else(|| longest(&|_| true))
-                .ok_or_else(|| {
-                    format!(
-                        "the mesh ({cells:?} cells) is too small for {ranks} ranks: every part \
-                         needs at least {halo} cells (the halo depth) along a cut axis"
-                    )
+                .ok_or_else(|| DistributedError::MeshTooSmall {
+                    cells: cells.to_vec(),
+                    ranks,
+                    halo,
                 })?;
             dims[axis] *= p;
         }
@@ -197,12 +196,15 @@ mod tests {
         // y's parts would be shorter than 2H: the periodic x is cut instead.
         assert_eq!(grid([96, 40], [true, false], 2).unwrap().dims, [2, 1]);
         assert_eq!(grid([96, 96], [false; 2], 6).unwrap().dims, [2, 3]);
-        let e = grid([20, 20], [false; 2], 4).unwrap_err();
+        let e = grid([20, 20], [false; 2], 4).unwrap_err().to_string();
         assert!(
             e.contains("too small for 4 ranks") && e.contains("13 cells"),
             "{e}"
         );
-        assert!(grid([64, 64], [false; 2], 0).is_err());
+        assert_eq!(
+            grid([64, 64], [false; 2], 0).unwrap_err(),
+            DistributedError::NoRanks
+        );
         let d = Decomposition::<3> {
             dims: [2, 3, 2],
             halo: 1,

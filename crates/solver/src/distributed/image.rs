@@ -94,21 +94,25 @@ pub fn state_image<const D: usize>(sim: &Simulation<D>) -> Vec<u8> {
 /// difference of a value relative to the largest magnitude in its image (positions, velocities
 /// and stresses alike); an error when they do not describe the same run (header: sizes, step,
 /// time).
-pub fn image_difference(a: &[u8], b: &[u8]) -> Result<Option<f64>, String> {
-    fn split(image: &[u8]) -> Result<(&str, &[u8]), String> {
+pub fn image_difference(a: &[u8], b: &[u8]) -> Result<Option<f64>, DistributedError> {
+    fn split(image: &[u8]) -> Result<(&str, &[u8]), DistributedError> {
         let end = image
             .iter()
             .position(|&c| c == b'\n')
-            .ok_or("not a state image (no header line)")?;
-        let header = std::str::from_utf8(&image[..end]).map_err(|_| "not a state image")?;
-        if !header.starts_with("mpfv-state ") || !(image.len() - end - 1).is_multiple_of(8) {
-            return Err("not a state image".into());
+            .ok_or(DistributedError::NotAnImage("no header line"))?;
+        let header = std::str::from_utf8(&image[..end])
+            .map_err(|_| DistributedError::NotAnImage("the header is not text"))?;
+        if !header.starts_with("mpfv-state ") {
+            return Err(DistributedError::NotAnImage("no 'mpfv-state' header"));
+        }
+        if !(image.len() - end - 1).is_multiple_of(8) {
+            return Err(DistributedError::NotAnImage("not whole 8-byte values"));
         }
         Ok((header, &image[end + 1..]))
     }
     let ((ha, va), (hb, vb)) = (split(a)?, split(b)?);
     if ha != hb {
-        return Err(format!("different runs: '{ha}' against '{hb}'"));
+        return Err(DistributedError::DifferentRuns(ha.into(), hb.into()));
     }
     if va == vb {
         return Ok(None);
@@ -136,16 +140,16 @@ pub fn image_difference(a: &[u8], b: &[u8]) -> Result<Option<f64>, String> {
 /// share the largest of their magnitudes and of the mass times the largest speed; Δt, the J
 /// range and the largest speed are each their own), 0 when they are the same values; an error
 /// when they are not the same rows (output steps and marker counts).
-pub fn diagnostics_difference(a: &[Diagnostics], b: &[Diagnostics]) -> Result<f64, String> {
+pub fn diagnostics_difference(
+    a: &[Diagnostics],
+    b: &[Diagnostics],
+) -> Result<f64, DistributedError> {
     if a.len() != b.len() {
-        return Err(format!("{} output rows against {}", a.len(), b.len()));
+        return Err(DistributedError::RowCount(a.len(), b.len()));
     }
     for (x, y) in a.iter().zip(b) {
         if (x.step, x.markers) != (y.step, y.markers) {
-            return Err(format!(
-                "output at step {} with {} markers against step {} with {}",
-                x.step, x.markers, y.step, y.markers
-            ));
+            return Err(DistributedError::Rows(x.step, x.markers, y.step, y.markers));
         }
     }
     // (values, the smallest scale of their kind): momentum is measured against the total

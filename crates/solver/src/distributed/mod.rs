@@ -69,6 +69,7 @@
 
 mod comm;
 mod decomposition;
+mod error;
 mod image;
 mod part;
 mod wire;
@@ -78,6 +79,7 @@ pub use decomposition::{
     cell_values, exchanges_per_step, halo_depth, marker_values, opening_transfer_values,
     record_values, stage_values, Decomposition,
 };
+pub use error::DistributedError;
 pub use image::{diagnostics_difference, image_difference, state_image};
 pub use part::DistributedSimulation;
 pub use wire::{Wire, WireReader};

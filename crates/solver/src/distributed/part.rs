@@ -122,7 +122,11 @@ pub struct DistributedSimulation<const D: usize, C: Comm> {
 impl<const D: usize, C: Comm> DistributedSimulation<D, C> {
     /// This rank's part of `scene`, split over `comm`'s ranks with the halo depth `halo` (the
     /// scheme's [`halo_depth`] when `None`), seeded and made whole by a first exchange.
-    pub fn new(scene: ValidScene<D>, comm: C, halo: Option<usize>) -> Result<Self, String> {
+    pub fn new(
+        scene: ValidScene<D>,
+        comm: C,
+        halo: Option<usize>,
+    ) -> Result<Self, DistributedError> {
         let periodic: [bool; D] =
             std::array::from_fn(|a| matches!(scene.faces[a][0], Face::Periodic));
         let reach = crate::transfer::block_reach(&scene);

@@ -5,8 +5,8 @@
 //! variable or a non-numeric or non-finite value is refused with its path before the run.
 
 use evalexpr::{
-    build_operator_tree, ContextWithMutableVariables, DefaultNumericTypes, HashMapContext, Node,
-    Value,
+    build_operator_tree, ContextWithMutableVariables, DefaultNumericTypes, EvalexprError,
+    HashMapContext, Node, Value,
 };
 
 use super::*;
@@ -14,24 +14,31 @@ use super::*;
 /// The axis names an expression may use, by axis.
 const AXES: [&str; 3] = ["x", "y", "z"];
 
+/// Why a parsed component gave no number.
+#[derive(Debug, thiserror::Error)]
+enum EvalError {
+    /// evalexpr's own (an unknown variable or function, a type error).
+    #[error("{0}")]
+    Expression(#[from] EvalexprError<DefaultNumericTypes>),
+    /// A value of another type (a boolean, a string, a tuple).
+    #[error("is {0}, not a number")]
+    NotANumber(String),
+}
+
 /// Evaluates one parsed component at `x`.
 fn eval<const D: usize>(
     node: &Node<DefaultNumericTypes>,
     x: &SVector<f64, D>,
-) -> Result<f64, String> {
+) -> Result<f64, EvalError> {
     let mut ctx = HashMapContext::<DefaultNumericTypes>::new();
-    let set = |ctx: &mut HashMapContext<DefaultNumericTypes>, k: &str, v: f64| {
-        ctx.set_value(k.into(), Value::Float(v))
-            .map_err(|e| e.to_string())
-    };
-    set(&mut ctx, "pi", std::f64::consts::PI)?;
+    ctx.set_value("pi".into(), Value::Float(std::f64::consts::PI))?;
     for d in 0..D {
-        set(&mut ctx, AXES[d], x[d])?;
+        ctx.set_value(AXES[d].into(), Value::Float(x[d]))?;
     }
-    match node.eval_with_context(&ctx).map_err(|e| e.to_string())? {
+    match node.eval_with_context(&ctx)? {
         Value::Float(v) => Ok(v),
         Value::Int(i) => Ok(i as f64),
-        other => Err(format!("is {other:?}, not a number")),
+        other => Err(EvalError::NotANumber(format!("{other:?}"))),
     }
 }
 
