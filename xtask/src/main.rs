@@ -477,7 +477,7 @@ fn stress(args: StressArgs) -> Result<ExitCode> {
         threads: n,
         quiet,
     } = args;
-    let opts = mpfv_verify::stress::StressOptions {
+    let opts = mpfv_stability::StressOptions {
         scenes_dir: scenes,
         cases_dir: cases,
         out_dir: out.clone(),
@@ -487,7 +487,7 @@ fn stress(args: StressArgs) -> Result<ExitCode> {
         progress: !quiet,
         cancel: Some(interrupt_flag()),
     };
-    let summary = mpfv_verify::stress::run_stress(&opts).map_err(anyhow::Error::msg)?;
+    let summary = mpfv_stability::run_stress(&opts).map_err(anyhow::Error::msg)?;
     for (name, passed, open, wall) in &summary.studies {
         println!(
             "{name:<20} {:<5} {wall:7.1} s{}",
@@ -500,7 +500,7 @@ fn stress(args: StressArgs) -> Result<ExitCode> {
         );
     }
     println!("reports written to {}/index.md", out.display());
-    let failed = mpfv_verify::stress::failures(&summary);
+    let failed = mpfv_stability::failures(&summary);
     if !failed.is_empty() {
         eprintln!("\n{} stress stud(ies) not passing:", failed.len());
         for f in &failed {
@@ -528,7 +528,7 @@ fn bench(args: BenchArgs) -> Result<ExitCode> {
         peer_script,
     } = args;
     if let Some(Peer::Taichi) = peer {
-        let opts = mpfv_verify::bench::peer::PeerOptions {
+        let opts = mpfv_bench::peer::PeerOptions {
             scenes_dir: scenes,
             out_dir: out.clone(),
             python: peer_python,
@@ -543,8 +543,8 @@ fn bench(args: BenchArgs) -> Result<ExitCode> {
             progress: !quiet,
             cancel: Some(interrupt_flag()),
         };
-        let report = mpfv_verify::bench::peer::run_peer_bench(&opts)?;
-        println!("{}", mpfv_verify::bench::peer::table(&report));
+        let report = mpfv_bench::peer::run_peer_bench(&opts)?;
+        println!("{}", mpfv_bench::peer::table(&report));
         println!("results written to {}/peer.json", out.display());
         return Ok(if report.interrupted {
             ExitCode::from(130)
@@ -552,7 +552,7 @@ fn bench(args: BenchArgs) -> Result<ExitCode> {
             ExitCode::SUCCESS
         });
     }
-    let opts = mpfv_verify::bench::BenchOptions {
+    let opts = mpfv_bench::BenchOptions {
         scenes_dir: scenes,
         cases_dir: cases,
         out_dir: out.clone(),
@@ -562,8 +562,8 @@ fn bench(args: BenchArgs) -> Result<ExitCode> {
         progress: !quiet,
         cancel: Some(interrupt_flag()),
     };
-    let report = mpfv_verify::bench::run_bench(&opts).map_err(anyhow::Error::msg)?;
-    println!("{}", mpfv_verify::bench::table(&report));
+    let report = mpfv_bench::run_bench(&opts).map_err(anyhow::Error::msg)?;
+    println!("{}", mpfv_bench::table(&report));
     println!("results written to {}/bench.json", out.display());
     if report.interrupted {
         eprintln!("interrupted: the results are partial");
@@ -644,13 +644,13 @@ fn bench_mpi(args: BenchMpiArgs) -> Result<ExitCode> {
              --release -p xtask --features mpi` and run target/release/xtask bench-mpi"
         );
     }
-    let opts = mpfv_verify::bench::mpi::MpiBenchOptions {
+    let opts = mpfv_bench::mpi::MpiBenchOptions {
         scenes_dir: scenes,
         out_dir: out.clone(),
         exe: std::env::current_exe()?,
         progress: !quiet,
     };
-    let (_, md) = mpfv_verify::bench::mpi::run_mpi_bench(&opts).map_err(anyhow::Error::msg)?;
+    let (_, md) = mpfv_bench::mpi::run_mpi_bench(&opts).map_err(anyhow::Error::msg)?;
     println!("{md}");
     println!("written to {}/mpi.md", out.display());
     Ok(ExitCode::SUCCESS)

@@ -31,7 +31,6 @@
 //! ```
 
 pub mod analysis;
-pub mod bench;
 pub mod case;
 pub mod compare;
 pub mod coverage;
@@ -50,7 +49,6 @@ pub mod run;
 pub mod scene_checks;
 pub mod schedule;
 pub mod solver;
-pub mod stress;
 pub mod study;
 pub mod tex;
 pub mod vtk;

@@ -64,9 +64,11 @@ pub fn energy_stable(failed: bool, max_energy: f64, reference: f64) -> bool {
         && reference.is_finite()
         && max_energy <= (1.0 + ENERGY_GROWTH_TOL) * reference
 }
-/// Bisection bracket and steps for the largest stable C.
-pub(crate) const C_LO: f64 = 0.05;
-pub(crate) const C_HI: f64 = 2.0;
+/// The bisection bracket for the largest stable C: its lower end.
+pub const C_LO: f64 = 0.05;
+/// Its upper end.
+pub const C_HI: f64 = 2.0;
+/// Bisection steps.
 const BISECTIONS: usize = 6;
 /// The bisection runs only where the coarsest level took at most this long (s) at the case's C:
 /// its runs at small C take up to C_own / C_LO times as long.
@@ -236,7 +238,7 @@ pub fn cfl_limit(
 /// says whether it was stable, or `None` to stop (what was found so far stands). C_HI first
 /// (stable: done, no unstable C known), then `iters` bisection steps, then C_LO if no stable C
 /// was found. Returns (largest stable C found, smallest unstable C tried).
-pub(crate) fn bisect_stable_c(
+pub fn bisect_stable_c(
     iters: usize,
     mut probe: impl FnMut(f64) -> Option<bool>,
 ) -> (Option<f64>, Option<f64>) {

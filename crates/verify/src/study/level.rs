@@ -36,7 +36,7 @@ pub(crate) struct LevelExtras {
 }
 
 /// Peak resident memory of the process (bytes), where Linux reports it.
-pub(crate) fn peak_memory() -> Option<u64> {
+pub fn peak_memory() -> Option<u64> {
     let s = std::fs::read_to_string("/proc/self/status").ok()?;
     let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
     line.split_whitespace()
@@ -47,7 +47,7 @@ pub(crate) fn peak_memory() -> Option<u64> {
 }
 
 /// Resets the peak resident memory of the process.
-pub(crate) fn reset_peak_memory() {
+pub fn reset_peak_memory() {
     // Linux ≥ 4.0: writing 5 resets the peak resident set size of the process.
     let _ = std::fs::write("/proc/self/clear_refs", "5");
 }

@@ -23,7 +23,7 @@ pub(crate) use gates::functional_error_of;
 pub(crate) use level::run_level;
 use level::LevelExtras;
 pub use level::STEP_BUDGET_FACTOR;
-pub(crate) use level::{peak_memory, reset_peak_memory};
+pub use level::{peak_memory, reset_peak_memory};
 pub(crate) use norms::exact_for;
 
 /// Interface cells (φ below this) are left out of field norms: their mixture values ρ = φρ̄,

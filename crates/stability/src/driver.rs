@@ -2,14 +2,14 @@
 //! strain on the markers, potential of a uniform gravity), J range, density deviation, and a
 //! probe displacement.
 
-use crate::Error;
+use mpfv_verify::Error;
 use std::time::Instant;
 
 use mpfv_solver::scene::BodyForceSpec;
 use mpfv_solver::{with_sim, AnySimulation, Scene};
 use serde::Serialize;
 
-use crate::fields::AnalyticFields;
+use mpfv_verify::fields::AnalyticFields;
 
 /// One sample of a run.
 #[derive(Clone, Debug, Serialize)]
@@ -91,7 +91,7 @@ fn sample(sim: &AnySimulation, gravity: Option<&[f64]>, probe: Option<&[f64; 3]>
             .filter(|&k| f.phi[k] >= 0.99)
             .map(|k| (f.rho[k] / rho0 - 1.0).abs())
             .fold(0.0, f64::max);
-        let probe = probe.map(|r| crate::solver::marker_displacement(sim, r));
+        let probe = probe.map(|r| mpfv_verify::solver::marker_displacement(sim, r));
         Sample {
             t: s.time(),
             kinetic: d.kinetic_energy,

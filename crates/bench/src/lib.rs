@@ -22,8 +22,8 @@
 pub mod mpi;
 pub mod peer;
 
-use crate::error::{At, Drawn};
-use crate::Error;
+use mpfv_verify::error::{At, Drawn};
+use mpfv_verify::Error;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -32,7 +32,7 @@ use std::time::Instant;
 use mpfv_solver::{AnySimulation, MemoryUse, NoFields, Scene};
 use serde::Serialize;
 
-use crate::files::{to_json, write_atomic};
+use mpfv_verify::files::{to_json, write_atomic};
 
 /// Options of `cargo xtask bench`.
 #[derive(Clone, Debug)]
@@ -157,9 +157,9 @@ pub fn bench_scene(dir: &Path, dim: usize, n: usize) -> Result<Scene, Error> {
 /// Builds the scene on `threads` threads, takes two warm-up steps, then times three blocks of
 /// about three million marker-steps each (at least 3, at most 50 steps) and keeps the fastest.
 pub fn time_scene(scene: &Scene, threads: usize) -> Result<Timing, Error> {
-    let pool = crate::pool(threads)?;
+    let pool = mpfv_verify::pool(threads)?;
     pool.install(|| {
-        crate::study::reset_peak_memory();
+        mpfv_verify::study::reset_peak_memory();
         let rss0 = current_rss();
         let mut sim = AnySimulation::new(scene, &NoFields)?;
         let (cells, markers) = sim.sizes();
@@ -183,7 +183,7 @@ pub fn time_scene(scene: &Scene, threads: usize) -> Result<Timing, Error> {
             per = per.min(t0.elapsed().as_secs_f64() / steps as f64);
         }
         let memory = sim.memory();
-        let peak = crate::study::peak_memory();
+        let peak = mpfv_verify::study::peak_memory();
         Ok(Timing {
             dimension: sim.dimension(),
             cells_per_axis: scene.domain.cells[0],
@@ -228,7 +228,7 @@ pub fn run_bench(opts: &BenchOptions) -> Result<BenchReport, Error> {
         cores: std::thread::available_parallelism()
             .map(|n| n.get())
             .unwrap_or(1),
-        commit: crate::commit(),
+        commit: mpfv_verify::provenance::commit(),
         suite_seconds: None,
         work_precision: Vec::new(),
         scaling: Vec::new(),
@@ -324,11 +324,11 @@ fn bench_work_precision(
     report: &mut BenchReport,
 ) -> Result<(), Error> {
     say("work-precision: running the verification suite");
-    let suite = crate::SuiteOptions {
+    let suite = mpfv_verify::SuiteOptions {
         suite: if opts.quick {
-            crate::Suite::Quick
+            mpfv_verify::Suite::Quick
         } else {
-            crate::Suite::Default
+            mpfv_verify::Suite::Default
         },
         threads: opts.threads,
         // One case at a time: the work-precision curves are wall times, and a neighbour run
@@ -336,19 +336,19 @@ fn bench_work_precision(
         jobs: 1,
         progress: opts.progress,
         cancel: opts.cancel.clone(),
-        ..crate::SuiteOptions::new(&opts.cases_dir, opts.out_dir.join("suite"))
+        ..mpfv_verify::SuiteOptions::new(&opts.cases_dir, opts.out_dir.join("suite"))
     };
     let t0 = Instant::now();
-    let summary = crate::run_suite(&suite)?;
+    let summary = mpfv_verify::run_suite(&suite)?;
     if !summary.interrupted {
         report.suite_seconds = Some(t0.elapsed().as_secs_f64());
     }
     let dir = opts.out_dir.join("work_precision");
     for c in &summary.cases {
-        let Some((measure, ylab, curves)) = crate::plot::work_series(c) else {
+        let Some((measure, ylab, curves)) = mpfv_verify::plot::work_series(c) else {
             continue;
         };
-        crate::plot::loglog_plot(
+        mpfv_verify::plot::loglog_plot(
             &dir,
             &c.name,
             &format!("{}: {measure} against run time", c.name),
@@ -387,7 +387,7 @@ fn scaling_plot(out: &Path, scaling: &[Timing]) -> Result<(), Error> {
         }
     }
     let threads = scaling.first().map(|t| t.threads).unwrap_or(0);
-    crate::plot::loglog_plot(
+    mpfv_verify::plot::loglog_plot(
         out,
         "scaling",
         &format!("benchmark block, {threads} thread(s): cost per step against size"),

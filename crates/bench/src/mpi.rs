@@ -24,8 +24,8 @@
 //! `t_cell Π n_a` on one rank per block: the efficiency is their ratio. The model's byte counts
 //! are checked against the bytes the 2-rank runs sent.
 
-use crate::error::At;
-use crate::Error;
+use mpfv_verify::error::At;
+use mpfv_verify::Error;
 use std::path::PathBuf;
 use std::process::Command;
 
@@ -34,8 +34,8 @@ use mpfv_solver::distributed::{
 };
 use serde::Serialize;
 
-use crate::files::{to_json, write_atomic};
-use crate::run::load_scene;
+use mpfv_verify::files::{to_json, write_atomic};
+use mpfv_verify::run::load_scene;
 
 /// What `bench-mpi` runs and where it writes.
 pub struct MpiBenchOptions {
@@ -333,7 +333,7 @@ fn markdown(
     let mut s = String::new();
     s += "# Distributed runs: scaling on this machine and the communication model\n\n";
     s += "Written by `target/release/xtask bench-mpi` (built with `--features mpi`; see \
-          `crates/verify/src/bench/mpi.rs`). 2 cores: the 2-rank runs use one solver thread \
+          `crates/bench/src/mpi.rs`). 2 cores: the 2-rank runs use one solver thread \
           per rank.\n\n";
     s += &runs_table(r);
     s += &efficiency_table(r);

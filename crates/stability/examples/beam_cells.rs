@@ -4,11 +4,11 @@
 //! fraction, and how far their velocity is from the mean of their four neighbours (an odd-even
 //! mode shows as a large departure).
 //!
-//!   cargo run --release -p mpfv-verify --example beam_cells -- N T1 T2 '{"stress_force":"adjoint"}'
+//!   cargo run --release -p mpfv-stability --example beam_cells -- N T1 T2 '{"stress_force":"adjoint"}'
 
 use mpfv_solver::AnySimulation;
+use mpfv_stability::scene_from;
 use mpfv_verify::fields::AnalyticFields;
-use mpfv_verify::stress::scene_from;
 use serde_json::Value;
 
 fn main() {

@@ -3,11 +3,11 @@
 //! filled with solid, against the bytes it counted sending — the first exchange (every cell's
 //! whole state and the markers) and then per step the `ab2` stage refreshes and the markers.
 
+use mpfv_bench::mpi::exchange_bytes;
 use mpfv_solver::distributed::{
     cell_values, marker_values, stage_values, DistributedSimulation, ThreadComm,
 };
 use mpfv_solver::{NoFields, Scene};
-use mpfv_verify::bench::mpi::exchange_bytes;
 
 #[test]
 fn model_bytes_are_the_bytes_sent() {

@@ -1,13 +1,13 @@
 //! The standing wave's long runs: the paper's scheme against the von Neumann prediction for its
 //! mode, and the improved options.
 
-use crate::Error;
+use mpfv_verify::Error;
 use serde_json::json;
 
 use super::{continuation_row, windows, Window, DECAY_TOL, GROWTH_TOL, SAMPLES};
-use crate::analysis::von_neumann::principal_root;
-use crate::stress::driver::{run_through, simulate, Trace};
-use crate::stress::{p_wave_speed, scene_from, Ctx, Table};
+use crate::driver::{run_through, simulate, Trace};
+use crate::{p_wave_speed, scene_from, Ctx, Table};
+use mpfv_verify::analysis::von_neumann::principal_root;
 
 /// The standing wave's scene and what follows from it.
 pub(super) struct WaveSetup {
@@ -197,7 +197,7 @@ pub(super) fn improved_wave(
     notes: &mut Vec<String>,
 ) -> Result<ImprovedWave, Error> {
     let mut scene = setup.scene.clone();
-    for (k, v) in crate::stress::improved_options("advective_plus_sound")
+    for (k, v) in crate::improved_options("advective_plus_sound")
         .as_object()
         .into_iter()
         .flatten()

@@ -3,9 +3,9 @@
 use super::cantilever::CantileverRun;
 use super::wave::{ImprovedWave, PaperWave, WaveSetup};
 use super::Window;
-use crate::error::Drawn;
-use crate::plot::{Curve, CurveStyle, XyPlot};
-use crate::Error;
+use mpfv_verify::error::Drawn;
+use mpfv_verify::plot::{Curve, CurveStyle, XyPlot};
+use mpfv_verify::Error;
 
 pub(super) fn energy_plot(
     dir: &std::path::Path,
@@ -26,7 +26,7 @@ pub(super) fn energy_plot(
             )
         })
         .collect();
-    crate::plot::xy_plot(
+    mpfv_verify::plot::xy_plot(
         dir,
         "energy",
         &XyPlot {
@@ -78,7 +78,7 @@ pub(super) fn amplitude_plot(
     imp: &ImprovedWave,
     cant: &CantileverRun,
 ) -> Result<(), Error> {
-    crate::plot::xy_plot(
+    mpfv_verify::plot::xy_plot(
         dir,
         "amplitude",
         &XyPlot {
@@ -131,7 +131,7 @@ pub(super) fn phase_plot(
     cant: &CantileverRun,
 ) -> Result<(), Error> {
     let c0 = cant.windows.first().map(|w| w.phase_deg).unwrap_or(0.0);
-    crate::plot::xy_plot(
+    mpfv_verify::plot::xy_plot(
         dir,
         "phase",
         &XyPlot {

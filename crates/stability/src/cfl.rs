@@ -1,21 +1,21 @@
 //! CFL sweep: the largest stable Courant number per scheme variant, by bisection, on the 1D
 //! standing wave and the 2D cantilever, against the von Neumann prediction.
 
-use crate::error::Drawn;
-use crate::Error;
+use mpfv_verify::error::Drawn;
+use mpfv_verify::Error;
 use rayon::prelude::*;
 use serde::Serialize;
 use serde_json::{json, Value};
 
 use super::driver::{energy_above, simulate, Trace};
 use super::{scene_from, Ctx, StudyReport, Table};
-use crate::analysis::von_neumann::{growth, max_growth, max_stable_courant, Operator};
-use crate::compare::{bisect_stable_c, C_HI, C_LO};
-use crate::plot::{Curve, CurveStyle, XyPlot};
+use mpfv_verify::analysis::von_neumann::{growth, max_growth, max_stable_courant, Operator};
+use mpfv_verify::compare::{bisect_stable_c, C_HI, C_LO};
+use mpfv_verify::plot::{Curve, CurveStyle, XyPlot};
 
-/// Stability is the harness's one definition ([`crate::compare::energy_stable`]); these scenes
+/// Stability is the harness's one definition ([`mpfv_verify::compare::energy_stable`]); these scenes
 /// are free of body forces and prescribed faces, so the reference energy is the first sample.
-const GROWTH_TOL: f64 = crate::compare::ENERGY_GROWTH_TOL;
+const GROWTH_TOL: f64 = mpfv_verify::compare::ENERGY_GROWTH_TOL;
 /// One scheme variant: a name and the `scheme` fields it sets.
 #[derive(Clone, Debug, Serialize)]
 pub struct Variant {
@@ -126,7 +126,7 @@ pub struct Sweep {
 
 fn probe_of(cfl: f64, t: &Trace) -> Probe {
     let ratio = t.max_energy_ratio();
-    let stable = crate::compare::energy_stable(t.error.is_some(), ratio, 1.0);
+    let stable = mpfv_verify::compare::energy_stable(t.error.is_some(), ratio, 1.0);
     Probe {
         cfl,
         energy_ratio: ratio,
@@ -408,7 +408,7 @@ fn plots(ctx: &Ctx, s: &Setup) -> Result<Vec<String>, Error> {
         style: CurveStyle::Dashed,
     });
     let stem = "energy_vs_cfl";
-    crate::plot::xy_plot(
+    mpfv_verify::plot::xy_plot(
         &ctx.dir("cfl_sweep"),
         stem,
         &XyPlot {

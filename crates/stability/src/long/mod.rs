@@ -7,7 +7,7 @@ mod cantilever;
 mod plots;
 mod wave;
 
-use crate::Error;
+use mpfv_verify::Error;
 use nalgebra::{Matrix3, Vector3};
 use serde::Serialize;
 use serde_json::json;

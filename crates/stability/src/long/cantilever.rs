@@ -1,12 +1,12 @@
 //! The cantilever's long run against FE: energy drift, amplitude and phase per period.
 
-use crate::Error;
 use mpfv_analytic::fe::convergence_study;
+use mpfv_verify::Error;
 use serde_json::json;
 
 use super::{continuation_row, windows, Window, GROWTH_TOL, SAMPLES};
-use crate::stress::driver::{run_through, simulate, Trace};
-use crate::stress::{beam, scene_from, Ctx, Table};
+use crate::driver::{run_through, simulate, Trace};
+use crate::{beam, scene_from, Ctx, Table};
 
 /// The cantilever under gravity (as in the verification case), coarse, against FE.
 pub(super) struct CantileverRun {

@@ -20,10 +20,10 @@ use std::sync::Arc;
 
 use serde::Serialize;
 
-use crate::bench::time_scene;
-use crate::error::At;
-use crate::files::{to_json, write_atomic};
-use crate::Error;
+use crate::time_scene;
+use mpfv_verify::error::At;
+use mpfv_verify::files::{to_json, write_atomic};
+use mpfv_verify::Error;
 
 /// Options of the side-by-side run.
 #[derive(Clone, Debug)]
@@ -177,13 +177,13 @@ pub fn run_peer_bench(opts: &PeerOptions) -> Result<PeerReport, Error> {
         cores: std::thread::available_parallelism()
             .map(|n| n.get())
             .unwrap_or(1),
-        commit: crate::commit(),
+        commit: mpfv_verify::provenance::commit(),
         interrupted: false,
     };
     std::fs::create_dir_all(&opts.out_dir).at(&opts.out_dir)?;
     if report.skipped.is_none() {
         let path = opts.scenes_dir.join("peer_block_2d.json");
-        let scene = crate::run::load_scene(&path)?;
+        let scene = mpfv_verify::run::load_scene(&path)?;
         let stop = || {
             opts.cancel
                 .as_ref()

@@ -2,12 +2,12 @@
 //! for a number of FE periods, with scheme overrides, and prints the damped-sinusoid fit of the
 //! tip (period, centre, decay, residual) against the FE reference, with the energy budget.
 //!
-//!   cargo run --release -p mpfv-verify --example beam_probe -- N PERIODS '{"stress_force":"adjoint"}' ['{scene overrides}']
+//!   cargo run --release -p mpfv-stability --example beam_probe -- N PERIODS '{"stress_force":"adjoint"}' ['{scene overrides}']
 
 use mpfv_analytic::fe::convergence_study;
+use mpfv_stability::driver::{run_through, simulate_then};
+use mpfv_stability::scene_from;
 use mpfv_verify::analysis::oscillation::fit_damped_sinusoid;
-use mpfv_verify::stress::driver::{run_through, simulate_then};
-use mpfv_verify::stress::scene_from;
 use serde_json::Value;
 
 fn merge(a: &mut Value, b: &Value) {
@@ -37,7 +37,7 @@ fn main() {
     scene["domain"]["cells"] = serde_json::json!([14 * n, 6 * n]);
     merge(&mut scene["scheme"], &scheme);
     merge(&mut scene, &extra);
-    let beam = mpfv_verify::stress::beam(&scene).unwrap();
+    let beam = mpfv_stability::beam(&scene).unwrap();
     let fe = convergence_study(
         &beam,
         2,

@@ -3,12 +3,12 @@
 //! once per scheme override given, and plots kinetic + strain energy (log scale) against time;
 //! a run that stops (J ≤ 0, speed runaway) ends its curve there.
 //!
-//!   cargo run --release -p mpfv-verify --example beam_energy -- N PERIODS OUT_DIR '{}' '{"stress_force":"adjoint"}'
+//!   cargo run --release -p mpfv-stability --example beam_energy -- N PERIODS OUT_DIR '{}' '{"stress_force":"adjoint"}'
 
 use mpfv_analytic::fe::convergence_study;
+use mpfv_stability::driver::{run_through, simulate_then};
+use mpfv_stability::scene_from;
 use mpfv_verify::plot::{xy_plot, Curve, CurveStyle, XyPlot};
-use mpfv_verify::stress::driver::{run_through, simulate_then};
-use mpfv_verify::stress::scene_from;
 use serde_json::Value;
 
 fn main() {
@@ -22,7 +22,7 @@ fn main() {
     .unwrap();
     let mut base = case["scene"].clone();
     base["domain"]["cells"] = serde_json::json!([14 * n, 6 * n]);
-    let beam = mpfv_verify::stress::beam(&base).unwrap();
+    let beam = mpfv_stability::beam(&base).unwrap();
     let g = -base["body_force"]["gravity"][1].as_f64().unwrap();
     let fe = convergence_study(&beam, 2, 0.0, g, true).unwrap();
     let period = 1.0 / fe.extrapolated_frequency.unwrap();

@@ -1,8 +1,8 @@
 //! Hard parameters: near-incompressible ν, a 10⁴ stiffness contrast between two bodies, 1 to 4
 //! markers per cell per axis, and a marker lattice jittered by up to 40% of its spacing.
 
-use crate::Error;
 use mpfv_analytic::fe::convergence_study;
+use mpfv_verify::Error;
 use rayon::prelude::*;
 use serde_json::{json, Value};
 

@@ -3,11 +3,11 @@
 //! displacement error against the exact motion, RMS by band of reference radius, relative to the
 //! largest exact displacement.
 //!
-//!   cargo run --release -p mpfv-verify --example disc_probe -- N '{"stress_force":"adjoint"}'
+//!   cargo run --release -p mpfv-stability --example disc_probe -- N '{"stress_force":"adjoint"}'
 
 use mpfv_solver::AnySimulation;
+use mpfv_stability::scene_from;
 use mpfv_verify::fields::{solution, AnalyticFields};
-use mpfv_verify::stress::scene_from;
 use serde_json::Value;
 
 fn main() {

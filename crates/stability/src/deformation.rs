@@ -1,19 +1,19 @@
 //! Large deformation: homogeneous compression to J = 0.5, a rigidly spinning disc (J and ρ must
 //! stay constant), and a wall impact fast enough to shock, each against its exact solution.
 
-use crate::error::Drawn;
-use crate::Error;
 use mpfv_analytic::compression::WallImpact;
 use mpfv_analytic::ExactSolution;
 use mpfv_solver::scene::NamedField;
 use mpfv_solver::with_sim;
+use mpfv_verify::error::Drawn;
+use mpfv_verify::Error;
 use rayon::prelude::*;
 use serde_json::{json, Value};
 
 use super::driver::{run_through, simulate_then, Trace};
 use super::{scene_from, Ctx, StudyReport, Table};
-use crate::fields::{scene_material, solution};
-use crate::plot::{Curve, CurveStyle, XyPlot};
+use mpfv_verify::fields::{scene_material, solution};
+use mpfv_verify::plot::{Curve, CurveStyle, XyPlot};
 
 const DENSITIES: [&str; 4] = [
     "compressible",
@@ -541,7 +541,7 @@ pub fn run(ctx: &Ctx) -> Result<StudyReport, Error> {
     ctx.say("  large_deformation: shock done");
     let e_ok = elastica(ctx, &mut table, &mut notes, &mut open)?;
     let dir = ctx.dir("large_deformation");
-    crate::plot::xy_plot(
+    mpfv_verify::plot::xy_plot(
         &dir,
         "disc_j",
         &XyPlot {
@@ -554,7 +554,7 @@ pub fn run(ctx: &Ctx) -> Result<StudyReport, Error> {
         },
     )
     .figure("disc_j")?;
-    crate::plot::xy_plot(
+    mpfv_verify::plot::xy_plot(
         &dir,
         "shock_density",
         &XyPlot {

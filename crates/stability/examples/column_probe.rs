@@ -3,12 +3,12 @@
 //! the top marker's displacement every `EVERY` seconds, then the top cells and markers against
 //! the exact static state.
 //!
-//!   cargo run --release -p mpfv-verify --example column_probe -- N END '{"rusanov_speed":"advective_plus_sound"}'
+//!   cargo run --release -p mpfv-stability --example column_probe -- N END '{"rusanov_speed":"advective_plus_sound"}'
 
 use mpfv_analytic::ExactSolution;
 use mpfv_solver::AnySimulation;
+use mpfv_stability::scene_from;
 use mpfv_verify::fields::{scene_material, self_weight_column, AnalyticFields};
-use mpfv_verify::stress::scene_from;
 use serde_json::Value;
 
 fn main() {

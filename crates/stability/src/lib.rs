@@ -10,8 +10,8 @@ pub mod driver;
 pub mod hard;
 pub mod long;
 
-use crate::error::At;
-use crate::Error;
+use mpfv_verify::error::At;
+use mpfv_verify::Error;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -23,7 +23,7 @@ use mpfv_solver::Scene;
 use serde::Serialize;
 use serde_json::Value;
 
-use crate::files::{to_json, write_atomic};
+use mpfv_verify::files::{to_json, write_atomic};
 
 /// Options of `cargo xtask stress`.
 #[derive(Clone, Debug)]
@@ -68,7 +68,7 @@ impl Ctx {
     /// do), and without its probes (a study reads its own).
     pub fn base_scene(&self, file: &str) -> Result<Value, Error> {
         let path = self.scenes_dir.join(file);
-        let text = crate::read_text(&path)?;
+        let text = mpfv_verify::read_text(&path)?;
         let mut scene: Value = serde_json::from_str(&text).at(&path)?;
         if let Some(o) = scene.as_object_mut() {
             o.remove("probes");
@@ -95,7 +95,7 @@ impl Ctx {
     /// The scene of a case file in the cases folder, as JSON to modify.
     pub fn case_scene(&self, file: &str) -> Result<Value, Error> {
         let path = self.cases_dir.join(file);
-        let text = crate::read_text(&path)?;
+        let text = mpfv_verify::read_text(&path)?;
         let case: Value = serde_json::from_str(&text).at(&path)?;
         match case.get("scene") {
             Some(s) => Ok(s.clone()),
@@ -289,7 +289,7 @@ pub fn run_stress(opts: &StressOptions) -> Result<StressSummary, Error> {
             known.join(", ")
         )));
     }
-    let pool = crate::pool(opts.threads)?;
+    let pool = mpfv_verify::pool(opts.threads)?;
     let ctx = Ctx {
         quick: opts.quick,
         scenes_dir: opts.scenes_dir.clone(),
