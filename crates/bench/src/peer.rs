@@ -18,6 +18,8 @@ use std::process::Command;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
+use mpfv_solver::scene::{Preset, SchemeSpec};
+use mpfv_solver::Scene;
 use serde::Serialize;
 
 use crate::time_scene;
@@ -48,11 +50,22 @@ pub struct PeerOptions {
     pub cancel: Option<Arc<AtomicBool>>,
 }
 
-/// One thread count's result.
+/// mpfv's two paths against the peer (issue 43 (c)): the paper's scheme, inverse-distance
+/// weighting to the cells and back by the cell gradient, and the `recommended` preset, whose
+/// markers read the mesh through the quadratic B-spline kernel MLS-MPM also uses (with the
+/// adjoint force and the wall clamp).
+pub const PATHS: [(&str, Preset); 2] = [
+    ("idw (preset paper)", Preset::Paper),
+    ("bspline (preset recommended)", Preset::Recommended),
+];
+
+/// One thread count's and path's result.
 #[derive(Clone, Debug, Serialize)]
 pub struct PeerRow {
     /// Threads of both codes.
     pub threads: usize,
+    /// mpfv's path ([`PATHS`]).
+    pub path: String,
     /// The peer's particles.
     pub peer_particles: usize,
     /// The peer's particle-steps per second, every round.
@@ -184,43 +197,64 @@ pub fn run_peer_bench(opts: &PeerOptions) -> Result<PeerReport, Error> {
     if report.skipped.is_none() {
         let path = opts.scenes_dir.join("peer_block_2d.json");
         let scene = mpfv_verify::run::load_scene(&path)?;
+        let scenes: Vec<Scene> = PATHS
+            .iter()
+            .map(|&(_, preset)| {
+                let mut s = scene.clone();
+                s.scheme = SchemeSpec {
+                    preset: Some(preset),
+                    ..Default::default()
+                };
+                s
+            })
+            .collect();
         let stop = || {
             opts.cancel
                 .as_ref()
                 .is_some_and(|c| c.load(Ordering::Relaxed))
         };
         for &threads in &opts.threads {
-            let mut row = PeerRow {
-                threads,
-                peer_particles: 0,
-                peer_rates: Vec::new(),
-                mpfv_markers: 0,
-                mpfv_rates: Vec::new(),
-                ratio: f64::NAN,
-            };
+            let mut rows: Vec<PeerRow> = PATHS
+                .iter()
+                .map(|&(name, _)| PeerRow {
+                    threads,
+                    path: name.into(),
+                    peer_particles: 0,
+                    peer_rates: Vec::new(),
+                    mpfv_markers: 0,
+                    mpfv_rates: Vec::new(),
+                    ratio: f64::NAN,
+                })
+                .collect();
             for round in 0..opts.rounds {
                 if stop() {
                     report.interrupted = true;
                     break;
                 }
+                // Each round: the peer, then each of mpfv's paths, so that all share the sitting.
                 let (n, rate, version) = run_peer(opts, threads)?;
                 report.peer_version.get_or_insert(version);
-                row.peer_particles = n;
-                row.peer_rates.push(rate);
-                let t = time_scene(&scene, threads)?;
-                row.mpfv_markers = t.markers;
-                row.mpfv_rates.push(t.marker_steps_per_second);
-                if opts.progress {
-                    eprintln!(
-                        "  {threads} thread(s), round {}: peer {:.2} M, mpfv {:.2} M marker-steps/s",
-                        round + 1,
-                        rate / 1e6,
-                        t.marker_steps_per_second / 1e6
-                    );
+                for (row, scene) in rows.iter_mut().zip(&scenes) {
+                    row.peer_particles = n;
+                    row.peer_rates.push(rate);
+                    let t = time_scene(scene, threads)?;
+                    row.mpfv_markers = t.markers;
+                    row.mpfv_rates.push(t.marker_steps_per_second);
+                    if opts.progress {
+                        eprintln!(
+                            "  {threads} thread(s), round {}: peer {:.2} M, mpfv {} {:.2} M marker-steps/s",
+                            round + 1,
+                            rate / 1e6,
+                            row.path,
+                            t.marker_steps_per_second / 1e6
+                        );
+                    }
                 }
             }
-            row.ratio = best(&row.mpfv_rates) / best(&row.peer_rates);
-            report.rows.push(row);
+            for mut row in rows {
+                row.ratio = best(&row.mpfv_rates) / best(&row.peer_rates);
+                report.rows.push(row);
+            }
             if report.interrupted {
                 break;
             }
@@ -240,17 +274,18 @@ fn write_report(dir: &Path, r: &PeerReport) -> Result<(), Error> {
 /// The side-by-side table (Markdown), as written to `peer.md`.
 pub fn table(r: &PeerReport) -> String {
     let mut s = String::from(
-        "| threads | peer (MLS-MPM, Taichi) particle-steps/s | mpfv marker-steps/s | mpfv / peer |\n\
-         |---|---|---|---|\n",
+        "| threads | mpfv path | peer (MLS-MPM, Taichi) particle-steps/s | mpfv marker-steps/s | mpfv / peer |\n\
+         |---|---|---|---|---|\n",
     );
     if let Some(why) = &r.skipped {
-        s += &format!("| – | SKIPPED: {why} | – | – |\n");
+        s += &format!("| – | – | SKIPPED: {why} | – | – |\n");
         return s;
     }
     for row in &r.rows {
         s += &format!(
-            "| {} | {:.2} M ({} particles) | {:.2} M ({} markers) | {:.2} |\n",
+            "| {} | {} | {:.2} M ({} particles) | {:.2} M ({} markers) | {:.2} |\n",
             row.threads,
+            row.path,
             best(&row.peer_rates) / 1e6,
             row.peer_particles,
             best(&row.mpfv_rates) / 1e6,
