@@ -452,7 +452,11 @@ fn bad_case_files_fail_cleanly_naming_path_and_allowed() {
         ),
         (
             "an error limit without its source",
-            |c| c["gates"][0]["max_error"] = json!(0.01),
+            |c| {
+                c["gates"][0]["max_error"] = json!(0.01);
+                let gate = c["gates"][0].as_object_mut().unwrap();
+                gate.remove("max_error_source");
+            },
             &["gates[0].max_error_source: missing: a max_error must come from an outside reference"],
         ),
         (

@@ -132,9 +132,98 @@ pub fn max_stable_courant(op: &Operator, tol: f64, c_max: f64) -> f64 {
     c_max
 }
 
+/// What the linear analysis predicts for one resolved Fourier mode under the AB2 step: its
+/// decay rate λ = −ln|g|/Δt and its frequency arg(g)/Δt, from the principal root `g` with the
+/// central-difference symbol `s = sin θ` (θ = k h) at Courant number `C = c Δt / h`, and the
+/// Rusanov damping κ (0 for `advective`).
+///
+/// The decay's leading term, λ ≈ ω² Δt / 4 for κ = 0, comes from `|g|² = 1 − C²s²/2` and needs
+/// only `s² = θ²(1 + O(θ²))`, so it holds for any consistent pair of gradient and force (the
+/// B-spline kernel with its adjoint as well as central differences) to a relative O(θ²). The
+/// frequency's error is the central differences' dispersion (−θ²/6); another kernel's differs at
+/// that order, which is second order and, on the suite's resolved waves, below a hundredth of the
+/// decay's contribution to a field error.
+#[derive(Clone, Copy, Debug)]
+pub struct ModeForecast {
+    /// λ (1/s): the mode's amplitude falls as e^(−λt).
+    pub decay_rate: f64,
+    /// ω of the discrete mode (rad/s).
+    pub frequency: f64,
+}
+
+/// The forecast for a mode of angle `theta = k h` at Courant number `courant`, damping `kappa`,
+/// step `dt` (s).
+pub fn resolved_mode(courant: f64, theta: f64, kappa: f64, dt: f64) -> ModeForecast {
+    let g = principal_root(courant * theta.sin(), kappa * courant * (1.0 - theta.cos()));
+    ModeForecast {
+        decay_rate: -g.norm().ln() / dt,
+        frequency: g.arg() / dt,
+    }
+}
+
+impl ModeForecast {
+    /// The relative L2 error at time `t` of a travelling mode of exact frequency `omega`: the RMS
+    /// over a wavelength of the difference of the two sines, over the amplitude,
+    /// `|e^(−λt + i(ω_h − ω)t) − 1| / √2`.
+    pub fn travelling_error(&self, omega: f64, t: f64) -> f64 {
+        let a = (-self.decay_rate * t).exp();
+        let dphi = (self.frequency - omega) * t;
+        (a * dphi.cos() - 1.0).hypot(a * dphi.sin()) / std::f64::consts::SQRT_2
+    }
+
+    /// The relative L2 error at time `t` of a standing mode whose time factor is
+    /// `cos(ωt + phase)`: `|e^(−λt) cos(ω_h t + phase) − cos(ωt + phase)| / √2`.
+    pub fn standing_error(&self, omega: f64, phase: f64, t: f64) -> f64 {
+        let a = (-self.decay_rate * t).exp();
+        (a * (self.frequency * t + phase).cos() - (omega * t + phase).cos()).abs()
+            / std::f64::consts::SQRT_2
+    }
+}
+
+/// The RMS over `times` of `error(t)` as the harness's time-integrated measures take it
+/// (trapezoid from t = 0, where the error is zero, divided by the last time).
+pub fn time_rms(times: &[f64], error: impl Fn(f64) -> f64) -> f64 {
+    let (mut acc, mut prev) = (0.0, (0.0, 0.0));
+    for &t in times {
+        let e = error(t);
+        acc += 0.5 * (prev.1 * prev.1 + e * e) * (t - prev.0);
+        prev = (t, e);
+    }
+    (acc / prev.0).sqrt()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_resolved_mode_decays_at_omega_squared_dt_over_four() {
+        // |g|² = 1 − C²s²/2 gives λ = ω²Δt/4 (1 + O(θ²)) with κ = 0, and the dispersion of
+        // central differences gives ω_h = ω (1 − θ²/6 + O(θ⁴, C²θ²)).
+        let (c, h, courant) = (36.7, 1.0 / 128.0, 0.3);
+        let k = 2.0 * std::f64::consts::PI;
+        let dt = courant * h / c;
+        let f = resolved_mode(courant, k * h, 0.0, dt);
+        let omega = c * k;
+        let leading = omega * omega * dt / 4.0;
+        assert!(
+            (f.decay_rate / leading - 1.0).abs() < 5e-3,
+            "{f:?} vs {leading}"
+        );
+        let theta = k * h;
+        assert!(
+            (f.frequency / omega - 1.0 + theta * theta / 6.0).abs() < 2e-4,
+            "{f:?}"
+        );
+    }
+
+    #[test]
+    fn time_rms_of_a_constant_error_is_that_error_weighted_by_the_first_interval() {
+        // Zero at t = 0, e after: the trapezoid gives e²(T − t1/2)/T.
+        let times = [0.25, 0.5, 0.75, 1.0];
+        let rms = time_rms(&times, |_| 2.0);
+        assert!((rms - (4.0f64 * (1.0 - 0.125)).sqrt()).abs() < 1e-12);
+    }
 
     #[test]
     fn undamped_complex_roots_have_the_closed_form_modulus() {

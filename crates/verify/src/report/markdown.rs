@@ -12,10 +12,12 @@ fn expected_cell(g: &crate::study::GateResult) -> String {
     }
 }
 
-/// The checked column: the order threshold, or an exact gate's error limit.
+/// The checked column: the order threshold, an exact gate's error limit, or both when an order
+/// gate also limits the finest level's error.
 fn checked_cell(g: &crate::study::GateResult) -> String {
     match (&g.max_error, g.exact) {
         (Some((m, _)), true) => format!("≤ {m:.0e}"),
+        (Some((m, _)), false) => format!("≥ {}, error ≤ {m:.2e}", fmt(g.threshold)),
         _ => format!("≥ {}", fmt(g.threshold)),
     }
 }
