@@ -239,7 +239,14 @@ impl<'a, const D: usize> LevelRun<'a, D> {
                     .filter(|s| s.phi >= MIN_FRACTION)
                     .map(|s| {
                         let e = exact.state(&std::array::from_fn(|i| s.x[i]), time);
-                        [s.x[0], s.sigma[0][0], e.sigma[0][0], s.rho, e.rho]
+                        // The solid's stress and density (σ/φ, ρ/φ), as the norms compare.
+                        [
+                            s.x[0],
+                            s.sigma[0][0] / s.phi,
+                            e.sigma[0][0],
+                            s.rho / s.phi,
+                            e.rho,
+                        ]
                     })
                     .collect();
                 self.snapshots.push((time, rows));
@@ -300,12 +307,18 @@ impl<'a, const D: usize> LevelRun<'a, D> {
         else {
             return profile;
         };
-        for s in self.solver.field_samples() {
+        // The cells the norms measure, with the solid's stress and density (σ/φ, ρ/φ).
+        for s in self
+            .solver
+            .field_samples()
+            .iter()
+            .filter(|s| s.phi >= MIN_FRACTION)
+        {
             let e = exact.state(&std::array::from_fn(|i| s.x[i]), self.solver.time());
             let (num, ex) = match m.field {
                 Field::Velocity => (s.v[0], e.v[0]),
-                Field::Stress => (s.sigma[0][0], e.sigma[0][0]),
-                _ => (s.rho, e.rho),
+                Field::Stress => (s.sigma[0][0] / s.phi, e.sigma[0][0]),
+                _ => (s.rho / s.phi, e.rho),
             };
             profile.push([s.x[0], num, ex]);
         }
