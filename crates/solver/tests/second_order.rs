@@ -5,7 +5,7 @@
 mod common;
 
 use common::*;
-use mpfv_solver::scene::{Preset, TimeIntegrator};
+use mpfv_solver::scene::{MarkerAdvection, Preset, TimeIntegrator};
 use mpfv_solver::Simulation;
 
 /// Marker positions and mesh velocities after 16 steps of `dt0`, taken in steps of `dt0 / r`.
@@ -71,4 +71,25 @@ fn ab2_with_markers_moved_by_the_new_velocity_is_first_order_in_time() {
     for o in x.iter().chain(&v) {
         assert!((0.8..1.3).contains(o), "ab2: orders x {x:.3?}, v {v:.3?}");
     }
+}
+
+/// Under `verlet` the markers already move with the velocity at their path's midpoint
+/// (`midpoint_path`), so the `advection` option has nothing left to do: `midpoint` takes the same
+/// steps as `euler`, bit for bit, rather than a midpoint of the midpoint. No case of the suite runs
+/// the two together, and a fault there changes the path only at second order.
+#[test]
+fn verlet_moves_markers_along_its_midpoint_path_whatever_the_advection() {
+    let run = |advection: MarkerAdvection| {
+        let mut scene = periodic_bar(32, "hookean", 8e-3);
+        scene.scheme.preset = Some(Preset::Paper);
+        scene.scheme.time_integrator = Some(TimeIntegrator::Verlet);
+        scene.scheme.advection = Some(advection);
+        let mut sim = Simulation::new(scene.validate::<1>(&sine_fields(1e-3)).unwrap());
+        sim.run(&mut |_| {}).unwrap();
+        let x: Vec<u64> = sim.markers().x.iter().map(|x| x[0].to_bits()).collect();
+        (sim.steps(), x)
+    };
+    let (euler, midpoint) = (run(MarkerAdvection::Euler), run(MarkerAdvection::Midpoint));
+    assert!(euler.0 > 10, "{} steps", euler.0);
+    assert!(euler == midpoint, "the markers' positions differ");
 }
