@@ -6,7 +6,9 @@
 //! or `Void`. The two band layers are counted from the cells that hold any solid (φ > 0), not
 //! from the `Solid` ones: a marker always lies in a cell with φ > 0, and the central velocity
 //! gradient its interpolation stencil reads must not see the zero velocity beyond the band, or a
-//! translating body in void is strained at its leading edge (docs/decisions.md).
+//! translating body in void is strained at its leading edge (docs/decisions.md). The B-spline
+//! kernel read at the midpoint of a marker's path (`verlet`) needs a third layer
+//! ([`band_layers`]).
 //!
 //! Extension (our choice, the paper is silent): layer by layer outward from the `Solid` cells,
 //! each `Extend` cell takes the mean velocity of its face neighbours set in earlier layers: a
@@ -53,14 +55,28 @@ impl CellStatus {
 /// Band depth in face layers beyond the cells that hold solid.
 pub const BAND_LAYERS: usize = 2;
 
+/// The band depth a scheme needs: [`BAND_LAYERS`], and one layer more when the quadratic
+/// B-spline kernel is read at the midpoint of a marker's path (`verlet`). A marker's own 3^D
+/// stencil reaches the corner cells of its cell, a face distance of D; the midpoint can lie in
+/// the next cell, whose stencil reaches one face step further. In 2D two layers still cover that
+/// corner; in 3D a ball moving along (2, 1, 1.5) m/s read a `Void` corner cell with a weight of
+/// about 1e-8 and was strained by 1e-7 (`tests/second_order.rs`,
+/// `verlet_keeps_a_ball_in_free_flight_unstrained_in_3d`). The extra layer only adds cells that
+/// nothing else reads, so every other result keeps its bits.
+pub fn band_layers(bspline_at_midpoint: bool) -> usize {
+    BAND_LAYERS + usize::from(bspline_at_midpoint)
+}
+
 /// Turns a status array of `Solid` / `Occupied` (0 < φ < threshold) / `Void` into `Solid` /
 /// `Extend` / `Void` (in place on the padded array; ghosts are read as they are), in the
-/// `active` cells (the others are `Void` and stay so). Row by row in parallel; it allocates
+/// `active` cells (the others are `Void` and stay so), with `layers` band layers
+/// ([`band_layers`]). Row by row in parallel; it allocates
 /// nothing once `scratch` has grown.
 pub fn classify_band<const D: usize>(
     mesh: &Mesh<D>,
     active: &ActiveCells,
     periodic: &PeriodicGhosts,
+    layers: usize,
     status: &mut [CellStatus],
     scratch: &mut Vec<CellStatus>,
 ) {
@@ -78,7 +94,7 @@ pub fn classify_band<const D: usize>(
     // `holds solid` = Solid or Extend at this point; grow the band from those, with the
     // periodic ghosts copied after each layer so that the band continues across their faces.
     periodic.copy(status);
-    for _ in 0..BAND_LAYERS {
+    for _ in 0..layers {
         scratch.clear();
         scratch.extend_from_slice(status);
         let snapshot = &*scratch;

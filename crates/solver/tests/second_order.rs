@@ -93,3 +93,50 @@ fn verlet_moves_markers_along_its_midpoint_path_whatever_the_advection() {
     assert!(euler.0 > 10, "{} steps", euler.0);
     assert!(euler == midpoint, "the markers' positions differ");
 }
+
+/// A ball in free flight along (2, 1, 1.5) m/s stays a rigid translation under `verlet` with the
+/// quadratic B-spline kernel: F = I and the velocity uniform to round-off. The kernel is read at
+/// the midpoint of each marker's path, which can lie in the next cell; from there the 3^D
+/// stencil's corner is one face step further out than the marker's own, beyond a two-layer band
+/// in 3D (`mpfv_solver::extension::band_layers`). With two layers a surface marker read a `Void`
+/// corner after 17 steps at 8 cells and strained by 1.4e-7.
+#[test]
+fn verlet_keeps_a_ball_in_free_flight_unstrained_in_3d() {
+    let j = serde_json::json!({
+        "dimension": 3,
+        "domain": { "min": [0.0, 0.0, 0.0], "max": [1.0, 1.0, 1.0], "cells": [8, 8, 8] },
+        "boundaries": { "x_min": "periodic", "x_max": "periodic", "y_min": "periodic",
+                        "y_max": "periodic", "z_min": "periodic", "z_max": "periodic" },
+        "bodies": [{ "shape": { "ball": { "centre": [0.5, 0.5, 0.5], "radius": 0.25 } },
+                     "material": { "model": "neo_hookean", "E": 1.0e6, "nu": 0.3, "rho0": 1000.0 },
+                     "velocity": [2.0, 1.0, 1.5] }],
+        "markers_per_cell": 2,
+        "scheme": { "preset": "recommended", "time_integrator": "verlet" },
+        "end_time": 1.0
+    });
+    let scene = mpfv_solver::scene::Scene::from_json(&j.to_string()).unwrap();
+    let fields = mpfv_solver::scene::FieldMap::<3>::default();
+    let mut sim = Simulation::<3>::new(scene.validate::<3>(&fields).unwrap());
+    let v0 = [2.0, 1.0, 1.5];
+    for _ in 0..30 {
+        sim.step_toward(1.0, &mut |_| {}).unwrap();
+    }
+    let strain = (0..sim.markers().len())
+        .map(|i| {
+            (sim.marker_f(i) - nalgebra::Matrix3::identity())
+                .abs()
+                .max()
+        })
+        .fold(0.0, f64::max);
+    let f = sim.cell_fields();
+    let speed = (0..f.v.len())
+        .filter(|&k| f.solid[k])
+        .flat_map(|k| (0..3).map(move |a| (k, a)))
+        .map(|(k, a)| (f.v[k][a] - v0[a]).abs())
+        .fold(0.0, f64::max);
+    assert!(strain < 1e-13, "max |F - I| = {strain:.2e} after 30 steps");
+    assert!(
+        speed < 1e-13,
+        "max |v - v0| = {speed:.2e} in the solid cells"
+    );
+}

@@ -6,7 +6,7 @@
 use mpfv_solver::active::ActiveCells;
 use mpfv_solver::boundary::{mirror_velocity, GhostMap, PeriodicGhosts};
 use mpfv_solver::extension::{
-    classify_band, extend_velocity, extrapolate_band, CellStatus, ExtensionScratch,
+    classify_band, extend_velocity, extrapolate_band, CellStatus, ExtensionScratch, BAND_LAYERS,
 };
 use mpfv_solver::marker_update::velocity_gradient;
 use mpfv_solver::mesh::{Mesh, Tensor, Vector, GHOST};
@@ -96,6 +96,7 @@ fn extend_across_faces(
         mesh,
         &ActiveCells::default(),
         &periodic,
+        BAND_LAYERS,
         status,
         &mut Vec::new(),
     );
@@ -115,6 +116,7 @@ fn extend_in_box(
         mesh,
         &ActiveCells::default(),
         &none,
+        BAND_LAYERS,
         status,
         &mut Vec::new(),
     );

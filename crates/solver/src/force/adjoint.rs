@@ -602,6 +602,7 @@ mod tests {
             &mesh,
             &ActiveCells::default(),
             &periodic,
+            crate::extension::BAND_LAYERS,
             &mut status,
             &mut scratch,
         );

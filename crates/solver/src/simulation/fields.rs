@@ -66,6 +66,7 @@ impl<const D: usize> Simulation<D> {
                 &self.setup.mesh,
                 &self.scratch.extension_scratch.active,
                 &self.setup.periodic,
+                self.setup.band_layers,
                 &mut self.fields.status,
                 &mut self.scratch.status_scratch,
             );

@@ -31,15 +31,15 @@ mod verlet;
 use crate::boundary::{GhostMap, PeriodicGhosts, RegionCells};
 use crate::diagnostics::{Diagnostics, PhaseTimes};
 use crate::error::SolverError;
-use crate::extension::{CellStatus, ExtensionScratch, BAND_LAYERS};
+use crate::extension::{band_layers, CellStatus, ExtensionScratch};
 use crate::force::AdjointScratch;
 use crate::inflow::InflowFace;
 use crate::markers::Markers;
 use crate::material::Material;
 use crate::mesh::{Mesh, Tensor, Vector};
 use crate::scene::{
-    BodyForce, DensityHandling, Face, InvariantAction, RegionBoundary, TimeIntegrator, ValidScene,
-    ValidShape,
+    BodyForce, DensityHandling, Face, InvariantAction, MarkerKernel, RegionBoundary,
+    TimeIntegrator, ValidScene, ValidShape,
 };
 use crate::time_integration::Ab2History;
 use crate::transfer::{neighbour_blocks, NeighbourBlock};
@@ -111,6 +111,8 @@ struct Setup<const D: usize> {
     transfer_blocks: Vec<NeighbourBlock<D>>,
     /// Compact cells always in the active set (fixed-velocity regions).
     fixed_cells: Vec<usize>,
+    /// The void band's depth in face layers (`crate::extension::band_layers`).
+    band_layers: usize,
     /// Cells of reach of the active set around a marker's cell (transfer blocks, void band).
     active_reach: usize,
     /// Whether a padded cell is a ghost.
@@ -226,7 +228,11 @@ impl<const D: usize> Simulation<D> {
         let inflow = inflow_faces(&scene, &mesh, &markers, &cuts);
         markers.sort_by_cell(&mesh);
         let transfer_blocks = neighbour_blocks(&mesh, &scene.scheme.transfer);
-        let active_reach = active_reach(&transfer_blocks);
+        let band_layers = band_layers(
+            scene.scheme.marker_kernel == MarkerKernel::QuadraticBspline
+                && scene.scheme.time_integrator == TimeIntegrator::Verlet,
+        );
+        let active_reach = active_reach(&transfer_blocks, band_layers);
         let fixed_cells: Vec<usize> = region_cells
             .cells
             .iter()
@@ -288,6 +294,7 @@ impl<const D: usize> Simulation<D> {
                 region_cells,
                 transfer_blocks,
                 fixed_cells,
+                band_layers,
                 active_reach,
                 is_ghost,
                 field_wrap,
@@ -335,14 +342,17 @@ impl<const D: usize> Simulation<D> {
 }
 
 /// How far (cells per axis) a marker makes cells active: within the transfer's blocks near, its
-/// hat's 3^D block holding solid, and the void band `BAND_LAYERS` beyond those.
-fn active_reach<const D: usize>(transfer_blocks: &[NeighbourBlock<D>]) -> usize {
+/// hat's 3^D block holding solid, and the void band's `band_layers` beyond those.
+fn active_reach<const D: usize>(
+    transfer_blocks: &[NeighbourBlock<D>],
+    band_layers: usize,
+) -> usize {
     let block_reach = transfer_blocks
         .iter()
         .flat_map(|(o, _)| o.iter().map(|x| x.unsigned_abs()))
         .max()
         .unwrap_or(0);
-    block_reach.max(1 + BAND_LAYERS)
+    block_reach.max(1 + band_layers)
 }
 
 /// The inflow faces: every `prescribed` face of the scene that is not a part's halo edge.
