@@ -153,13 +153,16 @@ fn skipping_unneeded_passes_changes_no_bit() {
 /// The AB2 history holds only what the density handling reads: mass and momentum for the
 /// conservative handlings, momentum alone (8 bytes a cell less in 2D) for the velocity forms,
 /// none for `verlet` (whose half-step state takes its place); only `mesh_density` keeps a
-/// carried density (8 bytes a cell). Counted on the two-pass step (skipping off).
+/// carried density (8 bytes a cell). Counted on the two-pass step (skipping off). The verlet
+/// comparison reads the `linear` kernel under both integrators: the B-spline kernel read at a
+/// path's midpoint also keeps a third void-band layer (`extension::band_layers`), whose
+/// extension scratch is counted with the cells.
 #[test]
 fn ab2_history_holds_only_what_the_handling_reads() {
-    let cells_bytes = |density: &str, integrator: &str| {
+    let cells_bytes = |density: &str, integrator: &str, kernel: &str| {
         let scene = flying_ball(
             serde_json::json!({
-                "density": density, "time_integrator": integrator
+                "density": density, "time_integrator": integrator, "marker_kernel": kernel
             }),
             0.04,
         );
@@ -168,15 +171,22 @@ fn ab2_history_holds_only_what_the_handling_reads() {
         sim.set_skip_unneeded(false);
         (sim.memory().cells, sim.sizes().0)
     };
-    let (full, n) = cells_bytes("compressible", "ab2");
+    let bspline = "quadratic_bspline";
+    let (full, n) = cells_bytes("compressible", "ab2", bspline);
     for density in ["nonconservative", "incompressible"] {
-        let (momentum, _) = cells_bytes(density, "ab2");
+        let (momentum, _) = cells_bytes(density, "ab2", bspline);
         assert_eq!(full - momentum, 8 * n, "{density}: no mass history");
     }
     // mesh_density: the full history and its carried density, which no other handling keeps.
-    assert_eq!(cells_bytes("mesh_density", "ab2").0, full + 8 * n);
+    assert_eq!(cells_bytes("mesh_density", "ab2", bspline).0, full + 8 * n);
     // verlet: no history, a half-step state of the same size as the full history.
-    assert_eq!(cells_bytes("compressible", "verlet").0, full);
+    assert_eq!(
+        cells_bytes("compressible", "verlet", "linear").0,
+        cells_bytes("compressible", "ab2", "linear").0
+    );
+    // With the B-spline kernel, the third band layer's scratch on top (less than a byte a cell).
+    let extra = cells_bytes("compressible", "verlet", bspline).0 - full;
+    assert!(extra < n, "{extra} bytes more than ab2 for {n} cells");
 }
 
 /// The `ab2` step in 2D fuses the residual into the time update and stores no residual field:

@@ -26,7 +26,7 @@ use crate::flux::PaddedField;
 
 use crate::boundary::{PeriodicGhosts, RegionCells};
 use crate::extension::CellStatus;
-use crate::marker_update::{kernel_stencil, stencil_node_gradient, MarkerStencil};
+use crate::marker_update::{stencil_node_gradient, MarkerKernelKind, MarkerStencil, WithMarkerKernel};
 use crate::markers::Markers;
 use crate::mesh::{Mesh, Tensor, Vector, GHOST};
 use crate::scene::{MarkerKernel, RegionBoundary, SchemeOptions, ValidShape};
@@ -236,13 +236,12 @@ fn extension_transpose<const D: usize, T>(
 /// `f_q = −Σ_p V_p σ_p ∇w_q(x_p)`, `w_q` the kernel weight of cell q in the marker's stencil
 /// (exactly the weights that move it), then the transposes of the ghost fill, the extension and
 /// the region image.
-fn kernel_adjoint<const D: usize>(
+fn kernel_adjoint<const D: usize, K: MarkerKernelKind>(
     i: &MarkerInputs<'_, D>,
     scratch: &mut AdjointScratch<D>,
     f: &mut [Vector<D>],
 ) {
     let MarkerInputs {
-        kernel,
         mesh,
         markers,
         status,
@@ -251,6 +250,7 @@ fn kernel_adjoint<const D: usize>(
         periodic,
         faces,
         walls,
+            ..
     } = *i;
     let AdjointScratch {
         layer,
@@ -266,7 +266,7 @@ fn kernel_adjoint<const D: usize>(
     stencils.par_iter_mut().enumerate().for_each(|(p, st)| {
         let x = &markers.x[p];
         *st = (
-            kernel_stencil(kernel, mesh, x),
+            K::stencil(mesh, x),
             markers.F[p].determinant() * markers.V0[p],
             rigid(x),
         );
@@ -385,7 +385,18 @@ pub fn adjoint_force<const D: usize>(
     f: &mut [Vector<D>],
 ) {
     if i.kernel != MarkerKernel::CellCentral {
-        kernel_adjoint(i, scratch, f);
+        struct Job<'a, 'b, const D: usize> {
+            i: &'a MarkerInputs<'b, D>,
+            scratch: &'a mut AdjointScratch<D>,
+            f: &'a mut [Vector<D>],
+        }
+        impl<const D: usize> WithMarkerKernel for Job<'_, '_, D> {
+            type Output = ();
+            fn run<K: MarkerKernelKind>(self) {
+                kernel_adjoint::<D, K>(self.i, self.scratch, self.f);
+            }
+        }
+        i.kernel.dispatch(Job { i, scratch, f });
         return;
     }
     let MarkerInputs {
@@ -494,7 +505,7 @@ mod tests {
     use crate::boundary::{mirror_velocity, GhostMap};
     use crate::scene::Face;
     use crate::extension::{classify_band, CellStatus};
-    use crate::marker_update::{interpolate, kernel_velocity, velocity_gradient};
+    use crate::marker_update::{interpolate, kernel_stencil, kernel_velocity, velocity_gradient};
     use crate::material::{Material, MaterialModel};
     use crate::scene::DensityHandling;
     use nalgebra::Matrix3;
