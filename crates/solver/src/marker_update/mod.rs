@@ -1,11 +1,16 @@
-//! Step 6, markers (docs/design.md §3.6; paper §3(2)): velocity and velocity gradient interpolated to
-//! the markers, deformation gradient and position advanced, then `J`, `ρ = ρ0/J`, `σ(F)`.
+//! Step 6, markers (docs/design.md §3, step 6; paper §3(2)): velocity and velocity gradient
+//! interpolated to the markers, deformation gradient and position advanced, then `J`,
+//! `ρ = ρ0/J`, `σ(F)`. Each option kind is a trait with one type per option in its own file,
+//! matched once per update ([`update_markers`]):
 //!
-//! - Interpolation: multilinear from cell centres; `L = ∇v` from central differences at cell
-//!   centres, `L_ij = ∂v_i/∂x_j` (our choice, docs/design.md §3.6).
-//! - `dF/dt = L F`: Cayley `F ← (I − ΔtL/2)⁻¹ (I + ΔtL/2) F` (default) or explicit Euler
-//!   `F ← (I + ΔtL) F`.
-//! - Position: Euler `x ← x + Δt v^{n+1}(x)` or midpoint `x ← x + Δt v^{n+1}(x + ½Δt v^{n+1}(x))`.
+//! - `kernel/`: where v and `L_ij = ∂v_i/∂x_j` come from: `cell_central` (the default; v
+//!   multilinear, L the interpolated central differences of `gradient.rs`, our choice), `linear`
+//!   and `quadratic_bspline` (L the exact gradient of the kernel's v).
+//! - `f_update/`: `dF/dt = L F` by Cayley `F ← (I − ΔtL/2)⁻¹ (I + ΔtL/2) F` (the default) or
+//!   explicit Euler `F ← (I + ΔtL) F`.
+//! - `path/`: the position, Euler `x ← x + Δt v^{n+1}(x)` (the default) or midpoint
+//!   `x ← x + Δt v^{n+1}(x + ½Δt v^{n+1}(x))`, and the `verlet` drift, which reads v and L at
+//!   the path's midpoint.
 
 mod f_update;
 mod gradient;

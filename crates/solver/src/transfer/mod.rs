@@ -272,8 +272,8 @@ fn gather_rows<const D: usize, R: Send, W, T, const STRESS: bool>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mesh::Vector;
     use crate::material::MaterialModel;
+    use crate::mesh::Vector;
     use crate::scene::DensityHandling;
     use nalgebra::Matrix3;
 
