@@ -293,7 +293,7 @@ pub fn run_mpi_bench(opts: &MpiBenchOptions) -> Result<(MpiBenchReport, String),
     let valid3 = scene3
         .validate::<3>(&mpfv_solver::NoFields)
         .at("strong_3d.json")?;
-    let h = halo_depth(mpfv_solver::transfer::block_reach(&valid3));
+    let h = halo_depth(&valid3);
     let (vc, vm) = (stage_values(3, &valid3.scheme), marker_values(3));
     let exchanges = exchanges_per_step(valid3.scheme.time_integrator);
     let m3 = (valid3.markers_per_cell as f64).powi(3);

@@ -67,6 +67,14 @@ pub fn band_layers(bspline_at_midpoint: bool) -> usize {
     BAND_LAYERS + usize::from(bspline_at_midpoint)
 }
 
+/// The band depth of a scheme's options ([`band_layers`]).
+pub fn scheme_band_layers(scheme: &crate::scene::SchemeOptions) -> usize {
+    band_layers(
+        scheme.marker_kernel == crate::scene::MarkerKernel::QuadraticBspline
+            && scheme.time_integrator == crate::scene::TimeIntegrator::Verlet,
+    )
+}
+
 /// Turns a status array of `Solid` / `Occupied` (0 < φ < threshold) / `Void` into `Solid` /
 /// `Extend` / `Void` (in place on the padded array; ghosts are read as they are), in the
 /// `active` cells (the others are `Void` and stay so), with `layers` band layers

@@ -342,7 +342,7 @@ fn the_exchange_sends_the_modelled_cell_values() {
         });
         let (bytes, steps, layout) = runs[0];
         assert_eq!(layout.dims, [2, 1], "{scheme}");
-        let h = halo_depth(mpfv_solver::transfer::block_reach(&valid));
+        let h = halo_depth(&valid);
         assert_eq!(layout.halo, h);
         // The first `verlet` step also refreshes after its opening transfer.
         let opening = match valid.scheme.time_integrator {

@@ -87,8 +87,7 @@ pub fn level_for<const D: usize>(
             .context(format!("variant {}", variant.name))?;
         let periodic: [bool; D] =
             std::array::from_fn(|a| matches!(valid.faces[a][0], Face::Periodic));
-        let reach = mpfv_solver::transfer::block_reach(&valid);
-        let halo = distributed::halo_depth(reach);
+        let halo = distributed::halo_depth(&valid);
         match Decomposition::new(valid.cells, periodic, ranks, halo) {
             Ok(layout) => return Ok((r, valid, layout)),
             Err(e) => last = format!("x{r}: {e}"),

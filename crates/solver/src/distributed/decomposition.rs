@@ -2,6 +2,7 @@
 //! marker an exchange sends (the communication model).
 
 use super::*;
+use crate::scene::ValidScene;
 use crate::simulation::step_schedule;
 
 /// The halo depth (cells) a step needs, so that what the cut faces get wrong (the transfer
@@ -9,13 +10,17 @@ use crate::simulation::step_schedule;
 /// owned cell before the halo is refreshed. The halo is refreshed after each phase with one
 /// (`Phase::halo`, the step's schedule), so
 /// the depth is the deepest single phase's stencil: the transfer's neighbour blocks
-/// (`transfer_reach`), the band's classification (2), the residual's reconstruction (2), the
-/// extension into the band (2), the gradient and its extension (1 + 2); the markers that may
-/// enter the owned cells (within one cell of them at C ≤ 1) interpolate within one cell more
-/// (`verlet`: at their path's midpoint, half a cell on), from refreshed fields. The same for both
-/// integrators; `tests/distributed.rs` finds the results differ with a shallower halo.
-pub fn halo_depth(transfer_reach: usize) -> usize {
-    transfer_reach.max(3)
+/// (`transfer::block_reach`), the band's classification and the extension into it (its
+/// layers, `extension::band_layers`: 2, or 3 for the B-spline kernel read at a path's
+/// midpoint), the residual's reconstruction (2), the gradient and its extension (1 + the
+/// layers); the markers that may enter the owned cells (within one cell of them at C ≤ 1)
+/// interpolate within one cell more (`verlet`: at their path's midpoint, half a cell on), from
+/// refreshed fields. `tests/distributed.rs` finds the results differ with a shallower halo; with
+/// the third band layer and the old depth of 3, `scripts/mpi-check`'s `ball_2d_verlet_adjoint`
+/// on 4 ranks differed from the single process by 2.4e-17 of its largest value.
+pub fn halo_depth<const D: usize>(scene: &ValidScene<D>) -> usize {
+    let layers = crate::extension::scheme_band_layers(&scene.scheme);
+    crate::transfer::block_reach(scene).max(1 + layers)
 }
 
 /// Values (`f64`, 8 bytes each) the halo refreshes of one step send per halo cell, all of them

@@ -21,7 +21,8 @@
 //! classification, an update or kick, the boundaries, the gradient, the markers' move), and the
 //! owners' values of the fields that phase wrote (`Simulation::pack_halo`) overwrite the halo; the ghosts of walls and uncut
 //! periodic faces are filled again from the refreshed cells. The halo need only be as deep as the
-//! deepest single phase ([`halo_depth`]: 3 cells with the default transfer). A step that fails
+//! deepest single phase ([`halo_depth`]: 3 cells with the default transfer, 4 with the B-spline
+//! kernel read at a path's midpoint). A step that fails
 //! part-way still refreshes its schedule's later halos, so that every rank takes part in every
 //! refresh.
 //!

@@ -129,8 +129,7 @@ impl<const D: usize, C: Comm> DistributedSimulation<D, C> {
     ) -> Result<Self, DistributedError> {
         let periodic: [bool; D] =
             std::array::from_fn(|a| matches!(scene.faces[a][0], Face::Periodic));
-        let reach = crate::transfer::block_reach(&scene);
-        let halo = halo.unwrap_or_else(|| halo_depth(reach));
+        let halo = halo.unwrap_or_else(|| halo_depth(&scene));
         let layout = Decomposition::new(scene.cells, periodic, comm.size(), halo)?;
         let (part, owned_lo) = Part::new(&layout, comm.rank(), scene.cells, periodic);
         let offset: [isize; D] =

@@ -31,15 +31,15 @@ mod verlet;
 use crate::boundary::{GhostMap, PeriodicGhosts, RegionCells};
 use crate::diagnostics::{Diagnostics, PhaseTimes};
 use crate::error::SolverError;
-use crate::extension::{band_layers, CellStatus, ExtensionScratch};
+use crate::extension::{scheme_band_layers, CellStatus, ExtensionScratch};
 use crate::force::AdjointScratch;
 use crate::inflow::InflowFace;
 use crate::markers::Markers;
 use crate::material::Material;
 use crate::mesh::{Mesh, Tensor, Vector};
 use crate::scene::{
-    BodyForce, DensityHandling, Face, InvariantAction, MarkerKernel, RegionBoundary,
-    TimeIntegrator, ValidScene, ValidShape,
+    BodyForce, DensityHandling, Face, InvariantAction, RegionBoundary, TimeIntegrator, ValidScene,
+    ValidShape,
 };
 use crate::time_integration::Ab2History;
 use crate::transfer::{neighbour_blocks, NeighbourBlock};
@@ -228,10 +228,7 @@ impl<const D: usize> Simulation<D> {
         let inflow = inflow_faces(&scene, &mesh, &markers, &cuts);
         markers.sort_by_cell(&mesh);
         let transfer_blocks = neighbour_blocks(&mesh, &scene.scheme.transfer);
-        let band_layers = band_layers(
-            scene.scheme.marker_kernel == MarkerKernel::QuadraticBspline
-                && scene.scheme.time_integrator == TimeIntegrator::Verlet,
-        );
+        let band_layers = scheme_band_layers(&scene.scheme);
         let active_reach = active_reach(&transfer_blocks, band_layers);
         let fixed_cells: Vec<usize> = region_cells
             .cells
