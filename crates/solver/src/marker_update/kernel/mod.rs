@@ -191,15 +191,16 @@ pub fn kernel_stencil<const D: usize>(
     kernel.dispatch(Job(mesh, x))
 }
 
-/// The velocity alone at a point from its stencil: [`stencil_velocity`]'s v, the same bits.
-#[inline]
-pub fn stencil_velocity_only<const D: usize>(
+/// Visits the nodes of a stencil in lexicographic order, axis 0 fastest, with each node's
+/// padded cell and weight: counted like an odometer (not by dividing a running index by the node
+/// counts: integer divisions were most of this loop).
+#[inline(always)]
+fn for_each_node<const D: usize>(
     st: &[AxisStencil; D],
     mesh: &Mesh<D>,
-    v: &[Vector<D>],
-) -> Vector<D> {
+    mut visit: impl FnMut(usize, &[usize; D], f64),
+) {
     let count: usize = st.iter().map(|a| a.1).product();
-    let mut vel = Vector::<D>::zeros();
     let mut node = [0usize; D];
     for _ in 0..count {
         let mut p = 0usize;
@@ -210,7 +211,7 @@ pub fn stencil_velocity_only<const D: usize>(
         for d in 0..D {
             w *= st[d].2[node[d]];
         }
-        vel += v[p] * w;
+        visit(p, &node, w);
         for d in 0..D {
             node[d] += 1;
             if node[d] < st[d].1 {
@@ -219,6 +220,17 @@ pub fn stencil_velocity_only<const D: usize>(
             node[d] = 0;
         }
     }
+}
+
+/// The velocity alone at a point from its stencil: [`stencil_velocity`]'s v, the same bits.
+#[inline]
+pub fn stencil_velocity_only<const D: usize>(
+    st: &[AxisStencil; D],
+    mesh: &Mesh<D>,
+    v: &[Vector<D>],
+) -> Vector<D> {
+    let mut vel = Vector::<D>::zeros();
+    for_each_node(st, mesh, |p, _, w| vel += v[p] * w);
     vel
 }
 
@@ -254,35 +266,16 @@ pub fn stencil_velocity<const D: usize>(
     mesh: &Mesh<D>,
     v: &[Vector<D>],
 ) -> (Vector<D>, Tensor<D>) {
-    let count: usize = st.iter().map(|a| a.1).product();
     let (mut vel, mut l) = (Vector::<D>::zeros(), Tensor::<D>::zeros());
-    // The nodes in lexicographic order, axis 0 fastest, counted like an odometer (not by
-    // dividing a running index by the node counts: integer divisions were most of this loop).
-    let mut node = [0usize; D];
-    for _ in 0..count {
-        let mut p = 0usize;
-        for d in 0..D {
-            p += (st[d].0 + node[d]) * mesh.stride[d];
-        }
-        let mut w = 1.0;
-        for d in 0..D {
-            w *= st[d].2[node[d]];
-        }
+    for_each_node(st, mesh, |p, node, w| {
         vel += v[p] * w;
         for j in 0..D {
-            let dw = weight_derivative(st, &node, j);
+            let dw = weight_derivative(st, node, j);
             for i in 0..D {
                 l[(i, j)] += v[p][i] * dw;
             }
         }
-        for d in 0..D {
-            node[d] += 1;
-            if node[d] < st[d].1 {
-                break;
-            }
-            node[d] = 0;
-        }
-    }
+    });
     (vel, l)
 }
 

@@ -2,23 +2,13 @@
 //! midpoint, `x ← x + Δt v^{n+1}(x + Δt/2 v^{n+1}(x))`.
 
 use super::MarkerPath;
-use crate::marker_update::kernel::{AxisStencil, MarkerKernelKind, MeshVelocity};
-use crate::mesh::{Tensor, Vector};
+use crate::marker_update::kernel::{MarkerKernelKind, MeshVelocity};
+use crate::mesh::Vector;
 
 /// The midpoint (RK2) position update.
 pub struct Midpoint;
 
 impl MarkerPath for Midpoint {
-    #[inline(always)]
-    fn sample<const D: usize, K: MarkerKernelKind>(
-        f: &MeshVelocity<'_, D>,
-        x: &Vector<D>,
-        stencil: Option<&[AxisStencil; D]>,
-        _dt: f64,
-    ) -> (Vector<D>, Tensor<D>) {
-        K::velocity_and_gradient(f, x, stencil)
-    }
-
     #[inline(always)]
     fn position<const D: usize, K: MarkerKernelKind>(
         f: &MeshVelocity<'_, D>,

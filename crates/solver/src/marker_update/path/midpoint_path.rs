@@ -19,14 +19,4 @@ impl MarkerPath for MidpointPath {
         let mid = *x + K::velocity(f, x, stencil) * (0.5 * dt);
         K::velocity_and_gradient(f, &mid, None)
     }
-
-    #[inline(always)]
-    fn position<const D: usize, K: MarkerKernelKind>(
-        _f: &MeshVelocity<'_, D>,
-        x: &Vector<D>,
-        v: &Vector<D>,
-        dt: f64,
-    ) -> Vector<D> {
-        *x + v * dt
-    }
 }

@@ -17,21 +17,29 @@ use crate::scene::MarkerAdvection;
 
 /// One rule for a free marker's v, L and new position over a step of Δt.
 pub trait MarkerPath: Send + Sync + 'static {
-    /// v and L for the marker at x (`stencil`: x's kernel stencil where the caller has it).
+    /// v and L for the marker at x (`stencil`: x's kernel stencil where the caller has it); by
+    /// default both at x.
+    #[inline(always)]
     fn sample<const D: usize, K: MarkerKernelKind>(
         f: &MeshVelocity<'_, D>,
         x: &Vector<D>,
         stencil: Option<&[AxisStencil; D]>,
-        dt: f64,
-    ) -> (Vector<D>, Tensor<D>);
+        _dt: f64,
+    ) -> (Vector<D>, Tensor<D>) {
+        K::velocity_and_gradient(f, x, stencil)
+    }
 
-    /// The new position of the marker at x that [`MarkerPath::sample`] gave velocity v.
+    /// The new position of the marker at x that [`MarkerPath::sample`] gave velocity v; by
+    /// default `x + Δt v`.
+    #[inline(always)]
     fn position<const D: usize, K: MarkerKernelKind>(
-        f: &MeshVelocity<'_, D>,
+        _f: &MeshVelocity<'_, D>,
         x: &Vector<D>,
         v: &Vector<D>,
         dt: f64,
-    ) -> Vector<D>;
+    ) -> Vector<D> {
+        *x + v * dt
+    }
 }
 
 /// A computation that needs the path rule as a type ([`dispatch`]).
