@@ -26,7 +26,9 @@ use crate::flux::PaddedField;
 
 use crate::boundary::{PeriodicGhosts, RegionCells};
 use crate::extension::CellStatus;
-use crate::marker_update::{stencil_node_gradient, MarkerKernelKind, MarkerStencil, WithMarkerKernel};
+use crate::marker_update::{
+    stencil_node_gradient, MarkerKernelKind, MarkerStencil, WithMarkerKernel,
+};
 use crate::markers::Markers;
 use crate::mesh::{Mesh, Tensor, Vector, GHOST};
 use crate::scene::{MarkerKernel, RegionBoundary, SchemeOptions, ValidShape};
@@ -250,7 +252,7 @@ fn kernel_adjoint<const D: usize, K: MarkerKernelKind>(
         periodic,
         faces,
         walls,
-            ..
+        ..
     } = *i;
     let AdjointScratch {
         layer,
@@ -278,7 +280,15 @@ fn kernel_adjoint<const D: usize, K: MarkerKernelKind>(
     ghosts.adjoint_velocity(faces, f);
     // 3. Transpose of the band's linear extrapolation, then of the constant extension.
     crate::extension::extrapolate_band_transpose(mesh, status, is_ghost, f);
-    extension_transpose(mesh, periodic, status, layer, order, f, Vector::<D>::zeros());
+    extension_transpose(
+        mesh,
+        periodic,
+        status,
+        layer,
+        order,
+        f,
+        Vector::<D>::zeros(),
+    );
     // Band and void cells hold no velocity of their own (extended, or zero).
     for p in mesh.interior_cells() {
         if status[p] != CellStatus::Solid {
@@ -438,7 +448,15 @@ pub fn adjoint_force<const D: usize>(
     // 2. Transpose of the periodic ghosts' copy of their partners' gradients (the last thing the
     // gradient does), then of the layered extension (extension::extend_field) of the gradient.
     periodic.copy_transpose(s, Tensor::<D>::zeros());
-    extension_transpose(mesh, periodic, status, layer, order, s, Tensor::<D>::zeros());
+    extension_transpose(
+        mesh,
+        periodic,
+        status,
+        layer,
+        order,
+        s,
+        Tensor::<D>::zeros(),
+    );
 
     // 3. Transpose of the cell gradient, in Solid interior cells and the inner ghost layers.
     gradient_transpose(mesh, status, is_ghost, s, f);
@@ -503,11 +521,11 @@ mod tests {
     use super::*;
     use crate::active::ActiveCells;
     use crate::boundary::{mirror_velocity, GhostMap};
-    use crate::scene::Face;
     use crate::extension::{classify_band, CellStatus};
     use crate::marker_update::{interpolate, kernel_stencil, kernel_velocity, velocity_gradient};
     use crate::material::{Material, MaterialModel};
     use crate::scene::DensityHandling;
+    use crate::scene::Face;
     use nalgebra::Matrix3;
 
     /// A small deterministic pseudo-random sequence in [−1, 1).
@@ -653,9 +671,7 @@ mod tests {
             }
             ghosts.fill(&mesh, &faces, v, mirror_velocity, |_, _| unreachable!());
             let mut grad = vec![Tensor::<D>::zeros(); mesh.len_pad];
-            velocity_gradient(
-                &mesh, v, &status, &is_ghost, &periodic, &mut grad, &mut set,
-            );
+            velocity_gradient(&mesh, v, &status, &is_ghost, &periodic, &mut grad, &mut set);
             (0..markers.len())
                 .map(|p| {
                     if in_region(&markers.x[p]) {
@@ -794,7 +810,10 @@ mod tests {
             check_identity::<1>([[Face::NoSlip, Face::TractionFree]], wall, gradient, false);
             for across in [false, true] {
                 check_identity::<2>(
-                    [[Face::NoSlip, Face::Outflow], [Face::Periodic, Face::Periodic]],
+                    [
+                        [Face::NoSlip, Face::Outflow],
+                        [Face::Periodic, Face::Periodic],
+                    ],
                     wall,
                     gradient,
                     across,

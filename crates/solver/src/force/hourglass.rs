@@ -1,11 +1,12 @@
-//! Step 2b, option `stress_force: divergence_hourglass` (ours): the paper's central divergence
-//! plus a control of its null mode.
+//! Step 2b, options `stress_force: divergence_hourglass` and `adjoint_hourglass` (ours): a force
+//! plus a control of the odd–even null mode of central differences.
 //!
 //! The central divergence of a cell stress formed from central velocity differences sees every
 //! other cell only (its stencil is `2h` wide), so the odd–even (checkerboard) velocity mode
-//! costs no stress and nothing holds it; on a body in void under bending it grows (the warning
-//! of the preset `paper`). The control is the lowest-order dissipation that acts on that mode
-//! and on almost nothing else, a fourth difference of the velocity in conservative form, per
+//! costs no stress and nothing holds it. The cell-central marker gradient has the same mode (it
+//! moves markers without straining them), and so has its exact transpose, the adjoint force with
+//! `marker_kernel: cell_central`. The control is the lowest-order dissipation that acts on that
+//! mode and on almost nothing else, a fourth difference of the velocity in conservative form, per
 //! axis `a`:
 //!
 //! `f_i = −(1 / 4h) (w_{i+1} − 2 w_i + w_{i−1})`, `w_j = α ρ_j c_j (v_{j+1} − 2 v_j + v_{j−1})`,
@@ -16,13 +17,22 @@
 //! it conserves momentum. On the checkerboard `δ²v = −4v`, so the mode decays at `4 α c / h`
 //! per axis; on a resolved mode of `θ = k h` radians per cell the rate is
 //! `α c / h · 4 sin⁴(θ/2) ≈ α c h³ k⁴ / 4`, and on a linear velocity field (pure bending across
-//! the thickness) it is zero.
+//! the thickness) it is zero. This is the idea of the hourglass control of one-point finite
+//! elements and of the fourth-difference artificial dissipation of central finite-volume
+//! schemes: damp the mode the central stencil cannot see, at an order above the scheme's.
+//!
+//! [`Controlled<F>`] adds it to any force `F`: `divergence_hourglass` is the paper's divergence
+//! with it, `adjoint_hourglass` the adjoint force with it (docs/decisions.md, "The paper's force
+//! stable on bodies").
 //!
 //! `α` = [`ALPHA`]: the checkerboard then loses about 12% per step per axis at C = 0.3; AB2
 //! stays stable for `α < 1 / (D C · 4)`.
 
-use super::divergence::stress_divergence;
-use super::{CellInputs, StressForceKind};
+use std::marker::PhantomData;
+
+use super::adjoint::Adjoint;
+use super::divergence::Divergence;
+use super::{AdjointScratch, CellInputs, MarkerInputs, StressForceKind};
 use crate::extension::CellStatus;
 use crate::flux::PaddedField;
 use crate::mesh::Vector;
@@ -30,14 +40,33 @@ use crate::mesh::Vector;
 /// The control's strength (dimensionless; its rate on the checkerboard is `4 α c / h`).
 pub const ALPHA: f64 = 0.1;
 
-/// The paper's divergence with the null-mode control.
-pub struct DivergenceHourglass;
+/// Force `F` with the null-mode control added.
+pub struct Controlled<F>(PhantomData<F>);
 
-impl StressForceKind for DivergenceHourglass {
-    const READS_CELL_STRESS: bool = true;
-    const MARKER_PASS: bool = false;
-    const TRANSPOSES_KERNELS: bool = false;
-    const VELOCITY_REACH: usize = 2;
+/// The paper's divergence with the null-mode control.
+pub type DivergenceHourglass = Controlled<Divergence>;
+
+/// The adjoint force with the null-mode control.
+pub type AdjointHourglass = Controlled<Adjoint>;
+
+impl<F: StressForceKind> StressForceKind for Controlled<F> {
+    const READS_CELL_STRESS: bool = F::READS_CELL_STRESS;
+    const MARKER_PASS: bool = F::MARKER_PASS;
+    const TRANSPOSES_KERNELS: bool = F::TRANSPOSES_KERNELS;
+    const VELOCITY_REACH: usize = if F::VELOCITY_REACH > 2 {
+        F::VELOCITY_REACH
+    } else {
+        2
+    };
+    const CONTROLS_NULL_MODE: bool = true;
+
+    fn prepare<const D: usize>(
+        inputs: &MarkerInputs<'_, D>,
+        scratch: &mut AdjointScratch<D>,
+        force: &mut Vec<Vector<D>>,
+    ) {
+        F::prepare(inputs, scratch, force);
+    }
 
     #[inline(always)]
     fn at<const D: usize, V: PaddedField<Vector<D>> + ?Sized>(
@@ -45,7 +74,7 @@ impl StressForceKind for DivergenceHourglass {
         p: usize,
         v: &V,
     ) -> Vector<D> {
-        let mut f = stress_divergence(cell.mesh, p, cell.sigma);
+        let mut f = F::at(cell, p, v);
         let solid = |q: usize| cell.status[q] == CellStatus::Solid;
         if !solid(p) {
             return f;
@@ -75,7 +104,17 @@ mod tests {
     /// A 2D mesh whose interior is solid except a void rim one cell deep on every side (so the
     /// truncated stencils near a surface are exercised), ρ c varying per cell, and the force of
     /// velocity `v` with zero stress.
-    fn force_of(mut v: impl FnMut([usize; 2], [f64; 2]) -> Vector<2>) -> (Mesh<2>, Vec<Vector<2>>, Vec<Vector<2>>) {
+    fn force_of(
+        v: impl FnMut([usize; 2], [f64; 2]) -> Vector<2>,
+    ) -> (Mesh<2>, Vec<Vector<2>>, Vec<Vector<2>>) {
+        force_of_with::<DivergenceHourglass>(&[], v)
+    }
+
+    /// [`force_of`] for force `F`, whose marker pass left `marker_force` (N per padded cell).
+    fn force_of_with<F: StressForceKind>(
+        marker_force: &[Vector<2>],
+        mut v: impl FnMut([usize; 2], [f64; 2]) -> Vector<2>,
+    ) -> (Mesh<2>, Vec<Vector<2>>, Vec<Vector<2>>) {
         let mesh = Mesh::<2>::new([12, 9], Vector::<2>::zeros(), Vector::<2>::new(0.1, 0.07));
         let mut status = vec![CellStatus::Void; mesh.len_pad];
         let (mut rho, mut c) = (vec![0.0; mesh.len_pad], vec![0.0; mesh.len_pad]);
@@ -98,13 +137,13 @@ mod tests {
             rho: &rho,
             c: &c,
             status: &status,
-            force: &[],
+            force: marker_force,
             inv_vc: 1.0 / mesh.cell_volume(),
         };
         let f: Vec<Vector<2>> = (0..mesh.len_pad)
             .map(|p| {
                 if mesh.interior_cells().any(|q| q == p) {
-                    DivergenceHourglass::at(&cell, p, &vel[..])
+                    F::at(&cell, p, &vel[..])
                 } else {
                     Vector::<2>::zeros()
                 }
@@ -119,7 +158,9 @@ mod tests {
         let mut seed = 11u64;
         let (_, vel, f) = force_of(|_, _| {
             let mut r = || {
-                seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                seed = seed
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
                 (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
             };
             Vector::<2>::new(r(), r())
@@ -128,13 +169,17 @@ mod tests {
         let total: Vector<2> = f.iter().sum();
         let scale: f64 = f.iter().map(|f| f.norm()).sum();
         assert!(power < 0.0, "Σ v·f = {power}");
-        assert!(total.norm() < 1e-12 * scale, "Σ f = {total} against Σ |f| = {scale}");
+        assert!(
+            total.norm() < 1e-12 * scale,
+            "Σ f = {total} against Σ |f| = {scale}"
+        );
     }
 
     /// A linear velocity field (rigid rotation, pure bending across a thickness) costs nothing.
     #[test]
     fn a_linear_field_is_left_alone() {
-        let (_, _, f) = force_of(|_, x| Vector::<2>::new(3.0 * x[1] - 1.0, -2.0 * x[0] + 0.5 * x[1]));
+        let (_, _, f) =
+            force_of(|_, x| Vector::<2>::new(3.0 * x[1] - 1.0, -2.0 * x[0] + 0.5 * x[1]));
         let worst = f.iter().map(|f| f.norm()).fold(0.0, f64::max);
         assert!(worst < 1e-9, "largest force {worst}");
     }
@@ -156,5 +201,31 @@ mod tests {
             (rate / expected - 1.0).abs() < 0.25,
             "rate {rate} against {expected}"
         );
+    }
+
+    /// The control is added to the adjoint force as it is to the divergence: with the marker
+    /// pass's force `g`, `adjoint_hourglass` is `g / V_c` plus the same control.
+    #[test]
+    fn the_adjoint_takes_the_same_control() {
+        let field = |i: [usize; 2], _: [f64; 2]| {
+            let s = if (i[0] * 7 + i[1] * 3) % 5 < 2 {
+                1.0
+            } else {
+                -0.5
+            };
+            Vector::<2>::new(s, 0.3 * s + 0.01 * i[0] as f64)
+        };
+        let (mesh, _, control) = force_of(field);
+        let g: Vec<Vector<2>> = (0..mesh.len_pad)
+            .map(|p| Vector::<2>::new(1e-3 * p as f64, -2e-3 * (p % 7) as f64))
+            .collect();
+        let (_, _, plain) = force_of_with::<Adjoint>(&g, field);
+        let (_, _, with) = force_of_with::<AdjointHourglass>(&g, field);
+        let scale = control.iter().map(|f| f.norm()).fold(0.0, f64::max);
+        assert!(scale > 0.0);
+        for p in mesh.interior_cells() {
+            let d = (with[p] - plain[p] - control[p]).norm();
+            assert!(d <= 1e-12 * scale, "cell {p}: {d} against {scale}");
+        }
     }
 }

@@ -79,6 +79,9 @@ pub trait StressForceKind: 'static {
     const TRANSPOSES_KERNELS: bool;
     /// How many cells along each axis [`Self::at`] reads the velocity (0: it does not).
     const VELOCITY_REACH: usize = 0;
+    /// Whether it adds the null-mode control of `force/hourglass.rs`, which reads the cells'
+    /// sound speed at a free surface.
+    const CONTROLS_NULL_MODE: bool = false;
 
     /// The pass over the markers, into `force` (one value per padded cell).
     fn prepare<const D: usize>(
@@ -115,14 +118,19 @@ pub struct ForceTraits {
     pub transposes_kernels: bool,
     /// [`StressForceKind::VELOCITY_REACH`].
     pub velocity_reach: usize,
+    /// [`StressForceKind::CONTROLS_NULL_MODE`].
+    pub controls_null_mode: bool,
 }
 
+pub mod adjoint;
+pub mod divergence;
+pub mod hourglass;
+
 /// The registry: each line a variant of [`StressForce`] (its scene name the variant's in
-/// snake case) and the file (module) and type that implement it.
+/// snake case) and the file (module) and type that implement it (the modules are declared
+/// above, so that one file may hold more than one force and cargo-mutants sees them).
 macro_rules! stress_forces {
     ($( $(#[$meta:meta])* $variant:ident => $module:ident :: $ty:ident ),+ $(,)?) => {
-        $( pub mod $module; )+
-
         /// How the mesh force of the stress is formed (option `stress_force`).
         #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
         #[serde(rename_all = "snake_case")]
@@ -150,6 +158,7 @@ macro_rules! stress_forces {
                         marker_pass: <$module::$ty as StressForceKind>::MARKER_PASS,
                         transposes_kernels: <$module::$ty as StressForceKind>::TRANSPOSES_KERNELS,
                         velocity_reach: <$module::$ty as StressForceKind>::VELOCITY_REACH,
+                        controls_null_mode: <$module::$ty as StressForceKind>::CONTROLS_NULL_MODE,
                     }, )+
                 }
             }
@@ -167,4 +176,6 @@ stress_forces! {
     /// The paper's divergence with a control of its odd–even null mode (ours, see
     /// `force/hourglass.rs`).
     DivergenceHourglass => hourglass::DivergenceHourglass,
+    /// The adjoint force with the same control (ours, see `force/hourglass.rs`).
+    AdjointHourglass => hourglass::AdjointHourglass,
 }

@@ -645,20 +645,25 @@ impl Scene {
             };
             return Err(SceneError::new(
                 path,
-                format!("'linear' and 'quadratic_bspline' need \"stress_force\": \"adjoint\" (the force that is its transpose: with the \
+                format!("'linear' and 'quadratic_bspline' need \"stress_force\": \"adjoint\" or \"adjoint_hourglass\" (the force that is its transpose: with the \
                  paper's divergence force the odd-even velocity mode strains the markers and no force \
                  resists it; a self-weight column diverges within 0.5 s); allowed with the divergence force: 'cell_central'{from}"),
             ));
         }
         if s.rusanov_speed == RusanovSpeed::AdvectivePlusSoundInside
-            && s.stress_force == StressForce::DivergenceHourglass
+            && s.stress_force.traits().controls_null_mode
         {
+            let force = serde_json::to_value(s.stress_force)
+                .ok()
+                .and_then(|v| v.as_str().map(str::to_string))
+                .unwrap_or_default();
             return Err(SceneError::new(
                 "scheme.rusanov_speed",
-                "'advective_plus_sound_inside' keeps the cells' sound speed in full cells only, \
-                 and 'divergence_hourglass' scales its control by the sound speed of the cells at \
-                 the surface too; with 'divergence_hourglass' allowed: 'advective', \
-                 'advective_plus_sound'",
+                format!(
+                    "'advective_plus_sound_inside' keeps the cells' sound speed in full cells only, \
+                     and '{force}' scales its null-mode control by the sound speed of the cells at \
+                     the surface too; with '{force}' allowed: 'advective', 'advective_plus_sound'"
+                ),
             ));
         }
         if s.rusanov_speed == RusanovSpeed::AdvectivePlusSoundInside
