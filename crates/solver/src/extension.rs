@@ -71,7 +71,7 @@ pub fn band_layers(bspline_at_midpoint: bool) -> usize {
 pub fn scheme_band_layers(scheme: &crate::scene::SchemeOptions) -> usize {
     band_layers(
         scheme.marker_kernel == crate::scene::MarkerKernel::QuadraticBspline
-            && scheme.time_integrator == crate::scene::TimeIntegrator::Verlet,
+            && scheme.time_integrator.traits().midpoint_path,
     )
 }
 

@@ -93,10 +93,13 @@ pub enum Ab2History<const D: usize> {
 impl<const D: usize> Ab2History<D> {
     /// The history `ab2` with `handling` needs for `n` cells, zero (none for `verlet`).
     pub fn new(n: usize, integrator: TimeIntegrator, handling: DensityHandling) -> Self {
-        match (integrator, handling.is_conservative()) {
-            (TimeIntegrator::Verlet, _) => Self::None,
-            (TimeIntegrator::Ab2, true) => Self::Full(vec![(0.0, Vector::<D>::zeros()); n]),
-            (TimeIntegrator::Ab2, false) => Self::Momentum(vec![Vector::<D>::zeros(); n]),
+        match (
+            integrator.traits().carries_history,
+            handling.is_conservative(),
+        ) {
+            (false, _) => Self::None,
+            (true, true) => Self::Full(vec![(0.0, Vector::<D>::zeros()); n]),
+            (true, false) => Self::Momentum(vec![Vector::<D>::zeros(); n]),
         }
     }
 

@@ -84,10 +84,13 @@ pub fn exchanges_per_step(integrator: TimeIntegrator) -> usize {
 /// history (1 + D for the conservative handlings, D for the velocity forms, none under `verlet`).
 pub fn cell_values(dimension: usize, scheme: &crate::scene::SchemeOptions) -> usize {
     let d = dimension;
-    let history = match (scheme.time_integrator, scheme.density.is_conservative()) {
-        (TimeIntegrator::Verlet, _) => 0,
-        (TimeIntegrator::Ab2, true) => 1 + d,
-        (TimeIntegrator::Ab2, false) => d,
+    let history = match (
+        scheme.time_integrator.traits().carries_history,
+        scheme.density.is_conservative(),
+    ) {
+        (false, _) => 0,
+        (true, true) => 1 + d,
+        (true, false) => d,
     };
     let carried = usize::from(scheme.density == crate::scene::DensityHandling::MeshDensity);
     d + 1 + d * d + 1 + 1 + 1 + carried + history

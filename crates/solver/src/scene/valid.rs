@@ -667,7 +667,7 @@ impl Scene {
             ));
         }
         if s.rusanov_speed == RusanovSpeed::AdvectivePlusSoundInside
-            && s.time_integrator == TimeIntegrator::Ab2
+            && !s.time_integrator.traits().holds_undamped_oscillation
         {
             return Err(SceneError::new(
                 "scheme.rusanov_speed",

@@ -1,5 +1,5 @@
-//! The paper's time update (`time_integrator: ab2`, steps 3–4; the step's order is
-//! `schedule.rs`).
+//! The paper's time integrator (`time_integrator: ab2`): its type, its schedule (the step's
+//! phases in order) and its update (steps 3–4).
 
 use rayon::prelude::*;
 
@@ -9,8 +9,59 @@ use crate::mesh::{Mesh, Vector};
 use crate::scene::{BodyForce, DensityHandling};
 use crate::time_integration::{ab2_update, Ab2, Ab2History, HistoryCell};
 
+use super::integrator::TimeIntegratorKind;
 use super::iterate::{for_active_in_units, unit_cells, unit_chunks_or_dummy};
+use super::schedule::{At, Phase};
 use super::Simulation;
+
+/// `time_integrator: ab2`, the paper's: Adams–Bashforth 2 on the residual with each cell's
+/// previous residual kept, Euler on the body force, the markers moved with `v^{n+1}`.
+pub(super) struct Ab2Step;
+
+impl TimeIntegratorKind for Ab2Step {
+    const NAME: &'static str = "ab2";
+    const CARRIES_HISTORY: bool = true;
+    const HALF_STEP_STATE: bool = false;
+    const MIDPOINT_PATH: bool = false;
+    const FUSES_UPDATE: bool = true;
+    const HOLDS_UNDAMPED_OSCILLATION: bool = false;
+    const SCHEDULES: &'static [&'static [Phase]] = &[AB2, AB2_FUSED];
+
+    fn schedule(fused: bool, _opening: bool) -> &'static [Phase] {
+        if fused {
+            AB2_FUSED
+        } else {
+            AB2
+        }
+    }
+}
+
+/// The `ab2` step (the paper's), its residual and update in one pass.
+const AB2_FUSED: &[Phase] = &[
+    Phase::Sort,
+    Phase::Transfer,
+    Phase::Classify,
+    Phase::MeshGhosts(At::Start),
+    Phase::ResidualAndUpdate,
+    Phase::Damp,
+    Phase::Boundaries(At::End),
+    Phase::Gradient,
+    Phase::MarkerUpdate,
+];
+
+/// The `ab2` step, its residual stored (1D, meshes of a few cells per axis, skipping off).
+const AB2: &[Phase] = &[
+    Phase::Sort,
+    Phase::Transfer,
+    Phase::Classify,
+    Phase::MeshGhosts(At::Start),
+    Phase::Residual,
+    Phase::TimeUpdate,
+    Phase::Damp,
+    Phase::Boundaries(At::End),
+    Phase::Gradient,
+    Phase::MarkerUpdate,
+];
 
 impl<const D: usize> Simulation<D> {
     /// Steps 3–4: AB2 on the residual, Euler on the body force, the density handling's new

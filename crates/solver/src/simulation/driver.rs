@@ -7,7 +7,6 @@ use rayon::prelude::*;
 use crate::error::{SolverError, RUNAWAY_FACTOR};
 use crate::markers::unravel_compact;
 use crate::mesh::Vector;
-use crate::scene::TimeIntegrator;
 
 use super::{Phase, Progress, Simulation};
 
@@ -182,10 +181,7 @@ impl<const D: usize> Simulation<D> {
         if !self.schedules(phase) {
             return Err(SolverError::PhaseNotInStep {
                 phase: format!("{phase:?}"),
-                integrator: match self.setup.scene.scheme.time_integrator {
-                    TimeIntegrator::Ab2 => "ab2",
-                    TimeIntegrator::Verlet => "verlet",
-                },
+                integrator: self.setup.scene.scheme.time_integrator.traits().name,
             });
         }
         let t = self.state.time;

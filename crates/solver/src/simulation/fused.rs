@@ -25,7 +25,7 @@ use crate::active::ActiveCells;
 use crate::flux::{PaddedField, Reconstruct};
 use crate::force::StressForceKind;
 use crate::mesh::{InteriorUnits, Mesh, Vector, GHOST};
-use crate::scene::{DensityHandling, TimeIntegrator};
+use crate::scene::DensityHandling;
 use crate::time_integration::{Ab2History, HistoryCell};
 
 use super::ab2::CellUpdate;
@@ -202,7 +202,13 @@ impl<const D: usize> Simulation<D> {
     /// [`Simulation::set_skip_unneeded`] promises every pass).
     pub(super) fn fuses_update(&self) -> bool {
         D >= 2
-            && self.setup.scene.scheme.time_integrator == TimeIntegrator::Ab2
+            && self
+                .setup
+                .scene
+                .scheme
+                .time_integrator
+                .traits()
+                .fuses_update
             && self.setup.skip_unneeded
             && FusedScratch::saves_memory(&self.setup.mesh, self.velocity_reach())
     }

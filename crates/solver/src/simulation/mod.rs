@@ -18,6 +18,7 @@ mod driver;
 mod fields;
 mod fused;
 mod initial;
+mod integrator;
 mod iterate;
 mod kinds;
 mod motion;
@@ -45,6 +46,7 @@ use crate::time_integration::Ab2History;
 use crate::transfer::{neighbour_blocks, NeighbourBlock};
 use crate::watchdog::Watchdog;
 
+pub use self::integrator::{IntegratorTraits, TimeIntegratorKind};
 use self::partition::Partition;
 pub(crate) use self::schedule::{step_schedule, Halo};
 pub use self::schedule::{At, Phase};
@@ -398,9 +400,10 @@ impl<const D: usize> Scratch<D> {
             v_kernel: Vec::new(),
             residual: Vec::new(),
             fused: fused::FusedScratch::default(),
-            half: match integrator {
-                TimeIntegrator::Verlet => vec![(0.0, Vector::<D>::zeros()); n],
-                TimeIntegrator::Ab2 => Vec::new(),
+            half: if integrator.traits().half_step_state {
+                vec![(0.0, Vector::<D>::zeros()); n]
+            } else {
+                Vec::new()
             },
             status_scratch: Vec::new(),
             extension_scratch: ExtensionScratch::default(),

@@ -7,7 +7,7 @@ use crate::error::SolverError;
 use crate::extension::extrapolate_band;
 use crate::marker_update::{update_markers, velocity_gradient, MarkerUpdateInput};
 use crate::mesh::Vector;
-use crate::scene::{Face, MarkerKernel, RegionBoundary, TimeIntegrator, FACE_NAMES};
+use crate::scene::{Face, MarkerKernel, RegionBoundary, FACE_NAMES};
 
 use super::Simulation;
 
@@ -85,7 +85,13 @@ impl<const D: usize> Simulation<D> {
             dt,
             f_update: self.setup.scene.scheme.f_update,
             advection: self.setup.scene.scheme.advection,
-            midpoint_path: self.setup.scene.scheme.time_integrator == TimeIntegrator::Verlet,
+            midpoint_path: self
+                .setup
+                .scene
+                .scheme
+                .time_integrator
+                .traits()
+                .midpoint_path,
             rigid_regions: self.setup.scene.scheme.region_boundary == RegionBoundary::Wall,
             density: self.setup.scene.scheme.density,
             step: self.state.step + 1,

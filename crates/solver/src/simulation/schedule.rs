@@ -99,66 +99,6 @@ pub(crate) enum Halo {
     Moved,
 }
 
-/// The `ab2` step (the paper's), its residual and update in one pass.
-const AB2_FUSED: &[Phase] = &[
-    Phase::Sort,
-    Phase::Transfer,
-    Phase::Classify,
-    Phase::MeshGhosts(At::Start),
-    Phase::ResidualAndUpdate,
-    Phase::Damp,
-    Phase::Boundaries(At::End),
-    Phase::Gradient,
-    Phase::MarkerUpdate,
-];
-
-/// The `ab2` step, its residual stored (1D, meshes of a few cells per axis, skipping off).
-const AB2: &[Phase] = &[
-    Phase::Sort,
-    Phase::Transfer,
-    Phase::Classify,
-    Phase::MeshGhosts(At::Start),
-    Phase::Residual,
-    Phase::TimeUpdate,
-    Phase::Damp,
-    Phase::Boundaries(At::End),
-    Phase::Gradient,
-    Phase::MarkerUpdate,
-];
-
-/// How many phases open [`VERLET`] with a transfer that the previous step's closing transfer
-/// makes unneeded.
-const VERLET_OPENING: usize = 4;
-
-/// The `verlet` step (kick–drift–kick): the opening transfer, the first kick, the drift, the
-/// closing transfer (which the next step starts from) and the second kick.
-const VERLET: &[Phase] = &[
-    Phase::Sort,
-    Phase::Transfer,
-    Phase::Classify,
-    Phase::MeshGhosts(At::Start),
-    // Kick: R^n, the half-step velocity to drift with.
-    Phase::Residual,
-    Phase::HalfKick,
-    Phase::Boundaries(At::Half),
-    // Drift: the markers over Δt with the half-step velocity at their path's midpoint.
-    Phase::Gradient,
-    Phase::MarkerUpdate,
-    // The moved markers on the mesh.
-    Phase::Sort,
-    Phase::Transfer,
-    Phase::Classify,
-    Phase::MeshGhosts(At::End),
-    Phase::CommitPredicted,
-    Phase::Boundaries(At::End),
-    // Kick: the new stress and the predicted velocity's advection.
-    Phase::Residual,
-    Phase::SecondKick,
-    Phase::ReloadDensity,
-    Phase::Damp,
-    Phase::Boundaries(At::End),
-];
-
 impl Phase {
     /// The timer of [`PhaseTimes`] the phase counts in.
     fn timer(self, times: &mut PhaseTimes) -> &mut f64 {
@@ -226,20 +166,15 @@ impl Halo {
     }
 }
 
-/// The phases of a step in order under `integrator`: `ab2`'s with its residual and update in
-/// one pass or not (`fused`), `verlet`'s with or without its opening transfer (`opening`: the
-/// mesh fields are not those of the current markers, as on the first step).
+/// The phases of a step in order under `integrator` (its [`TimeIntegratorKind::schedule`]).
+///
+/// [`TimeIntegratorKind::schedule`]: super::integrator::TimeIntegratorKind::schedule
 pub(crate) fn step_schedule(
     integrator: TimeIntegrator,
     fused: bool,
     opening: bool,
 ) -> &'static [Phase] {
-    match integrator {
-        TimeIntegrator::Ab2 if fused => AB2_FUSED,
-        TimeIntegrator::Ab2 => AB2,
-        TimeIntegrator::Verlet if opening => VERLET,
-        TimeIntegrator::Verlet => &VERLET[VERLET_OPENING..],
-    }
+    (integrator.traits().schedule)(fused, opening)
 }
 
 impl<const D: usize> Simulation<D> {
@@ -354,10 +289,7 @@ impl<const D: usize> Simulation<D> {
     /// Whether `phase` is in a step of this simulation (or, for the residual's halves, its
     /// residual is).
     pub(super) fn schedules(&self, phase: Phase) -> bool {
-        let steps = match self.setup.scene.scheme.time_integrator {
-            TimeIntegrator::Ab2 => [AB2, AB2_FUSED],
-            TimeIntegrator::Verlet => [VERLET, VERLET],
-        };
+        let steps = self.setup.scene.scheme.time_integrator.traits().schedules;
         matches!(phase, Phase::Advection | Phase::StressDivergence)
             || steps.iter().any(|s| s.contains(&phase))
     }
@@ -376,12 +308,18 @@ mod tests {
     /// adds exactly a transfer's two refreshes in front.
     #[test]
     fn the_halo_order_does_not_depend_on_the_path() {
-        assert_eq!(halos(AB2), halos(AB2_FUSED));
-        let (with, without) = (halos(VERLET), halos(&VERLET[VERLET_OPENING..]));
+        let (ab2, verlet) = (TimeIntegrator::Ab2, TimeIntegrator::Verlet);
+        let (stored, fused) = (
+            step_schedule(ab2, false, false),
+            step_schedule(ab2, true, false),
+        );
+        assert_eq!(halos(stored), halos(fused));
+        let with = halos(step_schedule(verlet, true, true));
+        let without = halos(step_schedule(verlet, true, false));
         assert_eq!(with[..2], [Halo::Transferred, Halo::Classified]);
         assert_eq!(with[2..], without[..]);
         // `ab2` ends with the markers' exchange, `verlet` with the closing boundaries'.
-        assert_eq!(halos(AB2).last(), Some(&Halo::Moved));
+        assert_eq!(halos(stored).last(), Some(&Halo::Moved));
         assert_eq!(without.last(), Some(&Halo::Bounded));
     }
 

@@ -1,4 +1,5 @@
-//! The `verlet` step's two kicks (ours: kick–drift–kick; the step's order is `schedule.rs`).
+//! Our time integrator (`time_integrator: verlet`, kick–drift–kick): its type, its schedule (the
+//! step's phases in order) and its two kicks.
 
 use rayon::prelude::*;
 
@@ -6,8 +7,65 @@ use crate::extension::CellStatus;
 use crate::scene::DensityHandling;
 use crate::time_integration::{first_kick, second_kick};
 
+use super::integrator::TimeIntegratorKind;
 use super::iterate::{for_active_in_units, unit_cells, unit_chunks_or_dummy};
+use super::schedule::{At, Phase};
 use super::Simulation;
+
+/// `time_integrator: verlet`, ours: kick–drift–kick with the markers on their path's midpoint,
+/// no history, two residuals and one transfer per step.
+pub(super) struct VerletStep;
+
+impl TimeIntegratorKind for VerletStep {
+    const NAME: &'static str = "verlet";
+    const CARRIES_HISTORY: bool = false;
+    const HALF_STEP_STATE: bool = true;
+    const MIDPOINT_PATH: bool = true;
+    const FUSES_UPDATE: bool = false;
+    const HOLDS_UNDAMPED_OSCILLATION: bool = true;
+    const SCHEDULES: &'static [&'static [Phase]] = &[VERLET];
+
+    fn schedule(_fused: bool, opening: bool) -> &'static [Phase] {
+        if opening {
+            VERLET
+        } else {
+            &VERLET[VERLET_OPENING..]
+        }
+    }
+}
+
+/// How many phases open [`VERLET`] with a transfer that the previous step's closing transfer
+/// makes unneeded.
+const VERLET_OPENING: usize = 4;
+
+/// The `verlet` step (kick–drift–kick): the opening transfer, the first kick, the drift, the
+/// closing transfer (which the next step starts from) and the second kick.
+const VERLET: &[Phase] = &[
+    Phase::Sort,
+    Phase::Transfer,
+    Phase::Classify,
+    Phase::MeshGhosts(At::Start),
+    // Kick: R^n, the half-step velocity to drift with.
+    Phase::Residual,
+    Phase::HalfKick,
+    Phase::Boundaries(At::Half),
+    // Drift: the markers over Δt with the half-step velocity at their path's midpoint.
+    Phase::Gradient,
+    Phase::MarkerUpdate,
+    // The moved markers on the mesh.
+    Phase::Sort,
+    Phase::Transfer,
+    Phase::Classify,
+    Phase::MeshGhosts(At::End),
+    Phase::CommitPredicted,
+    Phase::Boundaries(At::End),
+    // Kick: the new stress and the predicted velocity's advection.
+    Phase::Residual,
+    Phase::SecondKick,
+    Phase::ReloadDensity,
+    Phase::Damp,
+    Phase::Boundaries(At::End),
+];
 
 impl<const D: usize> Simulation<D> {
     /// The `verlet` first half kick from `R^n` (in `residual`) in Solid cells: `v` ← the
