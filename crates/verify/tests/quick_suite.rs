@@ -14,7 +14,12 @@ const REFERENCE: &str = concat!(
 
 #[test]
 fn quick_suite_passes_and_matches_snapshot() {
-    let out = std::env::temp_dir().join(format!("mpfv-quick-{}", std::process::id()));
+    // `MPFV_QUICK_SUITE_OUT` keeps the run's report there (CI hands it to the quick gate,
+    // `cargo xtask verify --quick --gate --resume`, which then reruns no level).
+    let kept = std::env::var_os("MPFV_QUICK_SUITE_OUT").map(std::path::PathBuf::from);
+    let out = kept
+        .clone()
+        .unwrap_or_else(|| std::env::temp_dir().join(format!("mpfv-quick-{}", std::process::id())));
     let opts = SuiteOptions {
         suite: mpfv_verify::Suite::Quick,
         threads: 1,
@@ -82,7 +87,9 @@ fn quick_suite_passes_and_matches_snapshot() {
         "finest-level errors changed (MPFV_UPDATE_REFERENCE=1 to accept):\n{}",
         diff.join("\n")
     );
-    let _ = std::fs::remove_dir_all(&out);
+    if kept.is_none() {
+        let _ = std::fs::remove_dir_all(&out);
+    }
 }
 
 /// Physics paths (rows of the coverage matrix: every option value, material law, face kind,
