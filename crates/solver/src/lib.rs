@@ -149,11 +149,7 @@ impl AnySimulation {
                 .any(|f| matches!(f, scene::Face::Prescribed(_)));
             if sc.scheme.stress_force == scene::StressForce::Divergence && sc.has_body_in_void() {
                 sc.preset.body_in_void_warning()
-            } else if matches!(
-                sc.scheme.stress_force,
-                scene::StressForce::Adjoint | scene::StressForce::AdjointHourglass
-            ) && prescribed
-            {
+            } else if sc.scheme.stress_force.traits().transposes_kernels && prescribed {
                 Some(ADJOINT_AT_PRESCRIBED_FACE)
             } else {
                 None

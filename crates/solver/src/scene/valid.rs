@@ -633,10 +633,7 @@ impl Scene {
                     "scheme.stress_force",
                     format!(
                         " (the marker kernel '{}' comes from the preset '{}': with \"stress_force\": \"divergence\" also set \"marker_kernel\": \"cell_central\", or name \"preset\": \"paper\")",
-                        serde_json::to_value(s.marker_kernel)
-                            .ok()
-                            .and_then(|v| v.as_str().map(str::to_string))
-                            .unwrap_or_default(),
+                        scene_name(s.marker_kernel),
                         self.scheme.preset_in_force().name()
                     ),
                 )
@@ -653,10 +650,7 @@ impl Scene {
         if s.rusanov_speed == RusanovSpeed::AdvectivePlusSoundInside
             && s.stress_force.traits().controls_null_mode
         {
-            let force = serde_json::to_value(s.stress_force)
-                .ok()
-                .and_then(|v| v.as_str().map(str::to_string))
-                .unwrap_or_default();
+            let force = scene_name(s.stress_force);
             return Err(SceneError::new(
                 "scheme.rusanov_speed",
                 format!(
@@ -697,4 +691,12 @@ impl Scene {
         }
         Ok((resolved, output_interval))
     }
+}
+
+/// An option value's name as a scene writes it (its serde name; empty if it has none).
+fn scene_name<T: serde::Serialize>(value: T) -> String {
+    serde_json::to_value(value)
+        .ok()
+        .and_then(|v| v.as_str().map(str::to_string))
+        .unwrap_or_default()
 }
