@@ -60,6 +60,7 @@ pub mod mesh;
 #[cfg(feature = "mpi")]
 pub mod mpi_comm;
 pub mod par;
+pub mod region_boundary;
 pub mod sanity;
 pub mod scene;
 pub mod simulation;

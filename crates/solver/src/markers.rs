@@ -277,7 +277,7 @@ impl<const D: usize> Markers<D> {
         density: DensityHandling,
     ) {
         let J = F.determinant();
-        let (rho, sigma, c) = derived_state(&F, J, material, density);
+        let (rho, sigma, c) = derived_state(&F, J, material, density.traits().marker_density);
         self.x.push(x);
         self.X.push(X);
         self.F.push(F);
@@ -479,12 +479,9 @@ pub fn derived_state<const D: usize>(
     F: &Matrix3<f64>,
     J: f64,
     material: &Material,
-    density: DensityHandling,
+    marker_density: fn(f64, f64) -> f64,
 ) -> (f64, Tensor<D>, f64) {
-    let rho = match density {
-        DensityHandling::Incompressible => material.rho0,
-        _ => material.rho0 / J,
-    };
+    let rho = marker_density(material.rho0, J);
     if D == 2 && is_plane_strain(F) {
         if let Some(([s00, s01, s11], c)) = material.plane_neo_hookean(F, J) {
             let sigma = Tensor::<D>::from_fn(|i, j| match (i, j) {

@@ -5,7 +5,7 @@
 //! `β0 = 1 + r/2`, `β1 = −r/2`, `r = Δt_n / Δt_{n−1}`; forward Euler (`β0 = 1`, `β1 = 0`) on the
 //! first step.
 
-use crate::density::convective_residual;
+use crate::density::DensityRule;
 use crate::mesh::Vector;
 use crate::scene::{DensityHandling, TimeIntegrator};
 
@@ -48,6 +48,8 @@ pub trait HistoryCell<const D: usize>: Copy + Send + Sync {
     fn set(&mut self, r: &(f64, Vector<D>));
     /// An empty history cell.
     fn zero() -> Self;
+    /// The cells of `history` if it holds this kind.
+    fn cells(history: &mut Ab2History<D>) -> Option<&mut [Self]>;
 }
 
 impl<const D: usize> HistoryCell<D> for (f64, Vector<D>) {
@@ -62,6 +64,12 @@ impl<const D: usize> HistoryCell<D> for (f64, Vector<D>) {
     fn zero() -> Self {
         (0.0, Vector::<D>::zeros())
     }
+    fn cells(history: &mut Ab2History<D>) -> Option<&mut [Self]> {
+        match history {
+            Ab2History::Full(h) => Some(h),
+            _ => None,
+        }
+    }
 }
 
 impl<const D: usize> HistoryCell<D> for Vector<D> {
@@ -75,6 +83,12 @@ impl<const D: usize> HistoryCell<D> for Vector<D> {
     }
     fn zero() -> Self {
         Vector::<D>::zeros()
+    }
+    fn cells(history: &mut Ab2History<D>) -> Option<&mut [Self]> {
+        match history {
+            Ab2History::Momentum(h) => Some(h),
+            _ => None,
+        }
     }
 }
 
@@ -136,12 +150,11 @@ pub struct Ab2Cell<const D: usize> {
 /// Steps 3–4 for one cell (paper §3(1)): `m* = ρ^n v^n + Δt (β0 R_m + β1 R′_m) + Δt ρ^n b` and,
 /// for the handlings with a mesh mass equation, `ρ* = ρ^n + Δt (β0 R_ρ + β1 R′_ρ)`. `r` and
 /// `r_prev` are this step's and the previous step's (mass, momentum) residuals, the momentum
-/// part already in the handling's form ([`crate::density::convective_residual`]); `b` is the
+/// part already in the handling's form ([`DensityRule::momentum_residual`]); `b` is the
 /// body acceleration at the cell (`None` without a body force).
 #[inline]
 #[allow(clippy::too_many_arguments)]
-pub fn ab2_update<const D: usize>(
-    handling: DensityHandling,
+pub fn ab2_update<H: DensityRule, const D: usize>(
     ab: Ab2,
     dt: f64,
     rho_n: f64,
@@ -154,7 +167,7 @@ pub fn ab2_update<const D: usize>(
     if let Some(b) = b {
         m_star += b * (rho_n * dt);
     }
-    let (rho_star, divisor_ok) = if handling.is_conservative() {
+    let (rho_star, divisor_ok) = if H::CONSERVATIVE {
         let rho_star = rho_n + dt * (ab.now * r.0 + ab.prev * r_prev.0);
         (rho_star, rho_n > 0.0 && rho_star > 0.0)
     } else {
@@ -185,8 +198,7 @@ pub struct FirstKick<const D: usize> {
 /// the momentum residual with the body force `ρ^n b` added. `None` where a density it divides by
 /// is not positive (the cell keeps `v^n`).
 #[inline]
-pub fn first_kick<const D: usize>(
-    handling: DensityHandling,
+pub fn first_kick<H: DensityRule, const D: usize>(
     dt: f64,
     rho_n: f64,
     v_n: &Vector<D>,
@@ -196,7 +208,7 @@ pub fn first_kick<const D: usize>(
     if rho_n <= 0.0 {
         return None;
     }
-    if handling.is_conservative() {
+    if H::CONSERVATIVE {
         let (rho_h, rho_p) = (rho_n + 0.5 * dt * r_rho, rho_n + dt * r_rho);
         if rho_h <= 0.0 || rho_p <= 0.0 {
             return None;
@@ -209,7 +221,7 @@ pub fn first_kick<const D: usize>(
             rho_predicted: rho_p,
         })
     } else {
-        let a = convective_residual(handling, v_n, r_rho, r_m) / rho_n;
+        let a = H::momentum_residual(v_n, r_rho, r_m) / rho_n;
         let v_half = v_n + a * (0.5 * dt);
         Some(FirstKick {
             half: (rho_n, v_half),
@@ -226,8 +238,7 @@ pub fn first_kick<const D: usize>(
 /// the mesh mass equation gives (or `rho_1` for the velocity-form handlings). `None` where a
 /// density is not positive (the cell keeps its velocity).
 #[inline]
-pub fn second_kick<const D: usize>(
-    handling: DensityHandling,
+pub fn second_kick<H: DensityRule, const D: usize>(
     dt: f64,
     rho_1: f64,
     half: &(f64, Vector<D>),
@@ -237,14 +248,14 @@ pub fn second_kick<const D: usize>(
     if half.0 <= 0.0 || rho_1 <= 0.0 {
         return None;
     }
-    if handling.is_conservative() {
+    if H::CONSERVATIVE {
         let rho_new = half.0 + 0.5 * dt * r_rho;
         if rho_new <= 0.0 {
             return None;
         }
         Some(((half.1 + r_m * (0.5 * dt)) / rho_new, rho_new))
     } else {
-        let r_m = convective_residual(handling, &half.1, r_rho, r_m);
+        let r_m = H::momentum_residual(&half.1, r_rho, r_m);
         Some((half.1 + r_m * (0.5 * dt / rho_1), rho_1))
     }
 }
@@ -252,6 +263,10 @@ pub fn second_kick<const D: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::density::compressible::Compressible;
+    use crate::density::nonconservative::Nonconservative;
+    use crate::density::velocity_form::VelocityForm;
+    use crate::density::{recover_velocity, WithDensity};
     use nalgebra::SVector;
 
     /// Variable-step AB2 integrates a quadratic exactly: u' = 2t + 1 from t = 0 with steps that
@@ -279,22 +294,28 @@ mod tests {
         );
     }
 
-    const HANDLINGS: [DensityHandling; 5] = [
-        DensityHandling::Compressible,
-        DensityHandling::Nonconservative,
-        DensityHandling::VelocityForm,
-        DensityHandling::Incompressible,
-        DensityHandling::MeshDensity,
-    ];
+    /// Runs the generic check `$f::<H>(handling)` for every handling, through the registry's
+    /// dispatch.
+    macro_rules! for_each_handling {
+        ($f:ident) => {{
+            struct Job(DensityHandling);
+            impl WithDensity for Job {
+                type Output = ();
+                fn run<H: DensityRule>(self) {
+                    $f::<H>(self.0)
+                }
+            }
+            for &h in DensityHandling::ALL {
+                h.dispatch(Job(h));
+            }
+        }};
+    }
 
     fn close(a: &SVector<f64, 2>, b: &SVector<f64, 2>) -> bool {
         (a - b).norm() <= 1e-14 * b.norm().max(1.0)
     }
 
-    /// With no residual, the time update adds `b Δt` to the velocity under every handling (Euler
-    /// on the body force, paper §3(1)), and leaves the density as it is.
-    #[test]
-    fn ab2_update_adds_the_body_acceleration_times_dt() {
+    fn adds_the_body_acceleration<H: DensityRule>(h: DensityHandling) {
         let (v_n, b, dt, rho_n) = (
             Vector::<2>::new(1.0, -2.0),
             Vector::<2>::new(0.0, -9.81),
@@ -302,40 +323,38 @@ mod tests {
             3.0,
         );
         let zero = (0.0, Vector::<2>::zeros());
-        for h in HANDLINGS {
-            let u = ab2_update(
-                h,
-                Ab2::new(dt, None),
-                dt,
-                rho_n,
-                &v_n,
-                &zero,
-                &zero,
-                Some(b),
-            );
-            assert!(u.divisor_ok, "{h:?}");
-            assert_eq!(u.rho_star, rho_n, "{h:?}");
-            let v = crate::density::recover_velocity(h, rho_n, u.rho_star, &u.m_star);
-            assert!(close(&v, &(v_n + b * dt)), "{h:?}: {v:?}");
-        }
+        let u = ab2_update::<H, 2>(Ab2::new(dt, None), dt, rho_n, &v_n, &zero, &zero, Some(b));
+        assert!(u.divisor_ok, "{h:?}");
+        assert_eq!(u.rho_star, rho_n, "{h:?}");
+        let v = recover_velocity::<H, 2>(rho_n, u.rho_star, &u.m_star);
+        assert!(close(&v, &(v_n + b * dt)), "{h:?}: {v:?}");
+    }
+
+    /// With no residual, the time update adds `b Δt` to the velocity under every handling (Euler
+    /// on the body force, paper §3(1)), and leaves the density as it is.
+    #[test]
+    fn ab2_update_adds_the_body_acceleration_times_dt() {
+        for_each_handling!(adds_the_body_acceleration);
+    }
+
+    fn adds_dt_times_the_residual<H: DensityRule>(h: DensityHandling) {
+        let (v_n, rho_n, dt) = (Vector::<2>::new(0.5, 0.25), 2.0, 0.1);
+        let r = (-0.3, Vector::<2>::new(4.0, -1.0));
+        let u = ab2_update::<H, 2>(Ab2::new(dt, Some(dt)), dt, rho_n, &v_n, &r, &r, None);
+        assert!(close(&u.m_star, &(v_n * rho_n + r.1 * dt)), "{h:?}");
+        let rho = if h.is_conservative() {
+            rho_n + dt * r.0
+        } else {
+            rho_n
+        };
+        assert!((u.rho_star - rho).abs() < 1e-15, "{h:?}: {}", u.rho_star);
     }
 
     /// Over equal steps the AB2 weights sum to one: a constant residual adds `Δt R` to the
     /// momentum, and to the density where the handling has a mesh mass equation.
     #[test]
     fn ab2_update_adds_dt_times_a_constant_residual() {
-        let (v_n, rho_n, dt) = (Vector::<2>::new(0.5, 0.25), 2.0, 0.1);
-        let r = (-0.3, Vector::<2>::new(4.0, -1.0));
-        for h in HANDLINGS {
-            let u = ab2_update(h, Ab2::new(dt, Some(dt)), dt, rho_n, &v_n, &r, &r, None);
-            assert!(close(&u.m_star, &(v_n * rho_n + r.1 * dt)), "{h:?}");
-            let rho = if h.is_conservative() {
-                rho_n + dt * r.0
-            } else {
-                rho_n
-            };
-            assert!((u.rho_star - rho).abs() < 1e-15, "{h:?}: {}", u.rho_star);
-        }
+        for_each_handling!(adds_dt_times_the_residual);
     }
 
     /// A density that would not be positive leaves the velocity as it is.
@@ -345,74 +364,64 @@ mod tests {
         let zero = (0.0, Vector::<2>::zeros());
         let draining = (-20.0, Vector::<2>::zeros());
         let e = Ab2::new(dt, None);
-        let u = ab2_update(
-            DensityHandling::Compressible,
-            e,
-            dt,
-            1.0,
-            &v_n,
-            &draining,
-            &zero,
-            None,
-        );
+        let u = ab2_update::<Compressible, 2>(e, dt, 1.0, &v_n, &draining, &zero, None);
         assert!(!u.divisor_ok);
-        let u = ab2_update(
-            DensityHandling::Nonconservative,
-            e,
-            dt,
-            0.0,
-            &v_n,
-            &zero,
-            &zero,
-            None,
-        );
+        let u = ab2_update::<Nonconservative, 2>(e, dt, 0.0, &v_n, &zero, &zero, None);
         assert!(!u.divisor_ok);
+    }
+
+    fn kicks_add_a_dt<H: DensityRule>(h: DensityHandling) {
+        let (v_n, rho, dt) = (Vector::<2>::new(-1.0, 3.0), 4.0, 0.02);
+        let r_m = Vector::<2>::new(8.0, -2.0);
+        let a = r_m / rho;
+        let k = first_kick::<H, 2>(dt, rho, &v_n, 0.0, &r_m).unwrap();
+        assert!(close(&k.v_half, &(v_n + a * (0.5 * dt))), "{h:?}");
+        assert!(close(&k.v_predicted, &(v_n + a * dt)), "{h:?}");
+        let (v, rho_1) = second_kick::<H, 2>(dt, rho, &k.half, 0.0, &r_m).unwrap();
+        assert!(close(&v, &(v_n + a * dt)), "{h:?}: {v:?}");
+        assert_eq!(rho_1, rho, "{h:?}");
     }
 
     /// A constant acceleration over kick–drift–kick: the drift velocity is `v + a Δt/2`, the
     /// predictor and the step's end `v + a Δt`, under every handling.
     #[test]
     fn verlet_kicks_under_a_constant_force_add_a_dt() {
-        let (v_n, rho, dt) = (Vector::<2>::new(-1.0, 3.0), 4.0, 0.02);
-        let r_m = Vector::<2>::new(8.0, -2.0);
-        let a = r_m / rho;
-        for h in HANDLINGS {
-            let k = first_kick(h, dt, rho, &v_n, 0.0, &r_m).unwrap();
-            assert!(close(&k.v_half, &(v_n + a * (0.5 * dt))), "{h:?}");
-            assert!(close(&k.v_predicted, &(v_n + a * dt)), "{h:?}");
-            let (v, rho_1) = second_kick(h, dt, rho, &k.half, 0.0, &r_m).unwrap();
-            assert!(close(&v, &(v_n + a * dt)), "{h:?}: {v:?}");
-            assert_eq!(rho_1, rho, "{h:?}");
-        }
+        for_each_handling!(kicks_add_a_dt);
     }
 
-    /// With a mesh mass equation the two kicks are the trapezoidal rule on mass and momentum:
-    /// `ρ^{n+1} = ρ^n + Δt (R_ρ⁰ + R_ρ¹)/2`, `(ρv)^{n+1} = ρ^n v^n + Δt (R_m⁰ + R_m¹)/2`.
-    #[test]
-    fn conservative_verlet_kicks_are_trapezoidal_in_mass_and_momentum() {
+    fn trapezoidal<H: DensityRule>(h: DensityHandling) {
+        if !H::CONSERVATIVE {
+            return;
+        }
         let (v_n, rho_n, dt) = (Vector::<2>::new(0.3, -0.7), 1.5, 0.05);
         let (r0, m0) = (-0.4, Vector::<2>::new(1.0, 2.0));
         let (r1, m1) = (0.2, Vector::<2>::new(-3.0, 0.5));
-        for h in [DensityHandling::Compressible, DensityHandling::MeshDensity] {
-            let k = first_kick(h, dt, rho_n, &v_n, r0, &m0).unwrap();
-            assert!((k.rho_predicted - (rho_n + dt * r0)).abs() < 1e-15);
-            let (v, rho) = second_kick(h, dt, 1.4, &k.half, r1, &m1).unwrap();
-            let rho_exact = rho_n + 0.5 * dt * (r0 + r1);
-            assert!((rho - rho_exact).abs() < 1e-15, "{h:?}: {rho}");
-            let m_exact = v_n * rho_n + (m0 + m1) * (0.5 * dt);
-            assert!(close(&(v * rho), &m_exact), "{h:?}: {v:?}");
-        }
+        let k = first_kick::<H, 2>(dt, rho_n, &v_n, r0, &m0).unwrap();
+        assert!((k.rho_predicted - (rho_n + dt * r0)).abs() < 1e-15);
+        let (v, rho) = second_kick::<H, 2>(dt, 1.4, &k.half, r1, &m1).unwrap();
+        let rho_exact = rho_n + 0.5 * dt * (r0 + r1);
+        assert!((rho - rho_exact).abs() < 1e-15, "{h:?}: {rho}");
+        let m_exact = v_n * rho_n + (m0 + m1) * (0.5 * dt);
+        assert!(close(&(v * rho), &m_exact), "{h:?}: {v:?}");
+    }
+
+    /// With a mesh mass equation (`compressible`, `mesh_density`) the two kicks are the
+    /// trapezoidal rule on mass and momentum: `ρ^{n+1} = ρ^n + Δt (R_ρ⁰ + R_ρ¹)/2`,
+    /// `(ρv)^{n+1} = ρ^n v^n + Δt (R_m⁰ + R_m¹)/2`.
+    #[test]
+    fn conservative_verlet_kicks_are_trapezoidal_in_mass_and_momentum() {
+        for_each_handling!(trapezoidal);
     }
 
     /// A density that is not positive before or after a kick: no kick.
     #[test]
     fn verlet_kicks_refuse_non_positive_densities() {
         let (v, m) = (Vector::<2>::zeros(), Vector::<2>::new(1.0, 0.0));
-        let c = DensityHandling::Compressible;
-        assert!(first_kick(c, 0.1, 0.0, &v, 0.0, &m).is_none());
-        assert!(first_kick(c, 0.1, 1.0, &v, -15.0, &m).is_none());
-        assert!(second_kick(c, 0.1, 1.0, &(0.0, v), 0.0, &m).is_none());
-        assert!(second_kick(c, 0.1, 1.0, &(1.0, v), -25.0, &m).is_none());
-        assert!(second_kick(DensityHandling::VelocityForm, 0.1, 0.0, &(1.0, v), 0.0, &m).is_none());
+        type C = Compressible;
+        assert!(first_kick::<C, 2>(0.1, 0.0, &v, 0.0, &m).is_none());
+        assert!(first_kick::<C, 2>(0.1, 1.0, &v, -15.0, &m).is_none());
+        assert!(second_kick::<C, 2>(0.1, 1.0, &(0.0, v), 0.0, &m).is_none());
+        assert!(second_kick::<C, 2>(0.1, 1.0, &(1.0, v), -25.0, &m).is_none());
+        assert!(second_kick::<VelocityForm, 2>(0.1, 0.0, &(1.0, v), 0.0, &m).is_none());
     }
 }

@@ -82,7 +82,7 @@ fn spin(f_update: FUpdate) -> (f64, f64) {
             advection: MarkerAdvection::Midpoint,
             midpoint_path: false,
             rigid_regions: false,
-            density: DensityHandling::Compressible,
+            marker_density: DensityHandling::Compressible.traits().marker_density,
             step: k,
             time: k as f64 * dt,
             owned: None,

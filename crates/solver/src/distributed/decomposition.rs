@@ -92,7 +92,7 @@ pub fn cell_values(dimension: usize, scheme: &crate::scene::SchemeOptions) -> us
         (true, true) => 1 + d,
         (true, false) => d,
     };
-    let carried = usize::from(scheme.density == crate::scene::DensityHandling::MeshDensity);
+    let carried = usize::from(scheme.density.carries_density());
     d + 1 + d * d + 1 + 1 + 1 + carried + history
 }
 

@@ -31,7 +31,7 @@ use crate::marker_update::{
 };
 use crate::markers::Markers;
 use crate::mesh::{Mesh, Tensor, Vector, GHOST};
-use crate::scene::{MarkerKernel, RegionBoundary, SchemeOptions, ValidShape};
+use crate::scene::{MarkerKernel, SchemeOptions, ValidShape};
 
 /// The adjoint force: the transpose of the markers' strain rate, formed by a pass over the
 /// markers before the residual.
@@ -83,7 +83,7 @@ impl<'a, const D: usize> RegionWalls<'a, D> {
         shapes: &'a [(ValidShape<D>, Vector<D>)],
         cells: &'a RegionCells<D>,
     ) -> Option<Self> {
-        (scheme.region_boundary == RegionBoundary::Wall && !shapes.is_empty())
+        (scheme.region_boundary.traits().wall && !shapes.is_empty())
             .then_some(Self { shapes, cells })
     }
 }

@@ -37,7 +37,7 @@ use crate::error::SolverError;
 use crate::markers::{derived_state, Markers};
 use crate::material::{Material, SVK_MIN_STRETCH_SQUARED};
 use crate::mesh::{Mesh, Tensor, Vector};
-use crate::scene::{DensityHandling, FUpdate, MarkerAdvection, MarkerKernel, ValidShape};
+use crate::scene::{FUpdate, MarkerAdvection, MarkerKernel, ValidShape};
 
 /// Everything the marker update reads.
 pub struct MarkerUpdateInput<'a, const D: usize> {
@@ -68,8 +68,9 @@ pub struct MarkerUpdateInput<'a, const D: usize> {
     /// `region_boundary: wall`: markers inside a fixed-velocity region move rigidly with it
     /// (`L = 0`, F kept).
     pub rigid_regions: bool,
-    /// Density handling (incompressible keeps ρ = ρ0).
-    pub density: DensityHandling,
+    /// The density handling's marker density from ρ0 and J
+    /// ([`crate::density::DensityRule::marker_density`]: `incompressible` keeps ρ = ρ0).
+    pub marker_density: fn(f64, f64) -> f64,
     /// Step number and start time, for error reports.
     pub step: u64,
     /// Time at the start of the step (s).
@@ -144,7 +145,7 @@ fn update_one<const D: usize, K: MarkerKernelKind, U: FUpdateKind, P: MarkerPath
             return Err(Failure::Hyperbolicity(c_min));
         }
     }
-    let (r, s, cp) = derived_state::<D>(&F_new, J, mat, inp.density);
+    let (r, s, cp) = derived_state::<D>(&F_new, J, mat, inp.marker_density);
     if !(r.is_finite() && cp.is_finite() && s.iter().all(|v| v.is_finite())) {
         return Err(Failure::NonFinite("stress or density"));
     }

@@ -3,60 +3,7 @@
 
 use super::*;
 
-/// Density handling (docs/design.md §3 step 4): the study the harness exists for.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum DensityHandling {
-    /// The paper's proposal: conservative mass and momentum on the mesh; the mesh density only
-    /// recovers `v = (ρv)/ρ`; the next density comes from the markers (`ρ = ρ0/J`).
-    #[default]
-    Compressible,
-    /// The earlier paper (ref. [5]), first reading: the conservative momentum update with the
-    /// density change within a step neglected, `v^{n+1} = (ρv)^{n+1} / ρ^n`. Where the density
-    /// changes this keeps an O(1) term `v ∂ρ/∂t / ρ` in the acceleration (it does not converge on
-    /// a compression).
-    Nonconservative,
-    /// The earlier paper (ref. [5]), second reading: the velocity form
-    /// `ρ^n (v^{n+1} − v^n)/Δt = −ρ(v·∇)v + ∇·σ + ρb`, with the convective term from the same
-    /// Rusanov fluxes, `ρ(v·∇)v = ∇·(ρv⊗v) − v ∇·(ρv)`: the momentum residual less `v` times the
-    /// mass residual, divided by ρ^n. No mesh mass equation; ρ^n from the markers.
-    VelocityForm,
-    /// Density held at ρ0 everywhere (mesh and markers); stress still from F.
-    Incompressible,
-    /// Pure Eulerian baseline: density advected on the mesh and never reset from markers.
-    MeshDensity,
-}
-
-impl DensityHandling {
-    /// All five, in report order.
-    pub const ALL: [DensityHandling; 5] = [
-        DensityHandling::Compressible,
-        DensityHandling::Nonconservative,
-        DensityHandling::VelocityForm,
-        DensityHandling::Incompressible,
-        DensityHandling::MeshDensity,
-    ];
-
-    /// Whether the mesh solves mass and momentum conservatively and recovers `v = (ρv)/ρ*`
-    /// (`compressible`, `mesh_density`), rather than the velocity form with ρ^n.
-    pub fn is_conservative(self) -> bool {
-        matches!(
-            self,
-            DensityHandling::Compressible | DensityHandling::MeshDensity
-        )
-    }
-
-    /// The snake_case name used in scenes and reports.
-    pub fn name(self) -> &'static str {
-        match self {
-            DensityHandling::Compressible => "compressible",
-            DensityHandling::Nonconservative => "nonconservative",
-            DensityHandling::VelocityForm => "velocity_form",
-            DensityHandling::Incompressible => "incompressible",
-            DensityHandling::MeshDensity => "mesh_density",
-        }
-    }
-}
+pub use crate::density::DensityHandling;
 
 /// Inverse-distance weight for the marker → mesh transfer.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -138,21 +85,7 @@ pub enum RusanovSpeed {
 
 pub use crate::force::StressForce;
 
-/// How a fixed-velocity region (a clamp) meets the body's free cells.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum RegionBoundary {
-    /// Every cell whose centre lies in the region takes its velocity; the markers inside keep
-    /// the region's velocity but strain with the interpolated mesh gradient, so the clamp acts
-    /// about a cell inside the region (default; the paper is silent on clamps).
-    #[default]
-    Cells,
-    /// The region's surface is a no-slip wall between cells: the region cells within two
-    /// layers of a free solid cell take its image across the region's face (velocity
-    /// `2 v_r − v`, stress even, as a `no_slip` domain face does), and the markers inside move
-    /// rigidly with the region (`L = 0`), so the clamp acts at the region's face (our addition).
-    Wall,
-}
+pub use crate::region_boundary::RegionBoundary;
 
 /// Update of the marker deformation gradient from `dF/dt = L F`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]

@@ -3,10 +3,10 @@
 
 use rayon::prelude::*;
 
-use crate::density::{convective_residual, recover_velocity};
+use crate::density::{recover_velocity, DensityRule, WithDensity};
 use crate::extension::CellStatus;
 use crate::mesh::{Mesh, Vector};
-use crate::scene::{BodyForce, DensityHandling};
+use crate::scene::BodyForce;
 use crate::time_integration::{ab2_update, Ab2, Ab2History, HistoryCell};
 
 use super::integrator::TimeIntegratorKind;
@@ -66,36 +66,53 @@ const AB2: &[Phase] = &[
 impl<const D: usize> Simulation<D> {
     /// Steps 3–4: AB2 on the residual, Euler on the body force, the density handling's new
     /// velocity into `v` in place (every cell reads only its own velocity) and the carried
-    /// density into `rho_carried`; the history takes the current residual.
+    /// density into `rho_carried`; the history takes the current residual. The density handling
+    /// is dispatched here, once.
     pub(super) fn time_update(&mut self, t: f64, dt: f64) {
+        struct Job<'s, const D: usize> {
+            sim: &'s mut Simulation<D>,
+            t: f64,
+            dt: f64,
+        }
+        impl<const D: usize> WithDensity for Job<'_, D> {
+            type Output = ();
+            fn run<Rho: DensityRule>(self) {
+                self.sim.time_update_by::<Rho>(self.t, self.dt);
+            }
+        }
+        let density = self.setup.scene.scheme.density;
+        density.dispatch(Job { sim: self, t, dt });
+    }
+
+    fn time_update_by<Rho: DensityRule>(&mut self, t: f64, dt: f64) {
         let mut history = std::mem::replace(&mut self.state.ab2_history, Ab2History::None);
-        match &mut history {
-            Ab2History::Full(h) => self.time_update_with(t, dt, h),
-            Ab2History::Momentum(h) => self.time_update_with(t, dt, h),
+        let kept = !matches!(history, Ab2History::None);
+        match <Rho::History<D> as HistoryCell<D>>::cells(&mut history) {
+            Some(h) => self.time_update_with::<Rho, _>(t, dt, h),
             // `verlet` steps never come here; `run_phase(TimeUpdate)` may: Euler, no history
             // (and a per-row dummy allocated for it).
-            Ab2History::None => {
-                let mut none: Vec<Vector<D>> = Vec::new();
-                self.time_update_with(t, dt, &mut none)
+            None => {
+                assert!(!kept, "the AB2 history is of the density handling's kind");
+                let mut none: Vec<Rho::History<D>> = Vec::new();
+                self.time_update_with::<Rho, _>(t, dt, &mut none)
             }
         }
         self.state.ab2_history = history;
     }
 
     /// [`Simulation::time_update`] over a history of either kind (empty: Euler, nothing kept).
-    pub(super) fn time_update_with<H: HistoryCell<D>>(
+    fn time_update_with<Rho: DensityRule, H: HistoryCell<D>>(
         &mut self,
         t: f64,
         dt: f64,
         history: &mut [H],
     ) {
         let keep = !history.is_empty();
-        let mesh_density = self.setup.scene.scheme.density == DensityHandling::MeshDensity;
         let mut v = std::mem::take(&mut self.state.v);
         let mut carried = std::mem::take(&mut self.state.rho_carried);
         let mut no_carried = std::mem::take(&mut self.scratch.unit_dummy);
         let mesh = &self.setup.mesh;
-        let cell = self.cell_update(t, dt, keep);
+        let cell = self.cell_update::<Rho>(t, dt, keep);
         let res = &self.scratch.residual;
         let active = &self.scratch.extension_scratch.active;
         // One history chunk per unit either way (an empty history: chunks of a dummy cell).
@@ -114,7 +131,7 @@ impl<const D: usize> Simulation<D> {
             // The dummy chunks hold one value per unit: sinks stand in for them.
             let (mut h_sink, mut c_sink) = (H::zero(), 0.0);
             let h = if keep { &mut h_unit[c.kc] } else { &mut h_sink };
-            let carried = if mesh_density {
+            let carried = if Rho::CARRIES_DENSITY {
                 &mut rho_unit[c.kc]
             } else {
                 &mut c_sink
@@ -129,12 +146,16 @@ impl<const D: usize> Simulation<D> {
 
     /// What one cell's time update reads ([`CellUpdate::apply`]): AB2 weights from `dt` and the
     /// previous step (Euler unless `keep`, the history kept).
-    pub(super) fn cell_update(&self, t: f64, dt: f64, keep: bool) -> CellUpdate<'_, D> {
+    pub(super) fn cell_update<Rho: DensityRule>(
+        &self,
+        t: f64,
+        dt: f64,
+        keep: bool,
+    ) -> CellUpdate<'_, D, Rho> {
         CellUpdate {
             mesh: &self.setup.mesh,
             rho: &self.fields.rho,
             status: &self.fields.status,
-            handling: self.setup.scene.scheme.density,
             ab: if keep {
                 Ab2::new(dt, self.state.dt_prev)
             } else {
@@ -145,25 +166,27 @@ impl<const D: usize> Simulation<D> {
             dt,
             body_force: &self.setup.scene.body_force,
             wrap: &self.setup.field_wrap,
+            rule: std::marker::PhantomData,
         }
     }
 }
 
-/// Steps 3–4 of one cell: what they read besides the cell's own velocity, residual and history.
-pub(super) struct CellUpdate<'a, const D: usize> {
+/// Steps 3–4 of one cell under density rule `Rho`: what they read besides the cell's own
+/// velocity, residual and history.
+pub(super) struct CellUpdate<'a, const D: usize, Rho> {
     mesh: &'a Mesh<D>,
     rho: &'a [f64],
     status: &'a [CellStatus],
-    handling: DensityHandling,
     ab: Ab2,
     keep: bool,
     t: f64,
     dt: f64,
     body_force: &'a BodyForce<D>,
     wrap: &'a [bool; D],
+    rule: std::marker::PhantomData<fn() -> Rho>,
 }
 
-impl<const D: usize> CellUpdate<'_, D> {
+impl<const D: usize, Rho: DensityRule> CellUpdate<'_, D, Rho> {
     /// The new velocity of padded cell `p` from its velocity `v_n` and residual `res` (the
     /// advection part in conservative form): AB2 with the history `h` (which takes this step's
     /// residual when kept), Euler on the body force; the carried density takes ρ* under
@@ -179,8 +202,7 @@ impl<const D: usize> CellUpdate<'_, D> {
         h: &mut H,
         carried: &mut f64,
     ) -> Vector<D> {
-        let handling = self.handling;
-        let r = &(res.0, convective_residual(handling, v_n, res.0, &res.1));
+        let r = &(res.0, Rho::momentum_residual(v_n, res.0, &res.1));
         let rp = if self.keep {
             let rp = h.get();
             h.set(r);
@@ -194,12 +216,12 @@ impl<const D: usize> CellUpdate<'_, D> {
             BodyForce::Field(f) => Some(f(&self.mesh.centre_wrapped(p, self.wrap), self.t)),
         };
         let rho_n = self.rho[p];
-        let u = ab2_update(handling, self.ab, self.dt, rho_n, v_n, r, &rp, b);
-        if handling == DensityHandling::MeshDensity {
+        let u = ab2_update::<Rho, D>(self.ab, self.dt, rho_n, v_n, r, &rp, b);
+        if Rho::CARRIES_DENSITY {
             *carried = u.rho_star;
         }
         if self.status[p] == CellStatus::Solid && u.divisor_ok {
-            recover_velocity(handling, rho_n, u.rho_star, &u.m_star)
+            recover_velocity::<Rho, D>(rho_n, u.rho_star, &u.m_star)
         } else {
             *v_n
         }

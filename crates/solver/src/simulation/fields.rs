@@ -5,7 +5,7 @@ use rayon::prelude::*;
 
 use crate::active::ActiveCells;
 use crate::boundary::{mirror_scalar, mirror_stress, mirror_velocity};
-use crate::density::start_density;
+use crate::density::{DensityRule, WithDensity};
 use crate::extension::{classify_band, CellStatus};
 use crate::flux::{advection_residual, PaddedField, Reconstruct};
 
@@ -14,7 +14,7 @@ use crate::force::{CellInputs, MarkerInputs, RegionWalls, StressForceKind};
 use crate::markers::block;
 use crate::mesh::{Mesh, Tensor, Vector, GHOST};
 use crate::scene::{DensityHandling, Face, RusanovSpeed, ValidScene};
-use crate::transfer::{markers_to_mesh_rows, NeighbourBlock, TransferContext};
+use crate::transfer::{markers_to_mesh_rows, CellSample, NeighbourBlock, TransferContext};
 
 use super::iterate::for_active_cells;
 use super::Simulation;
@@ -130,8 +130,19 @@ impl<const D: usize> Simulation<D> {
     /// below, `Void` at 0), whether a marker is within reach, ρ (the start density of `rule`),
     /// σ = φ σ̄ (zero outside solid: void carries no stress, docs/design.md §3) and c. Under the
     /// adjoint stress force the residual reads the markers' σ, not the cells': σ is not gathered
-    /// and stays zero (unless skipping is off, [`Simulation::set_skip_unneeded`]).
+    /// and stays zero (unless skipping is off, [`Simulation::set_skip_unneeded`]). The density
+    /// handling `rule` gives the start density, read through its function (one call per cell
+    /// beside the gather's own, `transfer/gather.rs`) rather than as a type, so that the
+    /// transfer's rows are compiled once for all the rules.
     pub(super) fn transfer(&mut self, rule: DensityHandling) {
+        struct Start<const D: usize>;
+        impl<const D: usize> WithDensity for Start<D> {
+            type Output = fn(&CellSample<D>, f64) -> f64;
+            fn run<Rho: DensityRule>(self) -> Self::Output {
+                Rho::start_density::<D>
+            }
+        }
+        let start_density = rule.dispatch(Start::<D>);
         self.scratch.force_current = false;
         let reads_stress = self
             .setup
@@ -179,7 +190,7 @@ impl<const D: usize> Simulation<D> {
                 };
                 near[q] = s.near;
                 // The carried density exists under `mesh_density` only (the only rule reading it).
-                rho[q] = start_density(rule, &s, carried.get(k).copied().unwrap_or(0.0));
+                rho[q] = start_density(&s, carried.get(k).copied().unwrap_or(0.0));
                 sigma[q] = if solid {
                     s.sigma_bar * s.phi
                 } else {
@@ -373,5 +384,16 @@ impl<const D: usize, F: StressForceKind, R: Reconstruct> CellResidual<'_, D, F, 
             Vector::<D>::zeros()
         };
         (r_mass, r_adv + r_stress)
+    }
+    /// [`CellResidual::at`] as a call of its own, for the fused pass: its slabs are compiled
+    /// once per density rule as well, and the residual, the bulk of their code, is then compiled
+    /// once for all the rules instead of once per rule.
+    #[inline(never)]
+    pub(super) fn at_shared<V: PaddedField<Vector<D>> + ?Sized>(
+        &self,
+        p: usize,
+        v: &V,
+    ) -> (f64, Vector<D>) {
+        self.at(p, v)
     }
 }

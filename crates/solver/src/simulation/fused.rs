@@ -22,15 +22,15 @@
 use rayon::prelude::*;
 
 use crate::active::ActiveCells;
+use crate::density::DensityRule;
 use crate::flux::{PaddedField, Reconstruct};
 use crate::force::StressForceKind;
 use crate::mesh::{InteriorUnits, Mesh, Vector, GHOST};
-use crate::scene::DensityHandling;
 use crate::time_integration::{Ab2History, HistoryCell};
 
 use super::ab2::CellUpdate;
 use super::fields::CellResidual;
-use super::kinds::WithKinds;
+use super::kinds::WithUpdateKinds;
 use super::Simulation;
 
 /// At most this many blocks (tasks) per pass: enough for two cores to share the work of a body
@@ -236,40 +236,43 @@ impl<const D: usize> Simulation<D> {
         }
     }
 
-    /// Steps 2–4 in one pass, timed as the residual; the scheme's stress force and
-    /// reconstruction are dispatched here, once (`kinds.rs`).
+    /// Steps 2–4 in one pass, timed as the residual; the scheme's stress force, reconstruction
+    /// and density handling are dispatched here, once (`kinds.rs`).
     pub(super) fn residual_and_update(&mut self, t: f64, dt: f64) {
         struct Job<'s, const D: usize> {
             sim: &'s mut Simulation<D>,
             t: f64,
             dt: f64,
         }
-        impl<const D: usize> WithKinds for Job<'_, D> {
+        impl<const D: usize> WithUpdateKinds for Job<'_, D> {
             type Output = ();
-            fn run<F: StressForceKind, R: Reconstruct>(self) {
-                self.sim.residual_and_update_with::<F, R>(self.t, self.dt);
+            fn run<F: StressForceKind, R: Reconstruct, Rho: DensityRule>(self) {
+                self.sim
+                    .residual_and_update_with::<F, R, Rho>(self.t, self.dt);
             }
         }
         let scheme = self.setup.scene.scheme;
-        super::kinds::dispatch(&scheme, Job { sim: self, t, dt });
+        super::kinds::dispatch_update(&scheme, Job { sim: self, t, dt });
     }
 
-    fn residual_and_update_with<F: StressForceKind, R: Reconstruct>(&mut self, t: f64, dt: f64) {
-        self.prepare_residual::<F>(true);
-        let mut history = std::mem::replace(&mut self.state.ab2_history, Ab2History::None);
-        match &mut history {
-            Ab2History::Full(h) => self.fused_with::<F, R, _>(t, dt, h),
-            Ab2History::Momentum(h) => self.fused_with::<F, R, _>(t, dt, h),
-            Ab2History::None => unreachable!("the ab2 step keeps a history"),
-        }
-        self.state.ab2_history = history;
-    }
-
-    fn fused_with<F: StressForceKind, R: Reconstruct, H: HistoryCell<D>>(
+    fn residual_and_update_with<F: StressForceKind, R: Reconstruct, Rho: DensityRule>(
         &mut self,
         t: f64,
         dt: f64,
-        history: &mut [H],
+    ) {
+        self.prepare_residual::<F>(true);
+        let mut history = std::mem::replace(&mut self.state.ab2_history, Ab2History::None);
+        let h = <Rho::History<D> as HistoryCell<D>>::cells(&mut history)
+            .expect("the ab2 step keeps a history of the density handling's kind");
+        self.fused_with::<F, R, Rho>(t, dt, h);
+        self.state.ab2_history = history;
+    }
+
+    fn fused_with<F: StressForceKind, R: Reconstruct, Rho: DensityRule>(
+        &mut self,
+        t: f64,
+        dt: f64,
+        history: &mut [Rho::History<D>],
     ) {
         let mesh = &self.setup.mesh;
         let slabs = Slabs::of(mesh);
@@ -290,7 +293,6 @@ impl<const D: usize> Simulation<D> {
         let mut dummy = std::mem::take(&mut self.scratch.unit_dummy);
         let mut buf = std::mem::take(&mut self.scratch.fused);
         buf.size_for(mesh, g);
-        let mesh_density = self.setup.scene.scheme.density == DensityHandling::MeshDensity;
 
         {
             let pass = Pass {
@@ -298,8 +300,7 @@ impl<const D: usize> Simulation<D> {
                 active,
                 mesh,
                 cell_res: self.cell_residual::<F, R>(true, true),
-                cell_upd: self.cell_update(t, dt, true),
-                mesh_density,
+                cell_upd: self.cell_update::<Rho>(t, dt, true),
             };
             let compact = first * slabs.sc..end * slabs.sc;
             let padded = (GHOST + first) * slabs.sp..(GHOST + end) * slabs.sp;
@@ -421,16 +422,15 @@ impl<const D: usize> Simulation<D> {
 }
 
 /// What every slab of the pass reads.
-struct Pass<'a, const D: usize, F, R> {
+struct Pass<'a, const D: usize, F, R, Rho> {
     slabs: Slabs,
     active: &'a ActiveCells,
     mesh: &'a Mesh<D>,
     cell_res: CellResidual<'a, D, F, R>,
-    cell_upd: CellUpdate<'a, D>,
-    mesh_density: bool,
+    cell_upd: CellUpdate<'a, D, Rho>,
 }
 
-impl<const D: usize, F: StressForceKind, R: Reconstruct> Pass<'_, D, F, R> {
+impl<const D: usize, F: StressForceKind, R: Reconstruct, Rho: DensityRule> Pass<'_, D, F, R, Rho> {
     /// Steps 2–4 for the active cells of slab `s` of the block from slab `s0`, reading the old
     /// velocities from `v`: their new velocities into `out` (one compact slab), their history
     /// and carried density into the block's chunks `hist` and `carried` (one dummy value
@@ -451,8 +451,8 @@ impl<const D: usize, F: StressForceKind, R: Reconstruct> Pass<'_, D, F, R> {
             let j = rr * sl.n0 + i;
             let kc = (s - s0) * sl.sc + j;
             let p = self.mesh.padded(s * sl.sc + j);
-            let res = self.cell_res.at(p, v);
-            let c = if self.mesh_density {
+            let res = self.cell_res.at_shared(p, v);
+            let c = if Rho::CARRIES_DENSITY {
                 &mut carried[kc]
             } else {
                 &mut sink

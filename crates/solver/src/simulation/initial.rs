@@ -16,12 +16,13 @@ impl<const D: usize> Simulation<D> {
         self.update_active();
         // The carried density starts as the markers' (φ ρ̄, or φ ρ̄0 when incompressible).
         let handling = self.setup.scene.scheme.density;
-        self.transfer(match handling {
-            DensityHandling::MeshDensity => DensityHandling::Compressible,
-            h => h,
+        self.transfer(if handling.carries_density() {
+            DensityHandling::Compressible
+        } else {
+            handling
         });
         self.classify();
-        if handling == DensityHandling::MeshDensity {
+        if handling.carries_density() {
             for (k, p) in self.setup.mesh.interior_cells().enumerate() {
                 self.state.rho_carried[k] = self.fields.rho[p];
             }

@@ -1,8 +1,9 @@
 //! The one place the step's option kinds become types: the stress force and the face
-//! reconstruction of the scheme, matched once per pass, so that the pass's loops over cells are
-//! compiled per pair with both inlined (docs/decisions.md, "The face reconstruction as a type
-//! per option").
+//! reconstruction of the scheme (and, for the pass that also updates, its density handling),
+//! matched once per pass, so that the pass's loops over cells are compiled per combination with
+//! each inlined (docs/decisions.md, "The face reconstruction as a type per option").
 
+use crate::density::{DensityHandling, DensityRule, WithDensity};
 use crate::flux::{Reconstruct, WithReconstruction};
 use crate::force::{StressForceKind, WithForce};
 use crate::scene::SchemeOptions;
@@ -44,4 +45,47 @@ pub(super) fn dispatch<W: WithKinds>(scheme: &SchemeOptions, job: W) -> W::Outpu
         job,
         recon: scheme.reconstruction,
     })
+}
+
+/// A computation that needs the scheme's option kinds and its density handling as types
+/// ([`dispatch_update`]).
+pub(super) trait WithUpdateKinds {
+    /// What the computation returns.
+    type Output;
+    /// Runs with stress force `F`, reconstruction `R` and density rule `Rho`.
+    fn run<F: StressForceKind, R: Reconstruct, Rho: DensityRule>(self) -> Self::Output;
+}
+
+/// Runs `job` with the types of `scheme`'s stress force, face reconstruction and density handling.
+pub(super) fn dispatch_update<W: WithUpdateKinds>(scheme: &SchemeOptions, job: W) -> W::Output {
+    struct Kinds<W> {
+        job: W,
+        density: DensityHandling,
+    }
+    impl<W: WithUpdateKinds> WithKinds for Kinds<W> {
+        type Output = W::Output;
+        fn run<F: StressForceKind, R: Reconstruct>(self) -> W::Output {
+            self.density.dispatch(Density::<W, F, R> {
+                job: self.job,
+                kinds: std::marker::PhantomData,
+            })
+        }
+    }
+    struct Density<W, F, R> {
+        job: W,
+        kinds: std::marker::PhantomData<fn() -> (F, R)>,
+    }
+    impl<W: WithUpdateKinds, F: StressForceKind, R: Reconstruct> WithDensity for Density<W, F, R> {
+        type Output = W::Output;
+        fn run<Rho: DensityRule>(self) -> W::Output {
+            self.job.run::<F, R, Rho>()
+        }
+    }
+    dispatch(
+        scheme,
+        Kinds {
+            job,
+            density: scheme.density,
+        },
+    )
 }

@@ -38,10 +38,7 @@ use crate::inflow::InflowFace;
 use crate::markers::Markers;
 use crate::material::Material;
 use crate::mesh::{Mesh, Tensor, Vector};
-use crate::scene::{
-    BodyForce, DensityHandling, Face, InvariantAction, RegionBoundary, TimeIntegrator, ValidScene,
-    ValidShape,
-};
+use crate::scene::{BodyForce, Face, InvariantAction, TimeIntegrator, ValidScene, ValidShape};
 use crate::time_integration::Ab2History;
 use crate::transfer::{neighbour_blocks, NeighbourBlock};
 use crate::watchdog::Watchdog;
@@ -224,7 +221,7 @@ impl<const D: usize> Simulation<D> {
             .iter()
             .map(|r| (r.shape, r.velocity))
             .collect();
-        let wall = scene.scheme.region_boundary == RegionBoundary::Wall;
+        let wall = scene.scheme.region_boundary.traits().wall;
         let region_cells = RegionCells::new(&mesh, &regions, wall);
         let mut markers = Markers::seed(&scene, &mesh, &materials);
         let inflow = inflow_faces(&scene, &mesh, &markers, &cuts);
@@ -243,7 +240,7 @@ impl<const D: usize> Simulation<D> {
         let v = vec![Vector::<D>::zeros(); len];
         let ab2_history = Ab2History::new(n, scene.scheme.time_integrator, scene.scheme.density);
         // Only `mesh_density` carries a density of its own (8 bytes a cell).
-        let rho_carried = if scene.scheme.density == DensityHandling::MeshDensity {
+        let rho_carried = if scene.scheme.density.carries_density() {
             vec![0.0; n]
         } else {
             Vec::new()
@@ -267,10 +264,7 @@ impl<const D: usize> Simulation<D> {
                 watchdog: {
                     let w = Watchdog::new(
                         energy_budget_closed(&scene),
-                        !matches!(
-                            scene.scheme.density,
-                            DensityHandling::Incompressible | DensityHandling::MeshDensity
-                        ),
+                        scene.scheme.density.traits().mesh_density_of_markers,
                     );
                     match scene.invariants {
                         InvariantAction::Stop => w,

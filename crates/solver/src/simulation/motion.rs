@@ -7,7 +7,7 @@ use crate::error::SolverError;
 use crate::extension::extrapolate_band;
 use crate::marker_update::{update_markers, velocity_gradient, MarkerUpdateInput};
 use crate::mesh::Vector;
-use crate::scene::{Face, MarkerKernel, RegionBoundary, FACE_NAMES};
+use crate::scene::{Face, MarkerKernel, FACE_NAMES};
 
 use super::Simulation;
 
@@ -92,8 +92,14 @@ impl<const D: usize> Simulation<D> {
                 .time_integrator
                 .traits()
                 .midpoint_path,
-            rigid_regions: self.setup.scene.scheme.region_boundary == RegionBoundary::Wall,
-            density: self.setup.scene.scheme.density,
+            rigid_regions: self
+                .setup
+                .scene
+                .scheme
+                .region_boundary
+                .traits()
+                .rigid_markers,
+            marker_density: self.setup.scene.scheme.density.traits().marker_density,
             step: self.state.step + 1,
             time: t,
             owned: self.part.owned_mask(),

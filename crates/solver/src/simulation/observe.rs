@@ -2,13 +2,12 @@
 
 use nalgebra::Matrix3;
 
-use crate::density::start_density;
 use crate::diagnostics::{Diagnostics, MemoryUse, PhaseTimes};
 use crate::markers::Markers;
 use crate::material::Material;
 use crate::mesh::{Mesh, Tensor, Vector};
 use crate::par;
-use crate::scene::{BodyForce, DensityHandling, ValidScene};
+use crate::scene::{BodyForce, ValidScene};
 use crate::transfer::{markers_to_mesh, CellSample};
 
 use super::{CellFields, Simulation};
@@ -93,9 +92,12 @@ impl<const D: usize> Simulation<D> {
         let m = &self.state.markers;
         let handling = self.setup.scene.scheme.density;
         // The start density of the last transfer (the carried one for `mesh_density`).
-        let rho_cell = |k: usize| match handling {
-            DensityHandling::MeshDensity => self.state.rho_carried[k],
-            _ => self.fields.rho[mesh.padded(k)],
+        let rho_cell = |k: usize| {
+            if handling.carries_density() {
+                self.state.rho_carried[k]
+            } else {
+                self.fields.rho[mesh.padded(k)]
+            }
         };
         let nc = mesh.num_cells();
         // A part's own cells and markers (by the cell they are in now); all of a whole mesh's.
@@ -181,7 +183,7 @@ impl<const D: usize> Simulation<D> {
                 .enumerate()
                 .map(|(k, s)| {
                     let carried = self.state.rho_carried.get(k).copied().unwrap_or(0.0);
-                    start_density(handling, s, carried)
+                    handling.start_density(s, carried)
                 })
                 .collect(),
             v: mesh.interior_cells().map(|p| self.state.v[p]).collect(),

@@ -8,7 +8,7 @@ use std::time::Instant;
 
 use crate::diagnostics::PhaseTimes;
 use crate::error::SolverError;
-use crate::scene::{DensityHandling, MarkerKernel, SchemeOptions, TimeIntegrator};
+use crate::scene::{MarkerKernel, SchemeOptions, TimeIntegrator};
 
 use super::iterate::commit_velocity;
 use super::Simulation;
@@ -150,7 +150,7 @@ impl Halo {
     /// listed on each variant (the markers' are counted apart).
     pub(crate) fn values(self, dimension: usize, scheme: &SchemeOptions) -> usize {
         let d = dimension;
-        let carried = usize::from(scheme.density == DensityHandling::MeshDensity);
+        let carried = usize::from(scheme.density.carries_density());
         match self {
             Halo::Transferred => 1 + d * d + 1 + 1 + 1,
             Halo::Classified => 1,
@@ -256,7 +256,7 @@ impl<const D: usize> Simulation<D> {
             ),
             Phase::SecondKick => self.second_kick(t + dt, dt),
             Phase::ReloadDensity => {
-                if handling == DensityHandling::MeshDensity {
+                if handling.carries_density() {
                     self.reload_carried_density();
                     self.fill_mesh_ghosts(t + dt);
                 }

@@ -3,8 +3,8 @@
 
 use rayon::prelude::*;
 
+use crate::density::{DensityRule, WithDensity};
 use crate::extension::CellStatus;
-use crate::scene::DensityHandling;
 use crate::time_integration::{first_kick, second_kick};
 
 use super::integrator::TimeIntegratorKind;
@@ -74,7 +74,43 @@ impl<const D: usize> Simulation<D> {
     /// updated), `residual` ← (·, the Euler-predicted velocity); elsewhere both velocities stay
     /// v^n. For `mesh_density` the carried density becomes the predicted one.
     pub(super) fn half_kick(&mut self, t: f64, dt: f64) {
-        let handling = self.setup.scene.scheme.density;
+        self.by_density(t, dt, Kick::First);
+    }
+
+    /// The `verlet` second half kick from the half-step state (`half`) and the residual after
+    /// the drift (`residual`), into `v` in place (and the carried density for `mesh_density`);
+    /// cells not updated in the first kick or not Solid keep their current velocity.
+    pub(super) fn second_kick(&mut self, t: f64, dt: f64) {
+        self.by_density(t, dt, Kick::Second);
+    }
+
+    /// Runs `kick` with the scheme's density handling as a type: the one place it is matched.
+    fn by_density(&mut self, t: f64, dt: f64, kick: Kick) {
+        struct Job<'s, const D: usize> {
+            sim: &'s mut Simulation<D>,
+            t: f64,
+            dt: f64,
+            kick: Kick,
+        }
+        impl<const D: usize> WithDensity for Job<'_, D> {
+            type Output = ();
+            fn run<Rho: DensityRule>(self) {
+                match self.kick {
+                    Kick::First => self.sim.half_kick_with::<Rho>(self.t, self.dt),
+                    Kick::Second => self.sim.second_kick_with::<Rho>(self.t, self.dt),
+                }
+            }
+        }
+        let density = self.setup.scene.scheme.density;
+        density.dispatch(Job {
+            sim: self,
+            t,
+            dt,
+            kick,
+        });
+    }
+
+    fn half_kick_with<Rho: DensityRule>(&mut self, t: f64, dt: f64) {
         let mut residual = std::mem::take(&mut self.scratch.residual);
         let mut half = std::mem::take(&mut self.scratch.half);
         let mut v = std::mem::take(&mut self.state.v);
@@ -100,11 +136,11 @@ impl<const D: usize> Simulation<D> {
             if status[p] != CellStatus::Solid {
                 return;
             }
-            if let Some(k) = first_kick(handling, dt, rho_n, &v_n, r_rho, &r_m) {
+            if let Some(k) = first_kick::<Rho, D>(dt, rho_n, &v_n, r_rho, &r_m) {
                 *h = k.half;
                 *vh = k.v_half;
                 *r = (0.0, k.v_predicted);
-                if handling == DensityHandling::MeshDensity {
+                if Rho::CARRIES_DENSITY {
                     rc_unit[c.kc] = k.rho_predicted;
                 }
             }
@@ -116,11 +152,7 @@ impl<const D: usize> Simulation<D> {
         self.scratch.unit_dummy = no_carried;
     }
 
-    /// The `verlet` second half kick from the half-step state (`half`) and the residual after
-    /// the drift (`residual`), into `v` in place (and the carried density for `mesh_density`);
-    /// cells not updated in the first kick or not Solid keep their current velocity.
-    pub(super) fn second_kick(&mut self, t: f64, dt: f64) {
-        let handling = self.setup.scene.scheme.density;
+    fn second_kick_with<Rho: DensityRule>(&mut self, t: f64, dt: f64) {
         let mut v = std::mem::take(&mut self.state.v);
         let mut carried = std::mem::take(&mut self.state.rho_carried);
         let mut no_carried = std::mem::take(&mut self.scratch.unit_dummy);
@@ -138,9 +170,9 @@ impl<const D: usize> Simulation<D> {
                 return;
             }
             let r_m = r.1 + this.body_force_at(p, rho_1, t);
-            if let Some((v_new, rho_new)) = second_kick(handling, dt, rho_1, h, r.0, &r_m) {
+            if let Some((v_new, rho_new)) = second_kick::<Rho, D>(dt, rho_1, h, r.0, &r_m) {
                 *vn = v_new;
-                if handling == DensityHandling::MeshDensity {
+                if Rho::CARRIES_DENSITY {
                     rc_unit[c.kc] = rho_new;
                 }
             }
@@ -149,4 +181,11 @@ impl<const D: usize> Simulation<D> {
         self.state.rho_carried = carried;
         self.scratch.unit_dummy = no_carried;
     }
+}
+
+/// Which of the two kicks [`Simulation::by_density`] runs.
+#[derive(Clone, Copy)]
+enum Kick {
+    First,
+    Second,
 }

@@ -1,0 +1,34 @@
+//! `density: velocity_form`, the earlier paper's second reading (ref. [5]): the velocity form
+//! `ρ^n (v^{n+1} − v^n)/Δt = −ρ(v·∇)v + ∇·σ + ρb`, its convective term from the same Rusanov
+//! fluxes, `ρ(v·∇)v = ∇·(ρv⊗v) − v ∇·(ρv)`. No mesh mass equation; ρ^n from the markers.
+
+use super::DensityRule;
+use crate::mesh::Vector;
+use crate::transfer::CellSample;
+
+/// The velocity form of the momentum equation.
+pub struct VelocityForm;
+
+impl DensityRule for VelocityForm {
+    const CONSERVATIVE: bool = false;
+    const CARRIES_DENSITY: bool = false;
+    const MESH_DENSITY_OF_MARKERS: bool = true;
+    type History<const D: usize> = Vector<D>;
+
+    #[inline(always)]
+    fn marker_density(rho0: f64, j: f64) -> f64 {
+        rho0 / j
+    }
+
+    /// `φ ρ̄`, the markers' density averaged into the cell.
+    #[inline(always)]
+    fn start_density<const D: usize>(s: &CellSample<D>, _carried: f64) -> f64 {
+        s.phi * s.rho_bar
+    }
+
+    /// The convective form `R_m − v R_ρ`.
+    #[inline(always)]
+    fn momentum_residual<const D: usize>(v: &Vector<D>, r_mass: f64, r_m: &Vector<D>) -> Vector<D> {
+        r_m - v * r_mass
+    }
+}
