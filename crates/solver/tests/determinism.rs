@@ -2,7 +2,7 @@
 //! marker positions and deformation gradients, and the last diagnostics.
 use mpfv_solver::{with_sim, AnySimulation, NoFields, Scene};
 
-mod common;
+use crate::common;
 use common::marker_bits;
 
 /// 1D: a bar hitting a wall (a shock runs back through it).

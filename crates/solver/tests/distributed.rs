@@ -13,7 +13,7 @@ use mpfv_solver::distributed::{
 
 use mpfv_solver::{Diagnostics, NoFields, Scene, Simulation, ValidScene};
 
-mod common;
+use crate::common;
 use common::scene_file;
 
 /// The serial run's image and history.

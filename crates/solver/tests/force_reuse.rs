@@ -7,7 +7,7 @@
 
 use mpfv_solver::{with_sim, AnySimulation, NoFields, Scene};
 
-mod common;
+use crate::common;
 use common::{flying_ball, marker_bits};
 
 /// Markers (x, F) and every cell's velocity, as bits, after `scene`'s whole run; with `clear`,

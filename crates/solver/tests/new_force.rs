@@ -8,7 +8,7 @@
 use mpfv_solver::force::StressForce;
 use mpfv_solver::{AnySimulation, NoFields, Scene};
 
-mod common;
+use crate::common;
 use common::{flying_ball, marker_bits, scene_file};
 
 fn run(scene: &Scene, threads: usize) -> Vec<u64> {

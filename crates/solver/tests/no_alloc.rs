@@ -1,32 +1,46 @@
 //! No allocation inside a step: a counting global allocator around `Simulation::step`
 //! after warm-up, on 1 and 2 threads, for scenes that use the walls, the void band, gravity,
-//! periodic faces, the adjoint stress force and clamped regions. (The only test in this binary:
-//! the counter sees every thread of the process.)
+//! periodic faces, the adjoint stress force and clamped regions. The allocator counts only on
+//! the threads of this test's pools (a thread-local flag their start handler sets), so the other
+//! tests of the binary, running beside it, are not counted.
 
 use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use mpfv_solver::scene::{Reconstruction, TimeIntegrator, TransferFit, TransferSpec};
 use mpfv_solver::{with_sim, AnySimulation, NoFields, Scene};
 
-mod common;
+use crate::common;
 use common::{filled_periodic_2d, scene_file};
 
 struct Counting;
 
 static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
 
+thread_local! {
+    /// Whether this thread's allocations are counted: the workers of this test's pools.
+    static COUNTED: Cell<bool> = const { Cell::new(false) };
+}
+
+/// Counts one allocation if this thread is counted (never on a thread being torn down).
+fn count() {
+    if COUNTED.try_with(|c| c.get()).unwrap_or(false) {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+    }
+}
+
 // SAFETY: forwards to the system allocator; only counts.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count();
         System.alloc(layout)
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         System.dealloc(ptr, layout)
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count();
         System.realloc(ptr, layout, new_size)
     }
 }
@@ -90,12 +104,13 @@ fn a_step_does_not_allocate() {
         }),
     ];
     // The pools live through the whole test: a pool's threads starting or shutting down
-    // allocate, and the counter sees every thread.
+    // allocate, and the counter sees each of their threads.
     let pools: Vec<rayon::ThreadPool> = [1, 2]
         .iter()
         .map(|&t| {
             rayon::ThreadPoolBuilder::new()
                 .num_threads(t)
+                .start_handler(|_| COUNTED.with(|c| c.set(true)))
                 .build()
                 .unwrap()
         })
@@ -103,6 +118,19 @@ fn a_step_does_not_allocate() {
     // Every worker started (a starting thread allocates) before anything is counted.
     for pool in &pools {
         pool.broadcast(|_| ());
+    }
+    // The counter sees the pools' threads: an allocation there is counted.
+    for pool in &pools {
+        let seen = pool.install(|| {
+            let before = ALLOCATIONS.load(Ordering::SeqCst);
+            let v: Vec<u64> = std::hint::black_box(Vec::with_capacity(16));
+            drop(v);
+            ALLOCATIONS.load(Ordering::SeqCst) - before
+        });
+        assert_eq!(
+            seen, 1,
+            "the counter must see an allocation on the pool's threads"
+        );
     }
     let mut failures = Vec::new();
     for (name, s) in &scenes {

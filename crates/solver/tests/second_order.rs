@@ -2,7 +2,7 @@
 //! travelling wave (Hookean, linear in 1D) with fixed steps Δt, Δt/2, Δt/4 against a run with
 //! Δt/32. `verlet` (kick–drift–kick) is second order; the paper's `ab2`, whose markers move with
 //! v^{n+1} after the mesh update, is first order.
-mod common;
+use crate::common;
 
 use common::*;
 use mpfv_solver::scene::{MarkerAdvection, Preset, TimeIntegrator};

@@ -9,7 +9,7 @@
 
 use mpfv_solver::{with_sim, AnySimulation, NoFields, Scene};
 
-mod common;
+use crate::common;
 use common::{filled_periodic_2d, flying_ball, marker_bits, scene_file};
 
 /// Everything a run leaves: markers (x, F), the mesh velocity of every cell, the step count and

@@ -1,5 +1,5 @@
 //! 1D periodic standing wave u(X, t) = A sin(2πX) sin(ωt), ω = 2πc, run for one period.
-mod common;
+use crate::common;
 
 use common::*;
 use mpfv_solver::Simulation;

@@ -31,15 +31,13 @@ fn main() {
         }
     }
     let scene = scene_from(&j).unwrap();
-    let AnySimulation::D2(mut sim) = AnySimulation::new(&scene, &AnalyticFields).unwrap() else {
-        unreachable!()
-    };
+    let mut any = AnySimulation::new(&scene, &AnalyticFields).unwrap();
     let nx = 14 * n;
-    let vc = sim.mesh().h[0] * sim.mesh().h[1];
-    sim.advance_to(t1, &mut |_| {}).unwrap();
-    let a = sim.cell_fields();
-    sim.advance_to(t2, &mut |_| {}).unwrap();
-    let b = sim.cell_fields();
+    let vc = sim(&any).mesh().h[0] * sim(&any).mesh().h[1];
+    any.advance_to(t1, &mut |_| {}).unwrap();
+    let a = sim(&any).cell_fields();
+    any.advance_to(t2, &mut |_| {}).unwrap();
+    let b = sim(&any).cell_fields();
     let ke = |f: &mpfv_solver::CellFields<2>, k: usize| 0.5 * f.rho[k] * f.v[k].norm_squared() * vc;
     let nc = a.x.len();
     let mut rows: Vec<(f64, usize)> = (0..nc).map(|k| (ke(&b, k) - ke(&a, k), k)).collect();
@@ -77,5 +75,14 @@ fn main() {
             b.x[k][0], b.x[k][1], b.phi[k], b.solid[k], b.v[k][0], b.v[k][1],
             b.v[k][0] - mean[0], b.v[k][1] - mean[1]
         );
+    }
+}
+
+/// The run's simulation, stepped through [`AnySimulation::advance_to`] (compiled once in the
+/// solver, so this example does not compile the step again).
+fn sim(any: &AnySimulation) -> &mpfv_solver::Simulation<2> {
+    match any {
+        AnySimulation::D2(s) => s,
+        _ => unreachable!("a 2D scene"),
     }
 }

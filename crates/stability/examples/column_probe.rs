@@ -40,11 +40,9 @@ fn main() {
         scene_material(&scene).unwrap(),
     )
     .unwrap();
-    let AnySimulation::D1(mut sim) = AnySimulation::new(&scene, &AnalyticFields).unwrap() else {
-        unreachable!()
-    };
-    let top = |sim: &mpfv_solver::Simulation<1>| {
-        let m = sim.markers();
+    let mut any = AnySimulation::new(&scene, &AnalyticFields).unwrap();
+    let top = |s: &mpfv_solver::Simulation<1>| {
+        let m = s.markers();
         let i = (0..m.len())
             .max_by(|&a, &b| m.X[a][0].total_cmp(&m.X[b][0]))
             .unwrap();
@@ -54,10 +52,10 @@ fn main() {
     let mut t = 0.0;
     while t < end - 1e-12 {
         t = (t + every).min(end);
-        sim.advance_to(t, &mut |_| {}).unwrap();
-        let (u, xr) = top(&sim);
+        any.advance_to(t, &mut |_| {}).unwrap();
+        let (u, xr) = top(sim(&any));
         let uex = col.position(xr) - xr;
-        let d = sim.diagnostics_now(0.0);
+        let d = sim(&any).diagnostics_now(0.0);
         println!(
             "t {t:.3} top u {u:.6e} exact {uex:.6e} ratio {:.5} KE {:.3e} max|v| {:.3e}",
             u / uex,
@@ -66,8 +64,8 @@ fn main() {
         );
     }
     println!("exact top displacement {exact_top:.6e}");
-    let f = sim.cell_fields();
-    let h = sim.mesh().h[0];
+    let f = sim(&any).cell_fields();
+    let h = sim(&any).mesh().h[0];
     let x_top = col.position(col.base + col.height);
     println!("cells near the top (exact surface at {x_top:.5}, h {h:.5}):");
     for k in 0..f.x.len() {
@@ -80,7 +78,7 @@ fn main() {
             );
         }
     }
-    let m = sim.markers();
+    let m = sim(&any).markers();
     println!("top markers:");
     for i in 0..m.len() {
         if std::env::var("ALL").is_ok() || m.X[i][0] > col.height - 4.0 * h {
@@ -96,5 +94,14 @@ fn main() {
                 e.sigma[0][0]
             );
         }
+    }
+}
+
+/// The run's simulation, stepped through [`AnySimulation::advance_to`] (compiled once in the
+/// solver, so this example does not compile the step again).
+fn sim(any: &AnySimulation) -> &mpfv_solver::Simulation<1> {
+    match any {
+        AnySimulation::D1(s) => s,
+        _ => unreachable!("a 1D scene"),
     }
 }

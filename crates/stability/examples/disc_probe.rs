@@ -37,22 +37,20 @@ fn main() {
     let reference: mpfv_solver::scene::NamedField =
         serde_json::from_value(case["reference"].clone()).unwrap();
     let exact = solution::<2>(&reference, &scene).unwrap();
-    let AnySimulation::D2(mut sim) = AnySimulation::new(&scene, &AnalyticFields).unwrap() else {
-        unreachable!()
-    };
+    let mut any = AnySimulation::new(&scene, &AnalyticFields).unwrap();
     let end = scene.end_time;
     let every = 0.0075;
     let bands = [0.0, 0.75, 0.9, 0.95, 0.98, 1.01];
     let mut t = 0.0;
     println!(
         "h {:.5}; RMS displacement error / 0.01 m by band of R:",
-        sim.mesh().h[0]
+        sim(&any).mesh().h[0]
     );
     println!("   t      {:?}   max", &bands[1..]);
     while t < end - 1e-12 {
         t = (t + every).min(end);
-        sim.advance_to(t, &mut |_| {}).unwrap();
-        let m = sim.markers();
+        any.advance_to(t, &mut |_| {}).unwrap();
+        let m = sim(&any).markers();
         let mut acc = vec![(0.0, 0usize); bands.len() - 1];
         let mut worst: (f64, f64) = (0.0, 0.0);
         let mut core = [0.0f64; 4];
@@ -90,5 +88,14 @@ fn main() {
             core[1] / core[3],
             core[2] / core[3]
         );
+    }
+}
+
+/// The run's simulation, stepped through [`AnySimulation::advance_to`] (compiled once in the
+/// solver, so this example does not compile the step again).
+fn sim(any: &AnySimulation) -> &mpfv_solver::Simulation<2> {
+    match any {
+        AnySimulation::D2(s) => s,
+        _ => unreachable!("a 2D scene"),
     }
 }
