@@ -4,7 +4,6 @@
 
 use super::DensityRule;
 use crate::mesh::Vector;
-use crate::transfer::CellSample;
 
 /// The paper's density handling.
 pub struct Compressible;
@@ -14,15 +13,4 @@ impl DensityRule for Compressible {
     const CARRIES_DENSITY: bool = false;
     const MESH_DENSITY_OF_MARKERS: bool = true;
     type History<const D: usize> = (f64, Vector<D>);
-
-    #[inline(always)]
-    fn marker_density(rho0: f64, j: f64) -> f64 {
-        rho0 / j
-    }
-
-    /// `φ ρ̄`, the markers' density averaged into the cell.
-    #[inline(always)]
-    fn start_density<const D: usize>(s: &CellSample<D>, _carried: f64) -> f64 {
-        s.phi * s.rho_bar
-    }
 }

@@ -14,11 +14,6 @@ impl DensityRule for MeshDensity {
     const MESH_DENSITY_OF_MARKERS: bool = false;
     type History<const D: usize> = (f64, Vector<D>);
 
-    #[inline(always)]
-    fn marker_density(rho0: f64, j: f64) -> f64 {
-        rho0 / j
-    }
-
     /// The density the mesh carried from the previous step.
     #[inline(always)]
     fn start_density<const D: usize>(_s: &CellSample<D>, carried: f64) -> f64 {

@@ -33,11 +33,20 @@ pub trait DensityRule: Send + Sync + 'static {
     /// What a cell's AB2 history keeps: the mass and momentum residuals under a mesh mass
     /// equation, the momentum residual alone otherwise.
     type History<const D: usize>: HistoryCell<D>;
-    /// A marker's density from its material's reference density and `J = det F`.
-    fn marker_density(rho0: f64, j: f64) -> f64;
+    /// A marker's density from its material's reference density and `J = det F`: `ρ0 / J`
+    /// (mass conservation, `ρJ = ρ0`) unless the rule says otherwise.
+    #[inline(always)]
+    fn marker_density(rho0: f64, j: f64) -> f64 {
+        rho0 / j
+    }
     /// The mesh density ρ^n at the start of a step, from a cell's transfer sample and the
-    /// density carried on the mesh (read only by the rule that carries one).
-    fn start_density<const D: usize>(s: &CellSample<D>, carried: f64) -> f64;
+    /// density carried on the mesh (read only by the rule that carries one): `φ ρ̄`, the
+    /// markers' density averaged into the cell (paper §3(1)), unless the rule says otherwise.
+    #[inline(always)]
+    fn start_density<const D: usize>(s: &CellSample<D>, carried: f64) -> f64 {
+        let _ = carried;
+        s.phi * s.rho_bar
+    }
     /// The momentum residual the rule integrates, from the conservative one `r_m`, the mass
     /// residual `r_mass` and the velocity `v` it is taken at: `r_m` itself unless the rule says
     /// otherwise.

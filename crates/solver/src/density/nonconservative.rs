@@ -5,7 +5,6 @@
 
 use super::DensityRule;
 use crate::mesh::Vector;
-use crate::transfer::CellSample;
 
 /// Momentum divided by the start density.
 pub struct Nonconservative;
@@ -15,15 +14,4 @@ impl DensityRule for Nonconservative {
     const CARRIES_DENSITY: bool = false;
     const MESH_DENSITY_OF_MARKERS: bool = true;
     type History<const D: usize> = Vector<D>;
-
-    #[inline(always)]
-    fn marker_density(rho0: f64, j: f64) -> f64 {
-        rho0 / j
-    }
-
-    /// `φ ρ̄`, the markers' density averaged into the cell.
-    #[inline(always)]
-    fn start_density<const D: usize>(s: &CellSample<D>, _carried: f64) -> f64 {
-        s.phi * s.rho_bar
-    }
 }

@@ -4,7 +4,6 @@
 
 use super::DensityRule;
 use crate::mesh::Vector;
-use crate::transfer::CellSample;
 
 /// The velocity form of the momentum equation.
 pub struct VelocityForm;
@@ -14,17 +13,6 @@ impl DensityRule for VelocityForm {
     const CARRIES_DENSITY: bool = false;
     const MESH_DENSITY_OF_MARKERS: bool = true;
     type History<const D: usize> = Vector<D>;
-
-    #[inline(always)]
-    fn marker_density(rho0: f64, j: f64) -> f64 {
-        rho0 / j
-    }
-
-    /// `φ ρ̄`, the markers' density averaged into the cell.
-    #[inline(always)]
-    fn start_density<const D: usize>(s: &CellSample<D>, _carried: f64) -> f64 {
-        s.phi * s.rho_bar
-    }
 
     /// The convective form `R_m − v R_ρ`.
     #[inline(always)]
