@@ -135,14 +135,23 @@ fn verify(args: VerifyArgs) -> Result<ExitCode> {
     if let Some(mode) = readme {
         readme_table(mode, &summary, &cases_dir)?;
     }
+    let whole = opts.case.is_none() && opts.variants.is_empty() && opts.levels.is_empty();
+    if full && whole {
+        keep_full_run(&out, &summary);
+    }
+    let kept = std::path::Path::new("reports/full");
+    if let Ok(s) = mpfv_verify::full_store::status(kept, std::path::Path::new(".")) {
+        println!("{s}");
+    }
+    Ok(verdict(&summary, gate, strict))
+}
+
+/// A whole `--full` run written to its default folder is kept in reports/full/ with its
+/// provenance.
+fn keep_full_run(out: &std::path::Path, summary: &mpfv_verify::report::Summary) {
     let full_dir = std::path::Path::new("reports/full");
-    if full
-        && out == full_dir.join("run")
-        && opts.case.is_none()
-        && opts.variants.is_empty()
-        && opts.levels.is_empty()
-    {
-        match mpfv_verify::full_store::store(&out, full_dir, std::path::Path::new("."), &summary) {
+    if out == full_dir.join("run") {
+        match mpfv_verify::full_store::store(out, full_dir, std::path::Path::new("."), summary) {
             Ok(()) => println!(
                 "the complete --full run is kept in {}/ (with provenance.json)",
                 full_dir.display()
@@ -150,10 +159,11 @@ fn verify(args: VerifyArgs) -> Result<ExitCode> {
             Err(e) => eprintln!("not kept in {}/: {e}", full_dir.display()),
         }
     }
-    if let Ok(s) = mpfv_verify::full_store::status(full_dir, std::path::Path::new(".")) {
-        println!("{s}");
-    }
-    let known = mpfv_verify::report::known_failures(&summary);
+}
+
+/// Prints the known failures and, under `--gate` or `--strict`, the failed gates: the exit code.
+fn verdict(summary: &mpfv_verify::report::Summary, gate: bool, strict: bool) -> ExitCode {
+    let known = mpfv_verify::report::known_failures(summary);
     if !known.is_empty() {
         println!(
             "\n{} known failure(s) (fail --strict, not --gate):",
@@ -163,7 +173,7 @@ fn verify(args: VerifyArgs) -> Result<ExitCode> {
             println!("  {k}");
         }
     }
-    let failed = mpfv_verify::report::gate_failures(&summary, strict);
+    let failed = mpfv_verify::report::gate_failures(summary, strict);
     if (gate || strict) && !failed.is_empty() {
         eprintln!(
             "\n{} gate(s) failed{}:",
@@ -173,9 +183,9 @@ fn verify(args: VerifyArgs) -> Result<ExitCode> {
         for f in &failed {
             eprintln!("  {f}");
         }
-        return Ok(ExitCode::FAILURE);
+        return ExitCode::FAILURE;
     }
-    Ok(ExitCode::SUCCESS)
+    ExitCode::SUCCESS
 }
 
 /// `--readme`: writes the quick suite's gated orders into docs/verification.md (linked from the

@@ -41,6 +41,7 @@ pub mod files;
 pub mod full_store;
 pub mod guard;
 pub mod plot;
+mod progress;
 pub mod provenance;
 pub mod readme;
 pub mod references;
@@ -54,7 +55,7 @@ pub mod tex;
 pub mod vtk;
 
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{SystemTime, UNIX_EPOCH};
 
@@ -228,33 +229,11 @@ pub fn run_suite(opts: &SuiteOptions) -> Result<Summary, Error> {
             .is_none()
             .then(|| scene_checks::run(&opts.cases_dir)),
     });
-    let bar = progress_bar(opts.progress)?;
+    let progress = progress::SuiteProgress::new(&selected, opts.suite, opts.progress)?;
     let out = &opts.out_dir;
     std::fs::create_dir_all(out).at(out)?;
-    let n = selected.len();
     let never = AtomicBool::new(false);
     let cancel: &AtomicBool = opts.cancel.as_deref().unwrap_or(&never);
-    // Each case's fraction done, weighted by its estimated work (so that the bar's rate, and
-    // its ETA, are the measured cost of the work already run); how many cases have finished,
-    // and how many levels (one variant on one refinement) of how many.
-    let fractions = Mutex::new(vec![0.0; n]);
-    let work: Vec<f64> = selected
-        .iter()
-        .map(|c| schedule::estimated_work(c, opts.suite).max(1e-9))
-        .collect();
-    let total_work: f64 = work.iter().sum();
-    let done = AtomicUsize::new(0);
-    let total_levels: usize = selected
-        .iter()
-        .map(|c| {
-            c.variants.iter().filter(|v| v.in_suite(opts.suite)).count()
-                * c.study.levels(opts.suite).len()
-        })
-        .sum();
-    let levels_done = Mutex::new(vec![0usize; n]);
-    let prefix = |cases_done: usize, levels: usize| {
-        format!("{cases_done}/{n}, level {levels}/{total_levels}")
-    };
     let run_one = |worker: usize, i: usize| -> Result<(), Error> {
         let case = selected[i];
         let previous = if opts.resume {
@@ -268,22 +247,9 @@ pub fn run_suite(opts: &SuiteOptions) -> Result<Summary, Error> {
                 opts.suite,
                 &previous,
                 cancel,
-                &mut |label, frac| {
-                    let sum: f64 = {
-                        let mut f = fractions.lock().unwrap_or_else(|p| p.into_inner());
-                        f[i] = frac.clamp(0.0, 1.0);
-                        f.iter().zip(&work).map(|(f, w)| f * w).sum()
-                    };
-                    bar.set_message(format!("{}: {label}", case.name));
-                    bar.set_position((1000.0 * sum / total_work) as u64);
-                },
+                &mut |label, frac| progress.case_at(i, &case.name, label, frac),
                 &mut |partial| {
-                    let levels = {
-                        let mut l = levels_done.lock().unwrap_or_else(|p| p.into_inner());
-                        l[i] = partial.variants.iter().map(|v| v.levels.len()).sum();
-                        l.iter().sum()
-                    };
-                    bar.set_prefix(prefix(done.load(Ordering::Relaxed), levels));
+                    progress.case_levels(i, partial);
                     // Level by level: nothing finished is lost if the run is interrupted.
                     let _ = report::write_results(out, partial);
                 },
@@ -296,12 +262,7 @@ pub fn run_suite(opts: &SuiteOptions) -> Result<Summary, Error> {
                 .variants
                 .iter()
                 .all(|v| v.levels.iter().all(|l| !l.interrupted));
-        let levels = levels_done
-            .lock()
-            .unwrap_or_else(|p| p.into_inner())
-            .iter()
-            .sum();
-        bar.set_prefix(prefix(done.fetch_add(1, Ordering::Relaxed) + 1, levels));
+        progress.case_done();
         let mut s = summary.lock().unwrap_or_else(|p| p.into_inner());
         if finished {
             s.missing.retain(|m| m != &case.name);
@@ -309,14 +270,13 @@ pub fn run_suite(opts: &SuiteOptions) -> Result<Summary, Error> {
         s.cases.push(result);
         report::write_summary(out, &s).context("writing the summary")
     };
-    bar.set_prefix(prefix(0, 0));
     schedule::run_ordered(
         &schedule::order(&selected, opts.suite),
         plan.jobs,
         cancel,
         &run_one,
     )?;
-    bar.finish_and_clear();
+    progress.finish();
     let mut summary = summary.into_inner().unwrap_or_else(|p| p.into_inner());
     // Suite order, whatever order the workers finished in.
     let rank = |name: &str| selected.iter().position(|c| c.name == name);
@@ -447,26 +407,6 @@ fn provenance(suite: Suite, plan: schedule::Plan) -> Provenance {
             .map(|d| d.as_secs())
             .unwrap_or(0),
     }
-}
-
-/// The suite's progress bar (hidden without `progress`).
-fn progress_bar(progress: bool) -> Result<indicatif::ProgressBar, Error> {
-    let bar = if progress {
-        indicatif::ProgressBar::new(1000)
-    } else {
-        indicatif::ProgressBar::hidden()
-    };
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{elapsed_precise} [{bar:30}] {percent:>3}% ETA {eta} case {prefix} {msg}",
-        )
-        .map_err(|e| Error::Plot {
-            figure: "the progress bar".into(),
-            message: e.to_string(),
-        })?
-        .progress_chars("=> "),
-    );
-    Ok(bar)
 }
 
 /// Runs a case: its study (every variant on every level, the analyses, the gates, the

@@ -171,7 +171,7 @@ stress_forces! {
     #[default]
     Divergence => divergence::Divergence,
     /// The exact adjoint of the markers' velocity gradient: `f_c = −∂/∂v_c Σ_p V_p σ_p : L_p`
-    /// (our addition; conserves the semi-discrete energy, see `force/adjoint.rs`).
+    /// (our addition; conserves the semi-discrete energy, see `force/adjoint/mod.rs`).
     Adjoint => adjoint::Adjoint,
     /// The paper's divergence with a control of its odd–even null mode (ours, see
     /// `force/hourglass.rs`).

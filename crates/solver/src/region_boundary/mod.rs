@@ -15,7 +15,7 @@ pub mod wall;
 pub trait RegionBoundaryKind: 'static {
     /// Whether the region's surface is a no-slip wall between cells: the region cells beside a
     /// free solid cell take its image across the region's face (`boundary.rs`, `RegionCells`),
-    /// and the adjoint force closes there (`force/adjoint.rs`, `RegionWalls`).
+    /// and the adjoint force closes there (`force/adjoint/mod.rs`, `RegionWalls`).
     const WALL: bool;
     /// Whether the markers inside the region move rigidly with it (`L = 0`, F kept) rather than
     /// strain with the interpolated mesh gradient.

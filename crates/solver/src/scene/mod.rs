@@ -17,6 +17,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::material::{Material, MaterialModel};
 
+mod checks;
 mod expression;
 pub mod input;
 pub mod options;

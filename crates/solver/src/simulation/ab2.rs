@@ -3,6 +3,7 @@
 
 use rayon::prelude::*;
 
+use crate::active::ActiveCells;
 use crate::density::{recover_velocity, DensityRule, WithDensity};
 use crate::extension::CellStatus;
 use crate::mesh::{Mesh, Vector};
@@ -12,7 +13,8 @@ use crate::time_integration::{ab2_update, Ab2, Ab2History, HistoryCell};
 use super::integrator::TimeIntegratorKind;
 use super::iterate::{for_active_in_units, unit_cells, unit_chunks_or_dummy};
 use super::schedule::{At, Phase};
-use super::Simulation;
+use super::scratch::UpdateScratch;
+use super::{MeshFields, Setup, Simulation};
 
 /// `time_integrator: ab2`, the paper's: Adams–Bashforth 2 on the residual with each cell's
 /// previous residual kept, Euler on the body force, the markers moved with `v^{n+1}`.
@@ -85,48 +87,50 @@ impl<const D: usize> Simulation<D> {
     }
 
     fn time_update_by<Rho: DensityRule>(&mut self, t: f64, dt: f64) {
-        let mut history = std::mem::replace(&mut self.state.ab2_history, Ab2History::None);
-        let kept = !matches!(history, Ab2History::None);
-        match <Rho::History<D> as HistoryCell<D>>::cells(&mut history) {
-            Some(h) => self.time_update_with::<Rho, _>(t, dt, h),
+        let kept = !matches!(self.state.ab2_history, Ab2History::None);
+        let cell = CellUpdate::<D, Rho>::new(
+            &self.setup,
+            &self.fields,
+            kept.then_some(self.state.dt_prev).flatten(),
+            kept,
+            t,
+            dt,
+        );
+        let active = &self.scratch.band.extension.active;
+        let residual = &self.scratch.residual.values;
+        let (v, carried) = (&mut self.state.v, &mut self.state.rho_carried);
+        let update = &mut self.scratch.update;
+        match <Rho::History<D> as HistoryCell<D>>::cells(&mut self.state.ab2_history) {
+            Some(h) => update.ab2(&cell, active, residual, v, carried, h),
             // `verlet` steps never come here; `run_phase(TimeUpdate)` may: Euler, no history
-            // (and a per-row dummy allocated for it).
+            // (and a per-unit dummy allocated for it).
             None => {
                 assert!(!kept, "the AB2 history is of the density handling's kind");
-                let mut none: Vec<Rho::History<D>> = Vec::new();
-                self.time_update_with::<Rho, _>(t, dt, &mut none)
+                let mut none = vec![Rho::History::<D>::zero(); cell.mesh.interior_units().count];
+                update.ab2(&cell, active, residual, v, carried, &mut none)
             }
         }
-        self.state.ab2_history = history;
     }
+}
 
-    /// [`Simulation::time_update`] over a history of either kind (empty: Euler, nothing kept).
-    fn time_update_with<Rho: DensityRule, H: HistoryCell<D>>(
+impl<const D: usize> UpdateScratch<D> {
+    /// Steps 3–4 over the active cells, unit by unit: `v` and `carried` (the carried density,
+    /// empty outside `mesh_density`) in place from the residual; the history, one cell per
+    /// compact cell when kept (`cell.keep`), else one per unit that nothing reads.
+    fn ab2<Rho: DensityRule, H: HistoryCell<D>>(
         &mut self,
-        t: f64,
-        dt: f64,
+        cell: &CellUpdate<'_, D, Rho>,
+        active: &ActiveCells,
+        residual: &[(f64, Vector<D>)],
+        v: &mut [Vector<D>],
+        carried: &mut [f64],
         history: &mut [H],
     ) {
-        let keep = !history.is_empty();
-        let mut v = std::mem::take(&mut self.state.v);
-        let mut carried = std::mem::take(&mut self.state.rho_carried);
-        let mut no_carried = std::mem::take(&mut self.scratch.unit_dummy);
-        let mesh = &self.setup.mesh;
-        let cell = self.cell_update::<Rho>(t, dt, keep);
-        let res = &self.scratch.residual;
-        let active = &self.scratch.extension_scratch.active;
-        // One history chunk per unit either way (an empty history: chunks of a dummy cell).
-        let mut dummy: Vec<H> = Vec::new();
-        let hist: &mut [H] = if keep {
-            history
-        } else {
-            dummy.resize(mesh.interior_units().count, H::zero());
-            &mut dummy
-        };
+        let (mesh, keep) = (cell.mesh, cell.keep);
         let cu = unit_cells(mesh);
-        let compact = unit_chunks_or_dummy(mesh, &mut carried, &mut no_carried)
-            .zip(hist.par_chunks_mut(if keep { cu } else { 1 }));
-        for_active_in_units(mesh, active, &mut v, compact, |v_unit, chunks, c| {
+        let compact = unit_chunks_or_dummy(mesh, carried, &mut self.unit_dummy)
+            .zip(history.par_chunks_mut(if keep { cu } else { 1 }));
+        for_active_in_units(mesh, active, v, compact, |v_unit, chunks, c| {
             let (rho_unit, h_unit) = chunks;
             // The dummy chunks hold one value per unit: sinks stand in for them.
             let (mut h_sink, mut c_sink) = (H::zero(), 0.0);
@@ -137,37 +141,8 @@ impl<const D: usize> Simulation<D> {
                 &mut c_sink
             };
             let v_cell = &mut v_unit[c.q];
-            *v_cell = cell.apply(mesh.padded(c.k), v_cell, res[c.k], h, carried);
+            *v_cell = cell.apply(mesh.padded(c.k), v_cell, residual[c.k], h, carried);
         });
-        self.state.v = v;
-        self.state.rho_carried = carried;
-        self.scratch.unit_dummy = no_carried;
-    }
-
-    /// What one cell's time update reads ([`CellUpdate::apply`]): AB2 weights from `dt` and the
-    /// previous step (Euler unless `keep`, the history kept).
-    pub(super) fn cell_update<Rho: DensityRule>(
-        &self,
-        t: f64,
-        dt: f64,
-        keep: bool,
-    ) -> CellUpdate<'_, D, Rho> {
-        CellUpdate {
-            mesh: &self.setup.mesh,
-            rho: &self.fields.rho,
-            status: &self.fields.status,
-            ab: if keep {
-                Ab2::new(dt, self.state.dt_prev)
-            } else {
-                Ab2::new(dt, None)
-            },
-            keep,
-            t,
-            dt,
-            body_force: &self.setup.scene.body_force,
-            wrap: &self.setup.field_wrap,
-            rule: std::marker::PhantomData,
-        }
     }
 }
 
@@ -186,7 +161,31 @@ pub(super) struct CellUpdate<'a, const D: usize, Rho> {
     rule: std::marker::PhantomData<fn() -> Rho>,
 }
 
-impl<const D: usize, Rho: DensityRule> CellUpdate<'_, D, Rho> {
+impl<'a, const D: usize, Rho: DensityRule> CellUpdate<'a, D, Rho> {
+    /// What one cell's time update reads ([`CellUpdate::apply`]): AB2 weights from `dt` and the
+    /// previous step's `dt_prev` (Euler without it), the history taking the residual if `keep`.
+    pub(super) fn new(
+        setup: &'a Setup<D>,
+        fields: &'a MeshFields<D>,
+        dt_prev: Option<f64>,
+        keep: bool,
+        t: f64,
+        dt: f64,
+    ) -> Self {
+        CellUpdate {
+            mesh: &setup.mesh,
+            rho: &fields.rho,
+            status: &fields.status,
+            ab: Ab2::new(dt, dt_prev),
+            keep,
+            t,
+            dt,
+            body_force: &setup.scene.body_force,
+            wrap: &setup.field_wrap,
+            rule: std::marker::PhantomData,
+        }
+    }
+
     /// The new velocity of padded cell `p` from its velocity `v_n` and residual `res` (the
     /// advection part in conservative form): AB2 with the history `h` (which takes this step's
     /// residual when kept), Euler on the body force; the carried density takes ρ* under

@@ -16,7 +16,7 @@ impl<const D: usize> Simulation<D> {
             return;
         }
         let factor = (-gamma * dt).exp();
-        let (status, active) = (&self.fields.status, &self.scratch.extension_scratch.active);
+        let (status, active) = (&self.fields.status, &self.scratch.band.extension.active);
         let (mesh, n0) = (&self.setup.mesh, self.setup.mesh.n[0]);
         for r in 0..self.setup.mesh.num_cells() / n0 {
             for k in active.cols(r, n0).map(|i| r * n0 + i) {
@@ -43,7 +43,7 @@ impl<const D: usize> Simulation<D> {
             &self.setup.periodic,
             &self.fields.status,
             &mut self.state.v,
-            &mut self.scratch.extension_scratch,
+            &mut self.scratch.band.extension,
         );
         self.fill_velocity_ghosts(t);
     }
@@ -53,7 +53,7 @@ impl<const D: usize> Simulation<D> {
     pub(super) fn velocity_boundaries(&mut self, t: f64, dt: f64) -> Result<(), SolverError> {
         self.impose_velocity_boundaries(t + dt);
         let (mesh, v) = (&self.setup.mesh, &self.state.v);
-        let (active, n0) = (&self.scratch.extension_scratch.active, mesh.n[0]);
+        let (active, n0) = (&self.scratch.band.extension.active, mesh.n[0]);
         if let Some(k) = (0..mesh.num_cells() / n0)
             .into_par_iter()
             .find_map_first(|r| {

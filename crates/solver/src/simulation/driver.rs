@@ -16,7 +16,7 @@ impl<const D: usize> Simulation<D> {
         // Inert cells have no velocity: the active ones hold the largest.
         let (mesh, active, n0) = (
             &self.setup.mesh,
-            &self.scratch.extension_scratch.active,
+            &self.scratch.band.extension.active,
             self.setup.mesh.n[0],
         );
         let max_v = (0..mesh.num_cells() / n0)
@@ -185,14 +185,17 @@ impl<const D: usize> Simulation<D> {
             });
         }
         let t = self.state.time;
-        self.scratch.force_current = false;
+        self.scratch.residual.force_current = false;
         if matches!(
             phase,
             Phase::TimeUpdate | Phase::Advection | Phase::StressDivergence
         ) {
             // The residual the fused step does not store (zero unless a phase above ran).
             let n = self.setup.mesh.num_cells();
-            self.scratch.residual.resize(n, (0.0, Vector::<D>::zeros()));
+            self.scratch
+                .residual
+                .values
+                .resize(n, (0.0, Vector::<D>::zeros()));
         }
         self.run_scheduled(phase, t, dt).map(|_| ())
     }

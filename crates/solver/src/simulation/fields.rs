@@ -17,7 +17,7 @@ use crate::scene::{DensityHandling, Face, RusanovSpeed, ValidScene};
 use crate::transfer::{markers_to_mesh_rows, CellSample, NeighbourBlock, TransferContext};
 
 use super::iterate::for_active_cells;
-use super::Simulation;
+use super::{MeshFields, Setup, Simulation};
 
 pub(super) fn transfer_context<'a, const D: usize>(
     mesh: &'a Mesh<D>,
@@ -42,17 +42,17 @@ impl<const D: usize> Simulation<D> {
     /// After the transfer: the ghosts' status and the void band (nothing to classify when every
     /// cell is solid).
     pub(super) fn classify(&mut self) {
-        self.scratch.force_current = false;
+        self.scratch.residual.force_current = false;
         let all_solid = {
             let (mesh, status) = (&self.setup.mesh, &self.fields.status);
-            self.scratch.extension_scratch.active.is_full()
+            self.scratch.band.extension.active.is_full()
                 && (0..mesh.num_cells())
                     .into_par_iter()
                     .all(|k| status[mesh.padded(k)] == CellStatus::Solid)
         };
         // No void: no band to classify and nothing to extend (both would be the identity).
         let skip_band = all_solid && self.setup.skip_unneeded;
-        self.scratch.extension_scratch.all_solid = skip_band;
+        self.scratch.band.extension.all_solid = skip_band;
         // Ghost status: copied across periodic faces, void elsewhere.
         self.setup.ghosts.fill(
             &self.setup.mesh,
@@ -64,11 +64,11 @@ impl<const D: usize> Simulation<D> {
         if !skip_band {
             classify_band(
                 &self.setup.mesh,
-                &self.scratch.extension_scratch.active,
+                &self.scratch.band.extension.active,
                 &self.setup.periodic,
                 self.setup.band_layers,
                 &mut self.fields.status,
-                &mut self.scratch.status_scratch,
+                &mut self.scratch.band.status,
             );
         }
     }
@@ -80,11 +80,11 @@ impl<const D: usize> Simulation<D> {
             std::array::from_fn(|a| matches!(self.setup.scene.faces[a][0], Face::Periodic));
         let n0 = self.setup.mesh.n[0];
         let (residual, history, half) = (
-            &mut self.scratch.residual,
+            &mut self.scratch.residual.values,
             &mut self.state.ab2_history,
-            &mut self.scratch.half,
+            &mut self.scratch.update.half,
         );
-        self.scratch.extension_scratch.active.update(
+        self.scratch.band.extension.active.update(
             &self.setup.mesh,
             &self.state.markers,
             &self.setup.fixed_cells,
@@ -143,7 +143,7 @@ impl<const D: usize> Simulation<D> {
             }
         }
         let start_density = rule.dispatch(Start::<D>);
-        self.scratch.force_current = false;
+        self.scratch.residual.force_current = false;
         let reads_stress = self
             .setup
             .scene
@@ -155,7 +155,7 @@ impl<const D: usize> Simulation<D> {
             &self.setup.mesh,
             &self.setup.scene,
             &self.setup.transfer_blocks,
-            Some(&self.scratch.extension_scratch.active),
+            Some(&self.scratch.band.extension.active),
             reads_stress || !self.setup.skip_unneeded,
         );
         let (mesh, carried) = (&self.setup.mesh, &self.state.rho_carried);
@@ -234,7 +234,7 @@ impl<const D: usize> Simulation<D> {
         let (mesh, carried, active) = (
             &self.setup.mesh,
             &self.state.rho_carried,
-            &self.scratch.extension_scratch.active,
+            &self.scratch.band.extension.active,
         );
         let (n0, np0) = (mesh.n[0], mesh.n_pad[0]);
         self.fields
@@ -253,8 +253,8 @@ impl<const D: usize> Simulation<D> {
     /// Step 2's preparation: a force with a pass over the markers (the adjoint) runs it, when
     /// `stress`, on the current markers and status unless its result is kept from before.
     pub(super) fn prepare_residual<F: StressForceKind>(&mut self, stress: bool) {
-        if F::MARKER_PASS && stress && !self.scratch.force_current {
-            self.scratch.force_current = true;
+        if F::MARKER_PASS && stress && !self.scratch.residual.force_current {
+            self.scratch.residual.force_current = true;
             let inputs = MarkerInputs {
                 kernel: self.setup.scene.scheme.marker_kernel,
                 mesh: &self.setup.mesh,
@@ -272,34 +272,9 @@ impl<const D: usize> Simulation<D> {
             };
             F::prepare(
                 &inputs,
-                &mut self.scratch.adjoint_scratch,
-                &mut self.scratch.force,
+                &mut self.scratch.residual.adjoint,
+                &mut self.scratch.residual.force,
             );
-        }
-    }
-
-    /// What one cell's residual reads besides the velocity ([`CellResidual::at`]), under force
-    /// `F`; call [`Simulation::prepare_residual`] first.
-    pub(super) fn cell_residual<F: StressForceKind, R: Reconstruct>(
-        &self,
-        advection: bool,
-        stress: bool,
-    ) -> CellResidual<'_, D, F, R> {
-        CellResidual {
-            cell: CellInputs {
-                mesh: &self.setup.mesh,
-                sigma: &self.fields.sigma,
-                rho: &self.fields.rho,
-                c: &self.fields.c,
-                status: &self.fields.status,
-                force: &self.scratch.force,
-                inv_vc: 1.0 / self.setup.mesh.cell_volume(),
-            },
-            near: &self.fields.near,
-            speed: self.setup.scene.scheme.rusanov_speed,
-            advection,
-            stress,
-            kinds: std::marker::PhantomData,
         }
     }
 
@@ -337,14 +312,16 @@ impl<const D: usize> Simulation<D> {
         stress: bool,
     ) {
         self.prepare_residual::<F>(stress);
-        let mut residual = std::mem::take(&mut self.scratch.residual);
-        residual.resize(self.setup.mesh.num_cells(), (0.0, Vector::<D>::zeros()));
-        let cell = self.cell_residual::<F, R>(advection, stress);
-        let (v, active) = (&self.state.v, &self.scratch.extension_scratch.active);
-        for_active_cells(active, self.setup.mesh.n[0], &mut residual, |k, r| {
-            *r = cell.at(self.setup.mesh.padded(k), v);
+        let (setup, scratch) = (&self.setup, &mut self.scratch);
+        let mesh = &setup.mesh;
+        let residual = &mut scratch.residual.values;
+        residual.resize(mesh.num_cells(), (0.0, Vector::<D>::zeros()));
+        let force = &scratch.residual.force;
+        let cell = CellResidual::<D, F, R>::new(setup, &self.fields, force, advection, stress);
+        let (v, active) = (&self.state.v, &scratch.band.extension.active);
+        for_active_cells(active, mesh.n[0], residual, |k, r| {
+            *r = cell.at(mesh.padded(k), v);
         });
-        self.scratch.residual = residual;
     }
 }
 
@@ -359,7 +336,34 @@ pub(super) struct CellResidual<'a, const D: usize, F, R> {
     kinds: std::marker::PhantomData<fn() -> (F, R)>,
 }
 
-impl<const D: usize, F: StressForceKind, R: Reconstruct> CellResidual<'_, D, F, R> {
+impl<'a, const D: usize, F: StressForceKind, R: Reconstruct> CellResidual<'a, D, F, R> {
+    /// What one cell's residual reads besides the velocity ([`CellResidual::at`]), under force
+    /// `F` (`force`: its values per cell, after [`Simulation::prepare_residual`]).
+    pub(super) fn new(
+        setup: &'a Setup<D>,
+        fields: &'a MeshFields<D>,
+        force: &'a [Vector<D>],
+        advection: bool,
+        stress: bool,
+    ) -> Self {
+        CellResidual {
+            cell: CellInputs {
+                mesh: &setup.mesh,
+                sigma: &fields.sigma,
+                rho: &fields.rho,
+                c: &fields.c,
+                status: &fields.status,
+                force,
+                inv_vc: 1.0 / setup.mesh.cell_volume(),
+            },
+            near: &fields.near,
+            speed: setup.scene.scheme.rusanov_speed,
+            advection,
+            stress,
+            kinds: std::marker::PhantomData,
+        }
+    }
+
     /// The (mass, momentum) residual of padded cell `p` with velocity field `v`: zero in void
     /// far from every marker, else the advection residual (if asked) plus the stress force
     /// (if asked).

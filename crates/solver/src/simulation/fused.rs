@@ -26,11 +26,12 @@ use crate::density::DensityRule;
 use crate::flux::{PaddedField, Reconstruct};
 use crate::force::StressForceKind;
 use crate::mesh::{InteriorUnits, Mesh, Vector, GHOST};
-use crate::time_integration::{Ab2History, HistoryCell};
+use crate::time_integration::HistoryCell;
 
 use super::ab2::CellUpdate;
 use super::fields::CellResidual;
 use super::kinds::WithUpdateKinds;
+use super::scratch::UpdateScratch;
 use super::Simulation;
 
 /// At most this many blocks (tasks) per pass: enough for two cores to share the work of a body
@@ -228,11 +229,14 @@ impl<const D: usize> Simulation<D> {
     pub(super) fn size_step_scratch(&mut self) {
         if self.fuses_update() {
             let g = self.velocity_reach();
-            self.scratch.fused.size_for(&self.setup.mesh, g);
+            self.scratch.update.fused.size_for(&self.setup.mesh, g);
         } else {
             let n = self.setup.mesh.num_cells();
-            self.scratch.residual.resize(n, (0.0, Vector::<D>::zeros()));
-            self.scratch.fused = FusedScratch::default();
+            self.scratch
+                .residual
+                .values
+                .resize(n, (0.0, Vector::<D>::zeros()));
+            self.scratch.update.fused = FusedScratch::default();
         }
     }
 
@@ -261,23 +265,38 @@ impl<const D: usize> Simulation<D> {
         dt: f64,
     ) {
         self.prepare_residual::<F>(true);
-        let mut history = std::mem::replace(&mut self.state.ab2_history, Ab2History::None);
-        let h = <Rho::History<D> as HistoryCell<D>>::cells(&mut history)
+        let g = self.velocity_reach();
+        let (setup, fields) = (&self.setup, &self.fields);
+        let pass = Pass::<D, F, R, Rho> {
+            slabs: Slabs::of(&setup.mesh),
+            active: &self.scratch.band.extension.active,
+            mesh: &setup.mesh,
+            cell_res: CellResidual::new(setup, fields, &self.scratch.residual.force, true, true),
+            cell_upd: CellUpdate::new(setup, fields, self.state.dt_prev, true, t, dt),
+        };
+        let history = <Rho::History<D> as HistoryCell<D>>::cells(&mut self.state.ab2_history)
             .expect("the ab2 step keeps a history of the density handling's kind");
-        self.fused_with::<F, R, Rho>(t, dt, h);
-        self.state.ab2_history = history;
+        let (v, carried) = (&mut self.state.v, &mut self.state.rho_carried);
+        self.scratch
+            .update
+            .fused_pass(&pass, g, v, carried, history);
     }
+}
 
-    fn fused_with<F: StressForceKind, R: Reconstruct, Rho: DensityRule>(
+impl<const D: usize> UpdateScratch<D> {
+    /// The fused pass (the module's steps 1–4) over the active slabs with the pass's residual
+    /// and update: `v` and `carried` (the carried density, empty outside `mesh_density`) in
+    /// place, the history taking each cell's residual; `g` is the velocity stencil's reach.
+    fn fused_pass<F: StressForceKind, R: Reconstruct, Rho: DensityRule>(
         &mut self,
-        t: f64,
-        dt: f64,
+        pass: &Pass<'_, D, F, R, Rho>,
+        g: usize,
+        v: &mut [Vector<D>],
+        carried: &mut [f64],
         history: &mut [Rho::History<D>],
     ) {
-        let mesh = &self.setup.mesh;
-        let slabs = Slabs::of(mesh);
-        let active = &self.scratch.extension_scratch.active;
-        let n_last = mesh.n[D - 1];
+        let (slabs, active) = (pass.slabs, pass.active);
+        let n_last = pass.mesh.n[D - 1];
         let nonempty = |s: &usize| {
             (0..slabs.rows).any(|rr| !active.cols(s * slabs.rows + rr, slabs.n0).is_empty())
         };
@@ -285,139 +304,161 @@ impl<const D: usize> Simulation<D> {
             return;
         };
         let end = (0..n_last).rev().find(nonempty).map_or(first, |s| s + 1);
-        let g = self.velocity_reach();
-        let layout = Layout::new(first, end, g);
+        let run = Run {
+            pass,
+            layout: Layout::new(first, end, g),
+            g,
+        };
+        let (buf, dummy) = (&mut self.fused, &mut self.unit_dummy);
+        buf.size_for(pass.mesh, g);
+        run.copy_old_edges(v, &mut buf.old);
+        let chunks = block_chunks(history, carried, dummy, &run.compact(), &run.layout, slabs);
+        run.update_edges(v, &mut buf.new, chunks);
+        run.write_edges(v, &buf.new);
+        let chunks = block_chunks(history, carried, dummy, &run.compact(), &run.layout, slabs);
+        run.update_blocks(v, &buf.old, &mut buf.new, chunks);
+    }
+}
 
-        let mut v = std::mem::take(&mut self.state.v);
-        let mut carried = std::mem::take(&mut self.state.rho_carried);
-        let mut dummy = std::mem::take(&mut self.scratch.unit_dummy);
-        let mut buf = std::mem::take(&mut self.scratch.fused);
-        buf.size_for(mesh, g);
+/// One fused pass over the active slabs: its blocks and the stencil's reach `g`.
+struct Run<'p, 'a, const D: usize, F, R, Rho> {
+    pass: &'p Pass<'a, D, F, R, Rho>,
+    layout: Layout,
+    g: usize,
+}
 
-        {
-            let pass = Pass {
-                slabs,
-                active,
-                mesh,
-                cell_res: self.cell_residual::<F, R>(true, true),
-                cell_upd: self.cell_update::<Rho>(t, dt, true),
-            };
-            let compact = first * slabs.sc..end * slabs.sc;
-            let padded = (GHOST + first) * slabs.sp..(GHOST + end) * slabs.sp;
+/// Per block, its chunk of the history and of the carried density (or a dummy value).
+type BlockChunks<'a, H> =
+    rayon::iter::Zip<rayon::slice::ChunksMut<'a, H>, rayon::slice::ChunksMut<'a, f64>>;
 
-            // 1. The old velocities of the edges, and of the slabs above the last block.
-            buf.old
-                .par_chunks_mut(g * slabs.sp)
-                .take(layout.count + 1)
-                .enumerate()
-                .for_each(|(b, copy)| {
-                    let s0 = if b == layout.count {
-                        layout.end
+impl<const D: usize, F: StressForceKind, R: Reconstruct, Rho: DensityRule>
+    Run<'_, '_, D, F, R, Rho>
+{
+    /// The compact cells of the active slabs.
+    fn compact(&self) -> std::ops::Range<usize> {
+        let sc = self.pass.slabs.sc;
+        self.layout.first * sc..self.layout.end * sc
+    }
+
+    /// The padded cells of the active slabs.
+    fn padded(&self) -> std::ops::Range<usize> {
+        let sp = self.pass.slabs.sp;
+        (GHOST + self.layout.first) * sp..(GHOST + self.layout.end) * sp
+    }
+
+    /// Step 1: the old velocities of the edges, and of the slabs above the last block, into `old`.
+    fn copy_old_edges(&self, v: &[Vector<D>], old: &mut [Vector<D>]) {
+        let (layout, sp, g) = (&self.layout, self.pass.slabs.sp, self.g);
+        old.par_chunks_mut(g * sp)
+            .take(layout.count + 1)
+            .enumerate()
+            .for_each(|(b, copy)| {
+                let s0 = if b == layout.count {
+                    layout.end
+                } else {
+                    layout.block(b).0
+                };
+                let from = (GHOST + s0) * sp;
+                copy.copy_from_slice(&v[from..from + g * sp]);
+            });
+    }
+
+    /// Step 2: the edges' new velocities into the blocks' buffers `new`, from the field as it was.
+    fn update_edges(
+        &self,
+        v: &[Vector<D>],
+        new: &mut [Vector<D>],
+        chunks: BlockChunks<'_, Rho::History<D>>,
+    ) {
+        let (layout, slabs, g) = (&self.layout, self.pass.slabs, self.g);
+        new.par_chunks_mut((g + 1) * slabs.sc)
+            .zip(chunks)
+            .enumerate()
+            .for_each(|(b, (new, (hist, carried)))| {
+                let (s0, s1) = layout.block(b);
+                for s in s0..(s0 + g).min(s1) {
+                    let j = (s - s0) * slabs.sc;
+                    self.pass
+                        .slab(s, s0, v, &mut new[j..j + slabs.sc], hist, carried);
+                }
+            });
+    }
+
+    /// Step 3: the edges' new velocities from the blocks' buffers `new` into the field.
+    fn write_edges(&self, v: &mut [Vector<D>], new: &[Vector<D>]) {
+        let (layout, slabs, g) = (&self.layout, self.pass.slabs, self.g);
+        let u = self.pass.mesh.interior_units();
+        v[self.padded()]
+            .par_chunks_mut(layout.len * slabs.sp)
+            .zip(new.par_chunks((g + 1) * slabs.sc))
+            .enumerate()
+            .for_each(|(b, (v_block, new))| {
+                let (s0, s1) = layout.block(b);
+                for s in s0..(s0 + g).min(s1) {
+                    let j = s - s0;
+                    let (v_slab, new) = (&mut v_block[j * slabs.sp..], &new[j * slabs.sc..]);
+                    slabs.write(self.pass.active, &u, s, v_slab, new);
+                }
+            });
+    }
+
+    /// Step 4: the rest of each block, slab by slab, through a ring of `g + 1` slabs (the blocks'
+    /// buffers `ring`), reading the edges' old velocities from `old`.
+    fn update_blocks(
+        &self,
+        v: &mut [Vector<D>],
+        old: &[Vector<D>],
+        ring: &mut [Vector<D>],
+        chunks: BlockChunks<'_, Rho::History<D>>,
+    ) {
+        let (layout, slabs, g) = (&self.layout, self.pass.slabs, self.g);
+        let (u, active) = (self.pass.mesh.interior_units(), self.pass.active);
+        v[self.padded()]
+            .par_chunks_mut(layout.len * slabs.sp)
+            .zip(ring.par_chunks_mut((g + 1) * slabs.sc))
+            .zip(chunks)
+            .enumerate()
+            .for_each(|(b, ((v_block, ring), (hist, carried)))| {
+                let (s0, s1) = layout.block(b);
+                if s0 + g >= s1 {
+                    return;
+                }
+                let edge = g * slabs.sp;
+                let slot = |s: usize| (s - s0 - g) % (g + 1) * slabs.sc;
+                let write_back = |v_block: &mut [Vector<D>], ring: &[Vector<D>], s: usize| {
+                    let j = s - s0;
+                    let (v_slab, new) = (&mut v_block[j * slabs.sp..], &ring[slot(s)..]);
+                    slabs.write(active, &u, s, v_slab, new);
+                };
+                for s in s0 + g..s1 {
+                    let r = slot(s);
+                    let out = &mut ring[r..r + slabs.sc];
+                    if s >= s0 + 2 * g && s + g < s1 {
+                        // The stencil stays in the block's own slabs.
+                        let own = Offset {
+                            data: &v_block[edge..],
+                            start: (GHOST + s0 + g) * slabs.sp,
+                        };
+                        self.pass.slab(s, s0, &own, out, hist, carried);
                     } else {
-                        layout.block(b).0
-                    };
-                    let from = (GHOST + s0) * slabs.sp;
-                    copy.copy_from_slice(&v[from..from + g * slabs.sp]);
-                });
-
-            // 2. The edges' new velocities into the blocks' buffers, from the field as it was.
-            {
-                let v = &v;
-                let chunks =
-                    block_chunks(history, &mut carried, &mut dummy, &compact, &layout, slabs);
-                buf.new
-                    .par_chunks_mut((g + 1) * slabs.sc)
-                    .zip(chunks)
-                    .enumerate()
-                    .for_each(|(b, (new, (hist, carried)))| {
-                        let (s0, s1) = layout.block(b);
-                        for s in s0..(s0 + g).min(s1) {
-                            let j = (s - s0) * slabs.sc;
-                            pass.slab(s, s0, &v[..], &mut new[j..j + slabs.sc], hist, carried);
-                        }
-                    });
-            }
-
-            // 3. The edges' new velocities into the field.
-            let u = mesh.interior_units();
-            v[padded.clone()]
-                .par_chunks_mut(layout.len * slabs.sp)
-                .zip(buf.new.par_chunks((g + 1) * slabs.sc))
-                .enumerate()
-                .for_each(|(b, (v_block, new))| {
-                    let (s0, s1) = layout.block(b);
-                    for s in s0..(s0 + g).min(s1) {
-                        let j = s - s0;
-                        slabs.write(
-                            active,
-                            &u,
-                            s,
-                            &mut v_block[j * slabs.sp..],
-                            &new[j * slabs.sc..],
-                        );
+                        let window = Window {
+                            lo: &old[b * edge..(b + 1) * edge],
+                            mid: &v_block[edge..],
+                            hi: &old[(b + 1) * edge..(b + 2) * edge],
+                            lo_start: (GHOST + s0) * slabs.sp,
+                            mid_start: (GHOST + s0 + g) * slabs.sp,
+                            hi_start: (GHOST + s1) * slabs.sp,
+                        };
+                        self.pass.slab(s, s0, &window, out, hist, carried);
                     }
-                });
-
-            // 4. The rest of each block, slab by slab, through the ring.
-            let old = &buf.old;
-            let chunks = block_chunks(history, &mut carried, &mut dummy, &compact, &layout, slabs);
-            v[padded]
-                .par_chunks_mut(layout.len * slabs.sp)
-                .zip(buf.new.par_chunks_mut((g + 1) * slabs.sc))
-                .zip(chunks)
-                .enumerate()
-                .for_each(|(b, ((v_block, ring), (hist, carried)))| {
-                    let (s0, s1) = layout.block(b);
-                    if s0 + g >= s1 {
-                        return;
+                    if s >= s0 + 2 * g {
+                        write_back(v_block, ring, s - g);
                     }
-                    let edge = g * slabs.sp;
-                    let slot = |s: usize| (s - s0 - g) % (g + 1) * slabs.sc;
-                    let write_back = |v_block: &mut [Vector<D>], ring: &[Vector<D>], s: usize| {
-                        let j = s - s0;
-                        slabs.write(
-                            active,
-                            &u,
-                            s,
-                            &mut v_block[j * slabs.sp..],
-                            &ring[slot(s)..],
-                        );
-                    };
-                    for s in s0 + g..s1 {
-                        let r = slot(s);
-                        let out = &mut ring[r..r + slabs.sc];
-                        if s >= s0 + 2 * g && s + g < s1 {
-                            // The stencil stays in the block's own slabs.
-                            let own = Offset {
-                                data: &v_block[edge..],
-                                start: (GHOST + s0 + g) * slabs.sp,
-                            };
-                            pass.slab(s, s0, &own, out, hist, carried);
-                        } else {
-                            let window = Window {
-                                lo: &old[b * edge..(b + 1) * edge],
-                                mid: &v_block[edge..],
-                                hi: &old[(b + 1) * edge..(b + 2) * edge],
-                                lo_start: (GHOST + s0) * slabs.sp,
-                                mid_start: (GHOST + s0 + g) * slabs.sp,
-                                hi_start: (GHOST + s1) * slabs.sp,
-                            };
-                            pass.slab(s, s0, &window, out, hist, carried);
-                        }
-                        if s >= s0 + 2 * g {
-                            write_back(v_block, ring, s - g);
-                        }
-                    }
-                    for s in (s0 + g).max(s1.saturating_sub(g))..s1 {
-                        write_back(v_block, ring, s);
-                    }
-                });
-        }
-
-        self.state.v = v;
-        self.state.rho_carried = carried;
-        self.scratch.unit_dummy = dummy;
-        self.scratch.fused = buf;
+                }
+                for s in (s0 + g).max(s1.saturating_sub(g))..s1 {
+                    write_back(v_block, ring, s);
+                }
+            });
     }
 }
 
@@ -472,7 +513,7 @@ fn block_chunks<'a, H: Send>(
     compact: &std::ops::Range<usize>,
     layout: &Layout,
     slabs: Slabs,
-) -> rayon::iter::Zip<rayon::slice::ChunksMut<'a, H>, rayon::slice::ChunksMut<'a, f64>> {
+) -> BlockChunks<'a, H> {
     let block = layout.len * slabs.sc;
     let carried = if carried.is_empty() {
         dummy.clear();

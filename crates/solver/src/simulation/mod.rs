@@ -14,6 +14,7 @@
 
 mod ab2;
 mod boundaries;
+mod build;
 mod driver;
 mod fields;
 mod fused;
@@ -27,26 +28,27 @@ mod part;
 mod partition;
 pub mod probe;
 mod schedule;
+mod scratch;
 mod verlet;
 
 use crate::boundary::{GhostMap, PeriodicGhosts, RegionCells};
 use crate::diagnostics::{Diagnostics, PhaseTimes};
 use crate::error::SolverError;
-use crate::extension::{scheme_band_layers, CellStatus, ExtensionScratch};
-use crate::force::AdjointScratch;
+use crate::extension::CellStatus;
 use crate::inflow::InflowFace;
 use crate::markers::Markers;
 use crate::material::Material;
 use crate::mesh::{Mesh, Tensor, Vector};
-use crate::scene::{BodyForce, Face, InvariantAction, TimeIntegrator, ValidScene, ValidShape};
+use crate::scene::{Face, ValidScene, ValidShape};
 use crate::time_integration::Ab2History;
-use crate::transfer::{neighbour_blocks, NeighbourBlock};
+use crate::transfer::NeighbourBlock;
 use crate::watchdog::Watchdog;
 
 pub use self::integrator::{IntegratorTraits, TimeIntegratorKind};
 use self::partition::Partition;
 pub(crate) use self::schedule::{step_schedule, Halo};
 pub use self::schedule::{At, Phase};
+use self::scratch::Scratch;
 
 /// Where a running advance is, handed to the progress callback.
 #[derive(Clone, Copy, Debug)]
@@ -162,37 +164,6 @@ struct MeshFields<const D: usize> {
     near: Vec<bool>,
 }
 
-/// Per-step working storage: nothing in it outlives a step.
-#[derive(Clone)]
-struct Scratch<const D: usize> {
-    grad_v: Vec<Tensor<D>>,
-    /// The velocity the marker kernels read (`marker_kernel` other than `cell_central`): `v`
-    /// with the band next to the solid extrapolated linearly, ghosts filled.
-    v_kernel: Vec<Vector<D>>,
-    /// The residual (mass, momentum) per compact cell; after a `verlet` first kick, the
-    /// predicted velocity. Empty until a step stores one: the `ab2` step in 2D and 3D fuses
-    /// the residual into the time update (`fused.rs`).
-    residual: Vec<(f64, Vector<D>)>,
-    /// The fused `ab2` update's buffers.
-    fused: fused::FusedScratch<D>,
-    /// The `verlet` half-step state (empty for `ab2`).
-    half: Vec<(f64, Vector<D>)>,
-    status_scratch: Vec<CellStatus>,
-    extension_scratch: ExtensionScratch,
-    /// Adjoint stress force per padded cell (option `stress_force: adjoint`).
-    force: Vec<Vector<D>>,
-    /// Whether `force` is that of the current markers and cell status: it depends on nothing
-    /// else (not on the velocity), so the `verlet` step's first kick reuses the previous step's
-    /// second-kick force. Cleared by everything that changes the markers or the status.
-    force_current: bool,
-    adjoint_scratch: AdjointScratch<D>,
-    /// Markers flagged for removal by the face crossings.
-    remove: Vec<bool>,
-    /// One value per unit that nothing reads: the stand-in for the carried density in the loops
-    /// over units outside `mesh_density` (kept, so that a step allocates nothing).
-    unit_dummy: Vec<f64>,
-}
-
 impl<const D: usize> Simulation<D> {
     /// Builds the mesh, seeds the markers and sets the initial velocity.
     pub fn new(scene: ValidScene<D>) -> Self {
@@ -212,94 +183,19 @@ impl<const D: usize> Simulation<D> {
         cuts: [[bool; 2]; D],
         field_wrap: [bool; D],
     ) -> Self {
-        let ghosts = GhostMap::new(&mesh, &scene.faces);
-        let periodic = ghosts.periodic(&scene.faces);
-        let materials: Vec<Material> = scene.bodies.iter().map(|b| b.material).collect();
-        let face_material = materials[0];
-        let regions: Vec<(ValidShape<D>, Vector<D>)> = scene
-            .regions
-            .iter()
-            .map(|r| (r.shape, r.velocity))
-            .collect();
-        let wall = scene.scheme.region_boundary.traits().wall;
-        let region_cells = RegionCells::new(&mesh, &regions, wall);
-        let mut markers = Markers::seed(&scene, &mesh, &materials);
-        let inflow = inflow_faces(&scene, &mesh, &markers, &cuts);
-        markers.sort_by_cell(&mesh);
-        let transfer_blocks = neighbour_blocks(&mesh, &scene.scheme.transfer);
-        let band_layers = scheme_band_layers(&scene.scheme);
-        let active_reach = active_reach(&transfer_blocks, band_layers);
-        let fixed_cells: Vec<usize> = region_cells
-            .cells
-            .iter()
-            .filter_map(|(p, _)| mesh.compact_of_padded(*p))
-            .collect();
-        let n = mesh.num_cells();
-        let len = mesh.len_pad;
+        // A part computes every cell: its active set would differ from the whole mesh's in the
+        // halo (results are the same either way, `tests/skip.rs`).
         let skip_unneeded = owned.is_none();
-        let v = vec![Vector::<D>::zeros(); len];
-        let ab2_history = Ab2History::new(n, scene.scheme.time_integrator, scene.scheme.density);
-        // Only `mesh_density` carries a density of its own (8 bytes a cell).
-        let rho_carried = if scene.scheme.density.carries_density() {
-            vec![0.0; n]
-        } else {
-            Vec::new()
-        };
-        let is_ghost = vec![true; len];
+        let setup = Setup::new(scene, mesh, field_wrap, skip_unneeded);
+        let (n, len) = (setup.mesh.num_cells(), setup.mesh.len_pad);
         let mut sim = Self {
-            state: State {
-                markers,
-                v,
-                rho_carried,
-                ab2_history,
-                inflow,
-                time: 0.0,
-                step: 0,
-                dt_prev: None,
-                signal_speed: 0.0,
-                initial_signal_speed: 0.0,
-                inflow_mass: 0.0,
-                outflow_mass: 0.0,
-                history: Vec::new(),
-                watchdog: {
-                    let w = Watchdog::new(
-                        energy_budget_closed(&scene),
-                        scene.scheme.density.traits().mesh_density_of_markers,
-                    );
-                    match scene.invariants {
-                        InvariantAction::Stop => w,
-                        InvariantAction::Warn => w.warn_only(),
-                    }
-                },
-                mesh_current: false,
-            },
+            state: State::new(&setup, &cuts),
             fields: MeshFields::new(len),
-            scratch: Scratch::new(len, n, scene.scheme.time_integrator),
+            scratch: Scratch::new(len, n, setup.scene.scheme.time_integrator),
             part: Partition::new(owned, cuts),
             timings: PhaseTimes::default(),
-            setup: Setup {
-                mesh,
-                ghosts,
-                periodic,
-                materials,
-                face_material,
-                regions,
-                region_cells,
-                transfer_blocks,
-                fixed_cells,
-                band_layers,
-                active_reach,
-                is_ghost,
-                field_wrap,
-                // A part computes every cell: its active set would differ from the whole mesh's
-                // in the halo (results are the same either way, `tests/skip.rs`).
-                skip_unneeded,
-                scene,
-            },
+            setup,
         };
-        for p in sim.setup.mesh.interior_cells() {
-            sim.setup.is_ghost[p] = false;
-        }
         sim.initialise_mesh();
         sim.size_step_scratch();
         sim
@@ -313,112 +209,8 @@ impl<const D: usize> Simulation<D> {
 
     /// One step of size `dt` (s) with the scene's time integrator: the phases of its schedule
     /// (`schedule.rs`) in order, docs/design.md §3 steps 1–6 (`ab2`, the paper's) or
-    /// kick–drift–kick (`verlet`, see [`TimeIntegrator`]).
+    /// kick–drift–kick (`verlet`, see [`crate::scene::TimeIntegrator`]).
     pub fn step(&mut self, dt: f64) -> Result<(), SolverError> {
         self.step_with(dt, &mut |_, _| {})
     }
-
-    /// `ρ b` at padded cell `p` and time `t`.
-    #[inline]
-    fn body_force_at(&self, p: usize, rho: f64, t: f64) -> Vector<D> {
-        match &self.setup.scene.body_force {
-            BodyForce::None => Vector::<D>::zeros(),
-            BodyForce::Uniform(b) => b * rho,
-            BodyForce::Field(f) => {
-                f(
-                    &self.setup.mesh.centre_wrapped(p, &self.setup.field_wrap),
-                    t,
-                ) * rho
-            }
-        }
-    }
-}
-
-/// How far (cells per axis) a marker makes cells active: within the transfer's blocks near, its
-/// hat's 3^D block holding solid, and the void band's `band_layers` beyond those.
-fn active_reach<const D: usize>(
-    transfer_blocks: &[NeighbourBlock<D>],
-    band_layers: usize,
-) -> usize {
-    let block_reach = transfer_blocks
-        .iter()
-        .flat_map(|(o, _)| o.iter().map(|x| x.unsigned_abs()))
-        .max()
-        .unwrap_or(0);
-    block_reach.max(1 + band_layers)
-}
-
-/// The inflow faces: every `prescribed` face of the scene that is not a part's halo edge.
-fn inflow_faces<const D: usize>(
-    scene: &ValidScene<D>,
-    mesh: &Mesh<D>,
-    markers: &Markers<D>,
-    cuts: &[[bool; 2]; D],
-) -> Vec<InflowFace<D>> {
-    let mut inflow = Vec::new();
-    for a in 0..D {
-        for side in 0..2 {
-            if let (Face::Prescribed(f), false) = (&scene.faces[a][side], cuts[a][side]) {
-                inflow.push(InflowFace::new(
-                    mesh,
-                    a,
-                    side,
-                    scene.markers_per_cell,
-                    markers,
-                    f.clone(),
-                ));
-            }
-        }
-    }
-    inflow
-}
-
-impl<const D: usize> MeshFields<D> {
-    /// Every field zero (status void) on `len` padded cells.
-    fn new(len: usize) -> Self {
-        Self {
-            rho: vec![0.0; len],
-            sigma: vec![Tensor::<D>::zeros(); len],
-            c: vec![0.0; len],
-            status: vec![CellStatus::Void; len],
-            near: vec![false; len],
-        }
-    }
-}
-
-impl<const D: usize> Scratch<D> {
-    /// Scratch for `len` padded and `n` interior cells; the half-step residuals only for Verlet.
-    fn new(len: usize, n: usize, integrator: TimeIntegrator) -> Self {
-        Self {
-            grad_v: vec![Tensor::<D>::zeros(); len],
-            v_kernel: Vec::new(),
-            residual: Vec::new(),
-            fused: fused::FusedScratch::default(),
-            half: if integrator.traits().half_step_state {
-                vec![(0.0, Vector::<D>::zeros()); n]
-            } else {
-                Vec::new()
-            },
-            status_scratch: Vec::new(),
-            extension_scratch: ExtensionScratch::default(),
-            force: Vec::new(),
-            force_current: false,
-            adjoint_scratch: AdjointScratch::default(),
-            remove: Vec::new(),
-            unit_dummy: Vec::new(),
-        }
-    }
-}
-
-/// Whether nothing outside the bodies does work on them: walls, periodic and traction-free faces
-/// only, regions at rest, no body-force field, no prescribed or outflow face (the energy the
-/// watchdog checks is then the whole budget).
-fn energy_budget_closed<const D: usize>(scene: &ValidScene<D>) -> bool {
-    scene.faces.iter().flatten().all(|f| {
-        matches!(
-            f,
-            Face::Periodic | Face::NoSlip | Face::Slip | Face::TractionFree
-        )
-    }) && scene.regions.iter().all(|r| r.velocity.norm() == 0.0)
-        && !matches!(scene.body_force, BodyForce::Field(_))
 }

@@ -43,8 +43,8 @@ impl<const D: usize> Simulation<D> {
                 &self.fields.status,
                 &self.setup.is_ghost,
                 &self.setup.periodic,
-                &mut self.scratch.grad_v,
-                &mut self.scratch.extension_scratch,
+                &mut self.scratch.markers.grad_v,
+                &mut self.scratch.band.extension,
             );
         } else {
             extrapolate_band(
@@ -52,7 +52,7 @@ impl<const D: usize> Simulation<D> {
                 &self.fields.status,
                 &self.setup.is_ghost,
                 &self.state.v,
-                &mut self.scratch.v_kernel,
+                &mut self.scratch.markers.v_kernel,
             );
             self.fill_kernel_ghosts(t + dt);
         }
@@ -64,20 +64,20 @@ impl<const D: usize> Simulation<D> {
         // With a kernel, the adjoint force's stencils are the markers' own while the force is
         // current (nothing has moved a marker since it was computed).
         let scheme = &self.setup.scene.scheme;
-        let keep_stencils = self.scratch.force_current
+        let keep_stencils = self.scratch.residual.force_current
             && scheme.stress_force.traits().transposes_kernels
             && scheme.marker_kernel != MarkerKernel::CellCentral;
-        self.scratch.force_current = false;
-        let stencils = keep_stencils.then(|| self.scratch.adjoint_scratch.stencils());
+        self.scratch.residual.force_current = false;
+        let stencils = keep_stencils.then(|| self.scratch.residual.adjoint.stencils());
         debug_assert!(stencils.is_none_or(|s| s.len() == self.state.markers.len()));
         let input = MarkerUpdateInput {
             mesh: &self.setup.mesh,
             v: if self.setup.scene.scheme.marker_kernel == MarkerKernel::CellCentral {
                 &self.state.v
             } else {
-                &self.scratch.v_kernel
+                &self.scratch.markers.v_kernel
             },
-            grad_v: &self.scratch.grad_v,
+            grad_v: &self.scratch.markers.grad_v,
             marker_kernel: self.setup.scene.scheme.marker_kernel,
             stencils,
             materials: &self.setup.materials,
@@ -112,7 +112,7 @@ impl<const D: usize> Simulation<D> {
         self.setup.ghosts.fill(
             &self.setup.mesh,
             &self.setup.scene.faces,
-            &mut self.scratch.v_kernel,
+            &mut self.scratch.markers.v_kernel,
             mirror_velocity,
             |f, x| f(x, t1).v,
         );
@@ -120,15 +120,15 @@ impl<const D: usize> Simulation<D> {
 
     /// Markers past a face: wrapped (periodic), removed (outflow, prescribed) or an error (walls).
     pub(super) fn cross_faces(&mut self, t: f64) -> Result<(), SolverError> {
-        self.scratch.force_current = false;
+        self.scratch.residual.force_current = false;
         let (lo, hi) = (self.setup.scene.domain_min, self.setup.scene.domain_max);
         let outside = |x: &Vector<D>| (0..D).any(|a| x[a] < lo[a] || x[a] >= hi[a]);
         if !self.state.markers.x.par_iter().any(outside) {
             return Ok(());
         }
         let n = self.state.markers.len();
-        self.scratch.remove.clear();
-        self.scratch.remove.resize(n, false);
+        self.scratch.markers.remove.clear();
+        self.scratch.markers.remove.resize(n, false);
         let mut any_removed = false;
         for i in 0..n {
             for a in 0..D {
@@ -151,11 +151,11 @@ impl<const D: usize> Simulation<D> {
                     }
                     // Through a part's cut: the neighbour has it (if it is still in the domain).
                     _ if self.part.is_cut(a, side) => {
-                        self.scratch.remove[i] = true;
+                        self.scratch.markers.remove[i] = true;
                         any_removed = true;
                     }
                     Face::Outflow | Face::Prescribed(_) => {
-                        self.scratch.remove[i] = true;
+                        self.scratch.markers.remove[i] = true;
                         any_removed = true;
                     }
                     _ => {
@@ -177,14 +177,16 @@ impl<const D: usize> Simulation<D> {
                     let x = self.state.markers.x[i][a];
                     !(x < lo[a] && self.part.is_cut(a, 0) || x >= hi[a] && self.part.is_cut(a, 1))
                 });
-                if self.scratch.remove[i]
+                if self.scratch.markers.remove[i]
                     && outflow
                     && self.owns_cell(self.state.markers.cell[i] as usize)
                 {
                     self.state.outflow_mass += self.state.markers.mass(i, &self.setup.materials);
                 }
             }
-            self.state.markers.remove_flagged(&self.scratch.remove);
+            self.state
+                .markers
+                .remove_flagged(&self.scratch.markers.remove);
         }
         Ok(())
     }

@@ -29,7 +29,7 @@ impl<const D: usize> Simulation<D> {
     /// into the time update in 2D and 3D). Off only to measure what skipping saves (`cargo bench
     /// --bench skip`); the results are the same bit for bit either way (`tests/skip.rs`).
     pub fn set_skip_unneeded(&mut self, on: bool) {
-        self.scratch.force_current = false;
+        self.scratch.residual.force_current = false;
         self.setup.skip_unneeded = on;
         self.size_step_scratch();
     }
@@ -37,13 +37,13 @@ impl<const D: usize> Simulation<D> {
     /// Whether the last transfer found every cell solid and so skipped the void band's
     /// classification and the extensions (see [`Simulation::set_skip_unneeded`]).
     pub fn band_skipped(&self) -> bool {
-        self.scratch.extension_scratch.all_solid
+        self.scratch.band.extension.all_solid
     }
 
     /// Cells in the active set of the last transfer (every cell with
     /// [`Simulation::set_skip_unneeded`] off; see [`crate::active`]).
     pub fn active_cells(&self) -> usize {
-        self.scratch.extension_scratch.active.count()
+        self.scratch.band.extension.active.count()
     }
 
     /// Heap bytes of the simulation's structures, by what they scale with (capacities).
@@ -57,29 +57,29 @@ impl<const D: usize> Simulation<D> {
             + b(&self.fields.sigma)
             + b(&self.fields.c)
             + b(&self.fields.status)
-            + b(&self.scratch.grad_v)
+            + b(&self.scratch.markers.grad_v)
             + b(&self.fields.near)
-            + b(&self.scratch.residual)
-            + self.scratch.fused.heap_bytes()
+            + b(&self.scratch.residual.values)
+            + self.scratch.update.fused.heap_bytes()
             + self.state.ab2_history.heap_bytes()
-            + b(&self.scratch.half)
+            + b(&self.scratch.update.half)
             + b(&self.state.rho_carried)
-            + b(&self.scratch.status_scratch)
-            + self.scratch.extension_scratch.heap_bytes()
+            + b(&self.scratch.band.status)
+            + self.scratch.band.extension.heap_bytes()
             + b(&self.setup.is_ghost)
-            + b(&self.scratch.force)
+            + b(&self.scratch.residual.force)
             + self.setup.mesh.index_bytes()
-            + self.scratch.adjoint_scratch.heap_bytes()
+            + self.scratch.residual.adjoint.heap_bytes()
             + self.setup.ghosts.heap_bytes()
             + self.setup.periodic.heap_bytes()
             + self.state.markers.cell_index_bytes();
         let other = b(&self.setup.region_cells.cells)
-            + b(&self.scratch.remove)
+            + b(&self.scratch.markers.remove)
             + b(&self.setup.transfer_blocks)
             + b(&self.state.history);
         MemoryUse {
             marker_state,
-            marker_scratch: marker_scratch + self.scratch.adjoint_scratch.marker_bytes(),
+            marker_scratch: marker_scratch + self.scratch.residual.adjoint.marker_bytes(),
             cells,
             other,
         }

@@ -62,7 +62,7 @@ impl<const D: usize> Simulation<D> {
     /// Sets compact cell `k` from the values [`Simulation::pack_cell`] handed out, taken from
     /// `get` in the same order.
     pub(crate) fn unpack_cell(&mut self, k: usize, get: &mut impl FnMut() -> f64) {
-        self.scratch.force_current = false;
+        self.scratch.residual.force_current = false;
         let mut input = Values(get);
         let p = self.setup.mesh.padded(k);
         input.get_into(self.state.v[p].iter_mut());
@@ -105,15 +105,15 @@ impl<const D: usize> Simulation<D> {
             }
             Halo::HalfKicked => {
                 out.put_all(self.state.v[p].iter());
-                out.put_all(self.scratch.residual[k].1.iter());
+                out.put_all(self.scratch.residual.values[k].1.iter());
                 if let Some(&rho) = self.state.rho_carried.get(k) {
                     out.put(rho);
                 }
             }
             Halo::Bounded => out.put_all(self.state.v[p].iter()),
             Halo::Gradient => match self.setup.scene.scheme.marker_kernel {
-                MarkerKernel::CellCentral => out.put_all(self.scratch.grad_v[p].iter()),
-                _ => out.put_all(self.scratch.v_kernel[p].iter()),
+                MarkerKernel::CellCentral => out.put_all(self.scratch.markers.grad_v[p].iter()),
+                _ => out.put_all(self.scratch.markers.v_kernel[p].iter()),
             },
             // The markers, not a cell's fields (`crate::distributed` sends them).
             Halo::Moved => {}
@@ -143,15 +143,17 @@ impl<const D: usize> Simulation<D> {
             }
             Halo::HalfKicked => {
                 input.get_into(self.state.v[p].iter_mut());
-                input.get_into(self.scratch.residual[k].1.iter_mut());
+                input.get_into(self.scratch.residual.values[k].1.iter_mut());
                 if let Some(rho) = self.state.rho_carried.get_mut(k) {
                     *rho = input.get();
                 }
             }
             Halo::Bounded => input.get_into(self.state.v[p].iter_mut()),
             Halo::Gradient => match self.setup.scene.scheme.marker_kernel {
-                MarkerKernel::CellCentral => input.get_into(self.scratch.grad_v[p].iter_mut()),
-                _ => input.get_into(self.scratch.v_kernel[p].iter_mut()),
+                MarkerKernel::CellCentral => {
+                    input.get_into(self.scratch.markers.grad_v[p].iter_mut())
+                }
+                _ => input.get_into(self.scratch.markers.v_kernel[p].iter_mut()),
             },
             Halo::Moved => {}
         }
@@ -166,7 +168,7 @@ impl<const D: usize> Simulation<D> {
         &[crate::material::Material],
         DensityHandling,
     ) {
-        self.scratch.force_current = false;
+        self.scratch.residual.force_current = false;
         (
             &mut self.state.markers,
             &self.setup.materials,
@@ -176,13 +178,13 @@ impl<const D: usize> Simulation<D> {
 
     /// The markers, to exchange them (then [`Simulation::resort_markers`]).
     pub(crate) fn markers_mut(&mut self) -> &mut Markers<D> {
-        self.scratch.force_current = false;
+        self.scratch.residual.force_current = false;
         &mut self.state.markers
     }
 
     /// Sorts the markers by cell again after an exchange changed the list.
     pub(crate) fn resort_markers(&mut self) {
-        self.scratch.force_current = false;
+        self.scratch.residual.force_current = false;
         self.state.markers.sort_by_cell(&self.setup.mesh);
     }
 

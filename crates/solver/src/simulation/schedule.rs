@@ -250,9 +250,9 @@ impl<const D: usize> Simulation<D> {
             Phase::HalfKick => self.half_kick(t, dt),
             Phase::CommitPredicted => commit_velocity(
                 &self.setup.mesh,
-                &self.scratch.extension_scratch.active,
+                &self.scratch.band.extension.active,
                 &mut self.state.v,
-                |k| self.scratch.residual[k].1,
+                |k| self.scratch.residual.values[k].1,
             ),
             Phase::SecondKick => self.second_kick(t + dt, dt),
             Phase::ReloadDensity => {

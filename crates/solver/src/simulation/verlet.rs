@@ -111,75 +111,79 @@ impl<const D: usize> Simulation<D> {
     }
 
     fn half_kick_with<Rho: DensityRule>(&mut self, t: f64, dt: f64) {
-        let mut residual = std::mem::take(&mut self.scratch.residual);
-        let mut half = std::mem::take(&mut self.scratch.half);
-        let mut v = std::mem::take(&mut self.state.v);
-        let mut carried = std::mem::take(&mut self.state.rho_carried);
-        let mut no_carried = std::mem::take(&mut self.scratch.unit_dummy);
-        let this = &*self;
-        let (mesh, rho, status) = (&this.setup.mesh, &this.fields.rho, &this.fields.status);
+        let setup = &self.setup;
+        let (mesh, rho, status) = (&setup.mesh, &self.fields.rho, &self.fields.status);
+        let (update, active) = (
+            &mut self.scratch.update,
+            &self.scratch.band.extension.active,
+        );
+        let carried = &mut self.state.rho_carried;
         let cu = unit_cells(mesh);
-        let compact = residual
+        let compact = self
+            .scratch
+            .residual
+            .values
             .par_chunks_mut(cu)
-            .zip(half.par_chunks_mut(cu))
-            .zip(unit_chunks_or_dummy(mesh, &mut carried, &mut no_carried));
-        let active = &this.scratch.extension_scratch.active;
-        for_active_in_units(mesh, active, &mut v, compact, |v_unit, chunks, c| {
-            let ((r_unit, h_unit), rc_unit) = chunks;
-            let (r, h, vh) = (&mut r_unit[c.kc], &mut h_unit[c.kc], &mut v_unit[c.q]);
-            let p = mesh.padded(c.k);
-            let (rho_n, v_n) = (rho[p], *vh);
-            let r_m = r.1 + this.body_force_at(p, rho_n, t);
-            let r_rho = r.0;
-            *h = (0.0, v_n);
-            *r = (0.0, v_n);
-            if status[p] != CellStatus::Solid {
-                return;
-            }
-            if let Some(k) = first_kick::<Rho, D>(dt, rho_n, &v_n, r_rho, &r_m) {
-                *h = k.half;
-                *vh = k.v_half;
-                *r = (0.0, k.v_predicted);
-                if Rho::CARRIES_DENSITY {
-                    rc_unit[c.kc] = k.rho_predicted;
+            .zip(update.half.par_chunks_mut(cu))
+            .zip(unit_chunks_or_dummy(mesh, carried, &mut update.unit_dummy));
+        for_active_in_units(
+            mesh,
+            active,
+            &mut self.state.v,
+            compact,
+            |v_unit, chunks, c| {
+                let ((r_unit, h_unit), rc_unit) = chunks;
+                let (r, h, vh) = (&mut r_unit[c.kc], &mut h_unit[c.kc], &mut v_unit[c.q]);
+                let p = mesh.padded(c.k);
+                let (rho_n, v_n) = (rho[p], *vh);
+                let r_m = r.1 + setup.body_force_at(p, rho_n, t);
+                let r_rho = r.0;
+                *h = (0.0, v_n);
+                *r = (0.0, v_n);
+                if status[p] != CellStatus::Solid {
+                    return;
                 }
-            }
-        });
-        self.scratch.residual = residual;
-        self.scratch.half = half;
-        self.state.v = v;
-        self.state.rho_carried = carried;
-        self.scratch.unit_dummy = no_carried;
+                if let Some(k) = first_kick::<Rho, D>(dt, rho_n, &v_n, r_rho, &r_m) {
+                    *h = k.half;
+                    *vh = k.v_half;
+                    *r = (0.0, k.v_predicted);
+                    if Rho::CARRIES_DENSITY {
+                        rc_unit[c.kc] = k.rho_predicted;
+                    }
+                }
+            },
+        );
     }
 
     fn second_kick_with<Rho: DensityRule>(&mut self, t: f64, dt: f64) {
-        let mut v = std::mem::take(&mut self.state.v);
-        let mut carried = std::mem::take(&mut self.state.rho_carried);
-        let mut no_carried = std::mem::take(&mut self.scratch.unit_dummy);
-        let this = &*self;
-        let (mesh, rho, status) = (&this.setup.mesh, &this.fields.rho, &this.fields.status);
-        let (res, half) = (&this.scratch.residual, &this.scratch.half);
-        let active = &this.scratch.extension_scratch.active;
-        let compact = unit_chunks_or_dummy(mesh, &mut carried, &mut no_carried);
-        for_active_in_units(mesh, active, &mut v, compact, |v_unit, rc_unit, c| {
-            let vn = &mut v_unit[c.q];
-            let p = mesh.padded(c.k);
-            let (r, h) = (&res[c.k], &half[c.k]);
-            let rho_1 = rho[p];
-            if status[p] != CellStatus::Solid {
-                return;
-            }
-            let r_m = r.1 + this.body_force_at(p, rho_1, t);
-            if let Some((v_new, rho_new)) = second_kick::<Rho, D>(dt, rho_1, h, r.0, &r_m) {
-                *vn = v_new;
-                if Rho::CARRIES_DENSITY {
-                    rc_unit[c.kc] = rho_new;
+        let setup = &self.setup;
+        let (mesh, rho, status) = (&setup.mesh, &self.fields.rho, &self.fields.status);
+        let (res, update) = (&self.scratch.residual.values, &mut self.scratch.update);
+        let (half, active) = (&update.half, &self.scratch.band.extension.active);
+        let carried = &mut self.state.rho_carried;
+        let compact = unit_chunks_or_dummy(mesh, carried, &mut update.unit_dummy);
+        for_active_in_units(
+            mesh,
+            active,
+            &mut self.state.v,
+            compact,
+            |v_unit, rc_unit, c| {
+                let vn = &mut v_unit[c.q];
+                let p = mesh.padded(c.k);
+                let (r, h) = (&res[c.k], &half[c.k]);
+                let rho_1 = rho[p];
+                if status[p] != CellStatus::Solid {
+                    return;
                 }
-            }
-        });
-        self.state.v = v;
-        self.state.rho_carried = carried;
-        self.scratch.unit_dummy = no_carried;
+                let r_m = r.1 + setup.body_force_at(p, rho_1, t);
+                if let Some((v_new, rho_new)) = second_kick::<Rho, D>(dt, rho_1, h, r.0, &r_m) {
+                    *vn = v_new;
+                    if Rho::CARRIES_DENSITY {
+                        rc_unit[c.kc] = rho_new;
+                    }
+                }
+            },
+        );
     }
 }
 
