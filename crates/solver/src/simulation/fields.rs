@@ -1,5 +1,5 @@
-//! Steps 1–2: the markers → mesh transfer (ρ, σ, c, status), the mesh ghosts, and the
-//! residual (advection and stress force) of every cell with solid or band.
+//! Step 1: the markers → mesh transfer (ρ, σ, c, status), the active cells, the void band's
+//! classification and the mesh ghosts (step 2, the residual, is `residual.rs`).
 
 use rayon::prelude::*;
 
@@ -7,17 +7,13 @@ use crate::active::ActiveCells;
 use crate::boundary::{mirror_scalar, mirror_stress, mirror_velocity};
 use crate::density::{DensityRule, WithDensity};
 use crate::extension::{classify_band, CellStatus};
-use crate::flux::{advection_residual, PaddedField, Reconstruct};
 
-use super::kinds::WithKinds;
-use crate::force::{CellInputs, MarkerInputs, RegionWalls, StressForceKind};
 use crate::markers::block;
 use crate::mesh::{Mesh, Tensor, Vector, GHOST};
-use crate::scene::{DensityHandling, Face, RusanovSpeed, ValidScene};
+use crate::scene::{DensityHandling, Face, ValidScene};
 use crate::transfer::{markers_to_mesh_rows, CellSample, NeighbourBlock, TransferContext};
 
-use super::iterate::for_active_cells;
-use super::{MeshFields, Setup, Simulation};
+use super::Simulation;
 
 pub(super) fn transfer_context<'a, const D: usize>(
     mesh: &'a Mesh<D>,
@@ -248,156 +244,5 @@ impl<const D: usize> Simulation<D> {
                     }
                 }
             });
-    }
-
-    /// Step 2's preparation: a force with a pass over the markers (the adjoint) runs it, when
-    /// `stress`, on the current markers and status unless its result is kept from before.
-    pub(super) fn prepare_residual<F: StressForceKind>(&mut self, stress: bool) {
-        if F::MARKER_PASS && stress && !self.scratch.residual.force_current {
-            self.scratch.residual.force_current = true;
-            let inputs = MarkerInputs {
-                kernel: self.setup.scene.scheme.marker_kernel,
-                mesh: &self.setup.mesh,
-                markers: &self.state.markers,
-                status: &self.fields.status,
-                is_ghost: &self.setup.is_ghost,
-                ghosts: &self.setup.ghosts,
-                periodic: &self.setup.periodic,
-                faces: &self.setup.scene.faces,
-                walls: RegionWalls::of(
-                    &self.setup.scene.scheme,
-                    &self.setup.regions,
-                    &self.setup.region_cells,
-                ),
-            };
-            F::prepare(
-                &inputs,
-                &mut self.scratch.residual.adjoint,
-                &mut self.scratch.residual.force,
-            );
-        }
-    }
-
-    /// Step 2, the residual of every cell with solid or band (zero far from every marker): the
-    /// Rusanov advection residual and the stress force, into the residual field (allocated here
-    /// if the step does not keep one). The scheme's force and reconstruction are dispatched here,
-    /// once (`kinds.rs`).
-    pub(super) fn compute_residual(&mut self, advection: bool, stress: bool) {
-        struct Job<'s, const D: usize> {
-            sim: &'s mut Simulation<D>,
-            advection: bool,
-            stress: bool,
-        }
-        impl<const D: usize> WithKinds for Job<'_, D> {
-            type Output = ();
-            fn run<F: StressForceKind, R: Reconstruct>(self) {
-                self.sim
-                    .compute_residual_with::<F, R>(self.advection, self.stress);
-            }
-        }
-        let scheme = self.setup.scene.scheme;
-        super::kinds::dispatch(
-            &scheme,
-            Job {
-                sim: self,
-                advection,
-                stress,
-            },
-        );
-    }
-
-    fn compute_residual_with<F: StressForceKind, R: Reconstruct>(
-        &mut self,
-        advection: bool,
-        stress: bool,
-    ) {
-        self.prepare_residual::<F>(stress);
-        let (setup, scratch) = (&self.setup, &mut self.scratch);
-        let mesh = &setup.mesh;
-        let residual = &mut scratch.residual.values;
-        residual.resize(mesh.num_cells(), (0.0, Vector::<D>::zeros()));
-        let force = &scratch.residual.force;
-        let cell = CellResidual::<D, F, R>::new(setup, &self.fields, force, advection, stress);
-        let (v, active) = (&self.state.v, &scratch.band.extension.active);
-        for_active_cells(active, mesh.n[0], residual, |k, r| {
-            *r = cell.at(mesh.padded(k), v);
-        });
-    }
-}
-
-/// What the residual of one cell reads besides the velocity: the padded mesh fields, the
-/// force's inputs and the scheme's options (step 2), for stress force `F` and reconstruction `R`.
-pub(super) struct CellResidual<'a, const D: usize, F, R> {
-    cell: CellInputs<'a, D>,
-    near: &'a [bool],
-    speed: RusanovSpeed,
-    advection: bool,
-    stress: bool,
-    kinds: std::marker::PhantomData<fn() -> (F, R)>,
-}
-
-impl<'a, const D: usize, F: StressForceKind, R: Reconstruct> CellResidual<'a, D, F, R> {
-    /// What one cell's residual reads besides the velocity ([`CellResidual::at`]), under force
-    /// `F` (`force`: its values per cell, after [`Simulation::prepare_residual`]).
-    pub(super) fn new(
-        setup: &'a Setup<D>,
-        fields: &'a MeshFields<D>,
-        force: &'a [Vector<D>],
-        advection: bool,
-        stress: bool,
-    ) -> Self {
-        CellResidual {
-            cell: CellInputs {
-                mesh: &setup.mesh,
-                sigma: &fields.sigma,
-                rho: &fields.rho,
-                c: &fields.c,
-                status: &fields.status,
-                force,
-                inv_vc: 1.0 / setup.mesh.cell_volume(),
-            },
-            near: &fields.near,
-            speed: setup.scene.scheme.rusanov_speed,
-            advection,
-            stress,
-            kinds: std::marker::PhantomData,
-        }
-    }
-
-    /// The (mass, momentum) residual of padded cell `p` with velocity field `v`: zero in void
-    /// far from every marker, else the advection residual (if asked) plus the stress force
-    /// (if asked).
-    #[inline(always)]
-    pub(super) fn at<V: PaddedField<Vector<D>> + ?Sized>(
-        &self,
-        p: usize,
-        v: &V,
-    ) -> (f64, Vector<D>) {
-        let c = &self.cell;
-        if c.status[p] == CellStatus::Void && !self.near[p] {
-            return (0.0, Vector::<D>::zeros());
-        }
-        let (r_mass, r_adv) = if self.advection {
-            advection_residual::<D, R, V>(c.mesh, p, self.speed, c.rho, v, c.c)
-        } else {
-            (0.0, Vector::<D>::zeros())
-        };
-        let r_stress = if self.stress {
-            F::at(c, p, v)
-        } else {
-            Vector::<D>::zeros()
-        };
-        (r_mass, r_adv + r_stress)
-    }
-    /// [`CellResidual::at`] as a call of its own, for the fused pass: its slabs are compiled
-    /// once per density rule as well, and the residual, the bulk of their code, is then compiled
-    /// once for all the rules instead of once per rule.
-    #[inline(never)]
-    pub(super) fn at_shared<V: PaddedField<Vector<D>> + ?Sized>(
-        &self,
-        p: usize,
-        v: &V,
-    ) -> (f64, Vector<D>) {
-        self.at(p, v)
     }
 }

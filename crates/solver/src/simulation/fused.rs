@@ -29,8 +29,8 @@ use crate::mesh::{InteriorUnits, Mesh, Vector, GHOST};
 use crate::time_integration::HistoryCell;
 
 use super::ab2::CellUpdate;
-use super::fields::CellResidual;
 use super::kinds::WithUpdateKinds;
+use super::residual::CellResidual;
 use super::scratch::UpdateScratch;
 use super::Simulation;
 

@@ -27,6 +27,7 @@ mod observe;
 mod part;
 mod partition;
 pub mod probe;
+mod residual;
 mod schedule;
 mod scratch;
 mod verlet;
