@@ -60,15 +60,57 @@ const GAUSS3: [(f64, f64); 3] = [
     (0.774_596_669_241_483_4, 5.0 / 9.0),
 ];
 
-/// Linear FE solve of the cantilever under tip load `p` (N per unit width, down) and gravity `g`
-/// (m/s², down), optionally with the first natural frequency.
-pub fn solve_cantilever(
+/// One assembled and solved Q9 system: the matrices, the free dofs' displacements and the node
+/// layout, for [`solve_cantilever`] and [`solve_cantilever_at`].
+struct Solved {
+    kmat: SymBand,
+    llt: Cholesky,
+    m_trip: Vec<(usize, usize, f64)>,
+    u: Vec<f64>,
+    dof: Vec<usize>,
+    nfree: usize,
+    px: usize,
+    h: [f64; 2],
+}
+
+impl Solved {
+    /// The displacement (x, y components, m) at `(x, y)` in the beam's frame (`x ∈ [0, L]`,
+    /// `y ∈ [−H/2, H/2]`), by the Q9 shape functions of the element holding it (points outside
+    /// the beam are taken to its nearest element, i.e. extrapolated).
+    fn displacement_at(&self, beam: &Cantilever, mesh: BeamMesh, point: [f64; 2]) -> [f64; 2] {
+        let local = [point[0], point[1] + 0.5 * beam.height];
+        let n = [mesh.nx, mesh.ny];
+        let mut e = [0usize; 2];
+        let mut shape = [[0.0; 3]; 2];
+        for a in 0..2 {
+            let c = (local[a] / self.h[a]).floor().clamp(0.0, (n[a] - 1) as f64);
+            e[a] = c as usize;
+            let s = 2.0 * (local[a] / self.h[a] - c) - 1.0;
+            shape[a] = quad1d(s).0;
+        }
+        let mut out = [0.0; 2];
+        for (j, wy) in shape[1].iter().enumerate() {
+            for (i, wx) in shape[0].iter().enumerate() {
+                let node = (2 * e[1] + j) * self.px + 2 * e[0] + i;
+                for (c, o) in out.iter_mut().enumerate() {
+                    let d = self.dof[2 * node + c];
+                    if d != usize::MAX {
+                        *o += wx * wy * self.u[d];
+                    }
+                }
+            }
+        }
+        out
+    }
+}
+
+/// Assembles the Q9 system of the cantilever under tip load `p` and gravity `g` and solves it.
+fn assemble_and_solve(
     beam: &Cantilever,
     mesh: BeamMesh,
     p: f64,
     g: f64,
-    frequency: bool,
-) -> Result<FeResult, FeError> {
+) -> Result<Solved, FeError> {
     let dmat = elasticity_2d(beam)?;
     let (nx, ny) = (mesh.nx, mesh.ny);
     let (px, py) = (2 * nx + 1, 2 * ny + 1);
@@ -118,24 +160,63 @@ pub fn solve_cantilever(
         .cholesky()
         .map_err(|e| FeError::Factorisation(e.to_string()))?;
     let u = llt.solve(&f);
-    let tip = dof[2 * node(px - 1, ny) + 1];
-    let tip_deflection = -u[tip];
+    Ok(Solved {
+        kmat,
+        llt,
+        m_trip,
+        u,
+        dof,
+        nfree,
+        px,
+        h: [hx, hy],
+    })
+}
+
+/// Linear FE solve of the cantilever under tip load `p` (N per unit width, down) and gravity `g`
+/// (m/s², down), optionally with the first natural frequency.
+pub fn solve_cantilever(
+    beam: &Cantilever,
+    mesh: BeamMesh,
+    p: f64,
+    g: f64,
+    frequency: bool,
+) -> Result<FeResult, FeError> {
+    let s = assemble_and_solve(beam, mesh, p, g)?;
+    let tip = s.dof[2 * (mesh.ny * s.px + s.px - 1) + 1];
+    let tip_deflection = -s.u[tip];
     let first_frequency = if frequency {
         Some(first_frequency(
-            &kmat,
-            &llt,
-            &band_of(nfree, &m_trip),
-            nfree,
+            &s.kmat,
+            &s.llt,
+            &band_of(s.nfree, &s.m_trip),
+            s.nfree,
         ))
     } else {
         None
     };
     Ok(FeResult {
         mesh,
-        dofs: nfree,
+        dofs: s.nfree,
         tip_deflection,
         first_frequency,
     })
+}
+
+/// The downward displacement (m) at each of `points` (`[x, y]` in the beam's frame, `x` from the
+/// clamp, `y` from the mid-plane) of one FE solve: what a material point of the body at that
+/// reference position does, for comparing a probe that sits off the nominal tip.
+pub fn solve_cantilever_at(
+    beam: &Cantilever,
+    mesh: BeamMesh,
+    p: f64,
+    g: f64,
+    points: &[[f64; 2]],
+) -> Result<Vec<f64>, FeError> {
+    let s = assemble_and_solve(beam, mesh, p, g)?;
+    Ok(points
+        .iter()
+        .map(|&q| -s.displacement_at(beam, mesh, q)[1])
+        .collect())
 }
 
 /// Adds one Q9 element's stiffness, mass (per component) and gravity load (vertical) to the free
@@ -361,6 +442,56 @@ pub fn convergence_study(
         extrapolated_tip,
         extrapolated_frequency,
     })
+}
+
+/// A point's mesh-convergence study ([`convergence_study_at`]).
+#[derive(Clone, Copy, Debug)]
+pub struct PointStudy {
+    /// Downward displacement (m) on the three meshes, coarse to fine.
+    pub values: [f64; 3],
+    /// Observed order `log2((q1 − q2)/(q2 − q3))`.
+    pub order: f64,
+    /// Richardson extrapolation with that order; the finest value when the order is not
+    /// above 0.5 (differences at round-off or of changing sign).
+    pub extrapolated: f64,
+}
+
+/// The three-level study of [`convergence_study`] for the downward displacement at each of
+/// `points` (the beam's frame of [`solve_cantilever_at`]).
+pub fn convergence_study_at(
+    beam: &Cantilever,
+    n0: usize,
+    p: f64,
+    g: f64,
+    points: &[[f64; 2]],
+) -> Result<Vec<PointStudy>, FeError> {
+    let aspect = (beam.length / beam.height).round().max(1.0) as usize;
+    let levels: Vec<Vec<f64>> = [1, 2, 4]
+        .iter()
+        .map(|&k| {
+            let mesh = BeamMesh {
+                nx: aspect * n0 * k,
+                ny: n0 * k,
+            };
+            solve_cantilever_at(beam, mesh, p, g, points)
+        })
+        .collect::<Result<_, _>>()?;
+    Ok((0..points.len())
+        .map(|i| {
+            let q = [levels[0][i], levels[1][i], levels[2][i]];
+            let order = ((q[0] - q[1]) / (q[1] - q[2])).abs().log2();
+            let extrapolated = if order.is_finite() && order > 0.5 {
+                q[2] + (q[2] - q[1]) / (2f64.powf(order) - 1.0)
+            } else {
+                q[2]
+            };
+            PointStudy {
+                values: q,
+                order,
+                extrapolated,
+            }
+        })
+        .collect())
 }
 
 /// A 27-node triquadratic hexahedral (H27) mesh of the 3D beam `[0, L] × [−H/2, H/2] × [−b/2, b/2]`.

@@ -209,3 +209,44 @@ fn fe_3d_converges_to_beam_theory() {
     println!("3D FE vs Timoshenko gap: {gaps:.3?}");
     assert!(gaps[1] < gaps[0] && gaps[1] < 1.5e-2, "{gaps:?}");
 }
+
+/// The FE displacement at a point: at the tip's mid-node it is the nodal value the tip deflection
+/// reads, and along the mid-plane under self-weight it lies between Euler–Bernoulli's curve
+/// `q x² (6L² − 4Lx + x²) / (24 E'I)` and Timoshenko's (plus the shear's `q (L x − x²/2) / (κ G A)`;
+/// the clamp's restraint of the section keeps FE below it), with the slope at the tip,
+/// `q L³ / (6 E'I)` (the shear's is 0 there), within 2%.
+#[test]
+fn fe_displacement_at_points_follows_the_beam() {
+    let b = beam(0.1, Section::PlaneStrain);
+    let g = 9.81;
+    let mesh = BeamMesh { nx: 40, ny: 4 };
+    let r = solve_cantilever(&b, mesh, 0.0, g, false).unwrap();
+    let s = 1e-3;
+    let at = mpfv_analytic::fe::solve_cantilever_at(
+        &b,
+        mesh,
+        0.0,
+        g,
+        &[[1.0, 0.0], [0.5, 0.0], [0.75, 0.0], [1.0 - s, 0.0]],
+    )
+    .unwrap();
+    println!("tip {:.6e}, at points {at:?}", r.tip_deflection);
+    assert!((at[0] / r.tip_deflection - 1.0).abs() < 1e-13);
+    for (k, x) in [(1, 0.5), (2, 0.75)] {
+        let q = b.self_weight_load(g);
+        let kga = b.shear_coefficient() * b.shear_modulus() * b.area();
+        let timo = b.self_weight_deflection(g, x) + q * (x - 0.5 * x * x) / kga;
+        let eb = b.self_weight_deflection(g, x);
+        assert!(
+            eb < at[k] && at[k] < timo,
+            "x = {x}: {} vs {eb}, {timo}",
+            at[k]
+        );
+    }
+    let slope = (at[0] - at[3]) / s;
+    let eb_slope = b.self_weight_load(g) / (6.0 * b.bending_stiffness());
+    assert!(
+        (slope / eb_slope - 1.0).abs() < 2e-2,
+        "{slope} vs {eb_slope}"
+    );
+}

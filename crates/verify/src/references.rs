@@ -6,7 +6,8 @@
 use std::collections::BTreeMap;
 
 use mpfv_analytic::cantilever::{Cantilever, Section};
-use mpfv_analytic::fe::convergence_study;
+use mpfv_analytic::compression::SelfWeightColumn;
+use mpfv_analytic::fe::{convergence_study, convergence_study_at};
 use mpfv_solver::scene::{BodyForceSpec, Shape};
 
 use crate::case::{Case, FunctionalKind};
@@ -108,17 +109,24 @@ fn wave_speed_reference(case: &Case) -> BTreeMap<String, (f64, String)> {
     out
 }
 
+/// The self-weight column of a column case's scene (none when its parameters do not make one).
+fn column_of(case: &Case) -> Option<SelfWeightColumn> {
+    let d = case.scene.dimension;
+    let (p, scene) = (&case.reference.params, &case.scene);
+    crate::fields::scene_material(scene)
+        .and_then(|m| match d {
+            1 => crate::fields::self_weight_column::<1>(p, scene, m),
+            2 => crate::fields::self_weight_column::<2>(p, scene, m),
+            _ => crate::fields::self_weight_column::<3>(p, scene, m),
+        })
+        .ok()
+}
+
 /// The column's final displacements along its axis: the exact top displacement.
 fn column_reference(case: &Case) -> BTreeMap<String, (f64, String)> {
     let mut out = BTreeMap::new();
     // The exact top displacement of the column, for final displacements along its axis.
-    let d = case.scene.dimension;
-    let column = crate::fields::scene_material(&case.scene).and_then(|m| match d {
-        1 => crate::fields::self_weight_column::<1>(&case.reference.params, &case.scene, m),
-        2 => crate::fields::self_weight_column::<2>(&case.reference.params, &case.scene, m),
-        _ => crate::fields::self_weight_column::<3>(&case.reference.params, &case.scene, m),
-    });
-    if let Ok(c) = column {
+    if let Some(c) = column_of(case) {
         for f in case
             .functionals
             .iter()
@@ -139,19 +147,21 @@ fn column_reference(case: &Case) -> BTreeMap<String, (f64, String)> {
     out
 }
 
-/// The cantilever's functionals: the FE reference (Euler–Bernoulli and Timoshenko beside it),
-/// or the beam theories when the FE solve fails.
-fn cantilever_reference(case: &Case) -> BTreeMap<String, (f64, String)> {
-    let mut out = BTreeMap::new();
+/// A cantilever case's beam (the first body, a box from the clamp), its gravity along −y and its
+/// frame: the clamp's x and the mid-plane's y.
+fn cantilever_beam(case: &Case) -> Option<(Cantilever, f64, [f64; 2])> {
     let scene = &case.scene;
     let clamp_x = clamp_x(case);
-    let (length, height) = match &scene.bodies[0].shape {
-        Shape::Box { min, max } if min.len() >= 2 => (max[0] - clamp_x, max[1] - min[1]),
-        _ => return out,
+    let Shape::Box { min, max } = &scene.bodies[0].shape else {
+        return None;
     };
+    if min.len() < 2 {
+        return None;
+    }
+    let (length, height) = (max[0] - clamp_x, max[1] - min[1]);
     let g = match &scene.body_force {
         Some(BodyForceSpec::Gravity(g)) if g.len() >= 2 => -g[1],
-        _ => return out,
+        _ => return None,
     };
     let m = &scene.bodies[0].material;
     let beam = Cantilever {
@@ -166,6 +176,16 @@ fn cantilever_reference(case: &Case) -> BTreeMap<String, (f64, String)> {
         } else {
             Section::ThreeD
         },
+    };
+    Some((beam, g, [clamp_x, 0.5 * (min[1] + max[1])]))
+}
+
+/// The cantilever's functionals: the FE reference (Euler–Bernoulli and Timoshenko beside it),
+/// or the beam theories when the FE solve fails.
+fn cantilever_reference(case: &Case) -> BTreeMap<String, (f64, String)> {
+    let mut out = BTreeMap::new();
+    let Some((beam, g, _)) = cantilever_beam(case) else {
+        return out;
     };
     let eb = beam.self_weight_tip_deflection(g);
     let timo = beam.timoshenko_self_weight(g);
@@ -238,4 +258,123 @@ pub fn deflection_curve(
             [clamp_x + xi * length, axis_y + scale * tip * w]
         })
         .collect()
+}
+
+/// The reference of each displacement functional at the reference position its probe actually
+/// reads (`positions`: functional name → the probed material point's reference position, from
+/// [`crate::solver::Solver::probe_position`]), where the reference is a field: the cantilever's FE
+/// displacement (2D; its static functionals) and the self-weight column's exact displacement
+/// along its axis. The probe is the marker nearest the nominal point, a quarter cell or so off
+/// it (at the cantilever's tip, h/4 inside the end: 0.33% less deflection at 10 cells across);
+/// measured against the nominal point's value, that offset would be counted as the scheme's
+/// error.
+pub fn probe_references(
+    case: &Case,
+    positions: &BTreeMap<String, [f64; 3]>,
+) -> BTreeMap<String, f64> {
+    let mut out = BTreeMap::new();
+    let static_kind = |k: FunctionalKind| {
+        matches!(
+            k,
+            FunctionalKind::MeanDisplacement
+                | FunctionalKind::CentreFit
+                | FunctionalKind::FinalDisplacement
+        )
+    };
+    match case.reference.name.as_str() {
+        "cantilever_self_weight" if case.scene.dimension == 2 => {
+            let Some((beam, g, [x0, y0])) = cantilever_beam(case) else {
+                return out;
+            };
+            let probed: Vec<(&str, [f64; 2])> = case
+                .functionals
+                .iter()
+                .filter(|f| static_kind(f.kind) && f.component == 1)
+                .filter_map(|f| {
+                    let p = positions.get(&f.name)?;
+                    p.iter()
+                        .all(|x| x.is_finite())
+                        .then_some((f.name.as_str(), [p[0] - x0, p[1] - y0]))
+                })
+                .collect();
+            let points: Vec<[f64; 2]> = probed.iter().map(|p| p.1).collect();
+            if let Ok(study) = convergence_study_at(&beam, 2, 0.0, g, &points) {
+                for ((name, _), s) in probed.iter().zip(study) {
+                    out.insert(name.to_string(), -s.extrapolated);
+                }
+            }
+        }
+        "self_weight_column" => {
+            let Some(c) = column_of(case) else {
+                return out;
+            };
+            for f in case
+                .functionals
+                .iter()
+                .filter(|f| f.kind == FunctionalKind::FinalDisplacement && f.component == c.axis)
+            {
+                if let Some(p) = positions.get(&f.name).filter(|p| p[c.axis].is_finite()) {
+                    let x = p[c.axis];
+                    out.insert(f.name.clone(), c.position(x) - x);
+                }
+            }
+        }
+        _ => {}
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn case(file: &str) -> Case {
+        let path = format!("{}/../../verification/{file}", env!("CARGO_MANIFEST_DIR"));
+        let text = std::fs::read_to_string(&path).expect("case file");
+        crate::load_case(file, &text).expect("case")
+    }
+
+    /// The cantilever's tip probe reads the marker a quarter cell inside the end: its reference is
+    /// FE's displacement there, which is the nominal tip's less the tip slope times the offset
+    /// (`q L³/(6 E'I)`, Euler–Bernoulli's, within 3%); at the nominal point it is the case's.
+    #[test]
+    fn cantilever_probe_reference_is_fe_at_the_probed_point() {
+        let c = case("cantilever_2d_bspline_static.json");
+        let nominal = functional_reference(&c)["tip_static"].0;
+        let s = 0.0025;
+        let at = |p: [f64; 3]| {
+            let positions = [("tip_static".to_string(), p)].into_iter().collect();
+            probe_references(&c, &positions)["tip_static"]
+        };
+        assert!((at([1.0, 0.0, 0.0]) / nominal - 1.0).abs() < 1e-6);
+        let off = at([1.0 - s, -s, 0.0]);
+        let (beam, g, _) = cantilever_beam(&c).unwrap();
+        let slope =
+            beam.self_weight_load(g) * beam.length.powi(3) / (6.0 * beam.bending_stiffness());
+        let drop = (nominal - off) / s;
+        assert!(off > nominal, "{off} {nominal}");
+        assert!((drop / -slope - 1.0).abs() < 0.03, "{drop} vs {slope}");
+    }
+
+    /// The column's probe reference is the exact displacement of the probed material point:
+    /// at the top the case's, below it smaller by the stretch integrated over the offset.
+    #[test]
+    fn column_probe_reference_is_the_exact_displacement_there() {
+        let c = case("column_1d.json");
+        let name = c.functionals[0].name.clone();
+        let top = functional_reference(&c)[&name].0;
+        let col = column_of(&c).unwrap();
+        let x_top = col.base + col.height;
+        let at = |x: f64| {
+            let mut p = [0.0; 3];
+            p[col.axis] = x;
+            probe_references(&c, &[(name.clone(), p)].into_iter().collect())[&name]
+        };
+        assert!((at(x_top) - top).abs() <= 1e-15 * top.abs());
+        let below = at(x_top - 0.01 * col.height);
+        assert!(
+            below.abs() < top.abs() && below.abs() > 0.9 * top.abs(),
+            "{below} {top}"
+        );
+    }
 }

@@ -15,8 +15,8 @@
 
 use std::sync::atomic::AtomicBool;
 
-use crate::case::{Case, StudyKind, Variant};
-use crate::study::{series, CaseResult, LevelResult, VariantResult};
+use crate::case::{Case, Variant};
+use crate::study::{level_error, CaseResult, LevelResult, VariantResult};
 
 pub use crate::study::comparison::{
     CflLimit, CflRun, ComparisonResult, Faster, MeasureComparison, SpeedPoint, TimeToError,
@@ -74,26 +74,16 @@ const BISECTIONS: usize = 6;
 /// its runs at small C take up to C_own / C_LO times as long.
 pub const MAX_BISECTION_LEVEL_TIME: f64 = 2.0;
 
-/// (run time, relative error) of the successful levels, coarse to fine.
-pub(crate) fn work(
-    v: &VariantResult,
-    kind: StudyKind,
-    measure: &str,
-    rel: &dyn Fn(f64) -> f64,
-) -> Vec<(f64, f64)> {
-    let (_, e) = series(v, kind, measure);
-    let t = v
-        .levels
+/// (run time, relative error) of the successful levels, coarse to fine (a functional's error
+/// against `reference`, the case's, where its level has none of its own:
+/// [`crate::study::level_error`]).
+pub(crate) fn work(v: &VariantResult, measure: &str, reference: Option<f64>) -> Vec<(f64, f64)> {
+    v.levels
         .iter()
         .filter(|l| l.error.is_none())
-        .filter(|l| {
-            l.errors
-                .get(measure)
-                .or(l.functionals.get(measure))
-                .is_some_and(|e| e.is_finite())
-        })
-        .map(|l| l.run_time);
-    t.zip(e).map(|(t, e)| (t, rel(e))).collect()
+        .filter_map(|l| Some((l.run_time, level_error(l, measure, reference)?)))
+        .filter(|(_, e)| e.is_finite())
+        .collect()
 }
 
 /// Run time to reach `error` from (time, error) points, coarse to fine.
@@ -139,10 +129,6 @@ pub fn measures(
     names
         .map(|m| {
             let reference = result.functional_references.get(&m).map(|r| r.0);
-            let rel = move |v: f64| match reference {
-                Some(r) => crate::study::functional_error_of(v, r),
-                None => v,
-            };
             let order = |v: &VariantResult| {
                 v.analyses
                     .iter()
@@ -150,10 +136,7 @@ pub fn measures(
                     .map(|a| a.fitted)
                     .unwrap_or(f64::NAN)
             };
-            let (wp, wi) = (
-                work(p, result.study, &m, &rel),
-                work(i, result.study, &m, &rel),
-            );
+            let (wp, wi) = (work(p, &m, reference), work(i, &m, reference));
             let finest = |w: &[(f64, f64)]| w.last().map(|x| x.1).unwrap_or(f64::NAN);
             let mut targets: Vec<f64> = wp
                 .iter()
@@ -185,23 +168,19 @@ pub fn measures(
 /// The largest stable C of `variant` on the coarsest level, given that level's result at the
 /// case's own C, by bisection in [C_LO, C_HI] with [`energy_stable`] (`forced`: a body force or a
 /// prescribed face does work, so the reference energy is the base run's largest, else its first);
-/// `run` runs the level at a C, `rel` turns a measure's value into a relative error (reported).
+/// `run` runs the level at a C; a functional's error is against `reference` where the level has
+/// no reference of its own ([`crate::study::level_error`]; reported).
 #[allow(clippy::too_many_arguments)]
 pub fn cfl_limit(
     variant: &Variant,
     base: &LevelResult,
     forced: bool,
     first_measure: &str,
-    rel: &dyn Fn(f64) -> f64,
+    reference: Option<f64>,
     cancel: &AtomicBool,
     run: &mut dyn FnMut(f64) -> Option<LevelResult>,
 ) -> CflLimit {
-    let error_of = |l: &LevelResult| {
-        l.errors
-            .get(first_measure)
-            .or(l.functionals.get(first_measure))
-            .map(|&e| rel(e))
-    };
+    let error_of = |l: &LevelResult| level_error(l, first_measure, reference);
     let reference = if forced {
         base.energy[1]
     } else {
@@ -350,6 +329,7 @@ mod tests {
             steps: 10,
             errors: [("velocity_l2".to_string(), error)].into_iter().collect(),
             functionals: Default::default(),
+            probe_references: Default::default(),
             run_time: 0.0,
             peak_memory: None,
             size: (10, 20),
@@ -379,7 +359,7 @@ mod tests {
             &level(1e-3, 1.0, None),
             false,
             "velocity_l2",
-            &|e| e,
+            None,
             &cancel,
             &mut |c| {
                 Some(if c <= 0.8 {

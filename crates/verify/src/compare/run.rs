@@ -84,16 +84,12 @@ fn cfl_limit<const D: usize>(
         run_at_cfl::<D>(case, variant, r0, c, base.steps, own_cfl, cancel)
     };
     let reference = result.functional_references.get(first).map(|r| r.0);
-    let rel = |v: f64| match reference {
-        Some(r) => crate::study::functional_error_of(v, r),
-        None => v,
-    };
     let b = &case.scene.boundaries;
     let forced = case.scene.body_force.is_some()
         || [&b.x_min, &b.x_max, &b.y_min, &b.y_max, &b.z_min, &b.z_max]
             .iter()
             .any(|f| matches!(f, Some(mpfv_solver::scene::BoundarySpec::Prescribed(_))));
-    let mut limit = super::cfl_limit(variant, base, forced, first, &rel, cancel, &mut run);
+    let mut limit = super::cfl_limit(variant, base, forced, first, reference, cancel, &mut run);
     limit.predicted = level_scene(case, variant, r0)
         .ok()
         .and_then(|s| super::von_neumann_prediction(&s));

@@ -119,17 +119,10 @@ fn convergence_plots(
     with_work: bool,
 ) -> Result<(), Box<dyn Error>> {
     let reference = c.functional_references.get(measure).map(|r| r.0);
-    let rel = |v: f64| match reference {
-        Some(r) => crate::study::functional_error_of(v, r),
-        None => v,
-    };
     let conv: Vec<Series> = (0..c.variants.len())
         .map(|i| {
-            let (h, e) = c.measure_series(i, measure);
-            Series::solid(
-                c.variants[i].name.clone(),
-                h.into_iter().zip(e).map(|(h, e)| (h, rel(e))).collect(),
-            )
+            let (h, e) = c.error_series(i, measure);
+            Series::solid(c.variants[i].name.clone(), h.into_iter().zip(e).collect())
         })
         .collect();
     let work: Vec<Series> = work_series(c)
@@ -289,12 +282,8 @@ fn comparison_plots(
     let mut work = Vec::new();
     for (k, m) in cmp.measures.iter().enumerate() {
         let reference = c.functional_references.get(&m.measure).map(|r| r.0);
-        let rel = |v: f64| match reference {
-            Some(r) => crate::study::functional_error_of(v, r),
-            None => v,
-        };
         for (j, v) in [p, i].into_iter().enumerate() {
-            let (h, e) = c.measure_series(v, &m.measure);
+            let (h, e) = c.error_series(v, &m.measure);
             let label = format!("{} {}", c.variants[v].name, m.measure);
             let series = |points| Series {
                 label: label.clone(),
@@ -302,12 +291,11 @@ fn comparison_plots(
                 dashed: j == 1,
                 colour: Some(k),
             };
-            conv.push(series(h.into_iter().zip(e.into_iter().map(rel)).collect()));
+            conv.push(series(h.into_iter().zip(e).collect()));
             work.push(series(crate::compare::work(
                 &c.variants[v],
-                c.study,
                 &m.measure,
-                &rel,
+                reference,
             )));
         }
     }

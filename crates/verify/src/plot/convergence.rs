@@ -185,30 +185,10 @@ fn legend_position(all: &[(f64, f64)]) -> SeriesLabelPosition {
 pub fn work_series(c: &CaseResult) -> Option<(String, String, Vec<(String, Vec<(f64, f64)>)>)> {
     let measure = c.variants.first()?.analyses.first()?.measure.clone();
     let reference = c.functional_references.get(&measure).map(|r| r.0);
-    let rel = |v: f64| match reference {
-        Some(r) => crate::study::functional_error_of(v, r),
-        None => v,
-    };
     let curves = c
         .variants
         .iter()
-        .enumerate()
-        .map(|(i, v)| {
-            let (_, e) = c.measure_series(i, &measure);
-            let t: Vec<f64> = v
-                .levels
-                .iter()
-                .filter(|l| {
-                    l.error.is_none()
-                        && (l.errors.contains_key(&measure) || l.functionals.contains_key(&measure))
-                })
-                .map(|l| l.run_time)
-                .collect();
-            (
-                v.name.clone(),
-                t.into_iter().zip(e).map(|(t, e)| (t, rel(e))).collect(),
-            )
-        })
+        .map(|v| (v.name.clone(), crate::compare::work(v, &measure, reference)))
         .collect();
     let ylab = if reference.is_some() {
         format!("relative error of {measure}")

@@ -39,7 +39,11 @@ pub fn table_rows(s: &Summary) -> Vec<[String; 8]> {
                     c.name.clone(),
                     v.name.clone(),
                     a.measure.clone(),
-                    fmt(a.fitted),
+                    // A gate's row shows the order its verdict read (a functional's: of its
+                    // errors against the reference, not the GCI order of its values).
+                    fmt(gate
+                        .filter(|g| !g.exact && g.observed_order.is_finite())
+                        .map_or(a.fitted, |g| g.observed_order)),
                     gate.map(expected_cell).unwrap_or_else(|| "–".into()),
                     gate.map(checked_cell).unwrap_or_else(|| "–".into()),
                     gate.map(|g| verdict_word(g.verdict).to_string())
@@ -191,6 +195,7 @@ fn case_md(c: &CaseResult) -> String {
     out.push_str(&crate::decomposition::markdown(&c.decomposition));
     for (name, (value, source)) in &c.functional_references {
         out.push_str(&format!("- Reference `{name}` = {value:.5e}: {source}\n"));
+        out.push_str(&probe_references_md(c, name));
     }
     for v in &c.variants {
         for a in &v.analyses {
@@ -290,18 +295,42 @@ pub fn comparison_md(c: &CaseResult) -> String {
     out
 }
 
+/// The references of a functional at the material points its probe read, by level (the first
+/// variant that has them; every variant probes the same markers), as one line; empty without.
+fn probe_references_md(c: &CaseResult, name: &str) -> String {
+    let by_level: Vec<String> = c
+        .variants
+        .iter()
+        .map(|v| {
+            v.levels
+                .iter()
+                .filter_map(|l| {
+                    Some(format!(
+                        "x{} {:.5e}",
+                        l.refinement,
+                        l.probe_references.get(name)?
+                    ))
+                })
+                .collect::<Vec<_>>()
+        })
+        .find(|l| !l.is_empty())
+        .unwrap_or_default();
+    if by_level.is_empty() {
+        return String::new();
+    }
+    format!(
+        "  - its errors are against the reference at the material point the probe reads (the marker nearest the nominal point), by level: {}\n",
+        by_level.join(", ")
+    )
+}
+
 /// The finest level's relative error of a measure, or of a functional against its reference.
 fn finest_relative(c: &CaseResult, variant: usize, measure: &str) -> f64 {
-    let last = c
-        .measure_series(variant, measure)
+    c.error_series(variant, measure)
         .1
         .last()
         .copied()
-        .unwrap_or(f64::NAN);
-    match c.functional_references.get(measure) {
-        Some((r, _)) => crate::study::functional_error_of(last, *r),
-        None => last,
-    }
+        .unwrap_or(f64::NAN)
 }
 
 /// Each option alone: the observed order and finest error of every compared measure for the

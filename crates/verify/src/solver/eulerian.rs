@@ -4,18 +4,24 @@ use mpfv_solver::{with_sim, AnySimulation, PhaseTimes};
 
 use super::{PointSample, RunError, Sample, Solver};
 
-/// Displacement x − X (m) of the marker whose reference position is nearest `reference` (the
-/// lowest index on ties); NaN without markers.
-pub fn marker_displacement(sim: &AnySimulation, reference: &[f64; 3]) -> [f64; 3] {
+/// The marker whose reference position is nearest `reference` (the lowest index on ties): its
+/// reference position X and displacement x − X (m); NaN without markers.
+pub fn probed_marker(sim: &AnySimulation, reference: &[f64; 3]) -> ([f64; 3], [f64; 3]) {
     with_sim!(sim, s => {
         let m = s.markers();
         let d2 = |i: usize| (0..m.X[i].len()).map(|d| (m.X[i][d] - reference[d]).powi(2)).sum::<f64>();
         let best = (0..m.len()).min_by(|&a, &b| d2(a).total_cmp(&d2(b)).then(a.cmp(&b)));
         match best {
-            Some(i) => pad(m.x[i].len(), |d| m.x[i][d] - m.X[i][d]),
-            None => [f64::NAN; 3],
+            Some(i) => (pad(m.X[i].len(), |d| m.X[i][d]), pad(m.x[i].len(), |d| m.x[i][d] - m.X[i][d])),
+            None => ([f64::NAN; 3], [f64::NAN; 3]),
         }
     })
+}
+
+/// Displacement x − X (m) of the marker whose reference position is nearest `reference` (the
+/// lowest index on ties); NaN without markers.
+pub fn marker_displacement(sim: &AnySimulation, reference: &[f64; 3]) -> [f64; 3] {
+    probed_marker(sim, reference).1
 }
 
 /// The Eulerian marker scheme behind the trait.
@@ -86,6 +92,9 @@ impl Solver for EulerianMarker {
     }
     fn probe_displacement(&self, reference: &[f64; 3]) -> [f64; 3] {
         marker_displacement(&self.0.sim, reference)
+    }
+    fn probe_position(&self, reference: &[f64; 3]) -> [f64; 3] {
+        probed_marker(&self.0.sim, reference).0
     }
     fn timings(&self) -> Option<PhaseTimes> {
         Some(self.0.sim.timings())

@@ -95,6 +95,17 @@ fn fixed_ends(scene: &Scene, a: f64, b: f64) -> Result<[Option<FixedEnd>; 2], Ru
 }
 
 impl Lagrangian1d {
+    /// The node whose reference position is nearest `reference` (the lowest index on ties).
+    fn nearest_node(&self, reference: &[f64; 3]) -> usize {
+        (0..self.X.len())
+            .min_by(|&a, &b| {
+                (self.X[a] - reference[0])
+                    .abs()
+                    .total_cmp(&(self.X[b] - reference[0]).abs())
+            })
+            .unwrap_or(0)
+    }
+
     /// Builds from a 1D scene; the error says what of the scene this solver cannot take.
     pub fn new(scene: &Scene) -> Result<Self, RunError> {
         if scene.dimension != 1 {
@@ -326,14 +337,11 @@ impl Solver for Lagrangian1d {
             .collect()
     }
     fn probe_displacement(&self, reference: &[f64; 3]) -> [f64; 3] {
-        let i = (0..self.X.len())
-            .min_by(|&a, &b| {
-                (self.X[a] - reference[0])
-                    .abs()
-                    .total_cmp(&(self.X[b] - reference[0]).abs())
-            })
-            .unwrap_or(0);
+        let i = self.nearest_node(reference);
         [self.x[i] - self.X[i], 0.0, 0.0]
+    }
+    fn probe_position(&self, reference: &[f64; 3]) -> [f64; 3] {
+        [self.X[self.nearest_node(reference)], 0.0, 0.0]
     }
     fn timings(&self) -> Option<PhaseTimes> {
         None

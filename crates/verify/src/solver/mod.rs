@@ -94,11 +94,16 @@ pub trait Solver {
     /// Displacement (m) of the material point whose reference position is nearest `reference`.
     /// Default: from [`Solver::point_samples`] (NaN without points).
     fn probe_displacement(&self, reference: &[f64; 3]) -> [f64; 3] {
-        let d2 = |p: &PointSample| (0..3).map(|d| (p.X[d] - reference[d]).powi(2)).sum::<f64>();
-        self.point_samples()
-            .iter()
-            .min_by(|a, b| d2(a).total_cmp(&d2(b)))
+        nearest_point(&self.point_samples(), reference)
             .map(|p| std::array::from_fn(|d| p.x[d] - p.X[d]))
+            .unwrap_or([f64::NAN; 3])
+    }
+    /// Reference position (m) of the material point [`Solver::probe_displacement`] reads for
+    /// `reference`, where a functional's reference is evaluated. Default: from
+    /// [`Solver::point_samples`] (NaN without points).
+    fn probe_position(&self, reference: &[f64; 3]) -> [f64; 3] {
+        nearest_point(&self.point_samples(), reference)
+            .map(|p| p.X)
             .unwrap_or([f64::NAN; 3])
     }
     /// Wall time per phase (s), where the solver measures it. Default: none.
@@ -251,4 +256,10 @@ pub fn check_case_scenes(case: &crate::case::Case) -> Result<(), (String, String
         known.map_err(|e| ("reference".to_string(), e.to_string()))?;
     }
     Ok(())
+}
+
+/// The point whose reference position is nearest `reference` (the first on ties).
+fn nearest_point<'a>(points: &'a [PointSample], reference: &[f64; 3]) -> Option<&'a PointSample> {
+    let d2 = |p: &PointSample| (0..3).map(|d| (p.X[d] - reference[d]).powi(2)).sum::<f64>();
+    points.iter().min_by(|a, b| d2(a).total_cmp(&d2(b)))
 }

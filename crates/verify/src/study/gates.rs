@@ -3,23 +3,11 @@
 
 use std::collections::BTreeMap;
 
-use super::{series, CaseResult, GateResult, MeasureAnalysis, VariantResult};
+use super::{error_series, series, CaseResult, GateResult, MeasureAnalysis, VariantResult};
 use crate::analysis::{
     describe_convergence, fitted_order, gci, order_verdict, pairwise_orders, Verdict,
 };
 use crate::case::Case;
-
-/// Errors of a functional's values against its reference (none without one): relative, or
-/// absolute against a reference of 0 (a decay rate, an energy drift).
-fn functional_error(case: &CaseResult, name: &str, values: &[f64]) -> Option<Vec<f64>> {
-    let (reference, _) = case.functional_references.get(name)?;
-    Some(
-        values
-            .iter()
-            .map(|v| functional_error_of(*v, *reference))
-            .collect(),
-    )
-}
 
 /// The error of one value against its reference: relative, or absolute when the reference is 0.
 pub(crate) fn functional_error_of(value: f64, reference: f64) -> f64 {
@@ -162,8 +150,8 @@ fn gate_check(
             ),
         );
     }
-    let (h, vals) = series(v, case.study.kind, &g.measure);
-    let errs = functional_error(result, &g.measure, &vals).unwrap_or(vals.clone());
+    let reference = result.functional_references.get(&g.measure).map(|r| r.0);
+    let (h, errs) = error_series(v, case.study.kind, &g.measure, reference);
     if errs.len() < v.levels.len() {
         return (
             Verdict::Fail,

@@ -293,6 +293,22 @@ impl<'a, const D: usize> LevelRun<'a, D> {
             .collect()
     }
 
+    /// The functionals' references at the material points their probes read.
+    fn probe_references(&self) -> BTreeMap<String, f64> {
+        let positions = self
+            .case
+            .functionals
+            .iter()
+            .map(|f| {
+                (
+                    f.name.clone(),
+                    self.solver.probe_position(&point3(&f.probe)),
+                )
+            })
+            .collect();
+        crate::references::probe_references(self.case, &positions)
+    }
+
     /// 1D: the first field measure along the bar at the end time (x, numeric, exact).
     fn profile(&self) -> Vec<[f64; 3]> {
         let mut profile = Vec::new();
@@ -388,6 +404,11 @@ pub(crate) fn run_level<const D: usize>(
         },
         functionals: if ok {
             run.functionals()
+        } else {
+            BTreeMap::new()
+        },
+        probe_references: if ok {
+            run.probe_references()
         } else {
             BTreeMap::new()
         },

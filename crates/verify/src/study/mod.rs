@@ -49,6 +49,15 @@ pub struct LevelResult {
     /// Functionals by name.
     #[serde(deserialize_with = "resume::map_or_nan")]
     pub functionals: BTreeMap<String, f64>,
+    /// The reference of a displacement functional at the material point its probe read (the
+    /// marker nearest the nominal point; [`crate::references::probe_references`]), by name,
+    /// where the reference is a field; its errors are against this value, not the case's.
+    #[serde(
+        default,
+        skip_serializing_if = "BTreeMap::is_empty",
+        deserialize_with = "resume::map_or_nan"
+    )]
+    pub probe_references: BTreeMap<String, f64>,
     /// Wall time (s).
     #[serde(deserialize_with = "resume::f64_or_nan")]
     pub run_time: f64,
@@ -361,6 +370,7 @@ fn failed_level(refinement: u32, msg: String) -> LevelResult {
         steps: 0,
         errors: BTreeMap::new(),
         functionals: BTreeMap::new(),
+        probe_references: BTreeMap::new(),
         run_time: 0.0,
         peak_memory: None,
         size: (0, 0),
@@ -469,10 +479,33 @@ impl CaseResult {
     pub fn measure_series(&self, variant: usize, measure: &str) -> (Vec<f64>, Vec<f64>) {
         series(&self.variants[variant], self.study, measure)
     }
+
+    /// Series (h or Δt, error) of a measure, or of a functional against its reference
+    /// ([`error_series`]).
+    pub fn error_series(&self, variant: usize, measure: &str) -> (Vec<f64>, Vec<f64>) {
+        let reference = self.functional_references.get(measure).map(|r| r.0);
+        error_series(&self.variants[variant], self.study, measure, reference)
+    }
 }
 
-/// Series (h, value) of a measure or functional over the levels that succeeded.
-pub fn series(v: &VariantResult, kind: StudyKind, measure: &str) -> (Vec<f64>, Vec<f64>) {
+/// Series (h or Δt, error) over the levels that succeeded: a measure's error, or a functional's
+/// error against the reference at its level's probed material point
+/// ([`LevelResult::probe_references`]), else against `reference` (the case's), else its value.
+pub fn error_series(
+    v: &VariantResult,
+    kind: StudyKind,
+    measure: &str,
+    reference: Option<f64>,
+) -> (Vec<f64>, Vec<f64>) {
+    over_levels(v, kind, |l| level_error(l, measure, reference))
+}
+
+/// (h or Δt, `value(level)`) over the levels that succeeded and have a finite value.
+fn over_levels(
+    v: &VariantResult,
+    kind: StudyKind,
+    value: impl Fn(&LevelResult) -> Option<f64>,
+) -> (Vec<f64>, Vec<f64>) {
     v.levels
         .iter()
         .filter(|l| l.error.is_none())
@@ -482,11 +515,30 @@ pub fn series(v: &VariantResult, kind: StudyKind, measure: &str) -> (Vec<f64>, V
                 StudyKind::Time => l.dt,
                 StudyKind::Space | StudyKind::Both => l.h,
             };
-            l.errors
-                .get(measure)
-                .or(l.functionals.get(measure))
-                .map(|e| (x, *e))
+            value(l).map(|e| (x, e))
         })
         .filter(|(_, e)| e.is_finite())
         .unzip()
+}
+
+/// A level's error of a measure, or of a functional against the reference at its probed
+/// material point ([`LevelResult::probe_references`]), else against `reference` (the case's);
+/// a functional without either gives its value. None when the level has no such value.
+pub fn level_error(l: &LevelResult, measure: &str, reference: Option<f64>) -> Option<f64> {
+    if let Some(e) = l.errors.get(measure) {
+        return Some(*e);
+    }
+    let value = *l.functionals.get(measure)?;
+    let r = l.probe_references.get(measure).copied().or(reference);
+    Some(r.map_or(value, |r| functional_error_of(value, r)))
+}
+
+/// Series (h, value) of a measure or functional over the levels that succeeded.
+pub fn series(v: &VariantResult, kind: StudyKind, measure: &str) -> (Vec<f64>, Vec<f64>) {
+    over_levels(v, kind, |l| {
+        l.errors
+            .get(measure)
+            .or(l.functionals.get(measure))
+            .copied()
+    })
 }
