@@ -78,8 +78,8 @@ impl Preset {
                  a body in void under bending: on the built-in cantilever an odd-even mode of v_x \
                  grows with an e-folding time of about T/37 and the run diverges on its first \
                  return swing (verification/README.md, \"Scenes\"); the preset \"recommended\" \
-                 (B-spline kernel, adjoint force, wall clamp) runs it to the end within 0.4% of \
-                 the FE reference",
+                 (B-spline kernel, adjoint force, wall clamp) runs it to the end within 0.13% of \
+                 the FE period and 0.6% of its static deflection at every level",
             ),
             Preset::Recommended | Preset::SecondOrder => None,
         }
