@@ -297,6 +297,9 @@ pub fn probe_references(
                         .then_some((f.name.as_str(), [p[0] - x0, p[1] - y0]))
                 })
                 .collect();
+            if probed.is_empty() {
+                return out;
+            }
             let points: Vec<[f64; 2]> = probed.iter().map(|p| p.1).collect();
             if let Ok(study) = convergence_study_at(&beam, 2, 0.0, g, &points) {
                 for ((name, _), s) in probed.iter().zip(study) {
